@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled because PCL's CMake config pulls VTK, whose MPI targets need MPI::MPI_C.
+project(tether VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TETHER_WERROR "Treat compiler warnings as errors (CI)" OFF)
+option(TETHER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TETHER_BUILD_TESTS "Build the tests" ON)
+option(TETHER_BUILD_BENCHMARKS "Build the benchmarks" ON)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+include(GNUInstallDirs)
+# The build tree mirrors the install layout, so the host finds modules relative to the binary
+# in both places.
+set(TETHER_MODULE_INSTALL_DIR "${CMAKE_INSTALL_LIBDIR}/tether/modules")
+set(TETHER_CONFIG_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/tether/config")
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR}")
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}")
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}")
+set(TETHER_MODULE_BUILD_DIR "${PROJECT_BINARY_DIR}/${TETHER_MODULE_INSTALL_DIR}")
+# Installed binaries find libtether_core.so next to them, build-tree binaries by their build rpath.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
+list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/tools/cmake")
+include(TetherCompileOptions)
+include(TetherModule)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+
+add_subdirectory(core)
+add_subdirectory(modules)
+add_subdirectory(plugins)
+add_subdirectory(tools)
+
+if(TETHER_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+install(DIRECTORY config/ DESTINATION "${TETHER_CONFIG_INSTALL_DIR}")

@@ -1,0 +1,80 @@
+// The pipeline: a YAML description of source, preprocess chain, map, registration, estimator,
+// initialization, factor plugins and sinks; checked as a whole before it runs.
+#pragma once
+
+#include <tether/config.hpp>
+#include <tether/host.hpp>
+#include <tether/params.hpp>
+#include <tether/status.hpp>
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace tether {
+
+/// A top-level section of a pipeline file and what it holds.
+struct PipelineSection {
+  std::string key;            ///< "source", "preprocess", ...
+  enum class Shape { kCoreParams, kModule, kModuleList } shape = Shape::kCoreParams;
+  ModuleKind kind = ModuleKind::kSource;  ///< for kModule / kModuleList
+  std::string module_key = "module";      ///< key that names the module ("plugin" for factors)
+  bool required = false;
+  ParamTable params;                      ///< for kCoreParams
+  std::string doc;
+};
+
+/// Every section core knows, in the order they are documented.
+const std::vector<PipelineSection>& pipeline_sections();
+
+/// Loads a pipeline file and applies `--set key=value` overrides. Malformed YAML, an unreadable
+/// file or a bad override is reported in `problems` (with file and line) and gives no config.
+Result<Config> load_pipeline(const std::string& path, const std::vector<std::string>& overrides,
+                             std::vector<Diagnostic>& problems);
+
+/// Validates a whole pipeline without running it: unknown sections and keys (with did-you-mean),
+/// unknown modules, modules of the wrong kind, wrong types, values out of range, missing required
+/// keys, missing files. Returns every problem found; empty means the pipeline is valid.
+std::vector<Diagnostic> check_pipeline(const Config& pipeline, const ModuleHost& host);
+
+/// How `tether run` runs a pipeline.
+struct RunOptions {
+  std::string output_dir = "tether_out";  ///< summary.json and relative sink outputs go here
+  bool progress = true;                   ///< a progress bar on stderr when it is a terminal
+  long max_frames = -1;                   ///< stop after this many scans (-1: all)
+};
+
+/// Percentiles of a per-frame time series [ms].
+struct TimingStats {
+  double median = 0.0, p95 = 0.0, p99 = 0.0, mean = 0.0, max = 0.0;
+  static TimingStats of(std::vector<double> samples);
+};
+
+/// What a run did, also written to `summary.json` in the output folder.
+struct RunSummary {
+  std::size_t frames = 0;            ///< scans that went through the chain
+  std::size_t dropped_frames = 0;    ///< scans a stage refused
+  std::size_t imu_samples = 0;
+  std::size_t reference_poses = 0;
+  std::size_t aux_measurements = 0;
+  std::size_t points_in = 0;         ///< points read, all frames
+  std::size_t points_out = 0;        ///< points after preprocessing, all frames
+  double data_duration = 0.0;        ///< [s] from the first to the last event
+  double wall_time = 0.0;            ///< [s]
+  double real_time_factor = 0.0;     ///< data_duration / wall_time
+  TimingStats preprocess_ms;
+  TimingStats optimize_ms;
+  TimingStats total_ms;
+  std::map<std::string, TimingStats> stage_ms;  ///< per preprocess instance
+  std::string estimator = "none";    ///< what produced poses ("none" until the estimator lands)
+  std::string output_dir;
+
+  std::string to_json() const;
+};
+
+/// Runs a checked pipeline to the end of its source (or max_frames). Returns the summary, or
+/// the error that stopped the run (a broken source, a module that failed to configure).
+/// SIGINT/SIGTERM stop the run cleanly: sinks are finished and the summary is written.
+Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, const RunOptions& options);
+
+}  // namespace tether
