@@ -1,16 +1,8 @@
 configure_file(include/tether/version.hpp.in "${PROJECT_BINARY_DIR}/include/tether/version.hpp" @ONLY)
 
-add_library(tether_core SHARED
-  src/config.cpp
-  src/host.cpp
-  src/io_cloud.cpp
-  src/io_text.cpp
-  src/module.cpp
-  src/params.cpp
-  src/pipeline.cpp
-  src/registration.cpp
-  src/status.cpp
-  src/types.cpp)
+# Sources: src/*.cpp and one folder level below (src/eval/, src/estimator/, ...).
+file(GLOB core_sources CONFIGURE_DEPENDS src/*.cpp src/*/*.cpp)
+add_library(tether_core SHARED ${core_sources})
 add_library(tether::core ALIAS tether_core)
 tether_target_options(tether_core)
 set_target_properties(tether_core PROPERTIES OUTPUT_NAME tether_core EXPORT_NAME core
