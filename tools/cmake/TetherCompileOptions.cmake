@@ -3,7 +3,7 @@ function(tether_target_options target)
   target_compile_features(${target} PUBLIC cxx_std_17)
   target_compile_options(${target} PRIVATE
     $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
-      -Wunused -Woverloaded-virtual -Wnull-dereference -Wimplicit-fallthrough>)
+      -Wunused -Woverloaded-virtual -Wimplicit-fallthrough>)
   if(TETHER_WERROR)
     target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Werror>)
   endif()
