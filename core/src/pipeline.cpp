@@ -1,0 +1,539 @@
+#include <tether/io.hpp>
+#include <tether/lie.hpp>
+#include <tether/log.hpp>
+#include <tether/pipeline.hpp>
+#include <tether/preprocessor.hpp>
+#include <tether/registration.hpp>
+#include <tether/sink.hpp>
+#include <tether/source.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+
+namespace tether {
+
+namespace {
+
+std::vector<PipelineSection> make_sections() {
+  std::vector<PipelineSection> sections;
+  {
+    PipelineSection s;
+    s.key = "source";
+    s.shape = PipelineSection::Shape::kModule;
+    s.kind = ModuleKind::kSource;
+    s.required = true;
+    s.doc = "where scans and IMU samples come from";
+    sections.push_back(s);
+  }
+  {
+    PipelineSection s;
+    s.key = "extrinsics";
+    s.doc = "sensor extrinsics";
+    s.params.add_double_list("T_imu_lidar", {}, "m, rad",
+                             "lidar pose in the IMU frame: [x, y, z, roll, pitch, yaw] or [x, y, z, qx, qy, qz, qw]; "
+                             "default: what the source says, else identity");
+    sections.push_back(s);
+  }
+  {
+    PipelineSection s;
+    s.key = "preprocess";
+    s.shape = PipelineSection::Shape::kModuleList;
+    s.kind = ModuleKind::kPreprocess;
+    s.doc = "the chain every scan goes through, in order (points in the IMU frame)";
+    sections.push_back(s);
+  }
+  {
+    PipelineSection s;
+    s.key = "map";
+    s.doc = "the prior map";
+    s.params.add_input_path("path", "", "prior map (PCD or PLY, world frame, z up); default: the source's map");
+    sections.push_back(s);
+  }
+  {
+    PipelineSection s;
+    s.key = "registration";
+    s.shape = PipelineSection::Shape::kModule;
+    s.kind = ModuleKind::kRegistration;
+    s.doc = "the registration backend of every registration factor";
+    sections.push_back(s);
+  }
+  {
+    PipelineSection s;
+    s.key = "estimator";
+    s.doc = "the sliding-window estimator (not part of this build yet: it takes no parameters)";
+    sections.push_back(s);
+  }
+  {
+    PipelineSection s;
+    s.key = "init";
+    s.doc = "initialization (not part of this build yet: it takes no parameters)";
+    sections.push_back(s);
+  }
+  {
+    PipelineSection s;
+    s.key = "factors";
+    s.shape = PipelineSection::Shape::kModuleList;
+    s.kind = ModuleKind::kFactor;
+    s.module_key = "plugin";
+    s.doc = "factor plugins: extra constraints in the sliding window";
+    sections.push_back(s);
+  }
+  {
+    PipelineSection s;
+    s.key = "sinks";
+    s.shape = PipelineSection::Shape::kModuleList;
+    s.kind = ModuleKind::kSink;
+    s.doc = "where the output frames go";
+    sections.push_back(s);
+  }
+  {
+    PipelineSection s;
+    s.key = "run";
+    s.doc = "how the run is executed";
+    s.params.add_int("threads", 2, "", "threads modules may use for their parallel work").range(1, 256);
+    s.params.add_int("max_frames", -1, "", "stop after this many scans; -1 for all").at_least(-1);
+    sections.push_back(s);
+  }
+  return sections;
+}
+
+const PipelineSection* find_section(const std::string& key) {
+  for (const PipelineSection& s : pipeline_sections()) {
+    if (s.key == key) return &s;
+  }
+  return nullptr;
+}
+
+// Validates one module instance (a map with a `module:` key) and its parameters.
+void check_module_instance(const Config& node, const PipelineSection& section, const ModuleHost& host,
+                           std::map<std::string, Result<ModuleInfo>>& cache, std::vector<Diagnostic>& out) {
+  if (!node.is_map()) {
+    out.push_back({node.location(), "expected a map with a '" + section.module_key + ":' key"});
+    return;
+  }
+  if (!node.has(section.module_key)) {
+    SourceLocation where = node.location();
+    where.path += "." + section.module_key;
+    out.push_back({where, std::string("missing required key: the ") + to_string(section.kind) + " module to use"});
+    return;
+  }
+  const Config name_node = node[section.module_key];
+  if (!name_node.is_scalar()) {
+    out.push_back({name_node.location(), "expected a module name"});
+    return;
+  }
+  const std::string name = name_node.scalar();
+  const std::string cache_key = std::string(to_string(section.kind)) + "/" + name;
+  auto it = cache.find(cache_key);
+  if (it == cache.end()) it = cache.emplace(cache_key, host.find(section.kind, name)).first;
+  if (!it->second) {
+    out.push_back({name_node.location(), it->second.status().message()});
+    return;
+  }
+  ValidationOptions options;
+  options.reserved_keys = {section.module_key, "name"};
+  validate(node, it->second->params, options, out);
+  if (node.has("name") && !node["name"].is_scalar()) out.push_back({node["name"].location(), "expected an instance name"});
+}
+
+std::string instance_name(const Config& node, const std::string& module_key) {
+  if (node.has("name") && node["name"].is_scalar()) return node["name"].scalar();
+  return node[module_key].scalar();
+}
+
+std::atomic<bool> g_stop_requested{false};
+
+extern "C" void handle_stop_signal(int) { g_stop_requested.store(true); }
+
+// Restores the previous handlers when the run ends.
+class StopSignalScope {
+ public:
+  StopSignalScope() {
+    g_stop_requested.store(false);
+    previous_int_ = std::signal(SIGINT, handle_stop_signal);
+    previous_term_ = std::signal(SIGTERM, handle_stop_signal);
+  }
+  ~StopSignalScope() {
+    std::signal(SIGINT, previous_int_);
+    std::signal(SIGTERM, previous_term_);
+  }
+  StopSignalScope(const StopSignalScope&) = delete;
+  StopSignalScope& operator=(const StopSignalScope&) = delete;
+
+ private:
+  void (*previous_int_)(int) = SIG_DFL;
+  void (*previous_term_)(int) = SIG_DFL;
+};
+
+class ProgressBar {
+ public:
+  ProgressBar(bool enabled, std::optional<std::size_t> total_frames, std::optional<double> duration)
+      : enabled_(enabled && isatty(STDERR_FILENO)), total_(total_frames), duration_(duration) {}
+
+  void update(std::size_t frames, double elapsed_data) {
+    if (!enabled_) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < std::chrono::milliseconds(100)) return;
+    last_ = now;
+    double fraction = -1.0;
+    if (total_ && *total_ > 0) fraction = static_cast<double>(frames) / static_cast<double>(*total_);
+    else if (duration_ && *duration_ > 0) fraction = elapsed_data / *duration_;
+    if (fraction >= 0.0) {
+      fraction = std::clamp(fraction, 0.0, 1.0);
+      const int width = 30, filled = static_cast<int>(fraction * width);
+      std::fprintf(stderr, "\r[%s%s] %3d%%  %zu frames  %.1f s", std::string(filled, '#').c_str(),
+                   std::string(width - filled, ' ').c_str(), static_cast<int>(fraction * 100.0), frames, elapsed_data);
+    } else {
+      std::fprintf(stderr, "\r%zu frames  %.1f s", frames, elapsed_data);
+    }
+    std::fflush(stderr);
+    drawn_ = true;
+  }
+
+  void finish() {
+    if (enabled_ && drawn_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  bool enabled_;
+  bool drawn_ = false;
+  std::optional<std::size_t> total_;
+  std::optional<double> duration_;
+  std::chrono::steady_clock::time_point last_{};
+};
+
+Result<Isometry3> parse_extrinsic(const Config& node) {
+  const std::vector<double> v = node.as<std::vector<double>>();
+  Isometry3 T = Isometry3::Identity();
+  if (v.size() == 6) {
+    T.linear() = (Eigen::AngleAxisd(v[5], Vector3::UnitZ()) * Eigen::AngleAxisd(v[4], Vector3::UnitY()) *
+                  Eigen::AngleAxisd(v[3], Vector3::UnitX()))
+                     .toRotationMatrix();
+  } else if (v.size() == 7) {
+    const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+    if (std::abs(q.norm() - 1.0) > 1e-3) {
+      return Status::error(Status::Code::kInvalidArgument, node.location().to_string() + ": the quaternion is not unit length");
+    }
+    T.linear() = q.normalized().toRotationMatrix();
+  } else {
+    return Status::error(Status::Code::kInvalidArgument,
+                         node.location().to_string() + ": expected 6 ([x y z roll pitch yaw]) or 7 ([x y z qx qy qz qw]) numbers");
+  }
+  T.translation() = Vector3(v[0], v[1], v[2]);
+  return T;
+}
+
+template <typename Interface>
+Result<std::shared_ptr<Interface>> make_module(const ModuleHost& host, const Config& node, ModuleKind kind,
+                                               const std::string& module_key, const ModuleContext& base_context) {
+  const std::string name = node[module_key].scalar();
+  auto info = host.find(kind, name);
+  if (!info) return info.status();
+  auto object = host.create<Interface>(name);
+  if (!object) return object.status();
+  ModuleContext context = base_context;
+  context.instance_name = instance_name(node, module_key);
+  Status status;
+  try {
+    status = (*object)->configure(with_defaults(node, info->params), context);
+  } catch (const std::exception& e) {
+    status = Status::error(Status::Code::kInvalidArgument, e.what());
+  }
+  if (!status) {
+    return Status::error(status.code(), std::string(to_string(kind)) + " '" + context.instance_name + "': " + status.message());
+  }
+  return object;
+}
+
+}  // namespace
+
+const std::vector<PipelineSection>& pipeline_sections() {
+  static const std::vector<PipelineSection> sections = make_sections();
+  return sections;
+}
+
+Result<Config> load_pipeline(const std::string& path, const std::vector<std::string>& overrides, std::vector<Diagnostic>& problems) {
+  Config config;
+  try {
+    config = Config::load_file(path);
+  } catch (const ConfigError& e) {
+    problems.push_back({e.where(), e.reason()});
+    return Status::error(Status::Code::kParseError, e.what());
+  }
+  if (!config.is_map()) {
+    problems.push_back({config.location(), "a pipeline file is a map of sections (source, preprocess, ...)"});
+    return Status::error(Status::Code::kParseError, path + ": not a map");
+  }
+  bool ok = true;
+  for (const std::string& assignment : overrides) {
+    const std::size_t eq = assignment.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      problems.push_back({SourceLocation{"<command line>", 0, 0, assignment}, "expected --set key.path=value"});
+      ok = false;
+      continue;
+    }
+    try {
+      config.set(assignment.substr(0, eq), assignment.substr(eq + 1));
+    } catch (const ConfigError& e) {
+      problems.push_back({e.where(), e.reason()});
+      ok = false;
+    }
+  }
+  if (!ok) return Status::error(Status::Code::kInvalidArgument, "invalid --set");
+  return config;
+}
+
+std::vector<Diagnostic> check_pipeline(const Config& pipeline, const ModuleHost& host) {
+  std::vector<Diagnostic> out;
+  std::vector<std::string> known;
+  for (const PipelineSection& s : pipeline_sections()) known.push_back(s.key);
+  std::map<std::string, Result<ModuleInfo>> cache;
+
+  for (const std::string& key : pipeline.keys()) {
+    const PipelineSection* section = find_section(key);
+    const Config node = pipeline[key];
+    if (!section) {
+      std::string message = "unknown section '" + key + "'";
+      if (auto hint = did_you_mean(key, known)) message += " (did you mean '" + *hint + "'?)";
+      out.push_back({node.location(), message});
+      continue;
+    }
+    switch (section->shape) {
+      case PipelineSection::Shape::kCoreParams:
+        validate(node, section->params, ValidationOptions{}, out);
+        break;
+      case PipelineSection::Shape::kModule:
+        check_module_instance(node, *section, host, cache, out);
+        break;
+      case PipelineSection::Shape::kModuleList: {
+        if (node.kind() == Config::Kind::kNull) break;
+        if (!node.is_sequence()) {
+          out.push_back({node.location(), "expected a list of " + std::string(to_string(section->kind)) + " modules"});
+          break;
+        }
+        std::set<std::string> names;
+        for (std::size_t i = 0; i < node.size(); ++i) {
+          const Config element = node[i];
+          check_module_instance(element, *section, host, cache, out);
+          if (element.is_map() && element.has(section->module_key) && element[section->module_key].is_scalar()) {
+            const std::string name = instance_name(element, section->module_key);
+            if (!names.insert(name).second) {
+              out.push_back({element.location(), "two instances named '" + name + "'; give one a different 'name:'"});
+            }
+          }
+        }
+        break;
+      }
+    }
+  }
+  for (const PipelineSection& s : pipeline_sections()) {
+    if (s.required && !pipeline.has(s.key)) {
+      out.push_back({SourceLocation{pipeline.location().file, 0, 0, s.key}, "missing required section (" + s.doc + ")"});
+    }
+  }
+  if (pipeline.has("extrinsics") && pipeline["extrinsics"].has("T_imu_lidar")) {
+    const Config node = pipeline["extrinsics"]["T_imu_lidar"];
+    if (node.is_sequence() && node.size() != 6 && node.size() != 7) {
+      out.push_back({node.location(), "expected 6 ([x y z roll pitch yaw]) or 7 ([x y z qx qy qz qw]) numbers, got " +
+                                          std::to_string(node.size())});
+    }
+  }
+  return out;
+}
+
+TimingStats TimingStats::of(std::vector<double> samples) {
+  TimingStats stats;
+  if (samples.empty()) return stats;
+  std::sort(samples.begin(), samples.end());
+  const auto quantile = [&](double q) {
+    const double position = q * static_cast<double>(samples.size() - 1);
+    const std::size_t lo = static_cast<std::size_t>(position);
+    const std::size_t hi = std::min(lo + 1, samples.size() - 1);
+    return samples[lo] + (position - static_cast<double>(lo)) * (samples[hi] - samples[lo]);
+  };
+  stats.median = quantile(0.5);
+  stats.p95 = quantile(0.95);
+  stats.p99 = quantile(0.99);
+  stats.max = samples.back();
+  double sum = 0.0;
+  for (double s : samples) sum += s;
+  stats.mean = sum / static_cast<double>(samples.size());
+  return stats;
+}
+
+namespace {
+
+nlohmann::json timing_json(const TimingStats& t) {
+  return {{"median", t.median}, {"p95", t.p95}, {"p99", t.p99}, {"mean", t.mean}, {"max", t.max}};
+}
+
+}  // namespace
+
+std::string RunSummary::to_json() const {
+  nlohmann::json j;
+  j["frames"] = frames;
+  j["dropped_frames"] = dropped_frames;
+  j["imu_samples"] = imu_samples;
+  j["reference_poses"] = reference_poses;
+  j["aux_measurements"] = aux_measurements;
+  j["points_in"] = points_in;
+  j["points_out"] = points_out;
+  j["data_duration_s"] = data_duration;
+  j["wall_time_s"] = wall_time;
+  j["real_time_factor"] = real_time_factor;
+  j["estimator"] = estimator;
+  j["timings_ms"] = {{"preprocess", timing_json(preprocess_ms)}, {"optimize", timing_json(optimize_ms)}, {"total", timing_json(total_ms)}};
+  nlohmann::json stages = nlohmann::json::object();
+  for (const auto& [name, stats] : stage_ms) stages[name] = timing_json(stats);
+  j["timings_ms"]["stages"] = stages;
+  j["output_dir"] = output_dir;
+  return j.dump(2);
+}
+
+Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, const RunOptions& options) {
+  using Clock = std::chrono::steady_clock;
+  const auto ms_since = [](Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); };
+
+  std::error_code ec;
+  std::filesystem::create_directories(options.output_dir, ec);
+  if (ec) return Status::error(Status::Code::kIoError, options.output_dir + ": cannot create the output folder: " + ec.message());
+
+  const Config run = with_defaults(pipeline["run"], find_section("run")->params);
+  ModuleContext context;
+  context.base_dir = pipeline.base_dir();
+  context.output_dir = options.output_dir;
+  context.num_threads = run.get<int>("threads");
+  long max_frames = options.max_frames >= 0 ? options.max_frames : run.get<long>("max_frames");
+
+  auto source = make_module<Source>(host, pipeline["source"], ModuleKind::kSource, "module", context);
+  if (!source) return source.status();
+  const SourceInfo info = (*source)->info();
+
+  std::vector<std::pair<std::string, std::shared_ptr<Preprocessor>>> chain;
+  const Config preprocess = pipeline["preprocess"];
+  for (std::size_t i = 0; i < preprocess.size(); ++i) {
+    auto stage = make_module<Preprocessor>(host, preprocess[i], ModuleKind::kPreprocess, "module", context);
+    if (!stage) return stage.status();
+    chain.emplace_back(instance_name(preprocess[i], "module"), std::move(*stage));
+  }
+  std::shared_ptr<RegistrationBackend> registration;
+  if (pipeline.has("registration")) {
+    auto backend = make_module<RegistrationBackend>(host, pipeline["registration"], ModuleKind::kRegistration, "module", context);
+    if (!backend) return backend.status();
+    registration = std::move(*backend);
+  }
+  std::vector<std::pair<std::string, std::shared_ptr<Sink>>> sinks;
+  const Config sink_nodes = pipeline["sinks"];
+  for (std::size_t i = 0; i < sink_nodes.size(); ++i) {
+    auto sink = make_module<Sink>(host, sink_nodes[i], ModuleKind::kSink, "module", context);
+    if (!sink) return sink.status();
+    sinks.emplace_back(instance_name(sink_nodes[i], "module"), std::move(*sink));
+  }
+
+  Isometry3 T_imu_lidar = Isometry3::Identity();
+  if (pipeline["extrinsics"].has("T_imu_lidar")) {
+    auto T = parse_extrinsic(pipeline["extrinsics"]["T_imu_lidar"]);
+    if (!T) return T.status();
+    T_imu_lidar = *T;
+  } else if (info.T_imu_lidar) {
+    T_imu_lidar = *info.T_imu_lidar;
+  }
+  const Eigen::Matrix3f R_imu_lidar = T_imu_lidar.linear().cast<float>();
+  const Eigen::Vector3f t_imu_lidar = T_imu_lidar.translation().cast<float>();
+
+  spdlog::info("source: {}", info.description.empty() ? pipeline["source"]["module"].scalar() : info.description);
+  spdlog::info("estimator: none in this build; scans are read and preprocessed only");
+
+  RunSummary summary;
+  summary.output_dir = options.output_dir;
+  std::vector<double> preprocess_times, total_times;
+  std::map<std::string, std::vector<double>> stage_times;
+  double first_stamp = 0.0, last_stamp = 0.0;
+  bool any_event = false;
+  ProgressBar progress(options.progress, info.num_scans, info.duration);
+  StopSignalScope signals;
+  const auto wall_start = Clock::now();
+  Status stop_status;
+
+  while (!g_stop_requested.load()) {
+    if (max_frames >= 0 && static_cast<long>(summary.frames + summary.dropped_frames) >= max_frames) break;
+    Event event;
+    Status status = (*source)->next(event);
+    if (status.code() == Status::Code::kEndOfStream) break;
+    if (!status) {
+      stop_status = status;
+      break;
+    }
+    const double stamp = stamp_of(event);
+    if (!any_event) first_stamp = stamp;
+    any_event = true;
+    last_stamp = std::max(last_stamp, stamp);
+
+    if (std::holds_alternative<ImuSample>(event)) {
+      ++summary.imu_samples;
+    } else if (std::holds_alternative<ReferencePose>(event)) {
+      ++summary.reference_poses;
+    } else if (std::holds_alternative<AuxMeasurement>(event)) {
+      ++summary.aux_measurements;
+    } else if (auto* scan = std::get_if<Scan>(&event)) {
+      const auto frame_start = Clock::now();
+      PointCloud& cloud = *scan->cloud;
+      summary.points_in += cloud.size();
+      for (Eigen::Vector3f& p : cloud.points) p = R_imu_lidar * p + t_imu_lidar;
+      PreprocessContext preprocess_context;
+      bool dropped = false;
+      for (auto& [name, stage] : chain) {
+        const auto stage_start = Clock::now();
+        Status s = stage->process(cloud, preprocess_context);
+        stage_times[name].push_back(ms_since(stage_start));
+        if (!s) {
+          spdlog::warn("frame {}: {} dropped it: {}", scan->index, name, s.message());
+          dropped = true;
+          break;
+        }
+      }
+      const double elapsed = ms_since(frame_start);
+      if (dropped) {
+        ++summary.dropped_frames;
+        continue;
+      }
+      ++summary.frames;
+      summary.points_out += cloud.size();
+      preprocess_times.push_back(elapsed);
+      total_times.push_back(ms_since(frame_start));
+      progress.update(summary.frames, last_stamp - first_stamp);
+    }
+  }
+  progress.finish();
+  if (g_stop_requested.load()) spdlog::warn("stopped by a signal after {} frames", summary.frames);
+
+  for (auto& [name, sink] : sinks) {
+    if (Status s = sink->finish(); !s) spdlog::error("sink '{}': {}", name, s.message());
+  }
+  summary.wall_time = std::chrono::duration<double>(Clock::now() - wall_start).count();
+  summary.data_duration = any_event ? last_stamp - first_stamp : 0.0;
+  summary.real_time_factor = summary.wall_time > 0.0 ? summary.data_duration / summary.wall_time : 0.0;
+  summary.preprocess_ms = TimingStats::of(preprocess_times);
+  summary.total_ms = TimingStats::of(total_times);
+  for (auto& [name, times] : stage_times) summary.stage_ms[name] = TimingStats::of(times);
+
+  const std::string summary_path = (std::filesystem::path(options.output_dir) / "summary.json").string();
+  std::ofstream out(summary_path);
+  out << summary.to_json() << "\n";
+  if (!out) spdlog::error("{}: cannot write the summary", summary_path);
+  if (!stop_status) return stop_status;
+  return summary;
+}
+
+}  // namespace tether

@@ -1,0 +1,113 @@
+// tether modules: every module on the search path, with its parameter table.
+#include "commands.hpp"
+
+#include <tether/host.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+namespace tether::cli {
+namespace {
+
+struct ModulesOptions {
+  bool json = false;
+  std::string kind;
+};
+
+std::string range_text(const ParamSpec& p) {
+  auto num = [](double v) {
+    char b[32];
+    std::snprintf(b, sizeof(b), "%g", v);
+    return std::string(b);
+  };
+  if (p.type == ParamType::kEnum) {
+    std::string out;
+    for (const auto& c : p.choices) out += (out.empty() ? "" : "|") + c;
+    return out;
+  }
+  if (p.min && p.max) return "[" + num(*p.min) + ", " + num(*p.max) + "]";
+  if (p.min) return ">= " + num(*p.min);
+  if (p.max) return "<= " + num(*p.max);
+  return "";
+}
+
+int modules_main(const ModulesOptions& options) {
+  ModuleKind filter{};
+  if (!options.kind.empty() && !parse_module_kind(options.kind, filter)) {
+    std::cerr << "tether modules: unknown kind '" << options.kind << "' (source, preprocess, registration, global, sink, factor)\n";
+    return kExitInvalid;
+  }
+  ModuleHost host;
+  std::vector<LoadProblem> problems;
+  std::vector<ModuleInfo> modules = host.discover(&problems);
+  if (!options.kind.empty()) {
+    modules.erase(std::remove_if(modules.begin(), modules.end(), [&](const ModuleInfo& m) { return m.kind != filter; }), modules.end());
+  }
+  std::sort(modules.begin(), modules.end(), [](const ModuleInfo& a, const ModuleInfo& b) {
+    return a.kind != b.kind ? a.kind < b.kind : a.name < b.name;
+  });
+
+  if (options.json) {
+    nlohmann::json out;
+    out["search_path"] = host.search_path();
+    out["modules"] = nlohmann::json::array();
+    for (const ModuleInfo& m : modules) {
+      nlohmann::json params = nlohmann::json::array();
+      for (const ParamSpec& p : m.params.specs()) {
+        nlohmann::json jp = {{"name", p.name}, {"type", to_string(p.type)}, {"default", p.default_value}, {"unit", p.unit},
+                             {"doc", p.doc},   {"required", p.required}};
+        if (p.min) jp["min"] = *p.min;
+        if (p.max) jp["max"] = *p.max;
+        if (!p.choices.empty()) jp["choices"] = p.choices;
+        if (p.list_size > 0) jp["size"] = p.list_size;
+        params.push_back(jp);
+      }
+      out["modules"].push_back({{"name", m.name}, {"kind", to_string(m.kind)}, {"version", m.version}, {"description", m.description},
+                                {"path", m.path}, {"parameters", params}});
+    }
+    out["problems"] = nlohmann::json::array();
+    for (const LoadProblem& p : problems) out["problems"].push_back({{"path", p.path}, {"reason", p.reason}});
+    std::cout << out.dump(2) << "\n";
+    return kExitOk;
+  }
+
+  if (modules.empty()) {
+    std::cout << "no modules found; search path:\n";
+    for (const auto& dir : host.search_path()) std::cout << "  " << dir << "\n";
+  }
+  for (const ModuleInfo& m : modules) {
+    std::printf("%s/%s %s  %s\n  %s\n", to_string(m.kind), m.name.c_str(), m.version.c_str(), m.description.c_str(), m.path.c_str());
+    if (m.params.empty()) {
+      std::printf("    (no parameters)\n\n");
+      continue;
+    }
+    std::size_t width = 4;
+    for (const ParamSpec& p : m.params.specs()) width = std::max(width, p.name.size());
+    for (const ParamSpec& p : m.params.specs()) {
+      const std::string fallback = p.required ? "(required)" : (p.default_value.empty() ? "-" : p.default_value);
+      std::string extra = range_text(p);
+      if (!p.unit.empty()) extra = (extra.empty() ? "" : extra + " ") + p.unit;
+      std::printf("    %-*s  %-11s  %-14s  %-18s %s\n", static_cast<int>(width), p.name.c_str(), to_string(p.type), fallback.c_str(),
+                  extra.c_str(), p.doc.c_str());
+    }
+    std::printf("\n");
+  }
+  for (const LoadProblem& p : problems) std::fprintf(stderr, "skipped %s: %s\n", p.path.c_str(), p.reason.c_str());
+  return kExitOk;
+}
+
+void add_modules_command(CLI::App& app, std::function<int()>& body) {
+  auto options = std::make_shared<ModulesOptions>();
+  CLI::App* sub = app.add_subcommand("modules", "List the modules found on the search path, with their parameters");
+  sub->add_flag("--json", options->json, "machine-readable output");
+  sub->add_option("--kind", options->kind, "only this kind (source, preprocess, registration, global, sink, factor)");
+  sub->callback([options, &body] { body = [options] { return modules_main(*options); }; });
+}
+
+}  // namespace
+TETHER_REGISTER_COMMAND(add_modules_command);
+}  // namespace tether::cli
