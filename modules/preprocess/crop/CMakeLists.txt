@@ -1,0 +1,1 @@
+tether_add_module(preprocess crop SOURCES crop.cpp)

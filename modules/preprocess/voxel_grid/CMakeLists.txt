@@ -1,0 +1,1 @@
+tether_add_module(preprocess voxel_grid SOURCES voxel_grid.cpp)

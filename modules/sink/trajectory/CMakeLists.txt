@@ -1,0 +1,1 @@
+tether_add_module(sink trajectory SOURCES trajectory_sink.cpp)

@@ -1,0 +1,95 @@
+// sink/trajectory: writes T_world_imu per frame as TUM or KITTI lines.
+//
+// Every line goes to the kernel with write(2) as soon as it is formatted, so a SIGINT, SIGTERM,
+// SIGKILL or crash of the process loses nothing already written (fsync: true also survives a
+// power loss, at a cost per frame).
+#include <tether/io.hpp>
+#include <tether/sink.hpp>
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+namespace tether {
+namespace {
+
+/// Parameters of sink/trajectory.
+struct TrajectorySettings {
+  std::string path = "trajectory.tum";  ///< relative paths go into the run's output folder
+  std::string format = "tum";           ///< tum | kitti
+  bool include_initializing = false;    ///< also write frames before the first pose
+  bool fsync = false;                   ///< fsync(2) after every line
+};
+
+class TrajectorySink : public Sink {
+ public:
+  static ParamTable parameters() {
+    const TrajectorySettings d;
+    ParamTable t;
+    t.add_output_path("path", d.path, "output file; relative paths go into the run's output folder (--out)");
+    t.add_enum("format", d.format, {"tum", "kitti"}, "TUM: stamp x y z qx qy qz qw; KITTI: 3x4 matrix rows");
+    t.add_bool("include_initializing", d.include_initializing, "also write frames that have no pose yet");
+    t.add_bool("fsync", d.fsync, "fsync after every line (survives power loss; slower)");
+    return t;
+  }
+
+  ~TrajectorySink() override {
+    if (fd_ >= 0) ::close(fd_);
+  }
+
+  Status configure(const Config& params, const ModuleContext& context) override {
+    try {
+      s_.path = params.get<std::string>("path");
+      s_.format = params.get<std::string>("format");
+      s_.include_initializing = params.get<bool>("include_initializing");
+      s_.fsync = params.get<bool>("fsync");
+    } catch (const ConfigError& e) {
+      return Status::error(Status::Code::kInvalidArgument, e.what());
+    }
+    std::filesystem::path path(s_.path);
+    if (path.is_relative() && !context.output_dir.empty()) path = std::filesystem::path(context.output_dir) / path;
+    std::error_code ec;
+    if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
+    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd_ < 0) return Status::error(Status::Code::kIoError, path.string() + ": cannot open for writing: " + std::strerror(errno));
+    path_ = path.string();
+    return Status::ok();
+  }
+
+  Status write(const FrameOutput& frame) override {
+    if (frame.status == TrackingStatus::kInitializing && !s_.include_initializing) return Status::ok();
+    std::string line = s_.format == "kitti" ? format_kitti(frame.T_world_imu) : format_tum(frame.stamp, frame.T_world_imu);
+    line.push_back('\n');
+    std::size_t done = 0;
+    while (done < line.size()) {
+      const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) return Status::error(Status::Code::kIoError, path_ + ": write failed: " + std::strerror(errno));
+      done += static_cast<std::size_t>(n);
+    }
+    if (s_.fsync && ::fsync(fd_) != 0) return Status::error(Status::Code::kIoError, path_ + ": fsync failed: " + std::strerror(errno));
+    return Status::ok();
+  }
+
+  Status finish() override {
+    if (fd_ >= 0 && ::close(fd_) != 0) {
+      fd_ = -1;
+      return Status::error(Status::Code::kIoError, path_ + ": close failed: " + std::strerror(errno));
+    }
+    fd_ = -1;
+    return Status::ok();
+  }
+
+ private:
+  TrajectorySettings s_;
+  std::string path_;
+  int fd_ = -1;
+};
+
+}  // namespace
+}  // namespace tether
+
+TETHER_MODULE(tether::Sink, tether::TrajectorySink, "trajectory", "0.1.0", "writes the trajectory as TUM or KITTI, durable per frame")

@@ -1,0 +1,1 @@
+tether_add_module(source dataset SOURCES dataset_source.cpp)
