@@ -1,0 +1,93 @@
+// Readers for the evaluation's side inputs: KITTI stamp files and challenge-interval CSVs.
+#include <tether/eval.hpp>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+namespace tether {
+namespace {
+
+Status line_error(const std::string& path, int line, const std::string& reason) {
+  return Status::error(Status::Code::kParseError, path + ":" + std::to_string(line) + ": " + reason);
+}
+
+Status open_text(const std::string& path, std::ifstream& in) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return Status::error(Status::Code::kNotFound, path + ": no such file");
+  if (std::filesystem::is_directory(path, ec)) return Status::error(Status::Code::kIoError, path + ": is a folder, not a file");
+  in.open(path);
+  if (!in) return Status::error(Status::Code::kIoError, path + ": cannot open for reading");
+  return Status::ok();
+}
+
+std::string trim(const std::string& text) {
+  const std::size_t begin = text.find_first_not_of(" \t\r\n");
+  if (begin == std::string::npos) return {};
+  const std::size_t end = text.find_last_not_of(" \t\r\n");
+  return text.substr(begin, end - begin + 1);
+}
+
+// A whole token as a finite double.
+bool parse_double(const std::string& token, double* value) {
+  const std::string t = trim(token);
+  if (t.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(t.c_str(), &end);
+  if (end != t.c_str() + t.size() || errno == ERANGE || !std::isfinite(v)) return false;
+  *value = v;
+  return true;
+}
+
+}  // namespace
+
+Result<std::vector<double>> read_stamps(const std::string& path) {
+  std::ifstream in;
+  if (Status s = open_text(path, in); !s) return s;
+  std::vector<double> stamps;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string t = trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    double stamp = 0.0;
+    if (!parse_double(t, &stamp)) return line_error(path, line_no, "expected one stamp [s], got '" + t + "'");
+    stamps.push_back(stamp);
+  }
+  if (in.bad()) return Status::error(Status::Code::kIoError, path + ": read error");
+  return stamps;
+}
+
+Result<std::vector<ChallengeInterval>> read_challenge_intervals(const std::string& path) {
+  std::ifstream in;
+  if (Status s = open_text(path, in); !s) return s;
+  std::vector<ChallengeInterval> intervals;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string t = trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    const std::size_t c1 = t.find(',');
+    const std::size_t c2 = c1 == std::string::npos ? std::string::npos : t.find(',', c1 + 1);
+    if (c2 == std::string::npos) return line_error(path, line_no, "expected start_s,end_s,label");
+    ChallengeInterval interval;
+    if (!parse_double(t.substr(0, c1), &interval.start_s)) {
+      return line_error(path, line_no, "start_s is not a number: '" + trim(t.substr(0, c1)) + "'");
+    }
+    if (!parse_double(t.substr(c1 + 1, c2 - c1 - 1), &interval.end_s)) {
+      return line_error(path, line_no, "end_s is not a number: '" + trim(t.substr(c1 + 1, c2 - c1 - 1)) + "'");
+    }
+    if (interval.end_s < interval.start_s) return line_error(path, line_no, "end_s is before start_s");
+    interval.label = trim(t.substr(c2 + 1));
+    intervals.push_back(std::move(interval));
+  }
+  if (in.bad()) return Status::error(Status::Code::kIoError, path + ": read error");
+  return intervals;
+}
+
+}  // namespace tether

@@ -1,0 +1,3 @@
+#include <tether/eval.hpp>
+#include <gtest/gtest.h>
+TEST(EvalUnit, Placeholder) {}
