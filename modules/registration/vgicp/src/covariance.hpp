@@ -1,0 +1,116 @@
+// Per-point covariances from k nearest neighbours, regularized as GICP does, and the checks
+// that keep degenerate input from producing a silently wrong model.
+#pragma once
+
+#include "kdtree.hpp"
+
+#include <tether/status.hpp>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace tether::vgicp {
+
+enum class Regularization {
+  kPlane,             ///< eigenvalues replaced by (eps, 1, 1): every neighbourhood is a plane (Segal et al.)
+  kNormalizedMinEig,  ///< eigenvalues divided by the largest and clamped below at eps
+  kMinEig,            ///< eigenvalues clamped below at eps [m^2], scale kept
+};
+
+/// Regularizes a neighbourhood covariance so that it is well conditioned and, for kPlane, has
+/// unit scale: a plane stays a plane, a line or a single point becomes a plane of some
+/// orientation rather than a singular matrix.
+template <typename Scalar>
+Eigen::Matrix<Scalar, 3, 3> regularize_covariance(const Eigen::Matrix<Scalar, 3, 3>& C, Regularization method,
+                                                  Scalar epsilon) {
+  using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;
+  using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+  Eigen::SelfAdjointEigenSolver<Matrix3> solver;
+  solver.computeDirect(C);
+  Vector3 values = solver.eigenvalues();  // ascending
+  const Matrix3 U = solver.eigenvectors();
+  switch (method) {
+    case Regularization::kPlane:
+      values = Vector3(epsilon, Scalar(1), Scalar(1));
+      break;
+    case Regularization::kNormalizedMinEig: {
+      const Scalar largest = values[2] > Scalar(0) ? values[2] : Scalar(1);
+      values = (values / largest).cwiseMax(epsilon);
+      break;
+    }
+    case Regularization::kMinEig:
+      values = values.cwiseMax(epsilon);
+      break;
+  }
+  return U * values.asDiagonal() * U.transpose();
+}
+
+/// What is wrong with a cloud as a registration input, or ok. `min_points` is the fewest points
+/// the caller can work with; `what` names the cloud in messages ("source", "target").
+template <typename Point>
+Status check_cloud(const std::vector<Point>& points, std::size_t min_points, const std::string& what) {
+  if (points.empty()) return Status::error(Status::Code::kInsufficientData, what + " cloud is empty");
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (!points[i].allFinite()) {
+      return Status::error(Status::Code::kInvalidArgument,
+                           what + " point " + std::to_string(i) + " is not finite (NaN or Inf); drop such points first");
+    }
+  }
+  if (points.size() < min_points) {
+    return Status::error(Status::Code::kInsufficientData, what + " cloud has " + std::to_string(points.size()) +
+                                                              " points; at least " + std::to_string(min_points) +
+                                                              " are needed");
+  }
+  // The spread of the whole cloud: a line or a single location has no surface to register to.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p.template cast<double>();
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) {
+    const Eigen::Vector3d d = p.template cast<double>() - mean;
+    scatter += d * d.transpose();
+  }
+  scatter /= static_cast<double>(points.size());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter, Eigen::EigenvaluesOnly);
+  const Eigen::Vector3d values = solver.eigenvalues();
+  const double scale = 1.0 + mean.squaredNorm();
+  if (values[2] <= 1e-12 * scale) {
+    return Status::error(Status::Code::kDegenerate, what + " cloud: all points are identical");
+  }
+  if (values[1] <= 1e-8 * values[2]) {
+    return Status::error(Status::Code::kDegenerate, what + " cloud: all points are collinear");
+  }
+  return Status::ok();
+}
+
+/// Covariance of each point from its k nearest neighbours (itself included), regularized.
+/// Parallel over points with up to `num_threads` threads.
+inline std::vector<Eigen::Matrix3d> estimate_covariances(const std::vector<Eigen::Vector3f>& points, int k,
+                                                         Regularization method, double epsilon, int num_threads) {
+  const KdTree<float> tree(points);
+  std::vector<Eigen::Matrix3d> covariances(points.size());
+  const long n = static_cast<long>(points.size());
+#pragma omp parallel for num_threads(num_threads) schedule(guided, 256)
+  for (long i = 0; i < n; ++i) {
+    std::uint32_t indices[64];
+    float sq_dists[64];
+    const int found = tree.knn(points[i], k, indices, sq_dists);
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+    for (int j = 0; j < found; ++j) {
+      const Eigen::Vector3d q = points[indices[j]].cast<double>();
+      sum += q;
+      sum_sq += q * q.transpose();
+    }
+    const Eigen::Vector3d mean = sum / found;
+    const Eigen::Matrix3d C = sum_sq / found - mean * mean.transpose();
+    covariances[i] = regularize_covariance<double>(C, method, epsilon);
+  }
+  return covariances;
+}
+
+}  // namespace tether::vgicp

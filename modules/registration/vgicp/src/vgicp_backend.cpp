@@ -1,0 +1,470 @@
+// VGICP registration backend (paper Eqs. 2-3, Koide et al. 2021): per-point Gaussians from k
+// nearest neighbours, a target voxel map of averaged Gaussians, and the distribution-to-
+// distribution error with the fused covariance, reduced over source points in parallel.
+#include "covariance.hpp"
+#include "d2d_error.hpp"
+#include "voxel_map.hpp"
+
+#include <tether/lie.hpp>
+#include <tether/registration.hpp>
+
+#include <Eigen/Cholesky>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <istream>
+#include <ostream>
+#include <sstream>
+
+namespace tether::vgicp {
+
+/// Parameters of the backend, as read from the pipeline's `registration:` section.
+struct Settings {
+  double resolution = 1.0;                                 ///< [m] voxel edge of the target map
+  int k_neighbors = 10;                                    ///< neighbours per covariance (point itself included)
+  Regularization regularization = Regularization::kPlane;  ///< how neighbourhood covariances are conditioned
+  double regularization_epsilon = 1e-3;                    ///< smallest eigenvalue after regularization (see above)
+  int neighbor_voxels = 1;                                 ///< voxels looked up per source point: 1, 7 or 27
+  int coarse_levels = 0;                                   ///< extra coarser target levels used by align()
+  double coarse_factor = 2.0;                              ///< resolution ratio between consecutive levels
+  int min_points_per_voxel = 1;                            ///< voxels with fewer Gaussians are dropped
+  int num_threads = 1;                                     ///< threads for covariances and reductions
+};
+
+namespace {
+
+const char* to_string(Regularization method) {
+  switch (method) {
+    case Regularization::kPlane: return "plane";
+    case Regularization::kNormalizedMinEig: return "normalized_min_eig";
+    case Regularization::kMinEig: return "min_eig";
+  }
+  return "?";
+}
+
+/// Source: points with their regularized covariances.
+class VgicpSource final : public SourceModel {
+ public:
+  std::size_t size() const override { return means.size(); }
+  std::vector<Eigen::Vector3d> means;  ///< [m] source frame
+  std::vector<Eigen::Matrix3d> covs;   ///< [m^2] (unit scale with plane regularization)
+};
+
+/// One-shot target; levels_[0] is the finest, the others are coarser (for align()).
+class VgicpTarget final : public TargetModel {
+ public:
+  std::size_t size() const override { return levels.empty() ? 0 : levels.front().size(); }
+  std::vector<VoxelLevel> levels;
+};
+
+class VgicpIncrementalTarget final : public IncrementalTarget {
+ public:
+  VgicpIncrementalTarget(double resolution, std::uint32_t min_points) : min_points_(min_points) {
+    accumulator_.resolution = resolution;
+    level_.resolution = resolution;
+    level_.inv_resolution = 1.0 / resolution;
+  }
+
+  std::size_t size() const override { return level_.size(); }
+
+  Status insert(const SourceModel& source, const Isometry3& T_target_source) override {
+    const auto* frame = dynamic_cast<const VgicpSource*>(&source);
+    if (frame == nullptr) return Status::error(Status::Code::kInvalidArgument, "vgicp: the source model is not a vgicp source");
+    if (!T_target_source.matrix().allFinite()) {
+      return Status::error(Status::Code::kInvalidArgument, "vgicp: T_target_source is not finite");
+    }
+    ++stamp_;
+    const Eigen::Matrix3d R = T_target_source.linear();
+    for (std::size_t i = 0; i < frame->means.size(); ++i) {
+      accumulator_.add(T_target_source * frame->means[i], R * frame->covs[i] * R.transpose(), stamp_);
+    }
+    level_ = accumulator_.finalize(min_points_);
+    return Status::ok();
+  }
+
+  void evict_older_than(std::uint64_t max_age) override {
+    if (stamp_ <= max_age) return;
+    accumulator_.drop_before(stamp_ - max_age);
+    level_ = accumulator_.finalize(min_points_);
+  }
+
+  const VoxelLevel& level() const { return level_; }
+
+ private:
+  std::uint32_t min_points_;
+  std::uint64_t stamp_ = 0;
+  VoxelAccumulator accumulator_;
+  VoxelLevel level_;
+};
+
+/// The finest level of a target from this backend, or null.
+const VoxelLevel* finest_level(const TargetModel& target) {
+  if (const auto* one_shot = dynamic_cast<const VgicpTarget*>(&target)) {
+    return one_shot->levels.empty() ? nullptr : &one_shot->levels.front();
+  }
+  if (const auto* incremental = dynamic_cast<const VgicpIncrementalTarget*>(&target)) return &incremental->level();
+  return nullptr;
+}
+
+// Binary target format: magic, format version, fingerprint, levels.
+constexpr char kMagic[8] = {'T', 'V', 'G', 'I', 'C', 'P', 'T', '1'};
+
+template <typename T>
+void write_pod(std::ostream& out, const T& value) {
+  out.write(reinterpret_cast<const char*>(&value), sizeof(T));
+}
+
+template <typename T>
+bool read_pod(std::istream& in, T& value) {
+  in.read(reinterpret_cast<char*>(&value), sizeof(T));
+  return static_cast<bool>(in);
+}
+
+}  // namespace
+
+class VgicpBackend final : public RegistrationBackend {
+ public:
+  static ParamTable parameters() {
+    const Settings s;
+    ParamTable table;
+    table.add_double("resolution", s.resolution, "m", "voxel edge of the target map").range(0.01, 100.0);
+    table.add_int("k_neighbors", s.k_neighbors, "", "neighbours used for each point's covariance (the point included)")
+        .range(3, 64);
+    table.add_enum("regularization", to_string(s.regularization), {"plane", "normalized_min_eig", "min_eig"},
+                   "covariance conditioning: plane = eigenvalues (eps, 1, 1) as in GICP");
+    table.add_double("regularization_epsilon", s.regularization_epsilon, "",
+                     "smallest eigenvalue after regularization (m^2 for min_eig, relative otherwise)")
+        .range(1e-6, 1.0);
+    table.add_int("neighbor_voxels", s.neighbor_voxels, "", "voxels looked up per source point: 1, 7 or 27").range(1, 27);
+    table.add_int("coarse_levels", s.coarse_levels, "", "coarser target levels that align() runs first (coarse to fine)")
+        .range(0, 4);
+    table.add_double("coarse_factor", s.coarse_factor, "", "resolution ratio between consecutive levels").range(1.5, 8.0);
+    table.add_int("min_points_per_voxel", s.min_points_per_voxel, "", "voxels with fewer points are dropped").range(1, 1000);
+    return table;
+  }
+
+  Status configure(const Config& params, const ModuleContext& context) override {
+    try {
+      Settings s;
+      s.resolution = params.get<double>("resolution");
+      s.k_neighbors = params.get<int>("k_neighbors");
+      const std::string regularization = params.get<std::string>("regularization");
+      if (regularization == "plane") {
+        s.regularization = Regularization::kPlane;
+      } else if (regularization == "normalized_min_eig") {
+        s.regularization = Regularization::kNormalizedMinEig;
+      } else if (regularization == "min_eig") {
+        s.regularization = Regularization::kMinEig;
+      } else {
+        return invalid(params["regularization"], "must be plane, normalized_min_eig or min_eig, got '" + regularization + "'");
+      }
+      s.regularization_epsilon = params.get<double>("regularization_epsilon");
+      s.neighbor_voxels = params.get<int>("neighbor_voxels");
+      s.coarse_levels = params.get<int>("coarse_levels");
+      s.coarse_factor = params.get<double>("coarse_factor");
+      s.min_points_per_voxel = params.get<int>("min_points_per_voxel");
+      s.num_threads = std::max(1, context.num_threads);
+
+      if (!(s.resolution >= 0.01 && s.resolution <= 100.0)) return invalid(params["resolution"], "must be in [0.01, 100] m");
+      if (s.k_neighbors < 3 || s.k_neighbors > 64) return invalid(params["k_neighbors"], "must be in [3, 64]");
+      if (!(s.regularization_epsilon >= 1e-6 && s.regularization_epsilon <= 1.0)) {
+        return invalid(params["regularization_epsilon"], "must be in [1e-6, 1]");
+      }
+      if (s.neighbor_voxels != 1 && s.neighbor_voxels != 7 && s.neighbor_voxels != 27) {
+        return invalid(params["neighbor_voxels"], "must be 1, 7 or 27");
+      }
+      if (s.coarse_levels < 0 || s.coarse_levels > 4) return invalid(params["coarse_levels"], "must be in [0, 4]");
+      if (!(s.coarse_factor >= 1.5 && s.coarse_factor <= 8.0)) return invalid(params["coarse_factor"], "must be in [1.5, 8]");
+      if (s.min_points_per_voxel < 1) return invalid(params["min_points_per_voxel"], "must be at least 1");
+      settings_ = s;
+      return Status::ok();
+    } catch (const std::exception& e) {
+      return Status::error(Status::Code::kInvalidArgument, e.what());
+    }
+  }
+
+  Result<std::shared_ptr<const SourceModel>> build_source(const PointCloud& cloud) const override {
+    auto source = make_source(cloud, "vgicp: source");
+    if (!source) return source.status();
+    return std::shared_ptr<const SourceModel>(std::move(source.value()));
+  }
+
+  Result<std::shared_ptr<const TargetModel>> build_target(const PointCloud& cloud) const override {
+    auto source = make_source(cloud, "vgicp: target");
+    if (!source) return source.status();
+    return build_target(*source.value());
+  }
+
+  Result<std::shared_ptr<const TargetModel>> build_target(const SourceModel& source) const override {
+    const auto* frame = dynamic_cast<const VgicpSource*>(&source);
+    if (frame == nullptr) return Status::error(Status::Code::kInvalidArgument, "vgicp: the source model is not a vgicp source");
+    if (frame->means.empty()) return Status::error(Status::Code::kInsufficientData, "vgicp: the source model is empty");
+    auto target = std::make_shared<VgicpTarget>();
+    double resolution = settings_.resolution;
+    for (int level = 0; level <= settings_.coarse_levels; ++level) {
+      VoxelAccumulator accumulator;
+      accumulator.resolution = resolution;
+      for (std::size_t i = 0; i < frame->means.size(); ++i) accumulator.add(frame->means[i], frame->covs[i], 0);
+      target->levels.push_back(accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_voxel)));
+      if (target->levels.back().size() == 0) {
+        return Status::error(Status::Code::kInsufficientData,
+                             "vgicp: no voxel has min_points_per_voxel = " + std::to_string(settings_.min_points_per_voxel) +
+                                 " points");
+      }
+      resolution *= settings_.coarse_factor;
+    }
+    return std::shared_ptr<const TargetModel>(std::move(target));
+  }
+
+  Result<std::shared_ptr<IncrementalTarget>> create_incremental_target() const override {
+    return std::shared_ptr<IncrementalTarget>(std::make_shared<VgicpIncrementalTarget>(
+        settings_.resolution, static_cast<std::uint32_t>(settings_.min_points_per_voxel)));
+  }
+
+  Status evaluate(const TargetModel& target, const SourceModel& source, const Isometry3& T_target_source,
+                  RegistrationTerms& terms) const override {
+    const VoxelLevel* level = finest_level(target);
+    const auto* frame = dynamic_cast<const VgicpSource*>(&source);
+    if (level == nullptr || frame == nullptr) {
+      return Status::error(Status::Code::kInvalidArgument, "vgicp: evaluate() needs a target and a source built by vgicp");
+    }
+    if (!T_target_source.matrix().allFinite()) {
+      return Status::error(Status::Code::kInvalidArgument, "vgicp: T_target_source is not finite");
+    }
+    terms = evaluate_level(*level, *frame, T_target_source);
+    return Status::ok();
+  }
+
+  Result<AlignResult> align(const TargetModel& target, const SourceModel& source, const Isometry3& T_init,
+                            const AlignSettings& settings) const override {
+    const auto* frame = dynamic_cast<const VgicpSource*>(&source);
+    std::vector<const VoxelLevel*> levels;  // coarse to fine
+    if (const auto* one_shot = dynamic_cast<const VgicpTarget*>(&target)) {
+      for (auto it = one_shot->levels.rbegin(); it != one_shot->levels.rend(); ++it) levels.push_back(&*it);
+    } else if (const auto* incremental = dynamic_cast<const VgicpIncrementalTarget*>(&target)) {
+      levels.push_back(&incremental->level());
+    }
+    if (levels.empty() || frame == nullptr) {
+      return Status::error(Status::Code::kInvalidArgument, "vgicp: align() needs a target and a source built by vgicp");
+    }
+    if (!T_init.matrix().allFinite()) return Status::error(Status::Code::kInvalidArgument, "vgicp: T_init is not finite");
+
+    AlignResult result;
+    result.T_target_source = T_init;
+    for (std::size_t l = 0; l < levels.size(); ++l) {
+      const bool finest = l + 1 == levels.size();
+      AlignSettings level_settings = settings;
+      if (!finest) {
+        // Coarse levels only bring the pose into the basin of the finer one.
+        level_settings.rotation_epsilon *= 10.0;
+        level_settings.translation_epsilon *= 10.0;
+      }
+      Status status = levenberg_marquardt(*levels[l], *frame, level_settings, result);
+      if (!status) return status;
+    }
+    return result;
+  }
+
+  Status save_target(const TargetModel& target, std::ostream& out) const override {
+    const auto* one_shot = dynamic_cast<const VgicpTarget*>(&target);
+    if (one_shot == nullptr) {
+      return Status::error(Status::Code::kInvalidArgument, "vgicp: save_target() takes a target from build_target()");
+    }
+    out.write(kMagic, sizeof(kMagic));
+    const std::string fingerprint = target_fingerprint();
+    write_pod(out, static_cast<std::uint64_t>(fingerprint.size()));
+    out.write(fingerprint.data(), static_cast<std::streamsize>(fingerprint.size()));
+    write_pod(out, static_cast<std::uint64_t>(one_shot->levels.size()));
+    for (const VoxelLevel& level : one_shot->levels) {
+      write_pod(out, level.resolution);
+      write_pod(out, static_cast<std::uint64_t>(level.size()));
+      out.write(reinterpret_cast<const char*>(level.keys.data()), static_cast<std::streamsize>(level.size() * sizeof(std::uint64_t)));
+      for (std::size_t i = 0; i < level.size(); ++i) {
+        const Eigen::Matrix3d& C = level.covs[i];
+        const double values[9] = {level.means[i].x(), level.means[i].y(), level.means[i].z(), C(0, 0), C(0, 1),
+                                  C(0, 2),            C(1, 1),            C(1, 2),            C(2, 2)};
+        out.write(reinterpret_cast<const char*>(values), sizeof(values));
+      }
+    }
+    if (!out) return Status::error(Status::Code::kIoError, "vgicp: writing the target failed");
+    return Status::ok();
+  }
+
+  Result<std::shared_ptr<const TargetModel>> load_target(std::istream& in) const override {
+    char magic[sizeof(kMagic)];
+    in.read(magic, sizeof(magic));
+    if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+      return Status::error(Status::Code::kParseError, "vgicp: not a vgicp target (bad magic)");
+    }
+    std::uint64_t length = 0;
+    if (!read_pod(in, length) || length > 4096) return Status::error(Status::Code::kParseError, "vgicp: truncated target header");
+    std::string fingerprint(length, '\0');
+    in.read(fingerprint.data(), static_cast<std::streamsize>(length));
+    if (!in) return Status::error(Status::Code::kParseError, "vgicp: truncated target header");
+    if (fingerprint != target_fingerprint()) {
+      return Status::error(Status::Code::kInvalidArgument,
+                           "vgicp: the target was built with other parameters (" + fingerprint + ")");
+    }
+    std::uint64_t num_levels = 0;
+    if (!read_pod(in, num_levels) || num_levels == 0 || num_levels > 5) {
+      return Status::error(Status::Code::kParseError, "vgicp: bad level count in the target");
+    }
+    auto target = std::make_shared<VgicpTarget>();
+    for (std::uint64_t l = 0; l < num_levels; ++l) {
+      VoxelLevel level;
+      std::uint64_t count = 0;
+      if (!read_pod(in, level.resolution) || !read_pod(in, count) || !(level.resolution > 0.0) || count > (1ull << 34)) {
+        return Status::error(Status::Code::kParseError, "vgicp: bad level header in the target");
+      }
+      level.inv_resolution = 1.0 / level.resolution;
+      level.keys.resize(count);
+      level.means.resize(count);
+      level.covs.resize(count);
+      in.read(reinterpret_cast<char*>(level.keys.data()), static_cast<std::streamsize>(count * sizeof(std::uint64_t)));
+      for (std::uint64_t i = 0; i < count && in; ++i) {
+        double v[9];
+        in.read(reinterpret_cast<char*>(v), sizeof(v));
+        level.means[i] = Eigen::Vector3d(v[0], v[1], v[2]);
+        level.covs[i] << v[3], v[4], v[5], v[4], v[6], v[7], v[5], v[7], v[8];
+        if (!level.means[i].allFinite() || !level.covs[i].allFinite()) {
+          return Status::error(Status::Code::kParseError, "vgicp: non-finite voxel in the target");
+        }
+      }
+      if (!in) return Status::error(Status::Code::kParseError, "vgicp: truncated target data");
+      level.index.rebuild(level.keys);
+      if (level.index.size() != count) return Status::error(Status::Code::kParseError, "vgicp: duplicate voxels in the target");
+      target->levels.push_back(std::move(level));
+    }
+    return std::shared_ptr<const TargetModel>(std::move(target));
+  }
+
+  std::string target_fingerprint() const override {
+    std::ostringstream out;
+    out.precision(17);
+    out << "vgicp/1 resolution=" << settings_.resolution << " k=" << settings_.k_neighbors
+        << " regularization=" << to_string(settings_.regularization) << " epsilon=" << settings_.regularization_epsilon
+        << " coarse_levels=" << settings_.coarse_levels << " coarse_factor=" << settings_.coarse_factor
+        << " min_points=" << settings_.min_points_per_voxel;
+    return out.str();
+  }
+
+ private:
+  static Status invalid(const Config& node, const std::string& reason) {
+    return Status::error(Status::Code::kInvalidArgument, node.location().to_string() + ": " + reason);
+  }
+
+  Result<std::shared_ptr<VgicpSource>> make_source(const PointCloud& cloud, const std::string& what) const {
+    Status status = check_cloud(cloud.points, static_cast<std::size_t>(settings_.k_neighbors), what);
+    if (!status) return status;
+    auto source = std::make_shared<VgicpSource>();
+    source->covs = estimate_covariances(cloud.points, settings_.k_neighbors, settings_.regularization,
+                                        settings_.regularization_epsilon, settings_.num_threads);
+    source->means.resize(cloud.points.size());
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) source->means[i] = cloud.points[i].cast<double>();
+    return source;
+  }
+
+  /// Cost, gradient, Hessian and inliers of `frame` against `level` (Eq. 2: sum over points).
+  RegistrationTerms evaluate_level(const VoxelLevel& level, const VgicpSource& frame, const Isometry3& T) const {
+    const Eigen::Matrix3d R = T.linear();
+    const Eigen::Vector3d t = T.translation();
+    const int num_threads = settings_.num_threads;
+    std::vector<TermsAccumulator> partial(static_cast<std::size_t>(num_threads));
+    const long n = static_cast<long>(frame.size());
+    const int neighbors = settings_.neighbor_voxels;
+#pragma omp parallel num_threads(num_threads) if (num_threads > 1 && n > 2048)
+    {
+      TermsAccumulator acc;
+#pragma omp for schedule(static)
+      for (long i = 0; i < n; ++i) {
+        const Eigen::Vector3d p = R * frame.means[i] + t;
+        std::uint64_t key;
+        if (!voxel_key(p, level.inv_resolution, key)) continue;
+        bool found = false;
+        if (neighbors == 1) {
+          const std::int32_t slot = level.index.find(key);
+          if (slot >= 0) {
+            found = accumulate_d2d<true>(R, t, frame.means[i], frame.covs[i], level.means[slot], level.covs[slot], acc);
+          }
+        } else {
+          const int reach = 1;
+          for (int dx = -reach; dx <= reach; ++dx) {
+            for (int dy = -reach; dy <= reach; ++dy) {
+              for (int dz = -reach; dz <= reach; ++dz) {
+                if (neighbors == 7 && std::abs(dx) + std::abs(dy) + std::abs(dz) > 1) continue;
+                std::uint64_t neighbor;
+                if (!offset_voxel(key, dx, dy, dz, neighbor)) continue;
+                const std::int32_t slot = level.index.find(neighbor);
+                if (slot < 0) continue;
+                found |= accumulate_d2d<true>(R, t, frame.means[i], frame.covs[i], level.means[slot], level.covs[slot], acc);
+              }
+            }
+          }
+        }
+        if (found) ++acc.inliers;
+      }
+      partial[static_cast<std::size_t>(omp_get_thread_num())] = acc;
+    }
+    TermsAccumulator total;
+    for (const TermsAccumulator& acc : partial) total.merge(acc);
+    RegistrationTerms terms;
+    terms.num_points = frame.size();
+    terms.inliers = total.inliers;
+    if (total.inliers == 0) return terms;
+    terms.cost = total.cost;
+    terms.gradient = total.gradient;
+    // Symmetrize what rounding left uneven.
+    terms.hessian = 0.5 * (total.hessian + total.hessian.transpose());
+    return terms;
+  }
+
+  /// Levenberg-Marquardt on SE(3) over one level, continuing from result.T_target_source.
+  Status levenberg_marquardt(const VoxelLevel& level, const VgicpSource& frame, const AlignSettings& settings,
+                             AlignResult& result) const {
+    RegistrationTerms current = evaluate_level(level, frame, result.T_target_source);
+    if (current.inliers == 0) {
+      return Status::error(Status::Code::kInsufficientData, "vgicp: no correspondences between source and target at the initial pose");
+    }
+    result.terms = current;
+    result.converged = false;
+    double lambda = settings.initial_lambda;
+    for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
+      ++result.iterations;
+      bool accepted = false;
+      for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
+        Matrix6 H = current.hessian;
+        H.diagonal().array() += lambda * (1.0 + H.diagonal().array());
+        const Vector6 delta = H.ldlt().solve(-current.gradient);
+        if (!delta.allFinite()) return Status::error(Status::Code::kDegenerate, "vgicp: the registration Hessian is singular");
+        const Isometry3 candidate_pose = result.T_target_source * se3_exp(delta);
+        RegistrationTerms candidate = evaluate_level(level, frame, candidate_pose);
+        if (candidate.inliers > 0 && candidate.cost <= current.cost) {
+          result.T_target_source = candidate_pose;
+          current = candidate;
+          lambda = std::max(lambda * 0.1, 1e-12);
+          accepted = true;
+          if (delta.head<3>().norm() < settings.rotation_epsilon && delta.tail<3>().norm() < settings.translation_epsilon) {
+            result.converged = true;
+          }
+        } else {
+          lambda *= 10.0;
+        }
+      }
+      result.terms = current;
+      // No step lowers the cost: a minimum as far as the quadratic model can tell.
+      if (!accepted) result.converged = true;
+      if (result.converged) break;
+    }
+    return Status::ok();
+  }
+
+  Settings settings_;
+};
+
+}  // namespace tether::vgicp
+
+TETHER_MODULE(tether::RegistrationBackend, tether::vgicp::VgicpBackend, "vgicp", "1.0.0",
+              "voxelized GICP: distribution-to-distribution registration against a Gaussian voxel map")
