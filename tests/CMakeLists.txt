@@ -15,7 +15,7 @@ function(tether_add_test name)
   target_link_libraries(${name} PRIVATE tether::core GTest::gtest GTest::gtest_main ${ARG_LIBRARIES})
   target_compile_definitions(${name} PRIVATE
     TETHER_SHARED_DATA_DIR="${TETHER_SHARED_DATA_DIR}"
-    TETHER_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    TETHER_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data"
     TETHER_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     TETHER_BINARY_DIR="${PROJECT_BINARY_DIR}")
   if(NOT ARG_TIMEOUT)

@@ -288,6 +288,7 @@ void Config::set(const std::string& dotted_path, const std::string& value_text, 
   YAML::Node current;
   current.reset(impl_->node);
   std::string path = impl_->path;
+  std::string created;
   for (std::size_t i = 0; i < parts.size(); ++i) {
     const std::string& part = parts[i];
     const bool last = i + 1 == parts.size();
@@ -307,6 +308,9 @@ void Config::set(const std::string& dotted_path, const std::string& value_text, 
       }
     } else if (current.IsMap() || current.IsNull() || !current.IsDefined()) {
       path = join_key(path, part);
+      // The first key this override creates is where the new values come from.
+      const YAML::Node& existing = current;
+      if (created.empty() && !(existing.IsMap() && existing[part])) created = path;
       if (last) {
         current[part] = value;
       } else {
@@ -317,7 +321,7 @@ void Config::set(const std::string& dotted_path, const std::string& value_text, 
       throw ConfigError(SourceLocation{"<command line>", 0, 0, path}, "is a scalar, it has no key '" + part + "'");
     }
   }
-  impl_->doc->origin[path] = origin;
+  impl_->doc->origin[created.empty() ? path : created] = origin;
 }
 
 void Config::set_child(const std::string& key, const Config& value) {

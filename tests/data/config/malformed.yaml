@@ -1,0 +1,5 @@
+source:
+  module: dataset
+  path: [unclosed
+preprocess:
+  - { module: crop }

@@ -1,0 +1,3 @@
+source:
+  module: dataset
+  scans: scans

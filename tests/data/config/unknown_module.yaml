@@ -1,0 +1,3 @@
+source:
+  module: datset
+  path: .

@@ -1,0 +1,6 @@
+source:
+  module: dataset
+  path: .
+preprocess:
+  - module: voxel_grid
+    leaf: small
