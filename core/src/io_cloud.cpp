@@ -324,7 +324,11 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
         }
         char* next = nullptr;
         const double v = std::strtod(p, &next);
-        if (next == p) return parse_error(path, data_line, "not a number: '" + std::string(p, std::min<std::size_t>(16, end - p)) + "'");
+        if (next == p) {
+          const char* q = p;
+          while (q < end && q - p < 32 && *q != ' ' && *q != '\t' && *q != '\r' && *q != '\n') ++q;
+          return parse_error(path, data_line, "not a number: '" + std::string(p, q) + "'");
+        }
         values.push_back(v);
         p = next;
       }
