@@ -63,9 +63,11 @@ bool starts_with_letter(const std::string& line) {
   return false;
 }
 
+// The shortest of %.15g / %.17g that reads back as the same double.
 std::string format_double(double v) {
   char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.17g", v);
+  std::snprintf(buffer, sizeof(buffer), "%.15g", v);
+  if (std::strtod(buffer, nullptr) != v) std::snprintf(buffer, sizeof(buffer), "%.17g", v);
   return buffer;
 }
 

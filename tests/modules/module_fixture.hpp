@@ -1,0 +1,54 @@
+// Creating and configuring in-tree modules the way the pipeline does.
+#pragma once
+
+#include <tether/host.hpp>
+#include <tether/params.hpp>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace tether::test {
+
+/// Creates module `name` of `Interface` and configures it with `yaml` (defaults filled in).
+/// Returns the object, or the status of whatever failed.
+template <typename Interface>
+Result<std::shared_ptr<Interface>> make_configured(const std::string& name, const std::string& yaml,
+                                                   const std::string& output_dir = "") {
+  ModuleHost host;
+  auto info = host.find(KindOf<Interface>::value, name);
+  if (!info) return info.status();
+  auto object = host.create<Interface>(name);
+  if (!object) return object.status();
+  ModuleContext context;
+  context.instance_name = name;
+  context.output_dir = output_dir;
+  const Status status = (*object)->configure(with_defaults(Config::parse(yaml, "test.yaml"), info->params), context);
+  if (!status) return status;
+  return object;
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    path_ = std::filesystem::temp_directory_path() /
+            ("tether_modules_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++));
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() { std::filesystem::remove_all(path_); }
+  std::string path() const { return path_.string(); }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  void write(const std::string& name, const std::string& content) const {
+    const auto p = path_ / name;
+    std::filesystem::create_directories(p.parent_path());
+    std::ofstream(p, std::ios::binary) << content;
+  }
+
+ private:
+  static inline int counter_ = 0;
+  std::filesystem::path path_;
+};
+
+}  // namespace tether::test

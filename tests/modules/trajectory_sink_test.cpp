@@ -1,0 +1,84 @@
+// sink/trajectory: formats, and nothing lost when the process dies without finishing.
+#include "module_fixture.hpp"
+
+#include <tether/io.hpp>
+#include <tether/sink.hpp>
+
+#include <sys/wait.h>
+
+#include <csignal>
+
+namespace tether {
+namespace {
+
+using test::make_configured;
+using test::TempDir;
+
+FrameOutput frame(int i) {
+  FrameOutput f;
+  f.index = static_cast<std::uint64_t>(i);
+  f.stamp = 100.0 + 0.1 * i;
+  f.T_world_imu.translation() = Vector3(i, 2.0 * i, -0.5 * i);
+  f.T_world_imu.linear() = Eigen::AngleAxisd(0.01 * i, Vector3::UnitZ()).toRotationMatrix();
+  f.status = TrackingStatus::kTrackingOnMap;
+  return f;
+}
+
+TEST(TrajectorySink, WritesTumThatReadsBack) {
+  TempDir dir;
+  auto sink = make_configured<Sink>("trajectory", "path: out.tum\n", dir.path());
+  ASSERT_TRUE(sink) << sink.status().message();
+  FrameOutput init = frame(0);
+  init.status = TrackingStatus::kInitializing;
+  ASSERT_TRUE((*sink)->write(init));  // skipped: no pose yet
+  for (int i = 1; i <= 20; ++i) ASSERT_TRUE((*sink)->write(frame(i)));
+  ASSERT_TRUE((*sink)->finish());
+  auto poses = read_tum(dir.file("out.tum"));
+  ASSERT_TRUE(poses) << poses.status().message();
+  ASSERT_EQ(poses->size(), 20u);
+  EXPECT_NEAR(poses->back().stamp, 102.0, 1e-9);
+  EXPECT_TRUE(poses->back().T_world_imu.isApprox(frame(20).T_world_imu, 1e-7));
+}
+
+TEST(TrajectorySink, WritesKitti) {
+  TempDir dir;
+  auto sink = make_configured<Sink>("trajectory", "path: sub/out.txt\nformat: kitti\n", dir.path());
+  ASSERT_TRUE(sink) << sink.status().message();
+  for (int i = 1; i <= 5; ++i) ASSERT_TRUE((*sink)->write(frame(i)));
+  ASSERT_TRUE((*sink)->finish());
+  auto poses = read_kitti(dir.file("sub/out.txt"));
+  ASSERT_TRUE(poses);
+  ASSERT_EQ(poses->size(), 5u);
+  EXPECT_TRUE(poses->at(2).T_world_imu.isApprox(frame(3).T_world_imu, 1e-7));
+}
+
+TEST(TrajectorySink, NothingWrittenIsLostWhenTheProcessIsKilled) {
+  TempDir dir;
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    auto sink = make_configured<Sink>("trajectory", "path: killed.tum\n", dir.path());
+    if (!sink) _exit(3);
+    for (int i = 1; i <= 50; ++i) {
+      if (!(*sink)->write(frame(i))) _exit(4);
+    }
+    std::raise(SIGKILL);  // no finish(), no destructors, no stdio flush
+    _exit(5);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "child exited with " << WEXITSTATUS(status);
+  auto poses = read_tum(dir.file("killed.tum"));
+  ASSERT_TRUE(poses) << poses.status().message();
+  EXPECT_EQ(poses->size(), 50u);
+}
+
+TEST(TrajectorySink, UnwritablePathIsAClearError) {
+  auto sink = make_configured<Sink>("trajectory", "path: /proc/no_such_dir/out.tum\n");
+  ASSERT_FALSE(sink);
+  EXPECT_NE(sink.status().message().find("/proc/no_such_dir/out.tum: cannot open for writing"), std::string::npos)
+      << sink.status().message();
+}
+
+}  // namespace
+}  // namespace tether
