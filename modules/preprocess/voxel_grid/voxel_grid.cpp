@@ -60,10 +60,10 @@ class VoxelGrid : public Preprocessor {
     std::size_t capacity = 16;
     while (capacity < 2 * n) capacity <<= 1;
     const std::size_t mask = capacity - 1;
-    keys_.assign(capacity, kEmpty);
-    slots_.resize(capacity);
-    order_.clear();
-    order_.reserve(n / 2 + 1);
+    // The table holds keys and indices into a compact accumulator array, in first-seen order:
+    // 12 bytes a slot keeps it in cache; the accumulators are only touched once per point.
+    table_.assign(capacity, Slot{kEmpty, 0});
+    voxels_.clear();
 
     const bool with_t = cloud.has_times(), with_i = cloud.has_intensities();
     for (std::size_t i = 0; i < n; ++i) {
@@ -78,14 +78,13 @@ class VoxelGrid : public Preprocessor {
       const std::uint64_t key = (static_cast<std::uint64_t>(cx) << 42) | (static_cast<std::uint64_t>(cy) << 21) |
                                 static_cast<std::uint64_t>(cz);
       std::size_t slot = hash(key) & mask;
-      while (keys_[slot] != kEmpty && keys_[slot] != key) slot = (slot + 1) & mask;
-      Accumulator& a = slots_[slot];
-      if (keys_[slot] == kEmpty) {
-        keys_[slot] = key;
-        a = Accumulator{};
-        a.first = static_cast<std::uint32_t>(i);
-        order_.push_back(static_cast<std::uint32_t>(slot));
+      while (table_[slot].key != kEmpty && table_[slot].key != key) slot = (slot + 1) & mask;
+      if (table_[slot].key == kEmpty) {
+        table_[slot] = Slot{key, static_cast<std::uint32_t>(voxels_.size())};
+        voxels_.emplace_back();
+        voxels_.back().first = static_cast<std::uint32_t>(i);
       }
+      Accumulator& a = voxels_[table_[slot].index];
       a.x += p.x();
       a.y += p.y();
       a.z += p.z();
@@ -95,12 +94,11 @@ class VoxelGrid : public Preprocessor {
     }
 
     PointCloud out = cloud.empty_like();
-    out.points.reserve(order_.size());
-    if (with_t) out.times.reserve(order_.size());
-    if (with_i) out.intensities.reserve(order_.size());
-    if (cloud.has_rings()) out.rings.reserve(order_.size());
-    for (std::uint32_t slot : order_) {
-      const Accumulator& a = slots_[slot];
+    out.points.reserve(voxels_.size());
+    if (with_t) out.times.reserve(voxels_.size());
+    if (with_i) out.intensities.reserve(voxels_.size());
+    if (cloud.has_rings()) out.rings.reserve(voxels_.size());
+    for (const Accumulator& a : voxels_) {
       if (static_cast<int>(a.count) < s_.min_points) continue;
       const double inv = 1.0 / a.count;
       out.points.emplace_back(static_cast<float>(a.x * inv), static_cast<float>(a.y * inv), static_cast<float>(a.z * inv));
@@ -126,9 +124,12 @@ class VoxelGrid : public Preprocessor {
   VoxelGridSettings s_;
   double inv_leaf_ = 4.0;
   // Reused between frames to avoid reallocating.
-  std::vector<std::uint64_t> keys_;
-  std::vector<Accumulator> slots_;
-  std::vector<std::uint32_t> order_;
+  struct Slot {
+    std::uint64_t key;
+    std::uint32_t index;
+  };
+  std::vector<Slot> table_;
+  std::vector<Accumulator> voxels_;
 };
 
 }  // namespace
