@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# tether set-up: installs the Debian 12 packages tether needs (only those missing), configures
+# and builds the Release tree in build/, then runs the demo (`tether run`).
+#
+#   tools/setup.sh            install + build + demo
+#   tools/setup.sh --deps     install the missing packages only
+#   tools/setup.sh --no-demo  install + build
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+
+# The one list of build and test dependencies.
+PACKAGES=(
+  build-essential cmake pkg-config
+  libeigen3-dev libpcl-dev libceres-dev liboctomap-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
+  nlohmann-json3-dev libcli11-dev libtbb-dev zlib1g-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+
+install_missing() {
+  local missing=()
+  for p in "${PACKAGES[@]}"; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+      missing+=("$p")
+    fi
+  done
+  if [ ${#missing[@]} -eq 0 ]; then
+    echo "setup: all ${#PACKAGES[@]} packages are installed"
+    return
+  fi
+  echo "setup: installing ${missing[*]}"
+  local sudo=""
+  if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+  $sudo apt-get update -q
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
+}
+
+mode="${1:-}"
+install_missing
+[ "$mode" = "--deps" ] && exit 0
+
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release
+cmake --build build -j2
+[ "$mode" = "--no-demo" ] && exit 0
+
+echo
+echo "setup: running the demo: build/bin/tether run"
+build/bin/tether run

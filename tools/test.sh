@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# tether tests: builds the tree (installing missing packages first) and runs the whole CTest suite.
+#
+#   tools/test.sh             Release build in build/
+#   tools/test.sh --sanitize  AddressSanitizer + UndefinedBehaviorSanitizer build in build-asan/
+# TETHER_WERROR=ON makes warnings errors (CI).
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+tools/setup.sh --deps
+
+dir=build
+options=(-DCMAKE_BUILD_TYPE=Release "-DTETHER_WERROR=${TETHER_WERROR:-OFF}")
+if [ "${1:-}" = "--sanitize" ]; then
+  dir=build-asan
+  options=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_SANITIZE=ON -DTETHER_BUILD_BENCHMARKS=OFF "-DTETHER_WERROR=${TETHER_WERROR:-OFF}")
+  export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:${ASAN_OPTIONS:-}"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
+fi
+
+cmake -S . -B "$dir" "${options[@]}"
+cmake --build "$dir" -j2
+ctest --test-dir "$dir" --output-on-failure -j2
