@@ -19,9 +19,9 @@ std::vector<ReferencePose> load(const std::string& name) {
   return poses.is_ok() ? poses.value() : std::vector<ReferencePose>{};
 }
 
-// At least 7 significant digits (the brief asks for 6).
+// At least 10 significant digits (evo prints 16; the issue asks for 6).
 void expect_digits(double actual, double expected, const char* what) {
-  EXPECT_NEAR(actual, expected, 1e-7 * std::abs(expected)) << what;
+  EXPECT_NEAR(actual, expected, 1e-10 * std::abs(expected)) << what;
 }
 
 struct Expected {
