@@ -3,6 +3,7 @@
 // cloud ray-cast through an OctoMap. Both can sample their surfaces into a prior map.
 #pragma once
 
+#include <tether/status.hpp>
 #include <tether/types.hpp>
 
 #include <cstdint>
@@ -70,6 +71,7 @@ class AnalyticWorld : public World {
   struct Settings {
     Rect bounds;                 ///< [m] extent of the ground (and the ceiling)
     double cell = 2.0;           ///< [m] grid cell of the acceleration structure and the height field
+    bool has_ground = true;      ///< false for a world of loose objects (map defects)
     bool has_ceiling = false;
     double ceiling_z = 3.0;      ///< [m]
     float ground_reflectivity = 0.35f;

@@ -1,0 +1,96 @@
+// Writes an event stream as a dataset folder, the format that the `dataset` source reads back
+// event for event and bit for bit:
+//
+//   DIR/dataset.yaml      description, T_imu_lidar: [x, y, z, qx, qy, qz, qw] (T_imu_lidar * p_lidar = p_imu)
+//   DIR/scans/NNNNNN.pcd  one binary PCD per scan (x y z, t, intensity / ring when present), lidar frame
+//   DIR/scans/stamps.txt  one scan stamp per line
+//   DIR/imu.csv           '# stamp,ax,ay,az,gx,gy,gz', then one sample per line (IMU frame, m/s^2, rad/s)
+//   DIR/groundtruth.tum   T_world_imu at every reference pose: "stamp x y z qx qy qz qw"
+//   DIR/map.pcd           the prior map (world frame), binary PCD x y z
+//   DIR/scenario.yaml     the scenario that made the data (simulated datasets)
+//   DIR/intervals.csv     '# start_s,end_s,label', one challenge interval per line (stamp clock)
+//
+// Every number in the text files is printed with %.17g, so doubles round-trip exactly. Scans are
+// numbered by their order in the stream (from 0), which is their index when read back.
+//
+// Rotations are written as Eigen::Quaterniond(R) and rebuilt by the reader with
+// Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix() (as read_tum does); a pose survives that round trip bit for bit
+// only when it is a fixed point of it, see tum_round_trip().
+#pragma once
+
+#include <tether/status.hpp>
+#include <tether/types.hpp>
+
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace tether {
+
+/// A labelled time interval of a dataset (a challenge, an unmapped stretch).
+struct DatasetInterval {
+  double start = 0.0;   ///< [s] stamp clock
+  double end = 0.0;     ///< [s] stamp clock
+  std::string label;    ///< e.g. "shaking", "blackout", "unmapped"; no commas or newlines
+};
+
+/// Writes `intervals` as intervals.csv ('# start_s,end_s,label' header).
+Status write_intervals_csv(const std::string& path, const std::vector<DatasetInterval>& intervals);
+/// Reads an intervals.csv; errors name the file and line.
+Result<std::vector<DatasetInterval>> read_intervals_csv(const std::string& path);
+
+/// The pose that a TUM line of `T` reads back as (Quaterniond(R) -> %.17g -> normalized().toRotationMatrix()),
+/// iterated until it no longer changes: a source that emits such poses round-trips bit for bit.
+Isometry3 tum_round_trip(const Isometry3& T);
+
+/// What dataset.yaml says.
+struct DatasetMetadata {
+  std::string description;                        ///< one line
+  Isometry3 T_imu_lidar = Isometry3::Identity();  ///< extrinsic of the scans
+};
+
+/// Streams events into a dataset folder. Not thread-safe; one writer per folder.
+class DatasetWriter {
+ public:
+  DatasetWriter() = default;
+  ~DatasetWriter();
+  DatasetWriter(const DatasetWriter&) = delete;
+  DatasetWriter& operator=(const DatasetWriter&) = delete;
+
+  /// Creates `dir` (if needed) and writes dataset.yaml; replaces scans/, imu.csv and
+  /// groundtruth.tum. Leaves map.pcd, scenario.yaml and intervals.csv alone (a simulator may
+  /// have put them there already).
+  Status open(const std::string& dir, const DatasetMetadata& metadata);
+
+  /// Appends one event. Events must come in nondecreasing stamp order (an error otherwise).
+  /// AuxMeasurements have no place in the format: they are skipped and counted.
+  Status write(const Event& event);
+
+  /// Writes map.pcd (x y z only).
+  Status write_map(const PointCloud& map);
+  /// Writes scenario.yaml.
+  Status write_scenario(const std::string& yaml_text);
+  /// Writes intervals.csv.
+  Status write_intervals(const std::vector<DatasetInterval>& intervals);
+
+  /// Flushes and closes the files; the writer can be opened again afterwards.
+  Status close();
+
+  const std::string& dir() const { return dir_; }
+  std::size_t num_scans() const { return num_scans_; }
+  std::size_t num_points() const { return num_points_; }
+  std::size_t num_imu() const { return num_imu_; }
+  std::size_t num_poses() const { return num_poses_; }
+  std::size_t num_skipped() const { return num_skipped_; }
+
+ private:
+  std::string dir_;
+  std::FILE* imu_ = nullptr;
+  std::FILE* gt_ = nullptr;
+  std::FILE* stamps_ = nullptr;
+  double last_stamp_ = -1e300;
+  std::size_t num_scans_ = 0, num_points_ = 0, num_imu_ = 0, num_poses_ = 0, num_skipped_ = 0;
+};
+
+}  // namespace tether

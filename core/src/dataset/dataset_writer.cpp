@@ -1,0 +1,211 @@
+#include <tether/dataset_writer.hpp>
+
+#include <tether/io.hpp>
+
+#include <cerrno>
+#include <cinttypes>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace tether {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+Status io_error(const std::string& path, const std::string& what) {
+  return Status::error(Status::Code::kIoError, path + ": " + what + (errno != 0 ? std::string(" (") + std::strerror(errno) + ")" : ""));
+}
+
+Eigen::Quaterniond quaternion_of(const Isometry3& T) { return Eigen::Quaterniond(Eigen::Matrix3d(T.linear())); }
+
+// %.17g with '.' as the decimal separator whatever the locale: 17 significant digits round-trip a double.
+std::string g17(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%.17g", v);
+  return buf;
+}
+
+std::string tum_line(double stamp, const Isometry3& T) {
+  const Eigen::Quaterniond q = quaternion_of(T);
+  const Vector3 t = T.translation();
+  return g17(stamp) + " " + g17(t.x()) + " " + g17(t.y()) + " " + g17(t.z()) + " " + g17(q.x()) + " " + g17(q.y()) + " " +
+         g17(q.z()) + " " + g17(q.w());
+}
+
+Status write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) return io_error(path, "cannot open for writing");
+  out << text;
+  out.close();
+  if (!out) return io_error(path, "write failed");
+  return Status::ok();
+}
+
+bool close_file(std::FILE*& f) {
+  if (f == nullptr) return true;
+  const bool ok = std::fclose(f) == 0;
+  f = nullptr;
+  return ok;
+}
+
+}  // namespace
+
+Isometry3 tum_round_trip(const Isometry3& T) {
+  Isometry3 current = T;
+  for (int i = 0; i < 8; ++i) {
+    const Eigen::Quaterniond q = quaternion_of(current);
+    // Printing with %.17g and parsing back is exact, so only the two conversions can move bits.
+    Isometry3 next = Isometry3::Identity();
+    next.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
+    next.translation() = current.translation();
+    if (next.matrix() == current.matrix()) break;
+    current = next;
+  }
+  return current;
+}
+
+Status write_intervals_csv(const std::string& path, const std::vector<DatasetInterval>& intervals) {
+  std::ostringstream out;
+  out << "# start_s,end_s,label\n";
+  for (const DatasetInterval& i : intervals) {
+    if (i.label.find_first_of(",\n\r") != std::string::npos) {
+      return Status::error(Status::Code::kInvalidArgument, path + ": interval label '" + i.label + "' contains a comma or newline");
+    }
+    out << g17(i.start) << ',' << g17(i.end) << ',' << i.label << '\n';
+  }
+  return write_text(path, out.str());
+}
+
+Result<std::vector<DatasetInterval>> read_intervals_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Status::error(Status::Code::kNotFound, path + ": cannot open");
+  std::vector<DatasetInterval> out;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    const std::size_t a = line.find(','), b = a == std::string::npos ? a : line.find(',', a + 1);
+    DatasetInterval i;
+    char* end = nullptr;
+    bool ok = b != std::string::npos;
+    if (ok) {
+      const std::string s0 = line.substr(0, a), s1 = line.substr(a + 1, b - a - 1);
+      i.start = std::strtod(s0.c_str(), &end);
+      ok = end != s0.c_str() && *end == '\0';
+      i.end = std::strtod(s1.c_str(), &end);
+      ok = ok && end != s1.c_str() && *end == '\0' && i.end >= i.start;
+      i.label = line.substr(b + 1);
+    }
+    if (!ok) {
+      return Status::error(Status::Code::kParseError,
+                           path + ":" + std::to_string(number) + ": expected start_s,end_s,label with end >= start, got '" + line + "'");
+    }
+    out.push_back(i);
+  }
+  return out;
+}
+
+DatasetWriter::~DatasetWriter() { close(); }
+
+Status DatasetWriter::open(const std::string& dir, const DatasetMetadata& metadata) {
+  close();
+  errno = 0;
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) return Status::error(Status::Code::kIoError, dir + ": cannot create the folder (" + ec.message() + ")");
+  const fs::path scans = fs::path(dir) / "scans";
+  fs::remove_all(scans, ec);
+  fs::create_directories(scans, ec);
+  if (ec) return Status::error(Status::Code::kIoError, scans.string() + ": cannot create the folder (" + ec.message() + ")");
+  dir_ = dir;
+  num_scans_ = num_points_ = num_imu_ = num_poses_ = num_skipped_ = 0;
+  last_stamp_ = -1e300;
+
+  const Eigen::Quaterniond q = quaternion_of(metadata.T_imu_lidar);
+  const Vector3 t = metadata.T_imu_lidar.translation();
+  std::string description = metadata.description;
+  for (char& c : description)
+    if (c == '"' || c == '\n' || c == '\\') c = ' ';
+  std::ostringstream yaml;
+  yaml << "description: \"" << description << "\"\n"
+       << "T_imu_lidar: [" << g17(t.x()) << ", " << g17(t.y()) << ", " << g17(t.z()) << ", " << g17(q.x()) << ", " << g17(q.y())
+       << ", " << g17(q.z()) << ", " << g17(q.w()) << "]\n";
+  Status status = write_text((fs::path(dir) / "dataset.yaml").string(), yaml.str());
+  if (!status) return status;
+
+  auto open_file = [&](const fs::path& path, std::FILE*& f, const char* header) -> Status {
+    errno = 0;
+    f = std::fopen(path.string().c_str(), "wb");
+    if (f == nullptr) return io_error(path.string(), "cannot open for writing");
+    if (header != nullptr && std::fputs(header, f) < 0) return io_error(path.string(), "write failed");
+    return Status::ok();
+  };
+  if (!(status = open_file(fs::path(dir) / "imu.csv", imu_, "# stamp,ax,ay,az,gx,gy,gz\n"))) return status;
+  if (!(status = open_file(fs::path(dir) / "groundtruth.tum", gt_, nullptr))) return status;
+  if (!(status = open_file(scans / "stamps.txt", stamps_, nullptr))) return status;
+  return Status::ok();
+}
+
+Status DatasetWriter::write(const Event& event) {
+  if (imu_ == nullptr) return Status::error(Status::Code::kInvalidArgument, "dataset writer: write() before open()");
+  const double stamp = stamp_of(event);
+  if (!(stamp >= last_stamp_)) {
+    return Status::error(Status::Code::kInvalidArgument,
+                         dir_ + ": events out of order (stamp " + g17(stamp) + " after " + g17(last_stamp_) + ")");
+  }
+  last_stamp_ = stamp;
+  if (const auto* imu = std::get_if<ImuSample>(&event)) {
+    const std::string line = g17(imu->stamp) + "," + g17(imu->acc.x()) + "," + g17(imu->acc.y()) + "," + g17(imu->acc.z()) + "," +
+                             g17(imu->gyro.x()) + "," + g17(imu->gyro.y()) + "," + g17(imu->gyro.z()) + "\n";
+    if (std::fputs(line.c_str(), imu_) < 0) return io_error(dir_ + "/imu.csv", "write failed");
+    ++num_imu_;
+  } else if (const auto* scan = std::get_if<Scan>(&event)) {
+    if (!scan->cloud) return Status::error(Status::Code::kInvalidArgument, dir_ + ": a scan without a cloud");
+    if (num_scans_ >= 1000000) return Status::error(Status::Code::kUnsupported, dir_ + ": more than 999999 scans");
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06zu.pcd", num_scans_);
+    const std::string path = (fs::path(dir_) / "scans" / name).string();
+    Status status = write_pcd(path, *scan->cloud);
+    if (!status) return status;
+    const std::string line = g17(scan->cloud->stamp) + "\n";
+    if (std::fputs(line.c_str(), stamps_) < 0) return io_error(dir_ + "/scans/stamps.txt", "write failed");
+    ++num_scans_;
+    num_points_ += scan->cloud->size();
+  } else if (const auto* pose = std::get_if<ReferencePose>(&event)) {
+    const std::string line = tum_line(pose->stamp, pose->T_world_imu) + "\n";
+    if (std::fputs(line.c_str(), gt_) < 0) return io_error(dir_ + "/groundtruth.tum", "write failed");
+    ++num_poses_;
+  } else {
+    ++num_skipped_;
+  }
+  return Status::ok();
+}
+
+Status DatasetWriter::write_map(const PointCloud& map) {
+  PointCloud xyz;
+  xyz.stamp = map.stamp;
+  xyz.points = map.points;
+  return write_pcd((fs::path(dir_) / "map.pcd").string(), xyz);
+}
+
+Status DatasetWriter::write_scenario(const std::string& yaml_text) {
+  return write_text((fs::path(dir_) / "scenario.yaml").string(), yaml_text);
+}
+
+Status DatasetWriter::write_intervals(const std::vector<DatasetInterval>& intervals) {
+  return write_intervals_csv((fs::path(dir_) / "intervals.csv").string(), intervals);
+}
+
+Status DatasetWriter::close() {
+  errno = 0;
+  const bool ok = close_file(imu_) & close_file(gt_) & close_file(stamps_);
+  if (!ok) return io_error(dir_, "closing the dataset files failed");
+  return Status::ok();
+}
+
+}  // namespace tether

@@ -1,0 +1,178 @@
+// The `sim` source: a scenario simulated on the fly, frame by frame, as a stream of events.
+#include "scenario.hpp"
+#include "simulator.hpp"
+
+#include <tether/dataset_writer.hpp>
+#include <tether/io.hpp>
+#include <tether/module.hpp>
+#include <tether/source.hpp>
+
+#include <spdlog/spdlog.h>
+
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+namespace tether::sim {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Where `scenario: NAME` is looked up when NAME is not a file.
+std::vector<fs::path> scenario_dirs() {
+  return {fs::path(TETHER_SIM_SCENARIO_DIR), fs::path(TETHER_SIM_INSTALL_SCENARIO_DIR)};
+}
+
+}  // namespace
+
+class SimSource : public Source {
+ public:
+  static ParamTable parameters() {
+    ParamTable t;
+    t.add_any("scenario",
+              "scenario file (path, or a name in config/scenarios such as outdoor_01), or the scenario itself as a map")
+        .required();
+    t.add_int("seed", -1, "", "overrides the scenario's seed (-1: keep it)").at_least(-1);
+    t.add_string_list("set", {}, "overrides of scenario keys, 'key.path=value' each");
+    t.add_double("duration", 0.0, "s", "cuts the scenario to this length (0: all of it)").at_least(0.0);
+    t.add_string("cache_dir", "",
+                 "folder for map.pcd, scenario.yaml and intervals.csv (default: <output>/<instance>, else a temp folder)");
+    return t;
+  }
+
+  Status configure(const Config& params, const ModuleContext& context) override {
+    try {
+      return configure_impl(params, context);
+    } catch (const ConfigError& e) {
+      return Status::error(Status::Code::kInvalidArgument, e.what());
+    } catch (const std::exception& e) {
+      return Status::error(Status::Code::kInternal, std::string("sim: ") + e.what());
+    }
+  }
+
+  Status next(Event& event) override {
+    if (!sim_) return Status::error(Status::Code::kInvalidArgument, "sim: next() before a successful configure()");
+    // Merge three streams by (stamp, rank): IMU before scan before reference pose at equal stamps.
+    constexpr std::int64_t kNone = std::numeric_limits<std::int64_t>::max();
+    const std::int64_t t_imu = imu_index_ < sim_->num_imu() ? sim_->imu_offset_ns(imu_index_) : kNone;
+    const std::int64_t t_scan = scan_index_ < sim_->num_scans() ? sim_->scan_offset_ns(scan_index_) : kNone;
+    const std::int64_t t_ref = ref_index_ < scan_index_ ? sim_->scan_offset_ns(ref_index_) : kNone;
+    if (t_imu == kNone && t_scan == kNone && t_ref == kNone) return Status::error(Status::Code::kEndOfStream, "end of simulation");
+    if (t_imu <= t_scan && t_imu <= t_ref) {
+      event = imu_->next(static_cast<double>(t_imu) * 1e-9, sim_->stamp(t_imu));
+      ++imu_index_;
+    } else if (t_scan <= t_ref) {
+      auto cloud = std::make_shared<PointCloud>();
+      sim_->make_scan(scan_index_, *cloud);
+      event = Scan{scan_index_, cloud};
+      ++scan_index_;
+    } else {
+      event = sim_->reference(ref_index_);
+      ++ref_index_;
+    }
+    return Status::ok();
+  }
+
+  SourceInfo info() const override { return info_; }
+
+ private:
+  Status configure_impl(const Config& params, const ModuleContext& context) {
+    Config scenario_node;
+    const Config spec = params["scenario"];
+    if (spec.is_map()) {
+      scenario_node = spec.clone();
+    } else if (spec.is_scalar()) {
+      const std::string name = spec.as<std::string>();
+      std::vector<fs::path> tried;
+      fs::path found;
+      const fs::path given = spec.resolve_path(name);
+      tried.push_back(given);
+      if (!context.base_dir.empty() && fs::path(name).is_relative()) tried.push_back(fs::path(context.base_dir) / name);
+      for (const fs::path& dir : scenario_dirs()) tried.push_back(dir / (name + ".yaml"));
+      for (const fs::path& p : tried) {
+        std::error_code ec;
+        if (fs::is_regular_file(p, ec)) {
+          found = p;
+          break;
+        }
+      }
+      if (found.empty()) {
+        std::string where;
+        for (const fs::path& p : tried) where += (where.empty() ? "" : ", ") + p.string();
+        return Status::error(Status::Code::kNotFound, spec.location().to_string() + ": no scenario '" + name + "' (tried " + where + ")");
+      }
+      scenario_node = Config::load_file(found.string());
+    } else {
+      return Status::error(Status::Code::kInvalidArgument,
+                           spec.location().to_string() + ": expected a scenario file, a scenario name or a map");
+    }
+    for (const std::string& set : params.get_or<std::vector<std::string>>("set", {})) {
+      const std::size_t eq = set.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        return Status::error(Status::Code::kInvalidArgument, params["set"].location().to_string() + ": '" + set + "': expected key.path=value");
+      }
+      scenario_node.set(set.substr(0, eq), set.substr(eq + 1), "<set " + set.substr(0, eq) + ">");
+    }
+    const long long seed = params.get_or<long long>("seed", -1);
+    if (seed >= 0) scenario_node.set("seed", std::to_string(seed), "<seed>");
+
+    Scenario scenario = parse_scenario(scenario_node);
+    const double cap = params.get_or<double>("duration", 0.0);
+    if (cap > 0.0) scenario.duration = cap;
+    if (!scenario_node.has("seed")) scenario_node.set("seed", std::to_string(scenario.seed), "<seed>");
+
+    Result<std::unique_ptr<Simulator>> sim = Simulator::create(scenario, std::max(1, context.num_threads));
+    if (!sim) return sim.status();
+    sim_ = std::move(sim.value());
+    imu_ = std::make_unique<ImuGenerator>(sim_->scenario(), sim_->trajectory());
+
+    // The prior map and the scenario's annotations go to a folder that the pipeline can read.
+    fs::path cache = params.get_or<std::string>("cache_dir", "");
+    if (!cache.empty() && cache.is_relative() && !context.base_dir.empty()) cache = fs::path(context.base_dir) / cache;
+    if (cache.empty()) {
+      if (!context.output_dir.empty()) {
+        cache = fs::path(context.output_dir) / (context.instance_name.empty() ? "sim" : context.instance_name);
+      } else {
+        cache = fs::temp_directory_path() / "tether_sim" / (scenario.name + "_seed" + std::to_string(scenario.seed));
+      }
+    }
+    std::error_code ec;
+    fs::create_directories(cache, ec);
+    if (ec) return Status::error(Status::Code::kIoError, cache.string() + ": cannot create the folder (" + ec.message() + ")");
+    const PointCloud map = sim_->make_map();
+    const std::string map_path = (cache / "map.pcd").string();
+    Status status = write_pcd(map_path, map);
+    if (!status) return status;
+    {
+      std::ofstream out(cache / "scenario.yaml", std::ios::trunc);
+      out << "# written by the tether simulator: the scenario as run, with its seed and overrides\n" << scenario_node.dump() << "\n";
+      if (!out) return Status::error(Status::Code::kIoError, (cache / "scenario.yaml").string() + ": write failed");
+    }
+    status = write_intervals_csv((cache / "intervals.csv").string(), sim_->intervals());
+    if (!status) return status;
+
+    std::ostringstream description;
+    description << "sim " << scenario.name << " (seed " << scenario.seed << "): " << sim_->world().describe() << ", "
+                << scenario.sensor.model << ", " << sim_->duration() << " s";
+    info_.description = description.str();
+    info_.map_path = map_path;
+    info_.T_imu_lidar = scenario.T_imu_lidar;
+    info_.duration = sim_->duration();
+    info_.num_scans = sim_->num_scans();
+    spdlog::info("{}; map {} points at {}; {:.0f} m of the route unmapped", info_.description, map.size(), map_path,
+                 sim_->unmapped_length());
+    return Status::ok();
+  }
+
+  std::unique_ptr<Simulator> sim_;
+  std::unique_ptr<ImuGenerator> imu_;
+  SourceInfo info_;
+  std::size_t imu_index_ = 0, scan_index_ = 0, ref_index_ = 0;
+};
+
+}  // namespace tether::sim
+
+TETHER_MODULE(tether::Source, tether::sim::SimSource, "sim", "0.1.0",
+              "built-in simulator: indoor/campus/point-cloud worlds, kinect/mid360/vlp16/os128, IMU, scripted challenges")
