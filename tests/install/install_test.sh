@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# Installs the build tree into a temporary prefix, checks that the installed `tether` finds the
+# installed modules and config, and builds and loads an out-of-tree module with find_package(tether).
+set -euo pipefail
+build_dir="$1"
+source_dir="$2"
+work="$(mktemp -d)"
+trap 'rm -rf "$work"' EXIT
+
+cmake --install "$build_dir" --prefix "$work/prefix" > "$work/install.log"
+tether="$work/prefix/bin/tether"
+test -x "$tether"
+
+# The installed binary finds the installed modules (not the build tree's).
+"$tether" modules --json > "$work/modules.json"
+for m in source/dataset preprocess/crop preprocess/voxel_grid sink/trajectory; do
+  kind="${m%/*}"; name="${m#*/}"
+  grep -q "\"path\": \"$work/prefix/lib[^\"]*/tether/modules/libtether_${kind}_${name}.so\"" "$work/modules.json" ||
+    { echo "installed tether does not list $m from the prefix"; cat "$work/modules.json"; exit 1; }
+done
+test -f "$work/prefix/share/tether/config/demo.yaml"
+test -f "$work/prefix/include/tether/registration.hpp"
+
+# An out-of-tree module against the installed SDK, found through TETHER_MODULE_PATH.
+cmake -S "$source_dir/tests/install/external_module" -B "$work/ext" -DCMAKE_PREFIX_PATH="$work/prefix" \
+  -DCMAKE_BUILD_TYPE=Release > "$work/ext.log"
+cmake --build "$work/ext" -j2 > "$work/ext_build.log"
+TETHER_MODULE_PATH="$work/ext" "$tether" modules --kind preprocess > "$work/ext_modules.txt"
+grep -q "preprocess/mirror 0.0.1" "$work/ext_modules.txt" || { cat "$work/ext_modules.txt"; exit 1; }
+echo "install test: ok"
