@@ -11,9 +11,10 @@ target_include_directories(tether_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-# Public: what the SDK headers include. yaml-cpp (and PCL) stay private.
+# Public: what the SDK headers include (factor plugins build Ceres cost functions). yaml-cpp
+# (and PCL) stay private.
 target_link_libraries(tether_core
-  PUBLIC Eigen3::Eigen spdlog::spdlog
+  PUBLIC Eigen3::Eigen spdlog::spdlog Ceres::ceres
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS} Threads::Threads)
 
 file(RELATIVE_PATH module_dir_from_bin "/prefix/${CMAKE_INSTALL_BINDIR}" "/prefix/${TETHER_MODULE_INSTALL_DIR}")
