@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -33,6 +34,16 @@ std::string range_text(const ParamSpec& p) {
   if (p.min) return ">= " + num(*p.min);
   if (p.max) return "<= " + num(*p.max);
   return "";
+}
+
+std::string short_type(const ParamSpec& p) {
+  switch (p.type) {
+    case ParamType::kDoubleList: return p.list_size > 0 ? "number[" + std::to_string(p.list_size) + "]" : "number[]";
+    case ParamType::kStringList: return "string[]";
+    case ParamType::kInputPath: return "path";
+    case ParamType::kOutputPath: return "out path";
+    default: return to_string(p.type);
+  }
 }
 
 int modules_main(const ModulesOptions& options) {
@@ -80,19 +91,25 @@ int modules_main(const ModulesOptions& options) {
     for (const auto& dir : host.search_path()) std::cout << "  " << dir << "\n";
   }
   for (const ModuleInfo& m : modules) {
-    std::printf("%s/%s %s  %s\n  %s\n", to_string(m.kind), m.name.c_str(), m.version.c_str(), m.description.c_str(), m.path.c_str());
+    std::printf("%s/%s %s — %s\n  %s\n", to_string(m.kind), m.name.c_str(), m.version.c_str(), m.description.c_str(), m.path.c_str());
     if (m.params.empty()) {
       std::printf("    (no parameters)\n\n");
       continue;
     }
-    std::size_t width = 4;
-    for (const ParamSpec& p : m.params.specs()) width = std::max(width, p.name.size());
+    // Columns sized to their content: name, type, default, range, unit, doc.
+    std::vector<std::array<std::string, 6>> rows = {{"name", "type", "default", "range", "unit", "description"}};
     for (const ParamSpec& p : m.params.specs()) {
       const std::string fallback = p.required ? "(required)" : (p.default_value.empty() ? "-" : p.default_value);
-      std::string extra = range_text(p);
-      if (!p.unit.empty()) extra = (extra.empty() ? "" : extra + " ") + p.unit;
-      std::printf("    %-*s  %-11s  %-14s  %-18s %s\n", static_cast<int>(width), p.name.c_str(), to_string(p.type), fallback.c_str(),
-                  extra.c_str(), p.doc.c_str());
+      rows.push_back({p.name, short_type(p), fallback, range_text(p), p.unit, p.doc});
+    }
+    std::array<std::size_t, 6> width{};
+    for (const auto& row : rows) {
+      for (std::size_t c = 0; c < 5; ++c) width[c] = std::max(width[c], row[c].size());
+    }
+    for (const auto& row : rows) {
+      std::string line = "    ";
+      for (std::size_t c = 0; c < 5; ++c) line += row[c] + std::string(width[c] - row[c].size() + 2, ' ');
+      std::printf("%s%s\n", line.c_str(), row[5].c_str());
     }
     std::printf("\n");
   }
