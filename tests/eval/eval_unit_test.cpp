@@ -298,6 +298,26 @@ TEST(Corruption, CountsEpisodesOnceAndTheirTime) {
   EXPECT_EQ(count_corruptions(stamps, errors, {10.0}).count, 0u);
 }
 
+TEST(Corruption, NoiseAroundTheThresholdIsOneEpisode) {
+  // Up to 3 m and back, with +-5 cm of noise: it crosses 2 m several times on each flank.
+  std::vector<double> stamps, errors;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  for (int i = 0; i <= 400; ++i) {
+    const double t = 0.1 * i;
+    stamps.push_back(t);
+    errors.push_back(std::max(0.0, 3.0 - std::abs(t - 20.0) * 0.2) + noise(rng));
+  }
+  const CorruptionResult debounced = count_corruptions(stamps, errors, {2.0, 1.0});
+  ASSERT_EQ(debounced.count, 1u);
+  EXPECT_TRUE(debounced.episodes[0].recovered);
+  EXPECT_NEAR(debounced.episodes[0].start_s, 15.0, 1.0);
+  EXPECT_NEAR(debounced.episodes[0].end_s, 25.0, 1.0);
+  const CorruptionResult immediate = count_corruptions(stamps, errors, {2.0, 0.0});
+  EXPECT_GT(immediate.count, 1u);
+  EXPECT_LE(immediate.time_corrupted_s, debounced.time_corrupted_s);
+}
+
 TEST(Corruption, FromTrajectoriesInTheMapFrame) {
   // The estimate drifts off by 3 m for 8 s, comes back, then leaves for good.
   const auto ref = curve(60.0);

@@ -25,6 +25,7 @@ struct EvalOptions {
   double rpe_delta = 1.0;
   std::string rpe_unit = "frames";
   double corruption_threshold_m = 2.0;
+  double corruption_recovery_s = 1.0;
   bool json = false;
   std::string plot;
   std::string map;
@@ -79,6 +80,7 @@ int eval_main(const EvalOptions& o) {
   settings.association.est_offset_s = o.t_offset_s;
   settings.rpe.delta = o.rpe_delta;
   settings.corruption.threshold_m = o.corruption_threshold_m;
+  settings.corruption.recovery_s = o.corruption_recovery_s;
 
   std::string format = o.format;
   if (format == "auto") {
@@ -192,6 +194,8 @@ void add_eval_command(CLI::App& app, std::function<int()>& body) {
   sub->add_option("--rpe-unit", o->rpe_unit, "m (path of the estimate) or frames")->capture_default_str();
   sub->add_option("--corruption-threshold", o->corruption_threshold_m,
                   "an estimate farther than this from the reference is corrupted [m]")->capture_default_str();
+  sub->add_option("--corruption-recovery", o->corruption_recovery_s,
+                  "a corrupted estimate is back once within the threshold this long [s]")->capture_default_str();
   sub->add_flag("--json", o->json, "print the results as JSON on stdout");
   sub->add_option("--plot", o->plot, "write a figure: FILE.png or FILE.svg");
   sub->add_option("--map", o->map, "point-cloud map (PCD/PLY) drawn top-down under the trajectories in the plot");

@@ -147,16 +147,19 @@ Result<RpeResult> compute_rpe(const std::vector<Isometry3>& T_world_ref, const s
 // The paper restarts a method when it becomes corrupted and counts the restarts. Measured here
 // without restarting: an estimate is corrupted from the first pose whose translation error (APE,
 // after the evaluation's alignment: none by default, i.e. in the map frame) exceeds threshold_m,
-// until the first pose whose error is back at or below it. Each such episode counts once, however
-// long it lasts; one that never comes back lasts until the last associated pose.
+// until it comes back: the first pose at or below the threshold after which no pose exceeds it
+// for recovery_s (so that noise around the threshold does not count as many corruptions; the
+// end of the data also confirms a return). Each episode counts once, however long it lasts; one
+// that never comes back lasts until the last associated pose.
 
 struct CorruptionSettings {
   double threshold_m = 2.0;  ///< an estimate farther than this from the reference is corrupted [m]
+  double recovery_s = 1.0;   ///< it is back only once it stays within the threshold this long [s]; 0: at the first pose within
 };
 
 struct CorruptionEpisode {
   double start_s = 0.0;       ///< stamp of the first pose beyond the threshold [s]
-  double end_s = 0.0;         ///< stamp of the first pose back within it, or of the last pose [s]
+  double end_s = 0.0;         ///< stamp of the first pose of the confirmed return, or of the last pose [s]
   double peak_error_m = 0.0;  ///< largest error during the episode [m]
   bool recovered = false;     ///< false when the estimate never came back
 };

@@ -331,30 +331,42 @@ CorruptionResult count_corruptions(const std::vector<double>& stamps, const std:
   if (n == 0) return result;
   result.duration_s = stamps[n - 1] - stamps[0];
   bool corrupted = false;
+  bool returning = false;   // corrupted, and back within the threshold since return_s
+  double return_s = 0.0;
   CorruptionEpisode episode;
+  auto close_episode = [&](double end_s, bool recovered) {
+    episode.end_s = end_s;
+    episode.recovered = recovered;
+    result.episodes.push_back(episode);
+    corrupted = false;
+    returning = false;
+  };
   for (std::size_t i = 0; i < n; ++i) {
+    const double t = stamps[i];
     const double error = errors_m[i];
-    // A NaN error (cannot happen for finite poses) would count as corrupted.
+    // A NaN error (cannot happen for finite poses) counts as beyond.
     const bool beyond = !(error <= settings.threshold_m);
+    if (corrupted && returning && beyond && t - return_s >= settings.recovery_s) close_episode(return_s, true);
     if (beyond) {
       if (!corrupted) {
         corrupted = true;
         episode = CorruptionEpisode{};
-        episode.start_s = stamps[i];
+        episode.start_s = t;
         episode.peak_error_m = error;
       }
+      returning = false;  // a short dip below the threshold stays part of the episode
       episode.peak_error_m = std::max(episode.peak_error_m, error);
-    } else if (corrupted) {
-      corrupted = false;
-      episode.end_s = stamps[i];
-      episode.recovered = true;
-      result.episodes.push_back(episode);
+    } else if (corrupted && !returning) {
+      returning = true;
+      return_s = t;
     }
   }
   if (corrupted) {
-    episode.end_s = stamps[n - 1];
-    episode.recovered = false;
-    result.episodes.push_back(episode);
+    if (returning) {
+      close_episode(return_s, true);  // back within for the rest of the data
+    } else {
+      close_episode(stamps[n - 1], false);
+    }
   }
   result.count = result.episodes.size();
   for (const CorruptionEpisode& e : result.episodes) result.time_corrupted_s += e.end_s - e.start_s;
@@ -369,6 +381,9 @@ Result<EvalReport> evaluate_trajectories(const std::vector<ReferencePose>& ref, 
   if (Status s = check_trajectory(est, "estimate"); !s) return s;
   if (!(settings.corruption.threshold_m > 0.0)) {
     return invalid("the corruption threshold must be > 0 m, got " + format_number(settings.corruption.threshold_m));
+  }
+  if (!(settings.corruption.recovery_s >= 0.0)) {
+    return invalid("the corruption recovery time must be >= 0 s, got " + format_number(settings.corruption.recovery_s));
   }
 
   EvalReport report;

@@ -73,8 +73,8 @@ std::string format_eval_text(const EvalReport& report) {
   }
 
   const CorruptionResult& c = report.corruption;
-  out += printf_string("\nCorruptions (APE translation > %g m, alignment %s)\n", settings.corruption.threshold_m,
-                       to_string(settings.align));
+  out += printf_string("\nCorruptions (APE translation > %g m until back within it for %g s, alignment %s)\n",
+                       settings.corruption.threshold_m, settings.corruption.recovery_s, to_string(settings.align));
   const double percent = c.duration_s > 0.0 ? 100.0 * c.time_corrupted_s / c.duration_s : 0.0;
   out += printf_string("  %-13s %zu\n", "count", c.count);
   out += printf_string("  %-13s %.3f s of %.3f s (%.1f %%)\n", "corrupted", c.time_corrupted_s, c.duration_s, percent);
@@ -123,6 +123,7 @@ std::string format_eval_json(const EvalReport& report, int indent) {
     episodes.push_back({{"start_s", e.start_s}, {"end_s", e.end_s}, {"peak_error_m", e.peak_error_m}, {"recovered", e.recovered}});
   }
   j["corruption"] = {{"threshold_m", settings.corruption.threshold_m},
+                     {"recovery_s", settings.corruption.recovery_s},
                      {"alignment", to_string(settings.align)},
                      {"count", c.count},
                      {"time_corrupted_s", c.time_corrupted_s},
