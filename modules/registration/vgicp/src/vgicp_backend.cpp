@@ -207,6 +207,7 @@ class VgicpBackend final : public RegistrationBackend {
     for (int level = 0; level <= settings_.coarse_levels; ++level) {
       VoxelAccumulator accumulator;
       accumulator.resolution = resolution;
+      accumulator.with_spread = level > 0;
       for (std::size_t i = 0; i < frame->means.size(); ++i) accumulator.add(frame->means[i], frame->covs[i], 0);
       target->levels.push_back(accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_voxel)));
       if (target->levels.back().size() == 0) {

@@ -32,6 +32,9 @@ struct VoxelAccumulator {
   std::vector<Eigen::Matrix3d> sum_covs;
   std::vector<std::uint32_t> counts;
   std::vector<std::uint64_t> last_touched;  ///< insertion counter when a Gaussian last arrived
+  bool with_spread = false;                 ///< also track the scatter of the means (coarse levels)
+  std::vector<Eigen::Matrix3d> sum_outer;   ///< sum of (mean - first mean)(...)^T when with_spread
+  std::vector<Eigen::Vector3d> firsts;      ///< first mean per voxel when with_spread
 
   /// Adds one Gaussian (mean, covariance, in the map frame); false when outside the key range.
   bool add(const Eigen::Vector3d& mean, const Eigen::Matrix3d& cov, std::uint64_t stamp) {
@@ -45,7 +48,15 @@ struct VoxelAccumulator {
       sum_covs.push_back(cov);
       counts.push_back(1);
       last_touched.push_back(stamp);
+      if (with_spread) {
+        firsts.push_back(mean);
+        sum_outer.push_back(Eigen::Matrix3d::Zero());
+      }
     } else {
+      if (with_spread) {
+        const Eigen::Vector3d d = mean - firsts[slot];
+        sum_outer[slot] += d * d.transpose();
+      }
       sum_means[slot] += mean;
       sum_covs[slot] += cov;
       ++counts[slot];
@@ -64,7 +75,13 @@ struct VoxelAccumulator {
       const double inv_n = 1.0 / counts[i];
       level.keys.push_back(keys[i]);
       level.means.push_back(sum_means[i] * inv_n);
-      level.covs.push_back(sum_covs[i] * inv_n);
+      Eigen::Matrix3d cov = sum_covs[i] * inv_n;
+      if (with_spread) {
+        // A coarse voxel is as wide as the points it holds, which widens the basin of align().
+        const Eigen::Vector3d offset = sum_means[i] * inv_n - firsts[i];
+        cov += sum_outer[i] * inv_n - offset * offset.transpose();
+      }
+      level.covs.push_back(cov);
     }
     level.index.rebuild(level.keys);
     return level;

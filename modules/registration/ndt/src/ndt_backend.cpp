@@ -1,0 +1,433 @@
+// NDT registration backend (Biber and Strasser 2003; Magnusson 2009) with the same contract as
+// VGICP: source points are scored against the normal distributions of a target grid, and the
+// score is turned into a non-negative cost with an exact gradient and a PSD Gauss-Newton Hessian.
+#include "cloud_check.hpp"
+#include "ndt_error.hpp"
+#include "ndt_grid.hpp"
+
+#include <tether/lie.hpp>
+#include <tether/registration.hpp>
+
+#include <Eigen/Cholesky>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <istream>
+#include <ostream>
+#include <sstream>
+
+namespace tether::ndt {
+
+/// Parameters of the backend, as read from the pipeline's `registration:` section.
+struct Settings {
+  double resolution = 1.0;        ///< [m] cell edge of the target grid
+  double outlier_ratio = 0.55;    ///< expected fraction of source points without a matching cell
+  int min_points_per_cell = 6;    ///< cells with fewer points get no distribution
+  double eigenvalue_ratio = 0.01; ///< cell covariance eigenvalues are raised to this times the largest
+  int neighbor_cells = 1;         ///< cells scored per source point: 1, 7 or 27
+  int coarse_levels = 0;          ///< extra coarser grids that align() runs first (coarse to fine)
+  double coarse_factor = 2.0;     ///< resolution ratio between consecutive levels
+  int num_threads = 1;            ///< threads for the reductions
+};
+
+namespace {
+
+class NdtSource final : public SourceModel {
+ public:
+  std::size_t size() const override { return points.size(); }
+  std::vector<Eigen::Vector3d> points;  ///< [m] source frame
+};
+
+/// One-shot target; levels[0] is the finest.
+class NdtTarget final : public TargetModel {
+ public:
+  std::size_t size() const override { return levels.empty() ? 0 : levels.front().size(); }
+  std::vector<NdtLevel> levels;
+};
+
+class NdtIncrementalTarget final : public IncrementalTarget {
+ public:
+  NdtIncrementalTarget(double resolution, std::uint32_t min_points, double eigenvalue_ratio)
+      : min_points_(min_points), eigenvalue_ratio_(eigenvalue_ratio) {
+    accumulator_.resolution = resolution;
+    level_.resolution = resolution;
+    level_.inv_resolution = 1.0 / resolution;
+  }
+
+  std::size_t size() const override { return level_.size(); }
+
+  Status insert(const SourceModel& source, const Isometry3& T_target_source) override {
+    const auto* frame = dynamic_cast<const NdtSource*>(&source);
+    if (frame == nullptr) return Status::error(Status::Code::kInvalidArgument, "ndt: the source model is not an ndt source");
+    if (!T_target_source.matrix().allFinite()) {
+      return Status::error(Status::Code::kInvalidArgument, "ndt: T_target_source is not finite");
+    }
+    ++stamp_;
+    for (const Eigen::Vector3d& x : frame->points) accumulator_.add(T_target_source * x, stamp_);
+    level_ = accumulator_.finalize(min_points_, eigenvalue_ratio_);
+    return Status::ok();
+  }
+
+  void evict_older_than(std::uint64_t max_age) override {
+    if (stamp_ <= max_age) return;
+    accumulator_.drop_before(stamp_ - max_age);
+    level_ = accumulator_.finalize(min_points_, eigenvalue_ratio_);
+  }
+
+  const NdtLevel& level() const { return level_; }
+
+ private:
+  std::uint32_t min_points_;
+  double eigenvalue_ratio_;
+  std::uint64_t stamp_ = 0;
+  CellAccumulator accumulator_;
+  NdtLevel level_;
+};
+
+/// Levels of a target from this backend, coarse to fine; empty if it is not one.
+std::vector<const NdtLevel*> levels_of(const TargetModel& target) {
+  std::vector<const NdtLevel*> levels;
+  if (const auto* one_shot = dynamic_cast<const NdtTarget*>(&target)) {
+    for (auto it = one_shot->levels.rbegin(); it != one_shot->levels.rend(); ++it) levels.push_back(&*it);
+  } else if (const auto* incremental = dynamic_cast<const NdtIncrementalTarget*>(&target)) {
+    levels.push_back(&incremental->level());
+  }
+  return levels;
+}
+
+constexpr char kMagic[8] = {'T', 'N', 'D', 'T', 'G', 'R', 'D', '1'};
+
+template <typename T>
+void write_pod(std::ostream& out, const T& value) {
+  out.write(reinterpret_cast<const char*>(&value), sizeof(T));
+}
+
+template <typename T>
+bool read_pod(std::istream& in, T& value) {
+  in.read(reinterpret_cast<char*>(&value), sizeof(T));
+  return static_cast<bool>(in);
+}
+
+Status invalid(const Config& node, const std::string& reason) {
+  return Status::error(Status::Code::kInvalidArgument, node.location().to_string() + ": " + reason);
+}
+
+}  // namespace
+
+class NdtBackend final : public RegistrationBackend {
+ public:
+  static ParamTable parameters() {
+    const Settings s;
+    ParamTable table;
+    table.add_double("resolution", s.resolution, "m", "cell edge of the target grid").range(0.05, 100.0);
+    table.add_double("outlier_ratio", s.outlier_ratio, "", "expected fraction of source points without a matching cell")
+        .range(0.0, 0.99);
+    table.add_int("min_points_per_cell", s.min_points_per_cell, "", "cells with fewer points get no distribution")
+        .range(3, 10000);
+    table.add_double("eigenvalue_ratio", s.eigenvalue_ratio, "",
+                     "cell covariance eigenvalues are raised to this fraction of the largest")
+        .range(1e-5, 1.0);
+    table.add_int("neighbor_cells", s.neighbor_cells, "", "cells scored per source point: 1, 7 or 27").range(1, 27);
+    table.add_int("coarse_levels", s.coarse_levels, "", "coarser grids that align() runs first (coarse to fine)").range(0, 4);
+    table.add_double("coarse_factor", s.coarse_factor, "", "resolution ratio between consecutive levels").range(1.5, 8.0);
+    return table;
+  }
+
+  Status configure(const Config& params, const ModuleContext& context) override {
+    try {
+      Settings s;
+      s.resolution = params.get<double>("resolution");
+      s.outlier_ratio = params.get<double>("outlier_ratio");
+      s.min_points_per_cell = params.get<int>("min_points_per_cell");
+      s.eigenvalue_ratio = params.get<double>("eigenvalue_ratio");
+      s.neighbor_cells = params.get<int>("neighbor_cells");
+      s.coarse_levels = params.get<int>("coarse_levels");
+      s.coarse_factor = params.get<double>("coarse_factor");
+      s.num_threads = std::max(1, context.num_threads);
+      if (!(s.resolution >= 0.05 && s.resolution <= 100.0)) return invalid(params["resolution"], "must be in [0.05, 100] m");
+      if (!(s.outlier_ratio >= 0.0 && s.outlier_ratio <= 0.99)) return invalid(params["outlier_ratio"], "must be in [0, 0.99]");
+      if (s.min_points_per_cell < 3) return invalid(params["min_points_per_cell"], "must be at least 3");
+      if (!(s.eigenvalue_ratio >= 1e-5 && s.eigenvalue_ratio <= 1.0)) {
+        return invalid(params["eigenvalue_ratio"], "must be in [1e-5, 1]");
+      }
+      if (s.neighbor_cells != 1 && s.neighbor_cells != 7 && s.neighbor_cells != 27) {
+        return invalid(params["neighbor_cells"], "must be 1, 7 or 27");
+      }
+      if (s.coarse_levels < 0 || s.coarse_levels > 4) return invalid(params["coarse_levels"], "must be in [0, 4]");
+      if (!(s.coarse_factor >= 1.5 && s.coarse_factor <= 8.0)) return invalid(params["coarse_factor"], "must be in [1.5, 8]");
+      settings_ = s;
+      return Status::ok();
+    } catch (const std::exception& e) {
+      return Status::error(Status::Code::kInvalidArgument, e.what());
+    }
+  }
+
+  Result<std::shared_ptr<const SourceModel>> build_source(const PointCloud& cloud) const override {
+    Status status = check_cloud(cloud.points, 3, "ndt: source");
+    if (!status) return status;
+    auto source = std::make_shared<NdtSource>();
+    source->points.resize(cloud.points.size());
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) source->points[i] = cloud.points[i].cast<double>();
+    return std::shared_ptr<const SourceModel>(std::move(source));
+  }
+
+  Result<std::shared_ptr<const TargetModel>> build_target(const PointCloud& cloud) const override {
+    Status status = check_cloud(cloud.points, static_cast<std::size_t>(settings_.min_points_per_cell), "ndt: target");
+    if (!status) return status;
+    NdtSource points;
+    points.points.resize(cloud.points.size());
+    for (std::size_t i = 0; i < cloud.points.size(); ++i) points.points[i] = cloud.points[i].cast<double>();
+    return build_target(points);
+  }
+
+  Result<std::shared_ptr<const TargetModel>> build_target(const SourceModel& source) const override {
+    const auto* frame = dynamic_cast<const NdtSource*>(&source);
+    if (frame == nullptr) return Status::error(Status::Code::kInvalidArgument, "ndt: the source model is not an ndt source");
+    auto target = std::make_shared<NdtTarget>();
+    double resolution = settings_.resolution;
+    for (int level = 0; level <= settings_.coarse_levels; ++level) {
+      CellAccumulator accumulator;
+      accumulator.resolution = resolution;
+      for (const Eigen::Vector3d& x : frame->points) accumulator.add(x, 0);
+      target->levels.push_back(
+          accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_cell), settings_.eigenvalue_ratio));
+      if (target->levels.back().size() == 0) {
+        return Status::error(Status::Code::kInsufficientData,
+                             "ndt: no cell of " + std::to_string(resolution) + " m has min_points_per_cell = " +
+                                 std::to_string(settings_.min_points_per_cell) + " points with a usable spread");
+      }
+      resolution *= settings_.coarse_factor;
+    }
+    return std::shared_ptr<const TargetModel>(std::move(target));
+  }
+
+  Result<std::shared_ptr<IncrementalTarget>> create_incremental_target() const override {
+    return std::shared_ptr<IncrementalTarget>(std::make_shared<NdtIncrementalTarget>(
+        settings_.resolution, static_cast<std::uint32_t>(settings_.min_points_per_cell), settings_.eigenvalue_ratio));
+  }
+
+  Status evaluate(const TargetModel& target, const SourceModel& source, const Isometry3& T_target_source,
+                  RegistrationTerms& terms) const override {
+    const std::vector<const NdtLevel*> levels = levels_of(target);
+    const auto* frame = dynamic_cast<const NdtSource*>(&source);
+    if (levels.empty() || frame == nullptr) {
+      return Status::error(Status::Code::kInvalidArgument, "ndt: evaluate() needs a target and a source built by ndt");
+    }
+    if (!T_target_source.matrix().allFinite()) return Status::error(Status::Code::kInvalidArgument, "ndt: T_target_source is not finite");
+    terms = evaluate_level(*levels.back(), *frame, T_target_source);
+    return Status::ok();
+  }
+
+  Result<AlignResult> align(const TargetModel& target, const SourceModel& source, const Isometry3& T_init,
+                            const AlignSettings& settings) const override {
+    const std::vector<const NdtLevel*> levels = levels_of(target);
+    const auto* frame = dynamic_cast<const NdtSource*>(&source);
+    if (levels.empty() || frame == nullptr) {
+      return Status::error(Status::Code::kInvalidArgument, "ndt: align() needs a target and a source built by ndt");
+    }
+    if (!T_init.matrix().allFinite()) return Status::error(Status::Code::kInvalidArgument, "ndt: T_init is not finite");
+    AlignResult result;
+    result.T_target_source = T_init;
+    for (std::size_t l = 0; l < levels.size(); ++l) {
+      AlignSettings level_settings = settings;
+      if (l + 1 < levels.size()) {
+        level_settings.rotation_epsilon *= 10.0;
+        level_settings.translation_epsilon *= 10.0;
+      }
+      Status status = levenberg_marquardt(*levels[l], *frame, level_settings, result);
+      if (!status) return status;
+    }
+    return result;
+  }
+
+  Status save_target(const TargetModel& target, std::ostream& out) const override {
+    const auto* one_shot = dynamic_cast<const NdtTarget*>(&target);
+    if (one_shot == nullptr) return Status::error(Status::Code::kInvalidArgument, "ndt: save_target() takes a target from build_target()");
+    out.write(kMagic, sizeof(kMagic));
+    const std::string fingerprint = target_fingerprint();
+    write_pod(out, static_cast<std::uint64_t>(fingerprint.size()));
+    out.write(fingerprint.data(), static_cast<std::streamsize>(fingerprint.size()));
+    write_pod(out, static_cast<std::uint64_t>(one_shot->levels.size()));
+    for (const NdtLevel& level : one_shot->levels) {
+      write_pod(out, level.resolution);
+      write_pod(out, static_cast<std::uint64_t>(level.size()));
+      out.write(reinterpret_cast<const char*>(level.keys.data()), static_cast<std::streamsize>(level.size() * sizeof(std::uint64_t)));
+      for (std::size_t i = 0; i < level.size(); ++i) {
+        const Eigen::Matrix3d& A = level.inv_covs[i];
+        const double values[9] = {level.means[i].x(), level.means[i].y(), level.means[i].z(), A(0, 0), A(0, 1),
+                                  A(0, 2),            A(1, 1),            A(1, 2),            A(2, 2)};
+        out.write(reinterpret_cast<const char*>(values), sizeof(values));
+      }
+    }
+    if (!out) return Status::error(Status::Code::kIoError, "ndt: writing the target failed");
+    return Status::ok();
+  }
+
+  Result<std::shared_ptr<const TargetModel>> load_target(std::istream& in) const override {
+    char magic[sizeof(kMagic)];
+    in.read(magic, sizeof(magic));
+    if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
+      return Status::error(Status::Code::kParseError, "ndt: not an ndt target (bad magic)");
+    }
+    std::uint64_t length = 0;
+    if (!read_pod(in, length) || length > 4096) return Status::error(Status::Code::kParseError, "ndt: truncated target header");
+    std::string fingerprint(length, '\0');
+    in.read(fingerprint.data(), static_cast<std::streamsize>(length));
+    if (!in) return Status::error(Status::Code::kParseError, "ndt: truncated target header");
+    if (fingerprint != target_fingerprint()) {
+      return Status::error(Status::Code::kInvalidArgument, "ndt: the target was built with other parameters (" + fingerprint + ")");
+    }
+    std::uint64_t num_levels = 0;
+    if (!read_pod(in, num_levels) || num_levels == 0 || num_levels > 5) {
+      return Status::error(Status::Code::kParseError, "ndt: bad level count in the target");
+    }
+    auto target = std::make_shared<NdtTarget>();
+    for (std::uint64_t l = 0; l < num_levels; ++l) {
+      NdtLevel level;
+      std::uint64_t count = 0;
+      if (!read_pod(in, level.resolution) || !read_pod(in, count) || !(level.resolution > 0.0) || count > (1ull << 34)) {
+        return Status::error(Status::Code::kParseError, "ndt: bad level header in the target");
+      }
+      level.inv_resolution = 1.0 / level.resolution;
+      level.keys.resize(count);
+      level.means.resize(count);
+      level.inv_covs.resize(count);
+      in.read(reinterpret_cast<char*>(level.keys.data()), static_cast<std::streamsize>(count * sizeof(std::uint64_t)));
+      for (std::uint64_t i = 0; i < count && in; ++i) {
+        double v[9];
+        in.read(reinterpret_cast<char*>(v), sizeof(v));
+        level.means[i] = Eigen::Vector3d(v[0], v[1], v[2]);
+        level.inv_covs[i] << v[3], v[4], v[5], v[4], v[6], v[7], v[5], v[7], v[8];
+        if (!level.means[i].allFinite() || !level.inv_covs[i].allFinite()) {
+          return Status::error(Status::Code::kParseError, "ndt: non-finite cell in the target");
+        }
+      }
+      if (!in) return Status::error(Status::Code::kParseError, "ndt: truncated target data");
+      level.index.rebuild(level.keys);
+      if (level.index.size() != count) return Status::error(Status::Code::kParseError, "ndt: duplicate cells in the target");
+      target->levels.push_back(std::move(level));
+    }
+    return std::shared_ptr<const TargetModel>(std::move(target));
+  }
+
+  std::string target_fingerprint() const override {
+    std::ostringstream out;
+    out.precision(17);
+    out << "ndt/1 resolution=" << settings_.resolution << " min_points=" << settings_.min_points_per_cell
+        << " eigenvalue_ratio=" << settings_.eigenvalue_ratio << " coarse_levels=" << settings_.coarse_levels
+        << " coarse_factor=" << settings_.coarse_factor;
+    return out.str();
+  }
+
+ private:
+  /// Cost, gradient, Hessian and inliers of `frame` against one grid (sum over points).
+  RegistrationTerms evaluate_level(const NdtLevel& level, const NdtSource& frame, const Isometry3& T) const {
+    const Eigen::Matrix3d R = T.linear();
+    const Eigen::Vector3d t = T.translation();
+    const ScoreConstants k = score_constants(level.resolution, settings_.outlier_ratio);
+    const int num_threads = settings_.num_threads;
+    const int neighbors = settings_.neighbor_cells;
+    std::vector<TermsAccumulator> partial(static_cast<std::size_t>(num_threads));
+    const long n = static_cast<long>(frame.size());
+#pragma omp parallel num_threads(num_threads) if (num_threads > 1 && n > 2048)
+    {
+      TermsAccumulator acc;
+#pragma omp for schedule(static)
+      for (long i = 0; i < n; ++i) {
+        const Eigen::Vector3d& x = frame.points[i];
+        const Eigen::Vector3d p = R * x + t;
+        std::uint64_t key;
+        if (!voxel_key(p, level.inv_resolution, key)) continue;
+        bool found = false;
+        if (neighbors == 1) {
+          const std::int32_t slot = level.index.find(key);
+          if (slot >= 0) {
+            accumulate_p2d(R, t, x, level.means[slot], level.inv_covs[slot], k, acc);
+            found = true;
+          }
+        } else {
+          for (int dx = -1; dx <= 1; ++dx) {
+            for (int dy = -1; dy <= 1; ++dy) {
+              for (int dz = -1; dz <= 1; ++dz) {
+                if (neighbors == 7 && std::abs(dx) + std::abs(dy) + std::abs(dz) > 1) continue;
+                std::uint64_t neighbor;
+                if (!offset_voxel(key, dx, dy, dz, neighbor)) continue;
+                const std::int32_t slot = level.index.find(neighbor);
+                if (slot < 0) continue;
+                accumulate_p2d(R, t, x, level.means[slot], level.inv_covs[slot], k, acc);
+                found = true;
+              }
+            }
+          }
+        }
+        if (found) ++acc.inliers;
+      }
+      partial[static_cast<std::size_t>(omp_get_thread_num())] = acc;
+    }
+    TermsAccumulator total;
+    for (const TermsAccumulator& acc : partial) total.merge(acc);
+    RegistrationTerms terms;
+    terms.num_points = frame.size();
+    terms.inliers = total.inliers;
+    if (total.inliers == 0) return terms;
+    terms.cost = total.cost;
+    terms.gradient = total.gradient;
+    terms.hessian = 0.5 * (total.hessian + total.hessian.transpose());
+    return terms;
+  }
+
+  /// Levenberg-Marquardt on SE(3) over one grid, continuing from result.T_target_source.
+  Status levenberg_marquardt(const NdtLevel& level, const NdtSource& frame, const AlignSettings& settings,
+                             AlignResult& result) const {
+    // Step acceptance counts a point without a cell as a full outlier (the score's value at
+    // infinity), so that a step cannot look good by pushing points out of the grid.
+    const double outlier_cost = -score_constants(level.resolution, settings_.outlier_ratio).d1;
+    const auto acceptance_cost = [&](const RegistrationTerms& terms) {
+      return terms.cost + outlier_cost * static_cast<double>(terms.num_points - terms.inliers);
+    };
+    RegistrationTerms current = evaluate_level(level, frame, result.T_target_source);
+    if (current.inliers == 0) {
+      return Status::error(Status::Code::kInsufficientData, "ndt: no source point falls into a target cell at the initial pose");
+    }
+    result.terms = current;
+    result.converged = false;
+    double lambda = settings.initial_lambda;
+    for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
+      ++result.iterations;
+      bool accepted = false;
+      for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
+        Matrix6 H = current.hessian;
+        H.diagonal().array() += lambda * (1.0 + H.diagonal().array());
+        const Vector6 delta = H.ldlt().solve(-current.gradient);
+        if (!delta.allFinite()) return Status::error(Status::Code::kDegenerate, "ndt: the registration Hessian is singular");
+        const Isometry3 candidate_pose = result.T_target_source * se3_exp(delta);
+        RegistrationTerms candidate = evaluate_level(level, frame, candidate_pose);
+        if (candidate.inliers > 0 && acceptance_cost(candidate) <= acceptance_cost(current)) {
+          result.T_target_source = candidate_pose;
+          current = candidate;
+          lambda = std::max(lambda * 0.1, 1e-12);
+          accepted = true;
+          if (delta.head<3>().norm() < settings.rotation_epsilon && delta.tail<3>().norm() < settings.translation_epsilon) {
+            result.converged = true;
+          }
+        } else {
+          lambda *= 10.0;
+        }
+      }
+      result.terms = current;
+      if (!accepted) result.converged = true;
+      if (result.converged) break;
+    }
+    return Status::ok();
+  }
+
+  Settings settings_;
+};
+
+}  // namespace tether::ndt
+
+TETHER_MODULE(tether::RegistrationBackend, tether::ndt::NdtBackend, "ndt", "1.0.0",
+              "normal distributions transform: point-to-distribution registration against a grid of Gaussians")

@@ -1,0 +1,9 @@
+# The registration conformance suite (one parametrized GoogleTest suite, reusable by backends
+# built elsewhere: compile conformance/*.cpp into your test and instantiate it) and its
+# instantiation for the in-tree backends.
+set(conformance_sources conformance/registration_conformance.cpp conformance/test_scenes.cpp)
+
+tether_add_test(registration_conformance_test
+  SOURCES backends_test.cpp ${conformance_sources}
+  TIMEOUT 900)
+add_dependencies(registration_conformance_test tether_registration_vgicp tether_registration_ndt)

@@ -1,0 +1,54 @@
+// Inputs for registration tests: the real pairs in ../shared/data (downsampled the same way for
+// every backend), a simulated corridor, and pose-error helpers.
+#pragma once
+
+#include <tether/status.hpp>
+#include <tether/types.hpp>
+
+#include <random>
+#include <string>
+#include <vector>
+
+namespace tether::testing {
+
+/// Folder of the shared real data: $TETHER_SHARED_DATA_DIR if set, else the build-time default.
+std::string shared_data_dir();
+
+/// Voxel-grid downsampling: one point (the centroid) per occupied voxel of edge `leaf` [m].
+PointCloud downsample(const PointCloud& cloud, double leaf);
+
+/// Two scans to register and the reference T_target_source.
+struct RegistrationPair {
+  std::string name;              ///< e.g. "small_gicp_pair", "kitti00_1_to_0"
+  PointCloud source;             ///< downsampled
+  PointCloud target;             ///< downsampled
+  Isometry3 T_target_source = Isometry3::Identity();
+  double max_rotation_error = 0.0;     ///< [rad] tolerance of the issue for this pair
+  double max_translation_error = 0.0;  ///< [m]
+};
+
+/// The small_gicp PLY pair, downsampled at `leaf`; reference from T_target_source.txt.
+Result<RegistrationPair> load_small_gicp_pair(double leaf = 0.25);
+
+/// KITTI 00 frame `source_index` to frame `target_index` (0-5), downsampled at `leaf`, with the
+/// ground truth T_velo_target_velo_source = Tr^-1 * P_target^-1 * P_source * Tr.
+Result<RegistrationPair> load_kitti_pair(int source_index, int target_index, double leaf = 0.25);
+
+/// KITTI 00 frame `index` downsampled at `leaf`.
+Result<PointCloud> load_kitti_frame(int index, double leaf = 0.25);
+/// KITTI 00 ground truth pose of frame `index` in the velodyne frame of frame 0.
+Result<Isometry3> kitti_T_velo0_velo(int index);
+
+/// A closed rectangular corridor along x: floor, ceiling and two walls, points sampled at random
+/// with `noise` [m] Gaussian noise. Same seed, same points.
+PointCloud make_corridor(double length, double width, double height, double spacing, double noise, unsigned seed);
+
+/// Rotation angle [rad] and translation norm [m] of T_a^-1 * T_b.
+double rotation_error(const Isometry3& T_a, const Isometry3& T_b);
+double translation_error(const Isometry3& T_a, const Isometry3& T_b);
+
+/// A random pose with rotation angle uniform in [0, max_angle] about a random axis and
+/// translation uniform in [0, max_translation] along a random direction.
+Isometry3 random_perturbation(std::mt19937& rng, double max_angle, double max_translation);
+
+}  // namespace tether::testing
