@@ -311,6 +311,8 @@ void AnalyticWorld::sample_surfaces(double spacing, std::uint64_t seed, const st
       for (int j = 0; j < n2; ++j) {
         const Vector3 p = origin + ((i + rng.uniform()) / n1) * e1 + ((j + rng.uniform()) / n2) * e2;
         if (check_inside && inside(p, &excluded)) continue;
+        // Walls sunk into uneven ground have no visible surface below it.
+        if (settings_.has_ground && p.z() < ground_height(p.x(), p.y()) - 1e-3) continue;
         out.push_back({p.cast<float>(), object});
       }
     }

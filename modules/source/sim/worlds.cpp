@@ -188,16 +188,25 @@ std::unique_ptr<AnalyticWorld> make_campus_world(const Rect& extent, std::uint64
   };
 
   // Street furniture along every road: poles on one side, trees on the other.
+  // Hedges (1 m boxes) line some stretches, with gaps, so that the road edges have structure.
+  auto hedge = [&](double x, double y, bool along_x) {
+    if (rng.uniform() < 0.5) return;
+    ground_box(x, y, along_x ? 9.0 : 0.8, along_x ? 0.8 : 9.0, rng.uniform(0.8, 1.4), 0.0, 0.3f, b.new_object(), false);
+  };
   for (double rx : road_x) {
-    for (double y = extent.min_y + 5.0; y < extent.max_y - 5.0; y += 25.0) {
-      if (clear_of_roads(rx + 5.5, y, 1.0)) pole(rx + 5.5, y + rng.uniform(-2, 2));
-      if (clear_of_roads(rx - 5.8, y + 12.0, 1.5)) tree(rx - 5.8, y + 12.0 + rng.uniform(-2, 2), 1.0);
+    for (double y = extent.min_y + 5.0; y < extent.max_y - 5.0; y += 12.5) {
+      const long slot = std::lround((y - extent.min_y) / 12.5);
+      if (slot % 2 == 0 && clear_of_roads(rx + 5.5, y, 1.0)) pole(rx + 5.5, y + rng.uniform(-1, 1));
+      if (clear_of_roads(rx - 5.8, y + 6.0, 1.5)) tree(rx - 5.8, y + 6.0 + rng.uniform(-2, 2), 1.0);
+      if (clear_of_roads(rx + 6.8, y + 6.0, 5.0)) hedge(rx + 6.8, y + 6.0, false);
     }
   }
   for (double ry : road_y) {
-    for (double x = extent.min_x + 5.0; x < extent.max_x - 5.0; x += 25.0) {
-      if (clear_of_roads(x, ry - 5.5, 1.0)) pole(x + rng.uniform(-2, 2), ry - 5.5);
-      if (clear_of_roads(x + 12.0, ry + 5.8, 1.5)) tree(x + 12.0 + rng.uniform(-2, 2), ry + 5.8, 1.0);
+    for (double x = extent.min_x + 5.0; x < extent.max_x - 5.0; x += 12.5) {
+      const long slot = std::lround((x - extent.min_x) / 12.5);
+      if (slot % 2 == 0 && clear_of_roads(x, ry - 5.5, 1.0)) pole(x + rng.uniform(-1, 1), ry - 5.5);
+      if (clear_of_roads(x + 6.0, ry + 5.8, 1.5)) tree(x + 6.0 + rng.uniform(-2, 2), ry + 5.8, 1.0);
+      if (clear_of_roads(x + 6.0, ry - 6.8, 5.0)) hedge(x + 6.0, ry - 6.8, true);
     }
   }
 
@@ -216,12 +225,12 @@ std::unique_ptr<AnalyticWorld> make_campus_world(const Rect& extent, std::uint64
   int block_index = 0;
   for (std::size_t i = 0; i + 1 < xs.size(); i += 2) {
     for (std::size_t j = 0; j + 1 < ys.size(); j += 2) {
-      const double x0 = xs[i] + 7.5, x1 = xs[i + 1] - 7.5, y0 = ys[j] + 7.5, y1 = ys[j + 1] - 7.5;
+      const double x0 = xs[i] + 8.0, x1 = xs[i + 1] - 8.0, y0 = ys[j] + 8.0, y1 = ys[j + 1] - 8.0;
       ++block_index;
       if (x1 - x0 < 6.0 || y1 - y0 < 6.0) continue;
       const double kind = rng.uniform();
       // One block is kept as an open field (degenerate for a lidar: ground only).
-      const bool field = block_index == 6;
+      const bool field = block_index == 11;
       if (field) continue;
       if (kind < 0.6) {
         // Buildings: split the block into two or three lots.
