@@ -1,0 +1,105 @@
+// The tightly coupled sliding-window estimator (paper, "Factor Graph Structure").
+//
+// State per frame: T_world_imu (pose block), v_world, bias [acc; gyro] (factor_plugin.hpp).
+// Factors: preintegrated IMU factors and bias random walks between consecutive frames;
+// scan-to-scan registration factors from the newest frame to its N_pre predecessors; a
+// scan-to-map registration factor on every frame; factor plugins; and the linear prior that
+// marginalization leaves behind. Frames older than the window are marginalized (Schur
+// complement), so the cost per frame stays bounded.
+//
+// Modes (same code, set in YAML): `tight` (the paper), `odometry` (no map factors),
+// `decoupled` (scan-to-map registration and IMU prediction only: no scan-to-scan factors and a
+// window of two frames, like a filter such as hdl_localization).
+//
+// Threading: one thread feeds it; Ceres and the backend parallelize internally.
+#pragma once
+
+#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/estimator/registration_factor.hpp>
+#include <tether/factor_plugin.hpp>
+#include <tether/registration.hpp>
+#include <tether/status.hpp>
+#include <tether/types.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace tether {
+
+/// Settings of the estimator (the pipeline's `estimator:` section).
+struct EstimatorSettings {
+  std::string mode = "tight";              ///< tight | odometry | decoupled
+  double window = 5.0;                     ///< [s] frames older than this are marginalized
+  int scan_to_scan = 3;                    ///< N_pre: scan-to-scan factors from the newest frame
+  ImuNoiseSettings imu;                    ///< IMU noise densities and bias random walks
+  double gravity = kStandardGravity;       ///< [m/s^2] magnitude, along -z of the world
+  RegistrationFactorSettings registration; ///< weight and relinearization of registration factors
+  int max_iterations = 6;                  ///< Levenberg-Marquardt iterations per frame
+  double max_solver_time = 0.1;            ///< [s] per frame
+  int num_threads = 2;
+  int min_points = 50;                     ///< fewer points after preprocessing: no registration factors
+  double off_map_inlier_fraction = 0.3;    ///< map inliers / points below this: tracking off map
+  double degenerate_ratio = 1e-3;          ///< smallest / largest Hessian eigenvalue below this: degraded
+  double max_imu_gap = 1.0;                ///< [s] longer IMU gaps are reported (and bridged by holding)
+  // Prior on the initial state (when it is given, e.g. init.pose).
+  double init_rotation_sigma = 0.01;       ///< [rad]
+  double init_position_sigma = 0.05;       ///< [m]
+  double init_velocity_sigma = 0.5;        ///< [m/s]
+  double init_acc_bias_sigma = 0.2;        ///< [m/s^2]
+  double init_gyro_bias_sigma = 0.02;      ///< [rad/s]
+};
+
+/// A full state, for initialization.
+struct InitialState {
+  Isometry3 T_world_imu = Isometry3::Identity();
+  Vector3 v_world = Vector3::Zero();
+  Vector6 bias = Vector6::Zero();  ///< [acc; gyro]
+};
+
+/// Counters for summaries and tests.
+struct EstimatorStats {
+  std::size_t frames = 0;
+  std::size_t marginalized = 0;
+  std::size_t window_frames = 0;        ///< frames in the window now
+  std::size_t factors = 0;              ///< factors in the window now
+  std::size_t backend_evaluations = 0;  ///< registration evaluations, all factors, all frames
+  std::size_t skipped_imu = 0;          ///< samples out of order or duplicated
+  std::size_t imu_gaps = 0;             ///< frame intervals with an IMU gap
+  std::size_t rejected_frames = 0;      ///< frames refused (stamp going backwards, ...)
+};
+
+class Estimator {
+ public:
+  /// `map` may be null (no prior map); `backend` must outlive the estimator.
+  Estimator(const EstimatorSettings& settings, const RegistrationBackend& backend, std::shared_ptr<const TargetModel> map);
+  ~Estimator();
+  Estimator(const Estimator&) = delete;
+  Estimator& operator=(const Estimator&) = delete;
+
+  /// The state the first frame starts from (with the configured prior). Until it is set,
+  /// frames are reported as initializing.
+  void set_initial_state(const InitialState& state);
+  bool has_initial_state() const;
+  bool initialized() const;
+
+  /// Buffers an IMU sample. Samples out of order or duplicated are skipped (counted); non-finite
+  /// ones are refused with a warning.
+  void add_imu(const ImuSample& sample);
+  /// Passes an auxiliary measurement to the factor plugins.
+  void add_measurement(const AuxMeasurement& measurement);
+  void add_plugin(std::shared_ptr<FactorPlugin> plugin, std::string name);
+
+  /// Adds a frame: points in the IMU frame, stamp = cloud.stamp. Returns the output for it.
+  /// Errors: a stamp not after the previous frame's (the frame is refused; the state is kept).
+  Result<FrameOutput> add_frame(std::uint64_t index, const PointCloud& cloud);
+
+  EstimatorStats stats() const;
+  const EstimatorSettings& settings() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tether

@@ -1,0 +1,122 @@
+#include <tether/estimator/registration_factor.hpp>
+#include <tether/estimator/se3_manifold.hpp>
+#include <tether/lie.hpp>
+
+#include <Eigen/Eigenvalues>
+
+#include <cmath>
+
+namespace tether {
+
+Matrix6 se3_adjoint(const Isometry3& T) {
+  Matrix6 Ad = Matrix6::Zero();
+  const Matrix3 R = T.linear();
+  Ad.topLeftCorner<3, 3>() = R;
+  Ad.bottomLeftCorner<3, 3>() = skew(Vector3(T.translation())) * R;
+  Ad.bottomRightCorner<3, 3>() = R;
+  return Ad;
+}
+
+RegistrationFactor::RegistrationFactor(const RegistrationBackend& backend, std::shared_ptr<const TargetModel> target,
+                                       std::shared_ptr<const SourceModel> source, bool unary,
+                                       const RegistrationFactorSettings& settings)
+    : backend_(backend), target_(std::move(target)), source_(std::move(source)), unary_(unary), settings_(settings) {
+  set_num_residuals(7);
+  mutable_parameter_block_sizes()->assign(unary_ ? 1 : 2, 7);
+}
+
+RegistrationLinearization RegistrationFactor::linearize(const Isometry3& T_target_source, const RegistrationTerms& terms,
+                                                        const RegistrationFactorSettings& settings) {
+  RegistrationLinearization lin;
+  lin.T_target_source = T_target_source;
+  lin.terms = terms;
+  if (terms.inliers == 0 || !terms.hessian.allFinite() || !terms.gradient.allFinite() || !std::isfinite(terms.cost)) {
+    return lin;  // no overlap: the factor contributes nothing
+  }
+  const Matrix6 H = 0.5 * (terms.hessian + terms.hessian.transpose());
+  const Eigen::SelfAdjointEigenSolver<Matrix6> eigen(H);
+  lin.eigenvalues = eigen.eigenvalues();
+  lin.eigenvectors = eigen.eigenvectors();
+  const double lambda_max = lin.eigenvalues(5);
+  if (!(lambda_max > 0.0)) return lin;
+  const double w = settings.weight;
+  double explained = 0.0;
+  for (int k = 0; k < 6; ++k) {
+    const double lambda = lin.eigenvalues(k);
+    if (lambda < settings.eigen_floor * lambda_max || lambda <= 0.0) continue;
+    const Vector6 v = lin.eigenvectors.col(k);
+    // Row k: sqrt(w lambda / 2) v^T, so that A^T A = w H / 2 on the kept directions.
+    lin.A.row(k) = std::sqrt(0.5 * w * lambda) * v.transpose();
+    // And A^T b = w g / 2 there: b_k = sqrt(w / (2 lambda)) v^T g.
+    lin.b(k) = std::sqrt(0.5 * w / lambda) * v.dot(terms.gradient);
+    explained += lin.b(k) * lin.b(k);
+    ++lin.rank;
+  }
+  // |b|^2 + b_rest^2 = w c. The quadratic model's minimum can dip below zero when H
+  // underestimates the curvature; then the rest is zero.
+  lin.b_rest = std::sqrt(std::max(0.0, w * terms.cost - explained));
+  return lin;
+}
+
+bool RegistrationFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Isometry3 T_world_source = pose_from_block(parameters[unary_ ? 0 : 1]);
+  const Isometry3 T_world_target = unary_ ? Isometry3::Identity() : pose_from_block(parameters[0]);
+  const Isometry3 T_target_source = T_world_target.inverse() * T_world_source;
+
+  RegistrationLinearization lin;
+  Vector6 xi = Vector6::Zero();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    bool reuse = false;
+    if (has_linearization_) {
+      xi = se3_log(linearization_.T_target_source.inverse() * T_target_source);
+      reuse = xi.head<3>().norm() < settings_.relinearize_rotation && xi.tail<3>().norm() < settings_.relinearize_translation;
+    }
+    if (!reuse) {
+      RegistrationTerms terms;
+      const Status status = backend_.evaluate(*target_, *source_, T_target_source, terms);
+      ++evaluations_;
+      if (!status) {
+        ++failures_;
+        terms = RegistrationTerms{};  // a failed evaluation contributes nothing rather than garbage
+      }
+      linearization_ = linearize(T_target_source, terms, settings_);
+      has_linearization_ = true;
+      xi.setZero();
+    }
+    lin = linearization_;
+  }
+
+  Eigen::Map<Eigen::Matrix<double, 7, 1>> r(residuals);
+  r.head<6>() = lin.A * xi + lin.b;
+  r(6) = lin.b_rest;
+  if (jacobians == nullptr) return true;
+
+  // d xi / d delta_source = I; d xi / d delta_target = -Ad(T_target_source^-1) (first order).
+  Eigen::Matrix<double, 7, 6> J_source = Eigen::Matrix<double, 7, 6>::Zero();
+  J_source.topRows<6>() = lin.A;
+  const int source_index = unary_ ? 0 : 1;
+  if (jacobians[source_index] != nullptr) ambient_pose_jacobian<7>(parameters[source_index], J_source, jacobians[source_index]);
+  if (!unary_ && jacobians[0] != nullptr) {
+    const Eigen::Matrix<double, 7, 6> J_target = -J_source * se3_adjoint(T_target_source.inverse());
+    ambient_pose_jacobian<7>(parameters[0], J_target, jacobians[0]);
+  }
+  return true;
+}
+
+RegistrationLinearization RegistrationFactor::last_linearization() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return linearization_;
+}
+
+std::size_t RegistrationFactor::backend_evaluations() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return evaluations_;
+}
+
+std::size_t RegistrationFactor::failures() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return failures_;
+}
+
+}  // namespace tether

@@ -1,0 +1,489 @@
+// The sliding-window estimator: frames, factors, optimization, marginalization.
+#include <tether/estimator/estimator.hpp>
+#include <tether/estimator/imu_factor.hpp>
+#include <tether/estimator/marginalization.hpp>
+#include <tether/estimator/se3_manifold.hpp>
+#include <tether/lie.hpp>
+#include <tether/log.hpp>
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+
+namespace tether {
+
+namespace {
+
+struct Frame {
+  std::uint64_t index = 0;
+  double stamp = 0.0;
+  double pose[7] = {0, 0, 0, 0, 0, 0, 1};
+  double vel[3] = {0, 0, 0};
+  double bias[6] = {0, 0, 0, 0, 0, 0};
+  std::shared_ptr<const SourceModel> source;  ///< null: no usable points (blackout)
+  std::shared_ptr<const TargetModel> target;  ///< built from `source` when a later frame needs it
+  std::size_t num_points = 0;
+
+  Isometry3 T() const { return pose_from_block(pose); }
+  Vector3 v() const { return Vector3(vel[0], vel[1], vel[2]); }
+  Vector6 b() const { return Eigen::Map<const Vector6>(bias); }
+};
+
+enum class FactorType { kPrior, kImu, kBias, kMap, kScan, kPlugin };
+
+struct Factor {
+  FactorRecord record;
+  FactorType type = FactorType::kPrior;
+  std::shared_ptr<RegistrationFactor> registration;  ///< for kMap / kScan
+  std::shared_ptr<ImuFactor> imu;                    ///< for kImu
+  Frame* source_frame = nullptr;                     ///< the newest frame the factor was made for
+};
+
+BlockRef pose_ref(Frame& f) { return BlockRef{f.pose, 7, BlockKind::kPose}; }
+BlockRef vel_ref(Frame& f) { return BlockRef{f.vel, 3, BlockKind::kVector}; }
+BlockRef bias_ref(Frame& f) { return BlockRef{f.bias, 6, BlockKind::kVector}; }
+
+// A diagonal prior 0.5 |(x [-] x0) / sigma|^2 on one block.
+std::shared_ptr<LinearPriorFactor> diagonal_prior(const BlockRef& block, const Eigen::VectorXd& sigma) {
+  const Eigen::MatrixXd A = sigma.cwiseInverse().asDiagonal();
+  return std::make_shared<LinearPriorFactor>(std::vector<BlockRef>{block}, A, Eigen::VectorXd::Zero(sigma.size()));
+}
+
+}  // namespace
+
+struct Estimator::Impl : public FactorWindow {
+  Impl(const EstimatorSettings& s, const RegistrationBackend& b, std::shared_ptr<const TargetModel> m)
+      : settings(s), backend(b), map(std::move(m)) {
+    preintegration_settings.noise = settings.imu;
+    preintegration_settings.gravity_world = Vector3(0.0, 0.0, -settings.gravity);
+    if (settings.mode == "odometry") map.reset();
+    if (settings.mode == "decoupled") settings.scan_to_scan = 0;
+  }
+
+  EstimatorSettings settings;
+  const RegistrationBackend& backend;
+  std::shared_ptr<const TargetModel> map;
+  ImuPreintegrationSettings preintegration_settings;
+  Se3Manifold manifold;
+
+  std::deque<std::unique_ptr<Frame>> frames;
+  std::vector<Factor> factors;
+  std::vector<ImuSample> imu;
+  std::vector<std::pair<std::string, std::shared_ptr<FactorPlugin>>> plugins;
+
+  bool has_initial = false;
+  InitialState initial;
+  EstimatorStats stats;
+  std::size_t evaluations_of_removed = 0;
+  double last_imu_warning = -1e300;
+
+  // ---- FactorWindow, for plugins
+  std::size_t num_frames() const override { return frames.size(); }
+  WindowFrame frame(std::size_t i) const override {
+    const Frame& f = *frames.at(i);
+    WindowFrame w;
+    w.index = f.index;
+    w.stamp = f.stamp;
+    w.T_world_imu = f.T();
+    w.v_world = f.v();
+    w.bias = f.b();
+    return w;
+  }
+  bool add_residual(ceres::CostFunction* cost, ceres::LossFunction* loss, const std::vector<StateRef>& states) override {
+    std::shared_ptr<ceres::CostFunction> owned_cost(cost);
+    std::shared_ptr<ceres::LossFunction> owned_loss(loss);
+    if (cost == nullptr || states.size() != cost->parameter_block_sizes().size()) return false;
+    Factor f;
+    f.type = FactorType::kPlugin;
+    f.record.cost = owned_cost;
+    f.record.loss = owned_loss;
+    for (std::size_t k = 0; k < states.size(); ++k) {
+      if (states[k].frame >= frames.size()) return false;
+      Frame& fr = *frames[states[k].frame];
+      const BlockRef ref = states[k].block == StateBlock::kPose       ? pose_ref(fr)
+                           : states[k].block == StateBlock::kVelocity ? vel_ref(fr)
+                                                                      : bias_ref(fr);
+      if (cost->parameter_block_sizes()[k] != ref.size) return false;
+      f.record.blocks.push_back(ref);
+    }
+    factors.push_back(std::move(f));
+    return true;
+  }
+
+  // ---- IMU
+  void add_imu(const ImuSample& s) {
+    if (!std::isfinite(s.stamp) || !s.acc.allFinite() || !s.gyro.allFinite()) {
+      ++stats.skipped_imu;
+      spdlog::warn("IMU sample at {:.6f} has non-finite values; skipped", s.stamp);
+      return;
+    }
+    if (!imu.empty() && s.stamp <= imu.back().stamp) {
+      ++stats.skipped_imu;
+      if (s.stamp - last_imu_warning > 1.0 || s.stamp < last_imu_warning) {
+        spdlog::warn("IMU sample at {:.6f} is not after the previous one ({:.6f}); skipped (further ones are counted)", s.stamp,
+                     imu.back().stamp);
+        last_imu_warning = s.stamp;
+      }
+      return;
+    }
+    imu.push_back(s);
+  }
+
+  // Samples relevant to [t_i, t_j]: from the last one at or before t_i.
+  std::pair<const ImuSample*, std::size_t> imu_span(double t_i, double t_j) const {
+    auto first = std::upper_bound(imu.begin(), imu.end(), t_i, [](double t, const ImuSample& s) { return t < s.stamp; });
+    if (first != imu.begin()) --first;
+    auto last = std::upper_bound(imu.begin(), imu.end(), t_j, [](double t, const ImuSample& s) { return t < s.stamp; });
+    return {imu.empty() ? nullptr : &*first, static_cast<std::size_t>(last - first)};
+  }
+
+  void prune_imu() {
+    if (frames.empty() || imu.size() < 2048) return;
+    const double keep_from = frames.back()->stamp - 1.0;
+    auto it = std::lower_bound(imu.begin(), imu.end(), keep_from, [](const ImuSample& s, double t) { return s.stamp < t; });
+    if (it - imu.begin() > 1024) imu.erase(imu.begin(), it - 1);
+  }
+
+  // ---- factors
+  void add_registration_factor(FactorType type, Frame* target_frame, Frame& source_frame) {
+    std::shared_ptr<const TargetModel> target = map;
+    if (type == FactorType::kScan) {
+      if (!target_frame->target) {
+        auto built = backend.build_target(*target_frame->source);
+        if (!built) {
+          spdlog::debug("frame {}: no scan-to-scan target: {}", target_frame->index, built.status().message());
+          return;
+        }
+        target_frame->target = *built;
+      }
+      target = target_frame->target;
+    }
+    auto cost = std::make_shared<RegistrationFactor>(backend, target, source_frame.source, type == FactorType::kMap, settings.registration);
+    Factor f;
+    f.type = type;
+    f.registration = cost;
+    f.record.cost = cost;
+    f.source_frame = &source_frame;
+    if (type == FactorType::kScan) f.record.blocks.push_back(pose_ref(*target_frame));
+    f.record.blocks.push_back(pose_ref(source_frame));
+    factors.push_back(std::move(f));
+  }
+
+  bool add_imu_factor(Frame& prev, Frame& next) {
+    const auto [samples, count] = imu_span(prev.stamp, next.stamp);
+    const Vector6 b = prev.b();
+    ImuPreintegration preintegration(preintegration_settings, ImuBias::from_vector(b));
+    const Status s = count > 0 ? preintegration.integrate(samples, count, prev.stamp, next.stamp)
+                               : Status::error(Status::Code::kInsufficientData, "no IMU samples");
+    if (!s || preintegration.delta_t() <= 0.0) {
+      ++stats.imu_gaps;
+      spdlog::warn("frames {} -> {}: no IMU factor ({}); the pose is held", prev.index, next.index, s.message());
+      return false;
+    }
+    if (preintegration.longest_hold() > settings.max_imu_gap) {
+      ++stats.imu_gaps;
+      spdlog::warn("frames {} -> {}: IMU gap of {:.2f} s bridged by holding the last sample", prev.index, next.index,
+                   preintegration.longest_hold());
+    }
+    const NavState predicted = preintegration.predict(NavState{prev.T(), prev.v()}, ImuBias::from_vector(b));
+    pose_to_block(predicted.T_world_imu, next.pose);
+    for (int k = 0; k < 3; ++k) next.vel[k] = predicted.v_world(k);
+    std::copy(prev.bias, prev.bias + 6, next.bias);
+
+    auto cost = std::make_shared<ImuFactor>(preintegration);
+    Factor f;
+    f.type = FactorType::kImu;
+    f.imu = cost;
+    f.record.cost = cost;
+    f.record.blocks = {pose_ref(prev), vel_ref(prev), bias_ref(prev), pose_ref(next), vel_ref(next)};
+    factors.push_back(std::move(f));
+    return true;
+  }
+
+  void add_bias_factor(Frame& prev, Frame& next) {
+    const double dt = std::max(next.stamp - prev.stamp, 1e-3);
+    Factor f;
+    f.type = FactorType::kBias;
+    f.record.cost = std::make_shared<ImuBiasRandomWalkFactor>(settings.imu, dt);
+    f.record.blocks = {bias_ref(prev), bias_ref(next)};
+    factors.push_back(std::move(f));
+  }
+
+  // Without an IMU factor the new frame's pose and velocity would float: tie them loosely to the
+  // previous frame (constant velocity), so the graph stays well posed through an IMU outage.
+  void add_hold_priors(Frame& prev, Frame& next) {
+    Isometry3 T = prev.T();
+    T.translation() += prev.v() * (next.stamp - prev.stamp);
+    pose_to_block(T, next.pose);
+    std::copy(prev.vel, prev.vel + 3, next.vel);
+    std::copy(prev.bias, prev.bias + 6, next.bias);
+    Eigen::VectorXd pose_sigma(6);
+    pose_sigma << 0.5, 0.5, 0.5, 2.0, 2.0, 2.0;
+    Factor p;
+    p.type = FactorType::kPrior;
+    p.record.cost = diagonal_prior(pose_ref(next), pose_sigma);
+    p.record.blocks = {pose_ref(next)};
+    factors.push_back(std::move(p));
+    Factor v;
+    v.type = FactorType::kPrior;
+    v.record.cost = diagonal_prior(vel_ref(next), Eigen::VectorXd::Constant(3, 2.0));
+    v.record.blocks = {vel_ref(next)};
+    factors.push_back(std::move(v));
+  }
+
+  void add_initial_priors(Frame& f) {
+    Eigen::VectorXd pose_sigma(6);
+    pose_sigma << Eigen::Vector3d::Constant(settings.init_rotation_sigma), Eigen::Vector3d::Constant(settings.init_position_sigma);
+    Eigen::VectorXd bias_sigma(6);
+    bias_sigma << Eigen::Vector3d::Constant(settings.init_acc_bias_sigma), Eigen::Vector3d::Constant(settings.init_gyro_bias_sigma);
+    const std::pair<BlockRef, Eigen::VectorXd> priors[] = {
+        {pose_ref(f), pose_sigma}, {vel_ref(f), Eigen::VectorXd::Constant(3, settings.init_velocity_sigma)}, {bias_ref(f), bias_sigma}};
+    for (const auto& [block, sigma] : priors) {
+      Factor p;
+      p.type = FactorType::kPrior;
+      p.record.cost = diagonal_prior(block, sigma);
+      p.record.blocks = {block};
+      factors.push_back(std::move(p));
+    }
+  }
+
+  // Re-integrates IMU factors whose bias estimate drifted from the linearization bias.
+  void refresh_imu_factors() {
+    for (Factor& f : factors) {
+      if (f.type != FactorType::kImu) continue;
+      const Vector6 b = Eigen::Map<const Vector6>(f.record.blocks[2].data);
+      const ImuBias& hat = f.imu->preintegration().bias_hat();
+      if ((b.head<3>() - hat.acc).norm() < 0.05 && (b.tail<3>() - hat.gyro).norm() < 0.005) continue;
+      ImuPreintegration p = f.imu->preintegration();
+      p.reintegrate(ImuBias::from_vector(b));
+      f.imu = std::make_shared<ImuFactor>(p);
+      f.record.cost = f.imu;
+    }
+  }
+
+  void optimize() {
+    ceres::Problem::Options problem_options;
+    problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    for (auto& f : frames) {
+      problem.AddParameterBlock(f->pose, 7, &manifold);
+      problem.AddParameterBlock(f->vel, 3);
+      problem.AddParameterBlock(f->bias, 6);
+    }
+    for (Factor& f : factors) {
+      std::vector<double*> blocks;
+      for (const BlockRef& b : f.record.blocks) blocks.push_back(b.data);
+      problem.AddResidualBlock(f.record.cost.get(), f.record.loss.get(), blocks);
+    }
+    ceres::Solver::Options options;
+    options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    options.max_num_iterations = settings.max_iterations;
+    options.max_solver_time_in_seconds = settings.max_solver_time;
+    options.num_threads = settings.num_threads;
+    options.logging_type = ceres::SILENT;
+    options.minimizer_progress_to_stdout = false;
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+    if (summary.termination_type == ceres::FAILURE) spdlog::warn("optimization failed: {}", summary.message);
+  }
+
+  void marginalize_old_frames() {
+    const double window = settings.mode == "decoupled" ? 0.0 : settings.window;
+    const std::size_t min_frames = static_cast<std::size_t>(std::max(settings.scan_to_scan, 1)) + 1;
+    while (frames.size() > min_frames && frames.back()->stamp - frames.front()->stamp > window) {
+      Frame& old = *frames.front();
+      std::vector<double*> marginalized = {old.pose, old.vel, old.bias};
+      auto result = marginalize(records(), marginalized);
+      // Remove every factor that touches the old frame, whatever happened.
+      std::vector<Factor> kept;
+      for (Factor& f : factors) {
+        const bool touches = std::any_of(f.record.blocks.begin(), f.record.blocks.end(), [&](const BlockRef& b) {
+          return b.data == old.pose || b.data == old.vel || b.data == old.bias;
+        });
+        if (touches) {
+          if (f.registration) evaluations_of_removed += f.registration->backend_evaluations();
+        } else {
+          kept.push_back(std::move(f));
+        }
+      }
+      factors = std::move(kept);
+      if (!result) {
+        spdlog::warn("marginalization of frame {} failed ({}); its information is dropped", old.index, result.status().message());
+      } else if (result->prior) {
+        Factor p;
+        p.type = FactorType::kPrior;
+        p.record.cost = result->prior;
+        p.record.blocks = result->prior->blocks();
+        factors.push_back(std::move(p));
+      }
+      frames.pop_front();
+      ++stats.marginalized;
+    }
+  }
+
+  std::vector<FactorRecord> records() const {
+    std::vector<FactorRecord> out;
+    out.reserve(factors.size());
+    for (const Factor& f : factors) out.push_back(f.record);
+    return out;
+  }
+
+  // Status of the newest frame from its registration factors.
+  TrackingStatus assess(const Frame& newest) const {
+    if (!newest.source) return TrackingStatus::kDegraded;
+    Matrix6 H = Matrix6::Zero();
+    double map_inliers = 0.0;
+    bool has_map_factor = false;
+    for (const Factor& f : factors) {
+      if (!f.registration || f.source_frame != &newest) continue;
+      const RegistrationLinearization lin = f.registration->last_linearization();
+      H += lin.terms.hessian;
+      if (f.type == FactorType::kMap) {
+        has_map_factor = true;
+        map_inliers = lin.terms.num_points ? static_cast<double>(lin.terms.inliers) / static_cast<double>(lin.terms.num_points) : 0.0;
+      }
+    }
+    // Rotation and translation separately: their units differ.
+    const auto ratio = [](const Matrix3& M) {
+      const Eigen::SelfAdjointEigenSolver<Matrix3> e(0.5 * (M + M.transpose()));
+      return e.eigenvalues()(2) > 0.0 ? e.eigenvalues()(0) / e.eigenvalues()(2) : 0.0;
+    };
+    const bool degenerate = std::min(ratio(H.topLeftCorner<3, 3>()), ratio(H.bottomRightCorner<3, 3>())) < settings.degenerate_ratio;
+    if (degenerate) return TrackingStatus::kDegraded;
+    if (!has_map_factor || map_inliers < settings.off_map_inlier_fraction) return map ? TrackingStatus::kTrackingOffMap : TrackingStatus::kTrackingOffMap;
+    return TrackingStatus::kTrackingOnMap;
+  }
+
+  Result<FrameOutput> add_frame(std::uint64_t index, const PointCloud& cloud) {
+    using Clock = std::chrono::steady_clock;
+    const auto t0 = Clock::now();
+    FrameOutput out;
+    out.index = index;
+    out.stamp = cloud.stamp;
+    if (!std::isfinite(cloud.stamp)) {
+      ++stats.rejected_frames;
+      return Status::error(Status::Code::kInvalidArgument, "frame " + std::to_string(index) + ": non-finite stamp");
+    }
+    if (!frames.empty() && cloud.stamp <= frames.back()->stamp) {
+      ++stats.rejected_frames;
+      return Status::error(Status::Code::kInvalidArgument, "frame " + std::to_string(index) + ": stamp " + std::to_string(cloud.stamp) +
+                                                               " is not after the previous frame's " +
+                                                               std::to_string(frames.back()->stamp) + "; refused");
+    }
+    if (frames.empty() && !has_initial) {
+      out.status = TrackingStatus::kInitializing;
+      return out;
+    }
+
+    auto frame = std::make_unique<Frame>();
+    frame->index = index;
+    frame->stamp = cloud.stamp;
+    frame->num_points = cloud.size();
+    if (static_cast<int>(cloud.size()) >= settings.min_points) {
+      auto source = backend.build_source(cloud);
+      if (source) {
+        frame->source = *source;
+      } else {
+        spdlog::debug("frame {}: no registration ({})", index, source.status().message());
+      }
+    }
+    const auto t_pre = Clock::now();
+
+    Frame& f = *frame;
+    if (frames.empty()) {
+      pose_to_block(initial.T_world_imu, f.pose);
+      for (int k = 0; k < 3; ++k) f.vel[k] = initial.v_world(k);
+      for (int k = 0; k < 6; ++k) f.bias[k] = initial.bias(k);
+      frames.push_back(std::move(frame));
+      add_initial_priors(f);
+    } else {
+      Frame& prev = *frames.back();
+      frames.push_back(std::move(frame));
+      if (!add_imu_factor(prev, f)) add_hold_priors(prev, f);
+      add_bias_factor(prev, f);
+    }
+    if (f.source) {
+      if (map) add_registration_factor(FactorType::kMap, nullptr, f);
+      const int n = static_cast<int>(frames.size()) - 1;
+      for (int k = n - 1, added = 0; k >= 0 && added < settings.scan_to_scan; --k) {
+        Frame& target = *frames[static_cast<std::size_t>(k)];
+        if (!target.source) continue;
+        add_registration_factor(FactorType::kScan, &target, f);
+        ++added;
+      }
+    }
+    for (auto& [name, plugin] : plugins) {
+      try {
+        plugin->on_frame(*this);
+      } catch (const std::exception& e) {
+        spdlog::error("factor plugin '{}' threw: {}", name, e.what());
+      }
+    }
+
+    optimize();
+    refresh_imu_factors();
+    out.status = assess(f);
+    out.T_world_imu = f.T();
+    out.v_world = f.v();
+    out.acc_bias = f.b().head<3>();
+    out.gyro_bias = f.b().tail<3>();
+    out.num_points = f.num_points;
+    marginalize_old_frames();
+    prune_imu();
+    ++stats.frames;
+
+    const auto t1 = Clock::now();
+    out.timings.preprocess_ms = std::chrono::duration<double, std::milli>(t_pre - t0).count();
+    out.timings.optimize_ms = std::chrono::duration<double, std::milli>(t1 - t_pre).count();
+    out.timings.total_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    return out;
+  }
+};
+
+Estimator::Estimator(const EstimatorSettings& settings, const RegistrationBackend& backend, std::shared_ptr<const TargetModel> map)
+    : impl_(std::make_unique<Impl>(settings, backend, std::move(map))) {}
+Estimator::~Estimator() = default;
+
+void Estimator::set_initial_state(const InitialState& state) {
+  impl_->initial = state;
+  impl_->has_initial = true;
+}
+bool Estimator::has_initial_state() const { return impl_->has_initial; }
+bool Estimator::initialized() const { return !impl_->frames.empty(); }
+void Estimator::add_imu(const ImuSample& sample) { impl_->add_imu(sample); }
+void Estimator::add_measurement(const AuxMeasurement& measurement) {
+  for (auto& [name, plugin] : impl_->plugins) {
+    try {
+      plugin->on_measurement(measurement);
+    } catch (const std::exception& e) {
+      spdlog::error("factor plugin '{}' threw: {}", name, e.what());
+    }
+  }
+}
+void Estimator::add_plugin(std::shared_ptr<FactorPlugin> plugin, std::string name) {
+  impl_->plugins.emplace_back(std::move(name), std::move(plugin));
+}
+Result<FrameOutput> Estimator::add_frame(std::uint64_t index, const PointCloud& cloud) { return impl_->add_frame(index, cloud); }
+
+EstimatorStats Estimator::stats() const {
+  EstimatorStats s = impl_->stats;
+  s.window_frames = impl_->frames.size();
+  s.factors = impl_->factors.size();
+  s.backend_evaluations = impl_->evaluations_of_removed;
+  for (const auto& f : impl_->factors) {
+    if (f.registration) s.backend_evaluations += f.registration->backend_evaluations();
+  }
+  return s;
+}
+
+const EstimatorSettings& Estimator::settings() const { return impl_->settings; }
+
+}  // namespace tether
