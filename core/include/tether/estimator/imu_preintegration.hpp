@@ -1,0 +1,193 @@
+// On-manifold IMU preintegration (Forster et al., "On-Manifold Preintegration for Real-Time
+// Visual-Inertial Odometry", T-RO 2017), the measurement of the paper's IMU factor (Eqs. 4-7).
+//
+// Conventions (fixed here, used by imu_factor.hpp and imu_motion.hpp):
+//  - Frames: the IMU frame is the body; states are T_world_imu and v_world (world, z up). Gravity
+//    is a world vector, (0, 0, -9.80665) m/s^2 unless configured.
+//  - Measurements: acc is the specific force in the IMU frame [m/s^2] (+9.81 on z when level and
+//    at rest), gyro the angular rate in the IMU frame [rad/s]. The measured value is
+//    true + bias + white noise.
+//  - Time model between samples: zero-order hold. Sample k is held constant over
+//    [stamp_k, stamp_{k+1}). At the boundaries of [t_i, t_j]: the sample at or before t_i is held
+//    from t_i (if every sample is after t_i, the first one is held backwards to t_i), and the last
+//    sample before t_j is held up to t_j. Nothing is interpolated. Each held interval is one
+//    Euler step of Eqs. (4)-(6) with the rotation at the start of the step.
+//  - Errors and tangents: rotation errors are on the right, R_true = R_est * Exp(phi). A pose
+//    perturbation is T * Exp([omega; v]) with lie.hpp's SE(3) exponential (to first order:
+//    R * Exp(omega), p + R * v); velocity and bias perturbations are additive.
+//  - Orders: the preintegrated covariance and the residual are 9-vectors [rotation (rad);
+//    velocity (m/s); position (m)]. A bias is 6 numbers [acc (m/s^2); gyro (rad/s)], as in
+//    factor_plugin.hpp.
+//
+// Threading: an ImuPreintegration is a value; const methods may be called concurrently.
+#pragma once
+
+#include <tether/status.hpp>
+#include <tether/types.hpp>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cstddef>
+#include <vector>
+
+namespace tether {
+
+using Vector9 = Eigen::Matrix<double, 9, 1>;
+using Matrix9 = Eigen::Matrix<double, 9, 9>;
+
+/// Standard gravity [m/s^2].
+constexpr double kStandardGravity = 9.80665;
+
+/// IMU noise as continuous-time densities (the numbers in an IMU's data sheet / Kalibr's imu.yaml).
+struct ImuNoiseSettings {
+  double acc_noise = 0.05;                ///< accelerometer white noise density [m/s^2/sqrt(Hz)]
+  double gyro_noise = 0.005;              ///< gyro white noise density [rad/s/sqrt(Hz)]
+  double acc_bias_random_walk = 0.001;    ///< accelerometer bias random walk [m/s^3/sqrt(Hz)]
+  double gyro_bias_random_walk = 0.0001;  ///< gyro bias random walk [rad/s^2/sqrt(Hz)]
+};
+
+/// Settings of a preintegration.
+struct ImuPreintegrationSettings {
+  ImuNoiseSettings noise;                                           ///< white noise densities (bias walks unused here)
+  Vector3 gravity_world = Vector3(0.0, 0.0, -kStandardGravity);     ///< gravity in the world frame [m/s^2]
+};
+
+/// Accelerometer and gyro biases (subtracted from the measurements).
+struct ImuBias {
+  Vector3 acc = Vector3::Zero();   ///< [m/s^2]
+  Vector3 gyro = Vector3::Zero();  ///< [rad/s]
+
+  /// [acc; gyro], the layout of the bias parameter block.
+  Vector6 vector() const {
+    Vector6 b;
+    b << acc, gyro;
+    return b;
+  }
+  static ImuBias from_vector(const Vector6& b) { return ImuBias{b.head<3>(), b.tail<3>()}; }
+};
+
+/// Pose and velocity of the IMU at one time.
+struct NavState {
+  Isometry3 T_world_imu = Isometry3::Identity();
+  Vector3 v_world = Vector3::Zero();  ///< [m/s]
+};
+
+/// Jacobians of the 9-residual w.r.t. the tangent of each state block (see the header comment).
+struct ImuResidualJacobians {
+  Eigen::Matrix<double, 9, 6> d_pose_i;  ///< w.r.t. [omega; v] of T_world_imu(i)
+  Eigen::Matrix<double, 9, 3> d_v_i;     ///< w.r.t. v_world(i)
+  Eigen::Matrix<double, 9, 6> d_bias_i;  ///< w.r.t. [acc; gyro] bias at i
+  Eigen::Matrix<double, 9, 6> d_pose_j;  ///< w.r.t. [omega; v] of T_world_imu(j)
+  Eigen::Matrix<double, 9, 3> d_v_j;     ///< w.r.t. v_world(j)
+};
+
+/// The relative motion Delta R_ij, Delta v_ij, Delta p_ij between two frames, in the IMU frame
+/// at i, independent of the states at i and j (gravity and v_i enter only in predict/residual).
+/// Integrated with the bias `bias_hat`; a different bias is applied to first order through the
+/// bias Jacobians (Forster Eq. 44), without re-integrating.
+class ImuPreintegration {
+ public:
+  explicit ImuPreintegration(const ImuPreintegrationSettings& settings = {}, const ImuBias& bias_hat = {});
+
+  /// Forgets every measurement and starts again at Delta = identity with `bias_hat`.
+  void reset(const ImuBias& bias_hat);
+
+  /// One Euler step: `acc` [m/s^2] and `gyro` [rad/s] (raw, biases not removed) held for `dt` [s].
+  /// Steps with dt <= 0 or non-finite input are ignored (and return false).
+  bool integrate_measurement(const Vector3& acc, const Vector3& gyro, double dt);
+
+  /// Integrates `samples` (stamps strictly increasing) over [t_i, t_j] with the zero-order hold
+  /// of the header comment; samples outside the interval are used only as boundary holds.
+  /// Appends to what was integrated before (call reset() for a new interval).
+  /// Errors: kInvalidArgument if t_j < t_i, a stamp does not increase or a value is not finite;
+  /// kInsufficientData if there is no sample. Check longest_hold() for IMU gaps.
+  Status integrate(const ImuSample* samples, std::size_t count, double t_i, double t_j);
+  Status integrate(const std::vector<ImuSample>& samples, double t_i, double t_j) {
+    return integrate(samples.data(), samples.size(), t_i, t_j);
+  }
+
+  /// Integrates the stored measurements again with a new linearization bias (exact, not first order).
+  void reintegrate(const ImuBias& bias_hat);
+
+  // The preintegrated measurement at bias_hat.
+  double delta_t() const { return delta_t_; }                 ///< [s] t_j - t_i
+  const Matrix3& delta_R() const { return delta_R_; }         ///< R_i^T R_j
+  const Vector3& delta_v() const { return delta_v_; }         ///< [m/s] in the IMU frame at i
+  const Vector3& delta_p() const { return delta_p_; }         ///< [m] in the IMU frame at i
+  const ImuBias& bias_hat() const { return bias_hat_; }
+  /// Covariance of [delta_phi; delta_v; delta_p] from the white noise [rad^2, (m/s)^2, m^2].
+  const Matrix9& covariance() const { return covariance_; }
+  /// Longest single hold of one sample [s] (an IMU gap shows up here).
+  double longest_hold() const { return longest_hold_; }
+  std::size_t num_measurements() const { return measurements_.size(); }
+  const ImuPreintegrationSettings& settings() const { return settings_; }
+
+  // Bias Jacobians at bias_hat (Forster Appendix): d Delta / d bias.
+  const Matrix3& d_R_d_bg() const { return d_R_d_bg_; }  ///< rotation tangent (right) per gyro bias
+  const Matrix3& d_v_d_ba() const { return d_v_d_ba_; }
+  const Matrix3& d_v_d_bg() const { return d_v_d_bg_; }
+  const Matrix3& d_p_d_ba() const { return d_p_d_ba_; }
+  const Matrix3& d_p_d_bg() const { return d_p_d_bg_; }
+
+  // First-order bias correction: the measurement as if integrated with `bias`.
+  Matrix3 corrected_delta_R(const ImuBias& bias) const;
+  Vector3 corrected_delta_v(const ImuBias& bias) const;
+  Vector3 corrected_delta_p(const ImuBias& bias) const;
+
+  /// State at j from the state at i and the bias at i (bias-corrected to first order).
+  NavState predict(const NavState& state_i, const ImuBias& bias_i) const;
+
+  /// The residual of Eq. (7), [r_R; r_v; r_p]:
+  ///   r_R = Log(dR^T R_i^T R_j)
+  ///   r_v = R_i^T (v_j - v_i - g dt) - dv
+  ///   r_p = R_i^T (p_j - p_i - v_i dt - 0.5 g dt^2) - dp
+  /// with dR, dv, dp bias-corrected to `bias_i` (the paper writes r_v, r_p with the opposite sign;
+  /// the cost is the same). Fills `jacobians` (tangents as in the header comment) when not null.
+  Vector9 residual(const NavState& state_i, const ImuBias& bias_i, const NavState& state_j,
+                   ImuResidualJacobians* jacobians = nullptr) const;
+
+ private:
+  struct Measurement {
+    Vector3 acc;
+    Vector3 gyro;
+    double dt;
+  };
+  void step(const Measurement& m);
+
+  ImuPreintegrationSettings settings_;
+  ImuBias bias_hat_;
+  double delta_t_ = 0.0;
+  Matrix3 delta_R_ = Matrix3::Identity();
+  Vector3 delta_v_ = Vector3::Zero();
+  Vector3 delta_p_ = Vector3::Zero();
+  Matrix3 d_R_d_bg_ = Matrix3::Zero();
+  Matrix3 d_v_d_ba_ = Matrix3::Zero();
+  Matrix3 d_v_d_bg_ = Matrix3::Zero();
+  Matrix3 d_p_d_ba_ = Matrix3::Zero();
+  Matrix3 d_p_d_bg_ = Matrix3::Zero();
+  Matrix9 covariance_ = Matrix9::Zero();
+  double longest_hold_ = 0.0;
+  std::vector<Measurement> measurements_;  ///< kept for reintegrate()
+};
+
+/// Zero-order-hold schedule of `samples` over [t_i, t_j]: calls `step(sample, dt)` for every held
+/// interval, in time order. Shared by preintegration and motion prediction so they agree exactly.
+/// Returns false (and calls nothing) when `count` is 0 or t_j < t_i. Stamps must increase.
+template <typename StepFn>
+bool for_each_zoh_interval(const ImuSample* samples, std::size_t count, double t_i, double t_j, StepFn&& step) {
+  if (count == 0 || !(t_j >= t_i)) return false;
+  // First sample whose stamp is > t_i; the one before it (if any) is held from t_i.
+  std::size_t k = 0;
+  while (k < count && samples[k].stamp <= t_i) ++k;
+  const std::size_t first = k == 0 ? 0 : k - 1;
+  double t = t_i;
+  for (std::size_t n = first; n < count && t < t_j; ++n) {
+    const double next = (n + 1 < count) ? std::min(samples[n + 1].stamp, t_j) : t_j;
+    if (next > t) step(samples[n], next - t);
+    t = std::max(t, next);
+  }
+  return true;
+}
+
+}  // namespace tether
