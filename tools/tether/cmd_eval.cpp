@@ -86,10 +86,8 @@ int eval_main(const EvalOptions& o) {
   if (format == "auto") {
     format = guess_format(o.ref_path);
     if (format.empty()) format = guess_format(o.est_path);
-    if (format.empty()) {
-      std::cerr << "tether eval: cannot tell the format of " << o.ref_path << " (8 numbers a line: tum, 12: kitti); give --format\n";
-      return kExitInvalid;
-    }
+    // Neither file tells (missing, empty, malformed): the TUM reader then says what is wrong.
+    if (format.empty()) format = "tum";
   }
   if (format != "tum" && format != "kitti") {
     std::cerr << "tether eval: --format: '" << format << "' is not one of tum, kitti\n";
