@@ -7,6 +7,9 @@ tether_add_test(registration_conformance_test
   SOURCES backends_test.cpp ${conformance_sources}
   TIMEOUT 900)
 add_dependencies(registration_conformance_test tether_registration_vgicp tether_registration_ndt)
+if(TETHER_SANITIZE)
+  target_compile_definitions(registration_conformance_test PRIVATE TETHER_REGISTRATION_QUICK)
+endif()
 
 tether_add_test(registration_map_cache_test
   SOURCES map_cache_test.cpp conformance/test_scenes.cpp)

@@ -1,0 +1,14 @@
+# tether's registration modules against PCL 1.13 GICP and NDT (PCL is compiled here only).
+find_package(PCL 1.13 QUIET COMPONENTS common kdtree search registration)
+if(NOT PCL_FOUND)
+  message(STATUS "registration_bench: PCL not found, skipped")
+  return()
+endif()
+tether_add_benchmark(registration_bench
+  SOURCES registration_bench.cpp ../../registration/conformance/test_scenes.cpp
+  LIBRARIES ${PCL_LIBRARIES})
+if(TARGET registration_bench)
+  target_include_directories(registration_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(registration_bench PRIVATE ${PCL_DEFINITIONS})
+  add_dependencies(registration_bench tether_registration_vgicp tether_registration_ndt)
+endif()

@@ -1,0 +1,221 @@
+// Registration benchmark: tether's vgicp and ndt modules against PCL 1.13's
+// GeneralizedIterativeClosestPoint and NormalDistributionsTransform on the same downsampled
+// inputs (0.25 m voxel grid), at 1 and 2 threads, on the small_gicp pair and KITTI 00 1 -> 0.
+// Prints Google Benchmark's lines, then one table: covariance estimation, target build, one
+// full alignment from identity, one cost+Hessian evaluation, and the final error.
+#include "../../registration/conformance/test_scenes.hpp"
+
+#include <tether/host.hpp>
+#include <tether/lie.hpp>
+#include <tether/registration.hpp>
+
+#include <benchmark/benchmark.h>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/gicp.h>
+#include <pcl/registration/ndt.h>
+
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace {
+
+using tether::Isometry3;
+using tether::testing::RegistrationPair;
+
+struct Row {
+  std::string data, method;
+  int threads = 1;
+  std::size_t source_points = 0, target_points = 0;
+  double error_mm = -1.0, error_deg = -1.0;
+  int iterations = 0;
+};
+
+std::map<std::string, double> g_times_ms;  // benchmark name -> ms per iteration
+std::vector<Row> g_rows;
+
+class TableReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& run : runs) {
+      if (run.run_type != Run::RT_Iteration) continue;
+      g_times_ms[run.benchmark_name()] = run.GetAdjustedRealTime();  // unit set to ms below
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+};
+
+std::shared_ptr<tether::RegistrationBackend> make_backend(const std::string& module, const std::string& yaml, int threads) {
+  static tether::ModuleHost host;
+  auto info = host.find(tether::ModuleKind::kRegistration, module);
+  auto created = host.create<tether::RegistrationBackend>(module);
+  if (!info || !created) {
+    std::fprintf(stderr, "cannot load module %s\n", module.c_str());
+    std::exit(1);
+  }
+  tether::ModuleContext context;
+  context.num_threads = threads;
+  const tether::Status status = (*created)->configure(tether::with_defaults(tether::Config::parse(yaml), info->params), context);
+  if (!status) {
+    std::fprintf(stderr, "%s\n", status.to_string().c_str());
+    std::exit(1);
+  }
+  return *created;
+}
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl(const tether::PointCloud& cloud) {
+  auto out = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  out->reserve(cloud.size());
+  for (const auto& p : cloud.points) out->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+  return out;
+}
+
+void record_error(Row& row, const RegistrationPair& pair, const Isometry3& T) {
+  row.error_mm = tether::testing::translation_error(pair.T_target_source, T) * 1e3;
+  row.error_deg = tether::testing::rotation_error(pair.T_target_source, T) * 180.0 / M_PI;
+}
+
+void register_tether(const std::shared_ptr<RegistrationPair>& pair, const std::string& module, const std::string& yaml,
+                     int threads) {
+  auto backend = make_backend(module, yaml, threads);
+  const std::string prefix = pair->name + "/" + module + "/t" + std::to_string(threads);
+  // Models built once for the align and evaluate benchmarks and for the error.
+  auto source = backend->build_source(pair->source);
+  auto target = backend->build_target(pair->target);
+  if (!source || !target) {
+    std::fprintf(stderr, "%s: build failed\n", prefix.c_str());
+    std::exit(1);
+  }
+  Row row{pair->name, module, threads, pair->source.size(), pair->target.size()};
+  auto aligned = backend->align(**target, **source, Isometry3::Identity(), tether::AlignSettings{});
+  if (aligned) {
+    record_error(row, *pair, aligned->T_target_source);
+    row.iterations = aligned->iterations;
+  }
+  g_rows.push_back(row);
+  const auto s = *source;
+  const auto t = *target;
+  benchmark::RegisterBenchmark((prefix + "/covariances").c_str(), [=](benchmark::State& state) {
+    for (auto _ : state) benchmark::DoNotOptimize(backend->build_source(pair->source));
+  })->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark((prefix + "/target").c_str(), [=](benchmark::State& state) {
+    for (auto _ : state) benchmark::DoNotOptimize(backend->build_target(pair->target));
+  })->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark((prefix + "/align").c_str(), [=](benchmark::State& state) {
+    for (auto _ : state) benchmark::DoNotOptimize(backend->align(*t, *s, Isometry3::Identity(), tether::AlignSettings{}));
+  })->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark((prefix + "/evaluate").c_str(), [=](benchmark::State& state) {
+    tether::RegistrationTerms terms;
+    for (auto _ : state) benchmark::DoNotOptimize(backend->evaluate(*t, *s, pair->T_target_source, terms));
+  })->Unit(benchmark::kMillisecond);
+}
+
+void register_pcl(const std::shared_ptr<RegistrationPair>& pair) {
+  const auto source = to_pcl(pair->source);
+  const auto target = to_pcl(pair->target);
+  const auto gicp_align = [=](Isometry3* result) {
+    pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
+    gicp.setMaxCorrespondenceDistance(1.0);
+    gicp.setInputSource(source);
+    gicp.setInputTarget(target);
+    pcl::PointCloud<pcl::PointXYZ> aligned;
+    gicp.align(aligned);
+    if (result) result->matrix() = gicp.getFinalTransformation().cast<double>();
+  };
+  const auto ndt_align = [=](bool build_only, Isometry3* result) {
+    pcl::NormalDistributionsTransform<pcl::PointXYZ, pcl::PointXYZ> ndt;
+    ndt.setResolution(1.0);
+    ndt.setStepSize(0.1);
+    ndt.setTransformationEpsilon(1e-4);  // compared with the squared step in PCL 1.13
+    ndt.setMaximumIterations(35);
+    ndt.setInputTarget(target);
+    if (build_only) return;
+    ndt.setInputSource(source);
+    pcl::PointCloud<pcl::PointXYZ> aligned;
+    ndt.align(aligned);
+    if (result) result->matrix() = ndt.getFinalTransformation().cast<double>();
+  };
+  Row gicp_row{pair->name, "pcl_gicp", 1, pair->source.size(), pair->target.size()};
+  Isometry3 T = Isometry3::Identity();
+  gicp_align(&T);
+  record_error(gicp_row, *pair, T);
+  g_rows.push_back(gicp_row);
+  Row ndt_row{pair->name, "pcl_ndt", 1, pair->source.size(), pair->target.size()};
+  ndt_align(false, &T);
+  record_error(ndt_row, *pair, T);
+  g_rows.push_back(ndt_row);
+  // GICP estimates both clouds' covariances and builds its kd-trees inside align().
+  benchmark::RegisterBenchmark((pair->name + "/pcl_gicp/t1/align").c_str(), [=](benchmark::State& state) {
+    for (auto _ : state) gicp_align(nullptr);
+  })->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark((pair->name + "/pcl_ndt/t1/target").c_str(), [=](benchmark::State& state) {
+    for (auto _ : state) ndt_align(true, nullptr);
+  })->Unit(benchmark::kMillisecond);
+  benchmark::RegisterBenchmark((pair->name + "/pcl_ndt/t1/align").c_str(), [=](benchmark::State& state) {
+    for (auto _ : state) ndt_align(false, nullptr);
+  })->Unit(benchmark::kMillisecond);
+}
+
+double time_of(const std::string& name) {
+  auto it = g_times_ms.find(name);
+  return it == g_times_ms.end() ? -1.0 : it->second;
+}
+
+void print_table() {
+  std::printf("\nRegistration benchmark (ms per call; align from identity; 0.25 m voxel-grid inputs)\n");
+  std::printf("%-16s %-9s %3s %7s %7s %9s %9s %9s %9s %12s %10s %10s %5s\n", "data", "method", "thr", "source",
+              "target", "cov", "target", "align", "total", "eval/10k/thr", "err [mm]", "err [deg]", "iter");
+  for (const Row& row : g_rows) {
+    const std::string prefix = row.data + "/" + row.method + "/t" + std::to_string(row.threads);
+    const double cov = time_of(prefix + "/covariances");
+    const double target = time_of(prefix + "/target");
+    const double align = time_of(prefix + "/align");
+    const double eval = time_of(prefix + "/evaluate");
+    double total = align;
+    // tether: cov = source covariances, target = target covariances + voxel map, align alone.
+    // PCL GICP: everything inside align; PCL NDT: target = grid build, align includes it.
+    if (row.method == "vgicp" || row.method == "ndt") total = cov + target + align;
+    const auto cell = [](double v) {
+      static char buffers[8][16];
+      static int next = 0;
+      char* b = buffers[next++ % 8];
+      if (v < 0) std::snprintf(b, 16, "%s", "-");
+      else std::snprintf(b, 16, "%.2f", v);
+      return b;
+    };
+    const double eval_norm = eval < 0 ? -1.0 : eval * row.threads * 1e4 / static_cast<double>(row.source_points);
+    std::printf("%-16s %-9s %3d %7zu %7zu %9s %9s %9s %9s %12s %10.1f %10.3f %5d\n", row.data.c_str(),
+                row.method.c_str(), row.threads, row.source_points, row.target_points, cell(cov), cell(target),
+                cell(align), cell(total), cell(eval_norm), row.error_mm, row.error_deg, row.iterations);
+  }
+  std::printf("\nPCL GICP: covariances and kd-trees are built inside align (total = align). PCL NDT: align\n"
+              "includes the grid build (target column alone). PCL 1.13 GICP and NDT are single-threaded.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  auto small = tether::testing::load_small_gicp_pair(0.25);
+  auto kitti = tether::testing::load_kitti_pair(1, 0, 0.25);
+  if (!small || !kitti) {
+    std::fprintf(stderr, "cannot load data from %s\n", tether::testing::shared_data_dir().c_str());
+    return 1;
+  }
+  for (auto pair : {std::make_shared<RegistrationPair>(std::move(*small)), std::make_shared<RegistrationPair>(std::move(*kitti))}) {
+    for (int threads : {1, 2}) {
+      register_tether(pair, "vgicp", "{resolution: 1.0, k_neighbors: 10}", threads);
+      register_tether(pair, "ndt", "{resolution: 1.0}", threads);
+    }
+    register_pcl(pair);
+  }
+  TableReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  print_table();
+  benchmark::Shutdown();
+  return 0;
+}
