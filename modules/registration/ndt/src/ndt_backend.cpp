@@ -10,8 +10,6 @@
 
 #include <Eigen/Cholesky>
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -330,13 +328,18 @@ class NdtBackend final : public RegistrationBackend {
     const ScoreConstants k = score_constants(level.resolution, settings_.outlier_ratio);
     const int num_threads = settings_.num_threads;
     const int neighbors = settings_.neighbor_cells;
-    std::vector<TermsAccumulator> partial(static_cast<std::size_t>(num_threads));
     const long n = static_cast<long>(frame.size());
-#pragma omp parallel num_threads(num_threads) if (num_threads > 1 && n > 2048)
-    {
+    // Fixed chunks handed out dynamically, summed in chunk order: the result does not depend
+    // on the thread count or on which thread ran what, and a thread that the OS parks (the
+    // cores are shared) does not hold up the others.
+    constexpr long kChunk = 1024;
+    const long num_chunks = (n + kChunk - 1) / kChunk;
+    std::vector<TermsAccumulator> partial(static_cast<std::size_t>(num_chunks));
+#pragma omp parallel for num_threads(num_threads) schedule(dynamic, 1) if (num_threads > 1 && num_chunks > 1)
+    for (long chunk = 0; chunk < num_chunks; ++chunk) {
       TermsAccumulator acc;
-#pragma omp for schedule(static)
-      for (long i = 0; i < n; ++i) {
+      const long end = std::min(n, (chunk + 1) * kChunk);
+      for (long i = chunk * kChunk; i < end; ++i) {
         const Eigen::Vector3d& x = frame.points[i];
         const Eigen::Vector3d p = R * x + t;
         std::uint64_t key;
@@ -365,7 +368,7 @@ class NdtBackend final : public RegistrationBackend {
         }
         if (found) ++acc.inliers;
       }
-      partial[static_cast<std::size_t>(omp_get_thread_num())] = acc;
+      partial[static_cast<std::size_t>(chunk)] = acc;
     }
     TermsAccumulator total;
     for (const TermsAccumulator& acc : partial) total.merge(acc);
@@ -395,32 +398,37 @@ class NdtBackend final : public RegistrationBackend {
     result.terms = current;
     result.converged = false;
     double lambda = settings.initial_lambda;
+    int rejections = 0;  // consecutive rejected steps
     for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
-      ++result.iterations;
-      bool accepted = false;
-      for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
-        Matrix6 H = current.hessian;
-        H.diagonal().array() += lambda * (1.0 + H.diagonal().array());
-        const Vector6 delta = H.ldlt().solve(-current.gradient);
-        if (!delta.allFinite()) return Status::error(Status::Code::kDegenerate, "ndt: the registration Hessian is singular");
-        const Isometry3 candidate_pose = result.T_target_source * se3_exp(delta);
-        RegistrationTerms candidate = evaluate_level(level, frame, candidate_pose);
-        if (candidate.inliers > 0 && acceptance_cost(candidate) <= acceptance_cost(current)) {
-          result.T_target_source = candidate_pose;
-          current = candidate;
-          lambda = std::max(lambda * 0.1, 1e-12);
-          accepted = true;
-          if (delta.head<3>().norm() < settings.rotation_epsilon && delta.tail<3>().norm() < settings.translation_epsilon) {
-            result.converged = true;
-          }
-        } else {
-          lambda *= 10.0;
-        }
+      Matrix6 H = current.hessian;
+      H.diagonal().array() += lambda * (1.0 + H.diagonal().array());
+      const Vector6 delta = H.ldlt().solve(-current.gradient);
+      if (!delta.allFinite()) return Status::error(Status::Code::kDegenerate, "ndt: the registration Hessian is singular");
+      // An undamped step below the tolerances would not move the pose: converged where we are.
+      if (rejections == 0 && delta.head<3>().norm() < settings.rotation_epsilon &&
+          delta.tail<3>().norm() < settings.translation_epsilon) {
+        result.converged = true;
+        break;
       }
-      result.terms = current;
-      if (!accepted) result.converged = true;
-      if (result.converged) break;
+      ++result.iterations;
+      const Isometry3 candidate_pose = result.T_target_source * se3_exp(delta);
+      RegistrationTerms candidate = evaluate_level(level, frame, candidate_pose);
+      if (candidate.inliers > 0 && acceptance_cost(candidate) <= acceptance_cost(current)) {
+        result.T_target_source = candidate_pose;
+        current = candidate;
+        lambda = std::max(lambda * 0.1, 1e-12);
+        rejections = 0;
+      } else if (++rejections >= 10 || (delta.head<3>().norm() < 10.0 * settings.rotation_epsilon &&
+                                         delta.tail<3>().norm() < 10.0 * settings.translation_epsilon)) {
+        // No damped step lowers the cost, or a step this small fails only on the error's
+        // voxel-boundary jumps: a minimum as far as the quadratic model can tell.
+        result.converged = true;
+        break;
+      } else {
+        lambda *= 10.0;
+      }
     }
+    result.terms = current;
     return Status::ok();
   }
 

@@ -94,7 +94,7 @@ inline std::vector<Eigen::Matrix3d> estimate_covariances(const std::vector<Eigen
   const KdTree<float> tree(points);
   std::vector<Eigen::Matrix3d> covariances(points.size());
   const long n = static_cast<long>(points.size());
-#pragma omp parallel for num_threads(num_threads) schedule(guided, 256)
+#pragma omp parallel for num_threads(num_threads) schedule(dynamic, 256)
   for (long i = 0; i < n; ++i) {
     std::uint32_t indices[64];
     float sq_dists[64];
