@@ -1,4 +1,7 @@
+#include <tether/estimator/estimator.hpp>
+#include <tether/eval.hpp>
 #include <tether/io.hpp>
+#include <tether/map_cache.hpp>
 #include <tether/lie.hpp>
 #include <tether/log.hpp>
 #include <tether/pipeline.hpp>
@@ -19,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 
 namespace tether {
@@ -58,6 +62,7 @@ std::vector<PipelineSection> make_sections() {
     s.key = "map";
     s.doc = "the prior map";
     s.params.add_input_path("path", "", "prior map (PCD or PLY, world frame, z up); default: the source's map");
+    s.params.add_bool("cache", true, "keep the registration model of the map in a cache file next to it");
     sections.push_back(s);
   }
   {
@@ -71,13 +76,45 @@ std::vector<PipelineSection> make_sections() {
   {
     PipelineSection s;
     s.key = "estimator";
-    s.doc = "the sliding-window estimator (not part of this build yet: it takes no parameters)";
+    s.doc = "the sliding-window estimator";
+    const EstimatorSettings d;
+    ParamTable& t = s.params;
+    t.add_enum("mode", d.mode, {"tight", "odometry", "decoupled"},
+               "tight: the paper; odometry: no map factors; decoupled: scan-to-map + IMU prediction only");
+    t.add_double("window", d.window, "s", "frames older than this are marginalized").range(0.0, 60.0);
+    t.add_int("scan_to_scan", d.scan_to_scan, "", "N_pre: scan-to-scan factors from the newest frame to its predecessors").range(0, 20);
+    t.add_double("imu.acc_noise", d.imu.acc_noise, "m/s^2/sqrt(Hz)", "accelerometer white noise density").range(1e-6, 10.0);
+    t.add_double("imu.gyro_noise", d.imu.gyro_noise, "rad/s/sqrt(Hz)", "gyro white noise density").range(1e-7, 1.0);
+    t.add_double("imu.acc_bias_random_walk", d.imu.acc_bias_random_walk, "m/s^3/sqrt(Hz)", "accelerometer bias random walk").range(1e-8, 1.0);
+    t.add_double("imu.gyro_bias_random_walk", d.imu.gyro_bias_random_walk, "rad/s^2/sqrt(Hz)", "gyro bias random walk").range(1e-9, 1.0);
+    t.add_double("gravity", d.gravity, "m/s^2", "gravity magnitude (along -z of the map)").range(9.0, 10.5);
+    t.add_double("registration.weight", d.registration.weight, "", "scales every registration factor against the IMU").range(1e-6, 1e6);
+    t.add_double("registration.relinearize_rotation", d.registration.relinearize_rotation, "rad",
+                 "re-evaluate a registration factor when its relative pose rotated more than this").range(0.0, 1.0);
+    t.add_double("registration.relinearize_translation", d.registration.relinearize_translation, "m",
+                 "... or moved more than this").range(0.0, 10.0);
+    t.add_int("max_iterations", d.max_iterations, "", "Levenberg-Marquardt iterations per frame").range(1, 100);
+    t.add_double("max_solver_time", d.max_solver_time, "s", "solver time budget per frame").range(1e-3, 10.0);
+    t.add_int("min_points", d.min_points, "", "fewer points after preprocessing: no registration factors").range(0, 1000000);
+    t.add_double("off_map_inlier_fraction", d.off_map_inlier_fraction, "", "map inliers / points below this: tracking off map").range(0.0, 1.0);
+    t.add_double("degenerate_ratio", d.degenerate_ratio, "", "smallest / largest registration Hessian eigenvalue below this: degraded").range(0.0, 1.0);
+    t.add_double("max_imu_gap", d.max_imu_gap, "s", "longer IMU gaps are reported").range(0.0, 100.0);
     sections.push_back(s);
   }
   {
     PipelineSection s;
     s.key = "init";
-    s.doc = "initialization (not part of this build yet: it takes no parameters)";
+    s.doc = "how the estimator starts";
+    const EstimatorSettings d;
+    ParamTable& t = s.params;
+    t.add_double_list("pose", {}, "m", "initial T_world_imu: [x, y, z, qx, qy, qz, qw] or [x, y, z, roll, pitch, yaw] (rad)");
+    t.add_bool("from_reference", false, "start from the source's first reference pose (simulation, evaluation)");
+    t.add_double_list("velocity", {0.0, 0.0, 0.0}, "m/s", "initial velocity in the world").size(3);
+    t.add_double("rotation_sigma", d.init_rotation_sigma, "rad", "prior on the initial rotation").range(1e-6, 10.0);
+    t.add_double("position_sigma", d.init_position_sigma, "m", "prior on the initial position").range(1e-6, 1000.0);
+    t.add_double("velocity_sigma", d.init_velocity_sigma, "m/s", "prior on the initial velocity").range(1e-6, 100.0);
+    t.add_double("acc_bias_sigma", d.init_acc_bias_sigma, "m/s^2", "prior on the initial accelerometer bias").range(1e-6, 10.0);
+    t.add_double("gyro_bias_sigma", d.init_gyro_bias_sigma, "rad/s", "prior on the initial gyro bias").range(1e-7, 1.0);
     sections.push_back(s);
   }
   {
@@ -398,8 +435,48 @@ std::string RunSummary::to_json() const {
   for (const auto& [name, stats] : stage_ms) stages[name] = timing_json(stats);
   j["timings_ms"]["stages"] = stages;
   j["output_dir"] = output_dir;
+  j["status_counts"] = status_counts;
+  if (evaluated) {
+    j["evaluation"] = {{"poses", evaluated_poses},       {"ate_rmse_m", ate_rmse},  {"ate_mean_m", ate_mean},
+                       {"ate_std_m", ate_std},           {"ate_median_m", ate_median}, {"ate_max_m", ate_max},
+                       {"rotation_rmse_deg", rotation_rmse_deg}, {"corruptions", corruptions},
+                       {"time_corrupted_s", time_corrupted}};
+  }
+  j["estimator_stats"] = {{"backend_evaluations", backend_evaluations}, {"marginalized_frames", marginalized_frames}};
   return j.dump(2);
 }
+
+namespace {
+
+EstimatorSettings estimator_settings(const Config& est, const Config& init, int threads) {
+  EstimatorSettings s;
+  s.mode = est.get<std::string>("mode");
+  s.window = est.get<double>("window");
+  s.scan_to_scan = est.get<int>("scan_to_scan");
+  s.imu.acc_noise = est["imu"].get<double>("acc_noise");
+  s.imu.gyro_noise = est["imu"].get<double>("gyro_noise");
+  s.imu.acc_bias_random_walk = est["imu"].get<double>("acc_bias_random_walk");
+  s.imu.gyro_bias_random_walk = est["imu"].get<double>("gyro_bias_random_walk");
+  s.gravity = est.get<double>("gravity");
+  s.registration.weight = est["registration"].get<double>("weight");
+  s.registration.relinearize_rotation = est["registration"].get<double>("relinearize_rotation");
+  s.registration.relinearize_translation = est["registration"].get<double>("relinearize_translation");
+  s.max_iterations = est.get<int>("max_iterations");
+  s.max_solver_time = est.get<double>("max_solver_time");
+  s.min_points = est.get<int>("min_points");
+  s.off_map_inlier_fraction = est.get<double>("off_map_inlier_fraction");
+  s.degenerate_ratio = est.get<double>("degenerate_ratio");
+  s.max_imu_gap = est.get<double>("max_imu_gap");
+  s.init_rotation_sigma = init.get<double>("rotation_sigma");
+  s.init_position_sigma = init.get<double>("position_sigma");
+  s.init_velocity_sigma = init.get<double>("velocity_sigma");
+  s.init_acc_bias_sigma = init.get<double>("acc_bias_sigma");
+  s.init_gyro_bias_sigma = init.get<double>("gyro_bias_sigma");
+  s.num_threads = threads;
+  return s;
+}
+
+}  // namespace
 
 Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, const RunOptions& options) {
   using Clock = std::chrono::steady_clock;
@@ -409,6 +486,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::filesystem::create_directories(options.output_dir, ec);
   if (ec) return Status::error(Status::Code::kIoError, options.output_dir + ": cannot create the output folder: " + ec.message());
 
+  try {
   const Config run = with_defaults(pipeline["run"], find_section("run")->params);
   ModuleContext context;
   context.base_dir = pipeline.base_dir();
@@ -440,6 +518,13 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     if (!sink) return sink.status();
     sinks.emplace_back(instance_name(sink_nodes[i], "module"), std::move(*sink));
   }
+  std::vector<std::pair<std::string, std::shared_ptr<FactorPlugin>>> plugins;
+  const Config factor_nodes = pipeline["factors"];
+  for (std::size_t i = 0; i < factor_nodes.size(); ++i) {
+    auto plugin = make_module<FactorPlugin>(host, factor_nodes[i], ModuleKind::kFactor, "plugin", context);
+    if (!plugin) return plugin.status();
+    plugins.emplace_back(instance_name(factor_nodes[i], "plugin"), std::move(*plugin));
+  }
 
   Isometry3 T_imu_lidar = Isometry3::Identity();
   if (pipeline["extrinsics"].has("T_imu_lidar")) {
@@ -453,18 +538,102 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   const Eigen::Vector3f t_imu_lidar = T_imu_lidar.translation().cast<float>();
 
   spdlog::info("source: {}", info.description.empty() ? pipeline["source"]["module"].scalar() : info.description);
-  spdlog::info("estimator: none in this build; scans are read and preprocessed only");
+
+  // The estimator runs when there is a registration backend; the map when the mode uses one.
+  const Config est_node = with_defaults(pipeline["estimator"], find_section("estimator")->params);
+  const Config init_node = with_defaults(pipeline["init"], find_section("init")->params);
+  const Config map_node = with_defaults(pipeline["map"], find_section("map")->params);
+  std::unique_ptr<Estimator> estimator;
+  bool init_from_reference = false;
+  if (registration) {
+    const EstimatorSettings settings = estimator_settings(est_node, init_node, context.num_threads);
+    std::shared_ptr<const TargetModel> map;
+    if (settings.mode != "odometry") {
+      std::string map_path = map_node.has("path") ? map_node.resolve_path(map_node.get<std::string>("path")) : info.map_path;
+      if (map_path.empty()) {
+        return Status::error(Status::Code::kInvalidArgument, "estimator mode '" + settings.mode +
+                                                                 "' needs a prior map: set map.path, use a source that has one, "
+                                                                 "or estimator.mode: odometry");
+      }
+      MapCacheOptions cache;
+      cache.read_cache = cache.write_cache = map_node.get<bool>("cache");
+      MapCacheReport report;
+      auto target = load_or_build_map_target(*registration, map_path, nullptr, cache, &report);
+      if (!target) return target.status();
+      spdlog::info("map: {} ({} {}, {:.0f} ms{})", map_path, (*target)->size(), "cells", report.elapsed_ms,
+                   report.loaded_from_cache ? ", from the cache" : "");
+      if (!report.warning.empty()) spdlog::warn("map cache: {}", report.warning);
+      map = *target;
+    }
+    estimator = std::make_unique<Estimator>(settings, *registration, map);
+    for (auto& [name, plugin] : plugins) estimator->add_plugin(plugin, name);
+    InitialState initial;
+    const std::vector<double> v0 = init_node.get<std::vector<double>>("velocity");
+    initial.v_world = Vector3(v0[0], v0[1], v0[2]);
+    if (init_node.has("pose")) {
+      auto T = parse_extrinsic(init_node["pose"]);
+      if (!T) return T.status();
+      initial.T_world_imu = *T;
+      estimator->set_initial_state(initial);
+    } else if (init_node.get<bool>("from_reference")) {
+      init_from_reference = true;
+    } else {
+      spdlog::warn("no initial pose (init.pose or init.from_reference) and no global localization in this build: "
+                   "frames are reported as initializing");
+    }
+  } else {
+    spdlog::info("estimator: none (no registration section); scans are read and preprocessed only");
+  }
 
   RunSummary summary;
   summary.output_dir = options.output_dir;
-  std::vector<double> preprocess_times, total_times;
+  summary.estimator = estimator ? estimator->settings().mode : "none";
+  std::vector<double> preprocess_times, optimize_times, total_times;
   std::map<std::string, std::vector<double>> stage_times;
+  std::vector<ReferencePose> reference, estimate;
   double first_stamp = 0.0, last_stamp = 0.0;
   bool any_event = false;
   ProgressBar progress(options.progress, info.num_scans, info.duration);
   StopSignalScope signals;
   const auto wall_start = Clock::now();
   Status stop_status;
+  std::vector<bool> sink_ok(sinks.size(), true);
+
+  std::optional<Scan> pending_scan;
+  double pending_chain_ms = 0.0;
+  const auto process_frame = [&](std::uint64_t index, const PointCloud& cloud, double chain_ms) {
+    const auto frame_start = Clock::now();
+    FrameOutput output;
+    output.index = index;
+    output.stamp = cloud.stamp;
+    output.num_points = cloud.size();
+    output.status = TrackingStatus::kInitializing;
+    if (estimator) {
+      auto result = estimator->add_frame(index, cloud);
+      if (!result) {
+        spdlog::warn("{}", result.status().message());
+        ++summary.dropped_frames;
+        return;
+      }
+      output = *result;
+    }
+    output.timings.preprocess_ms += chain_ms;
+    output.timings.total_ms = chain_ms + ms_since(frame_start);
+    ++summary.frames;
+    summary.points_out += cloud.size();
+    ++summary.status_counts[to_string(output.status)];
+    preprocess_times.push_back(output.timings.preprocess_ms);
+    optimize_times.push_back(output.timings.optimize_ms);
+    total_times.push_back(output.timings.total_ms);
+    if (output.status != TrackingStatus::kInitializing) estimate.push_back(ReferencePose{output.stamp, output.T_world_imu});
+    for (std::size_t k = 0; k < sinks.size(); ++k) {
+      if (!sink_ok[k]) continue;
+      if (Status s = sinks[k].second->write(output); !s) {
+        spdlog::error("sink '{}': {}; it gets no more frames", sinks[k].first, s.message());
+        sink_ok[k] = false;
+      }
+    }
+  };
 
   while (!g_stop_requested.load()) {
     if (max_frames >= 0 && static_cast<long>(summary.frames + summary.dropped_frames) >= max_frames) break;
@@ -480,12 +649,26 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     any_event = true;
     last_stamp = std::max(last_stamp, stamp);
 
-    if (std::holds_alternative<ImuSample>(event)) {
+    if (auto* imu = std::get_if<ImuSample>(&event)) {
       ++summary.imu_samples;
-    } else if (std::holds_alternative<ReferencePose>(event)) {
+      if (estimator) estimator->add_imu(*imu);
+    } else if (auto* ref = std::get_if<ReferencePose>(&event)) {
       ++summary.reference_poses;
-    } else if (std::holds_alternative<AuxMeasurement>(event)) {
+      reference.push_back(*ref);
+      if (estimator && init_from_reference && !estimator->has_initial_state()) {
+        InitialState initial;
+        initial.T_world_imu = ref->T_world_imu;
+        const std::vector<double> v0 = init_node.get<std::vector<double>>("velocity");
+        initial.v_world = Vector3(v0[0], v0[1], v0[2]);
+        estimator->set_initial_state(initial);
+        if (pending_scan && std::abs(pending_scan->cloud->stamp - ref->stamp) < 1e-6) {
+          process_frame(pending_scan->index, *pending_scan->cloud, pending_chain_ms);
+        }
+        pending_scan.reset();
+      }
+    } else if (auto* aux = std::get_if<AuxMeasurement>(&event)) {
       ++summary.aux_measurements;
+      if (estimator) estimator->add_measurement(*aux);
     } else if (auto* scan = std::get_if<Scan>(&event)) {
       const auto frame_start = Clock::now();
       PointCloud& cloud = *scan->cloud;
@@ -503,15 +686,18 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
           break;
         }
       }
-      const double elapsed = ms_since(frame_start);
+      const double chain_ms = ms_since(frame_start);
       if (dropped) {
         ++summary.dropped_frames;
         continue;
       }
-      ++summary.frames;
-      summary.points_out += cloud.size();
-      preprocess_times.push_back(elapsed);
-      total_times.push_back(ms_since(frame_start));
+      if (estimator && init_from_reference && !estimator->has_initial_state()) {
+        // Its reference pose comes right after the scan: wait for it.
+        pending_scan = *scan;
+        pending_chain_ms = chain_ms;
+        continue;
+      }
+      process_frame(scan->index, cloud, chain_ms);
       progress.update(summary.frames, last_stamp - first_stamp);
     }
   }
@@ -525,8 +711,34 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   summary.data_duration = any_event ? last_stamp - first_stamp : 0.0;
   summary.real_time_factor = summary.wall_time > 0.0 ? summary.data_duration / summary.wall_time : 0.0;
   summary.preprocess_ms = TimingStats::of(preprocess_times);
+  summary.optimize_ms = TimingStats::of(optimize_times);
   summary.total_ms = TimingStats::of(total_times);
   for (auto& [name, times] : stage_times) summary.stage_ms[name] = TimingStats::of(times);
+  if (estimator) {
+    const EstimatorStats stats = estimator->stats();
+    summary.backend_evaluations = stats.backend_evaluations;
+    summary.marginalized_frames = stats.marginalized;
+  }
+  if (!reference.empty() && !estimate.empty()) {
+    EvalSettings eval;
+    eval.compute_rpe = false;
+    eval.association.max_diff_s = 0.02;
+    auto report = evaluate_trajectories(reference, estimate, eval);
+    if (report) {
+      summary.evaluated = true;
+      summary.evaluated_poses = report->ape.translation.count;
+      summary.ate_rmse = report->ape.translation.rmse;
+      summary.ate_mean = report->ape.translation.mean;
+      summary.ate_std = report->ape.translation.std;
+      summary.ate_median = report->ape.translation.median;
+      summary.ate_max = report->ape.translation.max;
+      summary.rotation_rmse_deg = report->ape.rotation_deg.rmse;
+      summary.corruptions = report->corruption.count;
+      summary.time_corrupted = report->corruption.time_corrupted_s;
+    } else {
+      spdlog::warn("evaluation against the reference: {}", report.status().message());
+    }
+  }
 
   const std::string summary_path = (std::filesystem::path(options.output_dir) / "summary.json").string();
   std::ofstream out(summary_path);
@@ -534,6 +746,9 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   if (!out) spdlog::error("{}: cannot write the summary", summary_path);
   if (!stop_status) return stop_status;
   return summary;
+  } catch (const ConfigError& e) {
+    return Status::error(Status::Code::kInvalidArgument, e.what());
+  }
 }
 
 }  // namespace tether

@@ -28,7 +28,14 @@ void print_summary(const RunSummary& s) {
   std::printf("  per frame [ms]    median %.2f  p95 %.2f  p99 %.2f  (preprocessing %.2f, optimization %.2f median)\n",
               s.total_ms.median, s.total_ms.p95, s.total_ms.p99, s.preprocess_ms.median, s.optimize_ms.median);
   for (const auto& [name, t] : s.stage_ms) std::printf("    %-16s median %.3f  p99 %.3f\n", name.c_str(), t.median, t.p99);
-  std::printf("  estimator         %s\n", s.estimator.c_str());
+  std::printf("  estimator         %s", s.estimator.c_str());
+  for (const auto& [status, count] : s.status_counts) std::printf("  %s %zu", status.c_str(), count);
+  std::printf("\n");
+  if (s.evaluated) {
+    std::printf("  ATE [m]           rmse %.3f  mean %.3f +/- %.3f  median %.3f  max %.3f  (%zu poses, rotation rmse %.2f deg)\n",
+                s.ate_rmse, s.ate_mean, s.ate_std, s.ate_median, s.ate_max, s.evaluated_poses, s.rotation_rmse_deg);
+    std::printf("  corruptions       %zu (%.1f s corrupted; threshold 2 m)\n", s.corruptions, s.time_corrupted);
+  }
   std::printf("  summary           %s/summary.json\n\n", s.output_dir.c_str());
 }
 

@@ -66,8 +66,19 @@ struct RunSummary {
   TimingStats optimize_ms;
   TimingStats total_ms;
   std::map<std::string, TimingStats> stage_ms;  ///< per preprocess instance
-  std::string estimator = "none";    ///< what produced poses ("none" until the estimator lands)
+  std::string estimator = "none";    ///< "tight", "odometry", "decoupled", or "none" (no registration / initial state)
   std::string output_dir;
+  std::map<std::string, std::size_t> status_counts;  ///< frames per tracking status
+
+  // Against the source's reference poses, when it has them (no alignment: the map frame is the reference's).
+  bool evaluated = false;
+  std::size_t evaluated_poses = 0;
+  double ate_rmse = 0.0, ate_mean = 0.0, ate_std = 0.0, ate_median = 0.0, ate_max = 0.0;  ///< [m]
+  double rotation_rmse_deg = 0.0;    ///< [deg]
+  std::size_t corruptions = 0;       ///< times the estimate left the reference by more than the threshold
+  double time_corrupted = 0.0;       ///< [s]
+  std::size_t backend_evaluations = 0;
+  std::size_t marginalized_frames = 0;
 
   std::string to_json() const;
 };

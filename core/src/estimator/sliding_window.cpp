@@ -185,10 +185,10 @@ struct Estimator::Impl : public FactorWindow {
       spdlog::warn("frames {} -> {}: no IMU factor ({}); the pose is held", prev.index, next.index, s.message());
       return false;
     }
-    if (preintegration.longest_hold() > settings.max_imu_gap) {
+    if (preintegration.longest_gap() > settings.max_imu_gap) {
       ++stats.imu_gaps;
       spdlog::warn("frames {} -> {}: IMU gap of {:.2f} s bridged by holding the last sample", prev.index, next.index,
-                   preintegration.longest_hold());
+                   preintegration.longest_gap());
     }
     const NavState predicted = preintegration.predict(NavState{prev.T(), prev.v()}, ImuBias::from_vector(b));
     pose_to_block(predicted.T_world_imu, next.pose);
