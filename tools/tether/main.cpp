@@ -54,6 +54,7 @@ int main(int argc, char** argv) {
   CLI::App app{"tether: tightly coupled range-inertial localization on a 3D prior map"};
   app.set_version_flag("--version", std::string("tether ") + TETHER_VERSION_STRING);
   app.require_subcommand(1);
+  app.fallthrough(true);  // global options (--log-level) may also follow the subcommand
   std::string log_level = "info";
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off")->capture_default_str();
 
