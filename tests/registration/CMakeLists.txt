@@ -14,3 +14,9 @@ endif()
 tether_add_test(registration_map_cache_test
   SOURCES map_cache_test.cpp conformance/test_scenes.cpp)
 add_dependencies(registration_map_cache_test tether_registration_vgicp tether_registration_ndt)
+
+# The modules' private building blocks (k-NN, covariances, voxel hash, NDT score).
+tether_add_test(registration_internals_test
+  SOURCES internals_test.cpp
+  LIBRARIES OpenMP::OpenMP_CXX)
+target_include_directories(registration_internals_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src")

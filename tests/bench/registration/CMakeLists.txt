@@ -10,5 +10,7 @@ tether_add_benchmark(registration_bench
 if(TARGET registration_bench)
   target_include_directories(registration_bench SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
   target_compile_definitions(registration_bench PRIVATE ${PCL_DEFINITIONS})
+  # GCC 12 reports false array-bounds/uninitialized warnings inside PCL's Eigen code.
+  target_compile_options(registration_bench PRIVATE -Wno-array-bounds -Wno-maybe-uninitialized -Wno-stringop-overflow)
   add_dependencies(registration_bench tether_registration_vgicp tether_registration_ndt)
 endif()

@@ -17,6 +17,7 @@
 #include <pcl/registration/ndt.h>
 
 #include <cstdio>
+#include <unistd.h>
 #include <map>
 #include <memory>
 #include <string>
@@ -35,7 +36,8 @@ struct Row {
   int iterations = 0;
 };
 
-std::map<std::string, double> g_times_ms;  // benchmark name -> ms per iteration
+std::map<std::string, double> g_times_ms;  // benchmark name -> wall ms per iteration
+std::map<std::string, double> g_cpu_ms;    // benchmark name -> main-thread CPU ms per iteration
 std::vector<Row> g_rows;
 
 class TableReporter : public benchmark::ConsoleReporter {
@@ -44,6 +46,7 @@ class TableReporter : public benchmark::ConsoleReporter {
     for (const Run& run : runs) {
       if (run.run_type != Run::RT_Iteration) continue;
       g_times_ms[run.benchmark_name()] = run.GetAdjustedRealTime();  // unit set to ms below
+      g_cpu_ms[run.benchmark_name()] = run.GetAdjustedCPUTime();
     }
     ConsoleReporter::ReportRuns(runs);
   }
@@ -160,37 +163,47 @@ void register_pcl(const std::shared_ptr<RegistrationPair>& pair) {
   })->Unit(benchmark::kMillisecond);
 }
 
-double time_of(const std::string& name) {
-  auto it = g_times_ms.find(name);
-  return it == g_times_ms.end() ? -1.0 : it->second;
+double time_of(const std::string& name, bool cpu = false) {
+  const auto& times = cpu ? g_cpu_ms : g_times_ms;
+  auto it = times.find(name);
+  return it == times.end() ? -1.0 : it->second;
 }
 
 void print_table() {
-  std::printf("\nRegistration benchmark (ms per call; align from identity; 0.25 m voxel-grid inputs)\n");
-  std::printf("%-16s %-9s %3s %7s %7s %9s %9s %9s %9s %12s %10s %10s %5s\n", "data", "method", "thr", "source",
-              "target", "cov", "target", "align", "total", "eval/10k/thr", "err [mm]", "err [deg]", "iter");
+  double load[3] = {0, 0, 0};
+  if (FILE* f = std::fopen("/proc/loadavg", "r")) {
+    if (std::fscanf(f, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = -1;
+    std::fclose(f);
+  }
+  std::printf("\nRegistration benchmark (wall ms per call; align from identity; 0.25 m voxel-grid inputs;\n"
+              "load average %.1f on %ld cores while it ran; 'cpu' = CPU ms of the calling thread)\n",
+              load[0], sysconf(_SC_NPROCESSORS_ONLN));
+  std::printf("%-16s %-9s %3s %7s %7s %9s %9s %9s %9s %9s %12s %10s %10s %5s\n", "data", "method", "thr", "source",
+              "target", "cov", "target", "align", "align cpu", "total", "eval/10k/thr", "err [mm]", "err [deg]", "iter");
   for (const Row& row : g_rows) {
     const std::string prefix = row.data + "/" + row.method + "/t" + std::to_string(row.threads);
     const double cov = time_of(prefix + "/covariances");
     const double target = time_of(prefix + "/target");
     const double align = time_of(prefix + "/align");
+    const double align_cpu = time_of(prefix + "/align", true);
     const double eval = time_of(prefix + "/evaluate");
     double total = align;
     // tether: cov = source covariances, target = target covariances + voxel map, align alone.
     // PCL GICP: everything inside align; PCL NDT: target = grid build, align includes it.
     if (row.method == "vgicp" || row.method == "ndt") total = cov + target + align;
     const auto cell = [](double v) {
-      static char buffers[8][16];
+      static char buffers[10][16];
       static int next = 0;
-      char* b = buffers[next++ % 8];
+      char* b = buffers[next++ % 10];
       if (v < 0) std::snprintf(b, 16, "%s", "-");
       else std::snprintf(b, 16, "%.2f", v);
       return b;
     };
     const double eval_norm = eval < 0 ? -1.0 : eval * row.threads * 1e4 / static_cast<double>(row.source_points);
-    std::printf("%-16s %-9s %3d %7zu %7zu %9s %9s %9s %9s %12s %10.1f %10.3f %5d\n", row.data.c_str(),
+    std::printf("%-16s %-9s %3d %7zu %7zu %9s %9s %9s %9s %9s %12s %10.1f %10.3f %5s\n", row.data.c_str(),
                 row.method.c_str(), row.threads, row.source_points, row.target_points, cell(cov), cell(target),
-                cell(align), cell(total), cell(eval_norm), row.error_mm, row.error_deg, row.iterations);
+                cell(align), cell(align_cpu), cell(total), cell(eval_norm), row.error_mm, row.error_deg,
+                row.iterations > 0 ? std::to_string(row.iterations).c_str() : "-");
   }
   std::printf("\nPCL GICP: covariances and kd-trees are built inside align (total = align). PCL NDT: align\n"
               "includes the grid build (target column alone). PCL 1.13 GICP and NDT are single-threaded.\n");
