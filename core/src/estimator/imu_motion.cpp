@@ -13,23 +13,21 @@ namespace {
 
 std::atomic<std::uint64_t> next_generation{1};
 
-Status validate(const ImuSample* samples, std::size_t count, double begin, double end) {
-  if (count == 0) return Status::error(Status::Code::kInsufficientData, "imu motion: no IMU sample");
-  if (std::isnan(begin) || std::isnan(end) || begin > end) {
-    return Status::error(Status::Code::kInvalidArgument, "imu motion: the span [begin, end] is empty or NaN");
-  }
-  for (std::size_t k = 0; k < count; ++k) {
+Status validate(const ImuSample* samples, std::size_t lo, std::size_t hi) {
+  for (std::size_t k = lo; k <= hi; ++k) {
     const ImuSample& s = samples[k];
     if (!std::isfinite(s.stamp) || !s.acc.allFinite() || !s.gyro.allFinite()) {
       return Status::error(Status::Code::kInvalidArgument, "imu motion: sample " + std::to_string(k) + " is not finite");
     }
-    if (k > 0 && !(s.stamp > samples[k - 1].stamp)) {
+    if (k > lo && !(s.stamp > samples[k - 1].stamp)) {
       return Status::error(Status::Code::kInvalidArgument, "imu motion: sample " + std::to_string(k) + " stamp " +
                                                                std::to_string(s.stamp) + " does not increase");
     }
   }
   return Status::ok();
 }
+
+double midpoint(const ImuSample* samples, std::size_t k) { return 0.5 * (samples[k - 1].stamp + samples[k].stamp); }
 
 // The pose at the reference time of the last query on this thread.
 struct ReferenceCache {
@@ -74,68 +72,79 @@ Status ImuMotionPrediction::reset_gyro_only(const ImuSample* samples, std::size_
 
 Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, double anchor_stamp,
                                   const NavState* anchor, const ImuBias& bias, double begin, double end) {
-  if (Status s = validate(samples, count, begin, end); !s.is_ok()) return s;
+  if (count == 0) return Status::error(Status::Code::kInsufficientData, "imu motion: no IMU sample");
+  if (std::isnan(begin) || std::isnan(end) || begin > end) {
+    return Status::error(Status::Code::kInvalidArgument, "imu motion: the span [begin, end] is empty or NaN");
+  }
   const double span_begin = anchor ? std::min(begin, anchor_stamp) : begin;
   const double span_end = anchor ? std::max(end, anchor_stamp) : end;
-
-  // Samples lo..hi: from the last at or before the span's start to the first at or after its end.
-  std::size_t lo = 0;
-  while (lo + 1 < count && samples[lo + 1].stamp <= span_begin) ++lo;
-  std::size_t hi = lo;
-  while (hi + 1 < count && samples[hi].stamp < span_end) ++hi;
-  first_sample_stamp_ = samples[lo].stamp;
-  last_sample_stamp_ = samples[hi].stamp;
-  if (anchor && (anchor_stamp < first_sample_stamp_ - settings_.max_extrapolation ||
-                 anchor_stamp > last_sample_stamp_ + settings_.max_extrapolation)) {
+  // Cells lo..hi (nearest-sample hold) cover the span; one more sample on each side bounds them.
+  const std::size_t lo = held_sample_index(samples, count, span_begin);
+  const std::size_t hi = std::max(lo, held_sample_index(samples, count, span_end));
+  if (Status s = validate(samples, lo == 0 ? 0 : lo - 1, std::min(hi + 1, count - 1)); !s.is_ok()) return s;
+  if (anchor && (anchor_stamp < samples[0].stamp - settings_.max_extrapolation ||
+                 anchor_stamp > samples[count - 1].stamp + settings_.max_extrapolation)) {
     return Status::error(Status::Code::kInsufficientData,
                          "imu motion: the state stamp " + std::to_string(anchor_stamp) +
-                             " is outside the IMU samples [" + std::to_string(first_sample_stamp_) + ", " +
-                             std::to_string(last_sample_stamp_) + "] beyond the allowed extrapolation");
+                             " is outside the IMU samples [" + std::to_string(samples[0].stamp) + ", " +
+                             std::to_string(samples[count - 1].stamp) + "] beyond the allowed extrapolation");
   }
+  covered_begin_ = lo == 0 ? samples[0].stamp - settings_.max_extrapolation : midpoint(samples, lo);
+  covered_end_ = hi + 1 == count ? samples[count - 1].stamp + settings_.max_extrapolation : midpoint(samples, hi + 1);
 
-  // Nodes at the sample stamps, plus one at the state stamp; each holds the sample at or before it
-  // (the first sample for a node before every sample).
-  std::vector<std::size_t> held;  // sample index held from each node
+  // Nodes: the cell boundaries inside the span and the anchor (the state stamp, or the first
+  // sample in gyro-only mode); each holds the sample of the cell it starts in.
+  if (!anchor) anchor_stamp = samples[lo].stamp;
+  std::vector<std::size_t> held;
   nodes_.reserve(hi - lo + 2);
   held.reserve(hi - lo + 2);
-  bool anchor_placed = anchor == nullptr;
-  for (std::size_t k = lo; k <= hi; ++k) {
-    if (!anchor_placed && anchor_stamp <= samples[k].stamp) {
-      if (anchor_stamp < samples[k].stamp) {
-        anchor_node_ = nodes_.size();
-        nodes_.push_back(Node{anchor_stamp, {}, {}, {}, {}, {}, 0});
-        held.push_back(k == 0 ? 0 : k - 1);
-      } else {
-        anchor_node_ = nodes_.size();  // on the sample's own node
-      }
+  auto add_node = [&](double stamp, std::size_t k) {
+    nodes_.push_back(Node{stamp, Eigen::Quaterniond::Identity(), Vector3::Zero(), Vector3::Zero(), Vector3::Zero(),
+                          Vector3::Zero(), 0});
+    held.push_back(k);
+  };
+  bool anchor_placed = false;
+  for (std::size_t k = lo + 1; k <= hi; ++k) {
+    const double boundary = midpoint(samples, k);
+    if (!anchor_placed && anchor_stamp <= boundary) {
+      anchor_node_ = nodes_.size();
+      if (anchor_stamp < boundary) add_node(anchor_stamp, k - 1);
       anchor_placed = true;
     }
-    nodes_.push_back(Node{samples[k].stamp, {}, {}, {}, {}, {}, 0});
-    held.push_back(k);
+    add_node(boundary, k);
   }
   if (!anchor_placed) {
     anchor_node_ = nodes_.size();
-    nodes_.push_back(Node{anchor_stamp, {}, {}, {}, {}, {}, 0});
-    held.push_back(hi);
+    add_node(anchor_stamp, hi);
   }
 
-  // IMU gaps: a sample held longer than max_sample_gap before the next one.
+  // IMU gaps: a node's piece that reaches into the stretch between two samples farther apart
+  // than max_sample_gap.
   std::uint32_t gaps = 0;
   for (std::size_t n = 0; n < nodes_.size(); ++n) {
     nodes_[n].gaps = gaps;
     const std::size_t k = held[n];
-    const bool holds_forward = nodes_[n].stamp >= samples[k].stamp;
-    if (holds_forward && k + 1 < count && samples[k + 1].stamp - samples[k].stamp > settings_.max_sample_gap &&
-        n + 1 < nodes_.size()) {
-      ++gaps;
-    }
+    const double start = n == 0 ? std::min(nodes_[n].stamp, covered_begin_) : nodes_[n].stamp;
+    const double stop = n + 1 < nodes_.size() ? nodes_[n + 1].stamp : covered_end_;
+    const bool gap_after = k + 1 < count && samples[k + 1].stamp - samples[k].stamp > settings_.max_sample_gap &&
+                           stop > samples[k].stamp;
+    const bool gap_before = k > 0 && samples[k].stamp - samples[k - 1].stamp > settings_.max_sample_gap &&
+                            start < samples[k].stamp;
+    if (gap_after || gap_before) ++gaps;
+    if (n + 1 == nodes_.size()) last_gap_ = gap_after || gap_before;
   }
 
   const Vector3 g = anchor ? settings_.gravity_world : Vector3::Zero();
-  auto held_values = [&](Node& node, std::size_t n) {
+  // The node's held rate and its acceleration in the anchor frame, rotated at the middle of its
+  // piece (as ImuPreintegration does); the last piece ends at covered_end().
+  auto held_values = [&](std::size_t n) {
+    Node& node = nodes_[n];
     const ImuSample& s = samples[held[n]];
     node.omega = s.gyro - bias.gyro;
-    node.a_anchor = anchor ? Vector3(g + node.q * (s.acc - bias.acc)) : Vector3::Zero();
+    const double dt =
+        n + 1 < nodes_.size() ? nodes_[n + 1].stamp - node.stamp : std::max(0.0, covered_end_ - node.stamp);
+    node.a_anchor = anchor ? Vector3(g + node.q * (so3_exp(Vector3(node.omega * (0.5 * dt))) * (s.acc - bias.acc)))
+                           : Vector3::Zero();
   };
 
   Node& a = nodes_[anchor_node_];
@@ -143,13 +152,9 @@ Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, d
     a.q = Eigen::Quaterniond(anchor->T_world_imu.linear()).normalized();
     a.p = anchor->T_world_imu.translation();
     a.v = anchor->v_world;
-  } else {
-    a.q.setIdentity();
-    a.p.setZero();
-    a.v.setZero();
   }
-  held_values(a, anchor_node_);
-  // Forwards from the anchor: one Euler step of Eqs. (4)-(6) per held interval.
+  held_values(anchor_node_);
+  // Forwards from the anchor: one step of Eqs. (4)-(6) per held piece.
   for (std::size_t n = anchor_node_; n + 1 < nodes_.size(); ++n) {
     const Node& from = nodes_[n];
     Node& to = nodes_[n + 1];
@@ -157,16 +162,15 @@ Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, d
     to.q = (from.q * so3_exp(Vector3(from.omega * dt))).normalized();
     to.v = from.v + from.a_anchor * dt;
     to.p = from.p + from.v * dt + 0.5 * from.a_anchor * dt * dt;
-    held_values(to, n + 1);
+    held_values(n + 1);
   }
   // Backwards: the exact inverse of the same step.
   for (std::size_t n = anchor_node_; n-- > 0;) {
     const Node& next = nodes_[n + 1];
     Node& node = nodes_[n];
     const double dt = next.stamp - node.stamp;
-    node.omega = samples[held[n]].gyro - bias.gyro;
-    node.q = (next.q * so3_exp(Vector3(-node.omega * dt))).normalized();
-    held_values(node, n);
+    node.q = (next.q * so3_exp(Vector3(-(samples[held[n]].gyro - bias.gyro) * dt))).normalized();
+    held_values(n);
     node.v = next.v - node.a_anchor * dt;
     node.p = next.p - node.v * dt - 0.5 * node.a_anchor * dt * dt;
   }
@@ -176,13 +180,9 @@ Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, d
   return Status::ok();
 }
 
-double ImuMotionPrediction::covered_begin() const {
-  return nodes_.empty() ? kUnbounded : first_sample_stamp_ - settings_.max_extrapolation;
-}
+double ImuMotionPrediction::covered_begin() const { return nodes_.empty() ? kUnbounded : covered_begin_; }
 
-double ImuMotionPrediction::covered_end() const {
-  return nodes_.empty() ? -kUnbounded : last_sample_stamp_ + settings_.max_extrapolation;
-}
+double ImuMotionPrediction::covered_end() const { return nodes_.empty() ? -kUnbounded : covered_end_; }
 
 bool ImuMotionPrediction::covered(double t) const {
   return !nodes_.empty() && t >= covered_begin() && t <= covered_end();
@@ -195,9 +195,10 @@ std::size_t ImuMotionPrediction::interval_of(double t) const {
 
 bool ImuMotionPrediction::gap_free(std::size_t a, std::size_t b) const {
   if (a > b) std::swap(a, b);
-  // Intervals a..b; the interval after the last node is extrapolation, never a gap.
-  const std::size_t end = std::min(b + 1, nodes_.size() - 1);
-  return nodes_[end].gaps == nodes_[a].gaps;
+  // Pieces a..b: gaps[n] counts the gap pieces before node n; the last piece has its own flag.
+  const std::size_t last = nodes_.size() - 1;
+  const std::uint32_t through_b = b < last ? nodes_[b + 1].gaps : nodes_[last].gaps + (last_gap_ ? 1u : 0u);
+  return through_b == nodes_[a].gaps;
 }
 
 void ImuMotionPrediction::pose_from_node(const Node& n, double t, Eigen::Quaterniond& q, Vector3& p) const {

@@ -28,7 +28,7 @@ void ImuPreintegration::reset(const ImuBias& bias_hat) {
   d_p_d_ba_.setZero();
   d_p_d_bg_.setZero();
   covariance_.setZero();
-  longest_hold_ = 0.0;
+  longest_gap_ = 0.0;
   measurements_.clear();
 }
 
@@ -42,51 +42,58 @@ bool ImuPreintegration::integrate_measurement(const Vector3& acc, const Vector3&
 void ImuPreintegration::step(const Measurement& m) {
   const double dt = m.dt;
   const double dt2 = dt * dt;
-  const Vector3 a = m.acc - bias_hat_.acc;     // bias-corrected specific force
-  const Vector3 w = m.gyro - bias_hat_.gyro;   // bias-corrected rate
-  const Vector3 phi = w * dt;
-  const Matrix3 dR_inc = so3_exp(phi).toRotationMatrix();
-  const Matrix3 Jr = so3_right_jacobian(phi);
-  const Matrix3 R = delta_R_;  // Delta R_ik, before the step
-  const Matrix3 R_a_skew = R * skew(a);
+  const Vector3 a = m.acc - bias_hat_.acc;    // bias-corrected specific force
+  const Vector3 w = m.gyro - bias_hat_.gyro;  // bias-corrected rate
+  const Matrix3 E = so3_exp(Vector3(w * dt)).toRotationMatrix();
+  const Matrix3 Jr = so3_right_jacobian(Vector3(w * dt));
+  const Matrix3 E_half = so3_exp(Vector3(w * (0.5 * dt))).toRotationMatrix();
+  const Matrix3 Jr_half = so3_right_jacobian(Vector3(w * (0.5 * dt)));
+  const Matrix3 R = delta_R_;          // Delta R at the start of the step
+  const Matrix3 R_mid = R * E_half;    // ... and at its middle, where the acceleration is rotated
+  const Matrix3 R_mid_a = R_mid * skew(a);
 
-  // Covariance, Forster Eq. (62): Sigma <- A Sigma A^T + B Sigma_eta B^T, block-wise
-  // (A = [dR_inc^T 0 0; -R[a]x dt I 0; -0.5 R[a]x dt^2 I dt I]).
+  // Covariance of [phi; v; p] (Forster Sec. V-A, with the mid-step rotation):
+  //   phi' = E^T phi + Jr dt eta_g,  phi_mid = E_half^T phi + Jr_half dt/2 eta_g
+  //   v' = v - R_mid [a]x phi_mid dt + R_mid eta_a dt
+  //   p' = p + v dt - 0.5 R_mid [a]x phi_mid dt^2 + 0.5 R_mid eta_a dt^2
+  // with discrete noise Cov(eta) = sigma^2 / dt for a sample held over dt.
   {
-    Eigen::Matrix<double, 9, 9> A = Eigen::Matrix<double, 9, 9>::Identity();
-    A.block<3, 3>(0, 0) = dR_inc.transpose();
-    A.block<3, 3>(3, 0) = -R_a_skew * dt;
-    A.block<3, 3>(6, 0) = -0.5 * R_a_skew * dt2;
+    Matrix9 A = Matrix9::Identity();
+    A.block<3, 3>(0, 0) = E.transpose();
+    const Matrix3 C = -R_mid_a * E_half.transpose();
+    A.block<3, 3>(3, 0) = C * dt;
+    A.block<3, 3>(6, 0) = 0.5 * C * dt2;
     A.block<3, 3>(6, 3) = Matrix3::Identity() * dt;
-    Matrix9 cov = A * covariance_ * A.transpose();
-    // Discrete noise of a sample held for dt: Cov(eta_d) = sigma^2 / dt.
+    Eigen::Matrix<double, 9, 3> Bg, Ba;
+    Bg.block<3, 3>(0, 0) = Jr * dt;
+    Bg.block<3, 3>(3, 0) = -R_mid_a * Jr_half * (0.5 * dt2);
+    Bg.block<3, 3>(6, 0) = -R_mid_a * Jr_half * (0.25 * dt2 * dt);
+    Ba.block<3, 3>(0, 0).setZero();
+    Ba.block<3, 3>(3, 0) = R_mid * dt;
+    Ba.block<3, 3>(6, 0) = R_mid * (0.5 * dt2);
     const double var_g = settings_.noise.gyro_noise * settings_.noise.gyro_noise / dt;
     const double var_a = settings_.noise.acc_noise * settings_.noise.acc_noise / dt;
-    const Matrix3 Bg = Jr * dt;
-    cov.block<3, 3>(0, 0) += var_g * Bg * Bg.transpose();
-    // Acc noise enters v with R dt and p with 0.5 R dt^2 (R R^T = I).
-    cov.block<3, 3>(3, 3) += var_a * dt2 * Matrix3::Identity();
-    cov.block<3, 3>(3, 6) += var_a * 0.5 * dt2 * dt * Matrix3::Identity();
-    cov.block<3, 3>(6, 3) += var_a * 0.5 * dt2 * dt * Matrix3::Identity();
-    cov.block<3, 3>(6, 6) += var_a * 0.25 * dt2 * dt2 * Matrix3::Identity();
+    Matrix9 cov = A * covariance_ * A.transpose();
+    cov.noalias() += var_g * Bg * Bg.transpose();
+    cov.noalias() += var_a * Ba * Ba.transpose();
     covariance_ = 0.5 * (cov + cov.transpose());
   }
 
-  // Bias Jacobians (Forster Appendix B), right-hand sides at step k.
-  d_p_d_ba_ += d_v_d_ba_ * dt - 0.5 * R * dt2;
-  d_p_d_bg_ += d_v_d_bg_ * dt - 0.5 * R_a_skew * d_R_d_bg_ * dt2;
-  d_v_d_ba_ -= R * dt;
-  d_v_d_bg_ -= R_a_skew * d_R_d_bg_ * dt;
-  d_R_d_bg_ = dR_inc.transpose() * d_R_d_bg_ - Jr * dt;
+  // Bias Jacobians (Forster Appendix B), all right-hand sides at the start of the step.
+  // The mid-step rotation's gyro-bias Jacobian: R_mid(bg + d) = R_mid Exp(J_mid d).
+  const Matrix3 J_mid = E_half.transpose() * d_R_d_bg_ - Jr_half * (0.5 * dt);
+  d_p_d_ba_ += d_v_d_ba_ * dt - 0.5 * R_mid * dt2;
+  d_p_d_bg_ += d_v_d_bg_ * dt - 0.5 * R_mid_a * J_mid * dt2;
+  d_v_d_ba_ -= R_mid * dt;
+  d_v_d_bg_ -= R_mid_a * J_mid * dt;
+  d_R_d_bg_ = E.transpose() * d_R_d_bg_ - Jr * dt;
 
   // Eqs. (4)-(6) in the frame of i, without gravity and initial velocity.
-  delta_p_ += delta_v_ * dt + 0.5 * R * a * dt2;
-  delta_v_ += R * a * dt;
-  delta_R_ = R * dR_inc;
-  // Keep Delta R orthonormal over long integrations.
-  delta_R_ = Eigen::Quaterniond(delta_R_).normalized().toRotationMatrix();
+  delta_p_ += delta_v_ * dt + 0.5 * R_mid * a * dt2;
+  delta_v_ += R_mid * a * dt;
+  // Re-orthonormalized: Delta R stays a rotation over long integrations.
+  delta_R_ = Eigen::Quaterniond(R * E).normalized().toRotationMatrix();
   delta_t_ += dt;
-  longest_hold_ = std::max(longest_hold_, dt);
 }
 
 Status ImuPreintegration::integrate(const ImuSample* samples, std::size_t count, double t_i, double t_j) {
@@ -98,26 +105,42 @@ Status ImuPreintegration::integrate(const ImuSample* samples, std::size_t count,
   if (count == 0) {
     return Status::error(Status::Code::kInsufficientData, "imu preintegration: no IMU sample");
   }
-  for (std::size_t k = 0; k < count; ++k) {
+  // The samples that the hold uses, one more on each side (their stamps bound the cells).
+  const std::size_t first = held_sample_index(samples, count, t_i);
+  std::size_t last = held_sample_index(samples, count, t_j);
+  if (last < first) last = first;  // only with unsorted stamps, caught below
+  const std::size_t lo = first == 0 ? 0 : first - 1;
+  const std::size_t hi = std::min(last + 1, count - 1);
+  for (std::size_t k = lo; k <= hi; ++k) {
     const ImuSample& s = samples[k];
     if (!std::isfinite(s.stamp) || !finite(s.acc) || !finite(s.gyro)) {
       return Status::error(Status::Code::kInvalidArgument,
                            "imu preintegration: sample " + std::to_string(k) + " is not finite");
     }
-    if (k > 0 && !(s.stamp > samples[k - 1].stamp)) {
+    if (k > lo && !(s.stamp > samples[k - 1].stamp)) {
       return Status::error(Status::Code::kInvalidArgument,
                            "imu preintegration: sample " + std::to_string(k) + " stamp " +
                                std::to_string(s.stamp) + " does not increase");
     }
   }
-  for_each_zoh_interval(samples, count, t_i, t_j,
-                        [this](const ImuSample& s, double dt) { integrate_measurement(s.acc, s.gyro, dt); });
+  // Stretches without a sample, the ends of [t_i, t_j] included.
+  double previous = t_i;
+  for (std::size_t k = lo; k <= hi; ++k) {
+    if (samples[k].stamp <= t_i || samples[k].stamp > t_j) continue;
+    longest_gap_ = std::max(longest_gap_, samples[k].stamp - previous);
+    previous = samples[k].stamp;
+  }
+  longest_gap_ = std::max(longest_gap_, t_j - previous);
+  for_each_held_interval(samples + lo, hi - lo + 1, t_i, t_j,
+                         [this](const ImuSample& s, double dt) { integrate_measurement(s.acc, s.gyro, dt); });
   return Status::ok();
 }
 
 void ImuPreintegration::reintegrate(const ImuBias& bias_hat) {
   std::vector<Measurement> measurements = std::move(measurements_);
+  const double longest_gap = longest_gap_;
   reset(bias_hat);
+  longest_gap_ = longest_gap;
   measurements_ = std::move(measurements);
   for (const Measurement& m : measurements_) step(m);
 }

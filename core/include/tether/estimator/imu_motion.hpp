@@ -7,9 +7,10 @@
 //    position.
 //  - gyro only (before initialization): the gyro minus a gyro bias is integrated; the
 //    translation of every relative pose is zero.
-// The time model is the zero-order hold of imu_preintegration.hpp (sample k held over
-// [stamp_k, stamp_{k+1}), the first sample held backwards), so a full-state prediction agrees
-// with ImuPreintegration::predict to rounding.
+// The time model is the nearest-sample hold of imu_preintegration.hpp, and the table's steps
+// are ImuPreintegration's, so a full-state prediction agrees with ImuPreintegration::predict
+// (to rounding at the cell boundaries; inside a cell the acceleration is rotated at the cell's
+// middle rather than the partial step's, a difference of ~|omega| dt^3 |a|).
 //
 // Cost: reset() integrates the samples once into a table of states at the sample stamps (call
 // it once per sweep, with the sweep's time span). A query is a binary search in that table, one
@@ -50,7 +51,10 @@ class ImuMotionPrediction final : public MotionPrediction {
 
   /// Full-state mode: the state (T_world_imu, v_world) at `state_stamp` [s] and the biases,
   /// integrated through `samples` (stamps strictly increasing). Only the samples needed to cover
-  /// [begin, end] and the state stamp are integrated (all of them by default).
+  /// [begin, end] and the state stamp are integrated (all of them by default), so `samples` may
+  /// be a long buffer. Queries are then covered from the cell of the sample nearest to
+  /// min(begin, state_stamp) to that nearest to max(end, state_stamp), and at the ends of the
+  /// buffer up to max_extrapolation beyond the first / last sample.
   /// Errors: kInvalidArgument (unsorted or non-finite samples, begin > end), kInsufficientData
   /// (no sample, or the state stamp is farther than max_extrapolation outside the samples).
   /// On error the prediction is empty: every query returns false.
@@ -108,8 +112,9 @@ class ImuMotionPrediction final : public MotionPrediction {
   bool has_state_ = false;
   std::vector<Node> nodes_;
   std::vector<double> stamps_;     ///< nodes_[i].stamp, for the binary search
-  double first_sample_stamp_ = 0.0;
-  double last_sample_stamp_ = 0.0;
+  double covered_begin_ = 0.0;      ///< [s]
+  double covered_end_ = 0.0;        ///< [s]
+  bool last_gap_ = false;           ///< the last node's piece reaches into an IMU gap
   std::size_t anchor_node_ = 0;
   std::uint64_t generation_ = 0;  ///< unique per reset, keys the per-thread reference cache
 };

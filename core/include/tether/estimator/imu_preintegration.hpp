@@ -7,11 +7,14 @@
 //  - Measurements: acc is the specific force in the IMU frame [m/s^2] (+9.81 on z when level and
 //    at rest), gyro the angular rate in the IMU frame [rad/s]. The measured value is
 //    true + bias + white noise.
-//  - Time model between samples: zero-order hold. Sample k is held constant over
-//    [stamp_k, stamp_{k+1}). At the boundaries of [t_i, t_j]: the sample at or before t_i is held
-//    from t_i (if every sample is after t_i, the first one is held backwards to t_i), and the last
-//    sample before t_j is held up to t_j. Nothing is interpolated. Each held interval is one
-//    Euler step of Eqs. (4)-(6) with the rotation at the start of the step.
+//  - Time model between samples: nearest-sample hold. Sample k is held constant over its cell,
+//    from the midpoint with the previous sample to the midpoint with the next one (the first
+//    and last samples extend without bound), so a measurement stands for the time around its
+//    stamp. [t_i, t_j] is cut at the cell boundaries; at t_i and t_j the sample whose cell
+//    contains them is held (nothing is interpolated). Each held piece is one step of Eqs. (4)-(6)
+//    with the acceleration rotated at the piece's middle (R_k Exp(omega dt / 2)). Together this
+//    is second order in the sample period; a plain Euler step with the sample held until the
+//    next one would lag the motion by half a period (first order).
 //  - Errors and tangents: rotation errors are on the right, R_true = R_est * Exp(phi). A pose
 //    perturbation is T * Exp([omega; v]) with lie.hpp's SE(3) exponential (to first order:
 //    R * Exp(omega), p + R * v); velocity and bias perturbations are additive.
@@ -93,15 +96,17 @@ class ImuPreintegration {
   /// Forgets every measurement and starts again at Delta = identity with `bias_hat`.
   void reset(const ImuBias& bias_hat);
 
-  /// One Euler step: `acc` [m/s^2] and `gyro` [rad/s] (raw, biases not removed) held for `dt` [s].
+  /// One step: `acc` [m/s^2] and `gyro` [rad/s] (raw, biases not removed) held for `dt` [s].
   /// Steps with dt <= 0 or non-finite input are ignored (and return false).
   bool integrate_measurement(const Vector3& acc, const Vector3& gyro, double dt);
 
-  /// Integrates `samples` (stamps strictly increasing) over [t_i, t_j] with the zero-order hold
-  /// of the header comment; samples outside the interval are used only as boundary holds.
-  /// Appends to what was integrated before (call reset() for a new interval).
-  /// Errors: kInvalidArgument if t_j < t_i, a stamp does not increase or a value is not finite;
-  /// kInsufficientData if there is no sample. Check longest_hold() for IMU gaps.
+  /// Integrates `samples` (stamps strictly increasing) over [t_i, t_j] with the nearest-sample
+  /// hold of the header comment; samples outside the interval serve only as boundary holds.
+  /// Appends to what was integrated before (call reset() for a new interval). Only the samples
+  /// around [t_i, t_j] are looked at (binary search), so `samples` may be a long buffer.
+  /// Errors (nothing is integrated): kInvalidArgument if t_j < t_i, a stamp does not increase or
+  /// a value is not finite; kInsufficientData if there is no sample. An IMU gap is not an error:
+  /// check longest_gap().
   Status integrate(const ImuSample* samples, std::size_t count, double t_i, double t_j);
   Status integrate(const std::vector<ImuSample>& samples, double t_i, double t_j) {
     return integrate(samples.data(), samples.size(), t_i, t_j);
@@ -118,8 +123,11 @@ class ImuPreintegration {
   const ImuBias& bias_hat() const { return bias_hat_; }
   /// Covariance of [delta_phi; delta_v; delta_p] from the white noise [rad^2, (m/s)^2, m^2].
   const Matrix9& covariance() const { return covariance_; }
-  /// Longest single hold of one sample [s] (an IMU gap shows up here).
-  double longest_hold() const { return longest_hold_; }
+  /// Longest stretch of the integrated intervals without a sample [s], the stretches from t_i to
+  /// the first sample and from the last one to t_j included (integrate() only; 0 before).
+  double longest_gap() const { return longest_gap_; }
+  /// Alias of longest_gap() (the name in the first draft of this API).
+  double longest_hold() const { return longest_gap_; }
   std::size_t num_measurements() const { return measurements_.size(); }
   const ImuPreintegrationSettings& settings() const { return settings_; }
 
@@ -167,25 +175,33 @@ class ImuPreintegration {
   Matrix3 d_p_d_ba_ = Matrix3::Zero();
   Matrix3 d_p_d_bg_ = Matrix3::Zero();
   Matrix9 covariance_ = Matrix9::Zero();
-  double longest_hold_ = 0.0;
+  double longest_gap_ = 0.0;
   std::vector<Measurement> measurements_;  ///< kept for reintegrate()
 };
 
-/// Zero-order-hold schedule of `samples` over [t_i, t_j]: calls `step(sample, dt)` for every held
-/// interval, in time order. Shared by preintegration and motion prediction so they agree exactly.
-/// Returns false (and calls nothing) when `count` is 0 or t_j < t_i. Stamps must increase.
+/// Index of the sample held at time t (the nearest one; at a midpoint, the later one).
+/// Precondition: count > 0, stamps increasing.
+inline std::size_t held_sample_index(const ImuSample* samples, std::size_t count, double t) {
+  const ImuSample* after =
+      std::upper_bound(samples, samples + count, t, [](double x, const ImuSample& s) { return x < s.stamp; });
+  std::size_t n = static_cast<std::size_t>(after - samples);  // first stamp > t
+  if (n == count) return count - 1;
+  if (n > 0 && t < 0.5 * (samples[n - 1].stamp + samples[n].stamp)) --n;
+  return n;
+}
+
+/// The nearest-sample hold of `samples` over [t_i, t_j]: calls `step(sample, dt)` for every held
+/// piece, in time order. Shared by preintegration, motion prediction and tests so that they agree
+/// exactly. Returns false (and calls nothing) when `count` is 0 or t_j < t_i. Stamps must increase.
 template <typename StepFn>
-bool for_each_zoh_interval(const ImuSample* samples, std::size_t count, double t_i, double t_j, StepFn&& step) {
+bool for_each_held_interval(const ImuSample* samples, std::size_t count, double t_i, double t_j, StepFn&& step) {
   if (count == 0 || !(t_j >= t_i)) return false;
-  // First sample whose stamp is > t_i; the one before it (if any) is held from t_i.
-  std::size_t k = 0;
-  while (k < count && samples[k].stamp <= t_i) ++k;
-  const std::size_t first = k == 0 ? 0 : k - 1;
   double t = t_i;
-  for (std::size_t n = first; n < count && t < t_j; ++n) {
-    const double next = (n + 1 < count) ? std::min(samples[n + 1].stamp, t_j) : t_j;
-    if (next > t) step(samples[n], next - t);
-    t = std::max(t, next);
+  for (std::size_t n = held_sample_index(samples, count, t_i); n < count && t < t_j; ++n) {
+    const double cell_end = n + 1 < count ? 0.5 * (samples[n].stamp + samples[n + 1].stamp) : t_j;
+    const double end = std::min(cell_end, t_j);
+    if (end > t) step(samples[n], end - t);
+    t = std::max(t, end);
   }
   return true;
 }

@@ -10,7 +10,11 @@
 // J_amb * PlusJacobian(x) gives back J_tan, since MinusJacobian(x) * PlusJacobian(x) = I.
 // ambient_pose_jacobian() does exactly that product.
 //
+// Minus returns the shortest tangent (|omega| <= pi) whatever the signs of the two quaternions
+// (q and -q are the same pose), so Plus(x, Minus(y, x)) is y or y with its quaternion negated;
+// Ceres's invariants hold for y within that injectivity radius of x (y = Plus(x, d), |d_omega| < pi).
 // The quaternion must have unit norm (Plus keeps it so); Minus and the helpers normalize it.
+// Threading: stateless; every method may run concurrently.
 #pragma once
 
 #include <tether/lie.hpp>
