@@ -1,0 +1,167 @@
+// The registration factor against the real VGICP backend on the small_gicp pair.
+#include <tether/estimator/registration_factor.hpp>
+#include <tether/estimator/se3_manifold.hpp>
+#include <tether/host.hpp>
+#include <tether/io.hpp>
+#include <tether/lie.hpp>
+#include <tether/preprocessor.hpp>
+
+#include <gtest/gtest.h>
+
+namespace tether {
+namespace {
+
+struct Fixture {
+  std::shared_ptr<RegistrationBackend> backend;
+  std::shared_ptr<const TargetModel> target;
+  std::shared_ptr<const SourceModel> source;
+  std::shared_ptr<const SourceModel> sparse_source;  ///< every 23rd point: central differences rarely straddle a voxel boundary
+};
+
+template <typename T>
+std::shared_ptr<T> make(const ModuleHost& host, const std::string& name, const std::string& yaml) {
+  auto info = host.find(KindOf<T>::value, name);
+  auto object = host.create<T>(name);
+  if (!info || !object) return nullptr;
+  if (!(*object)->configure(with_defaults(Config::parse(yaml), info->params), ModuleContext{})) return nullptr;
+  return *object;
+}
+
+const Fixture& fixture() {
+  static const Fixture f = [] {
+    Fixture out;
+    ModuleHost host;
+    out.backend = make<RegistrationBackend>(host, "vgicp", "resolution: 1.0\n");
+    auto grid = make<Preprocessor>(host, "voxel_grid", "leaf: 0.25\n");
+    auto target = read_point_cloud(std::string(TETHER_SHARED_DATA_DIR) + "/registration/small_gicp_pair/target.ply");
+    auto source = read_point_cloud(std::string(TETHER_SHARED_DATA_DIR) + "/registration/small_gicp_pair/source.ply");
+    if (!out.backend || !grid || !target || !source) return out;
+    grid->process(*target, {});
+    out.target = *out.backend->build_target(*target);
+    PointCloud sparse;
+    for (std::size_t i = 0; i < source->size(); i += 23) sparse.points.push_back(source->points[i]);
+    out.sparse_source = *out.backend->build_source(sparse);
+    grid->process(*source, {});
+    out.source = *out.backend->build_source(*source);
+    return out;
+  }();
+  return f;
+}
+
+double half_cost(const ceres::CostFunction& cost, const std::vector<const double*>& params) {
+  Eigen::Matrix<double, 7, 1> r;
+  cost.Evaluate(params.data(), r.data(), nullptr);
+  return 0.5 * r.squaredNorm();
+}
+
+// With relinearization on every call, 0.5 |r|^2 is the true 0.5 w c, so its numerical
+// derivative along a tangent direction must match J^T r.
+void check_gradient(bool unary) {
+  const Fixture& f = fixture();
+  ASSERT_TRUE(f.backend && f.target && f.source);
+  RegistrationFactorSettings settings;
+  settings.relinearize_rotation = 0.0;
+  settings.relinearize_translation = 0.0;
+  settings.weight = 0.7;
+  RegistrationFactor factor(*f.backend, f.target, f.sparse_source, unary, settings);
+
+  Isometry3 T_world_target = Isometry3::Identity(), T_world_source = Isometry3::Identity();
+  T_world_target.linear() = Eigen::AngleAxisd(0.3, Vector3::UnitZ()).toRotationMatrix();
+  T_world_target.translation() = Vector3(1.0, -2.0, 0.5);
+  Isometry3 T_target_source = Isometry3::Identity();
+  T_target_source.linear() = Eigen::AngleAxisd(0.02, Vector3(0.3, 0.2, 1.0).normalized()).toRotationMatrix();
+  T_target_source.translation() = Vector3(0.45, 0.15, -0.02);
+  T_world_source = (unary ? Isometry3::Identity() : T_world_target) * T_target_source;
+  double pose_t[7], pose_s[7];
+  pose_to_block(T_world_target, pose_t);
+  pose_to_block(T_world_source, pose_s);
+  std::vector<const double*> params = unary ? std::vector<const double*>{pose_s} : std::vector<const double*>{pose_t, pose_s};
+
+  Eigen::Matrix<double, 7, 1> r;
+  Eigen::Matrix<double, 7, 7, Eigen::RowMajor> J0, J1;
+  double* jacobians[2] = {J0.data(), J1.data()};
+  ASSERT_TRUE(factor.Evaluate(params.data(), r.data(), jacobians));
+  const RegistrationLinearization lin = factor.last_linearization();
+  ASSERT_GT(lin.terms.inliers, 100u);
+  EXPECT_NEAR(0.5 * r.squaredNorm(), 0.5 * settings.weight * lin.terms.cost, 1e-6 * lin.terms.cost);
+
+  Se3Manifold manifold;
+  for (std::size_t block = 0; block < params.size(); ++block) {
+    Eigen::Matrix<double, 7, 6, Eigen::RowMajor> J_tan;
+    manifold.RightMultiplyByPlusJacobian(params[block], 7, (block == 0 ? J0 : J1).data(), J_tan.data());
+    const Vector6 analytic = J_tan.transpose() * r;
+    const double scale = analytic.cwiseAbs().maxCoeff();
+    for (int k = 0; k < 6; ++k) {
+      double best = std::numeric_limits<double>::infinity(), best_numeric = 0.0;
+      for (const double h : {1e-4, 1e-5, 1e-6}) {
+        Vector6 d = Vector6::Zero();
+        d(k) = h;
+        double plus[7], minus[7];
+        manifold.Plus(params[block], d.data(), plus);
+        manifold.Plus(params[block], Vector6(-d).data(), minus);
+        std::vector<const double*> p_plus = params, p_minus = params;
+        p_plus[block] = plus;
+        p_minus[block] = minus;
+        const double numeric = (half_cost(factor, p_plus) - half_cost(factor, p_minus)) / (2 * h);
+        if (std::abs(numeric - analytic(k)) < best) {
+          best = std::abs(numeric - analytic(k));
+          best_numeric = numeric;
+        }
+      }
+      EXPECT_LE(best, 1e-3 * scale + 1e-6) << "block " << block << " direction " << k << ": analytic " << analytic(k)
+                                           << ", numeric " << best_numeric;
+    }
+  }
+}
+
+TEST(RegistrationFactor, UnaryGradientMatchesNumericalDerivativeOfTheCost) { check_gradient(true); }
+TEST(RegistrationFactor, BinaryGradientMatchesForBothPoses) { check_gradient(false); }
+
+TEST(RegistrationFactor, ReusesItsLinearizationForSmallMoves) {
+  const Fixture& f = fixture();
+  ASSERT_TRUE(f.backend && f.target && f.source);
+  RegistrationFactor factor(*f.backend, f.target, f.source, true, RegistrationFactorSettings{});
+  double pose[7];
+  Isometry3 T = Isometry3::Identity();
+  T.translation() = Vector3(0.45, 0.12, -0.02);
+  pose_to_block(T, pose);
+  const double* params[1] = {pose};
+  Eigen::Matrix<double, 7, 1> r0, r1;
+  factor.Evaluate(params, r0.data(), nullptr);
+  T.translation().x() += 0.001;  // below the 5 mm threshold: the linear model
+  pose_to_block(T, pose);
+  factor.Evaluate(params, r1.data(), nullptr);
+  EXPECT_EQ(factor.backend_evaluations(), 1u);
+  EXPECT_GT((r1 - r0).norm(), 0.0);
+  T.translation().x() += 0.05;  // beyond: the backend again
+  pose_to_block(T, pose);
+  factor.Evaluate(params, r1.data(), nullptr);
+  EXPECT_EQ(factor.backend_evaluations(), 2u);
+}
+
+TEST(RegistrationFactor, LeavesOutDegenerateDirections) {
+  RegistrationTerms terms;
+  terms.inliers = 100;
+  terms.num_points = 100;
+  terms.cost = 10.0;
+  terms.hessian = Matrix6::Identity() * 50.0;
+  terms.hessian(3, 3) = 1e-12;  // nothing constrains x: a corridor
+  terms.gradient = Vector6::Constant(1.0);
+  const RegistrationLinearization lin = RegistrationFactor::linearize(Isometry3::Identity(), terms, RegistrationFactorSettings{});
+  EXPECT_EQ(lin.rank, 5);
+  const Matrix6 AtA = lin.A.transpose() * lin.A;
+  EXPECT_NEAR(AtA(3, 3), 0.0, 1e-12);
+  EXPECT_NEAR(AtA(0, 0), 25.0, 1e-9);
+  EXPECT_NEAR(lin.b.squaredNorm() + lin.b_rest * lin.b_rest, terms.cost, 1e-9);
+}
+
+TEST(RegistrationFactor, NoOverlapContributesNothing) {
+  RegistrationTerms terms;  // inliers == 0
+  const RegistrationLinearization lin = RegistrationFactor::linearize(Isometry3::Identity(), terms, RegistrationFactorSettings{});
+  EXPECT_EQ(lin.rank, 0);
+  EXPECT_EQ(lin.A.norm(), 0.0);
+  EXPECT_EQ(lin.b_rest, 0.0);
+}
+
+}  // namespace
+}  // namespace tether
