@@ -13,9 +13,9 @@
 // Every number in the text files is printed with %.17g, so doubles round-trip exactly. Scans are
 // numbered by their order in the stream (from 0), which is their index when read back.
 //
-// Rotations are written as Eigen::Quaterniond(R) and rebuilt by the reader with
-// Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix() (as read_tum does); a pose survives that round trip bit for bit
-// only when it is a fixed point of it, see tum_round_trip().
+// Rotations are written as tum_quaternion(R) and rebuilt by readers with
+// Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix() (as read_tum does). A pose round-trips
+// bit for bit when its rotation is in the image of that rebuild: tum_canonical() puts it there.
 #pragma once
 
 #include <tether/status.hpp>
@@ -40,9 +40,16 @@ Status write_intervals_csv(const std::string& path, const std::vector<DatasetInt
 /// Reads an intervals.csv; errors name the file and line.
 Result<std::vector<DatasetInterval>> read_intervals_csv(const std::string& path);
 
-/// The pose that a TUM line of `T` reads back as (Quaterniond(R) -> %.17g -> normalized().toRotationMatrix()),
-/// iterated until it no longer changes: a source that emits such poses round-trips bit for bit.
-Isometry3 tum_round_trip(const Isometry3& T);
+/// The quaternion written for R: Quaterniond(R), signed so that its largest component is
+/// positive, the three other components rounded to multiples of 2^-44 (~6e-14: far below any
+/// sensor's precision) and the largest one recomputed for unit norm. The rounding is what makes
+/// the round trip exact: reading R back and converting again lands on the same grid point.
+Eigen::Quaterniond tum_quaternion(const Eigen::Matrix3d& R);
+/// What readers rebuild from a written quaternion: q.normalized().toRotationMatrix().
+Eigen::Matrix3d tum_rotation(const Eigen::Quaterniond& q);
+/// T with its rotation replaced by tum_rotation(tum_quaternion(R)) (a change of ~1e-13 rad): a
+/// source that emits such poses gets them back bit for bit from a written dataset.
+Isometry3 tum_canonical(const Isometry3& T);
 
 /// What dataset.yaml says.
 struct DatasetMetadata {

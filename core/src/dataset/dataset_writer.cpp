@@ -4,6 +4,7 @@
 
 #include <cerrno>
 #include <cinttypes>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -19,7 +20,7 @@ Status io_error(const std::string& path, const std::string& what) {
   return Status::error(Status::Code::kIoError, path + ": " + what + (errno != 0 ? std::string(" (") + std::strerror(errno) + ")" : ""));
 }
 
-Eigen::Quaterniond quaternion_of(const Isometry3& T) { return Eigen::Quaterniond(Eigen::Matrix3d(T.linear())); }
+Eigen::Quaterniond quaternion_of(const Isometry3& T) { return tum_quaternion(Eigen::Matrix3d(T.linear())); }
 
 // %.17g with '.' as the decimal separator whatever the locale: 17 significant digits round-trip a double.
 std::string g17(double v) {
@@ -53,18 +54,32 @@ bool close_file(std::FILE*& f) {
 
 }  // namespace
 
-Isometry3 tum_round_trip(const Isometry3& T) {
-  Isometry3 current = T;
-  for (int i = 0; i < 8; ++i) {
-    const Eigen::Quaterniond q = quaternion_of(current);
-    // Printing with %.17g and parsing back is exact, so only the two conversions can move bits.
-    Isometry3 next = Isometry3::Identity();
-    next.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
-    next.translation() = current.translation();
-    if (next.matrix() == current.matrix()) break;
-    current = next;
+Eigen::Quaterniond tum_quaternion(const Eigen::Matrix3d& R) {
+  Eigen::Vector4d c = Eigen::Quaterniond(R).coeffs();  // x y z w
+  // The largest component is recomputed from the others: well-conditioned, since it is >= 0.5.
+  int big = 0;
+  for (int i = 1; i < 4; ++i)
+    if (std::abs(c[i]) > std::abs(c[big])) big = i;
+  if (c[big] < 0.0) c = -c;
+  const double grid = std::ldexp(1.0, -44);
+  double sum = 0.0;
+  for (int i = 0; i < 4; ++i) {
+    if (i == big) continue;
+    c[i] = std::round(c[i] / grid) * grid;
+    sum += c[i] * c[i];
   }
-  return current;
+  c[big] = std::sqrt(std::max(0.0, 1.0 - sum));
+  return Eigen::Quaterniond(c[3], c[0], c[1], c[2]);
+}
+
+Eigen::Matrix3d tum_rotation(const Eigen::Quaterniond& q) {
+  return Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
+}
+
+Isometry3 tum_canonical(const Isometry3& T) {
+  Isometry3 out = T;
+  out.linear() = tum_rotation(tum_quaternion(Eigen::Matrix3d(T.linear())));
+  return out;
 }
 
 Status write_intervals_csv(const std::string& path, const std::vector<DatasetInterval>& intervals) {

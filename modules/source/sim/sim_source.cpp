@@ -11,6 +11,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <sstream>
 
@@ -158,7 +159,7 @@ class SimSource : public Source {
                 << scenario.sensor.model << ", " << sim_->duration() << " s";
     info_.description = description.str();
     info_.map_path = map_path;
-    info_.T_imu_lidar = scenario.T_imu_lidar;
+    info_.T_imu_lidar = sim_->scenario().T_imu_lidar;
     info_.duration = sim_->duration();
     info_.num_scans = sim_->num_scans();
     spdlog::info("{}; map {} points at {}; {:.0f} m of the route unmapped", info_.description, map.size(), map_path,

@@ -63,6 +63,8 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const Scenario& scenario, i
     world = std::move(made.value());
   }
   std::unique_ptr<Simulator> sim(new Simulator(scenario, std::move(world), num_threads));
+  // The extrinsic as a dataset will store it, so that written and simulated data agree exactly.
+  sim->scenario_.T_imu_lidar = tum_canonical(scenario.T_imu_lidar);
   double route = 0.0;
   try {
     sim->trajectory_ = make_trajectory(sim->scenario_, *sim->world_, route);
@@ -187,7 +189,7 @@ ReferencePose Simulator::reference(std::size_t k) const {
   const std::int64_t offset = scan_offset_ns(k);
   ReferencePose r;
   r.stamp = stamp(offset);
-  r.T_world_imu = tum_round_trip(trajectory_.pose(static_cast<double>(offset) * 1e-9));
+  r.T_world_imu = tum_canonical(trajectory_.pose(static_cast<double>(offset) * 1e-9));
   return r;
 }
 

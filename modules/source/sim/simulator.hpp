@@ -61,7 +61,7 @@ class Simulator {
 
   /// Scan k in the lidar frame, each point measured from the sensor pose at its own time.
   void make_scan(std::size_t k, PointCloud& out) const;
-  /// T_world_imu at the stamp of scan k (a fixed point of the TUM round trip, see dataset_writer.hpp).
+  /// T_world_imu at the stamp of scan k, canonical for the TUM round trip (see dataset_writer.hpp).
   ReferencePose reference(std::size_t k) const;
   /// The prior map: world surfaces sampled, defected, cropped and noised (world frame).
   PointCloud make_map() const;

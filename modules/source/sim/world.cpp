@@ -154,6 +154,15 @@ AnalyticWorld::AnalyticWorld(Settings settings, std::vector<Primitive> primitive
     for (int iy = y0; iy <= y1; ++iy)
       for (int ix = x0; ix <= x1; ++ix) cells[static_cast<std::size_t>(iy) * nx_ + ix].push_back(static_cast<std::uint32_t>(i));
   }
+  cell_top_.assign(cells.size(), -std::numeric_limits<double>::infinity());
+  for (int iy = 0; iy < ny_; ++iy) {
+    for (int ix = 0; ix < nx_; ++ix) {
+      const std::size_t c = static_cast<std::size_t>(iy) * nx_ + ix;
+      double top = std::max({node(ix, iy), node(ix + 1, iy), node(ix, iy + 1), node(ix + 1, iy + 1)});
+      for (std::uint32_t i : cells[c]) top = std::max(top, primitives_[i].center.z() + primitives_[i].half.z());
+      cell_top_[c] = top;
+    }
+  }
   cell_start_.resize(cells.size() + 1);
   cell_start_[0] = 0;
   for (std::size_t c = 0; c < cells.size(); ++c) {
@@ -235,14 +244,20 @@ bool AnalyticWorld::cast(const Vector3& o, const Vector3& d, double max_range, H
   double next_x = std::abs(d.x()) < 1e-15 ? kInf : (b.min_x + (ix + (step_x > 0 ? 1 : 0)) * cell - o.x()) / d.x();
   double next_y = std::abs(d.y()) < 1e-15 ? kInf : (b.min_y + (iy + (step_y > 0 ? 1 : 0)) * cell - o.y()) / d.y();
 
+  double t_cell = t_enter;
   while (true) {
     const double t_exit = std::min(next_x, next_y);
-    if (settings_.has_ground && !heights_.empty()) found |= cast_ground_cell(ix, iy, o, d, best, hit);
     const std::size_t c = static_cast<std::size_t>(iy) * nx_ + ix;
-    for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-      const std::uint32_t i = cell_items_[k];
-      found |= intersect(primitives_[i], cos_yaw_[i], sin_yaw_[i], o, d, best, hit);
+    // Most rays of an outdoor scan go to the sky: over a cell they pass above everything in it.
+    const double z_low = o.z() + std::min(t_cell * d.z(), std::min(t_exit, t_leave) * d.z());
+    if (z_low <= cell_top_[c]) {
+      if (settings_.has_ground && !heights_.empty()) found |= cast_ground_cell(ix, iy, o, d, best, hit);
+      for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+        const std::uint32_t i = cell_items_[k];
+        found |= intersect(primitives_[i], cos_yaw_[i], sin_yaw_[i], o, d, best, hit);
+      }
     }
+    t_cell = t_exit;
     // A hit before this cell's exit cannot be beaten by anything in a later cell.
     if (best <= t_exit || t_exit >= t_leave) break;
     if (next_x < next_y) {

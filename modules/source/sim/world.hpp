@@ -108,6 +108,7 @@ class AnalyticWorld : public World {
   int nx_ = 0, ny_ = 0;
   std::vector<std::uint32_t> cell_start_;  ///< CSR: primitives of cell (ix, iy) = cell_items_[start[c], start[c+1])
   std::vector<std::uint32_t> cell_items_;
+  std::vector<double> cell_top_;  ///< highest surface in each cell [m]: rays above it skip the cell
 };
 
 /// Ray/solid intersection of one primitive: smallest t > 0 below `best`; updates best and hit.
