@@ -1,9 +1,5 @@
-# The demo pipeline that `tether run` runs with no arguments.
-#
-# Until the estimator lands, the demo replays the real Ouster OS1-128 frames in
-# ../shared/data and runs them through the preprocessing chain; it reports what it read, how
-# long each stage took, and writes summary.json. (It becomes the simulator's indoor_hard
-# localization demo when the estimator issue lands.)
+# Replays the real Ouster OS1-128 frames of ../shared/data through the preprocessing chain
+# (no registration section, so no estimator): what was read and how long each stage took.
 source:
   module: dataset
   path: ../../shared/data/sequences/ouster_os1_128

@@ -109,10 +109,18 @@ TEST(Cli, RunWritesTheSummaryAndRefusesAnInvalidPipeline) {
 
 TEST(Cli, RunWithoutArgumentsRunsTheDemo) {
   const std::string out = temp_dir("demo");
-  const Output demo = run("run --no-progress --out " + out);
+  // The first 40 frames of the demo (the whole of it runs in the README's first command).
+  const Output demo = run("run --no-progress --max-frames 40 --out " + out);
   ASSERT_EQ(demo.status, 0) << demo.out;
   EXPECT_NE(demo.out.find("config/demo.yaml"), std::string::npos) << demo.out;
-  EXPECT_TRUE(std::filesystem::exists(out + "/summary.json"));
+  EXPECT_NE(demo.out.find("ATE [m]"), std::string::npos) << demo.out;
+  std::ifstream in(out + "/summary.json");
+  ASSERT_TRUE(in.good());
+  const auto summary = nlohmann::json::parse(in);
+  EXPECT_EQ(summary["frames"], 40);
+  EXPECT_EQ(summary["estimator"], "tight");
+  EXPECT_LT(summary["evaluation"]["ate_rmse_m"].get<double>(), 0.3);
+  EXPECT_TRUE(std::filesystem::exists(out + "/trajectory.tum"));
   std::filesystem::remove_all(out);
 }
 
