@@ -302,6 +302,51 @@ TEST(ImuPreintegration, BiasCorrectionMatchesReintegration) {
   EXPECT_LT(p_corrected, 0.01 * p_uncorrected);
 }
 
+// The propagated covariance is exactly the first-order propagation of the per-sample noise:
+// Sigma = sum_k J_k Q_k J_k^T with J_k = d [phi; v; p] / d (noise of sample k) by finite differences.
+TEST(ImuPreintegration, CovarianceIsTheLinearizedNoisePropagation) {
+  const SinusoidTrajectory traj;
+  ImuPreintegrationSettings settings;
+  settings.noise.acc_noise = 0.08;
+  settings.noise.gyro_noise = 0.01;
+  const auto samples = traj.samples(0.5, 0.7, 200.0);
+  const double dt = 0.005;
+  auto run = [&](int k, int c, double h) {
+    ImuPreintegration pre(settings, kBiasHat);
+    for (int n = 0; n < static_cast<int>(samples.size()); ++n) {
+      Vector3 acc = samples[n].acc, gyro = samples[n].gyro;
+      if (n == k) (c < 3 ? acc[c] : gyro[c - 3]) += h;
+      pre.integrate_measurement(acc, gyro, dt);
+    }
+    return pre;
+  };
+  const ImuPreintegration nominal = run(-1, 0, 0.0);
+  Matrix9 linearized = Matrix9::Zero();
+  const double h = 1e-6;
+  const double var_a = settings.noise.acc_noise * settings.noise.acc_noise / dt;
+  const double var_g = settings.noise.gyro_noise * settings.noise.gyro_noise / dt;
+  for (int k = 0; k < static_cast<int>(samples.size()); ++k) {
+    Eigen::Matrix<double, 9, 6> J;
+    for (int c = 0; c < 6; ++c) {
+      const ImuPreintegration plus = run(k, c, h), minus = run(k, c, -h);
+      J.block<3, 1>(0, c) = so3_log(Matrix3(minus.delta_R().transpose() * plus.delta_R())) / (2.0 * h);
+      J.block<3, 1>(3, c) = (plus.delta_v() - minus.delta_v()) / (2.0 * h);
+      J.block<3, 1>(6, c) = (plus.delta_p() - minus.delta_p()) / (2.0 * h);
+    }
+    Vector6 q;
+    q << Vector3::Constant(var_a), Vector3::Constant(var_g);
+    linearized += J * q.asDiagonal() * J.transpose();
+  }
+  // Compare whitened (the blocks differ by orders of magnitude).
+  const Eigen::LLT<Matrix9> llt(linearized);
+  ASSERT_EQ(llt.info(), Eigen::Success);
+  Matrix9 L = Matrix9::Identity();
+  llt.matrixL().solveInPlace(L);
+  const double error = (L * nominal.covariance() * L.transpose() - Matrix9::Identity()).norm() / 3.0;
+  std::printf("covariance vs linearized noise propagation (finite differences): whitened relative error %.1e\n", error);
+  EXPECT_LT(error, 1e-5);
+}
+
 TEST(ImuPreintegration, CovarianceMatchesMonteCarlo) {
   const SinusoidTrajectory traj;
   ImuPreintegrationSettings settings;

@@ -29,12 +29,23 @@ Status validate(const ImuSample* samples, std::size_t lo, std::size_t hi) {
 
 double midpoint(const ImuSample* samples, std::size_t k) { return 0.5 * (samples[k - 1].stamp + samples[k].stamp); }
 
+// Exp for the small rotations inside one held piece (a query's omega * tau): fourth-order
+// series, error below theta^6 / 46080 (2e-11 at 0.1 rad), without sqrt/sin/cos.
+Eigen::Quaterniond small_rotation_exp(const Vector3& phi) {
+  const double t2 = phi.squaredNorm();
+  if (t2 > 0.01) return so3_exp(phi);
+  const double real = 1.0 - t2 / 8.0 + t2 * t2 / 384.0;
+  const double imag = 0.5 - t2 / 48.0 + t2 * t2 / 3840.0;
+  return Eigen::Quaterniond(real, imag * phi.x(), imag * phi.y(), imag * phi.z());
+}
+
 // The pose at the reference time of the last query on this thread.
 struct ReferenceCache {
   std::uint64_t generation = 0;
   double reference = 0.0;
   Eigen::Quaterniond q_ref_anchor = Eigen::Quaterniond::Identity();
   Vector3 p_anchor_ref = Vector3::Zero();
+  std::size_t interval = 0;
 };
 
 }  // namespace
@@ -46,6 +57,8 @@ void ImuMotionPrediction::clear() {
   stamps_.clear();
   has_state_ = false;
   anchor_node_ = 0;
+  total_gaps_ = 0;
+  inverse_spacing_ = 0.0;
   generation_ = next_generation.fetch_add(1);
 }
 
@@ -131,8 +144,8 @@ Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, d
     const bool gap_before = k > 0 && samples[k].stamp - samples[k - 1].stamp > settings_.max_sample_gap &&
                             start < samples[k].stamp;
     if (gap_after || gap_before) ++gaps;
-    if (n + 1 == nodes_.size()) last_gap_ = gap_after || gap_before;
   }
+  total_gaps_ = gaps;
 
   const Vector3 g = anchor ? settings_.gravity_world : Vector3::Zero();
   // The node's held rate and its acceleration in the anchor frame, rotated at the middle of its
@@ -177,6 +190,7 @@ Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, d
 
   stamps_.reserve(nodes_.size());
   for (const Node& n : nodes_) stamps_.push_back(n.stamp);
+  inverse_spacing_ = nodes_.size() > 1 ? (nodes_.size() - 1) / (stamps_.back() - stamps_.front()) : 0.0;
   return Status::ok();
 }
 
@@ -184,44 +198,61 @@ double ImuMotionPrediction::covered_begin() const { return nodes_.empty() ? kUnb
 
 double ImuMotionPrediction::covered_end() const { return nodes_.empty() ? -kUnbounded : covered_end_; }
 
-bool ImuMotionPrediction::covered(double t) const {
-  return !nodes_.empty() && t >= covered_begin() && t <= covered_end();
+// The query helpers are `inline` so that the compiler may inline them despite -fPIC.
+inline bool ImuMotionPrediction::covered(double t) const {
+  return !nodes_.empty() && t >= covered_begin_ && t <= covered_end_;
 }
 
-std::size_t ImuMotionPrediction::interval_of(double t) const {
+inline std::size_t ImuMotionPrediction::interval_of(double t) const {
+  // IMU stamps are nearly uniform: guess from the mean node spacing, then walk a few nodes.
+  const std::size_t n = stamps_.size();
+  const double guess = (t - stamps_[0]) * inverse_spacing_;
+  std::size_t k = guess <= 0.0 ? 0 : std::min(n - 1, static_cast<std::size_t>(guess));
+  for (int steps = 0; steps < 4; ++steps) {
+    if (stamps_[k] > t) {
+      if (k == 0) return 0;
+      --k;
+    } else if (k + 1 < n && stamps_[k + 1] <= t) {
+      ++k;
+    } else {
+      return k;
+    }
+  }
   const auto it = std::upper_bound(stamps_.begin(), stamps_.end(), t);
   return it == stamps_.begin() ? 0 : static_cast<std::size_t>(it - stamps_.begin()) - 1;
 }
 
-bool ImuMotionPrediction::gap_free(std::size_t a, std::size_t b) const {
+inline bool ImuMotionPrediction::gap_free(std::size_t a, std::size_t b) const {
+  if (total_gaps_ == 0) return true;
   if (a > b) std::swap(a, b);
   // Pieces a..b: gaps[n] counts the gap pieces before node n; the last piece has its own flag.
   const std::size_t last = nodes_.size() - 1;
-  const std::uint32_t through_b = b < last ? nodes_[b + 1].gaps : nodes_[last].gaps + (last_gap_ ? 1u : 0u);
+  const std::uint32_t through_b = b < last ? nodes_[b + 1].gaps : total_gaps_;
   return through_b == nodes_[a].gaps;
 }
 
-void ImuMotionPrediction::pose_from_node(const Node& n, double t, Eigen::Quaterniond& q, Vector3& p) const {
+inline void ImuMotionPrediction::pose_from_node(const Node& n, double t, Eigen::Quaterniond& q, Vector3& p) const {
   const double tau = t - n.stamp;
-  q = n.q * so3_exp(Vector3(n.omega * tau));
+  q = n.q * small_rotation_exp(n.omega * tau);
   p = n.p + (n.v + 0.5 * tau * n.a_anchor) * tau;
 }
 
 bool ImuMotionPrediction::relative_pose(double reference, double t, Isometry3& T_ref_t) const {
   if (!covered(reference) || !covered(t)) return false;
-  const std::size_t k_ref = interval_of(reference);
-  const std::size_t k_t = interval_of(t);
-  if (!gap_free(k_ref, k_t)) return false;
-  if (has_state_ && (!gap_free(anchor_node_, k_ref) || !gap_free(anchor_node_, k_t))) return false;
-
   thread_local ReferenceCache cache;
   if (cache.generation != generation_ || cache.reference != reference) {
+    const std::size_t k_ref = interval_of(reference);
     Eigen::Quaterniond q_anchor_ref;
     pose_from_node(nodes_[k_ref], reference, q_anchor_ref, cache.p_anchor_ref);
     cache.q_ref_anchor = q_anchor_ref.conjugate();
+    cache.interval = k_ref;
     cache.generation = generation_;
     cache.reference = reference;
   }
+  const std::size_t k_ref = cache.interval;
+  const std::size_t k_t = interval_of(t);
+  if (!gap_free(k_ref, k_t)) return false;
+  if (has_state_ && (!gap_free(anchor_node_, k_ref) || !gap_free(anchor_node_, k_t))) return false;
   Eigen::Quaterniond q_anchor_t;
   Vector3 p_anchor_t;
   pose_from_node(nodes_[k_t], t, q_anchor_t, p_anchor_t);

@@ -20,6 +20,7 @@ void ImuPreintegration::reset(const ImuBias& bias_hat) {
   bias_hat_ = bias_hat;
   delta_t_ = 0.0;
   delta_R_.setIdentity();
+  delta_q_.setIdentity();
   delta_v_.setZero();
   delta_p_.setZero();
   d_R_d_bg_.setZero();
@@ -39,15 +40,35 @@ bool ImuPreintegration::integrate_measurement(const Vector3& acc, const Vector3&
   return true;
 }
 
+namespace {
+
+// Exp(phi) and Jr(phi), and the same at phi / 2, from one sin/cos pair (the half angle's).
+struct StepRotations {
+  Eigen::Quaterniond q, q_half;
+  Matrix3 E, E_half, Jr, Jr_half;
+};
+
+void step_rotations(const Vector3& phi, StepRotations& out) {
+  const Vector3 half = 0.5 * phi;
+  out.q_half = so3_exp(half);
+  out.q = out.q_half * out.q_half;
+  out.E_half = out.q_half.toRotationMatrix();
+  out.E = out.q.toRotationMatrix();
+  out.Jr = so3_right_jacobian(phi);
+  out.Jr_half = so3_right_jacobian(half);
+}
+
+}  // namespace
+
 void ImuPreintegration::step(const Measurement& m) {
   const double dt = m.dt;
   const double dt2 = dt * dt;
   const Vector3 a = m.acc - bias_hat_.acc;    // bias-corrected specific force
   const Vector3 w = m.gyro - bias_hat_.gyro;  // bias-corrected rate
-  const Matrix3 E = so3_exp(Vector3(w * dt)).toRotationMatrix();
-  const Matrix3 Jr = so3_right_jacobian(Vector3(w * dt));
-  const Matrix3 E_half = so3_exp(Vector3(w * (0.5 * dt))).toRotationMatrix();
-  const Matrix3 Jr_half = so3_right_jacobian(Vector3(w * (0.5 * dt)));
+  StepRotations rot;
+  step_rotations(w * dt, rot);
+  const Matrix3& E = rot.E;
+  const Matrix3& E_half = rot.E_half;
   const Matrix3 R = delta_R_;          // Delta R at the start of the step
   const Matrix3 R_mid = R * E_half;    // ... and at its middle, where the acceleration is rotated
   const Matrix3 R_mid_a = R_mid * skew(a);
@@ -56,43 +77,75 @@ void ImuPreintegration::step(const Measurement& m) {
   //   phi' = E^T phi + Jr dt eta_g,  phi_mid = E_half^T phi + Jr_half dt/2 eta_g
   //   v' = v - R_mid [a]x phi_mid dt + R_mid eta_a dt
   //   p' = p + v dt - 0.5 R_mid [a]x phi_mid dt^2 + 0.5 R_mid eta_a dt^2
-  // with discrete noise Cov(eta) = sigma^2 / dt for a sample held over dt.
+  // with discrete noise Cov(eta) = sigma^2 / dt for a sample held over dt. Sigma' = A Sigma A^T +
+  // B Q B^T with A = [E^T 0 0; C dt I 0; C dt^2/2 I dt I], C = -R_mid [a]x E_half^T, in 3x3 blocks.
   {
-    Matrix9 A = Matrix9::Identity();
-    A.block<3, 3>(0, 0) = E.transpose();
     const Matrix3 C = -R_mid_a * E_half.transpose();
-    A.block<3, 3>(3, 0) = C * dt;
-    A.block<3, 3>(6, 0) = 0.5 * C * dt2;
-    A.block<3, 3>(6, 3) = Matrix3::Identity() * dt;
-    Eigen::Matrix<double, 9, 3> Bg, Ba;
-    Bg.block<3, 3>(0, 0) = Jr * dt;
-    Bg.block<3, 3>(3, 0) = -R_mid_a * Jr_half * (0.5 * dt2);
-    Bg.block<3, 3>(6, 0) = -R_mid_a * Jr_half * (0.25 * dt2 * dt);
-    Ba.block<3, 3>(0, 0).setZero();
-    Ba.block<3, 3>(3, 0) = R_mid * dt;
-    Ba.block<3, 3>(6, 0) = R_mid * (0.5 * dt2);
+    const Matrix3 Cv = C * dt;
+    const Matrix3 Cp = C * (0.5 * dt2);
+    Matrix9& P = covariance_;
+    // T = A P (block rows).
+    Eigen::Matrix<double, 3, 9> T0, T1, T2;
+    T0.noalias() = E.transpose() * P.topRows<3>();
+    T1 = P.middleRows<3>(3);
+    T1.noalias() += Cv * P.topRows<3>();
+    T2 = P.bottomRows<3>();
+    T2 += dt * P.middleRows<3>(3);
+    T2.noalias() += Cp * P.topRows<3>();
+    // A P A^T = T A^T (block columns; symmetric, so the lower blocks mirror the upper ones).
+    Matrix3 S00, S01, S02, S11, S12, S22;
+    S00.noalias() = T0.leftCols<3>() * E;
+    S01 = T0.middleCols<3>(3);
+    S01.noalias() += T0.leftCols<3>() * Cv.transpose();
+    S02 = T0.rightCols<3>() + dt * T0.middleCols<3>(3);
+    S02.noalias() += T0.leftCols<3>() * Cp.transpose();
+    S11 = T1.middleCols<3>(3);
+    S11.noalias() += T1.leftCols<3>() * Cv.transpose();
+    S12 = T1.rightCols<3>() + dt * T1.middleCols<3>(3);
+    S12.noalias() += T1.leftCols<3>() * Cp.transpose();
+    S22 = T2.rightCols<3>() + dt * T2.middleCols<3>(3);
+    S22.noalias() += T2.leftCols<3>() * Cp.transpose();
+    // Noise: gyro enters [Jr dt; -R_mid[a]x Jr_half dt^2/2; -R_mid[a]x Jr_half dt^3/4], acc
+    // [0; R_mid dt; R_mid dt^2/2] (R_mid R_mid^T = I).
     const double var_g = settings_.noise.gyro_noise * settings_.noise.gyro_noise / dt;
     const double var_a = settings_.noise.acc_noise * settings_.noise.acc_noise / dt;
-    Matrix9 cov = A * covariance_ * A.transpose();
-    cov.noalias() += var_g * Bg * Bg.transpose();
-    cov.noalias() += var_a * Ba * Ba.transpose();
-    covariance_ = 0.5 * (cov + cov.transpose());
+    const Matrix3 G0 = rot.Jr * dt;
+    const Matrix3 G1 = -R_mid_a * rot.Jr_half * (0.5 * dt2);
+    const Matrix3 G2 = 0.5 * dt * G1;
+    S00.noalias() += var_g * G0 * G0.transpose();
+    S01.noalias() += var_g * G0 * G1.transpose();
+    S02.noalias() += var_g * G0 * G2.transpose();
+    const Matrix3 G11 = var_g * G1 * G1.transpose();
+    S11 += G11 + Matrix3::Identity() * (var_a * dt2);
+    S12 += 0.5 * dt * G11 + Matrix3::Identity() * (var_a * 0.5 * dt2 * dt);
+    S22 += 0.25 * dt2 * G11 + Matrix3::Identity() * (var_a * 0.25 * dt2 * dt2);
+    P.block<3, 3>(0, 0) = 0.5 * (S00 + S00.transpose());
+    P.block<3, 3>(0, 3) = S01;
+    P.block<3, 3>(3, 0) = S01.transpose();
+    P.block<3, 3>(0, 6) = S02;
+    P.block<3, 3>(6, 0) = S02.transpose();
+    P.block<3, 3>(3, 3) = 0.5 * (S11 + S11.transpose());
+    P.block<3, 3>(3, 6) = S12;
+    P.block<3, 3>(6, 3) = S12.transpose();
+    P.block<3, 3>(6, 6) = 0.5 * (S22 + S22.transpose());
   }
 
   // Bias Jacobians (Forster Appendix B), all right-hand sides at the start of the step.
   // The mid-step rotation's gyro-bias Jacobian: R_mid(bg + d) = R_mid Exp(J_mid d).
-  const Matrix3 J_mid = E_half.transpose() * d_R_d_bg_ - Jr_half * (0.5 * dt);
+  const Matrix3 J_mid = E_half.transpose() * d_R_d_bg_ - rot.Jr_half * (0.5 * dt);
   d_p_d_ba_ += d_v_d_ba_ * dt - 0.5 * R_mid * dt2;
   d_p_d_bg_ += d_v_d_bg_ * dt - 0.5 * R_mid_a * J_mid * dt2;
   d_v_d_ba_ -= R_mid * dt;
   d_v_d_bg_ -= R_mid_a * J_mid * dt;
-  d_R_d_bg_ = E.transpose() * d_R_d_bg_ - Jr * dt;
+  d_R_d_bg_ = E.transpose() * d_R_d_bg_ - rot.Jr * dt;
 
   // Eqs. (4)-(6) in the frame of i, without gravity and initial velocity.
-  delta_p_ += delta_v_ * dt + 0.5 * R_mid * a * dt2;
-  delta_v_ += R_mid * a * dt;
-  // Re-orthonormalized: Delta R stays a rotation over long integrations.
-  delta_R_ = Eigen::Quaterniond(R * E).normalized().toRotationMatrix();
+  const Vector3 dv = R_mid * a * dt;
+  delta_p_ += (delta_v_ + 0.5 * dv) * dt;
+  delta_v_ += dv;
+  // Delta R is carried as a unit quaternion (no drift from orthonormality).
+  delta_q_ = (delta_q_ * rot.q).normalized();
+  delta_R_ = delta_q_.toRotationMatrix();
   delta_t_ += dt;
 }
 

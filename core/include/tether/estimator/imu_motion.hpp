@@ -114,7 +114,8 @@ class ImuMotionPrediction final : public MotionPrediction {
   std::vector<double> stamps_;     ///< nodes_[i].stamp, for the binary search
   double covered_begin_ = 0.0;      ///< [s]
   double covered_end_ = 0.0;        ///< [s]
-  bool last_gap_ = false;           ///< the last node's piece reaches into an IMU gap
+  std::uint32_t total_gaps_ = 0;    ///< gap pieces, the last node's included
+  double inverse_spacing_ = 0.0;    ///< nodes per second, for the first guess of a search [1/s]
   std::size_t anchor_node_ = 0;
   std::uint64_t generation_ = 0;  ///< unique per reset, keys the per-thread reference cache
 };

@@ -29,6 +29,7 @@
 #include <tether/types.hpp>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cstddef>
@@ -167,6 +168,7 @@ class ImuPreintegration {
   ImuBias bias_hat_;
   double delta_t_ = 0.0;
   Matrix3 delta_R_ = Matrix3::Identity();
+  Eigen::Quaterniond delta_q_ = Eigen::Quaterniond::Identity();  ///< the same rotation, kept normalized
   Vector3 delta_v_ = Vector3::Zero();
   Vector3 delta_p_ = Vector3::Zero();
   Matrix3 d_R_d_bg_ = Matrix3::Zero();
