@@ -719,6 +719,13 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     summary.backend_evaluations = stats.backend_evaluations;
     summary.marginalized_frames = stats.marginalized;
   }
+  if (!reference.empty()) {
+    // The source's reference next to the estimate, for `tether eval reference.tum trajectory.tum --plot`.
+    const std::string path = (std::filesystem::path(options.output_dir) / "reference.tum").string();
+    std::ofstream ref_out(path);
+    for (const ReferencePose& p : reference) ref_out << format_tum(p.stamp, p.T_world_imu) << "\n";
+    if (!ref_out) spdlog::warn("{}: cannot write the reference trajectory", path);
+  }
   if (!reference.empty() && !estimate.empty()) {
     EvalSettings eval;
     eval.compute_rpe = false;

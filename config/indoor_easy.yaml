@@ -1,0 +1,22 @@
+# The demo that `tether run` runs with no arguments: localization in the simulator's
+# indoor_easy scenario (quick motion, a featureless corridor, facing a wall, unmapped rooms),
+# started from the first ground-truth pose. Prints ATE, corruptions and per-frame timings, and
+# writes summary.json and trajectory.tum into --out (default tether_out/).
+source:
+  module: sim
+  scenario: indoor_easy
+preprocess:
+  - { module: crop, min_range: 0.3, max_range: 6.0 }
+  - { module: voxel_grid, leaf: 0.08 }
+registration:
+  module: vgicp
+  resolution: 0.3
+  k_neighbors: 10
+estimator:
+  mode: tight
+  window: 5.0
+  scan_to_scan: 3
+init:
+  from_reference: true
+sinks:
+  - { module: trajectory, path: trajectory.tum }
