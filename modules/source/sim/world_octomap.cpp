@@ -39,7 +39,21 @@ class OctoMapWorld : public World {
     if (!tree_.castRay(o, d, end, true, max_range)) return false;
     octomap::point3d surface;
     double range = (end - o).norm();
-    if (tree_.getRayIntersection(o, d, end, surface, 0.0)) range = (surface - o).norm();
+    if (tree_.getRayIntersection(o, d, end, surface, 0.0)) {
+      // A surface lies anywhere inside its voxel: take the voxel's mid-plane behind the face the
+      // ray entered through, which halves the quantization error of the face itself.
+      int axis = 0;
+      double best = -1.0;
+      for (int i = 0; i < 3; ++i) {
+        const double off = std::abs(surface(i) - end(i));
+        if (off > best) {
+          best = off;
+          axis = i;
+        }
+      }
+      const double da = static_cast<double>(d(axis));
+      range = std::abs(da) > 1e-6 ? (static_cast<double>(end(axis)) - origin[axis]) / da : (surface - o).norm();
+    }
     if (range > max_range || range <= 0.0) return false;
     hit.range = range;
     // Voxels have no useful normal; face the ray so that the intensity model sees a head-on hit.

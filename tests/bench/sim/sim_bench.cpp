@@ -10,6 +10,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <ctime>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -21,6 +22,14 @@ using namespace tether;
 using namespace tether::sim;
 
 const char* const kScenarios[] = {"indoor_easy", "indoor_hard", "outdoor_01", "outdoor_02"};
+
+// CPU time of the whole process (all threads) [s]: on a shared machine, wall time says more about
+// the neighbours than about the simulator.
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 int threads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
 
@@ -55,6 +64,7 @@ void BM_Generate(benchmark::State& state, std::string name) {
   std::size_t second = 0, points = 0, scans = 0;
   const std::size_t seconds = std::max<std::size_t>(1, sim.num_scans() / per_second);
   PointCloud cloud;
+  const double cpu_start = process_cpu_seconds();
   for (auto _ : state) {
     // Walk the route with a stride that visits every part of it over the iterations.
     const std::size_t s = (second * 37) % seconds;
@@ -73,6 +83,9 @@ void BM_Generate(benchmark::State& state, std::string name) {
   }
   state.counters["x_real_time"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["points_per_frame"] = scans ? static_cast<double>(points) / static_cast<double>(scans) : 0.0;
+  // Seconds of data per CPU second: what one free core makes; two free cores make about twice that.
+  const double cpu = process_cpu_seconds() - cpu_start;
+  state.counters["x_real_time_per_core"] = cpu > 0.0 ? static_cast<double>(state.iterations()) / cpu : 0.0;
   state.counters["duration_s"] = sim.duration();
 }
 
