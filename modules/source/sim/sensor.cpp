@@ -90,7 +90,7 @@ void SensorModel::pattern(std::uint64_t frame, RayPattern& out) const {
     // rate, so successive frames fill the gaps of earlier ones.
     const int heads = std::max(1, s.rows);
     const int firings = std::max(1, s.points_per_frame / heads);
-    const double zig_per_frame = 17.0 + (std::sqrt(5.0) - 1.0) / 2.0;  // irrational: never repeats
+    const double zig_per_frame = 67.0 + (std::sqrt(5.0) - 1.0) / 2.0;  // irrational: never repeats
     for (int n = 0; n < firings; ++n) {
       const double t = period * n / firings;
       const double u = static_cast<double>(frame) + static_cast<double>(n) / firings;  // frames since start

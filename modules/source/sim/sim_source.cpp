@@ -37,7 +37,7 @@ class SimSource : public Source {
         .required();
     t.add_int("seed", -1, "", "overrides the scenario's seed (-1: keep it)").at_least(-1);
     t.add_string_list("set", {}, "overrides of scenario keys, 'key.path=value' each");
-    t.add_double("duration", 0.0, "s", "cuts the scenario to this length (0: all of it)").at_least(0.0);
+    t.add_double("duration", 0.0, "s", "length of the data (0: the scenario's); shorter cuts the route, longer stands still at its end").at_least(0.0);
     t.add_string("cache_dir", "",
                  "folder for map.pcd, scenario.yaml and intervals.csv (default: <output>/<instance>, else a temp folder)");
     return t;
