@@ -50,7 +50,7 @@ std::string replace(std::string text, const std::string& from, const std::string
   return text;
 }
 
-TEST(SimScenario, AGoodFileConfigures) { EXPECT_EQ(configure_error(kGood), ""); }
+TEST(SimScenario, AGoodFileConfigures) { EXPECT_EQ(configure_error(kGood, "good.yaml"), ""); }
 
 TEST(SimScenario, BadFilesNameTheFileLineAndKeyPath) {
   struct Case {
