@@ -2,8 +2,8 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Real sensor data shared with CI (see ../shared/data/README.md).
-get_filename_component(TETHER_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
-set(TETHER_SHARED_DATA_DIR "${TETHER_SHARED_DATA_DIR}" CACHE PATH "Folder with the shared real sensor data")
+get_filename_component(tether_default_data_dir "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+set(TETHER_SHARED_DATA_DIR "${tether_default_data_dir}" CACHE PATH "Folder with the shared real sensor data")
 
 # tether_add_test(<name> SOURCES ... [LIBRARIES ...])
 # A GoogleTest executable; each TEST becomes one CTest test. The executables live in the build

@@ -14,6 +14,9 @@
 // must be compiled against the same tether SDK headers with a compatible C++ standard library;
 // `cxx_abi` records the library ABI it was built with and the host refuses a mismatch.
 //
+// A module whose threads outlive its objects (an OpenMP pool, say) must not be unloaded when its
+// last object goes: link it with -Wl,-z,nodelete (the in-tree OpenMP modules do).
+//
 // Writing a module:
 //   class MyCrop : public tether::Preprocessor {
 //    public:
