@@ -6,6 +6,8 @@
 
 #include <octomap/OcTree.h>
 
+#include <dlfcn.h>
+
 #include <algorithm>
 #include <limits>
 #include <sstream>
@@ -13,6 +15,13 @@
 namespace tether::sim {
 
 namespace {
+
+// OctoMap allocates prototype trees in static registries when it is loaded and never frees them.
+// Unloaded together with this module (the host dlcloses it), they would show up as leaks; keep the
+// library resident instead (it is loaded already: this only marks it RTLD_NODELETE).
+[[maybe_unused]] const bool octomap_pinned = [] {
+  return dlopen(TETHER_OCTOMAP_SONAME, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE) != nullptr;
+}();
 
 class OctoMapWorld : public World {
  public:
