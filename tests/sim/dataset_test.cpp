@@ -20,7 +20,12 @@ namespace {
 namespace fs = std::filesystem;
 
 // Short, but with every channel and an empty scan: a MID-360 (intensity) and a VLP-16 (rings).
-std::string scenario_text(const std::string& sensor) {
+std::string scenario_text(const std::string& model) {
+  // Fewer rays than the real sensors: every code path, a fraction of the time (sanitizer builds).
+  const std::string sensor = model == "mid360"   ? "{ type: mid360, points_per_frame: 4000 }"
+                             : model == "vlp16"  ? "{ type: vlp16, columns: 360 }"
+                             : model == "kinect" ? "{ type: kinect, columns: 64, rows: 56 }"
+                                                 : model;
   return R"(name: roundtrip
 seed: 21
 start_stamp: 1700000000.25

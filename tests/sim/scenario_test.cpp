@@ -14,6 +14,7 @@ const char* kGood = R"(name: good
 seed: 1
 world: indoor
 sensor: kinect
+map: { spacing: 0.5 }
 trajectory:
   start: [3, 6.2, 0]
   waypoints:
@@ -61,16 +62,16 @@ TEST(SimScenario, BadFilesNameTheFileLineAndKeyPath) {
       {replace(kGood, "sensor: kinect", "sensor: kinnect"), "bad.yaml:4: sensor", "did you mean 'kinect'"},
       {replace(kGood, "world: indoor", "world: moon"), "bad.yaml:3: world", "unknown world 'moon'"},
       {replace(kGood, "world: indoor\n", ""), "world", "missing required key"},
-      {replace(kGood, "    - [6, 6.2]", "    - [6, abc]"), "bad.yaml:8: trajectory.waypoints[0][1]", "expected numbers"},
-      {replace(kGood, "    - [6, 6.2]", "    - [6, 6.2, 1]"), "bad.yaml:8: trajectory.waypoints[0]", "expected 2 numbers"},
-      {replace(kGood, "speed: 0.5", "speed: -1"), "bad.yaml:9: trajectory.waypoints[1].speed", "must be in"},
-      {replace(kGood, "speed: 0.5", "sped: 0.5"), "bad.yaml:9: trajectory.waypoints[1].sped", "did you mean 'speed'"},
-      {replace(kGood, "type: blackout", "type: blakout"), "bad.yaml:11: challenges[0].type", "did you mean 'blackout'"},
-      {replace(kGood, "start: 1, end: 2", "start: 3, end: 2"), "bad.yaml:11: challenges[0].end", "must be greater than start"},
+      {replace(kGood, "    - [6, 6.2]", "    - [6, abc]"), "bad.yaml:9: trajectory.waypoints[0][1]", "expected numbers"},
+      {replace(kGood, "    - [6, 6.2]", "    - [6, 6.2, 1]"), "bad.yaml:9: trajectory.waypoints[0]", "expected 2 numbers"},
+      {replace(kGood, "speed: 0.5", "speed: -1"), "bad.yaml:10: trajectory.waypoints[1].speed", "must be in"},
+      {replace(kGood, "speed: 0.5", "sped: 0.5"), "bad.yaml:10: trajectory.waypoints[1].sped", "did you mean 'speed'"},
+      {replace(kGood, "type: blackout", "type: blakout"), "bad.yaml:12: challenges[0].type", "did you mean 'blackout'"},
+      {replace(kGood, "start: 1, end: 2", "start: 3, end: 2"), "bad.yaml:12: challenges[0].end", "must be greater than start"},
       {replace(kGood, "sensor: kinect", "sensor: { type: kinect, max_range: abc }"), "bad.yaml:4: sensor.max_range",
        "expected a number"},
       {replace(kGood, "sensor: kinect", "sensor: kinect\nimu: { rate: 0 }"), "bad.yaml:5: imu.rate", "must be in"},
-      {replace(kGood, "sensor: kinect", "sensor: kinect\nmap: { keep: { min: [0, 0], max: [-1, 5] } }"), "bad.yaml:5: map.keep.max",
+      {replace(kGood, "map: { spacing: 0.5 }", "map: { keep: { min: [0, 0], max: [-1, 5] } }"), "bad.yaml:5: map.keep.max",
        "greater than min"},
       {"name: [unclosed\n", "bad.yaml:", "malformed YAML"},
   };
