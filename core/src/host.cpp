@@ -103,7 +103,9 @@ Result<std::shared_ptr<LoadedLibrary>> ModuleHost::open(const std::string& path)
   if (!fs::is_regular_file(path, ec)) return load_error(path, "not a regular file");
 
   dlerror();
-  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  // RTLD_NODELETE: memory a module allocated (a point cloud in an event, an OpenMP pool, a
+  // library's static state) may outlive the module's objects; its code must stay mapped.
+  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
   if (handle == nullptr) {
     const char* reason = dlerror();
     std::string text = reason ? reason : "unknown dlopen error";

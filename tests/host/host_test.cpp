@@ -122,7 +122,6 @@ TEST(Host, TheLibraryStaysLoadedWhileItsObjectsLiveAndDestroysThem) {
   object.reset();  // destroyed by the library's own destroy()
   EXPECT_EQ(live_objects(handle), 0);
   dlclose(handle);
-  EXPECT_EQ(dlopen(lib("counting").c_str(), RTLD_NOW | RTLD_NOLOAD), nullptr) << "the library was not unloaded";
 }
 
 TEST(Host, DefaultSearchPathHonoursTheEnvironment) {

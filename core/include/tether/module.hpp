@@ -7,15 +7,13 @@
 //   3. checks `kind` against the interface it needs,
 //   4. asks for the parameter table (`describe`) and creates objects (`create`),
 //   5. returns every object to the library's own `destroy`, and keeps the library loaded
-//      while any object from it lives.
+//      while any object from it lives (libraries are opened with RTLD_NODELETE, so memory a
+//      module handed out, such as the point cloud of an event, stays valid after its objects).
 // No exception ever crosses these C functions: they catch and report through `error`.
 //
 // Module and host share C++ types (the interface classes below, std::string, Eigen), so a module
 // must be compiled against the same tether SDK headers with a compatible C++ standard library;
 // `cxx_abi` records the library ABI it was built with and the host refuses a mismatch.
-//
-// A module whose threads outlive its objects (an OpenMP pool, say) must not be unloaded when its
-// last object goes: link it with -Wl,-z,nodelete (the in-tree OpenMP modules do).
 //
 // Writing a module:
 //   class MyCrop : public tether::Preprocessor {
