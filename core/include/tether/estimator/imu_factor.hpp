@@ -43,8 +43,9 @@ Eigen::Matrix<double, N, N> square_root_information(const Eigen::Matrix<double, 
 /// bias_hat; re-integrate (and rebuild the factor) when bias_i moves far from it.
 class ImuFactor final : public ceres::SizedCostFunction<9, 7, 3, 6, 7, 3> {
  public:
-  /// Copies `preintegration` (a few hundred bytes plus its stored samples).
-  /// Precondition: preintegration.delta_t() > 0 and positive noise densities.
+  /// Copies `preintegration` (a few hundred bytes plus its stored samples). Expects
+  /// delta_t() > 0 and positive noise densities; otherwise the covariance is singular and
+  /// square_root_information's clamping applies (an empty preintegration gives a zero-weight factor).
   explicit ImuFactor(const ImuPreintegration& preintegration);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;

@@ -8,15 +8,16 @@
 //  - gyro only (before initialization): the gyro minus a gyro bias is integrated; the
 //    translation of every relative pose is zero.
 // The time model is the nearest-sample hold of imu_preintegration.hpp, and the table's steps
-// are ImuPreintegration's, so a full-state prediction agrees with ImuPreintegration::predict
-// (to rounding at the cell boundaries; inside a cell the acceleration is rotated at the cell's
-// middle rather than the partial step's, a difference of ~|omega| dt^3 |a|).
+// are ImuPreintegration's, so a full-state prediction agrees with ImuPreintegration::predict to
+// rounding at the cell boundaries. Inside a cell the acceleration is rotated at the cell's middle
+// rather than at the partial step's: a difference of about |omega| |a| dt^2 in velocity and
+// |omega| |a| dt^3 in position (1e-4 m/s and 3e-7 m at 200 Hz, 1 rad/s).
 //
-// Cost: reset() integrates the samples once into a table of states at the sample stamps (call
-// it once per sweep, with the sweep's time span). A query is a binary search in that table, one
-// SO(3) exponential and a quadratic in time, exact for the held samples; the pose at the last
-// reference time is cached per thread, so a sweep of points that share a reference costs one
-// pose evaluation per point.
+// Cost: reset() integrates the samples once into a table of states at the cell boundaries (call
+// it once per sweep, with the sweep's time span). A query finds its cell (a guess from the mean
+// spacing, then a short walk), evaluates one small-angle SO(3) exponential and a quadratic in
+// time; the pose at the last reference time is cached per thread, so a sweep of points that
+// share a reference costs one pose evaluation per point.
 //
 // Threading: reset() must not run concurrently with queries; queries (const) may run from any
 // number of threads at once.

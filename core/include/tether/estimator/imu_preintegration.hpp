@@ -122,7 +122,8 @@ class ImuPreintegration {
   const Vector3& delta_v() const { return delta_v_; }         ///< [m/s] in the IMU frame at i
   const Vector3& delta_p() const { return delta_p_; }         ///< [m] in the IMU frame at i
   const ImuBias& bias_hat() const { return bias_hat_; }
-  /// Covariance of [delta_phi; delta_v; delta_p] from the white noise [rad^2, (m/s)^2, m^2].
+  /// Covariance of [delta_phi; delta_v; delta_p] from the white noise [rad^2, (m/s)^2, m^2],
+  /// linearized at bias_hat; bias uncertainty is not in it (that is the random-walk factor's).
   const Matrix9& covariance() const { return covariance_; }
   /// Longest stretch of the integrated intervals without a sample [s], the stretches from t_i to
   /// the first sample and from the last one to t_j included (integrate() only; 0 before).
@@ -193,8 +194,7 @@ inline std::size_t held_sample_index(const ImuSample* samples, std::size_t count
 }
 
 /// The nearest-sample hold of `samples` over [t_i, t_j]: calls `step(sample, dt)` for every held
-/// piece, in time order. Shared by preintegration, motion prediction and tests so that they agree
-/// exactly. Returns false (and calls nothing) when `count` is 0 or t_j < t_i. Stamps must increase.
+/// piece, in time order (what integrate() steps through; tests integrate the same pieces). Returns false (and calls nothing) when `count` is 0 or t_j < t_i. Stamps must increase.
 template <typename StepFn>
 bool for_each_held_interval(const ImuSample* samples, std::size_t count, double t_i, double t_j, StepFn&& step) {
   if (count == 0 || !(t_j >= t_i)) return false;
