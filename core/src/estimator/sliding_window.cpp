@@ -139,6 +139,7 @@ struct Estimator::Impl : public FactorWindow {
     auto first = std::upper_bound(imu.begin(), imu.end(), t_i, [](double t, const ImuSample& s) { return t < s.stamp; });
     if (first != imu.begin()) --first;
     auto last = std::upper_bound(imu.begin(), imu.end(), t_j, [](double t, const ImuSample& s) { return t < s.stamp; });
+    if (last != imu.end()) ++last;  // the nearest-sample hold at t_j may use the sample just after it
     return {imu.empty() ? nullptr : &*first, static_cast<std::size_t>(last - first)};
   }
 
