@@ -4,11 +4,12 @@
 #include <tether/log.hpp>
 #include <tether/source.hpp>
 
+#include <fnmatch.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 
 namespace fs = std::filesystem;
 
@@ -35,14 +36,7 @@ struct DatasetSettings {
 enum EventRank { kImuRank = 0, kScanRank = 1, kReferenceRank = 2 };
 
 bool glob_match(const std::string& pattern, const std::string& name) {
-  std::string regex;
-  for (char c : pattern) {
-    if (c == '*') regex += ".*";
-    else if (c == '?') regex += '.';
-    else if (std::string("\\^$.|+()[]{}").find(c) != std::string::npos) regex += std::string("\\") + c;
-    else regex += c;
-  }
-  return std::regex_match(name, std::regex(regex));
+  return ::fnmatch(pattern.c_str(), name.c_str(), 0) == 0;
 }
 
 bool is_cloud_file(const fs::path& p) {
