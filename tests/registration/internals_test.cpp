@@ -2,7 +2,7 @@
 // the voxel hash, the NDT score constants.
 #include "covariance.hpp"
 #include "kdtree.hpp"
-#include "voxel_hash.hpp"
+#include <tether/voxel_hash.hpp>
 
 #include "../../modules/registration/ndt/src/ndt_error.hpp"
 

@@ -2,7 +2,7 @@
 // (Biber and Strasser 2003; Magnusson 2009), stored as mean and inverse covariance.
 #pragma once
 
-#include "voxel_hash.hpp"
+#include <tether/voxel_hash.hpp>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>

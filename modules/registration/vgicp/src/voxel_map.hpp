@@ -2,7 +2,7 @@
 // mean of their covariances (paper, Sec. "Point Cloud Registration Factor").
 #pragma once
 
-#include "voxel_hash.hpp"
+#include <tether/voxel_hash.hpp>
 
 #include <Eigen/Core>
 

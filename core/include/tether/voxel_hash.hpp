@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace tether::vgicp {
+namespace tether {
 
 /// Voxel coordinates are packed into 21 bits each; keys outside +-2^20 voxels are rejected.
 constexpr std::int64_t kVoxelCoordLimit = (std::int64_t(1) << 20) - 1;
@@ -132,4 +132,4 @@ class VoxelIndex {
   std::size_t size_ = 0;
 };
 
-}  // namespace tether::vgicp
+}  // namespace tether
