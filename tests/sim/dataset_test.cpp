@@ -4,6 +4,7 @@
 #include "test_util.hpp"
 
 #include <tether/dataset_writer.hpp>
+#include <tether/eval.hpp>
 #include <tether/host.hpp>
 #include <tether/io.hpp>
 #include <tether/params.hpp>
@@ -217,13 +218,13 @@ TEST(SimDataset, IntervalsFileRoundTrips) {
   const fs::path dir = testing::fresh_dir("intervals");
   const std::vector<DatasetInterval> in = {{1.5, 2.25, "blackout"}, {10.0, 20.125, "C_shaking"}};
   ASSERT_TRUE(write_intervals_csv((dir / "intervals.csv").string(), in).is_ok());
-  auto out = read_intervals_csv((dir / "intervals.csv").string());
+  auto out = read_challenge_intervals((dir / "intervals.csv").string());
   ASSERT_TRUE(out.is_ok()) << out.status().to_string();
   ASSERT_EQ(out->size(), 2u);
   EXPECT_EQ((*out)[1].label, "C_shaking");
-  EXPECT_EQ((*out)[1].end, 20.125);
+  EXPECT_EQ((*out)[1].end_s, 20.125);
   std::ofstream(dir / "bad.csv") << "# start_s,end_s,label\n1,2,ok\n3,x,bad\n";
-  auto bad = read_intervals_csv((dir / "bad.csv").string());
+  auto bad = read_challenge_intervals((dir / "bad.csv").string());
   ASSERT_FALSE(bad.is_ok());
   EXPECT_NE(bad.status().message().find("bad.csv:3"), std::string::npos) << bad.status().message();
 }

@@ -37,8 +37,7 @@ struct DatasetInterval {
 
 /// Writes `intervals` as intervals.csv ('# start_s,end_s,label' header).
 Status write_intervals_csv(const std::string& path, const std::vector<DatasetInterval>& intervals);
-/// Reads an intervals.csv; errors name the file and line.
-Result<std::vector<DatasetInterval>> read_intervals_csv(const std::string& path);
+// intervals.csv is read back with tether::read_challenge_intervals (eval.hpp).
 
 /// The quaternion written for R: Quaterniond(R), signed so that its largest component is
 /// positive, the three other components rounded to multiples of 2^-44 (~6e-14: far below any

@@ -94,37 +94,6 @@ Status write_intervals_csv(const std::string& path, const std::vector<DatasetInt
   return write_text(path, out.str());
 }
 
-Result<std::vector<DatasetInterval>> read_intervals_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return Status::error(Status::Code::kNotFound, path + ": cannot open");
-  std::vector<DatasetInterval> out;
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
-    const std::size_t a = line.find(','), b = a == std::string::npos ? a : line.find(',', a + 1);
-    DatasetInterval i;
-    char* end = nullptr;
-    bool ok = b != std::string::npos;
-    if (ok) {
-      const std::string s0 = line.substr(0, a), s1 = line.substr(a + 1, b - a - 1);
-      i.start = std::strtod(s0.c_str(), &end);
-      ok = end != s0.c_str() && *end == '\0';
-      i.end = std::strtod(s1.c_str(), &end);
-      ok = ok && end != s1.c_str() && *end == '\0' && i.end >= i.start;
-      i.label = line.substr(b + 1);
-    }
-    if (!ok) {
-      return Status::error(Status::Code::kParseError,
-                           path + ":" + std::to_string(number) + ": expected start_s,end_s,label with end >= start, got '" + line + "'");
-    }
-    out.push_back(i);
-  }
-  return out;
-}
-
 DatasetWriter::~DatasetWriter() { close(); }
 
 Status DatasetWriter::open(const std::string& dir, const DatasetMetadata& metadata) {
