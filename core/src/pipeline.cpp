@@ -29,17 +29,20 @@ namespace tether {
 
 namespace {
 
+PipelineSection module_section(const std::string& key, PipelineSection::Shape shape, ModuleKind kind, const std::string& doc) {
+  PipelineSection s;
+  s.key = key;
+  s.shape = shape;
+  s.kind = kind;
+  s.doc = doc;
+  return s;
+}
+
 std::vector<PipelineSection> make_sections() {
+  using Shape = PipelineSection::Shape;
   std::vector<PipelineSection> sections;
-  {
-    PipelineSection s;
-    s.key = "source";
-    s.shape = PipelineSection::Shape::kModule;
-    s.kind = ModuleKind::kSource;
-    s.required = true;
-    s.doc = "where scans and IMU samples come from";
-    sections.push_back(s);
-  }
+  sections.push_back(module_section("source", Shape::kModule, ModuleKind::kSource, "where scans and IMU samples come from"));
+  sections.back().required = true;
   {
     PipelineSection s;
     s.key = "extrinsics";
@@ -49,14 +52,8 @@ std::vector<PipelineSection> make_sections() {
                              "default: what the source says, else identity");
     sections.push_back(s);
   }
-  {
-    PipelineSection s;
-    s.key = "preprocess";
-    s.shape = PipelineSection::Shape::kModuleList;
-    s.kind = ModuleKind::kPreprocess;
-    s.doc = "the chain every scan goes through, in order (points in the IMU frame)";
-    sections.push_back(s);
-  }
+  sections.push_back(module_section("preprocess", Shape::kModuleList, ModuleKind::kPreprocess,
+                                    "the chain every scan goes through, in order (points in the IMU frame)"));
   {
     PipelineSection s;
     s.key = "map";
@@ -65,14 +62,8 @@ std::vector<PipelineSection> make_sections() {
     s.params.add_bool("cache", true, "keep the registration model of the map in a cache file next to it");
     sections.push_back(s);
   }
-  {
-    PipelineSection s;
-    s.key = "registration";
-    s.shape = PipelineSection::Shape::kModule;
-    s.kind = ModuleKind::kRegistration;
-    s.doc = "the registration backend of every registration factor";
-    sections.push_back(s);
-  }
+  sections.push_back(module_section("registration", Shape::kModule, ModuleKind::kRegistration,
+                                    "the registration backend of every registration factor"));
   {
     PipelineSection s;
     s.key = "estimator";
@@ -117,23 +108,10 @@ std::vector<PipelineSection> make_sections() {
     t.add_double("gyro_bias_sigma", d.init_gyro_bias_sigma, "rad/s", "prior on the initial gyro bias").range(1e-7, 1.0);
     sections.push_back(s);
   }
-  {
-    PipelineSection s;
-    s.key = "factors";
-    s.shape = PipelineSection::Shape::kModuleList;
-    s.kind = ModuleKind::kFactor;
-    s.module_key = "plugin";
-    s.doc = "factor plugins: extra constraints in the sliding window";
-    sections.push_back(s);
-  }
-  {
-    PipelineSection s;
-    s.key = "sinks";
-    s.shape = PipelineSection::Shape::kModuleList;
-    s.kind = ModuleKind::kSink;
-    s.doc = "where the output frames go";
-    sections.push_back(s);
-  }
+  sections.push_back(module_section("factors", Shape::kModuleList, ModuleKind::kFactor,
+                                    "factor plugins: extra constraints in the sliding window"));
+  sections.back().module_key = "plugin";
+  sections.push_back(module_section("sinks", Shape::kModuleList, ModuleKind::kSink, "where the output frames go"));
   {
     PipelineSection s;
     s.key = "run";
@@ -277,7 +255,7 @@ Result<std::shared_ptr<Interface>> make_module(const ModuleHost& host, const Con
   const std::string name = node[module_key].scalar();
   auto info = host.find(kind, name);
   if (!info) return info.status();
-  auto object = host.create<Interface>(name);
+  auto object = host.create_from_file<Interface>(info->path);
   if (!object) return object.status();
   ModuleContext context = base_context;
   context.instance_name = instance_name(node, module_key);
