@@ -359,7 +359,7 @@ struct Estimator::Impl : public FactorWindow {
     };
     const bool degenerate = std::min(ratio(H.topLeftCorner<3, 3>()), ratio(H.bottomRightCorner<3, 3>())) < settings.degenerate_ratio;
     if (degenerate) return TrackingStatus::kDegraded;
-    if (!has_map_factor || map_inliers < settings.off_map_inlier_fraction) return map ? TrackingStatus::kTrackingOffMap : TrackingStatus::kTrackingOffMap;
+    if (!has_map_factor || map_inliers < settings.off_map_inlier_fraction) return TrackingStatus::kTrackingOffMap;
     return TrackingStatus::kTrackingOnMap;
   }
 
