@@ -1,0 +1,563 @@
+// Gravity direction and IMU-state estimation: LiDAR-only odometry over a short window, then a
+// batch of relative-pose and preintegrated IMU factors (paper Eqs. 10-12).
+#include <tether/estimator/gravity_init.hpp>
+
+#include <tether/estimator/imu_factor.hpp>
+#include <tether/estimator/se3_manifold.hpp>
+#include <tether/lie.hpp>
+
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <string>
+
+namespace tether {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+std::string format_message(const char* format, double a, double b = 0.0, double c = 0.0) {
+  char buffer[256];
+  std::snprintf(buffer, sizeof(buffer), format, a, b, c);
+  return buffer;
+}
+
+/// Rotation of the IMU from t0 to t (R_imu(t0)_imu(t)) integrated from the gyro with the
+/// preintegration's nearest-sample hold; the gyro bias is not known yet and taken as zero.
+class GyroPath {
+ public:
+  GyroPath(const std::vector<ImuSample>& imu, double t0, double t1) : t0_(t0) {
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    double t = t0;
+    for_each_held_interval(imu.data(), imu.size(), t0, t1, [&](const ImuSample& s, double dt) {
+      starts_.push_back(t);
+      q_.push_back(q);
+      w_.push_back(s.gyro);
+      q = (q * so3_exp(Vector3(s.gyro * dt))).normalized();
+      t += dt;
+    });
+  }
+  Eigen::Quaterniond at(double t) const {
+    if (starts_.empty() || t <= t0_) return Eigen::Quaterniond::Identity();
+    const auto it = std::upper_bound(starts_.begin(), starts_.end(), t);
+    const std::size_t k = static_cast<std::size_t>(it - starts_.begin()) - 1;
+    return q_[k] * so3_exp(Vector3(w_[k] * (t - starts_[k])));
+  }
+
+ private:
+  double t0_;
+  std::vector<double> starts_;
+  std::vector<Eigen::Quaterniond> q_;
+  std::vector<Vector3> w_;
+};
+
+/// e^RP of Eq. (10): the relative pose T_i^-1 T_j against the odometry's, [rotation; translation]
+/// in the frame of the measured pose, whitened by fixed sigmas.
+struct RelativePoseError {
+  Eigen::Quaterniond q_meas_inv;
+  Vector3 t_meas;
+  double inv_sigma_rotation;
+  double inv_sigma_translation;
+
+  template <typename T>
+  bool operator()(const T* x_i, const T* x_j, T* residual) const {
+    using Vec3 = Eigen::Matrix<T, 3, 1>;
+    const Eigen::Map<const Vec3> t_i(x_i), t_j(x_j);
+    const Eigen::Map<const Eigen::Quaternion<T>> q_i(x_i + 3), q_j(x_j + 3);
+    const Eigen::Quaternion<T> q_meas_inv_t = q_meas_inv.cast<T>();
+    const Eigen::Quaternion<T> q_error = q_meas_inv_t * (q_i.conjugate() * q_j);
+    const Vec3 t_error = q_meas_inv_t * (q_i.conjugate() * (t_j - t_i) - t_meas.cast<T>());
+    const Vec3 r_rotation = so3_log(q_error);
+    for (int k = 0; k < 3; ++k) {
+      residual[k] = r_rotation[k] * T(inv_sigma_rotation);
+      residual[3 + k] = t_error[k] * T(inv_sigma_translation);
+    }
+    return true;
+  }
+};
+
+/// The gauge: position and yaw (rotation about world z) of the first frame, held at their initial
+/// values. Roll and pitch are free: they are what the problem estimates.
+struct GaugePrior {
+  Eigen::Quaterniond q_ref_inv;
+  Vector3 t_ref;
+  Vector3 up_in_ref;  ///< world z in the reference IMU frame: the yaw component of a right perturbation
+  double inv_sigma;
+
+  template <typename T>
+  bool operator()(const T* x, T* residual) const {
+    using Vec3 = Eigen::Matrix<T, 3, 1>;
+    const Eigen::Map<const Vec3> t(x);
+    const Eigen::Map<const Eigen::Quaternion<T>> q(x + 3);
+    const Vec3 phi = so3_log(Eigen::Quaternion<T>(q_ref_inv.cast<T>() * q));
+    for (int k = 0; k < 3; ++k) residual[k] = (t[k] - T(t_ref[k])) * T(inv_sigma);
+    residual[3] = up_in_ref.cast<T>().dot(phi) * T(inv_sigma);
+    return true;
+  }
+};
+
+/// Zero-mean prior on the window's bias [acc; gyro].
+struct BiasPrior {
+  double inv_sigma_acc;
+  double inv_sigma_gyro;
+
+  template <typename T>
+  bool operator()(const T* b, T* residual) const {
+    for (int k = 0; k < 3; ++k) {
+      residual[k] = b[k] * T(inv_sigma_acc);
+      residual[3 + k] = b[3 + k] * T(inv_sigma_gyro);
+    }
+    return true;
+  }
+};
+
+double yaw_of(const Matrix3& R) {
+  const double x = R(0, 0), y = R(1, 0);
+  return std::hypot(x, y) < 1e-9 ? 0.0 : std::atan2(y, x);  // pitch at +-90 deg: yaw undefined, 0
+}
+
+double angle_deg(const Vector3& a, const Vector3& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / M_PI;
+}
+
+}  // namespace
+
+Result<double> detect_accelerometer_scale(const std::vector<ImuSample>& samples, double gravity, double tolerance) {
+  if (samples.empty()) return Status::error(Status::Code::kInsufficientData, "accelerometer units: no IMU samples");
+  double sum = 0.0;
+  for (const ImuSample& s : samples) {
+    if (!s.acc.allFinite()) {
+      return Status::error(Status::Code::kInvalidArgument,
+                           format_message("accelerometer units: a sample at t = %.6f s is not finite", s.stamp));
+    }
+    sum += s.acc.norm();
+  }
+  const double mean = sum / static_cast<double>(samples.size());
+  if (std::abs(mean / gravity - 1.0) <= tolerance) return 1.0;
+  if (std::abs(mean - 1.0) <= tolerance) return gravity;
+  return Status::error(Status::Code::kInvalidArgument,
+                       format_message("accelerometer units: the mean |acc| is %.4g, which fits neither m/s^2 (about %.4g) nor g "
+                           "(about 1); set the scale explicitly",
+                           mean, gravity));
+}
+
+Matrix3 rotation_aligning(const Vector3& mu_in, const Vector3& g_in) {
+  const Vector3 mu = mu_in.normalized(), g = g_in.normalized();
+  const Vector3 psi = mu.cross(g);  // Eq. (10)
+  const double c = mu.dot(g);
+  if (1.0 + c < 1e-10) {
+    // Antiparallel (upside down): Eq. (11) is 0/0; any rotation by pi about an axis normal to g works.
+    Vector3 axis = g.cross(Vector3::UnitX());
+    if (axis.norm() < 1e-6) axis = g.cross(Vector3::UnitY());
+    return Eigen::AngleAxisd(M_PI, axis.normalized()).toRotationMatrix();
+  }
+  // Eq. (11) with (1 - c) / |psi|^2 = 1 / (1 + c), which stays accurate near c = -1.
+  const Matrix3 W = skew(psi);
+  const Matrix3 R = Matrix3::Identity() + W + W * W / (1.0 + c);
+  return Eigen::Quaterniond(R).normalized().toRotationMatrix();
+}
+
+struct GravityInitializer::Impl {
+  struct Frame {
+    double stamp = 0.0;
+    PointCloud cloud;        ///< until registered
+    double span = 0.0;       ///< [s] largest per-point time
+    bool registered = false;
+    Isometry3 T_odom_imu = Isometry3::Identity();
+    double register_ms = 0.0;
+  };
+
+  Impl(const GravityInitSettings& s, const RegistrationBackend& b) : settings(s), backend(b) {}
+
+  GravityInitSettings settings;
+  const RegistrationBackend& backend;
+  std::deque<Frame> frames;
+  std::vector<ImuSample> imu;  ///< raw, increasing stamps
+  std::shared_ptr<IncrementalTarget> target;
+  std::size_t skipped_imu = 0;
+  std::size_t restarts = 0;
+  Se3Manifold manifold;
+
+  void restart() {
+    frames.clear();
+    target.reset();
+    ++restarts;
+  }
+
+  const Frame* last_registered() const {
+    for (auto it = frames.rbegin(); it != frames.rend(); ++it)
+      if (it->registered) return &*it;
+    return nullptr;
+  }
+
+  bool imu_covers(double t0, double t1) const { return !imu.empty() && imu.front().stamp <= t0 && imu.back().stamp >= t1; }
+
+  // Registers frames waiting for IMU, in order; `force` also those the IMU does not reach yet.
+  Status process_pending(bool force) {
+    while (true) {
+      auto it = std::find_if(frames.begin(), frames.end(), [](const Frame& f) { return !f.registered; });
+      if (it == frames.end()) return Status::ok();
+      const bool covered = !imu.empty() && imu.back().stamp >= it->stamp + it->span;
+      const bool stale = frames.back().stamp - it->stamp > 0.5;  // no IMU arrives: do not wait forever
+      if (!covered && !stale && !force) return Status::ok();
+      if (Status status = register_frame(*it); !status) return status;
+    }
+  }
+
+  // Scan-to-model registration of `frame` from a constant-velocity prediction.
+  Status register_frame(Frame& frame) {
+    const auto start = Clock::now();
+    const Frame* last = last_registered();
+    const Frame* previous = nullptr;
+    if (last != nullptr) {
+      for (auto it = frames.rbegin(); it != frames.rend(); ++it)
+        if (it->registered && &*it != last) {
+          previous = &*it;
+          break;
+        }
+    }
+    // The motion prior: the last pose moved on with the last velocity; the rotation from the
+    // gyro when it covers the interval, else the last angular velocity.
+    Isometry3 T_pred = Isometry3::Identity();
+    Vector3 v_world = Vector3::Zero();
+    if (last != nullptr) {
+      T_pred = last->T_odom_imu;
+      const double dt = frame.stamp - last->stamp;
+      Matrix3 dR = Matrix3::Identity();
+      if (previous != nullptr) {
+        const double dt_prev = last->stamp - previous->stamp;
+        v_world = (last->T_odom_imu.translation() - previous->T_odom_imu.translation()) / dt_prev;
+        const Isometry3 step = previous->T_odom_imu.inverse() * last->T_odom_imu;
+        dR = so3_exp(Vector3(so3_log(Matrix3(step.linear())) * (dt / dt_prev))).toRotationMatrix();
+      }
+      if (imu_covers(last->stamp, frame.stamp)) dR = GyroPath(imu, last->stamp, frame.stamp).at(frame.stamp).toRotationMatrix();
+      T_pred.linear() = last->T_odom_imu.linear() * dR;
+      T_pred.translation() += v_world * dt;
+    }
+
+    // Deskew: every point into the IMU frame at the frame stamp.
+    PointCloud& cloud = frame.cloud;
+    if (settings.deskew && cloud.has_times() && frame.span > 0.0) {
+      const GyroPath gyro(imu, frame.stamp, frame.stamp + frame.span);
+      const Vector3 v_imu = T_pred.linear().transpose() * v_world;
+      for (std::size_t i = 0; i < cloud.size(); ++i) {
+        const double tau = cloud.times[i];
+        if (tau == 0.0) continue;
+        const Eigen::Quaterniond q = imu.empty() ? Eigen::Quaterniond::Identity() : gyro.at(frame.stamp + tau);
+        cloud.points[i] = (q * cloud.points[i].cast<double>() + v_imu * tau).cast<float>();
+      }
+    }
+
+    auto source = backend.build_source(cloud);
+    if (!source) return restart_from(frame, "building the source model: " + source.status().message(), false);
+    if (last == nullptr || !target) {
+      auto created = backend.create_incremental_target();
+      if (!created) return created.status();
+      target = *created;
+      T_pred = Isometry3::Identity();
+    } else {
+      auto aligned = backend.align(*target, **source, T_pred, settings.align);
+      if (!aligned) return restart_from(frame, "registration: " + aligned.status().message(), true);
+      const RegistrationTerms& terms = aligned->terms;
+      const double inliers = terms.num_points ? static_cast<double>(terms.inliers) / static_cast<double>(terms.num_points) : 0.0;
+      if (inliers < settings.min_inlier_fraction) {
+        return restart_from(frame, format_message("registration kept %.0f%% inliers (minimum %.0f%%)", 100.0 * inliers,
+                                       100.0 * settings.min_inlier_fraction),
+                            true);
+      }
+      T_pred = aligned->T_target_source;
+    }
+    if (Status status = target->insert(**source, T_pred); !status) return restart_from(frame, status.message(), false);
+    target->evict_older_than(static_cast<std::uint64_t>(std::max(1, settings.target_frames)));
+    frame.T_odom_imu = T_pred;
+    frame.registered = true;
+    frame.cloud = PointCloud();
+    frame.register_ms = ms_since(start);
+    return Status::ok();
+  }
+
+  // The odometry failed on `frame`: drop everything before it and, when `retry` (the frame itself
+  // is usable, only its registration failed), start again from it (its points are already
+  // deskewed with the old motion; good enough for a first frame).
+  Status restart_from(Frame& frame, const std::string& reason, bool retry) {
+    const double stamp = frame.stamp;
+    Frame kept = std::move(frame);
+    restart();
+    const Status status = Status::error(Status::Code::kDegenerate,
+                                        format_message("gravity init: frame at t = %.6f s: ", stamp) + reason + "; the window restarts");
+    if (retry) {
+      kept.span = 0.0;  // deskewed already
+      frames.push_back(std::move(kept));
+      const Status again = register_frame(frames.back());
+      if (!again) frames.clear();
+    }
+    return status;
+  }
+
+  void trim() {
+    if (frames.empty()) return;
+    const double oldest = frames.back().stamp - settings.window - 1e-6;
+    while (frames.size() > 1 && frames.front().registered && frames.front().stamp < oldest) frames.pop_front();
+    const double keep_from = frames.front().stamp - 0.5;
+    const auto first = std::lower_bound(imu.begin(), imu.end(), keep_from,
+                                        [](const ImuSample& s, double t) { return s.stamp < t; });
+    if (first != imu.begin() && first - imu.begin() > 1) imu.erase(imu.begin(), first - 1);
+  }
+
+  std::string not_ready_reason() const {
+    if (frames.empty()) return "gravity init: no frames yet";
+    const double span = frames.back().stamp - frames.front().stamp;
+    if (static_cast<int>(frames.size()) < settings.min_frames || span < settings.window - 1e-6) {
+      return format_message("gravity init: %.0f frames over %.3f s, the window needs %.3f s", static_cast<double>(frames.size()), span,
+                 settings.window) +
+             format_message(" and %.0f frames", settings.min_frames);
+    }
+    if (imu.empty()) return "gravity init: no IMU samples";
+    if (imu.back().stamp < frames.back().stamp) {
+      return format_message("gravity init: the IMU ends at t = %.6f s, before the last frame at t = %.6f s", imu.back().stamp,
+                 frames.back().stamp);
+    }
+    return "";
+  }
+
+  Result<GravityInitResult> estimate();
+};
+
+Result<GravityInitResult> GravityInitializer::Impl::estimate() {
+  if (Status status = process_pending(true); !status) return status;
+  trim();
+  if (const std::string reason = not_ready_reason(); !reason.empty()) return Status::error(Status::Code::kInsufficientData, reason);
+  const auto start = Clock::now();
+  const std::size_t n = frames.size();
+  const double t_first = frames.front().stamp, t_last = frames.back().stamp;
+  if (imu.front().stamp > t_first + settings.max_imu_gap) {
+    return Status::error(Status::Code::kInsufficientData,
+                         format_message("gravity init: the IMU starts at t = %.6f s, after the window's first frame at t = %.6f s",
+                             imu.front().stamp, t_first));
+  }
+
+  // Accelerometer units from the window's samples.
+  std::vector<ImuSample> samples;
+  for (const ImuSample& s : imu)
+    if (s.stamp >= t_first - 0.1 && s.stamp <= t_last + 0.1) samples.push_back(s);
+  double acc_scale = settings.acc_scale;
+  if (!(acc_scale > 0.0)) {
+    auto detected = detect_accelerometer_scale(samples, settings.gravity);
+    if (!detected) return detected.status();
+    acc_scale = *detected;
+  }
+  for (ImuSample& s : samples) s.acc *= acc_scale;
+
+  // Preintegration between consecutive frames.
+  ImuPreintegrationSettings preintegration_settings;
+  preintegration_settings.noise = settings.imu;
+  preintegration_settings.gravity_world = Vector3(0.0, 0.0, -settings.gravity);
+  std::vector<ImuPreintegration> preintegrations(n - 1, ImuPreintegration(preintegration_settings));
+  double max_gap = 0.0;
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    Status status = preintegrations[k].integrate(samples, frames[k].stamp, frames[k + 1].stamp);
+    if (!status) return Status::error(status.code(), "gravity init: " + status.message());
+    max_gap = std::max(max_gap, preintegrations[k].longest_gap());
+    if (preintegrations[k].longest_gap() > settings.max_imu_gap) {
+      return Status::error(Status::Code::kInsufficientData,
+                           format_message("gravity init: an IMU gap of %.3f s between the frames at t = %.6f and %.6f s",
+                               preintegrations[k].longest_gap(), frames[k].stamp, frames[k + 1].stamp));
+    }
+  }
+
+  // Eq. (11): the first rotation from the mean specific force, every sample rotated into the first
+  // frame by the odometry (the sensor may turn during the window).
+  const Isometry3 T_odom_first_inv = frames.front().T_odom_imu.inverse();
+  Vector3 mean_acc = Vector3::Zero();
+  std::size_t frame_index = 0;
+  for (const ImuSample& s : samples) {
+    if (s.stamp < t_first || s.stamp > t_last) continue;
+    while (frame_index + 1 < n && frames[frame_index + 1].stamp <= s.stamp) ++frame_index;
+    mean_acc += (T_odom_first_inv.linear() * frames[frame_index].T_odom_imu.linear()) * s.acc;
+  }
+  if (!(mean_acc.norm() > 1e-6)) {
+    return Status::error(Status::Code::kDegenerate, "gravity init: the mean acceleration is zero (free fall?)");
+  }
+  const Matrix3 R_world_first = rotation_aligning(mean_acc.normalized());  // Eqs. (10)-(11)
+  Isometry3 T_world_odom = Isometry3::Identity();
+  T_world_odom.linear() = R_world_first;
+  T_world_odom = T_world_odom * T_odom_first_inv;
+
+  // States: pose and velocity per frame, one bias.
+  std::vector<std::array<double, 7>> poses(n);
+  std::vector<std::array<double, 3>> velocities(n);
+  std::array<double, 6> bias{};
+  std::vector<Isometry3> T_world(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    T_world[k] = T_world_odom * frames[k].T_odom_imu;
+    pose_to_block(T_world[k], poses[k].data());
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t a = k == 0 ? 0 : k - 1, b = k + 1 == n ? n - 1 : k + 1;
+    const Vector3 v = (T_world[b].translation() - T_world[a].translation()) / (frames[b].stamp - frames[a].stamp);
+    std::copy(v.data(), v.data() + 3, velocities[k].data());
+  }
+
+  GravityInitResult result;
+  result.acc_scale = acc_scale;
+  result.max_imu_gap = max_gap;
+  result.frames = n;
+  double imu_sq = 0.0, rp_sq = 0.0;
+  for (int round = 0; round < 2; ++round) {
+    if (round == 1) {
+      const ImuBias b = ImuBias::from_vector(Eigen::Map<const Vector6>(bias.data()));
+      for (ImuPreintegration& p : preintegrations) p.reintegrate(b);
+    }
+    ceres::Problem::Options problem_options;
+    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    for (std::size_t k = 0; k < n; ++k) {
+      problem.AddParameterBlock(poses[k].data(), 7, &manifold);
+      problem.AddParameterBlock(velocities[k].data(), 3);
+    }
+    problem.AddParameterBlock(bias.data(), 6);
+
+    std::vector<ceres::ResidualBlockId> imu_blocks, rp_blocks;
+    const Isometry3 T0 = T_world.front();
+    const Eigen::Quaterniond q0(T0.linear());
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GaugePrior, 4, 7>(new GaugePrior{
+                                 q0.conjugate(), T0.translation(), T0.linear().transpose() * Vector3::UnitZ(),
+                                 1.0 / settings.gauge_sigma}),
+                             nullptr, poses[0].data());
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<BiasPrior, 6, 6>(
+                                 new BiasPrior{1.0 / settings.acc_bias_sigma, 1.0 / settings.gyro_bias_sigma}),
+                             nullptr, bias.data());
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+      const Isometry3 T_meas = frames[k].T_odom_imu.inverse() * frames[k + 1].T_odom_imu;
+      rp_blocks.push_back(problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<RelativePoseError, 6, 7, 7>(new RelativePoseError{
+              Eigen::Quaterniond(T_meas.linear()).conjugate(), T_meas.translation(),
+              1.0 / settings.relative_rotation_sigma, 1.0 / settings.relative_translation_sigma}),
+          nullptr, poses[k].data(), poses[k + 1].data()));
+      imu_blocks.push_back(problem.AddResidualBlock(new ImuFactor(preintegrations[k]), nullptr, poses[k].data(),
+                                                    velocities[k].data(), bias.data(), poses[k + 1].data(),
+                                                    velocities[k + 1].data()));
+    }
+
+    ceres::Solver::Options options;
+    options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    options.max_num_iterations = settings.max_iterations;
+    options.num_threads = std::max(1, settings.num_threads);
+    options.function_tolerance = 1e-12;
+    options.gradient_tolerance = 1e-14;
+    options.parameter_tolerance = 1e-12;
+    options.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+    if (!summary.IsSolutionUsable()) {
+      return Status::error(Status::Code::kInternal, "gravity init: the solver failed: " + summary.message);
+    }
+    result.iterations += static_cast<int>(summary.iterations.size()) - 1;
+
+    if (round == 1) {
+      const auto block_sq = [&problem](ceres::ResidualBlockId id) {
+        double cost = 0.0;
+        problem.EvaluateResidualBlock(id, false, &cost, nullptr, nullptr);
+        return 2.0 * cost;
+      };
+      for (ceres::ResidualBlockId id : imu_blocks) imu_sq += block_sq(id);
+      for (ceres::ResidualBlockId id : rp_blocks) rp_sq += block_sq(id);
+    }
+  }
+  const double pairs = static_cast<double>(n - 1);
+  result.imu_residual_rms = std::sqrt(imu_sq / (9.0 * pairs));
+  result.relative_pose_residual_rms = std::sqrt(rp_sq / (6.0 * pairs));
+
+  // The output frame: gravity-aligned, at the last frame's position, yaw 0 there.
+  const Isometry3 T_first = pose_from_block(poses.front().data());
+  const Isometry3 T_last = pose_from_block(poses.back().data());
+  result.gravity_correction_deg = angle_deg(R_world_first.transpose() * Vector3::UnitZ(), T_first.linear().transpose() * Vector3::UnitZ());
+  Isometry3 T_out_world = Isometry3::Identity();
+  T_out_world.linear() = Eigen::AngleAxisd(-yaw_of(T_last.linear()), Vector3::UnitZ()).toRotationMatrix();
+  T_out_world.translation() = -(T_out_world.linear() * T_last.translation());
+  result.trajectory.reserve(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    Isometry3 T = T_out_world * pose_from_block(poses[k].data());
+    T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+    result.trajectory.push_back(ReferencePose{frames[k].stamp, T});
+  }
+  result.stamp = t_last;
+  result.T_world_imu = result.trajectory.back().T_world_imu;
+  result.T_world_imu.translation().setZero();
+  result.v_world = T_out_world.linear() * Eigen::Map<const Vector3>(velocities.back().data());
+  result.bias = ImuBias::from_vector(Eigen::Map<const Vector6>(bias.data()));
+  result.gravity_imu = result.T_world_imu.linear().transpose() * Vector3(0.0, 0.0, -1.0);
+  for (const Frame& f : frames) result.odometry_ms += f.register_ms;
+  result.optimization_ms = ms_since(start);
+  return result;
+}
+
+GravityInitializer::GravityInitializer(const GravityInitSettings& settings, const RegistrationBackend& backend)
+    : impl_(std::make_unique<Impl>(settings, backend)) {}
+
+GravityInitializer::~GravityInitializer() = default;
+
+void GravityInitializer::add_imu(const ImuSample& sample) {
+  if (!sample.acc.allFinite() || !sample.gyro.allFinite() || !std::isfinite(sample.stamp) ||
+      (!impl_->imu.empty() && sample.stamp <= impl_->imu.back().stamp)) {
+    ++impl_->skipped_imu;
+    return;
+  }
+  impl_->imu.push_back(sample);
+}
+
+Status GravityInitializer::add_frame(const PointCloud& cloud) {
+  Impl& m = *impl_;
+  if (!m.frames.empty() && !(cloud.stamp > m.frames.back().stamp)) {
+    return Status::error(Status::Code::kInvalidArgument,
+                         format_message("gravity init: frame at t = %.6f s is not after the previous one (t = %.6f s)", cloud.stamp,
+                             m.frames.back().stamp));
+  }
+  if (cloud.size() < static_cast<std::size_t>(std::max(1, m.settings.min_points))) {
+    m.restart();
+    return Status::error(Status::Code::kInsufficientData,
+                         format_message("gravity init: frame at t = %.6f s has %.0f points (minimum %.0f); the window restarts",
+                             cloud.stamp, static_cast<double>(cloud.size()), static_cast<double>(m.settings.min_points)));
+  }
+  Impl::Frame frame;
+  frame.stamp = cloud.stamp;
+  frame.cloud = cloud;
+  if (cloud.has_times() && cloud.times.size() == cloud.size()) {
+    for (float t : cloud.times) frame.span = std::max(frame.span, static_cast<double>(t));
+  } else {
+    frame.cloud.times.clear();
+  }
+  m.frames.push_back(std::move(frame));
+  const Status status = m.process_pending(false);
+  m.trim();
+  return status;
+}
+
+bool GravityInitializer::ready() const { return impl_->not_ready_reason().empty(); }
+
+Result<GravityInitResult> GravityInitializer::estimate() { return impl_->estimate(); }
+
+void GravityInitializer::reset() {
+  impl_->frames.clear();
+  impl_->target.reset();
+  impl_->imu.clear();
+}
+
+std::size_t GravityInitializer::num_frames() const { return impl_->frames.size(); }
+std::size_t GravityInitializer::skipped_imu() const { return impl_->skipped_imu; }
+std::size_t GravityInitializer::odometry_restarts() const { return impl_->restarts; }
+const GravityInitSettings& GravityInitializer::settings() const { return impl_->settings; }
+
+}  // namespace tether
