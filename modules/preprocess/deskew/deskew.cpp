@@ -88,6 +88,14 @@ class Deskew : public Preprocessor {
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
+    if (s_.reference != "start" && s_.reference != "end" && s_.reference != "offset") {
+      return Status::error(Status::Code::kInvalidArgument, params["reference"].location().to_string() +
+                                                               ": must be start, end or offset, got '" + s_.reference + "'");
+    }
+    if (s_.before_init != "gyro" && s_.before_init != "skip") {
+      return Status::error(Status::Code::kInvalidArgument, params["before_init"].location().to_string() +
+                                                               ": must be gyro or skip, got '" + s_.before_init + "'");
+    }
     s_.num_threads = std::max(1, context.num_threads);
     name_ = context.instance_name.empty() ? "deskew" : context.instance_name;
     return Status::ok();
