@@ -1,0 +1,203 @@
+// global/bbs4d: 4-DoF (x, y, z, yaw) global localization by branch-and-bound over a 3D occupancy of
+// the map, for places where a 2D slice is ambiguous or the ground is not flat (the paper's future
+// work, Aoki et al. 2024, does 4-DoF the same way on a GPU).
+//
+// The map's voxels, smoothed by a Gaussian kernel, are the score grid; the bounds come from a max
+// pyramid built like OctoMap's inner nodes (branch_and_bound.hpp). The whole gravity-aligned scan
+// is matched, floor and ceiling included: they fix z, walls and furniture fix x, y and yaw.
+#include "ground.hpp"
+#include "localizer_common.hpp"
+#include "pyramid_cache.hpp"
+
+#include <tether/global_localizer.hpp>
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <sstream>
+
+namespace tether::global {
+namespace {
+
+/// Parameters of global/bbs4d.
+struct Bbs4dSettings {
+  double resolution = 0.2;       ///< [m] voxel edge of the 3D occupancy
+  double sigma = 0.2;            ///< [m] standard deviation of the score kernel around occupied voxels
+  int depth = 5;                 ///< pyramid levels above the voxels (root blocks of 2^depth voxels)
+  int max_points = 2000;         ///< scan voxels used by the search (taken at a regular stride)
+  int min_points = 30;           ///< fewer structure voxels in the scan than this: no hypotheses
+  double structure_height = 0.3; ///< [m] voxels this far above the scan's ground count as structure
+  double ground_cell = 1.0;      ///< [m] cell of the scan's ground estimate
+  int ground_window = 4;         ///< cells searched around each ground cell for the lowest point
+  std::vector<double> z_window;  ///< [m] world z range of the IMU searched; empty = the map's height range
+  double yaw_step_deg = 0.0;     ///< [deg] 0 = automatic
+  double min_score = 0.1;        ///< hypotheses must score above this (mean kernel value, [0, 1])
+  double nms_distance = 1.0;     ///< [m]
+  double nms_yaw_deg = 20.0;     ///< [deg]
+};
+
+class Bbs4d final : public GlobalLocalizer {
+ public:
+  static ParamTable parameters() {
+    const Bbs4dSettings d;
+    ParamTable t;
+    t.add_double("resolution", d.resolution, "m", "voxel edge of the 3D occupancy").range(0.02, 5.0);
+    t.add_double("sigma", d.sigma, "m", "standard deviation of the score kernel around occupied voxels").range(0.01, 5.0);
+    t.add_int("depth", d.depth, "", "pyramid levels above the voxels: root blocks of 2^depth voxels").range(1, 10);
+    t.add_int("max_points", d.max_points, "", "scan voxels used by the search (regular stride)").range(10, 100000);
+    t.add_int("min_points", d.min_points, "", "fewer structure voxels (above the scan's ground) than this: no hypotheses")
+        .range(1, 100000);
+    t.add_double("structure_height", d.structure_height, "m", "scan voxels this far above the scan's ground are structure")
+        .range(0.0, 10.0);
+    t.add_double("ground.cell", d.ground_cell, "m", "cell of the scan's ground estimate").range(0.1, 20.0);
+    t.add_int("ground.window", d.ground_window, "", "cells on each side searched for the lowest point").range(0, 50);
+    t.add_double_list("z_window", {}, "m", "world z range [min, max] of the IMU to search; [] = the map's height range");
+    t.add_double("yaw_step", d.yaw_step_deg, "deg", "yaw resolution; 0 = the farthest point moves one voxel (Hess)")
+        .range(0.0, 45.0);
+    t.add_double("min_score", d.min_score, "", "hypotheses score above this (mean score-grid value, 0..1)").range(0.0, 1.0);
+    t.add_double("nms.distance", d.nms_distance, "m", "hypotheses closer than this in x, y, z...").range(0.0, 1000.0);
+    t.add_double("nms.yaw", d.nms_yaw_deg, "deg", "...and in yaw are one (the better is kept)").range(0.0, 180.0);
+    return t;
+  }
+
+  Status configure(const Config& params, const ModuleContext&) override {
+    try {
+      Bbs4dSettings s;
+      s.resolution = params.get<double>("resolution");
+      s.sigma = params.get<double>("sigma");
+      s.depth = params.get<int>("depth");
+      s.max_points = params.get<int>("max_points");
+      s.min_points = params.get<int>("min_points");
+      s.structure_height = params.get<double>("structure_height");
+      s.ground_cell = params.get<double>("ground.cell");
+      s.ground_window = params.get<int>("ground.window");
+      s.z_window = params.get_or<std::vector<double>>("z_window", {});
+      s.yaw_step_deg = params.get<double>("yaw_step");
+      s.min_score = params.get<double>("min_score");
+      s.nms_distance = params.get<double>("nms.distance");
+      s.nms_yaw_deg = params.get<double>("nms.yaw");
+      if (!s.z_window.empty() && (s.z_window.size() != 2 || !(s.z_window[1] >= s.z_window[0]))) {
+        return Status::error(Status::Code::kInvalidArgument,
+                             params["z_window"].location().to_string() + ": expected [] or [min, max] with min <= max");
+      }
+      settings_ = s;
+      return Status::ok();
+    } catch (const std::exception& e) {
+      return Status::error(Status::Code::kInvalidArgument, e.what());
+    }
+  }
+
+  Status set_map(const PointCloud& map, const std::string& cache_path) override {
+    const auto start = std::chrono::steady_clock::now();
+    ready_ = false;
+    std::size_t finite = 0;
+    for (const Eigen::Vector3f& p : map.points) finite += p.allFinite() ? 1 : 0;
+    if (finite == 0) return Status::error(Status::Code::kInsufficientData, "bbs4d: the map has no (finite) points");
+    const std::string key = cache_key(map);
+    std::string file;
+    if (!cache_path.empty()) {
+      file = cache_file_name(cache_path, "bbs4d", key);
+      const Status loaded = load_pyramid<3>(file, key, pyramid_);
+      if (loaded) {
+        ready_ = true;
+        spdlog::info("bbs4d: map voxels loaded from {} in {:.1f} ms", file, elapsed_ms(start));
+        return Status::ok();
+      }
+      if (loaded.code() != Status::Code::kNotFound) spdlog::warn("bbs4d: cache {} not used ({}); rebuilding", file, loaded.message());
+    }
+    const double inv = 1.0 / settings_.resolution;
+    std::vector<Index<3>> occupied;
+    occupied.reserve(map.size());
+    for (const Eigen::Vector3f& p : map.points) {
+      if (p.allFinite()) occupied.push_back(cell_of<3>(p.cast<double>(), inv));
+    }
+    std::sort(occupied.begin(), occupied.end());
+    occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
+    pyramid_ = bnb::Pyramid<3>::build(make_score_grid<3>(occupied, settings_.resolution, settings_.sigma), settings_.depth);
+    if (!file.empty()) {
+      const Status saved = save_pyramid<3>(file, key, pyramid_);
+      if (!saved) spdlog::warn("bbs4d: map cache not written: {}", saved.message());
+    }
+    ready_ = true;
+    const bnb::Grid<3>& g = pyramid_.levels.front();
+    spdlog::info("bbs4d: {} occupied voxels in {} x {} x {} at {} m, {} levels, built in {:.1f} ms", occupied.size(), g.size[0],
+                 g.size[1], g.size[2], settings_.resolution, pyramid_.depth(), elapsed_ms(start));
+    return Status::ok();
+  }
+
+  Status localize(const PointCloud& scan, const GlobalSearchHint& hint, std::size_t max_hypotheses,
+                  std::vector<PoseHypothesis>& ranked) override {
+    ranked.clear();
+    if (!ready_) return Status::error(Status::Code::kInvalidArgument, "bbs4d: localize() before a successful set_map()");
+    if (scan.empty()) return Status::error(Status::Code::kInsufficientData, "bbs4d: the scan has no points");
+    if (max_hypotheses == 0) return Status::ok();
+    const Bbs4dSettings& s = settings_;
+
+    std::vector<Eigen::Vector3d> finite;
+    finite.reserve(scan.size());
+    for (const Eigen::Vector3f& p : scan.points) {
+      if (p.allFinite()) finite.push_back(p.cast<double>());
+    }
+    const std::vector<Eigen::Vector3d> points = downsample<3>(finite, s.resolution, static_cast<std::size_t>(s.max_points));
+    // A scan of the floor alone matches the floor anywhere: require structure above it.
+    GroundField::Settings gs;
+    gs.cell = s.ground_cell;
+    gs.window = s.ground_window;
+    gs.plane_fallback = true;
+    std::vector<Eigen::Vector3f> as_float;
+    as_float.reserve(points.size());
+    for (const Eigen::Vector3d& p : points) as_float.push_back(p.cast<float>());
+    const GroundField ground = GroundField::estimate(as_float, gs);
+    std::size_t structure = 0;
+    for (const Eigen::Vector3f& p : as_float) {
+      if (p.z() - ground.height(p.x(), p.y()) > s.structure_height) ++structure;
+    }
+    if (structure < static_cast<std::size_t>(s.min_points)) {
+      spdlog::debug("bbs4d: {} structure voxels in the scan (< {}): no hypotheses", structure, s.min_points);
+      return Status::ok();
+    }
+
+    DriverSettings d;
+    d.resolution = s.resolution;
+    d.sigma = s.sigma;
+    d.yaw_step = s.yaw_step_deg * M_PI / 180.0;
+    d.min_score = s.min_score;
+    d.nms_distance = s.nms_distance;
+    d.nms_yaw = s.nms_yaw_deg * M_PI / 180.0;
+    const bnb::Grid<3>& base = pyramid_.levels.front();
+    Index<3> lo{base.min[0], base.min[1], base.min[2]};
+    Index<3> hi{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1, base.min[2] + base.size[2] - 1};
+    if (!s.z_window.empty()) {
+      lo[2] = static_cast<int>(std::floor(s.z_window[0] / s.resolution));
+      hi[2] = static_cast<int>(std::ceil(s.z_window[1] / s.resolution));
+    }
+    bnb::SearchStats stats;
+    ranked = search<3>(pyramid_, points, lo, hi, hint, max_hypotheses, d, &stats);
+    spdlog::debug("bbs4d: {} scan voxels, {} roots, {} nodes, {} leaves, {} hypotheses", points.size(), stats.roots, stats.nodes,
+                  stats.leaves, ranked.size());
+    return Status::ok();
+  }
+
+ private:
+  static double elapsed_ms(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  }
+
+  std::string cache_key(const PointCloud& map) const {
+    std::ostringstream k;
+    k.precision(17);
+    k << "bbs4d/1 resolution=" << settings_.resolution << " sigma=" << settings_.sigma << " depth=" << settings_.depth
+      << " points=" << map.size() << " hash=" << hex16(hash_points(map));
+    return k.str();
+  }
+
+  Bbs4dSettings settings_;
+  bnb::Pyramid<3> pyramid_;
+  bool ready_ = false;
+};
+
+}  // namespace
+}  // namespace tether::global
+
+TETHER_MODULE(tether::GlobalLocalizer, tether::global::Bbs4d, "bbs4d", "0.1.0",
+              "4-DoF branch-and-bound (x, y, z, yaw) over a 3D occupancy pyramid of the map")

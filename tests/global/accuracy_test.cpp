@@ -1,0 +1,121 @@
+// The global localizers on the simulated scenarios: at places spread over each route, the top
+// hypothesis (before any refinement) must lie within 0.5 m and 2 deg of ground truth. Prints the
+// success rate, the errors and the time per localization (measured, not asserted).
+#include "module_fixture.hpp"
+#include "sim_places.hpp"
+
+#include <tether/global_localizer.hpp>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+
+namespace tether::test {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+}
+
+struct Case {
+  std::string scenario;
+  std::string module;
+  std::string yaml;
+  std::size_t places = 8;
+  int frames = 1;               ///< frames accumulated per scan
+  std::size_t min_success = 6;  ///< of `places`
+};
+
+void PrintTo(const Case& c, std::ostream* os) { *os << c.module << "/" << c.scenario; }
+
+class GlobalAccuracy : public ::testing::TestWithParam<Case> {};
+
+TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
+  const Case& c = GetParam();
+  SimScenario& scenario = sim_scenario(c.scenario);
+  auto localizer = make_configured<GlobalLocalizer>(c.module, c.yaml);
+  ASSERT_TRUE(localizer.is_ok()) << localizer.status().to_string();
+  auto start = Clock::now();
+  ASSERT_TRUE((*localizer)->set_map(scenario.map, "").is_ok());
+  const double map_ms = ms_since(start);
+
+  std::size_t success = 0, tried = 0;
+  double total_ms = 0.0, max_ms = 0.0;
+  for (std::size_t k : spread_places(*scenario.sim, c.places)) {
+    Place place = make_place(*scenario.sim, k, c.frames);
+    while (place.scan.empty()) place = make_place(*scenario.sim, ++k, c.frames);  // blackouts
+    std::vector<PoseHypothesis> ranked;
+    start = Clock::now();
+    const Status status = (*localizer)->localize(place.scan, GlobalSearchHint{}, 5, ranked);
+    const double ms = ms_since(start);
+    ASSERT_TRUE(status.is_ok()) << status.to_string();
+    total_ms += ms;
+    max_ms = std::max(max_ms, ms);
+    ++tried;
+    const Vector3 t = place.T_world_imu.translation();
+    if (ranked.empty()) {
+      std::printf("  %s scan %zu at (%.1f, %.1f): no hypothesis (%.0f ms)\n", c.scenario.c_str(), k, t.x(), t.y(), ms);
+      continue;
+    }
+    const PoseError e = pose_error(ranked.front().T_world_imu, place.T_world_imu);
+    const bool ok = e.xy < 0.5 && e.yaw < 2.0 * M_PI / 180.0;
+    success += ok ? 1 : 0;
+    std::printf("  %s scan %zu at (%.1f, %.1f): %s xy %.2f m, z %.2f m, yaw %.2f deg, score %.3f, overlap %.3f, next %.3f/%.3f, %zu hyp, %.0f ms\n",
+                c.scenario.c_str(), k, t.x(), t.y(), ok ? "ok  " : "FAIL", e.xy, e.z, e.yaw * 180.0 / M_PI,
+                ranked.front().score, ranked.front().overlap, ranked.size() > 1 ? ranked[1].score : 0.0,
+                ranked.size() > 1 ? ranked[1].overlap : 0.0, ranked.size(), ms);
+  }
+  std::printf("%s on %s: %zu/%zu within 0.5 m and 2 deg; %.0f ms per localization (max %.0f); map preprocessing %.0f ms (%zu points)\n",
+              c.module.c_str(), c.scenario.c_str(), success, tried, total_ms / static_cast<double>(std::max<std::size_t>(tried, 1)),
+              max_ms, map_ms, scenario.map.size());
+  EXPECT_GE(success, c.min_success);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Sim, GlobalAccuracy,
+    ::testing::Values(Case{"outdoor_01", "bbs2d", "{}", 8, 1, 6}, Case{"outdoor_02", "bbs2d", "{}", 8, 1, 6},
+                      Case{"indoor_easy", "bbs4d", "{}", 8, 1, 6}, Case{"indoor_hard", "bbs4d", "{}", 8, 1, 6}),
+    [](const ::testing::TestParamInfo<Case>& info) { return info.param.module + "_" + info.param.scenario; });
+
+// A hint (position and radius) narrows the window: around the truth it still finds it; around a
+// wrong place every hypothesis stays inside the circle.
+TEST(GlobalHint, NarrowsTheSearchWindow) {
+  SimScenario& scenario = sim_scenario("outdoor_01");
+  auto localizer = make_configured<GlobalLocalizer>("bbs2d", "{}");
+  ASSERT_TRUE(localizer.is_ok()) << localizer.status().to_string();
+  ASSERT_TRUE((*localizer)->set_map(scenario.map, "").is_ok());
+  std::size_t k = spread_places(*scenario.sim, 5)[2];
+  Place place = make_place(*scenario.sim, k);
+  while (place.scan.empty()) place = make_place(*scenario.sim, ++k);
+  const Vector3 truth = place.T_world_imu.translation();
+
+  GlobalSearchHint near;
+  near.has_position = true;
+  near.position = truth + Vector3(4.0, -3.0, 0.0);
+  near.radius = 10.0;
+  std::vector<PoseHypothesis> ranked;
+  auto start = Clock::now();
+  ASSERT_TRUE((*localizer)->localize(place.scan, near, 5, ranked).is_ok());
+  const double hinted_ms = ms_since(start);
+  ASSERT_FALSE(ranked.empty());
+  const PoseError e = pose_error(ranked.front().T_world_imu, place.T_world_imu);
+  EXPECT_LT(e.xy, 0.5);
+  EXPECT_LT(e.yaw, 2.0 * M_PI / 180.0);
+  std::printf("hint of 10 m radius: xy %.2f m, yaw %.2f deg, %.0f ms\n", e.xy, e.yaw * 180.0 / M_PI, hinted_ms);
+
+  GlobalSearchHint away;
+  away.has_position = true;
+  away.position = truth + Vector3(0.0, 60.0, 0.0);
+  away.radius = 5.0;
+  ASSERT_TRUE((*localizer)->localize(place.scan, away, 5, ranked).is_ok());
+  for (const PoseHypothesis& h : ranked) {
+    EXPECT_LE((h.T_world_imu.translation() - away.position).head<2>().norm(), away.radius + 0.5);
+    EXPECT_GT((h.T_world_imu.translation() - truth).head<2>().norm(), 50.0);
+  }
+}
+
+}  // namespace
+}  // namespace tether::test

@@ -1,0 +1,133 @@
+// Bad input for the global localizers: a map with nothing in the slice, an empty scan, a scan of
+// the floor alone, and a map of a different place (the best hypothesis, if any, must have an
+// overlap that verification rejects; see kRejectOverlap).
+#include "module_fixture.hpp"
+#include "sim_places.hpp"
+
+#include <tether/global_localizer.hpp>
+
+#include <gtest/gtest.h>
+
+namespace tether::test {
+namespace {
+
+// Verification threshold recommended to core: the overlap of a correct top hypothesis is far
+// above it on every simulated scenario (see accuracy_test), a wrong place's far below.
+constexpr double kRejectOverlap = 0.5;
+
+std::shared_ptr<GlobalLocalizer> make(const std::string& module, const std::string& yaml = "{}") {
+  auto made = make_configured<GlobalLocalizer>(module, yaml);
+  EXPECT_TRUE(made.is_ok()) << made.status().to_string();
+  return made ? *made : nullptr;
+}
+
+PointCloud flat_floor(double half, double step, float z) {
+  PointCloud floor;
+  for (double x = -half; x <= half; x += step) {
+    for (double y = -half; y <= half; y += step) floor.points.emplace_back(x, y, z);
+  }
+  return floor;
+}
+
+TEST(GlobalBadInput, EmptyMapIsAnError) {
+  for (const std::string module : {"bbs2d", "bbs4d"}) {
+    auto localizer = make(module);
+    ASSERT_NE(localizer, nullptr);
+    const Status status = localizer->set_map(PointCloud{}, "");
+    EXPECT_FALSE(status.is_ok()) << module;
+    EXPECT_EQ(status.code(), Status::Code::kInsufficientData) << module;
+    // localize() before a map is an error too.
+    std::vector<PoseHypothesis> ranked;
+    EXPECT_FALSE(localizer->localize(flat_floor(2, 0.5, 0), GlobalSearchHint{}, 1, ranked).is_ok());
+  }
+}
+
+TEST(GlobalBadInput, MapWithNothingInTheSliceIsAClearError) {
+  auto localizer = make("bbs2d");
+  ASSERT_NE(localizer, nullptr);
+  // A bare floor: no point between 0.5 and 2.5 m above the ground.
+  Status status = localizer->set_map(flat_floor(20, 0.2, 0.0f), "");
+  ASSERT_FALSE(status.is_ok());
+  EXPECT_EQ(status.code(), Status::Code::kInsufficientData);
+  EXPECT_NE(status.message().find("slice"), std::string::npos) << status.message();
+  // World heights: a map whose structure is all below the band.
+  auto world = make("bbs2d", "slice: { reference: world, min_height: 5.0, max_height: 6.0 }");
+  ASSERT_NE(world, nullptr);
+  status = world->set_map(sim_scenario("indoor_easy").map, "");
+  ASSERT_FALSE(status.is_ok());
+  EXPECT_NE(status.message().find("world z"), std::string::npos) << status.message();
+}
+
+TEST(GlobalBadInput, EmptyScanIsAnError) {
+  SimScenario& indoor = sim_scenario("indoor_easy");
+  for (const std::string module : {"bbs2d", "bbs4d"}) {
+    auto localizer = make(module);
+    ASSERT_NE(localizer, nullptr);
+    ASSERT_TRUE(localizer->set_map(indoor.map, "").is_ok());
+    std::vector<PoseHypothesis> ranked(3);
+    const Status status = localizer->localize(PointCloud{}, GlobalSearchHint{}, 5, ranked);
+    EXPECT_FALSE(status.is_ok()) << module;
+    EXPECT_EQ(status.code(), Status::Code::kInsufficientData) << module;
+    EXPECT_TRUE(ranked.empty());
+  }
+}
+
+// A real scan with everything above the floor removed: both modules return no hypothesis (the
+// 2D slice is empty; in 4D the floor fits anywhere, so a scan without structure is refused).
+TEST(GlobalBadInput, ScanOfTheFloorAloneGivesNoHypothesis) {
+  SimScenario& indoor = sim_scenario("indoor_easy");
+  const std::size_t k = spread_places(*indoor.sim, 3)[1];
+  const Place place = make_place(*indoor.sim, k);
+  const double floor_z = -place.T_world_imu.translation().z();  // the floor is at world z = 0
+  PointCloud floor;
+  for (const Eigen::Vector3f& p : place.scan.points) {
+    if (p.z() < floor_z + 0.1) floor.points.push_back(p);
+  }
+  ASSERT_GT(floor.size(), 200u);
+  for (const std::string module : {"bbs2d", "bbs4d"}) {
+    auto localizer = make(module);
+    ASSERT_NE(localizer, nullptr);
+    ASSERT_TRUE(localizer->set_map(indoor.map, "").is_ok());
+    std::vector<PoseHypothesis> ranked;
+    ASSERT_TRUE(localizer->localize(floor, GlobalSearchHint{}, 5, ranked).is_ok()) << module;
+    EXPECT_TRUE(ranked.empty()) << module << ": " << ranked.size() << " hypotheses";
+    // The full scan does give hypotheses.
+    ASSERT_TRUE(localizer->localize(place.scan, GlobalSearchHint{}, 5, ranked).is_ok()) << module;
+    EXPECT_FALSE(ranked.empty()) << module;
+  }
+}
+
+// bbs2d: campus scans against a campus of another layout; bbs4d: indoor scans against the campus
+// built the same way. Either no hypothesis or a best one with an overlap below kRejectOverlap.
+TEST(GlobalBadInput, MapOfAnotherPlaceGivesLowOverlap) {
+  SimScenario& campus = sim_scenario("outdoor_01");
+  SimScenario& other = sim_scenario("outdoor_01", {"world.layout_seed=99"});
+  auto localizer = make("bbs2d");
+  ASSERT_NE(localizer, nullptr);
+  ASSERT_TRUE(localizer->set_map(other.map, "").is_ok());
+  for (std::size_t k : spread_places(*campus.sim, 3)) {
+    const Place place = make_place(*campus.sim, k);
+    if (place.scan.empty()) continue;
+    std::vector<PoseHypothesis> ranked;
+    ASSERT_TRUE(localizer->localize(place.scan, GlobalSearchHint{}, 5, ranked).is_ok());
+    if (ranked.empty()) continue;
+    std::printf("  bbs2d, other campus, scan %zu: score %.3f overlap %.3f\n", k, ranked[0].score, ranked[0].overlap);
+    EXPECT_LT(ranked[0].overlap, kRejectOverlap) << "scan " << k;
+  }
+
+  SimScenario& indoor = sim_scenario("indoor_easy");
+  auto indoor_on_campus = make("bbs4d", "resolution: 0.5\nsigma: 0.5");
+  ASSERT_NE(indoor_on_campus, nullptr);
+  ASSERT_TRUE(indoor_on_campus->set_map(campus.map, "").is_ok());
+  for (std::size_t k : spread_places(*indoor.sim, 2)) {
+    const Place place = make_place(*indoor.sim, k);
+    std::vector<PoseHypothesis> ranked;
+    ASSERT_TRUE(indoor_on_campus->localize(place.scan, GlobalSearchHint{}, 5, ranked).is_ok());
+    if (ranked.empty()) continue;
+    std::printf("  bbs4d, indoor scan %zu on the campus: score %.3f overlap %.3f\n", k, ranked[0].score, ranked[0].overlap);
+    EXPECT_LT(ranked[0].overlap, kRejectOverlap) << "scan " << k;
+  }
+}
+
+}  // namespace
+}  // namespace tether::test

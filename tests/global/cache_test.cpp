@@ -1,0 +1,141 @@
+// The map preprocessing cache of the global localizers: written on the first set_map, read on the
+// next with identical results, rebuilt when the parameters or the map change, and rebuilt with a
+// warning (never an error) when the file is corrupt, truncated or cannot be written.
+#include "module_fixture.hpp"
+#include "sim_places.hpp"
+
+#include <tether/global_localizer.hpp>
+
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+
+namespace tether::test {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+std::vector<fs::path> cache_files(const std::string& dir) {
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(dir)) {
+    if (entry.path().extension() == ".tglobal") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+ino_t inode(const fs::path& p) {
+  struct stat st {};
+  ::stat(p.c_str(), &st);
+  return st.st_ino;
+}
+
+struct Run {
+  Status status;
+  double set_map_ms = 0.0;
+  std::vector<PoseHypothesis> ranked;
+};
+
+Run run(const std::string& module, const std::string& yaml, const PointCloud& map, const std::string& cache,
+        const PointCloud& scan) {
+  Run r;
+  auto localizer = make_configured<GlobalLocalizer>(module, yaml);
+  if (!localizer) {
+    r.status = localizer.status();
+    return r;
+  }
+  const auto start = Clock::now();
+  r.status = (*localizer)->set_map(map, cache);
+  r.set_map_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+  if (r.status) r.status = (*localizer)->localize(scan, GlobalSearchHint{}, 3, r.ranked);
+  return r;
+}
+
+void expect_same(const std::vector<PoseHypothesis>& a, const std::vector<PoseHypothesis>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_TRUE(a[i].T_world_imu.isApprox(b[i].T_world_imu, 1e-12));
+    EXPECT_EQ(a[i].score, b[i].score);
+    EXPECT_EQ(a[i].overlap, b[i].overlap);
+  }
+}
+
+class GlobalCache : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
+  const std::string module = GetParam();
+  SimScenario& indoor = sim_scenario("indoor_easy");
+  const Place place = make_place(*indoor.sim, spread_places(*indoor.sim, 3)[1]);
+  TempDir dir;
+  const std::string cache = dir.file("map.pcd");
+
+  const Run uncached = run(module, "{}", indoor.map, "", place.scan);
+  ASSERT_TRUE(uncached.status.is_ok()) << uncached.status.to_string();
+  EXPECT_TRUE(cache_files(dir.path()).empty());
+
+  const Run first = run(module, "{}", indoor.map, cache, place.scan);
+  ASSERT_TRUE(first.status.is_ok()) << first.status.to_string();
+  auto files = cache_files(dir.path());
+  ASSERT_EQ(files.size(), 1u);
+  EXPECT_EQ(files[0].filename().string().rfind("map.pcd." + module + ".", 0), 0u) << files[0];
+  expect_same(first.ranked, uncached.ranked);
+  const ino_t written = inode(files[0]);
+
+  // Read back: the same file (not rewritten), the same hypotheses.
+  const Run second = run(module, "{}", indoor.map, cache, place.scan);
+  ASSERT_TRUE(second.status.is_ok());
+  EXPECT_EQ(inode(files[0]), written);
+  expect_same(second.ranked, uncached.ranked);
+  std::printf("%s: map preprocessing %.1f ms, cache load %.1f ms (%ju bytes)\n", module.c_str(), first.set_map_ms,
+              second.set_map_ms, static_cast<std::uintmax_t>(fs::file_size(files[0])));
+
+  // Other parameters: another file, the first one untouched.
+  const Run coarser = run(module, "resolution: 0.3", indoor.map, cache, place.scan);
+  ASSERT_TRUE(coarser.status.is_ok());
+  EXPECT_EQ(cache_files(dir.path()).size(), 2u);
+  EXPECT_EQ(inode(files[0]), written);
+  // Search-only parameters do not touch the cache.
+  const Run fewer = run(module, "min_score: 0.2", indoor.map, cache, place.scan);
+  ASSERT_TRUE(fewer.status.is_ok());
+  EXPECT_EQ(cache_files(dir.path()).size(), 2u);
+
+  // Another map (one point moved): another key.
+  PointCloud moved = indoor.map;
+  moved.points[moved.size() / 2].x() += 0.5f;
+  ASSERT_TRUE(run(module, "{}", moved, cache, place.scan).status.is_ok());
+  EXPECT_EQ(cache_files(dir.path()).size(), 3u);
+
+  // Corrupt payload, then a truncated file, then garbage: each rebuilt (and rewritten).
+  const auto corrupt = [&](const std::function<void(std::string&)>& damage) {
+    std::string bytes;
+    {
+      std::ifstream in(files[0], std::ios::binary);
+      bytes.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    damage(bytes);
+    std::ofstream(files[0], std::ios::binary | std::ios::trunc) << bytes;
+    const ino_t damaged = inode(files[0]);
+    const Run rebuilt = run(module, "{}", indoor.map, cache, place.scan);
+    ASSERT_TRUE(rebuilt.status.is_ok()) << rebuilt.status.to_string();
+    expect_same(rebuilt.ranked, uncached.ranked);
+    EXPECT_NE(inode(files[0]), damaged) << "a damaged cache is rewritten";
+  };
+  corrupt([](std::string& b) { b[b.size() / 2] = static_cast<char>(b[b.size() / 2] ^ 0x5a); });
+  corrupt([](std::string& b) { b.resize(b.size() / 3); });
+  corrupt([](std::string& b) { b = "not a cache"; });
+
+  // A cache that cannot be written is a warning only.
+  const Run unwritable = run(module, "{}", indoor.map, dir.file("no/such/folder/map.pcd"), place.scan);
+  ASSERT_TRUE(unwritable.status.is_ok()) << unwritable.status.to_string();
+  expect_same(unwritable.ranked, uncached.ranked);
+}
+
+INSTANTIATE_TEST_SUITE_P(Modules, GlobalCache, ::testing::Values("bbs2d", "bbs4d"));
+
+}  // namespace
+}  // namespace tether::test
