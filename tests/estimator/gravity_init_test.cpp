@@ -17,6 +17,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <random>
 
@@ -386,12 +387,24 @@ struct SimOutcome {
   Vector3 acc_bias_error = Vector3::Zero(), gyro_bias_error = Vector3::Zero();
   double tilt_deg = 0.0;              ///< of the tested IMU frame from level at the last frame
   double total_ms = 0.0;
+  double span_rotation_deg = 0.0;     ///< first-to-last relative pose of the estimate against the truth
+  double span_translation = 0.0;      ///< [m]
+  double odom_rotation_deg = 0.0, odom_translation = 0.0;  ///< the same for the raw odometry
 };
 
 /// Feeds frames and IMU in stamp order from `start` [s after the scenario start] for 2 s and
 /// estimates. Points: lidar -> IMU (T_imu_lidar, as pipeline.cpp), crop, voxel grid.
+GravityInitSettings env_settings() {
+  GravityInitSettings s;
+  if (const char* v = std::getenv("GI_DESKEW")) s.deskew = std::atoi(v) != 0;
+  if (const char* v = std::getenv("GI_RS")) s.relative_rotation_sigma = std::atof(v);
+  if (const char* v = std::getenv("GI_TS")) s.relative_translation_sigma = std::atof(v);
+  if (const char* v = std::getenv("GI_TF")) s.target_frames = std::atoi(v);
+  return s;
+}
+
 Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting& mounting = {},
-                           GravityInitSettings settings = {}) {
+                           GravityInitSettings settings = env_settings()) {
   SimScenario& s = scenario(name);
   if (!s.sim || !s.backend || s.chain.size() != 2 || !s.chain[0] || !s.chain[1]) {
     return Status::error(Status::Code::kInternal, "setup failed");
@@ -451,6 +464,23 @@ Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting
   out.tilt_deg = angle_deg(R_true.transpose() * Vector3::UnitZ(), Vector3::UnitZ());
   const Vector3 v_true = yaw_removed(R_true) * R_true.transpose() * kin.v_world;
   out.velocity_error = (result->v_world - v_true).norm();
+  {
+    const Isometry3 T_first_last_est = result->trajectory.front().T_world_imu.inverse() * result->trajectory.back().T_world_imu;
+    const auto pose_true = [&](std::size_t k) {
+      const sim::Kinematics kk = sim.trajectory().kinematics(static_cast<double>(sim.scan_offset_ns(k)) * 1e-9);
+      Isometry3 T = Isometry3::Identity();
+      T.linear() = kk.q_world_imu.toRotationMatrix() * R_t;
+      T.translation() = kk.p_world;
+      return T;
+    };
+    const Isometry3 T_first_last_true = pose_true(k0).inverse() * pose_true(k1);
+    const Isometry3 E = T_first_last_true.inverse() * T_first_last_est;
+    out.span_rotation_deg = rotation_angle(E) / kDeg;
+    out.span_translation = E.translation().norm();
+    const Isometry3 O = T_first_last_true.inverse() * (result->odometry.front().T_world_imu.inverse() * result->odometry.back().T_world_imu);
+    out.odom_rotation_deg = rotation_angle(O) / kDeg;
+    out.odom_translation = O.translation().norm();
+  }
   out.acc_bias_error = result->bias.acc - R_t.transpose() * sim.scenario().imu.acc_bias;
   out.gyro_bias_error = result->bias.gyro - R_t.transpose() * sim.scenario().imu.gyro_bias;
   return out;
@@ -459,11 +489,12 @@ Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting
 void print(const std::string& what, const SimOutcome& o) {
   std::printf("%-34s gravity %.3f deg (tilt %.1f deg), |v| err %.3f m/s (speed %.2f m/s, max rate %.2f rad/s), "
               "b_a err [%.3f %.3f %.3f], b_g err [%.4f %.4f %.4f], Eq.(11) off %.2f deg, %zu frames, %d it, "
-              "odometry %.0f ms, batch %.0f ms, total %.0f ms\n",
+              "odometry %.0f ms, batch %.0f ms, total %.0f ms; span err %.3f deg %.3f m (odometry %.3f deg %.3f m), rms imu %.2f rp %.2f\n",
               what.c_str(), o.gravity_error_deg, o.tilt_deg, o.velocity_error, o.mean_speed, o.max_rate,
               o.acc_bias_error.x(), o.acc_bias_error.y(), o.acc_bias_error.z(), o.gyro_bias_error.x(),
               o.gyro_bias_error.y(), o.gyro_bias_error.z(), o.result.gravity_correction_deg, o.result.frames,
-              o.result.iterations, o.result.odometry_ms, o.result.optimization_ms, o.total_ms);
+              o.result.iterations, o.result.odometry_ms, o.result.optimization_ms, o.total_ms, o.span_rotation_deg,
+              o.span_translation, o.odom_rotation_deg, o.odom_translation, o.result.imu_residual_rms, o.result.relative_pose_residual_rms);
 }
 
 struct SimCase {

@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <deque>
 #include <string>
 
@@ -153,18 +154,22 @@ Result<double> detect_accelerometer_scale(const std::vector<ImuSample>& samples,
 }
 
 Matrix3 rotation_aligning(const Vector3& mu_in, const Vector3& g_in) {
-  const Vector3 mu = mu_in.normalized(), g = g_in.normalized();
+  const Vector3 g = g_in.normalized();
+  Vector3 mu = mu_in.normalized();
+  Matrix3 R_flip = Matrix3::Identity();
+  if (1.0 + mu.dot(g) < 1e-3) {
+    // (Nearly) antiparallel, a sensor upside down: Eq. (11) tends to 0/0. Turn by pi about an
+    // axis normal to g first; what is left is a small rotation.
+    Vector3 axis = g.cross(Vector3::UnitX());
+    if (axis.norm() < 1e-3) axis = g.cross(Vector3::UnitY());
+    R_flip = Eigen::AngleAxisd(M_PI, axis.normalized()).toRotationMatrix();
+    mu = R_flip * mu;
+  }
   const Vector3 psi = mu.cross(g);  // Eq. (10)
   const double c = mu.dot(g);
-  if (1.0 + c < 1e-10) {
-    // Antiparallel (upside down): Eq. (11) is 0/0; any rotation by pi about an axis normal to g works.
-    Vector3 axis = g.cross(Vector3::UnitX());
-    if (axis.norm() < 1e-6) axis = g.cross(Vector3::UnitY());
-    return Eigen::AngleAxisd(M_PI, axis.normalized()).toRotationMatrix();
-  }
   // Eq. (11) with (1 - c) / |psi|^2 = 1 / (1 + c), which stays accurate near c = -1.
   const Matrix3 W = skew(psi);
-  const Matrix3 R = Matrix3::Identity() + W + W * W / (1.0 + c);
+  const Matrix3 R = (Matrix3::Identity() + W + W * W / (1.0 + c)) * R_flip;
   return Eigen::Quaterniond(R).normalized().toRotationMatrix();
 }
 
@@ -215,81 +220,107 @@ struct GravityInitializer::Impl {
     }
   }
 
-  // Scan-to-model registration of `frame` from a constant-velocity prediction.
+  // The frame's points in the IMU frame at its stamp: the rotation within the sweep from the
+  // gyro, the translation from `v_imu` (IMU frame at the stamp) held over the sweep.
+  PointCloud deskewed(const Frame& frame, const Vector3& v_imu) const {
+    PointCloud cloud = frame.cloud;
+    if (!settings.deskew || !cloud.has_times() || !(frame.span > 0.0)) return cloud;
+    const GyroPath gyro(imu, frame.stamp, frame.stamp + frame.span);
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      const double tau = cloud.times[i];
+      if (tau == 0.0) continue;
+      cloud.points[i] = (gyro.at(frame.stamp + tau) * cloud.points[i].cast<double>() + v_imu * tau).cast<float>();
+    }
+    return cloud;
+  }
+
+  bool deskews(const Frame& frame) const { return settings.deskew && frame.cloud.has_times() && frame.span > 0.0; }
+
+  // Scan-to-model registration of `frame` from a constant-velocity prediction (the motion prior).
   Status register_frame(Frame& frame) {
     const auto start = Clock::now();
-    const Frame* last = last_registered();
-    const Frame* previous = nullptr;
-    if (last != nullptr) {
-      for (auto it = frames.rbegin(); it != frames.rend(); ++it)
-        if (it->registered && &*it != last) {
-          previous = &*it;
-          break;
-        }
-    }
-    // The motion prior: the last pose moved on with the last velocity; the rotation from the
-    // gyro when it covers the interval, else the last angular velocity.
-    Isometry3 T_pred = Isometry3::Identity();
-    Vector3 v_world = Vector3::Zero();
-    if (last != nullptr) {
-      T_pred = last->T_odom_imu;
-      const double dt = frame.stamp - last->stamp;
-      Matrix3 dR = Matrix3::Identity();
-      if (previous != nullptr) {
-        const double dt_prev = last->stamp - previous->stamp;
-        v_world = (last->T_odom_imu.translation() - previous->T_odom_imu.translation()) / dt_prev;
-        const Isometry3 step = previous->T_odom_imu.inverse() * last->T_odom_imu;
-        dR = so3_exp(Vector3(so3_log(Matrix3(step.linear())) * (dt / dt_prev))).toRotationMatrix();
-      }
-      if (imu_covers(last->stamp, frame.stamp)) dR = GyroPath(imu, last->stamp, frame.stamp).at(frame.stamp).toRotationMatrix();
-      T_pred.linear() = last->T_odom_imu.linear() * dR;
-      T_pred.translation() += v_world * dt;
-    }
-
-    // Deskew: every point into the IMU frame at the frame stamp.
-    PointCloud& cloud = frame.cloud;
-    if (settings.deskew && cloud.has_times() && frame.span > 0.0) {
-      const GyroPath gyro(imu, frame.stamp, frame.stamp + frame.span);
-      const Vector3 v_imu = T_pred.linear().transpose() * v_world;
-      for (std::size_t i = 0; i < cloud.size(); ++i) {
-        const double tau = cloud.times[i];
-        if (tau == 0.0) continue;
-        const Eigen::Quaterniond q = imu.empty() ? Eigen::Quaterniond::Identity() : gyro.at(frame.stamp + tau);
-        cloud.points[i] = (q * cloud.points[i].cast<double>() + v_imu * tau).cast<float>();
+    Frame* last = nullptr;
+    Frame* previous = nullptr;
+    for (auto it = frames.rbegin(); it != frames.rend(); ++it) {
+      if (!it->registered) continue;
+      if (last == nullptr) {
+        last = &*it;
+      } else {
+        previous = &*it;
+        break;
       }
     }
-
-    auto source = backend.build_source(cloud);
-    if (!source) return restart_from(frame, "building the source model: " + source.status().message(), false);
     if (last == nullptr || !target) {
+      // The first frame: the odometry frame. Its points stay raw until a velocity is known.
       auto created = backend.create_incremental_target();
       if (!created) return created.status();
       target = *created;
-      T_pred = Isometry3::Identity();
-    } else {
-      auto aligned = backend.align(*target, **source, T_pred, settings.align);
+      auto source = backend.build_source(deskewed(frame, Vector3::Zero()));
+      if (!source) return restart_from(frame, "building the source model: " + source.status().message(), false);
+      if (Status status = target->insert(**source, Isometry3::Identity()); !status) return restart_from(frame, status.message(), false);
+      frame.T_odom_imu = Isometry3::Identity();
+      frame.registered = true;
+      frame.register_ms = ms_since(start);
+      return Status::ok();
+    }
+
+    // The last pose moved on with the last velocity; the rotation from the gyro when it covers
+    // the interval, else the last angular velocity.
+    const double dt = frame.stamp - last->stamp;
+    Vector3 v_world = Vector3::Zero();
+    Matrix3 dR = Matrix3::Identity();
+    if (previous != nullptr) {
+      const double dt_prev = last->stamp - previous->stamp;
+      v_world = (last->T_odom_imu.translation() - previous->T_odom_imu.translation()) / dt_prev;
+      const Isometry3 step = previous->T_odom_imu.inverse() * last->T_odom_imu;
+      dR = so3_exp(Vector3(so3_log(Matrix3(step.linear())) * (dt / dt_prev))).toRotationMatrix();
+    }
+    if (imu_covers(last->stamp, frame.stamp)) dR = GyroPath(imu, last->stamp, frame.stamp).at(frame.stamp).toRotationMatrix();
+    Isometry3 T = last->T_odom_imu;
+    T.linear() = last->T_odom_imu.linear() * dR;
+    T.translation() += v_world * dt;
+
+    std::shared_ptr<const SourceModel> source;
+    // Twice at most: once with the predicted velocity, once more with the one just registered
+    // when the two would deskew the sweep differently by more than 5 mm. With the second frame,
+    // the first is deskewed again too and the target rebuilt (it had no velocity).
+    for (int pass = 0; pass < 2; ++pass) {
+      auto built = backend.build_source(deskewed(frame, T.linear().transpose() * v_world));
+      if (!built) return restart_from(frame, "building the source model: " + built.status().message(), false);
+      source = *built;
+      auto aligned = backend.align(*target, *source, T, settings.align);
       if (!aligned) return restart_from(frame, "registration: " + aligned.status().message(), true);
       const RegistrationTerms& terms = aligned->terms;
       const double inliers = terms.num_points ? static_cast<double>(terms.inliers) / static_cast<double>(terms.num_points) : 0.0;
       if (inliers < settings.min_inlier_fraction) {
         return restart_from(frame, format_message("registration kept %.0f%% inliers (minimum %.0f%%)", 100.0 * inliers,
-                                       100.0 * settings.min_inlier_fraction),
+                                                  100.0 * settings.min_inlier_fraction),
                             true);
       }
-      T_pred = aligned->T_target_source;
+      T = aligned->T_target_source;
+      const Vector3 v_registered = (T.translation() - last->T_odom_imu.translation()) / dt;
+      if (pass == 1 || !deskews(frame) || (v_registered - v_world).norm() * frame.span < 0.005) break;
+      v_world = v_registered;
+      if (previous == nullptr && deskews(*last)) {
+        auto first = backend.build_source(deskewed(*last, v_world));
+        auto created = backend.create_incremental_target();
+        if (!first || !created) return restart_from(frame, "rebuilding the first frame", false);
+        target = *created;
+        if (Status status = target->insert(**first, Isometry3::Identity()); !status) return restart_from(frame, status.message(), false);
+      }
     }
-    if (Status status = target->insert(**source, T_pred); !status) return restart_from(frame, status.message(), false);
+    if (Status status = target->insert(*source, T); !status) return restart_from(frame, status.message(), false);
     target->evict_older_than(static_cast<std::uint64_t>(std::max(1, settings.target_frames)));
-    frame.T_odom_imu = T_pred;
+    frame.T_odom_imu = T;
     frame.registered = true;
     frame.cloud = PointCloud();
+    last->cloud = PointCloud();
     frame.register_ms = ms_since(start);
     return Status::ok();
   }
 
   // The odometry failed on `frame`: drop everything before it and, when `retry` (the frame itself
-  // is usable, only its registration failed), start again from it (its points are already
-  // deskewed with the old motion; good enough for a first frame).
+  // is usable, only its registration failed), start again from it.
   Status restart_from(Frame& frame, const std::string& reason, bool retry) {
     const double stamp = frame.stamp;
     Frame kept = std::move(frame);
@@ -297,7 +328,7 @@ struct GravityInitializer::Impl {
     const Status status = Status::error(Status::Code::kDegenerate,
                                         format_message("gravity init: frame at t = %.6f s: ", stamp) + reason + "; the window restarts");
     if (retry) {
-      kept.span = 0.0;  // deskewed already
+      kept.registered = false;
       frames.push_back(std::move(kept));
       const Status again = register_frame(frames.back());
       if (!again) frames.clear();
@@ -461,6 +492,7 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate() {
     options.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
+    if (std::getenv("TETHER_GRAVITY_DEBUG")) std::fprintf(stderr, "%s\n", summary.BriefReport().c_str());
     if (!summary.IsSolutionUsable()) {
       return Status::error(Status::Code::kInternal, "gravity init: the solver failed: " + summary.message);
     }
@@ -492,6 +524,7 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate() {
     Isometry3 T = T_out_world * pose_from_block(poses[k].data());
     T.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
     result.trajectory.push_back(ReferencePose{frames[k].stamp, T});
+    result.odometry.push_back(ReferencePose{frames[k].stamp, frames[k].T_odom_imu});
   }
   result.stamp = t_last;
   result.T_world_imu = result.trajectory.back().T_world_imu;

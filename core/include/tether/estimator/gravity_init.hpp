@@ -68,7 +68,7 @@ struct GravityInitSettings {
   AlignSettings align;                    ///< registration against the odometry target
   double relative_rotation_sigma = 0.003;    ///< [rad] relative-pose factor, rotation (odometry noise per frame pair)
   double relative_translation_sigma = 0.01;  ///< [m] relative-pose factor, translation
-  double gauge_sigma = 1e-6;              ///< [m, rad] the strong prior on position and yaw of the first frame
+  double gauge_sigma = 1e-3;              ///< [m, rad] the strong prior on position and yaw of the first frame
   double acc_bias_sigma = 0.2;            ///< [m/s^2] zero-mean prior on the accelerometer bias
   double gyro_bias_sigma = 0.02;          ///< [rad/s] zero-mean prior on the gyro bias
   int max_iterations = 50;                ///< Levenberg-Marquardt iterations per solve (two solves)
@@ -84,6 +84,7 @@ struct GravityInitResult {
   Vector3 gravity_imu = Vector3::Zero();          ///< unit gravity direction (down) in the last frame's IMU frame
   double acc_scale = 1.0;                         ///< what raw accelerometer values were (and must be) multiplied by
   std::vector<ReferencePose> trajectory;          ///< every window frame's T_world_imu in W, oldest first (last = T_world_imu)
+  std::vector<ReferencePose> odometry;            ///< the LiDAR-only odometry of the same frames (T_odom_imu, arbitrary frame)
   // Diagnostics.
   std::size_t frames = 0;                         ///< frames in the batch problem
   int iterations = 0;                             ///< Levenberg-Marquardt iterations, both solves
