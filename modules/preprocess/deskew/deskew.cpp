@@ -27,6 +27,8 @@
 #include <tether/log.hpp>
 #include <tether/preprocessor.hpp>
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -50,8 +52,9 @@ struct DeskewSettings {
 constexpr std::size_t kMaxSteps = 100000;
 // The coverage ends are bisected to this resolution [s].
 constexpr double kCoverageResolution = 1e-6;
-// Below this many points the per-point loop is not worth threads.
-constexpr std::size_t kMinPointsPerThread = 4096;
+// Below this many points per thread the per-point loop (about 20 ns a point) is not worth waking
+// threads, least of all on a loaded machine.
+constexpr std::size_t kMinPointsPerThread = 50000;
 
 std::string seconds(double t, int digits = 6) {
   char buf[64];
@@ -222,24 +225,21 @@ class Deskew : public Preprocessor {
     const std::size_t n = cloud.size();
     const bool exact = s_.time_step <= 0.0;
     const int threads = n >= 2 * kMinPointsPerThread ? s_.num_threads : 1;
+    const Span span{stamp, ref, ref_c, cb, ce, rotation_only};
     std::size_t failed = 0;
-#pragma omp parallel for num_threads(threads) schedule(static) reduction(+ : failed) if (threads > 1)
-    for (std::size_t i = 0; i < n; ++i) {
-      const float tf = cloud.times[i];
-      if (!std::isfinite(tf)) continue;
-      const double t = static_cast<double>(tf);
-      const Vector3 x = cloud.points[i].cast<double>();
-      Vector3 y;
-      Isometry3 T_refc_t;
-      if (exact && t >= cb && t <= ce && motion->relative_pose(stamp + ref_c, stamp + t, T_refc_t)) {
-        if (rotation_only) T_refc_t.translation().setZero();
-        y = correction * (T_refc_t * x);
-      } else {
-        if (exact && t >= cb && t <= ce) ++failed;
-        y = table_.apply(t, x);
+    if (threads == 1) {
+      failed = exact ? move_points<true>(cloud, 0, n, *motion, correction, span)
+                     : move_points<false>(cloud, 0, n, *motion, correction, span);
+    } else {
+#pragma omp parallel num_threads(threads) reduction(+ : failed)
+      {
+        const std::size_t chunk = (n + static_cast<std::size_t>(omp_get_num_threads()) - 1) /
+                                  static_cast<std::size_t>(omp_get_num_threads());
+        const std::size_t begin = std::min(n, chunk * static_cast<std::size_t>(omp_get_thread_num()));
+        const std::size_t end = std::min(n, begin + chunk);
+        failed += exact ? move_points<true>(cloud, begin, end, *motion, correction, span)
+                        : move_points<false>(cloud, begin, end, *motion, correction, span);
       }
-      cloud.points[i] = y.cast<float>();
-      cloud.times[i] = static_cast<float>(t - ref);
     }
     if (failed > 0) {
       return Status::error(Status::Code::kInsufficientData, name_ + ": frame at stamp " + seconds(stamp) + ": the motion prediction failed for " +
@@ -258,6 +258,46 @@ class Deskew : public Preprocessor {
   }
 
  private:
+  // The frame's times, relative to the incoming stamp except `stamp` itself.
+  struct Span {
+    double stamp;       ///< [s] incoming stamp
+    double ref;         ///< reference
+    double ref_c;       ///< the covered time the prediction is asked relative to
+    double cb, ce;      ///< covered part
+    bool rotation_only;
+  };
+
+  // Moves points [begin, end) to the reference; returns how many exact queries failed.
+  template <bool kExact>
+  std::size_t move_points(PointCloud& cloud, std::size_t begin, std::size_t end, const MotionPrediction& motion,
+                          const Isometry3& correction, const Span& span) const {
+    std::size_t failed = 0;
+    Eigen::Vector3f* points = cloud.points.data();
+    float* times = cloud.times.data();
+    for (std::size_t i = begin; i < end; ++i) {
+      const float tf = times[i];
+      if (!std::isfinite(tf)) continue;
+      const double t = static_cast<double>(tf);
+      const Vector3 x = points[i].cast<double>();
+      Vector3 y;
+      if constexpr (kExact) {
+        Isometry3 T_refc_t;
+        if (t >= span.cb && t <= span.ce && motion.relative_pose(span.stamp + span.ref_c, span.stamp + t, T_refc_t)) {
+          if (span.rotation_only) T_refc_t.translation().setZero();
+          y = correction * (T_refc_t * x);
+        } else {
+          if (t >= span.cb && t <= span.ce) ++failed;
+          y = table_.apply(t, x);
+        }
+      } else {
+        y = table_.apply(t, x);
+      }
+      points[i] = y.cast<float>();
+      times[i] = static_cast<float>(t - span.ref);
+    }
+    return failed;
+  }
+
   // The boundary between `out` (not covered) and `in` (covered), on the covered side.
   template <typename Covered>
   static double bisect(const Covered& covered, double out, double in) {

@@ -1,0 +1,24 @@
+tether_add_benchmark(bench_deskew SOURCES bench_deskew.cpp)
+if(TARGET bench_deskew)
+  target_include_directories(bench_deskew PRIVATE ${PROJECT_SOURCE_DIR}/tests/deskew)
+  add_dependencies(bench_deskew tether_preprocess_deskew)
+endif()
+
+# Evidence tools (not run by CTest): the simulator's distortion over whole intervals.
+if(TARGET tether_sim_internal)
+  add_executable(deskew_sim_report sim_report.cpp)
+  tether_target_options(deskew_sim_report)
+  target_include_directories(deskew_sim_report PRIVATE ${PROJECT_SOURCE_DIR}/tests/deskew)
+  target_link_libraries(deskew_sim_report PRIVATE tether::core tether_sim_internal)
+  target_compile_definitions(deskew_sim_report PRIVATE TETHER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(deskew_sim_report tether_preprocess_deskew)
+endif()
+
+# Evidence tool: the real Ouster frames raw vs deskewed, registered to their map.
+add_executable(deskew_ouster_report ouster_report.cpp)
+tether_target_options(deskew_ouster_report)
+target_include_directories(deskew_ouster_report PRIVATE ${PROJECT_SOURCE_DIR}/tests/deskew)
+target_link_libraries(deskew_ouster_report PRIVATE tether::core)
+target_compile_definitions(deskew_ouster_report PRIVATE TETHER_SHARED_DATA_DIR="${TETHER_SHARED_DATA_DIR}")
+add_dependencies(deskew_ouster_report tether_preprocess_deskew tether_preprocess_crop tether_preprocess_voxel_grid
+  tether_registration_vgicp)
