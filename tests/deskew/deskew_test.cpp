@@ -85,6 +85,19 @@ TEST(Deskew, ExactTrajectoryIsExactToFloatPrecision) {
   EXPECT_GT(raw.max, 1.0);  // the sweep is badly smeared
 }
 
+TEST(Deskew, StampAtTheSweepEnd) {
+  // A source that stamps the end of the sweep: negative times. `start` still means the earliest point.
+  const auto sweep = make_sweep(kTrajectory, kStamp, 5000);
+  PointCloud shifted = sweep.cloud;
+  shifted.stamp = kStamp + 0.1;
+  for (float& t : shifted.times) t = static_cast<float>(static_cast<double>(t) - 0.1);
+  const ExactMotion motion = exact_motion();
+  const PointCloud out = processed(*make_deskew("reference: start"), shifted, &motion);
+  EXPECT_NEAR(out.stamp, kStamp + 0.1 + shifted.times.front(), 1e-9);
+  EXPECT_LT(errors_at(out, sweep.world, out.stamp).max, 1e-5);
+  EXPECT_GE(*std::min_element(out.times.begin(), out.times.end()), 0.0f);
+}
+
 TEST(Deskew, ThreadsAndExactQueriesAgree) {
   const auto sweep = make_sweep(kTrajectory, kStamp, 20000);
   const ExactMotion motion = exact_motion();

@@ -17,6 +17,7 @@
 #include <tether/preprocessor.hpp>
 #include <tether/registration.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -70,10 +71,10 @@ Isometry3 imu_to_sensor(const std::string& json_path) {
   return T;
 }
 
-// Distances of points to their nearest map point (up to 1 m), on a hash grid.
+// Distances of points to their nearest point of a cloud (up to 1 m), on a hash grid.
 class NearestMap {
  public:
-  explicit NearestMap(const PointCloud& map) : points_(map.points) {
+  explicit NearestMap(std::vector<Eigen::Vector3f> points) : points_(std::move(points)) {
     for (std::size_t i = 0; i < points_.size(); ++i) cells_[key(cell(points_[i]))].push_back(static_cast<std::uint32_t>(i));
   }
   double distance(const Eigen::Vector3f& p) const {
@@ -149,15 +150,15 @@ int main(int argc, char** argv) {
   auto vgicp = make<RegistrationBackend>("vgicp", "resolution: 1.0");
   auto target = vgicp->build_target(*map);
   if (!target) fail(target.status().to_string());
-  const NearestMap nearest(*map);
+  const NearestMap nearest(map->points);
 
   // A fixed perturbation of the reference pose as the initial guess: 0.3 m and about 1.5 deg.
   Vector6 xi;
   xi << 0.01, -0.015, 0.02, 0.3, -0.2, 0.1;
   const Isometry3 perturbation = se3_exp(xi);
 
-  std::printf("\n| frame | deskew | reference | vgicp inliers | points < 0.1 m of map | median dist [m] | dt to poses_kitti [m] | dR [deg] |\n"
-              "|---|---|---|---|---|---|---|---|\n");
+  std::printf("\n| frame | deskew | reference | vgicp inliers | points < 0.1 m of map | median dist [m] | dt to poses_kitti [m] | dR [deg] | seam gap [m] |\n"
+              "|---|---|---|---|---|---|---|---|---|\n");
   for (int k = 0; k < 3; ++k) {
     const Isometry3 T_map_sensor = (*poses)[static_cast<std::size_t>(k)].T_world_imu;  // poses are of the sensor
     // Velocity from the neighbouring reference poses (central difference where there are two).
@@ -203,6 +204,22 @@ int main(int argc, char** argv) {
         if (const Status s = deskew->process(cloud, context); !s) fail(s.to_string());
         for (Eigen::Vector3f& p : cloud.points) p = (T_sensor_imu * p.cast<double>()).cast<float>();
       }
+      // The sweep's seam: the last 3 ms of columns against the first 3 ms, side by side in space
+      // but 0.1 s apart in time (0.25 m of motion when raw).
+      const PointCloud& original = frames[static_cast<std::size_t>(k)];
+      const float t_last = *std::max_element(original.times.begin(), original.times.end());
+      std::vector<Eigen::Vector3f> first;
+      for (std::size_t i = 0; i < cloud.size(); ++i)
+        if (original.times[i] < 0.003f && original.points[i].norm() > 1.0f) first.push_back(cloud.points[i]);
+      const NearestMap seam(first);
+      std::vector<double> gaps;
+      for (std::size_t i = 0; i < cloud.size(); ++i) {
+        if (original.times[i] <= t_last - 0.003f || original.points[i].norm() <= 1.0f) continue;
+        const double g = seam.distance(cloud.points[i]);
+        if (g < 1.0) gaps.push_back(g);
+      }
+      std::nth_element(gaps.begin(), gaps.begin() + static_cast<std::ptrdiff_t>(gaps.size() / 2), gaps.end());
+      const double seam_gap = gaps.empty() ? 0.0 : gaps[gaps.size() / 2];
       if (!crop->process(cloud, {}) || !grid->process(cloud, {})) fail("preprocessing failed");
       auto source = vgicp->build_source(cloud);
       if (!source) fail(source.status().to_string());
@@ -216,10 +233,10 @@ int main(int argc, char** argv) {
         close += dist.back() < 0.1 ? 1 : 0;
       }
       std::nth_element(dist.begin(), dist.begin() + static_cast<std::ptrdiff_t>(dist.size() / 2), dist.end());
-      std::printf("| %d | %s | %s | %.4f | %.4f | %.4f | %.4f | %.3f |\n", k, v.name, v.reference,
+      std::printf("| %d | %s | %s | %.4f | %.4f | %.4f | %.4f | %.3f | %.4f |\n", k, v.name, v.reference,
                   static_cast<double>(result->terms.inliers) / static_cast<double>(std::max<std::size_t>(1, result->terms.num_points)),
                   static_cast<double>(close) / static_cast<double>(cloud.size()), dist[dist.size() / 2],
-                  d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI);
+                  d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI, seam_gap);
     }
   }
   return 0;
