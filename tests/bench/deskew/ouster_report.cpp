@@ -10,6 +10,9 @@
 // p_sensor = imu_to_sensor_transform * p_imu (translation in mm) from the metadata json.
 // Full state: gravity is not known in the map frame, so it is taken as the negated mean specific
 // force over the frame (the platform moves nearly uniformly: 2.5 m/s, 0.25 m per frame).
+// Caveat: map.ply and poses_kitti.txt were made from these same frames (how is not documented),
+// so they are a reference, not independent ground truth; the frame-to-frame registration printed
+// first checks the direction and size of the motion from the frames alone.
 #include <tether/estimator/imu_motion.hpp>
 #include <tether/host.hpp>
 #include <tether/io.hpp>
@@ -152,13 +155,28 @@ int main(int argc, char** argv) {
   if (!target) fail(target.status().to_string());
   const NearestMap nearest(map->points);
 
+  // The motion between frames from the frames alone (raw frame k to raw frame 0, from identity),
+  // against the reference poses.
+  for (int k = 1; k < 3; ++k) {
+    PointCloud t0 = frames[0], tk = frames[static_cast<std::size_t>(k)];
+    if (!crop->process(t0, {}) || !grid->process(t0, {}) || !crop->process(tk, {}) || !grid->process(tk, {})) fail("preprocessing failed");
+    auto frame_target = vgicp->build_target(t0);
+    auto frame_source = vgicp->build_source(tk);
+    if (!frame_target || !frame_source) fail("frame models failed");
+    auto r = vgicp->align(**frame_target, **frame_source, Isometry3::Identity(), AlignSettings{});
+    if (!r) fail(r.status().to_string());
+    const Vector3 t = r->T_target_source.translation(), ref = (*poses)[static_cast<std::size_t>(k)].T_world_imu.translation();
+    std::printf("raw frame %d to raw frame 0: t = [%.3f %.3f %.3f] m; poses_kitti: [%.3f %.3f %.3f] m\n", k, t.x(), t.y(),
+                t.z(), ref.x(), ref.y(), ref.z());
+  }
+
   // A fixed perturbation of the reference pose as the initial guess: 0.3 m and about 1.5 deg.
   Vector6 xi;
   xi << 0.01, -0.015, 0.02, 0.3, -0.2, 0.1;
   const Isometry3 perturbation = se3_exp(xi);
 
-  std::printf("\n| frame | deskew | reference | vgicp inliers | points < 0.1 m of map | median dist [m] | dt to poses_kitti [m] | dR [deg] | seam gap [m] |\n"
-              "|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("\n| frame | deskew | reference | vgicp inliers | points < 0.1 m of map | median dist [m] | dt to poses_kitti [m] | dR [deg] |\n"
+              "|---|---|---|---|---|---|---|---|\n");
   for (int k = 0; k < 3; ++k) {
     const Isometry3 T_map_sensor = (*poses)[static_cast<std::size_t>(k)].T_world_imu;  // poses are of the sensor
     // Velocity from the neighbouring reference poses (central difference where there are two).
@@ -204,22 +222,6 @@ int main(int argc, char** argv) {
         if (const Status s = deskew->process(cloud, context); !s) fail(s.to_string());
         for (Eigen::Vector3f& p : cloud.points) p = (T_sensor_imu * p.cast<double>()).cast<float>();
       }
-      // The sweep's seam: the last 3 ms of columns against the first 3 ms, side by side in space
-      // but 0.1 s apart in time (0.25 m of motion when raw).
-      const PointCloud& original = frames[static_cast<std::size_t>(k)];
-      const float t_last = *std::max_element(original.times.begin(), original.times.end());
-      std::vector<Eigen::Vector3f> first;
-      for (std::size_t i = 0; i < cloud.size(); ++i)
-        if (original.times[i] < 0.003f && original.points[i].norm() > 1.0f) first.push_back(cloud.points[i]);
-      const NearestMap seam(first);
-      std::vector<double> gaps;
-      for (std::size_t i = 0; i < cloud.size(); ++i) {
-        if (original.times[i] <= t_last - 0.003f || original.points[i].norm() <= 1.0f) continue;
-        const double g = seam.distance(cloud.points[i]);
-        if (g < 1.0) gaps.push_back(g);
-      }
-      std::nth_element(gaps.begin(), gaps.begin() + static_cast<std::ptrdiff_t>(gaps.size() / 2), gaps.end());
-      const double seam_gap = gaps.empty() ? 0.0 : gaps[gaps.size() / 2];
       if (!crop->process(cloud, {}) || !grid->process(cloud, {})) fail("preprocessing failed");
       auto source = vgicp->build_source(cloud);
       if (!source) fail(source.status().to_string());
@@ -233,10 +235,10 @@ int main(int argc, char** argv) {
         close += dist.back() < 0.1 ? 1 : 0;
       }
       std::nth_element(dist.begin(), dist.begin() + static_cast<std::ptrdiff_t>(dist.size() / 2), dist.end());
-      std::printf("| %d | %s | %s | %.4f | %.4f | %.4f | %.4f | %.3f | %.4f |\n", k, v.name, v.reference,
+      std::printf("| %d | %s | %s | %.4f | %.4f | %.4f | %.4f | %.3f |\n", k, v.name, v.reference,
                   static_cast<double>(result->terms.inliers) / static_cast<double>(std::max<std::size_t>(1, result->terms.num_points)),
                   static_cast<double>(close) / static_cast<double>(cloud.size()), dist[dist.size() / 2],
-                  d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI, seam_gap);
+                  d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI);
     }
   }
   return 0;
