@@ -99,7 +99,8 @@ TEST(Deskew, StampAtTheSweepEnd) {
 }
 
 TEST(Deskew, ThreadsAndExactQueriesAgree) {
-  const auto sweep = make_sweep(kTrajectory, kStamp, 20000);
+  // Enough points for the module to use its threads (50k a thread).
+  const auto sweep = make_sweep(kTrajectory, kStamp, 120000);
   const ExactMotion motion = exact_motion();
   const PointCloud one = processed(*make_deskew(""), sweep.cloud, &motion);
   const PointCloud two = processed(*make_deskew("", 2), sweep.cloud, &motion);
@@ -181,6 +182,16 @@ TEST(Deskew, WithoutMotionOrTimesFramesPassThroughWithOneWarning) {
     }
     EXPECT_EQ(log.warnings(), 1) << log.text();
   }
+}
+
+TEST(Deskew, OneInstantSweepIsUnchanged) {
+  // A global-shutter frame: every point at the stamp.
+  auto sweep = make_sweep(kTrajectory, kStamp, 1000);
+  std::fill(sweep.cloud.times.begin(), sweep.cloud.times.end(), 0.0f);
+  const ExactMotion motion = exact_motion();
+  const PointCloud out = processed(*make_deskew("reference: end"), sweep.cloud, &motion);
+  EXPECT_EQ(out.stamp, kStamp);
+  for (std::size_t i = 0; i < out.size(); ++i) ASSERT_LT((out.points[i] - sweep.cloud.points[i]).norm(), 1e-5f);
 }
 
 TEST(Deskew, EmptyCloudAndNanTimes) {
