@@ -17,11 +17,13 @@
 // Coverage: the prediction is asked where it is valid (relative_pose(t, t)); the covered span is
 // assumed to be one interval and its ends are found by bisection to 1 us. Points up to
 // `max_extrapolation` outside it continue the motion at its end (constant body rate and
-// velocity), with a warning; beyond that the frame is refused (kInsufficientData).
+// velocity), with a warning; beyond that the frame is refused (kInsufficientData), as it is when
+// the prediction fails inside its span (an IMU gap).
 //
 // Speed: the motion is sampled into a pose table every `time_step` and interpolated per point
 // (pose_table.hpp states the approximation error), so the prediction is queried about
 // sweep / time_step times per frame, not once per point; `time_step: 0` queries it per point.
+// About 0.5 ms per 20k points on one core (tests/bench/deskew); threads only from 100k points.
 #include "pose_table.hpp"
 
 #include <tether/log.hpp>

@@ -9,9 +9,9 @@
 //   translation: |a| h^2 / 8 for an acceleration a (in the reference frame).
 // At h = 0.1 ms, 300 rad/s^2 and 20 m/s^2 that is 4e-7 rad and 3e-8 m; a 1.5 rad/s jump between
 // two IMU samples gives 4e-5 rad (0.8 mm at 20 m) in the one step that holds it. A constant body
-// rate with a constant acceleration is reproduced exactly (to the series below).
+// rate and a constant velocity are reproduced exactly (to the series below).
 // Exp is applied to the point as x + phi x x + 0.5 phi x (phi x x): third order, |phi|^3 / 6
-// relative (5e-13 at 5 rad/s, h = 0.1 ms). Points before the first / after the last node continue
+// relative (2e-11 at 5 rad/s, h = 0.1 ms). Points before the first / after the last node continue
 // the end step's motion (constant body rate and velocity) with an exact exponential.
 #pragma once
 
