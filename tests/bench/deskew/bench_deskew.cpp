@@ -1,5 +1,6 @@
 // preprocess/deskew: time per 20k-point sweep, with the IMU motion prediction that the pipeline
-// uses, for the pose-table steps and for exact per-point queries.
+// uses, for the pose-table steps and for exact per-point queries; 120k points (an OS1-128 frame)
+// on one and two threads (the module uses threads from 100k points).
 //
 //   build/bin/bench_deskew --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <tether/estimator/imu_motion.hpp>
@@ -8,6 +9,7 @@
 
 #include <cstdlib>
 #include <iostream>
+#include <map>
 
 #include "deskew_fixture.hpp"
 #include "synthetic_scan.hpp"
@@ -19,8 +21,10 @@ using namespace tether;
 constexpr double kStamp = 1000.3;
 
 const test::SyntheticSweep& sweep(std::size_t n) {
-  static const test::SyntheticSweep s = test::make_sweep(test::ShakeTrajectory{}, kStamp, n);
-  return s;
+  static std::map<std::size_t, test::SyntheticSweep> cache;
+  auto it = cache.find(n);
+  if (it == cache.end()) it = cache.emplace(n, test::make_sweep(test::ShakeTrajectory{}, kStamp, n)).first;
+  return it->second;
 }
 
 // Args: {points, time step in us (0 = exact queries), threads}
@@ -57,7 +61,8 @@ BENCHMARK(BM_deskew)
     ->Args({20000, 100, 1})
     ->Args({20000, 500, 1})
     ->Args({20000, 0, 1})
-    ->Args({20000, 100, 2})
+    ->Args({120000, 100, 1})
+    ->Args({120000, 100, 2})
     ->Unit(benchmark::kMillisecond)
     ->MeasureProcessCPUTime();
 
