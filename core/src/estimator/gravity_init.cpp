@@ -9,12 +9,13 @@
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/ceres.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <deque>
 #include <string>
 
@@ -179,6 +180,7 @@ struct GravityInitializer::Impl {
     PointCloud cloud;        ///< until registered
     double span = 0.0;       ///< [s] largest per-point time
     bool registered = false;
+    bool degenerate = false;  ///< the registration Hessian was (nearly) singular
     Isometry3 T_odom_imu = Isometry3::Identity();
     double register_ms = 0.0;
   };
@@ -232,6 +234,14 @@ struct GravityInitializer::Impl {
       cloud.points[i] = (gyro.at(frame.stamp + tau) * cloud.points[i].cast<double>() + v_imu * tau).cast<float>();
     }
     return cloud;
+  }
+
+  bool degenerate(const Matrix6& H) const {
+    const auto ratio = [](const Matrix3& M) {
+      const Eigen::SelfAdjointEigenSolver<Matrix3> e(0.5 * (M + M.transpose()));
+      return e.eigenvalues()(2) > 0.0 ? e.eigenvalues()(0) / e.eigenvalues()(2) : 0.0;
+    };
+    return std::min(ratio(H.topLeftCorner<3, 3>()), ratio(H.bottomRightCorner<3, 3>())) < settings.degenerate_ratio;
   }
 
   bool deskews(const Frame& frame) const { return settings.deskew && frame.cloud.has_times() && frame.span > 0.0; }
@@ -298,6 +308,7 @@ struct GravityInitializer::Impl {
                             true);
       }
       T = aligned->T_target_source;
+      frame.degenerate = degenerate(terms.hessian);
       const Vector3 v_registered = (T.translation() - last->T_odom_imu.translation()) / dt;
       if (pass == 1 || !deskews(frame) || (v_registered - v_world).norm() * frame.span < 0.005) break;
       v_world = v_registered;
@@ -492,7 +503,6 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate() {
     options.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
-    if (std::getenv("TETHER_GRAVITY_DEBUG")) std::fprintf(stderr, "%s\n", summary.BriefReport().c_str());
     if (!summary.IsSolutionUsable()) {
       return Status::error(Status::Code::kInternal, "gravity init: the solver failed: " + summary.message);
     }
@@ -511,6 +521,12 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate() {
   const double pairs = static_cast<double>(n - 1);
   result.imu_residual_rms = std::sqrt(imu_sq / (9.0 * pairs));
   result.relative_pose_residual_rms = std::sqrt(rp_sq / (6.0 * pairs));
+  if (result.relative_pose_residual_rms > settings.max_relative_pose_rms) {
+    return Status::error(Status::Code::kDegenerate,
+                         format_message("gravity init: the odometry and the IMU disagree (relative-pose residual RMS %.2f, "
+                                        "maximum %.2f): the registration may have slipped",
+                                        result.relative_pose_residual_rms, settings.max_relative_pose_rms));
+  }
 
   // The output frame: gravity-aligned, at the last frame's position, yaw 0 there.
   const Isometry3 T_first = pose_from_block(poses.front().data());
@@ -532,7 +548,10 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate() {
   result.v_world = T_out_world.linear() * Eigen::Map<const Vector3>(velocities.back().data());
   result.bias = ImuBias::from_vector(Eigen::Map<const Vector6>(bias.data()));
   result.gravity_imu = result.T_world_imu.linear().transpose() * Vector3(0.0, 0.0, -1.0);
-  for (const Frame& f : frames) result.odometry_ms += f.register_ms;
+  for (const Frame& f : frames) {
+    result.odometry_ms += f.register_ms;
+    result.degenerate_frames += f.degenerate ? 1 : 0;
+  }
   result.optimization_ms = ms_since(start);
   return result;
 }

@@ -71,6 +71,8 @@ struct GravityInitSettings {
   double gauge_sigma = 1e-3;              ///< [m, rad] the strong prior on position and yaw of the first frame
   double acc_bias_sigma = 0.2;            ///< [m/s^2] zero-mean prior on the accelerometer bias
   double gyro_bias_sigma = 0.02;          ///< [rad/s] zero-mean prior on the gyro bias
+  double max_relative_pose_rms = 0.6;     ///< whitened RMS of the relative-pose residuals above this: the odometry and the IMU disagree, estimate() fails
+  double degenerate_ratio = 1e-3;         ///< smallest / largest eigenvalue of a registration Hessian block below this: the frame counts as degenerate
   int max_iterations = 50;                ///< Levenberg-Marquardt iterations per solve (two solves)
   int num_threads = 2;                    ///< Ceres threads
 };
@@ -92,6 +94,7 @@ struct GravityInitResult {
   double imu_residual_rms = 0.0;                  ///< whitened RMS of the IMU residuals (about 1 when consistent)
   double relative_pose_residual_rms = 0.0;        ///< whitened RMS of the relative-pose residuals
   double max_imu_gap = 0.0;                       ///< [s] longest stretch without an IMU sample in the window
+  std::size_t degenerate_frames = 0;              ///< window frames whose registration was degenerate (a corridor): velocity along it is weak
   double odometry_ms = 0.0;                       ///< [ms] registration of the window's frames, summed
   double optimization_ms = 0.0;                   ///< [ms] the batch problem
 };
@@ -123,7 +126,9 @@ class GravityInitializer {
   /// Runs the batch problem on the current window. Does not consume the window: frames may be
   /// added and estimate() called again (the window slides). Errors: kInsufficientData (not
   /// ready: the message says what is missing; an IMU gap longer than max_imu_gap; no IMU),
-  /// kInvalidArgument (accelerometer units), kInternal (the solver failed).
+  /// kInvalidArgument (accelerometer units), kDegenerate (the odometry and the IMU disagree: the
+  /// relative-pose residuals exceed max_relative_pose_rms, as when the registration slipped;
+  /// no state is returned then), kInternal (the solver failed).
   Result<GravityInitResult> estimate();
 
   /// Forgets frames and IMU samples.
