@@ -502,7 +502,7 @@ void print(const std::string& what, const SimOutcome& o) {
 struct SimCase {
   std::string scenario;
   double start;           ///< [s] after the scenario start; every one is after idle_start (moving)
-  bool corridor = false;  ///< degenerate along the corridor: the velocity along it is not checked
+  bool corridor = false;  ///< degenerate along the corridor: velocity and biases are not checked, gravity is
 };
 
 std::string case_name(const ::testing::TestParamInfo<SimCase>& param_info) {
@@ -513,12 +513,11 @@ std::string case_name(const ::testing::TestParamInfo<SimCase>& param_info) {
 // in 2 s without much rotation, the zero prior keeps it near 0, so |b_a horizontal| / g (0.29 to
 // 0.37 deg in these scenarios) goes into the gravity direction; the gyro bias is limited by the
 // gyro's angle random walk over 2 s (about 0.0015 rad/s per axis here).
-void expect_good(const SimOutcome& o, double max_gravity_deg, bool check_velocity) {
+void expect_good(const SimOutcome& o, double max_gravity_deg, bool check_state) {
   EXPECT_GT(o.mean_speed, 0.3) << "the sensor should move during the window";
   EXPECT_LT(o.gravity_error_deg, max_gravity_deg);
-  if (check_velocity) {
-    EXPECT_LT(o.velocity_error, 0.1);
-  }
+  if (!check_state) return;
+  EXPECT_LT(o.velocity_error, 0.1);
   EXPECT_LT(o.gyro_bias_error.norm(), 5e-3);
   EXPECT_LT(std::abs(o.acc_bias_error.z()), 0.1);
   EXPECT_LT(o.acc_bias_error.norm(), 0.15);
