@@ -202,12 +202,6 @@ struct GravityInitializer::Impl {
     ++restarts;
   }
 
-  const Frame* last_registered() const {
-    for (auto it = frames.rbegin(); it != frames.rend(); ++it)
-      if (it->registered) return &*it;
-    return nullptr;
-  }
-
   bool imu_covers(double t0, double t1) const { return !imu.empty() && imu.front().stamp <= t0 && imu.back().stamp >= t1; }
 
   // Registers frames waiting for IMU, in order; `force` also those the IMU does not reach yet.
@@ -313,6 +307,7 @@ struct GravityInitializer::Impl {
       if (pass == 1 || !deskews(frame) || (v_registered - v_world).norm() * frame.span < 0.005) break;
       v_world = v_registered;
       if (previous == nullptr && deskews(*last)) {
+        // The first frame is the odometry frame: v_world is its IMU-frame velocity too.
         auto first = backend.build_source(deskewed(*last, v_world));
         auto created = backend.create_incremental_target();
         if (!first || !created) return restart_from(frame, "rebuilding the first frame", false);

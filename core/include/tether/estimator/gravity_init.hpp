@@ -15,7 +15,13 @@
 //     prior; roll and pitch of the first frame stay free and start from the mean acceleration
 //     rotated into the first frame, aligned with +z by Eq. (11) (the antiparallel case, a sensor
 //     upside down, is handled). The problem is solved twice, the second time with the IMU
-//     re-integrated at the first solution's bias.
+//     re-integrated at the first solution's bias. When the relative-pose residuals stay large the
+//     odometry and the IMU disagree (the registration slipped) and no state is returned.
+//
+// What 2 s can resolve: the horizontal accelerometer bias is not separable from tilt without
+// much rotation; the zero prior keeps it near 0, so |b_a horizontal| / g goes into the gravity
+// direction (0.05 m/s^2 is 0.3 deg). The gyro bias is resolved down to the gyro's angle random
+// walk over the window. Give the IMU noise densities of the real sensor (estimator.imu).
 //
 // Frames: clouds are in the IMU frame (T_imu_lidar applied, as the estimator takes them). The
 // output world frame W is gravity-aligned (z up, gravity along -z), with its origin at the IMU
