@@ -28,6 +28,7 @@ enum class Stream : std::uint64_t {
   kTrajectory = 4,
   kWorld = 5,
   kDefects = 6,
+  kAux = 7,
 };
 
 /// A small sequential generator (SplitMix64 stream); cheap to construct per ray.

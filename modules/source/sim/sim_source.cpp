@@ -1,4 +1,5 @@
 // The `sim` source: a scenario simulated on the fly, frame by frame, as a stream of events.
+#include "rng.hpp"
 #include "scenario.hpp"
 #include "simulator.hpp"
 
@@ -12,7 +13,9 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <cmath>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 namespace tether::sim {
@@ -38,6 +41,11 @@ class SimSource : public Source {
     t.add_int("seed", -1, "", "overrides the scenario's seed (-1: keep it)").at_least(-1);
     t.add_string_list("set", {}, "overrides of scenario keys, 'key.path=value' each");
     t.add_double("duration", 0.0, "s", "length of the data (0: the scenario's); shorter cuts the route, longer stands still at its end").at_least(0.0);
+    t.add_double("position_fix_rate", 0.0, "Hz",
+                 "emit noisy ground-truth positions of the IMU as aux measurements of kind 'position' "
+                 "(value [x y z sigma], like a GNSS fix; 0: none), at scan stamps")
+        .range(0.0, 100.0);
+    t.add_double("position_fix_noise", 0.5, "m", "standard deviation of each axis of those positions").range(0.0, 100.0);
     t.add_string("cache_dir", "",
                  "folder for map.pcd, scenario.yaml and intervals.csv (default: <output>/<instance>, else a temp folder)");
     return t;
@@ -60,6 +68,11 @@ class SimSource : public Source {
     const std::int64_t t_imu = imu_index_ < sim_->num_imu() ? sim_->imu_offset_ns(imu_index_) : kNone;
     const std::int64_t t_scan = scan_index_ < sim_->num_scans() ? sim_->scan_offset_ns(scan_index_) : kNone;
     const std::int64_t t_ref = ref_index_ < scan_index_ ? sim_->scan_offset_ns(ref_index_) : kNone;
+    if (pending_fix_) {
+      event = *pending_fix_;
+      pending_fix_.reset();
+      return Status::ok();
+    }
     if (t_imu == kNone && t_scan == kNone && t_ref == kNone) return Status::error(Status::Code::kEndOfStream, "end of simulation");
     if (t_imu <= t_scan && t_imu <= t_ref) {
       event = imu_->next(static_cast<double>(t_imu) * 1e-9, sim_->stamp(t_imu));
@@ -70,7 +83,9 @@ class SimSource : public Source {
       event = Scan{scan_index_, cloud};
       ++scan_index_;
     } else {
-      event = sim_->reference(ref_index_);
+      const ReferencePose reference = sim_->reference(ref_index_);
+      event = reference;
+      if (fix_every_ > 0 && ref_index_ % fix_every_ == 0) pending_fix_ = position_fix(reference);
       ++ref_index_;
     }
     return Status::ok();
@@ -79,6 +94,19 @@ class SimSource : public Source {
   SourceInfo info() const override { return info_; }
 
  private:
+  // A GNSS-like fix from the ground truth: position plus independent Gaussian noise per axis,
+  // drawn from the reference's index so that the stream does not depend on anything else.
+  AuxMeasurement position_fix(const ReferencePose& reference) const {
+    Rng rng(hash_key(sim_->scenario().seed, static_cast<std::uint64_t>(Stream::kAux), ref_index_));
+    AuxMeasurement fix;
+    fix.stamp = reference.stamp;
+    fix.kind = "position";
+    fix.value.resize(4);
+    for (int k = 0; k < 3; ++k) fix.value(k) = reference.T_world_imu.translation()(k) + fix_noise_ * rng.normal();
+    fix.value(3) = fix_noise_;
+    return fix;
+  }
+
   Status configure_impl(const Config& params, const ModuleContext& context) {
     Config scenario_node;
     const Config spec = params["scenario"];
@@ -162,6 +190,12 @@ class SimSource : public Source {
     info_.T_imu_lidar = sim_->scenario().T_imu_lidar;
     info_.duration = sim_->duration();
     info_.num_scans = sim_->num_scans();
+    const double fix_rate = params.get_or<double>("position_fix_rate", 0.0);
+    fix_noise_ = params.get_or<double>("position_fix_noise", 0.5);
+    if (fix_rate > 0.0) {
+      const double scan_rate = sim_->duration() > 0.0 ? static_cast<double>(sim_->num_scans()) / sim_->duration() : 10.0;
+      fix_every_ = static_cast<std::size_t>(std::max(1.0, std::round(scan_rate / fix_rate)));
+    }
     spdlog::info("{}; map {} points at {}; {:.0f} m of the route unmapped", info_.description, map.size(), map_path,
                  sim_->unmapped_length());
     return Status::ok();
@@ -171,6 +205,9 @@ class SimSource : public Source {
   std::unique_ptr<ImuGenerator> imu_;
   SourceInfo info_;
   std::size_t imu_index_ = 0, scan_index_ = 0, ref_index_ = 0;
+  std::size_t fix_every_ = 0;  ///< a position fix with every this many reference poses (0: none)
+  double fix_noise_ = 0.5;     ///< [m]
+  std::optional<AuxMeasurement> pending_fix_;
 };
 
 }  // namespace tether::sim
