@@ -33,3 +33,6 @@ tether_add_test(global_cache_test
   LIBRARIES tether_sim_internal)
 target_include_directories(global_cache_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
 add_dependencies(global_cache_test ${global_modules})
+if(TETHER_SANITIZE)
+  target_compile_definitions(global_accuracy_test PRIVATE TETHER_GLOBAL_QUICK)
+endif()

@@ -25,7 +25,7 @@ struct Case {
   std::string module;
   std::string yaml;
   std::size_t places = 8;
-  int frames = 1;               ///< frames accumulated per scan
+  int frames = 1;               ///< frames accumulated per scan (a local map, as odometry over the gravity window gives)
   std::size_t min_success = 6;  ///< of `places`
 };
 
@@ -44,7 +44,12 @@ TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
 
   std::size_t success = 0, tried = 0;
   double total_ms = 0.0, max_ms = 0.0;
-  for (std::size_t k : spread_places(*scenario.sim, c.places)) {
+#ifdef TETHER_GLOBAL_QUICK  // sanitizer builds: two places, the code paths are the same
+  const std::size_t places = 2, min_success = 1;
+#else
+  const std::size_t places = c.places, min_success = c.min_success;
+#endif
+  for (std::size_t k : spread_places(*scenario.sim, places)) {
     Place place = make_place(*scenario.sim, k, c.frames);
     while (place.scan.empty()) place = make_place(*scenario.sim, ++k, c.frames);  // blackouts
     std::vector<PoseHypothesis> ranked;
@@ -71,14 +76,14 @@ TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
   std::printf("%s on %s: %zu/%zu within 0.5 m and 2 deg; %.0f ms per localization (max %.0f); map preprocessing %.0f ms (%zu points)\n",
               c.module.c_str(), c.scenario.c_str(), success, tried, total_ms / static_cast<double>(std::max<std::size_t>(tried, 1)),
               max_ms, map_ms, scenario.map.size());
-  EXPECT_GE(success, c.min_success);
+  EXPECT_GE(success, min_success);
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Sim, GlobalAccuracy,
     ::testing::Values(Case{"outdoor_01", "bbs2d", "{}", 8, 1, 6}, Case{"outdoor_02", "bbs2d", "{}", 8, 1, 6},
-                      Case{"indoor_easy", "bbs4d", "{}", 8, 1, 6}, Case{"indoor_hard", "bbs4d", "{}", 8, 1, 6}),
-    [](const ::testing::TestParamInfo<Case>& info) { return info.param.module + "_" + info.param.scenario; });
+                      Case{"indoor_easy", "bbs4d", "{}", 8, 20, 6}, Case{"indoor_hard", "bbs4d", "{}", 8, 20, 6}),
+    [](const ::testing::TestParamInfo<Case>& param_info) { return param_info.param.module + "_" + param_info.param.scenario; });
 
 // A hint (position and radius) narrows the window: around the truth it still finds it; around a
 // wrong place every hypothesis stays inside the circle.

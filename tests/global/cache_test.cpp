@@ -35,15 +35,24 @@ ino_t inode(const fs::path& p) {
   return st.st_ino;
 }
 
-struct Run {
+struct CachedRun {
   Status status;
   double set_map_ms = 0.0;
   std::vector<PoseHypothesis> ranked;
 };
 
-Run run(const std::string& module, const std::string& yaml, const PointCloud& map, const std::string& cache,
-        const PointCloud& scan) {
-  Run r;
+// A hint around the truth keeps each search short: the cache is what is tested here.
+GlobalSearchHint hint_near(const Place& place) {
+  GlobalSearchHint hint;
+  hint.has_position = true;
+  hint.position = place.T_world_imu.translation();
+  hint.radius = 3.0;
+  return hint;
+}
+
+CachedRun run_once(const std::string& module, const std::string& yaml, const PointCloud& map, const std::string& cache,
+                   const Place& place) {
+  CachedRun r;
   auto localizer = make_configured<GlobalLocalizer>(module, yaml);
   if (!localizer) {
     r.status = localizer.status();
@@ -52,7 +61,7 @@ Run run(const std::string& module, const std::string& yaml, const PointCloud& ma
   const auto start = Clock::now();
   r.status = (*localizer)->set_map(map, cache);
   r.set_map_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-  if (r.status) r.status = (*localizer)->localize(scan, GlobalSearchHint{}, 3, r.ranked);
+  if (r.status) r.status = (*localizer)->localize(place.scan, hint_near(place), 3, r.ranked);
   return r;
 }
 
@@ -74,11 +83,11 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   TempDir dir;
   const std::string cache = dir.file("map.pcd");
 
-  const Run uncached = run(module, "{}", indoor.map, "", place.scan);
+  const CachedRun uncached = run_once(module, "{}", indoor.map, "", place);
   ASSERT_TRUE(uncached.status.is_ok()) << uncached.status.to_string();
   EXPECT_TRUE(cache_files(dir.path()).empty());
 
-  const Run first = run(module, "{}", indoor.map, cache, place.scan);
+  const CachedRun first = run_once(module, "{}", indoor.map, cache, place);
   ASSERT_TRUE(first.status.is_ok()) << first.status.to_string();
   auto files = cache_files(dir.path());
   ASSERT_EQ(files.size(), 1u);
@@ -87,7 +96,7 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   const ino_t written = inode(files[0]);
 
   // Read back: the same file (not rewritten), the same hypotheses.
-  const Run second = run(module, "{}", indoor.map, cache, place.scan);
+  const CachedRun second = run_once(module, "{}", indoor.map, cache, place);
   ASSERT_TRUE(second.status.is_ok());
   EXPECT_EQ(inode(files[0]), written);
   expect_same(second.ranked, uncached.ranked);
@@ -95,19 +104,19 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
               second.set_map_ms, static_cast<std::uintmax_t>(fs::file_size(files[0])));
 
   // Other parameters: another file, the first one untouched.
-  const Run coarser = run(module, "resolution: 0.3", indoor.map, cache, place.scan);
+  const CachedRun coarser = run_once(module, "resolution: 0.3", indoor.map, cache, place);
   ASSERT_TRUE(coarser.status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 2u);
   EXPECT_EQ(inode(files[0]), written);
   // Search-only parameters do not touch the cache.
-  const Run fewer = run(module, "min_score: 0.2", indoor.map, cache, place.scan);
+  const CachedRun fewer = run_once(module, "min_score: 0.2", indoor.map, cache, place);
   ASSERT_TRUE(fewer.status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 2u);
 
   // Another map (one point moved): another key.
   PointCloud moved = indoor.map;
   moved.points[moved.size() / 2].x() += 0.5f;
-  ASSERT_TRUE(run(module, "{}", moved, cache, place.scan).status.is_ok());
+  ASSERT_TRUE(run_once(module, "{}", moved, cache, place.scan).status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 3u);
 
   // Corrupt payload, then a truncated file, then garbage: each rebuilt (and rewritten).
@@ -120,7 +129,7 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
     damage(bytes);
     std::ofstream(files[0], std::ios::binary | std::ios::trunc) << bytes;
     const ino_t damaged = inode(files[0]);
-    const Run rebuilt = run(module, "{}", indoor.map, cache, place.scan);
+    const CachedRun rebuilt = run_once(module, "{}", indoor.map, cache, place);
     ASSERT_TRUE(rebuilt.status.is_ok()) << rebuilt.status.to_string();
     expect_same(rebuilt.ranked, uncached.ranked);
     EXPECT_NE(inode(files[0]), damaged) << "a damaged cache is rewritten";
@@ -130,7 +139,7 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   corrupt([](std::string& b) { b = "not a cache"; });
 
   // A cache that cannot be written is a warning only.
-  const Run unwritable = run(module, "{}", indoor.map, dir.file("no/such/folder/map.pcd"), place.scan);
+  const CachedRun unwritable = run_once(module, "{}", indoor.map, dir.file("no/such/folder/map.pcd"), place);
   ASSERT_TRUE(unwritable.status.is_ok()) << unwritable.status.to_string();
   expect_same(unwritable.ranked, uncached.ranked);
 }

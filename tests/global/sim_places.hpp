@@ -58,10 +58,10 @@ inline SimScenario& sim_scenario(const std::string& name, const std::vector<std:
   return made.emplace(key, std::move(s)).first->second;
 }
 
-/// Scan `k` as core would give it: lidar points moved to the IMU frame, then rotated by the true
-/// roll and pitch (the yaw stays unknown). `frames` > 1 accumulates the frames k - frames + 1 ... k
+/// Scan `k` as core would give it: lidar points deskewed and moved to the IMU frame, then rotated by the true
+/// roll and pitch (the yaw stays unknown). `frames` > 1 accumulates the frames k, k - stride, ...
 /// into the gravity frame of frame k with the true motion (a short local map, as odometry gives).
-inline Place make_place(const sim::Simulator& sim, std::size_t k, int frames = 1) {
+inline Place make_place(const sim::Simulator& sim, std::size_t k, int frames = 1, int stride = 1) {
   Place place;
   place.scan_index = k;
   place.T_world_imu = sim.reference(k).T_world_imu;
@@ -73,12 +73,22 @@ inline Place make_place(const sim::Simulator& sim, std::size_t k, int frames = 1
   const Isometry3 T_gravity_world = T_world_gravity.inverse();
   const Isometry3& T_imu_lidar = sim.scenario().T_imu_lidar;
   for (int f = 0; f < frames; ++f) {
-    if (k < static_cast<std::size_t>(f)) break;
-    const std::size_t j = k - static_cast<std::size_t>(f);
+    if (k < static_cast<std::size_t>(f * stride)) break;
+    const std::size_t j = k - static_cast<std::size_t>(f * stride);
     PointCloud lidar;
     sim.make_scan(j, lidar);
-    const Isometry3 T = T_gravity_world * sim.reference(j).T_world_imu * T_imu_lidar;
-    for (const Eigen::Vector3f& p : lidar.points) place.scan.points.push_back((T * p.cast<double>()).cast<float>());
+    // Deskewed with the true motion at each point's time (core deskews with the IMU).
+    const double t_frame = static_cast<double>(sim.scan_offset_ns(j)) * 1e-9;
+    float cached = -1.0f;
+    Isometry3 T = Isometry3::Identity();
+    for (std::size_t i = 0; i < lidar.size(); ++i) {
+      const float dt = lidar.has_times() ? lidar.times[i] : 0.0f;
+      if (dt != cached) {
+        cached = dt;
+        T = T_gravity_world * sim.trajectory().pose(t_frame + dt) * T_imu_lidar;
+      }
+      place.scan.points.push_back((T * lidar.points[i].cast<double>()).cast<float>());
+    }
   }
   return place;
 }

@@ -85,8 +85,42 @@ struct Grid {
 template <int D>
 struct Pyramid {
   std::vector<Grid<D>> levels;
+  /// Full-resolution levels (Hess et al.): level k holds the max over [i, i + 2^k) of every cell
+  /// i, a bound exactly as wide as a node; used where memory allows (2D).
+  bool sliding = false;
 
   int depth() const { return static_cast<int>(levels.size()) - 1; }
+
+  /// The full-resolution (sliding window) pyramid of `base`.
+  static Pyramid build_sliding(Grid<D> base, int depth) {
+    Pyramid p;
+    p.sliding = true;
+    p.levels.reserve(static_cast<std::size_t>(depth) + 1);
+    p.levels.push_back(std::move(base));
+    for (int k = 1; k <= depth; ++k) {
+      const Grid<D>& prev = p.levels.back();
+      const int half = 1 << (k - 1);
+      // Along each axis in turn: S[i] = max(prev[i], prev[i + half]), extending the grid by half
+      // cells on the low side.
+      Grid<D> current = prev;
+      for (int axis = 0; axis < D; ++axis) {
+        Grid<D> next;
+        Index<D> first = current.min, cells = current.size;
+        first[axis] -= half;
+        cells[axis] += half;
+        next.allocate(first, cells);
+        Pyramid::for_each_cell(next, [&](const Index<D>& i, std::uint8_t) {
+          Index<D> j = i;
+          j[axis] += half;
+          const std::uint8_t v = std::max(current.at(i), current.at(j));
+          if (v != 0) next.values[next.linear(i)] = v;
+        });
+        current = std::move(next);
+      }
+      p.levels.push_back(std::move(current));
+    }
+    return p;
+  }
 
   /// Builds `depth` bound levels over `base`.
   static Pyramid build(Grid<D> base, int depth) {
@@ -157,6 +191,7 @@ struct SearchSpace {
 
 struct SearchSettings {
   double min_score = 0.0;           ///< leaves at or below this score are never kept (fraction of the maximum)
+  double relative_score = 0.0;      ///< ...nor those at or below this fraction of the best score found
   std::size_t max_hypotheses = 1;   ///< distinct hypotheses to keep
   double nms_distance = 0.0;        ///< [cells] hypotheses closer than this in translation...
   double nms_yaw = 0.0;             ///< [rad] ...and in yaw suppress each other
@@ -256,7 +291,7 @@ class BranchAndBound {
     LevelPoints& lp = per_level[static_cast<std::size_t>(level)];
     if (lp.ready) return lp;
     const Grid<D>& g = pyramid_.levels[static_cast<std::size_t>(level)];
-    const int size = 1 << level;
+    const int size = pyramid_.sliding ? 1 : 1 << level;
     std::vector<Index<D>> all;
     all.reserve(num_points_);
     for (const Index<D>& p : space_.points[yaw]) {
@@ -294,7 +329,7 @@ class BranchAndBound {
     Index<D> shift{};
     bool inside = true;
     for (int a = 0; a < D; ++a) {
-      shift[a] = floor_div(t[a], 1 << level);  // exact: t is a multiple of 2^level
+      shift[a] = pyramid_.sliding ? t[a] : floor_div(t[a], 1 << level);  // exact: t is a multiple of 2^level
       if (lp.lo[a] + shift[a] < g.min[a] || lp.hi[a] + shift[a] >= g.min[a] + g.size[a]) inside = false;
     }
     std::uint64_t sum = 0;
@@ -327,10 +362,14 @@ class BranchAndBound {
   }
 
   double threshold() const {
-    if (kept_.size() < settings_.max_hypotheses) return settings_.min_score;
-    double worst = std::numeric_limits<double>::max();
-    for (const Leaf<D>& l : kept_) worst = std::min(worst, l.score);
-    return std::max(worst, settings_.min_score);
+    double best = 0.0, worst = std::numeric_limits<double>::max();
+    for (const Leaf<D>& l : kept_) {
+      best = std::max(best, l.score);
+      worst = std::min(worst, l.score);
+    }
+    double t = std::max(settings_.min_score, settings_.relative_score * best);
+    if (kept_.size() >= settings_.max_hypotheses) t = std::max(t, worst);
+    return t;
   }
 
   void branch(const Node& node) {
@@ -351,7 +390,16 @@ class BranchAndBound {
       if (level > 0) ++stats_.nodes;
       children[static_cast<std::size_t>(n++)] = Node{node.yaw, t, level, b};
     }
-    std::sort(children.begin(), children.begin() + n, [](const Node& l, const Node& r) { return l.bound > r.bound; });
+    // Insertion sort, best bound first (at most 2^D children; std::sort here trips GCC 12's -Warray-bounds).
+    for (int i = 1; i < n; ++i) {
+      const Node key = children[static_cast<std::size_t>(i)];
+      int j = i - 1;
+      while (j >= 0 && children[static_cast<std::size_t>(j)].bound < key.bound) {
+        children[static_cast<std::size_t>(j + 1)] = children[static_cast<std::size_t>(j)];
+        --j;
+      }
+      children[static_cast<std::size_t>(j + 1)] = key;
+    }
     for (int i = 0; i < n; ++i) {
       if (children[static_cast<std::size_t>(i)].bound <= threshold()) break;
       branch(children[static_cast<std::size_t>(i)]);
@@ -384,6 +432,9 @@ class BranchAndBound {
                                     [](const Leaf<D>& l, const Leaf<D>& r) { return l.score < r.score; });
       kept_.erase(worst);
     }
+    // A new best raises the relative threshold: drop what fell below it.
+    const double t = settings_.relative_score * leaf.score;
+    kept_.erase(std::remove_if(kept_.begin(), kept_.end(), [&](const Leaf<D>& k) { return k.score <= t; }), kept_.end());
   }
 
   const Pyramid<D>& pyramid_;

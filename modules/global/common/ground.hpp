@@ -28,7 +28,9 @@ class GroundField {
     double cell = 1.0;         ///< [m] cell edge
     int window = 4;            ///< cells: the min filter reaches this far on each side
     bool plane_fallback = false;  ///< scans: fit a plane and use it where the data look like no ground
-    double plane_tolerance = 0.3;  ///< [m] heights this far above the plane are not ground
+    double plane_tolerance = 0.8;  ///< [m] heights this far above the plane are not ground (generous: a ground
+                                   ///< estimated too high only drops points, one too low lets ground in)
+    double step = 0.4;         ///< [m] a cell whose lowest point is this far above its neighbourhood's has no ground
   };
 
   GroundField() = default;
@@ -74,11 +76,23 @@ class GroundField {
         g.z_[g.at(x, y)] = m;
       }
     }
+    // A cell's own lowest point is its ground unless it stands well above the neighbourhood's
+    // (a cell of wall, trunk or car only): the min filter alone would sink sloped ground.
+    for (std::size_t i = 0; i < cell_min.size(); ++i) {
+      if (std::isfinite(cell_min[i]) && cell_min[i] - g.z_[i] < s.step) g.z_[i] = cell_min[i];
+    }
     if (s.plane_fallback) g.apply_plane(cell_min, s.plane_tolerance);
     return g;
   }
 
   bool empty() const { return z_.empty(); }
+
+  /// The fitted plane's height at (x, y), if there is one (scans).
+  bool plane_height(float x, float y, float& z) const {
+    if (!has_plane_) return false;
+    z = static_cast<float>(plane_(0) + plane_(1) * x + plane_(2) * y);
+    return true;
+  }
 
   /// Raw bytes for a cache; deserialize() reads them back (false on malformed input).
   std::string serialize() const {
@@ -111,14 +125,15 @@ class GroundField {
     return true;
   }
 
-  /// Ground height under (x, y) [m]; +inf where the field knows nothing.
+  /// Ground height under (x, y) [m]: outside the cloud's extent the plane (scans) or the nearest
+  /// cell; +inf where the field knows nothing.
   float height(float x, float y) const {
     if (z_.empty()) return std::numeric_limits<float>::infinity();
     const int ix = static_cast<int>(std::floor(x / cell_)) - x0_;
     const int iy = static_cast<int>(std::floor(y / cell_)) - y0_;
     if (ix < 0 || iy < 0 || ix >= nx_ || iy >= ny_) {
       if (has_plane_) return static_cast<float>(plane_(0) + plane_(1) * x + plane_(2) * y);
-      return std::numeric_limits<float>::infinity();
+      return z_[at(std::clamp(ix, 0, nx_ - 1), std::clamp(iy, 0, ny_ - 1))];  // the nearest cell
     }
     return z_[at(ix, iy)];
   }

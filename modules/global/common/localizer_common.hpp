@@ -105,19 +105,22 @@ struct DriverSettings {
   double resolution = 0.25;     ///< [m] cell of the finest level
   double yaw_step = 0.0;        ///< [rad] 0: from the resolution and the scan's extent (Hess et al., Eq. 7)
   double min_score = 0.1;       ///< [0, 1]
+  double relative_score = 0.0;  ///< hypotheses other than the best score above this fraction of it
   double nms_distance = 2.0;    ///< [m]
   double nms_yaw = 0.35;        ///< [rad]
-  double overlap_distance = 0.0;  ///< [m] a point overlaps the map within this distance of an occupied cell
+  double overlap_distance = 0.0;  ///< [m] a point overlaps the map within this distance of an occupied cell (0: one cell diagonal)
   double sigma = 0.25;          ///< [m] of the score kernel
 };
 
-/// Yaw step of Hess et al. (Eq. 7): the farthest point moves by at most one cell.
+/// Yaw step of Hess et al. (Eq. 7): the farthest point moves by at most one cell; at most 1 deg,
+/// so that short-range scans (depth cameras) still resolve yaw well within 2 deg.
 inline double auto_yaw_step(const std::vector<Eigen::Vector3d>& points, double resolution) {
+  constexpr double kMaxStep = M_PI / 180.0;
   double d_max = 0.0;
   for (const Eigen::Vector3d& p : points) d_max = std::max(d_max, std::hypot(p.x(), p.y()));
-  if (d_max <= resolution) return M_PI / 8.0;
+  if (d_max <= resolution) return kMaxStep;
   const double step = std::acos(std::max(-1.0, 1.0 - resolution * resolution / (2.0 * d_max * d_max)));
-  return std::clamp(step, 1e-3, M_PI / 8.0);
+  return std::clamp(step, 1e-3, kMaxStep);
 }
 
 /// Searches the pose of `points` (gravity-aligned, at the sensor) in `window` [cells] of `pyramid`.
@@ -153,6 +156,7 @@ std::vector<PoseHypothesis> search(const bnb::Pyramid<D>& pyramid, const std::ve
   }
   bnb::SearchSettings settings;
   settings.min_score = s.min_score;
+  settings.relative_score = s.relative_score;
   settings.max_hypotheses = std::max<std::size_t>(1, max_hypotheses);
   settings.nms_distance = s.nms_distance * inv;
   settings.nms_yaw = s.nms_yaw;
@@ -160,8 +164,9 @@ std::vector<PoseHypothesis> search(const bnb::Pyramid<D>& pyramid, const std::ve
   const std::vector<bnb::Leaf<D>> leaves = bb.run(stats);
 
   const bnb::Grid<D>& base = pyramid.levels.front();
-  const std::uint8_t overlap_value =
-      std::max<std::uint8_t>(1, kernel_value(s.overlap_distance > 0.0 ? s.overlap_distance : s.resolution, s.sigma));
+  // Default: the point's cell touches an occupied cell (diagonals included).
+  const double overlap_distance = s.overlap_distance > 0.0 ? s.overlap_distance : s.resolution * std::sqrt(static_cast<double>(D));
+  const std::uint8_t overlap_value = std::max<std::uint8_t>(1, kernel_value(overlap_distance, s.sigma));
   std::vector<PoseHypothesis> out;
   for (const bnb::Leaf<D>& leaf : leaves) {
     PoseHypothesis h;

@@ -27,14 +27,16 @@ struct Bbs2dSettings {
   double sigma = 0.25;            ///< [m] standard deviation of the score kernel around occupied cells
   int depth = 6;                  ///< pyramid levels above the grid (root blocks of 2^depth cells)
   bool slice_from_ground = true;  ///< slice.reference: ground (true) or world
-  double slice_min = 0.5;         ///< [m] lower end of the slice
-  double slice_max = 2.5;         ///< [m] upper end of the slice
+  double slice_min = 0.3;         ///< [m] lower end of the map's slice
+  double slice_max = 2.8;         ///< [m] upper end of the map's slice
+  double scan_margin = 0.4;       ///< [m] the scan's slice is the map's, this much narrower at both ends
   double sensor_z = 0.0;          ///< [m] world mode: world z of the IMU, which places the scan's band
   double ground_cell = 1.0;       ///< [m] cell of the ground estimate
   int ground_window = 4;          ///< cells searched around each ground cell for the lowest point
   int max_points = 1000;          ///< scan cells used by the search (taken at a regular stride)
   int min_points = 30;            ///< fewer slice cells in the scan: no hypotheses
   double yaw_step_deg = 0.0;      ///< [deg] 0 = automatic from the resolution and the scan's extent
+  double relative_score = 0.75;   ///< other hypotheses score above this fraction of the best
   double min_score = 0.1;         ///< hypotheses must score above this (mean kernel value, [0, 1])
   double nms_distance = 2.0;      ///< [m] hypotheses closer than this...
   double nms_yaw_deg = 20.0;      ///< [deg] ...and closer than this in yaw are one
@@ -52,6 +54,9 @@ class Bbs2d final : public GlobalLocalizer {
                "heights of the slice: above the local ground (map and scan), or world z (scan placed by slice.sensor_z)");
     t.add_double("slice.min_height", d.slice_min, "m", "lower end of the height slice").range(-1000.0, 1000.0);
     t.add_double("slice.max_height", d.slice_max, "m", "upper end of the height slice").range(-1000.0, 1000.0);
+    t.add_double("slice.scan_margin", d.scan_margin, "m",
+                 "the scan's slice is the map's narrowed by this at both ends (absorbs ground estimation errors)")
+        .range(0.0, 10.0);
     t.add_double("slice.sensor_z", d.sensor_z, "m", "reference world: world z of the IMU while the scan was taken")
         .range(-1000.0, 1000.0);
     t.add_double("ground.cell", d.ground_cell, "m", "cell of the local ground estimate").range(0.1, 20.0);
@@ -60,6 +65,9 @@ class Bbs2d final : public GlobalLocalizer {
     t.add_int("min_points", d.min_points, "", "fewer scan slice cells than this: no hypotheses").range(1, 100000);
     t.add_double("yaw_step", d.yaw_step_deg, "deg", "yaw resolution; 0 = the farthest point moves one cell (Hess)")
         .range(0.0, 45.0);
+    t.add_double("relative_score", d.relative_score, "",
+                 "hypotheses after the best score above this fraction of it (prunes the search; 0 = any)")
+        .range(0.0, 1.0);
     t.add_double("min_score", d.min_score, "", "hypotheses score above this (mean score-grid value, 0..1)").range(0.0, 1.0);
     t.add_double("nms.distance", d.nms_distance, "m", "hypotheses closer than this in x, y...").range(0.0, 1000.0);
     t.add_double("nms.yaw", d.nms_yaw_deg, "deg", "...and in yaw are one (the better is kept)").range(0.0, 180.0);
@@ -72,24 +80,29 @@ class Bbs2d final : public GlobalLocalizer {
       s.resolution = params.get<double>("resolution");
       s.sigma = params.get<double>("sigma");
       s.depth = params.get<int>("depth");
-      const std::string reference = params.get<std::string>("slice.reference");
+      const std::string reference = params["slice"]["reference"].as<std::string>();
       if (reference != "ground" && reference != "world") {
         return invalid(params["slice"]["reference"], "must be ground or world, got '" + reference + "'");
       }
       s.slice_from_ground = reference == "ground";
-      s.slice_min = params.get<double>("slice.min_height");
-      s.slice_max = params.get<double>("slice.max_height");
-      s.sensor_z = params.get<double>("slice.sensor_z");
-      s.ground_cell = params.get<double>("ground.cell");
-      s.ground_window = params.get<int>("ground.window");
+      s.slice_min = params["slice"]["min_height"].as<double>();
+      s.slice_max = params["slice"]["max_height"].as<double>();
+      s.sensor_z = params["slice"]["sensor_z"].as<double>();
+      s.scan_margin = params["slice"]["scan_margin"].as<double>();
+      s.ground_cell = params["ground"]["cell"].as<double>();
+      s.ground_window = params["ground"]["window"].as<int>();
       s.max_points = params.get<int>("max_points");
       s.min_points = params.get<int>("min_points");
       s.yaw_step_deg = params.get<double>("yaw_step");
       s.min_score = params.get<double>("min_score");
-      s.nms_distance = params.get<double>("nms.distance");
-      s.nms_yaw_deg = params.get<double>("nms.yaw");
+      s.relative_score = params.get<double>("relative_score");
+      s.nms_distance = params["nms"]["distance"].as<double>();
+      s.nms_yaw_deg = params["nms"]["yaw"].as<double>();
       if (!(s.slice_max > s.slice_min)) {
         return invalid(params["slice"]["max_height"], "must be above slice.min_height");
+      }
+      if (!(s.slice_max - s.scan_margin > s.slice_min + s.scan_margin)) {
+        return invalid(params["slice"]["scan_margin"], "leaves no scan slice: must be below half the slice's height");
       }
       if (!(s.resolution > 0.0) || !(s.sigma > 0.0)) return invalid(params["resolution"], "must be positive");
       settings_ = s;
@@ -143,6 +156,7 @@ class Bbs2d final : public GlobalLocalizer {
     const Bbs2dSettings& s = settings_;
 
     double sensor_height = 0.0;  // IMU above the scan's ground (ground mode) or its world z (world mode)
+    const double lo = s.slice_min + s.scan_margin, hi = s.slice_max - s.scan_margin;
     std::vector<Eigen::Vector3d> slice;
     if (s.slice_from_ground) {
       GroundField::Settings gs;
@@ -152,14 +166,15 @@ class Bbs2d final : public GlobalLocalizer {
       const GroundField ground = GroundField::estimate(scan.points, gs);
       for (const Eigen::Vector3f& p : scan.points) {
         const float h = p.z() - ground.height(p.x(), p.y());
-        if (p.allFinite() && h >= s.slice_min && h <= s.slice_max) slice.push_back(p.cast<double>());
+        if (p.allFinite() && h >= lo && h <= hi) slice.push_back(p.cast<double>());
       }
-      const float under = ground.height(0.0f, 0.0f);
+      float under = 0.0f;
+      if (!ground.plane_height(0.0f, 0.0f, under)) under = ground.height(0.0f, 0.0f);
       sensor_height = std::isfinite(under) ? -static_cast<double>(under) : 0.0;
     } else {
       for (const Eigen::Vector3f& p : scan.points) {
         const double z = p.z() + s.sensor_z;
-        if (p.allFinite() && z >= s.slice_min && z <= s.slice_max) slice.push_back(p.cast<double>());
+        if (p.allFinite() && z >= lo && z <= hi) slice.push_back(p.cast<double>());
       }
       sensor_height = s.sensor_z;
     }
@@ -174,14 +189,15 @@ class Bbs2d final : public GlobalLocalizer {
     d.sigma = s.sigma;
     d.yaw_step = s.yaw_step_deg * M_PI / 180.0;
     d.min_score = s.min_score;
+    d.relative_score = s.relative_score;
     d.nms_distance = s.nms_distance;
     d.nms_yaw = s.nms_yaw_deg * M_PI / 180.0;
     const bnb::Grid<2>& base = pyramid_.levels.front();
-    const Index<2> lo{base.min[0], base.min[1]};
-    const Index<2> hi{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1};
+    const Index<2> first{base.min[0], base.min[1]};
+    const Index<2> last{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1};
     bnb::SearchStats stats;
-    ranked = search<2>(pyramid_, points, lo, hi, hint, max_hypotheses, d, &stats);
-    spdlog::debug("bbs2d: {} scan cells, {} roots, {} nodes, {} leaves, {} hypotheses", points.size(), stats.roots,
+    ranked = search<2>(pyramid_, points, first, last, hint, max_hypotheses, d, &stats);
+    spdlog::info("bbs2d: {} scan cells, {} roots, {} nodes, {} leaves, {} hypotheses", points.size(), stats.roots,
                   stats.nodes, stats.leaves, ranked.size());
     for (PoseHypothesis& h : ranked) {
       const Vector3 t = h.T_world_imu.translation();
@@ -208,7 +224,7 @@ class Bbs2d final : public GlobalLocalizer {
     const Bbs2dSettings& s = settings_;
     std::ostringstream k;
     k.precision(17);
-    k << "bbs2d/1 resolution=" << s.resolution << " sigma=" << s.sigma << " depth=" << s.depth
+    k << "bbs2d/2 resolution=" << s.resolution << " sigma=" << s.sigma << " depth=" << s.depth
       << " reference=" << (s.slice_from_ground ? "ground" : "world") << " slice=" << s.slice_min << "," << s.slice_max
       << " ground=" << s.ground_cell << "," << s.ground_window << " points=" << map.size() << " hash=" << hex16(hash_points(map));
     return k.str();
@@ -235,7 +251,7 @@ class Bbs2d final : public GlobalLocalizer {
     }
     std::sort(occupied.begin(), occupied.end());
     occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
-    pyramid_ = bnb::Pyramid<2>::build(make_score_grid<2>(occupied, s.resolution, s.sigma), s.depth);
+    pyramid_ = bnb::Pyramid<2>::build_sliding(make_score_grid<2>(occupied, s.resolution, s.sigma), s.depth);
     return Status::ok();
   }
 

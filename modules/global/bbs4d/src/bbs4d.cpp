@@ -27,10 +27,12 @@ struct Bbs4dSettings {
   int max_points = 2000;         ///< scan voxels used by the search (taken at a regular stride)
   int min_points = 30;           ///< fewer structure voxels in the scan than this: no hypotheses
   double structure_height = 0.3; ///< [m] voxels this far above the scan's ground count as structure
+  double max_floor_fraction = 0.25;  ///< floor voxels are thinned to at most this fraction of those searched
   double ground_cell = 1.0;      ///< [m] cell of the scan's ground estimate
   int ground_window = 4;         ///< cells searched around each ground cell for the lowest point
   std::vector<double> z_window;  ///< [m] world z range of the IMU searched; empty = the map's height range
   double yaw_step_deg = 0.0;     ///< [deg] 0 = automatic
+  double relative_score = 0.75;   ///< other hypotheses score above this fraction of the best
   double min_score = 0.1;        ///< hypotheses must score above this (mean kernel value, [0, 1])
   double nms_distance = 1.0;     ///< [m]
   double nms_yaw_deg = 20.0;     ///< [deg]
@@ -49,11 +51,17 @@ class Bbs4d final : public GlobalLocalizer {
         .range(1, 100000);
     t.add_double("structure_height", d.structure_height, "m", "scan voxels this far above the scan's ground are structure")
         .range(0.0, 10.0);
+    t.add_double("max_floor_fraction", d.max_floor_fraction, "",
+                 "floor voxels (below structure_height) are thinned to at most this fraction of the scan")
+        .range(0.0, 0.95);
     t.add_double("ground.cell", d.ground_cell, "m", "cell of the scan's ground estimate").range(0.1, 20.0);
     t.add_int("ground.window", d.ground_window, "", "cells on each side searched for the lowest point").range(0, 50);
     t.add_double_list("z_window", {}, "m", "world z range [min, max] of the IMU to search; [] = the map's height range");
     t.add_double("yaw_step", d.yaw_step_deg, "deg", "yaw resolution; 0 = the farthest point moves one voxel (Hess)")
         .range(0.0, 45.0);
+    t.add_double("relative_score", d.relative_score, "",
+                 "hypotheses after the best score above this fraction of it (prunes the search; 0 = any)")
+        .range(0.0, 1.0);
     t.add_double("min_score", d.min_score, "", "hypotheses score above this (mean score-grid value, 0..1)").range(0.0, 1.0);
     t.add_double("nms.distance", d.nms_distance, "m", "hypotheses closer than this in x, y, z...").range(0.0, 1000.0);
     t.add_double("nms.yaw", d.nms_yaw_deg, "deg", "...and in yaw are one (the better is kept)").range(0.0, 180.0);
@@ -69,13 +77,15 @@ class Bbs4d final : public GlobalLocalizer {
       s.max_points = params.get<int>("max_points");
       s.min_points = params.get<int>("min_points");
       s.structure_height = params.get<double>("structure_height");
-      s.ground_cell = params.get<double>("ground.cell");
-      s.ground_window = params.get<int>("ground.window");
+      s.max_floor_fraction = params.get<double>("max_floor_fraction");
+      s.ground_cell = params["ground"]["cell"].as<double>();
+      s.ground_window = params["ground"]["window"].as<int>();
       s.z_window = params.get_or<std::vector<double>>("z_window", {});
       s.yaw_step_deg = params.get<double>("yaw_step");
       s.min_score = params.get<double>("min_score");
-      s.nms_distance = params.get<double>("nms.distance");
-      s.nms_yaw_deg = params.get<double>("nms.yaw");
+      s.relative_score = params.get<double>("relative_score");
+      s.nms_distance = params["nms"]["distance"].as<double>();
+      s.nms_yaw_deg = params["nms"]["yaw"].as<double>();
       if (!s.z_window.empty() && (s.z_window.size() != 2 || !(s.z_window[1] >= s.z_window[0]))) {
         return Status::error(Status::Code::kInvalidArgument,
                              params["z_window"].location().to_string() + ": expected [] or [min, max] with min <= max");
@@ -148,20 +158,28 @@ class Bbs4d final : public GlobalLocalizer {
     as_float.reserve(points.size());
     for (const Eigen::Vector3d& p : points) as_float.push_back(p.cast<float>());
     const GroundField ground = GroundField::estimate(as_float, gs);
-    std::size_t structure = 0;
-    for (const Eigen::Vector3f& p : as_float) {
-      if (p.z() - ground.height(p.x(), p.y()) > s.structure_height) ++structure;
+    std::vector<Eigen::Vector3d> structure, floor;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const Eigen::Vector3f& p = as_float[i];
+      (p.z() - ground.height(p.x(), p.y()) > s.structure_height ? structure : floor).push_back(points[i]);
     }
-    if (structure < static_cast<std::size_t>(s.min_points)) {
-      spdlog::debug("bbs4d: {} structure voxels in the scan (< {}): no hypotheses", structure, s.min_points);
+    if (structure.size() < static_cast<std::size_t>(s.min_points)) {
+      spdlog::debug("bbs4d: {} structure voxels in the scan (< {}): no hypotheses", structure.size(), s.min_points);
       return Status::ok();
     }
+    // The floor fits everywhere: keep enough of it to fix z, not so much that it drowns the walls.
+    const std::size_t max_floor = static_cast<std::size_t>(
+        s.max_floor_fraction / std::max(1e-6, 1.0 - s.max_floor_fraction) * static_cast<double>(structure.size()));
+    std::vector<Eigen::Vector3d> used = structure;
+    const std::size_t keep = std::min(floor.size(), max_floor);
+    for (std::size_t i = 0; i < keep; ++i) used.push_back(floor[i * floor.size() / keep]);
 
     DriverSettings d;
     d.resolution = s.resolution;
     d.sigma = s.sigma;
     d.yaw_step = s.yaw_step_deg * M_PI / 180.0;
     d.min_score = s.min_score;
+    d.relative_score = s.relative_score;
     d.nms_distance = s.nms_distance;
     d.nms_yaw = s.nms_yaw_deg * M_PI / 180.0;
     const bnb::Grid<3>& base = pyramid_.levels.front();
@@ -172,8 +190,8 @@ class Bbs4d final : public GlobalLocalizer {
       hi[2] = static_cast<int>(std::ceil(s.z_window[1] / s.resolution));
     }
     bnb::SearchStats stats;
-    ranked = search<3>(pyramid_, points, lo, hi, hint, max_hypotheses, d, &stats);
-    spdlog::debug("bbs4d: {} scan voxels, {} roots, {} nodes, {} leaves, {} hypotheses", points.size(), stats.roots, stats.nodes,
+    ranked = search<3>(pyramid_, used, lo, hi, hint, max_hypotheses, d, &stats);
+    spdlog::debug("bbs4d: {} scan voxels ({} floor), {} roots, {} nodes, {} leaves, {} hypotheses", used.size(), keep, stats.roots, stats.nodes,
                   stats.leaves, ranked.size());
     return Status::ok();
   }
