@@ -1,17 +1,5 @@
 // Gravity and IMU-state estimation: Eq. (11), accelerometer units, an exact synthetic problem,
 // the simulator's scenarios with the sensor moving (tilted, upside down, in g), and bad input.
-#include <tether/estimator/gravity_init.hpp>
-
-#include <tether/config.hpp>
-#include <tether/host.hpp>
-#include <tether/lie.hpp>
-#include <tether/params.hpp>
-#include <tether/preprocessor.hpp>
-
-#include "scenario.hpp"
-#include "simulator.hpp"
-#include "synthetic_imu.hpp"
-
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -20,6 +8,16 @@
 #include <map>
 #include <ostream>
 #include <random>
+#include <tether/config.hpp>
+#include <tether/estimator/gravity_init.hpp>
+#include <tether/host.hpp>
+#include <tether/lie.hpp>
+#include <tether/params.hpp>
+#include <tether/preprocessor.hpp>
+
+#include "scenario.hpp"
+#include "simulator.hpp"
+#include "synthetic_imu.hpp"
 
 namespace tether {
 namespace {
@@ -195,7 +193,8 @@ TEST(GravityInitSynthetic, RecoversGravityVelocityAndBiasExactly) {
   EXPECT_EQ(result->frames, 21u);
   EXPECT_DOUBLE_EQ(result->stamp, t_last);
   EXPECT_EQ(result->acc_scale, 1.0);
-  const double gravity_error = angle_deg(result->gravity_imu, truth.T_world_imu.linear().transpose() * Vector3(0, 0, -1));
+  const double gravity_error =
+      angle_deg(result->gravity_imu, truth.T_world_imu.linear().transpose() * Vector3(0, 0, -1));
   EXPECT_LT(gravity_error, 1e-3);
   EXPECT_LT(test::rotation_error(result->T_world_imu.linear(), R_true) / kDeg, 1e-3);  // yaw 0 as documented
   EXPECT_LT(result->T_world_imu.translation().norm(), 1e-12);
@@ -208,16 +207,18 @@ TEST(GravityInitSynthetic, RecoversGravityVelocityAndBiasExactly) {
   for (int k = 0; k <= 20; ++k) {
     const double t = t0 + 0.1 * k;
     const Isometry3 expected_rel = T_true_last.inverse() * trajectory.state(t).T_world_imu;
-    const Isometry3 got_rel = result->T_world_imu.inverse() * result->trajectory[static_cast<std::size_t>(k)].T_world_imu;
+    const Isometry3 got_rel =
+        result->T_world_imu.inverse() * result->trajectory[static_cast<std::size_t>(k)].T_world_imu;
     EXPECT_LT((expected_rel.translation() - got_rel.translation()).norm(), 1e-5) << k;
     EXPECT_NEAR(result->trajectory[static_cast<std::size_t>(k)].stamp, t, 1e-12);
   }
   EXPECT_GT(result->gravity_correction_deg, 0.5);  // the mean acceleration alone is off while moving
-  std::printf("synthetic: gravity error %.2e deg, |dv| %.2e m/s, |d b_a| %.2e m/s^2, |d b_g| %.2e rad/s, "
-              "Eq. (11) guess off by %.2f deg, %d iterations, IMU rms %.3f\n",
-              gravity_error, (result->v_world - v_true).norm(), (result->bias.acc - bias.acc).norm(),
-              (result->bias.gyro - bias.gyro).norm(), result->gravity_correction_deg, result->iterations,
-              result->imu_residual_rms);
+  std::printf(
+      "synthetic: gravity error %.2e deg, |dv| %.2e m/s, |d b_a| %.2e m/s^2, |d b_g| %.2e rad/s, "
+      "Eq. (11) guess off by %.2f deg, %d iterations, IMU rms %.3f\n",
+      gravity_error, (result->v_world - v_true).norm(), (result->bias.acc - bias.acc).norm(),
+      (result->bias.gyro - bias.gyro).norm(), result->gravity_correction_deg, result->iterations,
+      result->imu_residual_rms);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -376,7 +377,8 @@ SimScenario& scenario(const std::string& name) {
   if (sim) s.sim = std::move(sim.value());
   const bool indoor = spec.world.type == "indoor";
   s.backend = make_module<RegistrationBackend>("vgicp", indoor ? "resolution: 0.3" : "resolution: 1.0");
-  s.chain.push_back(make_module<Preprocessor>("crop", indoor ? "{min_range: 0.3, max_range: 6.0}" : "{min_range: 1.0, max_range: 40.0}"));
+  s.chain.push_back(make_module<Preprocessor>(
+      "crop", indoor ? "{min_range: 0.3, max_range: 6.0}" : "{min_range: 1.0, max_range: 40.0}"));
   s.chain.push_back(make_module<Preprocessor>("voxel_grid", indoor ? "leaf: 0.08" : "leaf: 0.25"));
   return s;
 }
@@ -390,14 +392,14 @@ struct Mounting {
 struct SimOutcome {
   GravityInitResult result;
   double gravity_error_deg = 0.0;
-  double velocity_error = 0.0;        ///< [m/s]
-  double mean_speed = 0.0;            ///< [m/s] ground truth over the window
-  double max_rate = 0.0;              ///< [rad/s] ground truth over the window
+  double velocity_error = 0.0;  ///< [m/s]
+  double mean_speed = 0.0;      ///< [m/s] ground truth over the window
+  double max_rate = 0.0;        ///< [rad/s] ground truth over the window
   Vector3 acc_bias_error = Vector3::Zero(), gyro_bias_error = Vector3::Zero();
-  double tilt_deg = 0.0;              ///< of the tested IMU frame from level at the last frame
+  double tilt_deg = 0.0;  ///< of the tested IMU frame from level at the last frame
   double total_ms = 0.0;
-  double span_rotation_deg = 0.0;     ///< first-to-last relative pose of the estimate against the truth
-  double span_translation = 0.0;      ///< [m]
+  double span_rotation_deg = 0.0;  ///< first-to-last relative pose of the estimate against the truth
+  double span_translation = 0.0;   ///< [m]
   double odom_rotation_deg = 0.0, odom_translation = 0.0;  ///< the same for the raw odometry
 };
 
@@ -468,7 +470,8 @@ Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting
   const Vector3 v_true = yaw_removed(R_true) * R_true.transpose() * kin.v_world;
   out.velocity_error = (result->v_world - v_true).norm();
   {
-    const Isometry3 T_first_last_est = result->trajectory.front().T_world_imu.inverse() * result->trajectory.back().T_world_imu;
+    const Isometry3 T_first_last_est =
+        result->trajectory.front().T_world_imu.inverse() * result->trajectory.back().T_world_imu;
     const auto pose_true = [&](std::size_t k) {
       const sim::Kinematics kk = sim.trajectory().kinematics(static_cast<double>(sim.scan_offset_ns(k)) * 1e-9);
       Isometry3 T = Isometry3::Identity();
@@ -480,7 +483,8 @@ Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting
     const Isometry3 E = T_first_last_true.inverse() * T_first_last_est;
     out.span_rotation_deg = rotation_angle(E) / kDeg;
     out.span_translation = E.translation().norm();
-    const Isometry3 O = T_first_last_true.inverse() * (result->odometry.front().T_world_imu.inverse() * result->odometry.back().T_world_imu);
+    const Isometry3 O = T_first_last_true.inverse() *
+                        (result->odometry.front().T_world_imu.inverse() * result->odometry.back().T_world_imu);
     out.odom_rotation_deg = rotation_angle(O) / kDeg;
     out.odom_translation = O.translation().norm();
   }
@@ -490,14 +494,16 @@ Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting
 }
 
 void print(const std::string& what, const SimOutcome& o) {
-  std::printf("%-34s gravity %.3f deg (tilt %.1f deg), |v| err %.3f m/s (speed %.2f m/s, max rate %.2f rad/s), "
-              "b_a err [%.3f %.3f %.3f], b_g err [%.4f %.4f %.4f], Eq.(11) off %.2f deg, %zu frames (%zu degenerate), %d it, "
-              "odometry %.0f ms, batch %.0f ms, total %.0f ms; span err %.3f deg %.3f m (odometry %.3f deg %.3f m), rms imu %.2f rp %.2f\n",
-              what.c_str(), o.gravity_error_deg, o.tilt_deg, o.velocity_error, o.mean_speed, o.max_rate,
-              o.acc_bias_error.x(), o.acc_bias_error.y(), o.acc_bias_error.z(), o.gyro_bias_error.x(),
-              o.gyro_bias_error.y(), o.gyro_bias_error.z(), o.result.gravity_correction_deg, o.result.frames, o.result.degenerate_frames,
-              o.result.iterations, o.result.odometry_ms, o.result.optimization_ms, o.total_ms, o.span_rotation_deg,
-              o.span_translation, o.odom_rotation_deg, o.odom_translation, o.result.imu_residual_rms, o.result.relative_pose_residual_rms);
+  std::printf(
+      "%-34s gravity %.3f deg (tilt %.1f deg), |v| err %.3f m/s (speed %.2f m/s, max rate %.2f rad/s), "
+      "b_a err [%.3f %.3f %.3f], b_g err [%.4f %.4f %.4f], Eq.(11) off %.2f deg, %zu frames (%zu degenerate), %d it, "
+      "odometry %.0f ms, batch %.0f ms, total %.0f ms; span err %.3f deg %.3f m (odometry %.3f deg %.3f m), rms imu "
+      "%.2f rp %.2f\n",
+      what.c_str(), o.gravity_error_deg, o.tilt_deg, o.velocity_error, o.mean_speed, o.max_rate, o.acc_bias_error.x(),
+      o.acc_bias_error.y(), o.acc_bias_error.z(), o.gyro_bias_error.x(), o.gyro_bias_error.y(), o.gyro_bias_error.z(),
+      o.result.gravity_correction_deg, o.result.frames, o.result.degenerate_frames, o.result.iterations,
+      o.result.odometry_ms, o.result.optimization_ms, o.total_ms, o.span_rotation_deg, o.span_translation,
+      o.odom_rotation_deg, o.odom_translation, o.result.imu_residual_rms, o.result.relative_pose_residual_rms);
 }
 
 struct SimCase {
@@ -593,7 +599,8 @@ TEST(GravityInitSimMounting, TiltedSensor) {
   Mounting mounting;
   // 25 deg roll and 15 deg pitch of the IMU against the simulated (level) one: about 29 deg.
   mounting.R_imu_tilted =
-      (Eigen::AngleAxisd(15.0 * kDeg, Vector3::UnitY()) * Eigen::AngleAxisd(25.0 * kDeg, Vector3::UnitX())).toRotationMatrix();
+      (Eigen::AngleAxisd(15.0 * kDeg, Vector3::UnitY()) * Eigen::AngleAxisd(25.0 * kDeg, Vector3::UnitX()))
+          .toRotationMatrix();
 #ifdef TETHER_GRAVITY_QUICK
   for (const SimCase& c : {SimCase{"indoor_easy", 6.0}}) {
 #else

@@ -1,16 +1,9 @@
 // Gravity direction and IMU-state estimation: LiDAR-only odometry over a short window, then a
 // batch of relative-pose and preintegrated IMU factors (paper Eqs. 10-12).
-#include <tether/estimator/gravity_init.hpp>
-
-#include <tether/estimator/imu_factor.hpp>
-#include <tether/estimator/se3_manifold.hpp>
-#include <tether/lie.hpp>
-
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/ceres.h>
 
 #include <Eigen/Eigenvalues>
-
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -18,6 +11,10 @@
 #include <cstdio>
 #include <deque>
 #include <string>
+#include <tether/estimator/gravity_init.hpp>
+#include <tether/estimator/imu_factor.hpp>
+#include <tether/estimator/se3_manifold.hpp>
+#include <tether/lie.hpp>
 
 namespace tether {
 
@@ -129,9 +126,7 @@ double yaw_of(const Matrix3& R) {
   return std::hypot(x, y) < 1e-9 ? 0.0 : std::atan2(y, x);  // pitch at +-90 deg: yaw undefined, 0
 }
 
-double angle_deg(const Vector3& a, const Vector3& b) {
-  return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / M_PI;
-}
+double angle_deg(const Vector3& a, const Vector3& b) { return std::atan2(a.cross(b).norm(), a.dot(b)) * 180.0 / M_PI; }
 
 }  // namespace
 
@@ -148,10 +143,11 @@ Result<double> detect_accelerometer_scale(const std::vector<ImuSample>& samples,
   const double mean = sum / static_cast<double>(samples.size());
   if (std::abs(mean / gravity - 1.0) <= tolerance) return 1.0;
   if (std::abs(mean - 1.0) <= tolerance) return gravity;
-  return Status::error(Status::Code::kInvalidArgument,
-                       format_message("accelerometer units: the mean |acc| is %.4g, which fits neither m/s^2 (about %.4g) nor g "
-                           "(about 1); set the scale explicitly",
-                           mean, gravity));
+  return Status::error(
+      Status::Code::kInvalidArgument,
+      format_message("accelerometer units: the mean |acc| is %.4g, which fits neither m/s^2 (about %.4g) nor g "
+                     "(about 1); set the scale explicitly",
+                     mean, gravity));
 }
 
 Matrix3 rotation_aligning(const Vector3& mu_in, const Vector3& g_in) {
@@ -177,8 +173,8 @@ Matrix3 rotation_aligning(const Vector3& mu_in, const Vector3& g_in) {
 struct GravityInitializer::Impl {
   struct Frame {
     double stamp = 0.0;
-    PointCloud cloud;        ///< until registered
-    double span = 0.0;       ///< [s] largest per-point time
+    PointCloud cloud;   ///< until registered
+    double span = 0.0;  ///< [s] largest per-point time
     bool registered = false;
     bool degenerate = false;  ///< the registration Hessian was (nearly) singular
     Isometry3 T_odom_imu = Isometry3::Identity();
@@ -202,7 +198,9 @@ struct GravityInitializer::Impl {
     ++restarts;
   }
 
-  bool imu_covers(double t0, double t1) const { return !imu.empty() && imu.front().stamp <= t0 && imu.back().stamp >= t1; }
+  bool imu_covers(double t0, double t1) const {
+    return !imu.empty() && imu.front().stamp <= t0 && imu.back().stamp >= t1;
+  }
 
   // Registers frames waiting for IMU, in order; `force` also those the IMU does not reach yet.
   Status process_pending(bool force) {
@@ -261,7 +259,8 @@ struct GravityInitializer::Impl {
       target = *created;
       auto source = backend.build_source(deskewed(frame, Vector3::Zero()));
       if (!source) return restart_from(frame, "building the source model: " + source.status().message(), false);
-      if (Status status = target->insert(**source, Isometry3::Identity()); !status) return restart_from(frame, status.message(), false);
+      if (Status status = target->insert(**source, Isometry3::Identity()); !status)
+        return restart_from(frame, status.message(), false);
       frame.T_odom_imu = Isometry3::Identity();
       frame.registered = true;
       frame.register_ms = ms_since(start);
@@ -279,7 +278,8 @@ struct GravityInitializer::Impl {
       const Isometry3 step = previous->T_odom_imu.inverse() * last->T_odom_imu;
       dR = so3_exp(Vector3(so3_log(Matrix3(step.linear())) * (dt / dt_prev))).toRotationMatrix();
     }
-    if (imu_covers(last->stamp, frame.stamp)) dR = GyroPath(imu, last->stamp, frame.stamp).at(frame.stamp).toRotationMatrix();
+    if (imu_covers(last->stamp, frame.stamp))
+      dR = GyroPath(imu, last->stamp, frame.stamp).at(frame.stamp).toRotationMatrix();
     Isometry3 T = last->T_odom_imu;
     T.linear() = last->T_odom_imu.linear() * dR;
     T.translation() += v_world * dt;
@@ -295,10 +295,12 @@ struct GravityInitializer::Impl {
       auto aligned = backend.align(*target, *source, T, settings.align);
       if (!aligned) return restart_from(frame, "registration: " + aligned.status().message(), true);
       const RegistrationTerms& terms = aligned->terms;
-      const double inliers = terms.num_points ? static_cast<double>(terms.inliers) / static_cast<double>(terms.num_points) : 0.0;
+      const double inliers =
+          terms.num_points ? static_cast<double>(terms.inliers) / static_cast<double>(terms.num_points) : 0.0;
       if (inliers < settings.min_inlier_fraction) {
-        return restart_from(frame, format_message("registration kept %.0f%% inliers (minimum %.0f%%)", 100.0 * inliers,
-                                                  100.0 * settings.min_inlier_fraction),
+        return restart_from(frame,
+                            format_message("registration kept %.0f%% inliers (minimum %.0f%%)", 100.0 * inliers,
+                                           100.0 * settings.min_inlier_fraction),
                             true);
       }
       T = aligned->T_target_source;
@@ -312,7 +314,8 @@ struct GravityInitializer::Impl {
         auto created = backend.create_incremental_target();
         if (!first || !created) return restart_from(frame, "rebuilding the first frame", false);
         target = *created;
-        if (Status status = target->insert(**first, Isometry3::Identity()); !status) return restart_from(frame, status.message(), false);
+        if (Status status = target->insert(**first, Isometry3::Identity()); !status)
+          return restart_from(frame, status.message(), false);
       }
     }
     if (Status status = target->insert(*source, T); !status) return restart_from(frame, status.message(), false);
@@ -331,8 +334,9 @@ struct GravityInitializer::Impl {
     const double stamp = frame.stamp;
     Frame kept = std::move(frame);
     restart();
-    const Status status = Status::error(Status::Code::kDegenerate,
-                                        format_message("gravity init: frame at t = %.6f s: ", stamp) + reason + "; the window restarts");
+    const Status status =
+        Status::error(Status::Code::kDegenerate,
+                      format_message("gravity init: frame at t = %.6f s: ", stamp) + reason + "; the window restarts");
     if (retry) {
       kept.registered = false;
       frames.push_back(std::move(kept));
@@ -347,23 +351,24 @@ struct GravityInitializer::Impl {
     const double oldest = frames.back().stamp - settings.window - 1e-6;
     while (frames.size() > 1 && frames.front().registered && frames.front().stamp < oldest) frames.pop_front();
     const double keep_from = frames.front().stamp - 0.5;
-    const auto first = std::lower_bound(imu.begin(), imu.end(), keep_from,
-                                        [](const ImuSample& s, double t) { return s.stamp < t; });
+    const auto first =
+        std::lower_bound(imu.begin(), imu.end(), keep_from, [](const ImuSample& s, double t) { return s.stamp < t; });
     if (first != imu.begin() && first - imu.begin() > 1) imu.erase(imu.begin(), first - 1);
   }
 
   std::string not_ready_reason() const {
     if (frames.empty()) return "gravity init: no frames yet";
     const double span = frames.back().stamp - frames.front().stamp;
-    if (static_cast<int>(frames.size()) < settings.min_frames || span < settings.window - 1e-6) {
-      return format_message("gravity init: %.0f frames over %.3f s, the window needs %.3f s", static_cast<double>(frames.size()), span,
-                 settings.window) +
-             format_message(" and %.0f frames", settings.min_frames);
+    const int min_frames = std::max(2, settings.min_frames);
+    if (static_cast<int>(frames.size()) < min_frames || span < settings.window - 1e-6) {
+      return format_message("gravity init: %.0f frames over %.3f s, the window needs %.3f s",
+                            static_cast<double>(frames.size()), span, settings.window) +
+             format_message(" and %.0f frames", min_frames);
     }
     if (imu.empty()) return "gravity init: no IMU samples";
     if (imu.back().stamp < frames.back().stamp) {
-      return format_message("gravity init: the IMU ends at t = %.6f s, before the last frame at t = %.6f s", imu.back().stamp,
-                 frames.back().stamp);
+      return format_message("gravity init: the IMU ends at t = %.6f s, before the last frame at t = %.6f s",
+                            imu.back().stamp, frames.back().stamp);
     }
     return "";
   }
@@ -374,14 +379,16 @@ struct GravityInitializer::Impl {
 Result<GravityInitResult> GravityInitializer::Impl::estimate() {
   if (Status status = process_pending(true); !status) return status;
   trim();
-  if (const std::string reason = not_ready_reason(); !reason.empty()) return Status::error(Status::Code::kInsufficientData, reason);
+  if (const std::string reason = not_ready_reason(); !reason.empty())
+    return Status::error(Status::Code::kInsufficientData, reason);
   const auto start = Clock::now();
   const std::size_t n = frames.size();
   const double t_first = frames.front().stamp, t_last = frames.back().stamp;
   if (imu.front().stamp > t_first + settings.max_imu_gap) {
-    return Status::error(Status::Code::kInsufficientData,
-                         format_message("gravity init: the IMU starts at t = %.6f s, after the window's first frame at t = %.6f s",
-                             imu.front().stamp, t_first));
+    return Status::error(
+        Status::Code::kInsufficientData,
+        format_message("gravity init: the IMU starts at t = %.6f s, after the window's first frame at t = %.6f s",
+                       imu.front().stamp, t_first));
   }
 
   // Accelerometer units from the window's samples.
@@ -407,9 +414,10 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate() {
     if (!status) return Status::error(status.code(), "gravity init: " + status.message());
     max_gap = std::max(max_gap, preintegrations[k].longest_gap());
     if (preintegrations[k].longest_gap() > settings.max_imu_gap) {
-      return Status::error(Status::Code::kInsufficientData,
-                           format_message("gravity init: an IMU gap of %.3f s between the frames at t = %.6f and %.6f s",
-                               preintegrations[k].longest_gap(), frames[k].stamp, frames[k + 1].stamp));
+      return Status::error(
+          Status::Code::kInsufficientData,
+          format_message("gravity init: an IMU gap of %.3f s between the frames at t = %.6f and %.6f s",
+                         preintegrations[k].longest_gap(), frames[k].stamp, frames[k + 1].stamp));
     }
   }
 
@@ -468,19 +476,19 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate() {
     std::vector<ceres::ResidualBlockId> imu_blocks, rp_blocks;
     const Isometry3 T0 = T_world.front();
     const Eigen::Quaterniond q0(T0.linear());
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GaugePrior, 4, 7>(new GaugePrior{
-                                 q0.conjugate(), T0.translation(), T0.linear().transpose() * Vector3::UnitZ(),
-                                 1.0 / settings.gauge_sigma}),
-                             nullptr, poses[0].data());
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<GaugePrior, 4, 7>(new GaugePrior{
+            q0.conjugate(), T0.translation(), T0.linear().transpose() * Vector3::UnitZ(), 1.0 / settings.gauge_sigma}),
+        nullptr, poses[0].data());
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<BiasPrior, 6, 6>(
                                  new BiasPrior{1.0 / settings.acc_bias_sigma, 1.0 / settings.gyro_bias_sigma}),
                              nullptr, bias.data());
     for (std::size_t k = 0; k + 1 < n; ++k) {
       const Isometry3 T_meas = frames[k].T_odom_imu.inverse() * frames[k + 1].T_odom_imu;
       rp_blocks.push_back(problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<RelativePoseError, 6, 7, 7>(new RelativePoseError{
-              Eigen::Quaterniond(T_meas.linear()).conjugate(), T_meas.translation(),
-              1.0 / settings.relative_rotation_sigma, 1.0 / settings.relative_translation_sigma}),
+          new ceres::AutoDiffCostFunction<RelativePoseError, 6, 7, 7>(
+              new RelativePoseError{Eigen::Quaterniond(T_meas.linear()).conjugate(), T_meas.translation(),
+                                    1.0 / settings.relative_rotation_sigma, 1.0 / settings.relative_translation_sigma}),
           nullptr, poses[k].data(), poses[k + 1].data()));
       imu_blocks.push_back(problem.AddResidualBlock(new ImuFactor(preintegrations[k]), nullptr, poses[k].data(),
                                                     velocities[k].data(), bias.data(), poses[k + 1].data(),
@@ -517,16 +525,18 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate() {
   result.imu_residual_rms = std::sqrt(imu_sq / (9.0 * pairs));
   result.relative_pose_residual_rms = std::sqrt(rp_sq / (6.0 * pairs));
   if (result.relative_pose_residual_rms > settings.max_relative_pose_rms) {
-    return Status::error(Status::Code::kDegenerate,
-                         format_message("gravity init: the odometry and the IMU disagree (relative-pose residual RMS %.2f, "
-                                        "maximum %.2f): the registration may have slipped",
-                                        result.relative_pose_residual_rms, settings.max_relative_pose_rms));
+    return Status::error(
+        Status::Code::kDegenerate,
+        format_message("gravity init: the odometry and the IMU disagree (relative-pose residual RMS %.2f, "
+                       "maximum %.2f): the registration may have slipped",
+                       result.relative_pose_residual_rms, settings.max_relative_pose_rms));
   }
 
   // The output frame: gravity-aligned, at the last frame's position, yaw 0 there.
   const Isometry3 T_first = pose_from_block(poses.front().data());
   const Isometry3 T_last = pose_from_block(poses.back().data());
-  result.gravity_correction_deg = angle_deg(R_world_first.transpose() * Vector3::UnitZ(), T_first.linear().transpose() * Vector3::UnitZ());
+  result.gravity_correction_deg =
+      angle_deg(R_world_first.transpose() * Vector3::UnitZ(), T_first.linear().transpose() * Vector3::UnitZ());
   Isometry3 T_out_world = Isometry3::Identity();
   T_out_world.linear() = Eigen::AngleAxisd(-yaw_of(T_last.linear()), Vector3::UnitZ()).toRotationMatrix();
   T_out_world.translation() = -(T_out_world.linear() * T_last.translation());
@@ -569,14 +579,15 @@ Status GravityInitializer::add_frame(const PointCloud& cloud) {
   Impl& m = *impl_;
   if (!m.frames.empty() && !(cloud.stamp > m.frames.back().stamp)) {
     return Status::error(Status::Code::kInvalidArgument,
-                         format_message("gravity init: frame at t = %.6f s is not after the previous one (t = %.6f s)", cloud.stamp,
-                             m.frames.back().stamp));
+                         format_message("gravity init: frame at t = %.6f s is not after the previous one (t = %.6f s)",
+                                        cloud.stamp, m.frames.back().stamp));
   }
   if (cloud.size() < static_cast<std::size_t>(std::max(1, m.settings.min_points))) {
     m.restart();
-    return Status::error(Status::Code::kInsufficientData,
-                         format_message("gravity init: frame at t = %.6f s has %.0f points (minimum %.0f); the window restarts",
-                             cloud.stamp, static_cast<double>(cloud.size()), static_cast<double>(m.settings.min_points)));
+    return Status::error(
+        Status::Code::kInsufficientData,
+        format_message("gravity init: frame at t = %.6f s has %.0f points (minimum %.0f); the window restarts",
+                       cloud.stamp, static_cast<double>(cloud.size()), static_cast<double>(m.settings.min_points)));
   }
   Impl::Frame frame;
   frame.stamp = cloud.stamp;

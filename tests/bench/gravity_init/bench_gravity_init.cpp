@@ -1,20 +1,18 @@
 // The whole gravity initialization on 2 threads: 21 preprocessed frames (2.0 s) and their IMU
 // through GravityInitializer (deskew, scan-to-model odometry, the batch problem), per scenario.
 // Scans are simulated and preprocessed once, outside the timing. Compare with the paper's 2.0 s.
-#include <tether/estimator/gravity_init.hpp>
+#include <benchmark/benchmark.h>
 
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <tether/estimator/gravity_init.hpp>
 #include <tether/host.hpp>
 #include <tether/params.hpp>
 #include <tether/preprocessor.hpp>
 
 #include "scenario.hpp"
 #include "simulator.hpp"
-
-#include <benchmark/benchmark.h>
-
-#include <cstdio>
-#include <map>
-#include <memory>
 
 namespace {
 
@@ -53,7 +51,8 @@ const Window& window(const std::string& name, double start) {
   const sim::Simulator& sim = **created;
   const bool indoor = spec.world.type == "indoor";
   w.backend = make_module<RegistrationBackend>("vgicp", indoor ? "resolution: 0.3" : "resolution: 1.0");
-  auto crop = make_module<Preprocessor>("crop", indoor ? "{min_range: 0.3, max_range: 6.0}" : "{min_range: 1.0, max_range: 40.0}");
+  auto crop = make_module<Preprocessor>(
+      "crop", indoor ? "{min_range: 0.3, max_range: 6.0}" : "{min_range: 1.0, max_range: 40.0}");
   auto voxel = make_module<Preprocessor>("voxel_grid", indoor ? "leaf: 0.08" : "leaf: 0.25");
   if (!w.backend || !crop || !voxel) return w;
   w.settings.imu.acc_noise = spec.imu.acc_noise;
