@@ -17,10 +17,13 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <deque>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <set>
@@ -85,6 +88,13 @@ std::vector<PipelineSection> make_sections() {
     t.add_double("registration.relinearize_translation", d.registration.relinearize_translation, "m",
                  "... or moved more than this").range(0.0, 10.0);
     t.add_int("max_iterations", d.max_iterations, "", "Levenberg-Marquardt iterations per frame").range(1, 100);
+    t.add_int("solve_rounds", d.solve_rounds, "", "solves per frame, registration factors relinearized before each").range(1, 20);
+    t.add_bool("relinearize_in_solver", d.relinearize_in_solver,
+               "re-evaluate registration factors inside the solver whenever they move (more backend calls)");
+    t.add_bool("prealign", d.prealign, "register the newest frame alone (to the map, else the previous frame) before the window solve");
+    t.add_int("prealign_iterations", d.prealign_iterations, "", "iterations of that alignment").range(1, 100);
+    t.add_double("prealign_max_rotation", d.prealign_max_rotation, "rad", "a larger correction of the IMU prediction is not trusted").range(0.0, 3.2);
+    t.add_double("prealign_max_translation", d.prealign_max_translation, "m", "... nor a larger shift").range(0.0, 100.0);
     t.add_double("max_solver_time", d.max_solver_time, "s", "solver time budget per frame").range(1e-3, 10.0);
     t.add_int("min_points", d.min_points, "", "fewer points after preprocessing: no registration factors").range(0, 1000000);
     t.add_double("off_map_inlier_fraction", d.off_map_inlier_fraction, "", "map inliers / points below this: tracking off map").range(0.0, 1.0);
@@ -389,6 +399,19 @@ TimingStats TimingStats::of(std::vector<double> samples) {
 
 namespace {
 
+// First and last point time of a sweep [s, absolute]; the stamp for a cloud without times.
+std::pair<double, double> sweep_span(const PointCloud& cloud) {
+  if (!cloud.has_times()) return {cloud.stamp, cloud.stamp};
+  float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+  for (float t : cloud.times) {
+    if (!std::isfinite(t)) continue;
+    lo = std::min(lo, t);
+    hi = std::max(hi, t);
+  }
+  if (lo > hi) return {cloud.stamp, cloud.stamp};
+  return {cloud.stamp + static_cast<double>(lo), cloud.stamp + static_cast<double>(hi)};
+}
+
 nlohmann::json timing_json(const TimingStats& t) {
   return {{"median", t.median}, {"p95", t.p95}, {"p99", t.p99}, {"mean", t.mean}, {"max", t.max}};
 }
@@ -440,6 +463,12 @@ EstimatorSettings estimator_settings(const Config& est, const Config& init, int 
   s.registration.relinearize_rotation = est["registration"].get<double>("relinearize_rotation");
   s.registration.relinearize_translation = est["registration"].get<double>("relinearize_translation");
   s.max_iterations = est.get<int>("max_iterations");
+  s.solve_rounds = est.get<int>("solve_rounds");
+  s.relinearize_in_solver = est.get<bool>("relinearize_in_solver");
+  s.prealign = est.get<bool>("prealign");
+  s.prealign_iterations = est.get<int>("prealign_iterations");
+  s.prealign_max_rotation = est.get<double>("prealign_max_rotation");
+  s.prealign_max_translation = est.get<double>("prealign_max_translation");
   s.max_solver_time = est.get<double>("max_solver_time");
   s.min_points = est.get<int>("min_points");
   s.off_map_inlier_fraction = est.get<double>("off_map_inlier_fraction");
@@ -595,6 +624,12 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       }
       output = *result;
     }
+    if (estimator) {
+      stage_times["estimator: source model"].push_back(output.timings.model_ms);
+      stage_times["estimator: pre-alignment"].push_back(output.timings.prealign_ms);
+      stage_times["estimator: window solve"].push_back(output.timings.solve_ms);
+      stage_times["estimator: marginalization"].push_back(output.timings.marginalize_ms);
+    }
     output.timings.preprocess_ms += chain_ms;
     output.timings.total_ms = chain_ms + ms_since(frame_start);
     ++summary.frames;
@@ -613,11 +648,57 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     }
   };
 
+  // Deskewing: scans wait for the IMU to cover their sweep, then get a motion prediction.
+  const bool deskewing = estimator && std::any_of(chain.begin(), chain.end(), [](const auto& stage) { return stage.second->uses_motion(); });
+  constexpr std::size_t kMaxAwaitingScans = 3;
+  bool end_of_stream = false;
+  std::deque<Scan> awaiting_imu;
+  double last_imu_stamp = -std::numeric_limits<double>::infinity();
+  ImuMotionPrediction prediction;
+  bool prediction_warned = false;
+  const auto handle_scan = [&](Scan& scan) {
+    const auto frame_start = Clock::now();
+    PointCloud& cloud = *scan.cloud;
+    PreprocessContext preprocess_context;
+    if (deskewing && cloud.has_times()) {
+      const auto [begin, end] = sweep_span(cloud);
+      const Status s = estimator->predict_motion(begin, end, prediction);
+      if (s) {
+        preprocess_context.motion = &prediction;
+      } else if (!prediction_warned) {
+        spdlog::warn("frame {}: no motion prediction for deskewing ({}); further ones are not reported", scan.index, s.message());
+        prediction_warned = true;
+      }
+    }
+    for (auto& [name, stage] : chain) {
+      const auto stage_start = Clock::now();
+      Status s = stage->process(cloud, preprocess_context);
+      stage_times[name].push_back(ms_since(stage_start));
+      if (!s) {
+        spdlog::warn("frame {}: {} dropped it: {}", scan.index, name, s.message());
+        ++summary.dropped_frames;
+        return;
+      }
+    }
+    const double chain_ms = ms_since(frame_start);
+    if (estimator && init_from_reference && !estimator->has_initial_state()) {
+      // Its reference pose comes right after the scan: wait for it.
+      pending_scan = scan;
+      pending_chain_ms = chain_ms;
+      return;
+    }
+    process_frame(scan.index, cloud, chain_ms);
+    progress.update(summary.frames, last_stamp - first_stamp);
+  };
+
   while (!g_stop_requested.load()) {
     if (max_frames >= 0 && static_cast<long>(summary.frames + summary.dropped_frames) >= max_frames) break;
     Event event;
     Status status = (*source)->next(event);
-    if (status.code() == Status::Code::kEndOfStream) break;
+    if (status.code() == Status::Code::kEndOfStream) {
+      end_of_stream = true;
+      break;
+    }
     if (!status) {
       stop_status = status;
       break;
@@ -630,6 +711,11 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     if (auto* imu = std::get_if<ImuSample>(&event)) {
       ++summary.imu_samples;
       if (estimator) estimator->add_imu(*imu);
+      last_imu_stamp = std::max(last_imu_stamp, imu->stamp);
+      while (!awaiting_imu.empty() && sweep_span(*awaiting_imu.front().cloud).second <= last_imu_stamp) {
+        handle_scan(awaiting_imu.front());
+        awaiting_imu.pop_front();
+      }
     } else if (auto* ref = std::get_if<ReferencePose>(&event)) {
       ++summary.reference_poses;
       reference.push_back(*ref);
@@ -648,37 +734,26 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       ++summary.aux_measurements;
       if (estimator) estimator->add_measurement(*aux);
     } else if (auto* scan = std::get_if<Scan>(&event)) {
-      const auto frame_start = Clock::now();
       PointCloud& cloud = *scan->cloud;
       summary.points_in += cloud.size();
       for (Eigen::Vector3f& p : cloud.points) p = R_imu_lidar * p + t_imu_lidar;
-      PreprocessContext preprocess_context;
-      bool dropped = false;
-      for (auto& [name, stage] : chain) {
-        const auto stage_start = Clock::now();
-        Status s = stage->process(cloud, preprocess_context);
-        stage_times[name].push_back(ms_since(stage_start));
-        if (!s) {
-          spdlog::warn("frame {}: {} dropped it: {}", scan->index, name, s.message());
-          dropped = true;
-          break;
+      // A deskewing chain needs the IMU over the whole sweep: the scan waits for it (in order).
+      if (!awaiting_imu.empty() || (deskewing && cloud.has_times() && sweep_span(cloud).second > last_imu_stamp)) {
+        awaiting_imu.push_back(*scan);
+        // The IMU stopped (or never came): do not hold scans for ever.
+        while (awaiting_imu.size() > kMaxAwaitingScans) {
+          handle_scan(awaiting_imu.front());
+          awaiting_imu.pop_front();
         }
+      } else {
+        handle_scan(*scan);
       }
-      const double chain_ms = ms_since(frame_start);
-      if (dropped) {
-        ++summary.dropped_frames;
-        continue;
-      }
-      if (estimator && init_from_reference && !estimator->has_initial_state()) {
-        // Its reference pose comes right after the scan: wait for it.
-        pending_scan = *scan;
-        pending_chain_ms = chain_ms;
-        continue;
-      }
-      process_frame(scan->index, cloud, chain_ms);
-      progress.update(summary.frames, last_stamp - first_stamp);
     }
   }
+  if (end_of_stream) {
+    for (Scan& scan : awaiting_imu) handle_scan(scan);  // the last sweeps, with what IMU there is
+  }
+  awaiting_imu.clear();
   progress.finish();
   if (g_stop_requested.load()) spdlog::warn("stopped by a signal after {} frames", summary.frames);
 

@@ -125,3 +125,25 @@ TEST(Cli, RunWithoutArgumentsRunsTheDemo) {
 }
 
 }  // namespace
+
+TEST(Cli, BenchPrintsTheTablesAndWritesJson) {
+  const std::string out = temp_dir("bench");
+  const Output bench = run("bench --scenarios indoor_easy --modes tight,odometry --duration 3 --out " + out);
+  ASSERT_EQ(bench.status, 0) << bench.out;
+  EXPECT_NE(bench.out.find("Table I: ATE"), std::string::npos) << bench.out;
+  EXPECT_NE(bench.out.find("Table II: corruptions"), std::string::npos) << bench.out;
+  EXPECT_NE(bench.out.find("| scenario | tight | odometry |"), std::string::npos) << bench.out;
+  std::ifstream in(out + "/bench.json");
+  ASSERT_TRUE(in) << out << "/bench.json";
+  const auto j = nlohmann::json::parse(in);
+  for (const char* mode : {"tight", "odometry"}) {
+    const auto& cell = j["table"]["indoor_easy"][mode];
+    EXPECT_EQ(cell["runs"].get<int>(), 1) << mode;
+    EXPECT_GT(cell["poses"].get<int>(), 20) << mode;
+    EXPECT_LT(cell["ate_mean"].get<double>(), 0.5) << mode;  // 3 s from the true start
+  }
+  EXPECT_EQ(j["runs"].size(), 2u);
+  // An unknown scenario is invalid input, reported before anything runs.
+  EXPECT_EQ(run("bench --scenarios no_such_place --out " + out).status, 2);
+  std::filesystem::remove_all(out);
+}

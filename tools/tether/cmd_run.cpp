@@ -27,7 +27,7 @@ void print_summary(const RunSummary& s) {
   std::printf("  data / wall time  %.2f s / %.2f s (real-time factor %.1f)\n", s.data_duration, s.wall_time, s.real_time_factor);
   std::printf("  per frame [ms]    median %.2f  p95 %.2f  p99 %.2f  (preprocessing %.2f, optimization %.2f median)\n",
               s.total_ms.median, s.total_ms.p95, s.total_ms.p99, s.preprocess_ms.median, s.optimize_ms.median);
-  for (const auto& [name, t] : s.stage_ms) std::printf("    %-16s median %.3f  p99 %.3f\n", name.c_str(), t.median, t.p99);
+  for (const auto& [name, t] : s.stage_ms) std::printf("    %-28s median %.3f  p99 %.3f\n", name.c_str(), t.median, t.p99);
   std::printf("  estimator         %s", s.estimator.c_str());
   for (const auto& [status, count] : s.status_counts) std::printf("  %s %zu", status.c_str(), count);
   std::printf("\n");

@@ -34,6 +34,9 @@ struct PreprocessContext {
 class Preprocessor : public Module {
  public:
   virtual Status process(PointCloud& cloud, const PreprocessContext& context) = 0;
+  /// True when the stage uses PreprocessContext::motion (deskewing). The pipeline then holds
+  /// each scan with per-point times until the IMU covers its sweep, and passes a prediction.
+  virtual bool uses_motion() const { return false; }
 };
 
 }  // namespace tether

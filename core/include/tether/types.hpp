@@ -103,6 +103,11 @@ struct FrameTimings {
   double preprocess_ms = 0.0;   ///< the preprocess chain plus covariance estimation
   double optimize_ms = 0.0;     ///< factor creation, optimization, marginalization
   double total_ms = 0.0;        ///< everything for this frame
+  // The estimator's part, split (their sum is the estimator's share of preprocess + optimize).
+  double model_ms = 0.0;        ///< registration source model (covariances)
+  double prealign_ms = 0.0;     ///< pre-alignment of the newest frame
+  double solve_ms = 0.0;        ///< factor creation and the window solve
+  double marginalize_ms = 0.0;  ///< marginalization of the frames that left the window
 };
 
 /// What the estimator publishes for every frame, to every sink.

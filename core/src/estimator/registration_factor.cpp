@@ -58,32 +58,53 @@ RegistrationLinearization RegistrationFactor::linearize(const Isometry3& T_targe
   return lin;
 }
 
-bool RegistrationFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+Isometry3 RegistrationFactor::relative_pose(double const* const* parameters) const {
   const Isometry3 T_world_source = pose_from_block(parameters[unary_ ? 0 : 1]);
-  const Isometry3 T_world_target = unary_ ? Isometry3::Identity() : pose_from_block(parameters[0]);
-  const Isometry3 T_target_source = T_world_target.inverse() * T_world_source;
+  if (unary_) return T_world_source;
+  return pose_from_block(parameters[0]).inverse() * T_world_source;
+}
 
+// With mutex_ held: re-evaluates the backend at T_target_source when there is no linearization,
+// or when it moved beyond the thresholds and `allow_backend`; returns the tangent offset of
+// T_target_source from the linearization point.
+Vector6 RegistrationFactor::update_locked(const Isometry3& T_target_source, bool allow_backend) const {
+  if (has_linearization_) {
+    const Vector6 xi = se3_log(linearization_.T_target_source.inverse() * T_target_source);
+    const bool close = xi.head<3>().norm() < settings_.relinearize_rotation && xi.tail<3>().norm() < settings_.relinearize_translation;
+    if (close || !allow_backend) return xi;
+  }
+  RegistrationTerms terms;
+  const Status status = backend_.evaluate(*target_, *source_, T_target_source, terms);
+  ++evaluations_;
+  if (!status) {
+    ++failures_;
+    terms = RegistrationTerms{};  // a failed evaluation contributes nothing rather than garbage
+  }
+  linearization_ = linearize(T_target_source, terms, settings_);
+  has_linearization_ = true;
+  return Vector6::Zero();
+}
+
+bool RegistrationFactor::relinearize(double const* const* parameters) {
+  const Isometry3 T_target_source = relative_pose(parameters);
+  std::lock_guard<std::mutex> lock(mutex_);
+  const std::size_t before = evaluations_;
+  update_locked(T_target_source, true);
+  return evaluations_ != before;
+}
+
+void RegistrationFactor::set_frozen(bool frozen) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  frozen_ = frozen;
+}
+
+bool RegistrationFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Isometry3 T_target_source = relative_pose(parameters);
   RegistrationLinearization lin;
-  Vector6 xi = Vector6::Zero();
+  Vector6 xi;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    bool reuse = false;
-    if (has_linearization_) {
-      xi = se3_log(linearization_.T_target_source.inverse() * T_target_source);
-      reuse = xi.head<3>().norm() < settings_.relinearize_rotation && xi.tail<3>().norm() < settings_.relinearize_translation;
-    }
-    if (!reuse) {
-      RegistrationTerms terms;
-      const Status status = backend_.evaluate(*target_, *source_, T_target_source, terms);
-      ++evaluations_;
-      if (!status) {
-        ++failures_;
-        terms = RegistrationTerms{};  // a failed evaluation contributes nothing rather than garbage
-      }
-      linearization_ = linearize(T_target_source, terms, settings_);
-      has_linearization_ = true;
-      xi.setZero();
-    }
+    xi = update_locked(T_target_source, !frozen_);
     lin = linearization_;
   }
 
@@ -102,6 +123,12 @@ bool RegistrationFactor::Evaluate(double const* const* parameters, double* resid
     ambient_pose_jacobian<7>(parameters[0], J_target, jacobians[0]);
   }
   return true;
+}
+
+void RegistrationFactor::seed(const Isometry3& T_target_source, const RegistrationTerms& terms) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  linearization_ = linearize(T_target_source, terms, settings_);
+  has_linearization_ = true;
 }
 
 RegistrationLinearization RegistrationFactor::last_linearization() const {

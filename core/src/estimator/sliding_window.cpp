@@ -151,17 +151,23 @@ struct Estimator::Impl : public FactorWindow {
   }
 
   // ---- factors
-  void add_registration_factor(FactorType type, Frame* target_frame, Frame& source_frame) {
+  // The frame's own target model (for scan-to-scan factors and pre-alignment), built on first use.
+  const TargetModel* frame_target(Frame& frame) {
+    if (!frame.target && frame.source) {
+      auto built = backend.build_target(*frame.source);
+      if (!built) {
+        spdlog::debug("frame {}: no scan-to-scan target: {}", frame.index, built.status().message());
+        return nullptr;
+      }
+      frame.target = *built;
+    }
+    return frame.target.get();
+  }
+
+  RegistrationFactor* add_registration_factor(FactorType type, Frame* target_frame, Frame& source_frame) {
     std::shared_ptr<const TargetModel> target = map;
     if (type == FactorType::kScan) {
-      if (!target_frame->target) {
-        auto built = backend.build_target(*target_frame->source);
-        if (!built) {
-          spdlog::debug("frame {}: no scan-to-scan target: {}", target_frame->index, built.status().message());
-          return;
-        }
-        target_frame->target = *built;
-      }
+      if (frame_target(*target_frame) == nullptr) return nullptr;
       target = target_frame->target;
     }
     auto cost = std::make_shared<RegistrationFactor>(backend, target, source_frame.source, type == FactorType::kMap, settings.registration);
@@ -173,6 +179,53 @@ struct Estimator::Impl : public FactorWindow {
     if (type == FactorType::kScan) f.record.blocks.push_back(pose_ref(*target_frame));
     f.record.blocks.push_back(pose_ref(source_frame));
     factors.push_back(std::move(f));
+    return cost.get();
+  }
+
+  // What pre-alignment found for the newest frame.
+  struct Prealignment {
+    bool to_map = false;     ///< aligned to the map (else to the previous frame, or not at all)
+    RegistrationTerms terms; ///< the map terms at the aligned pose, when to_map
+  };
+
+  // Registers the newest frame alone, from its IMU prediction, to the map, or to the previous
+  // frame when the map does not overlap enough; moves the frame there when the correction is
+  // plausible (the IMU prediction over one frame interval is good to centimetres, so a large
+  // correction means the alignment slid or locked onto the wrong structure).
+  Prealignment prealign(Frame& f, Frame* prev) {
+    Prealignment out;
+    if (!settings.prealign || !f.source) return out;
+    AlignSettings align_settings;
+    align_settings.max_iterations = settings.prealign_iterations;
+    align_settings.rotation_epsilon = 1e-4;
+    align_settings.translation_epsilon = 1e-3;
+    const Isometry3 predicted = f.T();
+    const auto plausible = [&](const Isometry3& T_world_imu) {
+      const Vector6 xi = se3_log(predicted.inverse() * T_world_imu);
+      return T_world_imu.matrix().allFinite() && xi.head<3>().norm() <= settings.prealign_max_rotation &&
+             xi.tail<3>().norm() <= settings.prealign_max_translation;
+    };
+    if (map) {
+      auto result = backend.align(*map, *f.source, predicted, align_settings);
+      if (result && result->terms.num_points > 0 &&
+          static_cast<double>(result->terms.inliers) >= settings.off_map_inlier_fraction * static_cast<double>(result->terms.num_points) &&
+          plausible(result->T_target_source)) {
+        pose_to_block(result->T_target_source, f.pose);
+        out.to_map = true;
+        out.terms = result->terms;
+        return out;
+      }
+    }
+    if (prev == nullptr || settings.scan_to_scan == 0) return out;
+    const TargetModel* target = frame_target(*prev);
+    if (target == nullptr) return out;
+    const Isometry3 T_prev_world = prev->T().inverse();
+    auto result = backend.align(*target, *f.source, T_prev_world * predicted, align_settings);
+    if (result && result->terms.inliers > 0) {
+      const Isometry3 T_world_imu = prev->T() * result->T_target_source;
+      if (plausible(T_world_imu)) pose_to_block(T_world_imu, f.pose);
+    }
+    return out;
   }
 
   bool add_imu_factor(Frame& prev, Frame& next) {
@@ -267,7 +320,37 @@ struct Estimator::Impl : public FactorWindow {
     }
   }
 
+  // Relinearizes the registration factors that moved; true when any did.
+  bool relinearize_registration_factors() {
+    bool any = false;
+    for (Factor& f : factors) {
+      if (!f.registration) continue;
+      std::vector<const double*> blocks;
+      for (const BlockRef& b : f.record.blocks) blocks.push_back(b.data);
+      any = f.registration->relinearize(blocks.data()) || any;
+    }
+    return any;
+  }
+
   void optimize() {
+    if (settings.relinearize_in_solver) {
+      solve();
+      return;
+    }
+    for (Factor& f : factors) {
+      if (f.registration) f.registration->set_frozen(true);
+    }
+    for (int round = 0; round < std::max(1, settings.solve_rounds); ++round) {
+      const bool moved = relinearize_registration_factors();
+      if (round > 0 && !moved) break;
+      solve();
+    }
+    for (Factor& f : factors) {
+      if (f.registration) f.registration->set_frozen(false);
+    }
+  }
+
+  void solve() {
     ceres::Problem::Options problem_options;
     problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -294,6 +377,8 @@ struct Estimator::Impl : public FactorWindow {
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
     if (summary.termination_type == ceres::FAILURE) spdlog::warn("optimization failed: {}", summary.message);
+    spdlog::debug("solve: {} iterations ({} successful), cost {:.6g} -> {:.6g}, {}", summary.iterations.size(),
+                  summary.num_successful_steps, summary.initial_cost, summary.final_cost, summary.message);
   }
 
   void marginalize_old_frames() {
@@ -396,9 +481,10 @@ struct Estimator::Impl : public FactorWindow {
         spdlog::debug("frame {}: no registration ({})", index, source.status().message());
       }
     }
-    const auto t_pre = Clock::now();
+    const auto t_model = Clock::now();
 
     Frame& f = *frame;
+    Frame* prev_frame = frames.empty() ? nullptr : frames.back().get();
     if (frames.empty()) {
       pose_to_block(initial.T_world_imu, f.pose);
       for (int k = 0; k < 3; ++k) f.vel[k] = initial.v_world(k);
@@ -411,8 +497,13 @@ struct Estimator::Impl : public FactorWindow {
       if (!add_imu_factor(prev, f)) add_hold_priors(prev, f);
       add_bias_factor(prev, f);
     }
+    const Prealignment prealigned = prev_frame ? prealign(f, prev_frame->source ? prev_frame : nullptr) : Prealignment{};
+    const auto t_prealign = Clock::now();
     if (f.source) {
-      if (map) add_registration_factor(FactorType::kMap, nullptr, f);
+      if (map) {
+        RegistrationFactor* factor = add_registration_factor(FactorType::kMap, nullptr, f);
+        if (factor && prealigned.to_map) factor->seed(f.T(), prealigned.terms);
+      }
       const int n = static_cast<int>(frames.size()) - 1;
       for (int k = n - 1, added = 0; k >= 0 && added < settings.scan_to_scan; --k) {
         Frame& target = *frames[static_cast<std::size_t>(k)];
@@ -437,14 +528,20 @@ struct Estimator::Impl : public FactorWindow {
     out.acc_bias = f.b().head<3>();
     out.gyro_bias = f.b().tail<3>();
     out.num_points = f.num_points;
+    const auto t_solve = Clock::now();
     marginalize_old_frames();
     prune_imu();
     ++stats.frames;
 
     const auto t1 = Clock::now();
-    out.timings.preprocess_ms = std::chrono::duration<double, std::milli>(t_pre - t0).count();
-    out.timings.optimize_ms = std::chrono::duration<double, std::milli>(t1 - t_pre).count();
-    out.timings.total_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+    const auto ms = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+    out.timings.preprocess_ms = ms(t0, t_model);
+    out.timings.optimize_ms = ms(t_model, t1);
+    out.timings.total_ms = ms(t0, t1);
+    out.timings.model_ms = ms(t0, t_model);
+    out.timings.prealign_ms = ms(t_model, t_prealign);
+    out.timings.solve_ms = ms(t_prealign, t_solve);
+    out.timings.marginalize_ms = ms(t_solve, t1);
     return out;
   }
 };
@@ -473,6 +570,19 @@ void Estimator::add_plugin(std::shared_ptr<FactorPlugin> plugin, std::string nam
   impl_->plugins.emplace_back(std::move(name), std::move(plugin));
 }
 Result<FrameOutput> Estimator::add_frame(std::uint64_t index, const PointCloud& cloud) { return impl_->add_frame(index, cloud); }
+
+Status Estimator::predict_motion(double begin, double end, ImuMotionPrediction& prediction) const {
+  const Impl& impl = *impl_;
+  if (impl.imu.empty()) {
+    prediction.clear();
+    return Status::error(Status::Code::kInsufficientData, "no IMU samples yet");
+  }
+  if (impl.frames.empty()) {
+    return prediction.reset_gyro_only(impl.imu, impl.initial.bias.tail<3>(), begin, end);
+  }
+  const Frame& newest = *impl.frames.back();
+  return prediction.reset(impl.imu, newest.stamp, NavState{newest.T(), newest.v()}, ImuBias::from_vector(newest.b()), begin, end);
+}
 
 EstimatorStats Estimator::stats() const {
   EstimatorStats s = impl_->stats;

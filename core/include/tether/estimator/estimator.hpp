@@ -14,6 +14,7 @@
 // Threading: one thread feeds it; Ceres and the backend parallelize internally.
 #pragma once
 
+#include <tether/estimator/imu_motion.hpp>
 #include <tether/estimator/imu_preintegration.hpp>
 #include <tether/estimator/registration_factor.hpp>
 #include <tether/factor_plugin.hpp>
@@ -35,7 +36,23 @@ struct EstimatorSettings {
   ImuNoiseSettings imu;                    ///< IMU noise densities and bias random walks
   double gravity = kStandardGravity;       ///< [m/s^2] magnitude, along -z of the world
   RegistrationFactorSettings registration; ///< weight and relinearization of registration factors
-  int max_iterations = 6;                  ///< Levenberg-Marquardt iterations per frame
+  int max_iterations = 6;                  ///< Levenberg-Marquardt iterations per solve
+  // Registration factors are linearized between solves: before each solve every factor whose
+  // relative pose moved beyond the relinearization thresholds is re-evaluated, then the solver
+  // sees fixed quadratic models (Gauss-Newton on the registration cost, exact IMU factors). A
+  // frame gets up to `solve_rounds` solves; a round in which nothing needed relinearizing ends
+  // it. With `relinearize_in_solver`, factors re-evaluate inside the solver whenever they move
+  // instead (more backend calls, one solve).
+  int solve_rounds = 2;
+  bool relinearize_in_solver = false;
+  // Pre-alignment: before the window is solved, the newest frame is registered alone (the
+  // backend's align(), from the IMU prediction) to the map, or to the previous frame when the map
+  // does not overlap. The window then starts at the optimum of the newest frame's strongest
+  // factor, and its factors are linearized there once instead of once per solver step.
+  bool prealign = true;
+  int prealign_iterations = 10;            ///< align() iterations
+  double prealign_max_rotation = 0.1;      ///< [rad] a larger correction of the prediction is not trusted
+  double prealign_max_translation = 0.5;   ///< [m] ... nor a larger shift
   double max_solver_time = 0.1;            ///< [s] per frame
   int num_threads = 2;
   int min_points = 50;                     ///< fewer points after preprocessing: no registration factors
@@ -93,6 +110,12 @@ class Estimator {
   /// Adds a frame: points in the IMU frame, stamp = cloud.stamp. Returns the output for it.
   /// Errors: a stamp not after the previous frame's (the frame is refused; the state is kept).
   Result<FrameOutput> add_frame(std::uint64_t index, const PointCloud& cloud);
+
+  /// Resets `prediction` to cover a sweep over [begin, end] [s] for deskewing: from the newest
+  /// frame's state (pose, velocity, biases) and the buffered IMU samples once the estimator has
+  /// frames; from the gyro alone (minus the initial gyro bias) before that. Errors as
+  /// ImuMotionPrediction::reset (no IMU, stamps outside the buffer).
+  Status predict_motion(double begin, double end, ImuMotionPrediction& prediction) const;
 
   EstimatorStats stats() const;
   const EstimatorSettings& settings() const;

@@ -60,6 +60,17 @@ class RegistrationFactor final : public ceres::CostFunction {
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
   bool unary() const { return unary_; }
+  /// Takes `terms`, evaluated by the backend at `T_target_source` (by align(), say), as the
+  /// current linearization, so that the first Evaluate near that pose needs no backend call.
+  void seed(const Isometry3& T_target_source, const RegistrationTerms& terms);
+
+  /// Re-evaluates the backend at the pose held by the factor's parameter blocks (in the order of
+  /// parameter_block_sizes()) when it has moved beyond the relinearization thresholds since the
+  /// last linearization, or when there is none. Returns true when it called the backend.
+  bool relinearize(double const* const* parameters);
+  /// While frozen, Evaluate never calls the backend once a linearization exists: the solver sees
+  /// a fixed quadratic model of the registration cost (relinearize() between solves moves it).
+  void set_frozen(bool frozen);
   /// The latest linearization (after at least one Evaluate).
   RegistrationLinearization last_linearization() const;
   /// Number of backend evaluations so far (for the reuse statistics).
@@ -72,6 +83,9 @@ class RegistrationFactor final : public ceres::CostFunction {
                                              const RegistrationFactorSettings& settings);
 
  private:
+  Isometry3 relative_pose(double const* const* parameters) const;
+  Vector6 update_locked(const Isometry3& T_target_source, bool allow_backend) const;
+
   const RegistrationBackend& backend_;
   std::shared_ptr<const TargetModel> target_;
   std::shared_ptr<const SourceModel> source_;
@@ -80,6 +94,7 @@ class RegistrationFactor final : public ceres::CostFunction {
 
   mutable std::mutex mutex_;
   mutable bool has_linearization_ = false;
+  bool frozen_ = false;
   mutable RegistrationLinearization linearization_;
   mutable std::size_t evaluations_ = 0;
   mutable std::size_t failures_ = 0;

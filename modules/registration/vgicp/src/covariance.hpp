@@ -95,10 +95,10 @@ inline std::vector<Eigen::Matrix3d> estimate_covariances(const std::vector<Eigen
   std::vector<Eigen::Matrix3d> covariances(points.size());
   const long n = static_cast<long>(points.size());
 #pragma omp parallel for num_threads(num_threads) schedule(dynamic, 256)
-  for (long i = 0; i < n; ++i) {
+  for (long position = 0; position < n; ++position) {
     std::uint32_t indices[64];
     float sq_dists[64];
-    const int found = tree.knn(points[i], k, indices, sq_dists);
+    const int found = tree.knn(tree.point_at(static_cast<std::size_t>(position)), k, indices, sq_dists);
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
     for (int j = 0; j < found; ++j) {
@@ -108,7 +108,7 @@ inline std::vector<Eigen::Matrix3d> estimate_covariances(const std::vector<Eigen
     }
     const Eigen::Vector3d mean = sum / found;
     const Eigen::Matrix3d C = sum_sq / found - mean * mean.transpose();
-    covariances[i] = regularize_covariance<double>(C, method, epsilon);
+    covariances[tree.original_index(static_cast<std::size_t>(position))] = regularize_covariance<double>(C, method, epsilon);
   }
   return covariances;
 }

@@ -33,6 +33,12 @@ class KdTree {
 
   std::size_t size() const { return points_.size(); }
 
+  /// The points in tree order, and the original index of each: a loop over tree positions
+  /// visits neighbouring points one after another, so consecutive queries touch the same leaves
+  /// (about twice as fast as querying in input order on a scan).
+  const Point& point_at(std::size_t position) const { return points_[position]; }
+  std::uint32_t original_index(std::size_t position) const { return order_[position]; }
+
   /// The k nearest neighbours of `query` (k <= 64), nearest first. Returns how many were found
   /// (min(k, size())); `indices` and `sq_dists` must hold k entries.
   int knn(const Point& query, int k, std::uint32_t* indices, Scalar* sq_dists) const {

@@ -1,0 +1,21 @@
+# Localization in the simulator's outdoor_01 scenario: a hand-held MID-360 on a campus, with
+# quick motion, blackouts, violent shaking and 190 m through unmapped space (see
+# config/scenarios/outdoor_01.yaml), started from the first ground-truth pose.
+source:
+  module: sim
+  scenario: outdoor_01
+preprocess:
+  - { module: crop, min_range: 0.5, max_range: 60.0 }
+  - { module: voxel_grid, leaf: 0.25 }
+registration:
+  module: vgicp
+  resolution: 1.0
+  k_neighbors: 10
+estimator:
+  mode: tight
+  window: 5.0
+  scan_to_scan: 3
+init:
+  from_reference: true
+sinks:
+  - { module: trajectory, path: trajectory.tum }

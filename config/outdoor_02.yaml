@@ -1,0 +1,21 @@
+# Localization in the simulator's outdoor_02 scenario: a hand-held MID-360 on a campus, with
+# quick motion, blackouts, shaking, 280 m through unmapped space and map defects (see
+# config/scenarios/outdoor_02.yaml), started from the first ground-truth pose.
+source:
+  module: sim
+  scenario: outdoor_02
+preprocess:
+  - { module: crop, min_range: 0.5, max_range: 60.0 }
+  - { module: voxel_grid, leaf: 0.25 }
+registration:
+  module: vgicp
+  resolution: 1.0
+  k_neighbors: 10
+estimator:
+  mode: tight
+  window: 5.0
+  scan_to_scan: 3
+init:
+  from_reference: true
+sinks:
+  - { module: trajectory, path: trajectory.tum }
