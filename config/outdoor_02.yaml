@@ -5,6 +5,7 @@ source:
   module: sim
   scenario: outdoor_02
 preprocess:
+  - { module: deskew }                         # IMU motion compensation of the 0.1 s sweep
   - { module: crop, min_range: 0.5, max_range: 60.0 }
   - { module: voxel_grid, leaf: 0.25 }
 registration:

@@ -650,6 +650,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
 
   // Deskewing: scans wait for the IMU to cover their sweep, then get a motion prediction.
   const bool deskewing = estimator && std::any_of(chain.begin(), chain.end(), [](const auto& stage) { return stage.second->uses_motion(); });
+  if (deskewing) spdlog::info("deskewing: each scan with per-point times waits for the IMU to cover its sweep");
   constexpr std::size_t kMaxAwaitingScans = 3;
   bool end_of_stream = false;
   std::deque<Scan> awaiting_imu;
