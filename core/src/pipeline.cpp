@@ -1,4 +1,6 @@
 #include <tether/estimator/estimator.hpp>
+#include <tether/estimator/global_init.hpp>
+#include <tether/global_localizer.hpp>
 #include <tether/eval.hpp>
 #include <tether/io.hpp>
 #include <tether/map_cache.hpp>
@@ -116,8 +118,18 @@ std::vector<PipelineSection> make_sections() {
     t.add_double("velocity_sigma", d.init_velocity_sigma, "m/s", "prior on the initial velocity").range(1e-6, 100.0);
     t.add_double("acc_bias_sigma", d.init_acc_bias_sigma, "m/s^2", "prior on the initial accelerometer bias").range(1e-6, 10.0);
     t.add_double("gyro_bias_sigma", d.init_gyro_bias_sigma, "rad/s", "prior on the initial gyro bias").range(1e-7, 1.0);
+    const GlobalInitSettings g;
+    t.add_double("gravity_window", g.gravity.window, "s", "global start: frames of LiDAR odometry + IMU for gravity and IMU state").range(0.3, 30.0);
+    t.add_double("scan_span", g.scan_span, "s", "global start: the window's last frames merged into the scan that is searched").range(0.0, 30.0);
+    t.add_int("max_hypotheses", static_cast<int>(g.max_hypotheses), "", "global start: hypotheses refined and verified").range(1, 100);
+    t.add_double("min_inlier_fraction", g.min_inlier_fraction, "", "global start: a refined hypothesis keeps this share of the scan on the map").range(0.0, 1.0);
+    t.add_double("min_margin", g.min_margin, "", "global start: ... and this much more than the best distinct place").range(0.0, 1.0);
+    t.add_double("retry_interval", g.retry_interval, "s", "global start: time between attempts while nothing verifies").range(0.0, 60.0);
+    t.add_double_list("hint", {}, "m", "global start: [x, y, radius]: search only there");
     sections.push_back(s);
   }
+  sections.push_back(module_section("global", Shape::kModule, ModuleKind::kGlobal,
+                                    "global localizer for a start without init.pose (bbs2d, bbs4d, ...)"));
   sections.push_back(module_section("factors", Shape::kModuleList, ModuleKind::kFactor,
                                     "factor plugins: extra constraints in the sliding window"));
   sections.back().module_key = "plugin";
@@ -444,6 +456,12 @@ std::string RunSummary::to_json() const {
                        {"time_corrupted_s", time_corrupted}};
   }
   j["estimator_stats"] = {{"backend_evaluations", backend_evaluations}, {"marginalized_frames", marginalized_frames}};
+  if (init_attempts > 0) {
+    j["global_initialization"] = {{"attempts", init_attempts},        {"verified", init_verified},
+                                  {"stamp", init_stamp},              {"compute_ms", init_compute_ms},
+                                  {"gravity_ms", init_gravity_ms},    {"search_ms", init_search_ms},
+                                  {"refine_ms", init_refine_ms}};
+  }
   return j.dump(2);
 }
 
@@ -551,6 +569,8 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   const Config init_node = with_defaults(pipeline["init"], find_section("init")->params);
   const Config map_node = with_defaults(pipeline["map"], find_section("map")->params);
   std::unique_ptr<Estimator> estimator;
+  std::shared_ptr<GlobalLocalizer> localizer;
+  std::unique_ptr<GlobalInitializer> global_init;
   bool init_from_reference = false;
   if (registration) {
     const EstimatorSettings settings = estimator_settings(est_node, init_node, context.num_threads);
@@ -584,8 +604,41 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       estimator->set_initial_state(initial);
     } else if (init_node.get<bool>("from_reference")) {
       init_from_reference = true;
+    } else if (pipeline.has("global") && map) {
+      auto made = make_module<GlobalLocalizer>(host, pipeline["global"], ModuleKind::kGlobal, "module", context);
+      if (!made) return made.status();
+      localizer = std::move(*made);
+      const std::string map_path = map_node.has("path") ? map_node.resolve_path(map_node.get<std::string>("path")) : info.map_path;
+      auto map_cloud = read_point_cloud(map_path);
+      if (!map_cloud) return map_cloud.status();
+      const auto t_map = Clock::now();
+      if (Status s = localizer->set_map(*map_cloud, map_node.get<bool>("cache") ? map_path + ".global" : ""); !s) {
+        return Status::error(s.code(), "global: " + s.message());
+      }
+      spdlog::info("global localizer: map prepared in {:.0f} ms", ms_since(t_map));
+      GlobalInitSettings g;
+      g.gravity.imu = settings.imu;
+      g.gravity.gravity = settings.gravity;
+      g.gravity.num_threads = context.num_threads;
+      g.gravity.window = init_node.get<double>("gravity_window");
+      g.scan_span = init_node.get<double>("scan_span");
+      g.max_hypotheses = static_cast<std::size_t>(init_node.get<int>("max_hypotheses"));
+      g.min_inlier_fraction = init_node.get<double>("min_inlier_fraction");
+      g.min_margin = init_node.get<double>("min_margin");
+      g.retry_interval = init_node.get<double>("retry_interval");
+      const std::vector<double> hint = init_node.has("hint") ? init_node.get<std::vector<double>>("hint") : std::vector<double>{};
+      if (hint.size() == 3) {
+        g.hint.has_position = true;
+        g.hint.position = Vector3(hint[0], hint[1], 0.0);
+        g.hint.radius = hint[2];
+      } else if (!hint.empty()) {
+        return Status::error(Status::Code::kInvalidArgument, init_node["hint"].location().to_string() + ": expected [x, y, radius]");
+      }
+      global_init = std::make_unique<GlobalInitializer>(g, *registration, map, *localizer);
+      spdlog::info("no initial pose: gravity estimation over {:.1f} s, then global localization with '{}'", g.gravity.window,
+                   pipeline["global"]["module"].scalar());
     } else {
-      spdlog::warn("no initial pose (init.pose or init.from_reference) and no global localization in this build: "
+      spdlog::warn("no initial pose: set init.pose, init.from_reference, or a `global:` localizer (and a map); "
                    "frames are reported as initializing");
     }
   } else {
@@ -682,6 +735,31 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       }
     }
     const double chain_ms = ms_since(frame_start);
+    if (global_init && !estimator->has_initial_state()) {
+      const std::size_t attempts = global_init->attempts();
+      const std::optional<InitialState> state = global_init->add_frame(cloud);
+      if (global_init->attempts() != attempts) {
+        const GlobalInitAttempt& a = global_init->last_attempt();
+        summary.init_attempts = global_init->attempts();
+        summary.init_compute_ms += a.gravity_ms + a.search_ms + a.refine_ms;
+        if (state) {
+          summary.init_verified = true;
+          summary.init_stamp = a.stamp;
+          summary.init_gravity_ms = a.gravity_ms;
+          summary.init_search_ms = a.search_ms;
+          summary.init_refine_ms = a.refine_ms;
+          const Vector3 p = state->T_world_imu.translation();
+          spdlog::info("global initialization at {:.2f} s (attempt {}): x {:.2f} y {:.2f} z {:.2f} m, {:.0f}% inliers; "
+                       "gravity {:.0f} ms, search {:.0f} ms, refinement {:.0f} ms",
+                       a.stamp, global_init->attempts(), p.x(), p.y(), p.z(),
+                       100.0 * a.hypotheses.front().inlier_fraction, a.gravity_ms, a.search_ms, a.refine_ms);
+          estimator->set_initial_state(*state);
+        } else {
+          spdlog::warn("global initialization at {:.2f} s (attempt {}) failed: {}; retrying", a.stamp, global_init->attempts(),
+                       a.status.message());
+        }
+      }
+    }
     if (estimator && init_from_reference && !estimator->has_initial_state()) {
       // Its reference pose comes right after the scan: wait for it.
       pending_scan = scan;
@@ -711,6 +789,8 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
 
     if (auto* imu = std::get_if<ImuSample>(&event)) {
       ++summary.imu_samples;
+      if (global_init && !estimator->has_initial_state()) global_init->add_imu(*imu);
+      if (global_init && global_init->acc_scale() > 0.0 && global_init->acc_scale() != 1.0) imu->acc *= global_init->acc_scale();
       if (estimator) estimator->add_imu(*imu);
       last_imu_stamp = std::max(last_imu_stamp, imu->stamp);
       while (!awaiting_imu.empty() && sweep_span(*awaiting_imu.front().cloud).second <= last_imu_stamp) {

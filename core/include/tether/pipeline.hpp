@@ -79,6 +79,12 @@ struct RunSummary {
   double time_corrupted = 0.0;       ///< [s]
   std::size_t backend_evaluations = 0;
   std::size_t marginalized_frames = 0;
+  // Global initialization (no init.pose): attempts, and the time it took.
+  std::size_t init_attempts = 0;
+  bool init_verified = false;
+  double init_stamp = 0.0;           ///< [s] data time of the frame tracking started from
+  double init_compute_ms = 0.0;      ///< gravity + search + refinement of every attempt, summed
+  double init_gravity_ms = 0.0, init_search_ms = 0.0, init_refine_ms = 0.0;  ///< of the attempt that verified
 
   std::string to_json() const;
 };

@@ -1,0 +1,93 @@
+// Start-up without a prior pose (paper, "Gravity Direction Estimation" and "Global
+// Localization"): the gravity initializer estimates roll, pitch, velocity and biases over the
+// first window; the last frames of that window, merged in the gravity-aligned frame, go to a
+// GlobalLocalizer module; each of its hypotheses is refined by 3D registration against the map
+// and verified. The best verified one starts tracking.
+//
+// Verification: a refined hypothesis must keep `min_inlier_fraction` of the merged scan's points
+// on the map, and beat the best hypothesis with a distinct pose (farther than distinct_distance
+// or distinct_yaw) by `min_margin` in inlier fraction; a place that looks like another (a row of
+// identical buildings) is then refused rather than guessed. When nothing verifies the attempt is
+// reported and repeated every `retry_interval` seconds on the window as it slides; a wrong pose
+// is never handed out knowingly.
+//
+// Frames: clouds in the IMU frame, preprocessed, as the estimator takes them. The initial state
+// is the last added frame's, in the map frame.
+//
+// Threading: one thread feeds it. Ownership: backend, map and localizer are borrowed.
+#pragma once
+
+#include <tether/estimator/estimator.hpp>
+#include <tether/estimator/gravity_init.hpp>
+#include <tether/global_localizer.hpp>
+
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace tether {
+
+/// Settings of the global initialization (the pipeline's `init:` section).
+struct GlobalInitSettings {
+  GravityInitSettings gravity;
+  double scan_span = 1.0;             ///< [s] the window's last frames merged into the scan that is searched
+  std::size_t max_hypotheses = 8;     ///< asked of the localizer
+  double min_inlier_fraction = 0.6;   ///< refined inliers / points below this: rejected
+  double min_margin = 0.1;            ///< ... and this much above the best distinct pose
+  double distinct_distance = 1.0;     ///< [m] hypotheses farther apart than this are distinct places...
+  double distinct_yaw = 0.17;         ///< [rad] ... or turned more than this
+  double retry_interval = 1.0;        ///< [s] between attempts while nothing verifies
+  AlignSettings refine;               ///< registration of each hypothesis against the map
+  GlobalSearchHint hint;              ///< optional: where to look
+};
+
+/// One refined hypothesis, for the report.
+struct VerifiedHypothesis {
+  Isometry3 T_world_imu = Isometry3::Identity();  ///< refined pose of the last frame
+  double score = 0.0;                              ///< the localizer's score
+  double inlier_fraction = 0.0;                    ///< after refinement
+};
+
+/// What the last attempt did.
+struct GlobalInitAttempt {
+  double stamp = 0.0;                              ///< [s] of the last frame of the window
+  Status status;                                   ///< ok when it verified
+  std::vector<VerifiedHypothesis> hypotheses;      ///< refined, best first
+  double gravity_ms = 0.0, search_ms = 0.0, refine_ms = 0.0;
+};
+
+class GlobalInitializer {
+ public:
+  /// The map model must come from `backend`; `localizer` must have its map set.
+  GlobalInitializer(const GlobalInitSettings& settings, const RegistrationBackend& backend,
+                    std::shared_ptr<const TargetModel> map, GlobalLocalizer& localizer);
+  ~GlobalInitializer();
+
+  /// Raw IMU samples (units as the sensor gives them; see acc_scale()).
+  void add_imu(const ImuSample& sample);
+  /// A preprocessed frame. Returns the initial state at cloud.stamp when initialization verified
+  /// with this frame, nothing otherwise (not ready yet, or the attempt failed: see last_attempt()).
+  std::optional<InitialState> add_frame(const PointCloud& cloud);
+
+  /// The accelerometer scale found (1 for m/s^2, g for a sensor in g), 0 before the first estimate.
+  double acc_scale() const { return acc_scale_; }
+  const GlobalInitAttempt& last_attempt() const { return last_; }
+  std::size_t attempts() const { return attempts_; }
+
+ private:
+  std::optional<InitialState> attempt(double stamp);
+
+  GlobalInitSettings settings_;
+  const RegistrationBackend& backend_;
+  std::shared_ptr<const TargetModel> map_;
+  GlobalLocalizer& localizer_;
+  GravityInitializer gravity_;
+  std::deque<PointCloudConstPtr> clouds_;  ///< frames of the current window, oldest first
+  double last_attempt_ = -1e300;
+  double acc_scale_ = 0.0;
+  std::size_t attempts_ = 0;
+  GlobalInitAttempt last_;
+};
+
+}  // namespace tether

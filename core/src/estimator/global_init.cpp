@@ -1,0 +1,147 @@
+#include <tether/estimator/global_init.hpp>
+#include <tether/lie.hpp>
+#include <tether/log.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+namespace tether {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+
+// Heading difference of two poses about world z [rad].
+double yaw_difference(const Isometry3& a, const Isometry3& b) {
+  const Vector3 xa = a.linear().col(0), xb = b.linear().col(0);
+  return std::abs(std::remainder(std::atan2(xa.y(), xa.x()) - std::atan2(xb.y(), xb.x()), 2.0 * M_PI));
+}
+
+}  // namespace
+
+GlobalInitializer::GlobalInitializer(const GlobalInitSettings& settings, const RegistrationBackend& backend,
+                                     std::shared_ptr<const TargetModel> map, GlobalLocalizer& localizer)
+    : settings_(settings), backend_(backend), map_(std::move(map)), localizer_(localizer), gravity_(settings.gravity, backend) {}
+
+GlobalInitializer::~GlobalInitializer() = default;
+
+void GlobalInitializer::add_imu(const ImuSample& sample) { gravity_.add_imu(sample); }
+
+std::optional<InitialState> GlobalInitializer::add_frame(const PointCloud& cloud) {
+  if (const Status s = gravity_.add_frame(cloud); !s) {
+    spdlog::debug("global initialization: frame at {:.3f}: {}", cloud.stamp, s.message());
+  }
+  clouds_.push_back(std::make_shared<const PointCloud>(cloud));
+  while (!clouds_.empty() && clouds_.front()->stamp < cloud.stamp - settings_.gravity.window - 0.5) clouds_.pop_front();
+  if (!gravity_.ready() || cloud.stamp - last_attempt_ < settings_.retry_interval) return std::nullopt;
+  last_attempt_ = cloud.stamp;
+  return attempt(cloud.stamp);
+}
+
+std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
+  ++attempts_;
+  last_ = GlobalInitAttempt{};
+  last_.stamp = stamp;
+  const auto t0 = Clock::now();
+  auto gravity = gravity_.estimate();
+  const auto t1 = Clock::now();
+  last_.gravity_ms = ms_between(t0, t1);
+  if (!gravity) {
+    last_.status = Status::error(gravity.status().code(), "gravity estimation: " + gravity.status().message());
+    return std::nullopt;
+  }
+  acc_scale_ = gravity->acc_scale;
+
+  // The window's last frames in the gravity-aligned frame W (origin at the last IMU position),
+  // and the same points in the last IMU frame for the refinement.
+  const Isometry3 T_W_last = gravity->T_world_imu;
+  PointCloud scan_W, scan_last;
+  scan_W.stamp = scan_last.stamp = gravity->stamp;
+  for (const ReferencePose& pose : gravity->trajectory) {
+    if (pose.stamp < gravity->stamp - settings_.scan_span - 1e-6) continue;
+    const auto it = std::find_if(clouds_.begin(), clouds_.end(), [&](const PointCloudConstPtr& c) { return std::abs(c->stamp - pose.stamp) < 1e-6; });
+    if (it == clouds_.end()) continue;
+    const Eigen::Isometry3f T_W = pose.T_world_imu.cast<float>();
+    const Eigen::Isometry3f T_last = (T_W_last.inverse() * pose.T_world_imu).cast<float>();
+    for (const Eigen::Vector3f& p : (*it)->points) {
+      scan_W.points.push_back(T_W * p);
+      scan_last.points.push_back(T_last * p);
+    }
+  }
+  if (scan_W.empty()) {
+    last_.status = Status::error(Status::Code::kInsufficientData, "the gravity window left no points to search with");
+    return std::nullopt;
+  }
+
+  std::vector<PoseHypothesis> ranked;
+  const Status searched = localizer_.localize(scan_W, settings_.hint, settings_.max_hypotheses, ranked);
+  const auto t2 = Clock::now();
+  last_.search_ms = ms_between(t1, t2);
+  if (!searched) {
+    last_.status = Status::error(searched.code(), "global localizer: " + searched.message());
+    return std::nullopt;
+  }
+  if (ranked.empty()) {
+    last_.status = Status::error(Status::Code::kNotFound, "the global localizer found no hypothesis");
+    return std::nullopt;
+  }
+
+  auto source = backend_.build_source(scan_last);
+  if (!source) {
+    last_.status = Status::error(source.status().code(), "merged scan: " + source.status().message());
+    return std::nullopt;
+  }
+  for (const PoseHypothesis& h : ranked) {
+    const Isometry3 T_init = h.T_world_imu * T_W_last;  // T_map_W * T_W_imu(last)
+    auto refined = backend_.align(*map_, **source, T_init, settings_.refine);
+    if (!refined) continue;
+    VerifiedHypothesis v;
+    v.T_world_imu = refined->T_target_source;
+    v.score = h.score;
+    v.inlier_fraction = refined->terms.num_points ? static_cast<double>(refined->terms.inliers) / static_cast<double>(refined->terms.num_points) : 0.0;
+    last_.hypotheses.push_back(v);
+  }
+  last_.refine_ms = ms_between(t2, Clock::now());
+  std::sort(last_.hypotheses.begin(), last_.hypotheses.end(),
+            [](const VerifiedHypothesis& a, const VerifiedHypothesis& b) { return a.inlier_fraction > b.inlier_fraction; });
+  if (last_.hypotheses.empty()) {
+    last_.status = Status::error(Status::Code::kNotFound, "no hypothesis could be refined against the map");
+    return std::nullopt;
+  }
+  const VerifiedHypothesis& best = last_.hypotheses.front();
+  double rival = 0.0;
+  for (std::size_t i = 1; i < last_.hypotheses.size(); ++i) {
+    const VerifiedHypothesis& h = last_.hypotheses[i];
+    const bool distinct = (h.T_world_imu.translation() - best.T_world_imu.translation()).norm() > settings_.distinct_distance ||
+                          yaw_difference(h.T_world_imu, best.T_world_imu) > settings_.distinct_yaw;
+    if (distinct) {
+      rival = h.inlier_fraction;
+      break;
+    }
+  }
+  char buffer[160];
+  if (best.inlier_fraction < settings_.min_inlier_fraction) {
+    std::snprintf(buffer, sizeof(buffer), "the best hypothesis keeps %.0f%% of the scan on the map (at least %.0f%% needed)",
+                  100.0 * best.inlier_fraction, 100.0 * settings_.min_inlier_fraction);
+    last_.status = Status::error(Status::Code::kNotFound, buffer);
+    return std::nullopt;
+  }
+  if (best.inlier_fraction - rival < settings_.min_margin) {
+    std::snprintf(buffer, sizeof(buffer), "ambiguous: the best hypothesis keeps %.0f%% of the scan, another place %.0f%%",
+                  100.0 * best.inlier_fraction, 100.0 * rival);
+    last_.status = Status::error(Status::Code::kNotFound, buffer);
+    return std::nullopt;
+  }
+  last_.status = Status::ok();
+  InitialState state;
+  state.T_world_imu = best.T_world_imu;
+  const Matrix3 R_map_W = best.T_world_imu.linear() * T_W_last.linear().transpose();
+  state.v_world = R_map_W * gravity->v_world;
+  state.bias = gravity->bias.vector();
+  return state;
+}
+
+}  // namespace tether
