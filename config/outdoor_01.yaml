@@ -1,6 +1,7 @@
 # Localization in the simulator's outdoor_01 scenario: a hand-held MID-360 on a campus, with
 # quick motion, blackouts, violent shaking and 190 m through unmapped space (see
-# config/scenarios/outdoor_01.yaml), started from the first ground-truth pose.
+# config/scenarios/outdoor_01.yaml), with no initial pose: gravity and IMU state from the first
+# 2 s, then 2D branch-and-bound global localization on the map (swap `global.module` for bbs4d).
 source:
   module: sim
   scenario: outdoor_01
@@ -16,7 +17,9 @@ estimator:
   mode: tight
   window: 5.0
   scan_to_scan: 3
+global:
+  module: bbs2d
 init:
-  from_reference: true
+  gravity_window: 2.0
 sinks:
   - { module: trajectory, path: trajectory.tum }

@@ -1,1 +1,1 @@
-tether_add_test(window_test SOURCES registration_factor_test.cpp marginalization_test.cpp estimator_test.cpp TIMEOUT 900)
+tether_add_test(window_test SOURCES registration_factor_test.cpp marginalization_test.cpp estimator_test.cpp global_init_test.cpp TIMEOUT 900)

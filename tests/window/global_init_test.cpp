@@ -1,0 +1,88 @@
+// Start-up with no initial pose through the whole pipeline: gravity and IMU state, a global
+// localizer module, refinement and verification; and the refusal on a map of another place.
+#include <tether/host.hpp>
+#include <tether/pipeline.hpp>
+#include <tether/source.hpp>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+
+namespace tether {
+namespace {
+
+std::string temp_dir(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("tether_global_init_" + name + "_" + std::to_string(::getpid()))).string();
+}
+
+Result<RunSummary> run_yaml(const std::string& yaml, const std::string& out) {
+  const Config pipeline = Config::parse(yaml, std::string(TETHER_SOURCE_DIR) + "/config/test_pipeline.yaml");
+  ModuleHost host;
+  for (const auto& problem : check_pipeline(pipeline, host)) ADD_FAILURE() << problem.to_string();
+  RunOptions options;
+  options.output_dir = out;
+  options.progress = false;
+  return run_pipeline(pipeline, host, options);
+}
+
+// outdoor_01's first seconds (the walker stands, then starts), MID-360, with a hint of 15 m
+// around the start so that the search stays short in a test.
+std::string outdoor_pipeline(const std::string& map_line) {
+  return R"(
+source: { module: sim, scenario: outdoor_01, duration: 5 }
+preprocess:
+  - { module: deskew }
+  - { module: crop, min_range: 0.5, max_range: 60.0 }
+  - { module: voxel_grid, leaf: 0.25 }
+registration: { module: vgicp, resolution: 1.0 }
+estimator: { mode: tight, window: 3.0 }
+global: { module: bbs2d }
+init: { gravity_window: 2.0, hint: [25.0, 5.0, 15.0] }
+)" + map_line;
+}
+
+TEST(GlobalInitialization, StartsTrackingWithNoInitialPose) {
+  const std::string out = temp_dir("outdoor");
+  auto summary = run_yaml(outdoor_pipeline(""), out);
+  ASSERT_TRUE(summary) << summary.status().message();
+  EXPECT_TRUE(summary->init_verified);
+  EXPECT_GE(summary->init_attempts, 1u);
+  EXPECT_LE(summary->init_stamp, 3.5);  // the first attempt (after the 2 s window) or the next
+  ASSERT_TRUE(summary->evaluated);
+  std::printf("global start at %.1f s after %zu attempt(s): gravity %.0f ms, search %.0f ms, refinement %.0f ms; ATE %.3f m (max %.3f)\n",
+              summary->init_stamp, summary->init_attempts, summary->init_gravity_ms, summary->init_search_ms,
+              summary->init_refine_ms, summary->ate_rmse, summary->ate_max);
+  EXPECT_LT(summary->ate_max, 0.5);  // every tracked pose, the first included, within 0.5 m of the truth
+  EXPECT_EQ(summary->corruptions, 0u);
+  EXPECT_GT(summary->status_counts["tracking_on_map"], 10u);
+  std::filesystem::remove_all(out);
+}
+
+TEST(GlobalInitialization, RefusesAMapOfAnotherPlace) {
+  // The map of the indoor scenario, written by the simulator.
+  const std::string maps = temp_dir("maps");
+  {
+    ModuleHost host;
+    auto info = host.find(ModuleKind::kSource, "sim");
+    auto source = host.create<Source>("sim");
+    ASSERT_TRUE(info && source);
+    ModuleContext context;
+    context.output_dir = maps;
+    ASSERT_TRUE((*source)->configure(with_defaults(Config::parse("scenario: indoor_easy\nduration: 1"), info->params), context));
+  }
+  const std::string map = maps + "/sim/map.pcd";
+  ASSERT_TRUE(std::filesystem::exists(map)) << map;
+  const std::string out = temp_dir("wrong_map");
+  auto summary = run_yaml(outdoor_pipeline("map: { path: " + map + " }\n") + "", out);
+  ASSERT_TRUE(summary) << summary.status().message();
+  EXPECT_FALSE(summary->init_verified);
+  EXPECT_GE(summary->init_attempts, 1u);
+  EXPECT_EQ(summary->status_counts["initializing"], summary->frames);  // no pose was ever reported
+  std::filesystem::remove_all(out);
+  std::filesystem::remove_all(maps);
+}
+
+}  // namespace
+}  // namespace tether
