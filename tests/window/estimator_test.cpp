@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <limits>
 #include <random>
 
 namespace tether {
@@ -123,6 +124,30 @@ TEST_F(StaticScene, BadInputIsHandled) {
   EXPECT_GE(estimator_->stats().imu_gaps, 1u);
   EXPECT_LT(after_gap->T_world_imu.translation().norm(), 0.05);
   EXPECT_TRUE(after_gap->T_world_imu.matrix().allFinite());
+  // A scan past the end of the IMU (no coverage): the pose is held, nothing becomes NaN.
+  PointCloud uncovered = room(11, 3000);
+  uncovered.stamp = 3.5;
+  auto held = estimator_->add_frame(35, uncovered);
+  ASSERT_TRUE(held);
+  EXPECT_TRUE(held->T_world_imu.matrix().allFinite());
+  EXPECT_LT(held->T_world_imu.translation().norm(), 0.05);
+  // Extreme values: far-away points and non-finite ones in the cloud (a broken driver). The
+  // frame is either refused with a reason or estimated; the state stays finite and in place.
+  imu_until(3.7);
+  PointCloud extreme = room(12, 3000);
+  extreme.stamp = 3.6;
+  extreme.points[0] = Eigen::Vector3f(1e9f, -1e9f, 1e9f);
+  extreme.points[1] = Eigen::Vector3f(std::numeric_limits<float>::quiet_NaN(), 0.0f, 0.0f);
+  extreme.points[2] = Eigen::Vector3f(std::numeric_limits<float>::infinity(), 0.0f, 0.0f);
+  auto after_extreme = estimator_->add_frame(36, extreme);
+  if (after_extreme) {
+    EXPECT_TRUE(after_extreme->T_world_imu.matrix().allFinite());
+    EXPECT_LT(after_extreme->T_world_imu.translation().norm(), 0.05);
+  }
+  auto next = frame(3.7);
+  ASSERT_TRUE(next);
+  EXPECT_TRUE(next->T_world_imu.matrix().allFinite());
+  EXPECT_LT(next->T_world_imu.translation().norm(), 0.05);
 }
 
 // A short piece of the simulator's indoor_easy scenario through the whole pipeline.
