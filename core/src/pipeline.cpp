@@ -708,7 +708,12 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   bool end_of_stream = false;
   std::deque<Scan> awaiting_imu;
   double last_imu_stamp = -std::numeric_limits<double>::infinity();
-  ImuMotionPrediction prediction;
+  // The deskew module extrapolates (and warns) past the prediction itself; the prediction stays
+  // close to its samples, which cover every sweep the pipeline hands out.
+  ImuMotionSettings prediction_settings;
+  prediction_settings.max_extrapolation = 0.005;
+  if (estimator) prediction_settings.gravity_world = Vector3(0.0, 0.0, -estimator->settings().gravity);
+  ImuMotionPrediction prediction(prediction_settings);
   bool prediction_warned = false;
   const auto handle_scan = [&](Scan& scan) {
     const auto frame_start = Clock::now();

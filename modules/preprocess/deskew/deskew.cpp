@@ -106,9 +106,8 @@ class Deskew : public Preprocessor {
     return Status::ok();
   }
 
-  // Asks the pipeline for a motion prediction (Preprocessor::uses_motion, where the SDK has it;
-  // not marked override so that the module also builds against an SDK without it).
-  bool uses_motion() const { return true; }
+  // Asks the pipeline for a motion prediction: it then holds each scan until the IMU covers it.
+  bool uses_motion() const override { return true; }
 
   Status process(PointCloud& cloud, const PreprocessContext& context) override {
     if (cloud.empty()) return Status::ok();
