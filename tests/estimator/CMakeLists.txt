@@ -7,6 +7,3 @@ tether_add_test(estimator_imu_test
 # Gravity and IMU-state estimation: synthetic, and on the simulator with vgicp, crop and voxel_grid.
 tether_add_test(estimator_gravity_init_test SOURCES gravity_init_test.cpp LIBRARIES tether_sim_internal)
 add_dependencies(estimator_gravity_init_test tether_registration_vgicp tether_preprocess_crop tether_preprocess_voxel_grid)
-if(TETHER_SANITIZE)
-  target_compile_definitions(estimator_gravity_init_test PRIVATE TETHER_GRAVITY_QUICK)
-endif()

@@ -543,10 +543,6 @@ TEST_P(GravityInitSim, GravityWithinHalfADegreeWhileMoving) {
   EXPECT_EQ(outcome->result.acc_scale, 1.0);
 }
 
-#ifdef TETHER_GRAVITY_QUICK  // sanitizer builds: one window per scenario family
-INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSim,
-                         ::testing::Values(SimCase{"indoor_easy", 6.0}, SimCase{"outdoor_01", 70.0}), case_name);
-#else
 INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSim,
                          ::testing::Values(SimCase{"indoor_easy", 6.0}, SimCase{"indoor_easy", 60.0},
                                            SimCase{"indoor_hard", 45.0, true}, SimCase{"outdoor_01", 8.0},
@@ -554,7 +550,6 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSim,
                                            SimCase{"outdoor_01", 100.0}, SimCase{"outdoor_02", 20.0},
                                            SimCase{"outdoor_02", 60.0}, SimCase{"outdoor_02", 110.0}),
                          case_name);
-#endif
 
 // Windows where the 0.5 deg goal is missed (quick motion in outdoor_02 at 40 s: 0.7 deg; the
 // corridor's end in indoor_hard at 100 s: 0.51 deg): still well within a degree.
@@ -568,10 +563,8 @@ TEST_P(GravityInitSimHard, GravityWithinADegree) {
   expect_good(*outcome, 1.0, true);
 }
 
-#ifndef TETHER_GRAVITY_QUICK
 INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSimHard,
                          ::testing::Values(SimCase{"outdoor_02", 40.0}, SimCase{"indoor_hard", 100.0}), case_name);
-#endif
 
 // Windows where the Kinect's narrow view loses the odometry (turning in a room, quick motion):
 // the relative-pose residuals give it away, and no state is returned rather than a wrong one.
@@ -586,14 +579,10 @@ TEST_P(GravityInitSimSlipped, RefusesInsteadOfAWrongGravity) {
   EXPECT_NE(outcome.status().message().find("disagree"), std::string::npos) << outcome.status().message();
 }
 
-#ifdef TETHER_GRAVITY_QUICK
-INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSimSlipped, ::testing::Values(SimCase{"indoor_easy", 25.0}), case_name);
-#else
 INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSimSlipped,
                          ::testing::Values(SimCase{"indoor_easy", 25.0}, SimCase{"indoor_easy", 40.0},
                                            SimCase{"indoor_hard", 10.0}, SimCase{"indoor_hard", 35.0}),
                          case_name);
-#endif
 
 TEST(GravityInitSimMounting, TiltedSensor) {
   Mounting mounting;
@@ -601,11 +590,7 @@ TEST(GravityInitSimMounting, TiltedSensor) {
   mounting.R_imu_tilted =
       (Eigen::AngleAxisd(15.0 * kDeg, Vector3::UnitY()) * Eigen::AngleAxisd(25.0 * kDeg, Vector3::UnitX()))
           .toRotationMatrix();
-#ifdef TETHER_GRAVITY_QUICK
-  for (const SimCase& c : {SimCase{"indoor_easy", 6.0}}) {
-#else
   for (const SimCase& c : {SimCase{"outdoor_01", 30.0}, SimCase{"indoor_easy", 6.0}}) {
-#endif
     auto outcome = run_sim(c.scenario, c.start, mounting);
     ASSERT_TRUE(outcome) << outcome.status().message();
     print("tilted " + c.scenario, *outcome);
@@ -618,11 +603,7 @@ TEST(GravityInitSimMounting, UpsideDownInG) {
   Mounting mounting;
   mounting.R_imu_tilted = Eigen::AngleAxisd(M_PI, Vector3::UnitX()).toRotationMatrix();
   mounting.acc_unit = kStandardGravity;
-#ifdef TETHER_GRAVITY_QUICK
-  for (const SimCase& c : {SimCase{"indoor_easy", 6.0}}) {
-#else
   for (const SimCase& c : {SimCase{"outdoor_01", 70.0}, SimCase{"indoor_easy", 6.0}}) {
-#endif
     auto outcome = run_sim(c.scenario, c.start, mounting);
     ASSERT_TRUE(outcome) << outcome.status().message();
     print("upside down, g: " + c.scenario, *outcome);
