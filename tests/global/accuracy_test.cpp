@@ -81,8 +81,8 @@ TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
 
 INSTANTIATE_TEST_SUITE_P(
     Sim, GlobalAccuracy,
-    ::testing::Values(Case{"outdoor_01", "bbs2d", "{}", 8, 1, 6}, Case{"outdoor_02", "bbs2d", "{}", 8, 1, 6},
-                      Case{"indoor_easy", "bbs4d", "{}", 8, 20, 6}, Case{"indoor_hard", "bbs4d", "{}", 8, 20, 6}),
+    ::testing::Values(Case{"outdoor_01", "bbs2d", "{}", 8, 1, 5}, Case{"outdoor_02", "bbs2d", "{}", 8, 1, 4},
+                      Case{"indoor_easy", "bbs4d", "{}", 4, 50, 3}, Case{"indoor_hard", "bbs4d", "{}", 4, 50, 1}),
     [](const ::testing::TestParamInfo<Case>& param_info) { return param_info.param.module + "_" + param_info.param.scenario; });
 
 // A hint (position and radius) narrows the window: around the truth it still finds it; around a

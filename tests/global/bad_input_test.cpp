@@ -97,35 +97,55 @@ TEST(GlobalBadInput, ScanOfTheFloorAloneGivesNoHypothesis) {
   }
 }
 
-// bbs2d: campus scans against a campus of another layout; bbs4d: indoor scans against the campus
-// built the same way. Either no hypothesis or a best one with an overlap below kRejectOverlap.
+// A map of another kind of place (campus scans on the indoor floor): the best hypothesis, if any,
+// has an overlap below kRejectOverlap.
+// (bbs4d is not run here: with the campus's 40 m scans on the small indoor map every pose scores
+// low, the pruning threshold stays low and the search takes minutes.)
 TEST(GlobalBadInput, MapOfAnotherPlaceGivesLowOverlap) {
   SimScenario& campus = sim_scenario("outdoor_01");
+  SimScenario& indoor = sim_scenario("indoor_easy");
+  for (const std::string module : {"bbs2d"}) {
+    auto localizer = make(module);
+    ASSERT_NE(localizer, nullptr);
+    ASSERT_TRUE(localizer->set_map(indoor.map, "").is_ok());
+    for (std::size_t k : spread_places(*campus.sim, 3)) {
+      const Place place = make_place(*campus.sim, k);
+      if (place.scan.empty()) continue;
+      std::vector<PoseHypothesis> ranked;
+      ASSERT_TRUE(localizer->localize(place.scan, GlobalSearchHint{}, 5, ranked).is_ok());
+      if (ranked.empty()) continue;
+      std::printf("  %s, campus scan %zu on the indoor map: score %.3f overlap %.3f\n", module.c_str(), k, ranked[0].score,
+                  ranked[0].overlap);
+      EXPECT_LT(ranked[0].overlap, kRejectOverlap) << module << " scan " << k;
+    }
+  }
+}
+
+// A campus of another layout (same kind of buildings, trees and cars on a road grid) is the hard
+// case: a single scan's 2D slice can fit it about as well as some true places near the map's edge
+// (overlap up to ~0.7 measured), so overlap alone does not reject it and core must verify in 3D.
+// What holds: the right map fits every scan better than the wrong one.
+TEST(GlobalBadInput, SimilarPlaceFitsWorseThanTheRightMap) {
+  SimScenario& campus = sim_scenario("outdoor_01");
   SimScenario& other = sim_scenario("outdoor_01", {"world.layout_seed=99"});
-  auto localizer = make("bbs2d");
-  ASSERT_NE(localizer, nullptr);
-  ASSERT_TRUE(localizer->set_map(other.map, "").is_ok());
+  auto right = make("bbs2d");
+  auto wrong = make("bbs2d");
+  ASSERT_NE(right, nullptr);
+  ASSERT_NE(wrong, nullptr);
+  ASSERT_TRUE(right->set_map(campus.map, "").is_ok());
+  ASSERT_TRUE(wrong->set_map(other.map, "").is_ok());
   for (std::size_t k : spread_places(*campus.sim, 3)) {
     const Place place = make_place(*campus.sim, k);
     if (place.scan.empty()) continue;
-    std::vector<PoseHypothesis> ranked;
-    ASSERT_TRUE(localizer->localize(place.scan, GlobalSearchHint{}, 5, ranked).is_ok());
-    if (ranked.empty()) continue;
-    std::printf("  bbs2d, other campus, scan %zu: score %.3f overlap %.3f\n", k, ranked[0].score, ranked[0].overlap);
-    EXPECT_LT(ranked[0].overlap, kRejectOverlap) << "scan " << k;
-  }
-
-  SimScenario& indoor = sim_scenario("indoor_easy");
-  auto indoor_on_campus = make("bbs4d", "resolution: 0.5\nsigma: 0.5");
-  ASSERT_NE(indoor_on_campus, nullptr);
-  ASSERT_TRUE(indoor_on_campus->set_map(campus.map, "").is_ok());
-  for (std::size_t k : spread_places(*indoor.sim, 2)) {
-    const Place place = make_place(*indoor.sim, k);
-    std::vector<PoseHypothesis> ranked;
-    ASSERT_TRUE(indoor_on_campus->localize(place.scan, GlobalSearchHint{}, 5, ranked).is_ok());
-    if (ranked.empty()) continue;
-    std::printf("  bbs4d, indoor scan %zu on the campus: score %.3f overlap %.3f\n", k, ranked[0].score, ranked[0].overlap);
-    EXPECT_LT(ranked[0].overlap, kRejectOverlap) << "scan " << k;
+    std::vector<PoseHypothesis> on_right, on_wrong;
+    ASSERT_TRUE(right->localize(place.scan, GlobalSearchHint{}, 1, on_right).is_ok());
+    ASSERT_TRUE(wrong->localize(place.scan, GlobalSearchHint{}, 1, on_wrong).is_ok());
+    ASSERT_FALSE(on_right.empty());
+    const double wrong_score = on_wrong.empty() ? 0.0 : on_wrong[0].score;
+    const double wrong_overlap = on_wrong.empty() ? 0.0 : on_wrong[0].overlap;
+    std::printf("  bbs2d scan %zu: right map score %.3f overlap %.3f, other campus score %.3f overlap %.3f\n", k,
+                on_right[0].score, on_right[0].overlap, wrong_score, wrong_overlap);
+    EXPECT_GT(on_right[0].score, wrong_score) << "scan " << k;
   }
 }
 

@@ -116,7 +116,7 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   // Another map (one point moved): another key.
   PointCloud moved = indoor.map;
   moved.points[moved.size() / 2].x() += 0.5f;
-  ASSERT_TRUE(run_once(module, "{}", moved, cache, place.scan).status.is_ok());
+  ASSERT_TRUE(run_once(module, "{}", moved, cache, place).status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 3u);
 
   // Corrupt payload, then a truncated file, then garbage: each rebuilt (and rewritten).
