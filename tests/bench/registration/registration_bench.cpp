@@ -1,6 +1,6 @@
 // Registration benchmark: tether's vgicp and ndt modules against PCL 1.13's
 // GeneralizedIterativeClosestPoint and NormalDistributionsTransform on the same downsampled
-// inputs (0.25 m voxel grid), at 1 and 2 threads, on the small_gicp pair and KITTI 00 1 -> 0.
+// inputs (0.25 m voxel grid), at 1 and 2 threads, on the small_gicp pair, KITTI 00 1 -> 0 and 5 -> 0.
 // Prints Google Benchmark's lines, then one table: covariance estimation, target build, one
 // full alignment from identity, one cost+Hessian evaluation, and the final error.
 #include "../../registration/conformance/test_scenes.hpp"
@@ -17,6 +17,7 @@
 #include <pcl/registration/ndt.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <unistd.h>
 #include <map>
 #include <memory>
@@ -39,6 +40,12 @@ struct Row {
 std::map<std::string, double> g_times_ms;  // benchmark name -> wall ms per iteration
 std::map<std::string, double> g_cpu_ms;    // benchmark name -> main-thread CPU ms per iteration
 std::vector<Row> g_rows;
+std::map<std::string, Isometry3> g_initial_guess;  // pair name -> where every method starts (default identity)
+
+Isometry3 initial_guess(const RegistrationPair& pair) {
+  const auto it = g_initial_guess.find(pair.name);
+  return it == g_initial_guess.end() ? Isometry3::Identity() : it->second;
+}
 
 class TableReporter : public benchmark::ConsoleReporter {
  public:
@@ -94,7 +101,8 @@ void register_tether(const std::shared_ptr<RegistrationPair>& pair, const std::s
     std::exit(1);
   }
   Row row{pair->name, module, threads, pair->source.size(), pair->target.size()};
-  auto aligned = backend->align(**target, **source, Isometry3::Identity(), tether::AlignSettings{});
+  const Isometry3 guess = initial_guess(*pair);
+  auto aligned = backend->align(**target, **source, guess, tether::AlignSettings{});
   if (aligned) {
     record_error(row, *pair, aligned->T_target_source);
     row.iterations = aligned->iterations;
@@ -109,7 +117,7 @@ void register_tether(const std::shared_ptr<RegistrationPair>& pair, const std::s
     for (auto _ : state) benchmark::DoNotOptimize(backend->build_target(pair->target));
   })->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark((prefix + "/align").c_str(), [=](benchmark::State& state) {
-    for (auto _ : state) benchmark::DoNotOptimize(backend->align(*t, *s, Isometry3::Identity(), tether::AlignSettings{}));
+    for (auto _ : state) benchmark::DoNotOptimize(backend->align(*t, *s, guess, tether::AlignSettings{}));
   })->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark((prefix + "/evaluate").c_str(), [=](benchmark::State& state) {
     tether::RegistrationTerms terms;
@@ -120,13 +128,14 @@ void register_tether(const std::shared_ptr<RegistrationPair>& pair, const std::s
 void register_pcl(const std::shared_ptr<RegistrationPair>& pair) {
   const auto source = to_pcl(pair->source);
   const auto target = to_pcl(pair->target);
+  const Eigen::Matrix4f guess = initial_guess(*pair).matrix().cast<float>();
   const auto gicp_align = [=](Isometry3* result) {
     pcl::GeneralizedIterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> gicp;
     gicp.setMaxCorrespondenceDistance(1.0);
     gicp.setInputSource(source);
     gicp.setInputTarget(target);
     pcl::PointCloud<pcl::PointXYZ> aligned;
-    gicp.align(aligned);
+    gicp.align(aligned, guess);
     if (result) result->matrix() = gicp.getFinalTransformation().cast<double>();
   };
   const auto ndt_align = [=](bool build_only, Isometry3* result) {
@@ -139,7 +148,7 @@ void register_pcl(const std::shared_ptr<RegistrationPair>& pair) {
     if (build_only) return;
     ndt.setInputSource(source);
     pcl::PointCloud<pcl::PointXYZ> aligned;
-    ndt.align(aligned);
+    ndt.align(aligned, guess);
     if (result) result->matrix() = ndt.getFinalTransformation().cast<double>();
   };
   Row gicp_row{pair->name, "pcl_gicp", 1, pair->source.size(), pair->target.size()};
@@ -175,7 +184,8 @@ void print_table() {
     if (std::fscanf(f, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = -1;
     std::fclose(f);
   }
-  std::printf("\nRegistration benchmark (wall ms per call; align from identity; 0.25 m voxel-grid inputs;\n"
+  std::printf("\nRegistration benchmark (wall ms per call; align from identity, KITTI 5 -> 0 from the constant-velocity\n"
+              "guess; 0.25 m voxel-grid inputs; vgicp coarse-to-fine 1.0 then 0.5 m, set VGICP_YAML to change it;\n"
               "load average %.1f on %ld cores while it ran; 'cpu' = CPU ms of the calling thread)\n",
               load[0], sysconf(_SC_NPROCESSORS_ONLN));
   std::printf("%-16s %-9s %3s %7s %7s %9s %9s %9s %9s %9s %12s %10s %10s %5s\n", "data", "method", "thr", "source",
@@ -215,13 +225,21 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   auto small = tether::testing::load_small_gicp_pair(0.25);
   auto kitti = tether::testing::load_kitti_pair(1, 0, 0.25);
-  if (!small || !kitti) {
+  // 0.5 s apart at 8.6 m/s, undeskewed: the harder pair, and a check of its reference (PCL's
+  // methods land where tether's do).
+  auto kitti5 = tether::testing::load_kitti_pair(5, 0, 0.25);
+  auto T_0_1 = tether::testing::kitti_T_velo0_velo(1);
+  if (!small || !kitti || !kitti5 || !T_0_1) {
     std::fprintf(stderr, "cannot load data from %s\n", tether::testing::shared_data_dir().c_str());
     return 1;
   }
-  for (auto pair : {std::make_shared<RegistrationPair>(std::move(*small)), std::make_shared<RegistrationPair>(std::move(*kitti))}) {
+  // Frame 5 is 4.3 m ahead: every method starts from frame 1's motion extrapolated (what odometry
+  // would predict), as the conformance suite does.
+  g_initial_guess[kitti5->name] = tether::se3_exp(5.0 * tether::se3_log(*T_0_1));
+  for (auto pair : {std::make_shared<RegistrationPair>(std::move(*small)), std::make_shared<RegistrationPair>(std::move(*kitti)),
+                    std::make_shared<RegistrationPair>(std::move(*kitti5))}) {
     for (int threads : {1, 2}) {
-      register_tether(pair, "vgicp", "{resolution: 1.0, k_neighbors: 10}", threads);
+      register_tether(pair, "vgicp", std::getenv("VGICP_YAML") ? std::getenv("VGICP_YAML") : "{resolution: 0.5, k_neighbors: 10, coarse_levels: 1, coarse_factor: 2.0}", threads);
       register_tether(pair, "ndt", "{resolution: 1.0}", threads);
     }
     register_pcl(pair);
