@@ -197,7 +197,7 @@ class Bbs2d final : public GlobalLocalizer {
     const Index<2> last{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1};
     bnb::SearchStats stats;
     ranked = search<2>(pyramid_, points, first, last, hint, max_hypotheses, d, &stats);
-    spdlog::info("bbs2d: {} scan cells, {} roots, {} nodes, {} leaves, {} hypotheses", points.size(), stats.roots,
+    spdlog::debug("bbs2d: {} scan cells, {} roots, {} nodes, {} leaves, {} hypotheses", points.size(), stats.roots,
                   stats.nodes, stats.leaves, ranked.size());
     for (PoseHypothesis& h : ranked) {
       const Vector3 t = h.T_world_imu.translation();
