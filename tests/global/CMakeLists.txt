@@ -4,7 +4,8 @@ set(global_modules tether_global_bbs2d tether_global_bbs4d)
 
 tether_add_test(global_accuracy_test
   SOURCES accuracy_test.cpp
-  LIBRARIES tether_sim_internal)
+  LIBRARIES tether_sim_internal
+  TIMEOUT 1800)  # bbs4d indoors takes ~50 s in Release; several times that under the sanitizers
 target_include_directories(global_accuracy_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
 add_dependencies(global_accuracy_test ${global_modules})
 
