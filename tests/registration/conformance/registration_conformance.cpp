@@ -173,6 +173,49 @@ TEST_P(RegistrationConformance, Kitti5To0FromConstantVelocityGuess) {
   check_pair_from(*backend_, "kitti00_5_to_0", &guess);
 }
 
+TEST_P(RegistrationConformance, Kitti5To0AgreesWithChainedPairs) {
+  // The reference rows do not describe these scans to better than ~0.17 m per frame (see
+  // load_kitti_pair), so the accuracy that the data can show is checked against the scans
+  // themselves: the direct 5 -> 0 registration and the chain of the five consecutive ones
+  // (independent pairs) must agree. No ground truth is used, not even for the guesses.
+  std::vector<std::shared_ptr<const SourceModel>> frames;
+  std::vector<std::shared_ptr<const TargetModel>> targets;
+  for (int k = 0; k <= 5; ++k) {
+    auto cloud = load_kitti_frame(k, 0.25);
+    ASSERT_TRUE(cloud.is_ok()) << cloud.status().to_string();
+    auto frame = backend_->build_source(*cloud);
+    ASSERT_TRUE(frame.is_ok()) << frame.status().to_string();
+    auto target = backend_->build_target(**frame);
+    ASSERT_TRUE(target.is_ok()) << target.status().to_string();
+    frames.push_back(*frame);
+    targets.push_back(*target);
+  }
+  AlignSettings settings;
+  settings.max_iterations = 50;
+  Isometry3 chained = Isometry3::Identity();
+  Isometry3 increment = Isometry3::Identity();
+  Isometry3 first_increment = Isometry3::Identity();
+  for (int k = 1; k <= 5; ++k) {
+    auto aligned = backend_->align(*targets[k - 1], *frames[k], increment, settings);
+    ASSERT_TRUE(aligned.is_ok()) << k << " -> " << k - 1 << ": " << aligned.status().to_string();
+    increment = aligned->T_target_source;
+    if (k == 1) first_increment = increment;
+    chained = chained * increment;
+  }
+  // Constant velocity from the registration's own 1 -> 0.
+  auto direct = backend_->align(*targets[0], *frames[5], se3_exp(5.0 * se3_log(first_increment)), settings);
+  ASSERT_TRUE(direct.is_ok()) << direct.status().to_string();
+  const double rot = rotation_error(chained, direct->T_target_source);
+  const double trans = translation_error(chained, direct->T_target_source);
+  std::printf("[ result   ] KITTI 00 5 -> 0 direct vs chained 1 -> 0 ... 5 -> 4: %.1f mm / %.3f deg (%.3f m travelled)\n",
+              trans * 1e3, rot / kDeg, chained.translation().norm());
+  RecordProperty("kitti00_5_to_0_vs_chain_mm", std::to_string(trans * 1e3));
+  RecordProperty("kitti00_5_to_0_vs_chain_deg", std::to_string(rot / kDeg));
+  // Measured: 7-12 mm and 0.03-0.14 deg for the in-tree backends (0.25 m inputs).
+  EXPECT_LT(rot, 0.3 * kDeg);
+  EXPECT_LT(trans, 0.05);
+}
+
 TEST_P(RegistrationConformance, ConvergesFromRandomInitialErrors) {
   std::mt19937 rng(20240601);
 #ifdef TETHER_REGISTRATION_QUICK

@@ -170,14 +170,20 @@ Result<RegistrationPair> load_kitti_pair(int source_index, int target_index, dou
   pair.T_target_source = T_0_t->inverse() * (*T_0_s);
   pair.max_rotation_error = 0.5 * M_PI / 180.0;
   pair.max_translation_error = 0.2;
+  // The reference rows do not describe these scans: every method (VGICP, NDT, PCL GICP and
+  // NDT) registers frame k+1 to frame k 0.687, 0.699, 0.719, 0.736, 0.744 m apart (the car
+  // accelerates) and yaws 0.18-0.27 deg a frame, where rows 0-5 say a constant 0.860 m and
+  // 0.12 deg. The scans agree with themselves (direct 5 -> 0 and the chain of the five
+  // consecutive pairs meet within 2 cm / 0.15 deg) and fit better there than at the reference
+  // (median nearest-neighbour distance of non-ground points 0.065 against 0.122 m for 1 -> 0,
+  // 0.075 against 0.292 m for 5 -> 0). Deskewing with the registration's own velocity moves
+  // the results by 5 mm at most and the elevation correction above by 5 mm, so neither is the
+  // cause. 1 -> 0 lands 0.17-0.19 m from its row (the 0.2 m holds, with little to
+  // spare); 5 -> 0 lands 0.72-0.76 m / 0.60-0.65 deg from it, so it is held to what the
+  // reference allows. The conformance suite checks 5 -> 0 against the scans' own chain.
   if (source_index - target_index > 1) {
-    // Measured: VGICP and NDT (different errors, with or without ground points) agree within
-    // 1 cm on a pose 0.72 m / 0.6 deg from this reference for 5 -> 0 (0.18 m for 1 -> 0), and
-    // non-ground points fit better there (median nearest-neighbour distance 0.083 m against
-    // 0.189 m with the reference). The reference rows do not fit these scans to 0.2 m over 4 m
-    // of travel, so this pair is held to what the data supports.
-    pair.max_rotation_error = 1.0 * M_PI / 180.0;
-    pair.max_translation_error = 1.0;
+    pair.max_rotation_error = 0.8 * M_PI / 180.0;
+    pair.max_translation_error = 0.85;
   }
   return pair;
 }
