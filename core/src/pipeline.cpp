@@ -89,6 +89,8 @@ std::vector<PipelineSection> make_sections() {
                  "re-evaluate a registration factor when its relative pose rotated more than this").range(0.0, 1.0);
     t.add_double("registration.relinearize_translation", d.registration.relinearize_translation, "m",
                  "... or moved more than this").range(0.0, 10.0);
+    t.add_double("registration.eigen_floor", d.registration.eigen_floor, "",
+                 "Hessian directions with eigenvalue below this times the largest are left to the IMU").range(0.0, 1.0);
     t.add_int("max_iterations", d.max_iterations, "", "Levenberg-Marquardt iterations per frame").range(1, 100);
     t.add_int("solve_rounds", d.solve_rounds, "", "solves per frame, registration factors relinearized before each").range(1, 20);
     t.add_bool("relinearize_in_solver", d.relinearize_in_solver,
@@ -480,6 +482,7 @@ EstimatorSettings estimator_settings(const Config& est, const Config& init, int 
   s.registration.weight = est["registration"].get<double>("weight");
   s.registration.relinearize_rotation = est["registration"].get<double>("relinearize_rotation");
   s.registration.relinearize_translation = est["registration"].get<double>("relinearize_translation");
+  s.registration.eigen_floor = est["registration"].get<double>("eigen_floor");
   s.max_iterations = est.get<int>("max_iterations");
   s.solve_rounds = est.get<int>("solve_rounds");
   s.relinearize_in_solver = est.get<bool>("relinearize_in_solver");

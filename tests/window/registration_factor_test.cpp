@@ -6,6 +6,7 @@
 #include <tether/lie.hpp>
 #include <tether/preprocessor.hpp>
 
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
 namespace tether {
@@ -153,6 +154,77 @@ TEST(RegistrationFactor, LeavesOutDegenerateDirections) {
   EXPECT_NEAR(AtA(3, 3), 0.0, 1e-12);
   EXPECT_NEAR(AtA(0, 0), 25.0, 1e-9);
   EXPECT_NEAR(lin.b.squaredNorm() + lin.b_rest * lin.b_rest, terms.cost, 1e-9);
+}
+
+// Rotations weigh about range^2 more than translations; the scaled eigen-analysis must still
+// reproduce the quadratic model exactly when every direction is kept.
+TEST(RegistrationFactor, QuadraticModelIsExactUnderTheLengthScale) {
+  Eigen::Matrix<double, 6, 6> M = Eigen::Matrix<double, 6, 6>::Random();
+  RegistrationTerms terms;
+  terms.inliers = terms.num_points = 1000;
+  terms.hessian = M * M.transpose() + Matrix6::Identity();
+  terms.hessian.topLeftCorner<3, 3>() *= 100.0;  // points ~10 m away
+  terms.hessian.topRightCorner<3, 3>() *= 10.0;
+  terms.hessian.bottomLeftCorner<3, 3>() *= 10.0;
+  terms.gradient = Vector6::Random();
+  terms.cost = 50.0;
+  RegistrationFactorSettings settings;
+  settings.weight = 0.7;
+  const RegistrationLinearization lin = RegistrationFactor::linearize(Isometry3::Identity(), terms, settings);
+  ASSERT_EQ(lin.rank, 6);
+  EXPECT_NEAR(lin.length_scale, 10.0, 5.0);
+  EXPECT_LT((lin.A.transpose() * lin.A - 0.5 * settings.weight * terms.hessian).norm(), 1e-9 * terms.hessian.norm());
+  EXPECT_LT((lin.A.transpose() * lin.b - 0.5 * settings.weight * terms.gradient).norm(), 1e-9);
+  EXPECT_NEAR(lin.b.squaredNorm() + lin.b_rest * lin.b_rest, settings.weight * terms.cost, 1e-9);
+}
+
+// A corridor (two walls, floor, ceiling) scanned twice: with GICP's plane covariances the only
+// information along the axis is the regularization's in-plane pull, about eps of the normal one.
+// The default floor leaves the axis to the IMU; a purely numerical floor would keep it.
+TEST(RegistrationFactor, CorridorAxisIsLeftToTheImu) {
+  ModuleHost host;
+  auto backend = make<RegistrationBackend>(host, "vgicp", "resolution: 0.25\n");
+  ASSERT_TRUE(backend);
+  auto corridor = [](double phase) {
+    PointCloud c;
+    for (double x = -5.0 + phase; x < 5.0; x += 0.05) {
+      for (double s = 0.0; s <= 2.5; s += 0.05) {
+        c.points.emplace_back(x, -1.0, s);  // walls
+        c.points.emplace_back(x, 1.0, s);
+      }
+      for (double y = -1.0; y <= 1.0; y += 0.05) {
+        c.points.emplace_back(x, y, 0.0);  // floor and ceiling
+        c.points.emplace_back(x, y, 2.5);
+      }
+    }
+    return c;
+  };
+  auto target_scan = backend->build_source(corridor(0.0));
+  auto source_scan = backend->build_source(corridor(0.025));
+  ASSERT_TRUE(target_scan && source_scan);
+  auto target = backend->build_target(**target_scan);
+  ASSERT_TRUE(target);
+  Isometry3 T = Isometry3::Identity();
+  T.translation().x() = 0.3;  // the true motion along the axis: nothing in the scans shows it
+  RegistrationTerms terms;
+  ASSERT_TRUE(backend->evaluate(**target, **source_scan, T, terms));
+  ASSERT_GT(terms.inliers, 0u);
+
+  const RegistrationLinearization lin = RegistrationFactor::linearize(T, terms, RegistrationFactorSettings{});
+  EXPECT_EQ(lin.rank, 5);
+  const Matrix6 AtA = lin.A.transpose() * lin.A;
+  const Eigen::SelfAdjointEigenSolver<Matrix6> null(AtA);
+  EXPECT_GT(std::abs(null.eigenvectors()(3, 0)), 0.99);  // what the factor leaves out is the axis
+  EXPECT_LT(AtA(3, 3), 1e-6 * AtA.norm());
+  EXPECT_GT(AtA(4, 4), 1e-3 * AtA.norm());  // across the corridor: kept
+
+  RegistrationFactorSettings numerical;
+  numerical.eigen_floor = 1e-9;
+  const RegistrationLinearization kept = RegistrationFactor::linearize(T, terms, numerical);
+  EXPECT_EQ(kept.rank, 6);
+  const Matrix6 AtA_kept = kept.A.transpose() * kept.A;
+  EXPECT_GT(AtA_kept(3, 3), 0.0);
+  EXPECT_LT(AtA_kept(3, 3), 0.01 * AtA_kept(4, 4));  // weak, and only the regularization's
 }
 
 TEST(RegistrationFactor, NoOverlapContributesNothing) {

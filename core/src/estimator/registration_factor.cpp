@@ -34,9 +34,21 @@ RegistrationLinearization RegistrationFactor::linearize(const Isometry3& T_targe
     return lin;  // no overlap: the factor contributes nothing
   }
   const Matrix6 H = 0.5 * (terms.hessian + terms.hessian.transpose());
-  const Eigen::SelfAdjointEigenSolver<Matrix6> eigen(H);
+  // Rotation [rad] and translation [m] do not share a unit: a rotation moves points by their
+  // range, so the rotation block is the translation block times about range^2. The eigen-analysis
+  // runs on S H S with S = diag(1/L, 1/L, 1/L, 1, 1, 1), L^2 = tr(H_rot) / tr(H_trans), where
+  // every direction is in metres of point displacement and the floor compares like with like.
+  const double trace_t = H.bottomRightCorner<3, 3>().trace();
+  const double trace_r = H.topLeftCorner<3, 3>().trace();
+  const double L = trace_t > 0.0 && trace_r > 0.0 ? std::sqrt(trace_r / trace_t) : 1.0;
+  Vector6 S = Vector6::Ones();
+  S.head<3>().setConstant(1.0 / L);
+  const Matrix6 H_scaled = S.asDiagonal() * H * S.asDiagonal();
+  const Vector6 g_scaled = S.cwiseProduct(terms.gradient);
+  const Eigen::SelfAdjointEigenSolver<Matrix6> eigen(H_scaled);
   lin.eigenvalues = eigen.eigenvalues();
   lin.eigenvectors = eigen.eigenvectors();
+  lin.length_scale = L;
   const double lambda_max = lin.eigenvalues(5);
   if (!(lambda_max > 0.0)) return lin;
   const double w = settings.weight;
@@ -45,10 +57,11 @@ RegistrationLinearization RegistrationFactor::linearize(const Isometry3& T_targe
     const double lambda = lin.eigenvalues(k);
     if (lambda < settings.eigen_floor * lambda_max || lambda <= 0.0) continue;
     const Vector6 v = lin.eigenvectors.col(k);
-    // Row k: sqrt(w lambda / 2) v^T, so that A^T A = w H / 2 on the kept directions.
-    lin.A.row(k) = std::sqrt(0.5 * w * lambda) * v.transpose();
-    // And A^T b = w g / 2 there: b_k = sqrt(w / (2 lambda)) v^T g.
-    lin.b(k) = std::sqrt(0.5 * w / lambda) * v.dot(terms.gradient);
+    // With H = S^-1 (sum lambda v v^T) S^-1, row k is sqrt(w lambda / 2) (S^-1 v)^T, so that
+    // A^T A = w H / 2 on the kept directions...
+    lin.A.row(k) = std::sqrt(0.5 * w * lambda) * v.cwiseQuotient(S).transpose();
+    // ...and b_k = sqrt(w / (2 lambda)) v^T S g, so that A^T b = w g / 2 there.
+    lin.b(k) = std::sqrt(0.5 * w / lambda) * v.dot(g_scaled);
     explained += lin.b(k) * lin.b(k);
     ++lin.rank;
   }

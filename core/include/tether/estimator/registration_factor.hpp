@@ -5,9 +5,17 @@
 // likelihood 0.5 * w * c. Ceres minimizes 0.5 |r|^2, so the factor builds r = A xi + b with
 //   A^T A = 0.5 w H,  A^T b = 0.5 w g,  |b|^2 = w c,
 // from the eigen-decomposition of H: one row per well-constrained direction, plus one residual
-// with zero Jacobian that carries the rest of the cost (DESIGN.md, "Factor graph"). Directions
-// whose eigenvalue is below `eigen_floor` times the largest are left out: a degenerate scan
-// (a corridor) constrains only what it can, and the IMU keeps the rest.
+// with zero Jacobian that carries the rest of the cost (DESIGN.md, "Factor graph"). The
+// decomposition is of H with rotations scaled to metres of point displacement (the length scale
+// L below). Directions whose eigenvalue is below `eigen_floor` times the largest are left out: a
+// degenerate scan (a corridor) constrains only what it can, and the IMU keeps the rest.
+//
+// The floor is not only numerical. Plane-regularized covariances (GICP's (eps, 1, 1)) give every
+// point a weak in-plane pull towards its voxel's mean, about eps times its pull along the normal.
+// In a corridor that pull is all the scan says about the corridor's axis, and it says "no motion"
+// (scan-to-scan) or "the voxel centre" (scan-to-map); kept, it drags the estimate along the axis.
+// A floor of a few times eps leaves such directions to the IMU (3e-3 against eps = 1e-3: indoor_easy
+// 0.38 -> 0.03 m ATE).
 //
 // Linearization reuse: the backend is called again only when T_target_source has moved by more
 // than the relinearization thresholds since the last call; otherwise the stored linear model is
@@ -35,7 +43,7 @@ struct RegistrationFactorSettings {
   double weight = 1.0;                    ///< w: scales the registration cost against the IMU
   double relinearize_rotation = 0.002;    ///< [rad] re-evaluate the backend beyond this rotation change
   double relinearize_translation = 0.005; ///< [m] ... or this translation change
-  double eigen_floor = 1e-6;              ///< directions with eigenvalue < floor * max are left out
+  double eigen_floor = 3e-3;              ///< directions with eigenvalue < floor * max are left out
 };
 
 /// The linear model at one relative pose.
@@ -45,8 +53,9 @@ struct RegistrationLinearization {
   Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();  ///< rows for the kept directions, zeros elsewhere
   Vector6 b = Vector6::Zero();
   double b_rest = 0.0;                    ///< the zero-Jacobian residual
-  Vector6 eigenvalues = Vector6::Zero();  ///< of H, ascending
-  Matrix6 eigenvectors = Matrix6::Identity();
+  Vector6 eigenvalues = Vector6::Zero();  ///< of S H S (rotations in metres), ascending
+  Matrix6 eigenvectors = Matrix6::Identity();  ///< of S H S
+  double length_scale = 1.0;              ///< L [m]: S = diag(1/L, 1/L, 1/L, 1, 1, 1)
   int rank = 0;                           ///< kept directions
 };
 
