@@ -10,7 +10,7 @@ preprocess:
   - { module: voxel_grid, leaf: 0.08 }
 registration:
   module: vgicp
-  resolution: 0.3
+  resolution: 0.25           # 0.3 m voxels can hold both faces of a 0.2 m wall: a pose bias of ~0.14 m
   k_neighbors: 10
 estimator:
   mode: tight

@@ -1,7 +1,5 @@
-# The demo that `tether run` runs with no arguments: localization in the simulator's
-# indoor_easy scenario (quick motion, a featureless corridor, facing a wall, unmapped rooms),
-# started from the first ground-truth pose. Prints ATE, corruptions and per-frame timings, and
-# writes summary.json and trajectory.tum into --out (default tether_out/).
+# Localization in the simulator's indoor_easy scenario (a calm hand-held walk with a narrow-field
+# depth camera through the hall and two rooms, all mapped), started from the first ground-truth pose.
 source:
   module: sim
   scenario: indoor_easy
@@ -10,7 +8,7 @@ preprocess:
   - { module: voxel_grid, leaf: 0.08 }
 registration:
   module: vgicp
-  resolution: 0.3
+  resolution: 0.25           # 0.3 m voxels can hold both faces of a 0.2 m wall: a pose bias of ~0.14 m
   k_neighbors: 10
 estimator:
   mode: tight
