@@ -185,7 +185,7 @@ void print_table() {
     std::fclose(f);
   }
   std::printf("\nRegistration benchmark (wall ms per call; align from identity, KITTI 5 -> 0 from the constant-velocity\n"
-              "guess; 0.25 m voxel-grid inputs; vgicp coarse-to-fine 1.0 then 0.5 m, set VGICP_YAML to change it;\n"
+              "guess; 0.25 m voxel-grid inputs; vgicp coarse-to-fine 1.0 then 0.25 m, set VGICP_YAML to change it;\n"
               "load average %.1f on %ld cores while it ran; 'cpu' = CPU ms of the calling thread)\n",
               load[0], sysconf(_SC_NPROCESSORS_ONLN));
   std::printf("%-16s %-9s %3s %7s %7s %9s %9s %9s %9s %9s %12s %10s %10s %5s\n", "data", "method", "thr", "source",
@@ -216,7 +216,9 @@ void print_table() {
                 row.iterations > 0 ? std::to_string(row.iterations).c_str() : "-");
   }
   std::printf("\nPCL GICP: covariances and kd-trees are built inside align (total = align). PCL NDT: align\n"
-              "includes the grid build (target column alone). PCL 1.13 GICP and NDT are single-threaded.\n");
+              "includes the grid build (target column alone). PCL 1.13 GICP and NDT are single-threaded.\n"
+              "KITTI errors are against reference rows that do not describe these scans (~0.17 m a frame; see\n"
+              "load_kitti_pair in tests/registration/conformance/test_scenes.cpp).\n");
 }
 
 }  // namespace
@@ -225,8 +227,8 @@ int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   auto small = tether::testing::load_small_gicp_pair(0.25);
   auto kitti = tether::testing::load_kitti_pair(1, 0, 0.25);
-  // 0.5 s apart at 8.6 m/s, undeskewed: the harder pair, and a check of its reference (PCL's
-  // methods land where tether's do).
+  // 0.5 s apart, 3.6 m of travel: the harder pair. Its reference rows do not describe these
+  // scans (0.72-0.76 m off for every method, PCL's included; see load_kitti_pair).
   auto kitti5 = tether::testing::load_kitti_pair(5, 0, 0.25);
   auto T_0_1 = tether::testing::kitti_T_velo0_velo(1);
   if (!small || !kitti || !kitti5 || !T_0_1) {
@@ -239,7 +241,11 @@ int main(int argc, char** argv) {
   for (auto pair : {std::make_shared<RegistrationPair>(std::move(*small)), std::make_shared<RegistrationPair>(std::move(*kitti)),
                     std::make_shared<RegistrationPair>(std::move(*kitti5))}) {
     for (int threads : {1, 2}) {
-      register_tether(pair, "vgicp", std::getenv("VGICP_YAML") ? std::getenv("VGICP_YAML") : "{resolution: 0.5, k_neighbors: 10, coarse_levels: 1, coarse_factor: 2.0}", threads);
+      // The finest level at the inputs' leaf: 6.8 mm / 0.29 deg on the small pair (11.2 mm /
+      // 0.34 deg stopping at 0.5 m), the same on KITTI. 1.0 m first keeps KITTI 1 -> 0's basin
+      // (0.5 then 0.25 m lands 0.7 m off from identity); a 0.5 m middle level adds nothing but
+      // target build time.
+      register_tether(pair, "vgicp", std::getenv("VGICP_YAML") ? std::getenv("VGICP_YAML") : "{resolution: 0.25, k_neighbors: 10, coarse_levels: 1, coarse_factor: 4.0}", threads);
       register_tether(pair, "ndt", "{resolution: 1.0}", threads);
     }
     register_pcl(pair);
