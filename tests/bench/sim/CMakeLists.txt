@@ -7,3 +7,8 @@ tether_target_options(map_registration_report)
 target_link_libraries(map_registration_report PRIVATE tether::core tether_sim_internal)
 add_dependencies(map_registration_report tether_preprocess_crop tether_preprocess_voxel_grid tether_registration_vgicp
   tether_registration_ndt)
+
+# Evidence tool (not run by CTest): IMU dead reckoning on the perfect simulated IMU.
+add_executable(imu_drift_report imu_drift_report.cpp)
+tether_target_options(imu_drift_report)
+target_link_libraries(imu_drift_report PRIVATE tether::core tether_sim_internal)
