@@ -35,7 +35,13 @@ struct EstimatorSettings {
   int scan_to_scan = 3;                    ///< N_pre: scan-to-scan factors from the newest frame
   ImuNoiseSettings imu;                    ///< IMU noise densities and bias random walks
   double gravity = kStandardGravity;       ///< [m/s^2] magnitude, along -z of the world
-  RegistrationFactorSettings registration; ///< weight and relinearization of registration factors
+  /// Weight and relinearization of registration factors. The weight is 0.3, not 1: a registration
+  /// Hessian counts thousands of points as independent, while their errors (voxel discretization,
+  /// the map's own) are not, so at full weight a scan outvotes the accelerometer on tilt; where the
+  /// scan does not constrain a direction (a corridor's axis) a tilt error of 0.6 mrad then
+  /// integrates into 0.006 m/s^2 along it (indoor_hard: 1.5 m after 20 s at 1.0, 0.04 m at 0.3;
+  /// indoor_easy and outdoor_02 unchanged).
+  RegistrationFactorSettings registration{0.3};
   int max_iterations = 6;                  ///< Levenberg-Marquardt iterations per solve
   // Registration factors are linearized between solves: before each solve every factor whose
   // relative pose moved beyond the relinearization thresholds is re-evaluated, then the solver
