@@ -578,9 +578,17 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   if (registration) {
     const EstimatorSettings settings = estimator_settings(est_node, init_node, context.num_threads);
     std::shared_ptr<const TargetModel> map;
-    if (settings.mode != "odometry") {
+    // Odometry has no map factors, but a start without an initial pose still needs the map to
+    // find where it is (the trajectory is then in the map's frame, comparable with the others).
+    const bool global_start = !init_node.has("pose") && !init_node.get<bool>("from_reference") && pipeline.has("global");
+    if (settings.mode != "odometry" || global_start) {
       std::string map_path = map_node.has("path") ? map_node.resolve_path(map_node.get<std::string>("path")) : info.map_path;
       if (map_path.empty()) {
+        if (settings.mode == "odometry") {
+          return Status::error(Status::Code::kInvalidArgument,
+                               "the global start (`global:` without init.pose) needs a prior map: set map.path, use a source "
+                               "that has one, or give init.pose");
+        }
         return Status::error(Status::Code::kInvalidArgument, "estimator mode '" + settings.mode +
                                                                  "' needs a prior map: set map.path, use a source that has one, "
                                                                  "or estimator.mode: odometry");
@@ -595,7 +603,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       if (!report.warning.empty()) spdlog::warn("map cache: {}", report.warning);
       map = *target;
     }
-    estimator = std::make_unique<Estimator>(settings, *registration, map);
+    estimator = std::make_unique<Estimator>(settings, *registration, settings.mode == "odometry" ? nullptr : map);
     for (auto& [name, plugin] : plugins) estimator->add_plugin(plugin, name);
     InitialState initial;
     const std::vector<double> v0 = init_node.get<std::vector<double>>("velocity");

@@ -29,7 +29,7 @@ Result<RunSummary> run_yaml(const std::string& yaml, const std::string& out) {
 
 // outdoor_01's first seconds (the walker stands, then starts), MID-360, with a hint of 15 m
 // around the start so that the search stays short in a test.
-std::string outdoor_pipeline(const std::string& map_line) {
+std::string outdoor_pipeline(const std::string& map_line, const std::string& mode = "tight") {
   return R"(
 source: { module: sim, scenario: outdoor_01, duration: 5 }
 preprocess:
@@ -37,7 +37,7 @@ preprocess:
   - { module: crop, min_range: 0.5, max_range: 60.0 }
   - { module: voxel_grid, leaf: 0.25 }
 registration: { module: vgicp, resolution: 1.0 }
-estimator: { mode: tight, window: 3.0 }
+estimator: { mode: )" + mode + R"(, window: 3.0 }
 global: { module: bbs2d }
 init: { gravity_window: 2.0, hint: [25.0, 5.0, 15.0] }
 )" + map_line;
@@ -57,6 +57,19 @@ TEST(GlobalInitialization, StartsTrackingWithNoInitialPose) {
   EXPECT_LT(summary->ate_max, 0.5);  // every tracked pose, the first included, within 0.5 m of the truth
   EXPECT_EQ(summary->corruptions, 0u);
   EXPECT_GT(summary->status_counts["tracking_on_map"], 10u);
+  std::filesystem::remove_all(out);
+}
+
+// Odometry mode has no map factors, but its start without a pose still uses the map to find
+// where it is, so its trajectory is in the map's frame like the other modes'.
+TEST(GlobalInitialization, OdometryModeStartsInTheMapFrame) {
+  const std::string out = temp_dir("odometry");
+  auto summary = run_yaml(outdoor_pipeline("", "odometry"), out);
+  ASSERT_TRUE(summary) << summary.status().message();
+  EXPECT_TRUE(summary->init_verified);
+  ASSERT_TRUE(summary->evaluated);
+  EXPECT_LT(summary->ate_max, 0.5);
+  EXPECT_EQ(summary->status_counts["tracking_on_map"], 0u);  // no map factors: never "on map"
   std::filesystem::remove_all(out);
 }
 
