@@ -4,13 +4,16 @@
 
 #include "branch_and_bound.hpp"
 
+#include <tether/config.hpp>
 #include <tether/global_localizer.hpp>
+#include <tether/params.hpp>
 
 #include <Eigen/Geometry>
 
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <string>
 #include <vector>
 
 namespace tether::global {
@@ -110,6 +113,48 @@ struct DriverSettings {
   double nms_yaw = 0.35;        ///< [rad]
   double overlap_distance = 0.0;  ///< [m] a point overlaps the map within this distance of an occupied cell (0: one cell diagonal)
   double sigma = 0.25;          ///< [m] of the score kernel
+};
+
+/// The search parameters bbs2d and bbs4d share, in the units the user writes (degrees).
+struct SearchParams {
+  double yaw_step_deg = 0.0;     ///< [deg] 0 = automatic (auto_yaw_step)
+  double relative_score = 0.75;  ///< other hypotheses score above this fraction of the best
+  double min_score = 0.1;        ///< hypotheses must score above this (mean kernel value, [0, 1])
+  double nms_distance = 2.0;     ///< [m] hypotheses closer than this...
+  double nms_yaw_deg = 20.0;     ///< [deg] ...and closer than this in yaw are one
+
+  /// Declares yaw_step, relative_score, min_score, nms.distance and nms.yaw with these defaults;
+  /// `cell` and `axes` name the grid's element and the suppression's axes in the docs.
+  void declare(ParamTable& t, const std::string& cell, const std::string& axes) const {
+    t.add_double("yaw_step", yaw_step_deg, "deg", "yaw resolution; 0 = the farthest point moves one " + cell + " (Hess)")
+        .range(0.0, 45.0);
+    t.add_double("relative_score", relative_score, "",
+                 "hypotheses after the best score above this fraction of it (prunes the search; 0 = any)")
+        .range(0.0, 1.0);
+    t.add_double("min_score", min_score, "", "hypotheses score above this (mean score-grid value, 0..1)").range(0.0, 1.0);
+    t.add_double("nms.distance", nms_distance, "m", "hypotheses closer than this in " + axes + "...").range(0.0, 1000.0);
+    t.add_double("nms.yaw", nms_yaw_deg, "deg", "...and in yaw are one (the better is kept)").range(0.0, 180.0);
+  }
+
+  /// Reads what declare() declared (defaults filled in by the host).
+  static SearchParams read(const Config& params) {
+    SearchParams p;
+    p.yaw_step_deg = params.get<double>("yaw_step");
+    p.relative_score = params.get<double>("relative_score");
+    p.min_score = params.get<double>("min_score");
+    p.nms_distance = params["nms"]["distance"].as<double>();
+    p.nms_yaw_deg = params["nms"]["yaw"].as<double>();
+    return p;
+  }
+
+  /// Into the search driver's settings (radians).
+  void apply_to(DriverSettings& d) const {
+    d.yaw_step = yaw_step_deg * M_PI / 180.0;
+    d.min_score = min_score;
+    d.relative_score = relative_score;
+    d.nms_distance = nms_distance;
+    d.nms_yaw = nms_yaw_deg * M_PI / 180.0;
+  }
 };
 
 /// Yaw step of Hess et al. (Eq. 7): the farthest point moves by at most one cell; at most 1 deg,

@@ -35,11 +35,7 @@ struct Bbs2dSettings {
   int ground_window = 4;          ///< cells searched around each ground cell for the lowest point
   int max_points = 1000;          ///< scan cells used by the search (taken at a regular stride)
   int min_points = 30;            ///< fewer slice cells in the scan: no hypotheses
-  double yaw_step_deg = 0.0;      ///< [deg] 0 = automatic from the resolution and the scan's extent
-  double relative_score = 0.75;   ///< other hypotheses score above this fraction of the best
-  double min_score = 0.1;         ///< hypotheses must score above this (mean kernel value, [0, 1])
-  double nms_distance = 2.0;      ///< [m] hypotheses closer than this...
-  double nms_yaw_deg = 20.0;      ///< [deg] ...and closer than this in yaw are one
+  SearchParams search{0.0, 0.75, 0.1, 2.0, 20.0};  ///< yaw step, score pruning, suppression
 };
 
 class Bbs2d final : public GlobalLocalizer {
@@ -63,14 +59,7 @@ class Bbs2d final : public GlobalLocalizer {
     t.add_int("ground.window", d.ground_window, "", "cells on each side searched for the lowest point").range(0, 50);
     t.add_int("max_points", d.max_points, "", "scan slice cells used by the search (regular stride)").range(10, 100000);
     t.add_int("min_points", d.min_points, "", "fewer scan slice cells than this: no hypotheses").range(1, 100000);
-    t.add_double("yaw_step", d.yaw_step_deg, "deg", "yaw resolution; 0 = the farthest point moves one cell (Hess)")
-        .range(0.0, 45.0);
-    t.add_double("relative_score", d.relative_score, "",
-                 "hypotheses after the best score above this fraction of it (prunes the search; 0 = any)")
-        .range(0.0, 1.0);
-    t.add_double("min_score", d.min_score, "", "hypotheses score above this (mean score-grid value, 0..1)").range(0.0, 1.0);
-    t.add_double("nms.distance", d.nms_distance, "m", "hypotheses closer than this in x, y...").range(0.0, 1000.0);
-    t.add_double("nms.yaw", d.nms_yaw_deg, "deg", "...and in yaw are one (the better is kept)").range(0.0, 180.0);
+    d.search.declare(t, "cell", "x, y");
     return t;
   }
 
@@ -93,11 +82,7 @@ class Bbs2d final : public GlobalLocalizer {
       s.ground_window = params["ground"]["window"].as<int>();
       s.max_points = params.get<int>("max_points");
       s.min_points = params.get<int>("min_points");
-      s.yaw_step_deg = params.get<double>("yaw_step");
-      s.min_score = params.get<double>("min_score");
-      s.relative_score = params.get<double>("relative_score");
-      s.nms_distance = params["nms"]["distance"].as<double>();
-      s.nms_yaw_deg = params["nms"]["yaw"].as<double>();
+      s.search = SearchParams::read(params);
       if (!(s.slice_max > s.slice_min)) {
         return invalid(params["slice"]["max_height"], "must be above slice.min_height");
       }
@@ -187,11 +172,7 @@ class Bbs2d final : public GlobalLocalizer {
     DriverSettings d;
     d.resolution = s.resolution;
     d.sigma = s.sigma;
-    d.yaw_step = s.yaw_step_deg * M_PI / 180.0;
-    d.min_score = s.min_score;
-    d.relative_score = s.relative_score;
-    d.nms_distance = s.nms_distance;
-    d.nms_yaw = s.nms_yaw_deg * M_PI / 180.0;
+    s.search.apply_to(d);
     const bnb::Grid<2>& base = pyramid_.levels.front();
     const Index<2> first{base.min[0], base.min[1]};
     const Index<2> last{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1};

@@ -31,11 +31,7 @@ struct Bbs4dSettings {
   double ground_cell = 1.0;      ///< [m] cell of the scan's ground estimate
   int ground_window = 4;         ///< cells searched around each ground cell for the lowest point
   std::vector<double> z_window;  ///< [m] world z range of the IMU searched; empty = the map's height range
-  double yaw_step_deg = 0.0;     ///< [deg] 0 = automatic
-  double relative_score = 0.75;   ///< other hypotheses score above this fraction of the best
-  double min_score = 0.1;        ///< hypotheses must score above this (mean kernel value, [0, 1])
-  double nms_distance = 1.0;     ///< [m]
-  double nms_yaw_deg = 20.0;     ///< [deg]
+  SearchParams search{0.0, 0.75, 0.1, 1.0, 20.0};  ///< yaw step, score pruning, suppression
 };
 
 class Bbs4d final : public GlobalLocalizer {
@@ -57,14 +53,7 @@ class Bbs4d final : public GlobalLocalizer {
     t.add_double("ground.cell", d.ground_cell, "m", "cell of the scan's ground estimate").range(0.1, 20.0);
     t.add_int("ground.window", d.ground_window, "", "cells on each side searched for the lowest point").range(0, 50);
     t.add_double_list("z_window", {}, "m", "world z range [min, max] of the IMU to search; [] = the map's height range");
-    t.add_double("yaw_step", d.yaw_step_deg, "deg", "yaw resolution; 0 = the farthest point moves one voxel (Hess)")
-        .range(0.0, 45.0);
-    t.add_double("relative_score", d.relative_score, "",
-                 "hypotheses after the best score above this fraction of it (prunes the search; 0 = any)")
-        .range(0.0, 1.0);
-    t.add_double("min_score", d.min_score, "", "hypotheses score above this (mean score-grid value, 0..1)").range(0.0, 1.0);
-    t.add_double("nms.distance", d.nms_distance, "m", "hypotheses closer than this in x, y, z...").range(0.0, 1000.0);
-    t.add_double("nms.yaw", d.nms_yaw_deg, "deg", "...and in yaw are one (the better is kept)").range(0.0, 180.0);
+    d.search.declare(t, "voxel", "x, y, z");
     return t;
   }
 
@@ -81,11 +70,7 @@ class Bbs4d final : public GlobalLocalizer {
       s.ground_cell = params["ground"]["cell"].as<double>();
       s.ground_window = params["ground"]["window"].as<int>();
       s.z_window = params.get_or<std::vector<double>>("z_window", {});
-      s.yaw_step_deg = params.get<double>("yaw_step");
-      s.min_score = params.get<double>("min_score");
-      s.relative_score = params.get<double>("relative_score");
-      s.nms_distance = params["nms"]["distance"].as<double>();
-      s.nms_yaw_deg = params["nms"]["yaw"].as<double>();
+      s.search = SearchParams::read(params);
       if (!s.z_window.empty() && (s.z_window.size() != 2 || !(s.z_window[1] >= s.z_window[0]))) {
         return Status::error(Status::Code::kInvalidArgument,
                              params["z_window"].location().to_string() + ": expected [] or [min, max] with min <= max");
@@ -177,11 +162,7 @@ class Bbs4d final : public GlobalLocalizer {
     DriverSettings d;
     d.resolution = s.resolution;
     d.sigma = s.sigma;
-    d.yaw_step = s.yaw_step_deg * M_PI / 180.0;
-    d.min_score = s.min_score;
-    d.relative_score = s.relative_score;
-    d.nms_distance = s.nms_distance;
-    d.nms_yaw = s.nms_yaw_deg * M_PI / 180.0;
+    s.search.apply_to(d);
     const bnb::Grid<3>& base = pyramid_.levels.front();
     Index<3> lo{base.min[0], base.min[1], base.min[2]};
     Index<3> hi{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1, base.min[2] + base.size[2] - 1};
