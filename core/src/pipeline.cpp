@@ -717,7 +717,12 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   if (deskewing) spdlog::info("deskewing: each scan with per-point times waits for the IMU to cover its sweep");
   constexpr std::size_t kMaxAwaitingScans = 3;
   bool end_of_stream = false;
-  std::deque<Scan> awaiting_imu;
+  // Scans waiting for the IMU to cover their sweep, with the sweep's [first, last] point time.
+  struct WaitingScan {
+    Scan scan;
+    std::pair<double, double> span;
+  };
+  std::deque<WaitingScan> awaiting_imu;
   double last_imu_stamp = -std::numeric_limits<double>::infinity();
   // The deskew module extrapolates (and warns) past the prediction itself; the prediction stays
   // close to its samples, which cover every sweep the pipeline hands out.
@@ -726,13 +731,12 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   if (estimator) prediction_settings.gravity_world = Vector3(0.0, 0.0, -estimator->settings().gravity);
   ImuMotionPrediction prediction(prediction_settings);
   bool prediction_warned = false;
-  const auto handle_scan = [&](Scan& scan) {
+  const auto handle_scan = [&](Scan& scan, const std::pair<double, double>& span) {
     const auto frame_start = Clock::now();
     PointCloud& cloud = *scan.cloud;
     PreprocessContext preprocess_context;
     if (deskewing && cloud.has_times()) {
-      const auto [begin, end] = sweep_span(cloud);
-      const Status s = estimator->predict_motion(begin, end, prediction);
+      const Status s = estimator->predict_motion(span.first, span.second, prediction);
       if (s) {
         preprocess_context.motion = &prediction;
       } else if (!prediction_warned) {
@@ -809,8 +813,8 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       if (global_init && global_init->acc_scale() > 0.0 && global_init->acc_scale() != 1.0) imu->acc *= global_init->acc_scale();
       if (estimator) estimator->add_imu(*imu);
       last_imu_stamp = std::max(last_imu_stamp, imu->stamp);
-      while (!awaiting_imu.empty() && sweep_span(*awaiting_imu.front().cloud).second <= last_imu_stamp) {
-        handle_scan(awaiting_imu.front());
+      while (!awaiting_imu.empty() && awaiting_imu.front().span.second <= last_imu_stamp) {
+        handle_scan(awaiting_imu.front().scan, awaiting_imu.front().span);
         awaiting_imu.pop_front();
       }
     } else if (auto* ref = std::get_if<ReferencePose>(&event)) {
@@ -835,20 +839,21 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       summary.points_in += cloud.size();
       for (Eigen::Vector3f& p : cloud.points) p = R_imu_lidar * p + t_imu_lidar;
       // A deskewing chain needs the IMU over the whole sweep: the scan waits for it (in order).
-      if (!awaiting_imu.empty() || (deskewing && cloud.has_times() && sweep_span(cloud).second > last_imu_stamp)) {
-        awaiting_imu.push_back(*scan);
+      const std::pair<double, double> span = deskewing ? sweep_span(cloud) : std::make_pair(cloud.stamp, cloud.stamp);
+      if (!awaiting_imu.empty() || (deskewing && cloud.has_times() && span.second > last_imu_stamp)) {
+        awaiting_imu.push_back({*scan, span});
         // The IMU stopped (or never came): do not hold scans for ever.
         while (awaiting_imu.size() > kMaxAwaitingScans) {
-          handle_scan(awaiting_imu.front());
+          handle_scan(awaiting_imu.front().scan, awaiting_imu.front().span);
           awaiting_imu.pop_front();
         }
       } else {
-        handle_scan(*scan);
+        handle_scan(*scan, span);
       }
     }
   }
   if (end_of_stream) {
-    for (Scan& scan : awaiting_imu) handle_scan(scan);  // the last sweeps, with what IMU there is
+    for (WaitingScan& waiting : awaiting_imu) handle_scan(waiting.scan, waiting.span);  // the last sweeps, with what IMU there is
   }
   awaiting_imu.clear();
   progress.finish();
