@@ -1,9 +1,9 @@
 # outdoor_01 with a spinning sensor: the simulated Ouster OS1-128 (128 x 1024 at 10 Hz, ~95k points
 # a frame) in place of the MID-360, deskewed, started from the first ground-truth pose.
-# The voxel leaf is 0.6 m (about 10k points a frame): registration factors sum over points, so
-# with 30k points (leaf 0.25) they outweigh the IMU so far that deskewing with the estimated
-# velocity and registering the deskewed scan then appear to feed back into a growing vertical oscillation
-# (ATE 0.13 m in 4 s standing; 0.011 m at 0.6 m, 0.008 m at 0.25 m with registration.weight 0.2).
+# The voxel leaf is 0.6 m (about 10k points a frame) for speed: 23 ms a frame against 51 ms at
+# 0.25 m (30k points), at the same accuracy over the first 25 s (ATE 0.006 / 0.007 m). At 0.25 m
+# and registration weight 1.0 the estimate oscillated vertically (0.13 m in 4 s); the estimator's
+# default weight of 0.3 keeps the IMU in the loop and removed that.
 source:
   module: sim
   scenario: outdoor_01
