@@ -39,7 +39,7 @@ struct EstimatorSettings {
   /// Hessian counts thousands of points as independent, while their errors (voxel discretization,
   /// the map's own) are not, so at full weight a scan outvotes the accelerometer on tilt; where the
   /// scan does not constrain a direction (a corridor's axis) a tilt error of 0.6 mrad then
-  /// integrates into 0.006 m/s^2 along it (indoor_hard: 1.5 m after 20 s at 1.0, 0.04 m at 0.3;
+  /// integrates into 0.006 m/s^2 along it (indoor_hard, 40-60 s: 1.2-1.6 m at 1.0, within 0.09 m at 0.3;
   /// indoor_easy and outdoor_02 unchanged).
   RegistrationFactorSettings registration{0.3};
   int max_iterations = 6;                  ///< Levenberg-Marquardt iterations per solve
