@@ -9,6 +9,8 @@
 #include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
+#include "test_scenes.hpp"
+
 namespace tether {
 namespace {
 
@@ -185,22 +187,10 @@ TEST(RegistrationFactor, CorridorAxisIsLeftToTheImu) {
   ModuleHost host;
   auto backend = make<RegistrationBackend>(host, "vgicp", "resolution: 0.25\n");
   ASSERT_TRUE(backend);
-  auto corridor = [](double phase) {
-    PointCloud c;
-    for (double x = -5.0 + phase; x < 5.0; x += 0.05) {
-      for (double s = 0.0; s <= 2.5; s += 0.05) {
-        c.points.emplace_back(x, -1.0, s);  // walls
-        c.points.emplace_back(x, 1.0, s);
-      }
-      for (double y = -1.0; y <= 1.0; y += 0.05) {
-        c.points.emplace_back(x, y, 0.0);  // floor and ceiling
-        c.points.emplace_back(x, y, 2.5);
-      }
-    }
-    return c;
-  };
-  auto target_scan = backend->build_source(corridor(0.0));
-  auto source_scan = backend->build_source(corridor(0.025));
+  // Two scans of a 10 x 2 x 2.5 m corridor (tests/registration/conformance/test_scenes.hpp),
+  // sampled independently: the same walls, different points.
+  auto target_scan = backend->build_source(testing::make_corridor(10.0, 2.0, 2.5, 0.05, 0.002, 1));
+  auto source_scan = backend->build_source(testing::make_corridor(10.0, 2.0, 2.5, 0.05, 0.002, 2));
   ASSERT_TRUE(target_scan && source_scan);
   auto target = backend->build_target(**target_scan);
   ASSERT_TRUE(target);
