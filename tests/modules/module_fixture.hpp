@@ -12,11 +12,11 @@
 
 namespace tether::test {
 
-/// Creates module `name` of `Interface` and configures it with `yaml` (defaults filled in).
-/// Returns the object, or the status of whatever failed.
+/// Creates module `name` of `Interface` and configures it with `node` (defaults filled in) and
+/// `num_threads`. Returns the object, or the status of whatever failed.
 template <typename Interface>
-Result<std::shared_ptr<Interface>> make_configured(const std::string& name, const std::string& yaml,
-                                                   const std::string& output_dir = "") {
+Result<std::shared_ptr<Interface>> make_configured(const std::string& name, const Config& node, const std::string& output_dir,
+                                                   int num_threads) {
   ModuleHost host;
   auto info = host.find(KindOf<Interface>::value, name);
   if (!info) return info.status();
@@ -25,9 +25,17 @@ Result<std::shared_ptr<Interface>> make_configured(const std::string& name, cons
   ModuleContext context;
   context.instance_name = name;
   context.output_dir = output_dir;
-  const Status status = (*object)->configure(with_defaults(Config::parse(yaml, "test.yaml"), info->params), context);
+  context.num_threads = num_threads;
+  const Status status = (*object)->configure(with_defaults(node, info->params), context);
   if (!status) return status;
   return object;
+}
+
+/// The same from a YAML text, on one thread.
+template <typename Interface>
+Result<std::shared_ptr<Interface>> make_configured(const std::string& name, const std::string& yaml,
+                                                   const std::string& output_dir = "") {
+  return make_configured<Interface>(name, Config::parse(yaml, "test.yaml"), output_dir, ModuleContext{}.num_threads);
 }
 
 class TempDir {

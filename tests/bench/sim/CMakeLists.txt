@@ -4,7 +4,8 @@ tether_add_benchmark(sim_bench SOURCES sim_bench.cpp LIBRARIES tether_sim_intern
 # Evidence tool (not run by CTest): scan-to-map registration from the true pose, frame by frame.
 add_executable(map_registration_report map_registration_report.cpp)
 tether_target_options(map_registration_report)
-target_link_libraries(map_registration_report PRIVATE tether::core tether_sim_internal)
+target_link_libraries(map_registration_report PRIVATE tether::core tether_sim_internal GTest::gtest)
+target_include_directories(map_registration_report PRIVATE ${PROJECT_SOURCE_DIR}/tests/modules)
 add_dependencies(map_registration_report tether_preprocess_crop tether_preprocess_voxel_grid tether_registration_vgicp
   tether_registration_ndt)
 

@@ -39,7 +39,6 @@ int main(int argc, char** argv) {
     const std::int64_t offset = sim.imu_offset_ns(j);
     imu.push_back(generator.next(static_cast<double>(offset) * 1e-9, sim.stamp(offset)));
   }
-  const Vector3 gravity(0.0, 0.0, -scenario.imu.gravity);
   std::printf("%7s %8s | %-28s | %-12s | %s\n", "t0 [s]", "horizon", "position error x y z [m]", "rotation [mrad]",
               "equivalent acceleration error [m/s^2]");
   for (double t0 = begin; t0 + horizon <= end && t0 + horizon <= sim.duration(); t0 += step) {
@@ -51,7 +50,6 @@ int main(int argc, char** argv) {
     state.T_world_imu.linear() = k0.q_world_imu.toRotationMatrix();
     state.T_world_imu.translation() = k0.p_world;
     state.v_world = k0.v_world;
-    (void)gravity;
     const NavState predicted = pre.predict(state, ImuBias{});
     const Vector3 dp = predicted.T_world_imu.translation() - k1.p_world;
     const Vector3 dr = 1e3 * so3_log(Matrix3(predicted.T_world_imu.linear() * k1.q_world_imu.toRotationMatrix().transpose()));

@@ -6,12 +6,14 @@
 //   build/bin/map_registration_report SCENARIO.yaml PIPELINE.yaml [BEGIN END STRIDE SHIFT]
 //
 // The scan goes through the pipeline's preprocess chain and registration backend, so the figures
-// are those the estimator's scan-to-map factor sees.
+// are those the estimator's scan-to-map factor sees. With ROTATION set, each frame also prints the
+// world-frame rotation error of the alignment from the truth [mrad]; with PROFILE_X, the cost
+// along world x through the true pose (+-0.32 m in 0.04 m steps).
+#include "module_fixture.hpp"
 #include "scenario.hpp"
 #include "simulator.hpp"
 
 #include <tether/config.hpp>
-#include <tether/host.hpp>
 #include <tether/lie.hpp>
 #include <tether/params.hpp>
 #include <tether/preprocessor.hpp>
@@ -27,36 +29,8 @@
 #include <string>
 #include <vector>
 
-namespace {
-
-using namespace tether;
-
-template <typename T>
-std::shared_ptr<T> create(ModuleHost& host, ModuleKind kind, const Config& node, const std::string& name) {
-  auto info = host.find(kind, name);
-  if (!info) {
-    std::fprintf(stderr, "%s\n", info.status().to_string().c_str());
-    return nullptr;
-  }
-  auto object = host.create<T>(name);
-  if (!object) {
-    std::fprintf(stderr, "%s\n", object.status().to_string().c_str());
-    return nullptr;
-  }
-  ModuleContext context;
-  context.instance_name = name;
-  context.num_threads = 2;
-  const Status s = (*object)->configure(with_defaults(node, info->params), context);
-  if (!s) {
-    std::fprintf(stderr, "%s\n", s.to_string().c_str());
-    return nullptr;
-  }
-  return *object;
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
+  using namespace tether;
   if (argc < 3) {
     std::fprintf(stderr, "usage: %s SCENARIO.yaml PIPELINE.yaml [BEGIN END STRIDE SHIFT]\n", argv[0]);
     return 2;
@@ -75,20 +49,25 @@ int main(int argc, char** argv) {
   const sim::Simulator& sim = **created;
   const Config pipeline = Config::load_file(argv[2]);
 
-  ModuleHost host;
   std::vector<std::shared_ptr<Preprocessor>> chain;
   for (std::size_t i = 0; i < pipeline["preprocess"].size(); ++i) {
     const Config stage = pipeline["preprocess"][i];
     const std::string name = stage.get<std::string>("module");
     if (name == "deskew") continue;  // the simulated depth camera has a global shutter
-    auto p = create<Preprocessor>(host, ModuleKind::kPreprocess, stage, name);
-    if (!p) return 1;
-    chain.push_back(p);
+    auto p = test::make_configured<Preprocessor>(name, stage, "", 2);
+    if (!p) {
+      std::fprintf(stderr, "%s\n", p.status().to_string().c_str());
+      return 1;
+    }
+    chain.push_back(*p);
   }
   const Config reg = pipeline["registration"];
-  auto backend = create<RegistrationBackend>(host, ModuleKind::kRegistration, reg,
-                                             reg.get<std::string>("module"));
-  if (!backend) return 1;
+  auto made = test::make_configured<RegistrationBackend>(reg.get<std::string>("module"), reg, "", 2);
+  if (!made) {
+    std::fprintf(stderr, "%s\n", made.status().to_string().c_str());
+    return 1;
+  }
+  const std::shared_ptr<RegistrationBackend> backend = *made;
   auto target = backend->build_target(sim.make_map());
   if (!target) {
     std::fprintf(stderr, "%s\n", target.status().to_string().c_str());
@@ -116,6 +95,7 @@ int main(int argc, char** argv) {
     if (!source) continue;
     const Isometry3 T_true = sim.reference(k).T_world_imu;
     AlignSettings settings;
+    RegistrationTerms terms;  // at the alignment from the truth
     auto run = [&](const Vector3& offset) {
       Isometry3 T0 = T_true;
       T0.translation() += offset;
@@ -126,7 +106,8 @@ int main(int argc, char** argv) {
         const Vector3 w = 1e3 * so3_log(Matrix3(r->T_target_source.linear() * T_true.linear().transpose()));
         std::printf("%6.1f rotation error (world) %+.3f %+.3f %+.3f mrad\n", t, w.x(), w.y(), w.z());
       }
-      return std::make_pair(d, r ? r->terms : RegistrationTerms{});
+      if (r && offset.isZero()) terms = r->terms;
+      return d;
     };
     if (std::getenv("PROFILE_X") != nullptr) {  // the cost along world x through the true pose
       for (int i = -8; i <= 8; ++i) {
@@ -138,11 +119,9 @@ int main(int argc, char** argv) {
                     (T.linear() * e.gradient.tail<3>()).x());
       }
     }
-    const auto [d0, terms] = run(Vector3::Zero());
-    const auto [dx, terms_x] = run(Vector3(shift, 0.0, 0.0));
-    const auto [dy, terms_y] = run(Vector3(0.0, shift, 0.0));
-    (void)terms_x;
-    (void)terms_y;
+    const Vector3 d0 = run(Vector3::Zero());
+    const Vector3 dx = run(Vector3(shift, 0.0, 0.0));
+    const Vector3 dy = run(Vector3(0.0, shift, 0.0));
     err_truth.push_back(d0.norm());
     err_shift.push_back(std::max(dx.norm(), dy.norm()));
     // The weakest direction of the Hessian's translation block, in world axes.
