@@ -581,8 +581,8 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     // Odometry has no map factors, but a start without an initial pose still needs the map to
     // find where it is (the trajectory is then in the map's frame, comparable with the others).
     const bool global_start = !init_node.has("pose") && !init_node.get<bool>("from_reference") && pipeline.has("global");
+    const std::string map_path = map_node.has("path") ? map_node.resolve_path(map_node.get<std::string>("path")) : info.map_path;
     if (settings.mode != "odometry" || global_start) {
-      std::string map_path = map_node.has("path") ? map_node.resolve_path(map_node.get<std::string>("path")) : info.map_path;
       if (map_path.empty()) {
         if (settings.mode == "odometry") {
           return Status::error(Status::Code::kInvalidArgument,
@@ -615,11 +615,10 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       estimator->set_initial_state(initial);
     } else if (init_node.get<bool>("from_reference")) {
       init_from_reference = true;
-    } else if (pipeline.has("global") && map) {
+    } else if (global_start && map) {
       auto made = make_module<GlobalLocalizer>(host, pipeline["global"], ModuleKind::kGlobal, "module", context);
       if (!made) return made.status();
       localizer = std::move(*made);
-      const std::string map_path = map_node.has("path") ? map_node.resolve_path(map_node.get<std::string>("path")) : info.map_path;
       auto map_cloud = read_point_cloud(map_path);
       if (!map_cloud) return map_cloud.status();
       const auto t_map = Clock::now();
