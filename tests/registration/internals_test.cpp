@@ -47,6 +47,22 @@ TEST(KdTree, MatchesBruteForce) {
   }
 }
 
+TEST(KdTree, ParallelBuildMakesTheSameTree) {
+  // Large enough that the upper subtrees are built as concurrent tasks.
+  const auto points = random_points(40000, 4);
+  const KdTree<float> serial(points, 12, 1);
+  const KdTree<float> parallel(points, 12, 2);
+  ASSERT_EQ(serial.size(), parallel.size());
+  for (std::size_t i = 0; i < serial.size(); ++i) ASSERT_EQ(serial.original_index(i), parallel.original_index(i)) << i;
+  std::uint32_t a[10], b[10];
+  float da[10], db[10];
+  for (std::size_t i = 0; i < serial.size(); i += 97) {
+    ASSERT_EQ(serial.knn_positions(serial.point_at(i), 10, a, da), 10);
+    ASSERT_EQ(parallel.knn_positions(parallel.point_at(i), 10, b, db), 10);
+    for (int j = 0; j < 10; ++j) EXPECT_FLOAT_EQ(da[j], db[j]);
+  }
+}
+
 TEST(KdTree, FewerPointsThanK) {
   const std::vector<Eigen::Vector3f> points = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   const KdTree<float> tree(points);
@@ -88,6 +104,21 @@ TEST(Covariance, EstimatesPlanesFromNeighbours) {
     ASSERT_EQ(covs.size(), plane.size());
     for (const auto& C : covs) EXPECT_NEAR(C(2, 2), 1e-3, 1e-6);
   }
+}
+
+TEST(Covariance, PlaneFarFromTheOriginKeepsItsNormal) {
+  // A 4 m patch of a tilted plane 2 km from the origin: the moments are taken about each query,
+  // so the offsets, not the coordinates, set the precision.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> unit(-2.0f, 2.0f);
+  const Eigen::Vector3f origin(1500.0f, -1200.0f, 40.0f);
+  const Eigen::Vector3f u = Eigen::Vector3f(1, 0, 0.3f).normalized();
+  const Eigen::Vector3f v = Eigen::Vector3f(0, 1, 0).cross(u).normalized().cross(u).normalized();
+  const Eigen::Vector3d normal = u.cross(v).normalized().cast<double>();
+  std::vector<Eigen::Vector3f> plane;
+  for (int i = 0; i < 2000; ++i) plane.push_back(origin + unit(rng) * u + unit(rng) * v);
+  const auto covs = estimate_covariances(plane, 10, Regularization::kPlane, 1e-3, 2);
+  for (const auto& C : covs) EXPECT_NEAR(normal.dot(C * normal), 1e-3, 2e-3);
 }
 
 TEST(Covariance, CheckCloudNamesTheProblem) {

@@ -1,3 +1,11 @@
+# The VGICP source model's stages (kd-tree, k-NN, covariances) on a real scan; no PCL needed.
+tether_add_benchmark(bench_covariances
+  SOURCES bench_covariances.cpp ../../registration/conformance/test_scenes.cpp)
+if(TARGET bench_covariances)
+  target_include_directories(bench_covariances PRIVATE "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src")
+  target_link_libraries(bench_covariances PRIVATE OpenMP::OpenMP_CXX)
+endif()
+
 # tether's registration modules against PCL 1.13 GICP and NDT (PCL is compiled here only).
 find_package(PCL 1.13 QUIET COMPONENTS common kdtree search registration)
 if(NOT PCL_FOUND)

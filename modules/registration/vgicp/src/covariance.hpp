@@ -91,23 +91,26 @@ Status check_cloud(const std::vector<Point>& points, std::size_t min_points, con
 /// Parallel over points with up to `num_threads` threads.
 inline std::vector<Eigen::Matrix3d> estimate_covariances(const std::vector<Eigen::Vector3f>& points, int k,
                                                          Regularization method, double epsilon, int num_threads) {
-  const KdTree<float> tree(points);
+  const KdTree<float> tree(points, 12, num_threads);
   std::vector<Eigen::Matrix3d> covariances(points.size());
   const long n = static_cast<long>(points.size());
 #pragma omp parallel for num_threads(num_threads) schedule(dynamic, 256)
   for (long position = 0; position < n; ++position) {
-    std::uint32_t indices[64];
+    std::uint32_t neighbours[64];
     float sq_dists[64];
-    const int found = tree.knn(tree.point_at(static_cast<std::size_t>(position)), k, indices, sq_dists);
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d sum_sq = Eigen::Matrix3d::Zero();
+    const Eigen::Vector3f& query = tree.point_at(static_cast<std::size_t>(position));
+    const int found = tree.knn_positions(query, k, neighbours, sq_dists);
+    // Moments about the query point: the offsets are small, so single precision loses nothing
+    // (raw coordinates of tens of metres would cancel catastrophically in sum_sq - mean mean^T).
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+    Eigen::Matrix3f sum_sq = Eigen::Matrix3f::Zero();
     for (int j = 0; j < found; ++j) {
-      const Eigen::Vector3d q = points[indices[j]].cast<double>();
-      sum += q;
-      sum_sq += q * q.transpose();
+      const Eigen::Vector3f d = tree.point_at(neighbours[j]) - query;
+      sum += d;
+      sum_sq.noalias() += d * d.transpose();
     }
-    const Eigen::Vector3d mean = sum / found;
-    const Eigen::Matrix3d C = sum_sq / found - mean * mean.transpose();
+    const Eigen::Vector3d mean = sum.cast<double>() / found;
+    const Eigen::Matrix3d C = sum_sq.cast<double>() / found - mean * mean.transpose();
     covariances[tree.original_index(static_cast<std::size_t>(position))] = regularize_covariance<double>(C, method, epsilon);
   }
   return covariances;
