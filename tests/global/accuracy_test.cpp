@@ -82,8 +82,34 @@ TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
 INSTANTIATE_TEST_SUITE_P(
     Sim, GlobalAccuracy,
     ::testing::Values(Case{"outdoor_01", "bbs2d", "{}", 8, 1, 5}, Case{"outdoor_02", "bbs2d", "{}", 8, 1, 4},
+                      // Hess's full-resolution pyramid (the default before block levels).
+                      Case{"outdoor_01", "bbs2d", "{depth: 6, sliding_levels: 6}", 4, 1, 3},
                       Case{"indoor_easy", "bbs4d", "{}", 4, 50, 3}, Case{"indoor_hard", "bbs4d", "{}", 4, 50, 1}),
-    [](const ::testing::TestParamInfo<Case>& param_info) { return param_info.param.module + "_" + param_info.param.scenario; });
+    [](const ::testing::TestParamInfo<Case>& param_info) {
+      return param_info.param.module + "_" + param_info.param.scenario + (param_info.param.yaml == "{}" ? "" : "_sliding");
+    });
+
+// Two threads share the search (and its threshold); the best hypothesis is the one of a single
+// thread, at every place tried.
+TEST(GlobalThreads, TwoThreadsFindTheSameBest) {
+  SimScenario& scenario = sim_scenario("outdoor_02");
+  auto one = make_configured<GlobalLocalizer>("bbs2d", Config::parse("{}", "test.yaml"), "", 1);
+  auto two = make_configured<GlobalLocalizer>("bbs2d", Config::parse("{}", "test.yaml"), "", 2);
+  ASSERT_TRUE(one.is_ok() && two.is_ok());
+  ASSERT_TRUE((*one)->set_map(scenario.map, "").is_ok());
+  ASSERT_TRUE((*two)->set_map(scenario.map, "").is_ok());
+  for (std::size_t k : spread_places(*scenario.sim, 2)) {
+    Place place = make_place(*scenario.sim, k);
+    while (place.scan.empty()) place = make_place(*scenario.sim, ++k);
+    std::vector<PoseHypothesis> a, b;
+    ASSERT_TRUE((*one)->localize(place.scan, GlobalSearchHint{}, 5, a).is_ok());
+    ASSERT_TRUE((*two)->localize(place.scan, GlobalSearchHint{}, 5, b).is_ok());
+    ASSERT_EQ(a.empty(), b.empty()) << "scan " << k;
+    if (a.empty()) continue;
+    EXPECT_DOUBLE_EQ(a.front().score, b.front().score) << "scan " << k;
+    EXPECT_LT((a.front().T_world_imu.translation() - b.front().T_world_imu.translation()).norm(), 1e-9) << "scan " << k;
+  }
+}
 
 // A hint (position and radius) narrows the window: around the truth it still finds it; around a
 // wrong place every hypothesis stays inside the circle.

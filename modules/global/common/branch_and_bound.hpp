@@ -11,21 +11,37 @@
 // [b 2^k, (b + 2) 2^k) along each axis, i.e. the block and its upper neighbour. Any window of 2^k
 // cells that starts in block b lies inside that range, so one read per point bounds a node whose
 // translations start on a 2^k boundary. That costs 1/(2^D - 1) of the finest grid in memory per
-// level instead of a full-resolution grid per level (Hess), for a bound twice as wide.
+// level instead of a full-resolution grid per level (Hess), for a bound twice as wide; and the
+// scan's points merge into one read per block, so a node at level k costs about 4^-k of a leaf in
+// 2D. The lowest levels can be kept at full resolution instead (Pyramid::sliding_levels).
 //
 // Several distinct hypotheses: a leaf is kept when it beats the worst of the best
 // `max_hypotheses` found so far that it does not suppress (non-maximum suppression in position
 // and yaw); the pruning threshold is that worst score (or `min_score` while the set is not full),
 // so the best hypothesis is exact and the others are the best distinct peaks above the threshold
 // that the search met (greedy, like NMS after an exhaustive search up to ties).
+//
+// The threshold only rises as good leaves are found, so a search that starts from min_score
+// explores, before it meets one, nodes that the final threshold prunes. The search therefore runs
+// in passes under a floor that starts high and falls (see BranchAndBound::floor_), and each pass
+// goes on from the nodes that the previous one set aside.
+//
+// With several threads, the threads claim chunks of a pass's nodes from a shared counter and
+// share the kept set and its threshold, so a leaf found by one prunes the others' subtrees: the
+// work stays that of one search. The best hypothesis is the same for any thread count (up to
+// exact ties); which lower peaks are kept can depend on the order in which the threads met them.
 #pragma once
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <memory>
+#include <mutex>
+#include <thread>
 #include <vector>
 
 namespace tether::bnb {
@@ -85,86 +101,95 @@ struct Grid {
 template <int D>
 struct Pyramid {
   std::vector<Grid<D>> levels;
-  /// Full-resolution levels (Hess et al.): level k holds the max over [i, i + 2^k) of every cell
-  /// i, a bound exactly as wide as a node; used where memory allows (2D).
-  bool sliding = false;
+  /// Levels 1..sliding_levels are full-resolution (Hess et al.): level k holds the max over
+  /// [i, i + 2^k) of every cell i, a bound exactly as wide as a node, but read once per scan point.
+  /// The levels above are block levels (the octree-like bounds described at the top): twice as
+  /// wide, but the scan's points merge into one read per 2^k block. Tight bounds where nodes are
+  /// many and points do not merge, cheap ones where they do.
+  int sliding_levels = 0;
 
   int depth() const { return static_cast<int>(levels.size()) - 1; }
+  /// True when `level` is read at full resolution (the score grid, and the sliding levels).
+  bool full_resolution(int level) const { return level <= sliding_levels; }
 
-  /// The full-resolution (sliding window) pyramid of `base`.
-  static Pyramid build_sliding(Grid<D> base, int depth) {
+  /// The pyramid of `base` with `depth` bound levels, the first `sliding_levels` of them at full
+  /// resolution.
+  static Pyramid build(Grid<D> base, int depth, int sliding_levels = 0) {
     Pyramid p;
-    p.sliding = true;
-    p.levels.reserve(static_cast<std::size_t>(depth) + 1);
-    p.levels.push_back(std::move(base));
-    for (int k = 1; k <= depth; ++k) {
-      const Grid<D>& prev = p.levels.back();
-      const int half = 1 << (k - 1);
-      // Along each axis in turn: S[i] = max(prev[i], prev[i + half]), extending the grid by half
-      // cells on the low side.
-      Grid<D> current = prev;
-      for (int axis = 0; axis < D; ++axis) {
-        Grid<D> next;
-        Index<D> first = current.min, cells = current.size;
-        first[axis] -= half;
-        cells[axis] += half;
-        next.allocate(first, cells);
-        Pyramid::for_each_cell(next, [&](const Index<D>& i, std::uint8_t) {
-          Index<D> j = i;
-          j[axis] += half;
-          const std::uint8_t v = std::max(current.at(i), current.at(j));
-          if (v != 0) next.values[next.linear(i)] = v;
-        });
-        current = std::move(next);
-      }
-      p.levels.push_back(std::move(current));
-    }
-    return p;
-  }
-
-  /// Builds `depth` bound levels over `base`.
-  static Pyramid build(Grid<D> base, int depth) {
-    Pyramid p;
+    p.sliding_levels = std::clamp(sliding_levels, 0, depth);
     p.levels.reserve(static_cast<std::size_t>(depth) + 1);
     Grid<D> aligned = base;  // A_k: max over the aligned 2^k block
     p.levels.push_back(std::move(base));
     for (int k = 1; k <= depth; ++k) {
-      Grid<D> next;
-      Index<D> first{}, cells{};
-      for (int a = 0; a < D; ++a) {
-        first[a] = floor_div(aligned.min[a], 2);
-        cells[a] = floor_div(aligned.min[a] + aligned.size[a] - 1, 2) - first[a] + 1;
-      }
-      next.allocate(first, cells);
-      for_each_cell(aligned, [&](const Index<D>& i, std::uint8_t v) {
-        if (v == 0) return;
-        Index<D> parent{};
-        for (int a = 0; a < D; ++a) parent[a] = floor_div(i[a], 2);
-        next.raise(parent, v);
-      });
-      aligned = std::move(next);
-      // B_k[b] = max over A_k[b + {0, 1}^D]; b from min - 1 so that windows reaching into the
-      // first block are covered.
-      Grid<D> bound;
-      Index<D> bfirst{}, bcells{};
-      for (int a = 0; a < D; ++a) {
-        bfirst[a] = aligned.min[a] - 1;
-        bcells[a] = aligned.size[a] + 1;
-      }
-      bound.allocate(bfirst, bcells);
-      for_each_cell(aligned, [&](const Index<D>& i, std::uint8_t v) {
-        if (v == 0) return;
-        for (int corner = 0; corner < (1 << D); ++corner) {
-          Index<D> b = i;
-          for (int a = 0; a < D; ++a) b[a] -= (corner >> a) & 1;
-          bound.raise(b, v);
-        }
-      });
-      p.levels.push_back(std::move(bound));
+      aligned = halve(aligned);
+      p.levels.push_back(k <= p.sliding_levels ? slide(p.levels.back(), k) : block_bound(aligned));
     }
     return p;
   }
 
+ private:
+  /// Full-resolution level k from level k - 1: along each axis in turn, S[i] = max(prev[i],
+  /// prev[i + 2^(k-1)]), extending the grid by 2^(k-1) cells on the low side.
+  static Grid<D> slide(const Grid<D>& prev, int k) {
+    const int half = 1 << (k - 1);
+    Grid<D> current = prev;
+    for (int axis = 0; axis < D; ++axis) {
+      Grid<D> next;
+      Index<D> first = current.min, cells = current.size;
+      first[axis] -= half;
+      cells[axis] += half;
+      next.allocate(first, cells);
+      for_each_cell(next, [&](const Index<D>& i, std::uint8_t) {
+        Index<D> j = i;
+        j[axis] += half;
+        const std::uint8_t v = std::max(current.at(i), current.at(j));
+        if (v != 0) next.values[next.linear(i)] = v;
+      });
+      current = std::move(next);
+    }
+    return current;
+  }
+
+  /// A_k from A_(k-1): the max over each aligned block of 2^D cells.
+  static Grid<D> halve(const Grid<D>& aligned) {
+    Grid<D> next;
+    Index<D> first{}, cells{};
+    for (int a = 0; a < D; ++a) {
+      first[a] = floor_div(aligned.min[a], 2);
+      cells[a] = floor_div(aligned.min[a] + aligned.size[a] - 1, 2) - first[a] + 1;
+    }
+    next.allocate(first, cells);
+    for_each_cell(aligned, [&](const Index<D>& i, std::uint8_t v) {
+      if (v == 0) return;
+      Index<D> parent{};
+      for (int a = 0; a < D; ++a) parent[a] = floor_div(i[a], 2);
+      next.raise(parent, v);
+    });
+    return next;
+  }
+
+  /// B_k[b] = max over A_k[b + {0, 1}^D]; b from min - 1 so that windows reaching into the first
+  /// block are covered.
+  static Grid<D> block_bound(const Grid<D>& aligned) {
+    Grid<D> bound;
+    Index<D> bfirst{}, bcells{};
+    for (int a = 0; a < D; ++a) {
+      bfirst[a] = aligned.min[a] - 1;
+      bcells[a] = aligned.size[a] + 1;
+    }
+    bound.allocate(bfirst, bcells);
+    for_each_cell(aligned, [&](const Index<D>& i, std::uint8_t v) {
+      if (v == 0) return;
+      for (int corner = 0; corner < (1 << D); ++corner) {
+        Index<D> b = i;
+        for (int a = 0; a < D; ++a) b[a] -= (corner >> a) & 1;
+        bound.raise(b, v);
+      }
+    });
+    return bound;
+  }
+
+ public:
   template <typename F>
   static void for_each_cell(const Grid<D>& g, F&& f) {
     Index<D> i = g.min;
@@ -208,14 +233,22 @@ struct SearchStats {
   std::size_t roots = 0;          ///< root nodes bounded
   std::size_t nodes = 0;          ///< inner nodes bounded
   std::size_t leaves = 0;         ///< poses scored exactly
+  std::size_t reads = 0;          ///< grid values read by all the bounds (the search's cost)
 };
 
 /// The search of one scan against one pyramid. Not thread-safe; one object per search.
 template <int D>
 class BranchAndBound {
  public:
-  BranchAndBound(const Pyramid<D>& pyramid, const SearchSpace<D>& space, const SearchSettings& settings)
-      : pyramid_(pyramid), space_(space), settings_(settings), cache_(space.yaws.size()) {
+  BranchAndBound(const Pyramid<D>& pyramid, const SearchSpace<D>& space, const SearchSettings& settings,
+                 int num_threads = 1)
+      : pyramid_(pyramid),
+        space_(space),
+        settings_(settings),
+        num_threads_(std::max(1, num_threads)),
+        levels_(static_cast<std::size_t>(pyramid.depth()) + 1),
+        cache_(space.yaws.size() * levels_),
+        cache_once_(new std::once_flag[space.yaws.size() * levels_]) {
     num_points_ = space.points.empty() ? 0 : space.points.front().size();
     scale_ = num_points_ > 0 ? 1.0 / (255.0 * static_cast<double>(num_points_)) : 0.0;
   }
@@ -223,42 +256,102 @@ class BranchAndBound {
   /// Runs the search; returns the hypotheses best first.
   std::vector<Leaf<D>> run(SearchStats* stats = nullptr) {
     kept_.clear();
-    stats_ = SearchStats{};
+    floor_ = settings_.min_score;
+    SearchStats total;
+    if (stats != nullptr) *stats = total;
     if (num_points_ == 0 || space_.yaws.empty()) return {};
     for (int a = 0; a < D; ++a) {
       if (space_.lo[a] > space_.hi[a]) return {};
     }
     const int top = pyramid_.depth();
     const int step = 1 << top;
-    std::vector<Node> roots;
     Index<D> first{}, last{};
     for (int a = 0; a < D; ++a) {
       first[a] = floor_div(space_.lo[a], step) * step;
       last[a] = space_.hi[a];
     }
-    for (std::size_t y = 0; y < space_.yaws.size(); ++y) {
-      Index<D> t = first;
-      while (true) {
-        if (in_window(t, top)) {
-          const double b = bound(y, t, top);
-          ++stats_.roots;
-          if (b > settings_.min_score) roots.push_back(Node{y, t, top, b});
+    // The roots: every block of the window at every yaw, bounded; yaws shared out among the threads.
+    std::vector<std::vector<Node>> roots_of(num_threads_);
+    std::vector<SearchStats> stats_of(num_threads_);
+    std::atomic<std::size_t> next_yaw{0};
+    in_parallel([&](int thread) {
+      std::size_t bounded = 0, reads = 0;
+      for (std::size_t y = next_yaw++; y < space_.yaws.size(); y = next_yaw++) {
+        Index<D> t = first;
+        while (true) {
+          if (in_window(t, top)) {
+            const double b = bound(y, t, top);
+            ++bounded;
+            reads += level_points(y, top).offsets.size();
+            if (b > settings_.min_score) roots_of[thread].push_back(Node{y, t, top, b});
+          }
+          int a = 0;
+          for (; a < D; ++a) {
+            t[a] += step;
+            if (t[a] <= last[a]) break;
+            t[a] = first[a];
+          }
+          if (a == D) break;
         }
-        int a = 0;
-        for (; a < D; ++a) {
-          t[a] += step;
-          if (t[a] <= last[a]) break;
-          t[a] = first[a];
+      }
+      stats_of[thread].roots = bounded;
+      stats_of[thread].reads = reads;
+    });
+    std::vector<Node> roots;
+    for (const std::vector<Node>& r : roots_of) roots.insert(roots.end(), r.begin(), r.end());
+    sort_best_first(roots);
+    // Passes under a falling floor (see floor_). A pass explores every node whose bound is above
+    // max(floor, threshold) and sets aside the nodes that only the floor pruned; it is complete
+    // once the floor is at or below the threshold that the kept set implies. The next pass goes
+    // on from the nodes set aside, with the floor at that threshold (then it is complete) or,
+    // when nothing was kept, lower. No node is bounded twice.
+    const double rel = settings_.relative_score;
+    floor_ = rel > 0.0 && !roots.empty() ? std::max(settings_.min_score, rel * roots.front().bound) : settings_.min_score;
+    std::vector<Worker> workers(static_cast<std::size_t>(num_threads_));
+    std::vector<Node> frontier = std::move(roots);
+    while (true) {
+      implied_.store(compute_threshold(), std::memory_order_relaxed);
+      threshold_.store(std::max(floor_, implied_.load(std::memory_order_relaxed)), std::memory_order_relaxed);
+      // Claimed in chunks: a frontier has millions of nodes, most of them pruned at a glance, and
+      // one shared counter per node would bounce its cache line between the cores.
+      const std::size_t chunk = std::clamp<std::size_t>(frontier.size() / (64 * workers.size()), 1, 256);
+      std::atomic<std::size_t> next{0};
+      in_parallel([&](int thread) {
+        Worker& w = workers[static_cast<std::size_t>(thread)];
+        for (std::size_t begin = next.fetch_add(chunk); begin < frontier.size(); begin = next.fetch_add(chunk)) {
+          const std::size_t end = std::min(frontier.size(), begin + chunk);
+          for (std::size_t i = begin; i < end; ++i) {
+            if (frontier[i].bound <= threshold_.load(std::memory_order_relaxed)) {
+              set_aside(&frontier[i], 1, w);
+            } else {
+              branch(frontier[i], w);
+            }
+          }
         }
-        if (a == D) break;
+      });
+      const double implied = compute_threshold();
+      if (floor_ <= implied || floor_ <= settings_.min_score) break;
+      floor_ = kept_.empty() ? std::max(settings_.min_score, rel * floor_) : implied;
+      // The next frontier in the order the workers met it (depth first within each root): the
+      // order hardly matters under a floor, and sorting millions of nodes costs more than it saves.
+      frontier.clear();
+      for (Worker& w : workers) {
+        for (const Node& node : w.aside) {
+          if (node.bound > implied) frontier.push_back(node);
+        }
+        w.aside.clear();
       }
     }
-    std::sort(roots.begin(), roots.end(), [](const Node& l, const Node& r) { return l.bound > r.bound; });
-    for (const Node& root : roots) {
-      if (root.bound <= threshold()) break;
-      branch(root);
+    for (const Worker& w : workers) {
+      total.nodes += w.stats.nodes;
+      total.leaves += w.stats.leaves;
+      total.reads += w.stats.reads;
     }
-    if (stats != nullptr) *stats = stats_;
+    for (const SearchStats& s : stats_of) {
+      total.roots += s.roots;
+      total.reads += s.reads;
+    }
+    if (stats != nullptr) *stats = total;
     std::vector<Leaf<D>> out = kept_;
     std::sort(out.begin(), out.end(), [](const Leaf<D>& l, const Leaf<D>& r) { return l.score > r.score; });
     return out;
@@ -275,23 +368,51 @@ class BranchAndBound {
     double bound;
   };
 
+  /// One thread's counters and set-aside nodes, padded so that no two threads write the same cache line.
+  struct Worker {
+    SearchStats stats;
+    std::vector<Node> aside;  ///< nodes pruned by the floor only, for the next pass
+    char padding[64];
+  };
+
+  /// Best bound first; ties by level, yaw and translation, so the order does not depend on the threads.
+  static void sort_best_first(std::vector<Node>& nodes) {
+    std::sort(nodes.begin(), nodes.end(), [](const Node& l, const Node& r) {
+      if (l.bound != r.bound) return l.bound > r.bound;
+      if (l.level != r.level) return l.level > r.level;
+      if (l.yaw != r.yaw) return l.yaw < r.yaw;
+      return l.t < r.t;
+    });
+  }
+
+  /// Keeps the nodes of `nodes[0, n)` that only the floor pruned (bound above the threshold the
+  /// kept set implies) for the next pass.
+  void set_aside(const Node* nodes, int n, Worker& w) const {
+    const double implied = implied_.load(std::memory_order_relaxed);
+    for (int i = 0; i < n; ++i) {
+      if (nodes[i].bound > implied) w.aside.push_back(nodes[i]);
+    }
+  }
+
   /// The points of one yaw at one level: the distinct blocks they fall in, with their counts and
   /// linear offsets into the level's grid (for translation 0).
   struct LevelPoints {
-    bool ready = false;
     std::vector<Index<D>> blocks;
     std::vector<std::ptrdiff_t> offsets;
     std::vector<std::uint32_t> counts;
     Index<D> lo{}, hi{};  ///< bounding box of the blocks
   };
 
+  /// The points of `yaw` at `level`, made by the first thread that needs them.
   const LevelPoints& level_points(std::size_t yaw, int level) {
-    std::vector<LevelPoints>& per_level = cache_[yaw];
-    if (per_level.empty()) per_level.resize(static_cast<std::size_t>(pyramid_.depth()) + 1);
-    LevelPoints& lp = per_level[static_cast<std::size_t>(level)];
-    if (lp.ready) return lp;
+    const std::size_t slot = yaw * levels_ + static_cast<std::size_t>(level);
+    std::call_once(cache_once_[slot], [&] { make_level_points(yaw, level, cache_[slot]); });
+    return cache_[slot];
+  }
+
+  void make_level_points(std::size_t yaw, int level, LevelPoints& lp) const {
     const Grid<D>& g = pyramid_.levels[static_cast<std::size_t>(level)];
-    const int size = pyramid_.sliding ? 1 : 1 << level;
+    const int size = pyramid_.full_resolution(level) ? 1 : 1 << level;
     std::vector<Index<D>> all;
     all.reserve(num_points_);
     for (const Index<D>& p : space_.points[yaw]) {
@@ -299,7 +420,11 @@ class BranchAndBound {
       for (int a = 0; a < D; ++a) b[a] = floor_div(p[a], size);
       all.push_back(b);
     }
-    std::sort(all.begin(), all.end());
+    // Last axis first: the order of the grid's memory (axis 0 varies fastest), so that a bound
+    // reads the level front to back.
+    std::sort(all.begin(), all.end(), [](const Index<D>& l, const Index<D>& r) {
+      return std::lexicographical_compare(l.rbegin(), l.rend(), r.rbegin(), r.rend());
+    });
     for (int a = 0; a < D; ++a) {
       lp.lo[a] = std::numeric_limits<int>::max();
       lp.hi[a] = std::numeric_limits<int>::min();
@@ -318,8 +443,6 @@ class BranchAndBound {
       lp.counts.push_back(static_cast<std::uint32_t>(j - i));
       i = j;
     }
-    lp.ready = true;
-    return lp;
   }
 
   /// Sum of level `level` over the points of `yaw` shifted by `t` (a multiple of 2^level), scaled to [0, 1].
@@ -329,7 +452,7 @@ class BranchAndBound {
     Index<D> shift{};
     bool inside = true;
     for (int a = 0; a < D; ++a) {
-      shift[a] = pyramid_.sliding ? t[a] : floor_div(t[a], 1 << level);  // exact: t is a multiple of 2^level
+      shift[a] = pyramid_.full_resolution(level) ? t[a] : floor_div(t[a], 1 << level);  // exact: t is a multiple of 2^level
       if (lp.lo[a] + shift[a] < g.min[a] || lp.hi[a] + shift[a] >= g.min[a] + g.size[a]) inside = false;
     }
     std::uint64_t sum = 0;
@@ -361,7 +484,18 @@ class BranchAndBound {
     return dx * dx + dy * dy <= space_.radius * space_.radius;
   }
 
-  double threshold() const {
+  /// Runs `work(thread)` on num_threads_ threads (this one included) and waits for them.
+  template <typename Work>
+  void in_parallel(Work&& work) {
+    std::vector<std::thread> helpers;
+    for (int thread = 1; thread < num_threads_; ++thread) helpers.emplace_back([&work, thread] { work(thread); });
+    work(0);
+    for (std::thread& h : helpers) h.join();
+  }
+
+  /// The score a leaf must beat to be kept, from the kept set (the floor aside); called with
+  /// mutex_ held or while no search runs.
+  double compute_threshold() const {
     double best = 0.0, worst = std::numeric_limits<double>::max();
     for (const Leaf<D>& l : kept_) {
       best = std::max(best, l.score);
@@ -372,9 +506,10 @@ class BranchAndBound {
     return t;
   }
 
-  void branch(const Node& node) {
+  void branch(const Node& node, Worker& w) {
+    SearchStats& stats = w.stats;
     if (node.level == 0) {
-      ++stats_.leaves;
+      ++stats.leaves;
       offer(Leaf<D>{node.yaw, node.t, node.bound});
       return;
     }
@@ -387,7 +522,8 @@ class BranchAndBound {
       for (int a = 0; a < D; ++a) t[a] += ((corner >> a) & 1) * half;
       if (!in_window(t, level)) continue;
       const double b = bound(node.yaw, t, level);
-      if (level > 0) ++stats_.nodes;
+      if (level > 0) ++stats.nodes;
+      stats.reads += level_points(node.yaw, level).offsets.size();
       children[static_cast<std::size_t>(n++)] = Node{node.yaw, t, level, b};
     }
     // Insertion sort, best bound first (at most 2^D children; std::sort here trips GCC 12's -Warray-bounds).
@@ -401,8 +537,11 @@ class BranchAndBound {
       children[static_cast<std::size_t>(j + 1)] = key;
     }
     for (int i = 0; i < n; ++i) {
-      if (children[static_cast<std::size_t>(i)].bound <= threshold()) break;
-      branch(children[static_cast<std::size_t>(i)]);
+      if (children[static_cast<std::size_t>(i)].bound <= threshold_.load(std::memory_order_relaxed)) {
+        set_aside(&children[static_cast<std::size_t>(i)], n - i, w);
+        break;
+      }
+      branch(children[static_cast<std::size_t>(i)], w);
     }
   }
 
@@ -418,7 +557,9 @@ class BranchAndBound {
   }
 
   void offer(const Leaf<D>& leaf) {
-    if (leaf.score <= threshold()) return;
+    if (leaf.score <= threshold_.load(std::memory_order_relaxed)) return;
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (leaf.score <= std::max(floor_, compute_threshold())) return;
     if (settings_.nms_distance > 0.0 || settings_.nms_yaw > 0.0) {
       for (const Leaf<D>& k : kept_) {
         if (suppresses(k, leaf) && k.score >= leaf.score) return;
@@ -435,16 +576,29 @@ class BranchAndBound {
     // A new best raises the relative threshold: drop what fell below it.
     const double t = settings_.relative_score * leaf.score;
     kept_.erase(std::remove_if(kept_.begin(), kept_.end(), [&](const Leaf<D>& k) { return k.score <= t; }), kept_.end());
+    const double implied = compute_threshold();
+    implied_.store(implied, std::memory_order_relaxed);
+    threshold_.store(std::max(floor_, implied), std::memory_order_relaxed);
   }
 
   const Pyramid<D>& pyramid_;
   const SearchSpace<D>& space_;
   SearchSettings settings_;
+  int num_threads_;
+  std::size_t levels_;
   std::size_t num_points_ = 0;
   double scale_ = 0.0;
-  std::vector<std::vector<LevelPoints>> cache_;
+  std::vector<LevelPoints> cache_;                  ///< by yaw * levels_ + level
+  std::unique_ptr<std::once_flag[]> cache_once_;  ///< one per cache_ entry
+  std::mutex mutex_;                                ///< guards kept_
   std::vector<Leaf<D>> kept_;
-  SearchStats stats_;
+  /// A pass's guess of the final threshold: nodes and leaves at or below it wait for the next
+  /// pass. The threshold rises only as good leaves are found, and a search from min_score
+  /// explores, before it meets one, many nodes that the final threshold prunes (10x the work on
+  /// outdoor_02); starting high and lowering the guess avoids that.
+  double floor_ = 0.0;
+  std::atomic<double> implied_{0.0};    ///< compute_threshold() as of the last change of kept_
+  std::atomic<double> threshold_{0.0};  ///< max(floor_, implied_)
 };
 
 }  // namespace tether::bnb

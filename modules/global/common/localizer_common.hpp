@@ -113,6 +113,7 @@ struct DriverSettings {
   double nms_yaw = 0.35;        ///< [rad]
   double overlap_distance = 0.0;  ///< [m] a point overlaps the map within this distance of an occupied cell (0: one cell diagonal)
   double sigma = 0.25;          ///< [m] of the score kernel
+  int num_threads = 1;          ///< threads of the branch-and-bound
 };
 
 /// The search parameters bbs2d and bbs4d share, in the units the user writes (degrees).
@@ -205,7 +206,7 @@ std::vector<PoseHypothesis> search(const bnb::Pyramid<D>& pyramid, const std::ve
   settings.max_hypotheses = std::max<std::size_t>(1, max_hypotheses);
   settings.nms_distance = s.nms_distance * inv;
   settings.nms_yaw = s.nms_yaw;
-  bnb::BranchAndBound<D> bb(pyramid, space, settings);
+  bnb::BranchAndBound<D> bb(pyramid, space, settings, s.num_threads);
   const std::vector<bnb::Leaf<D>> leaves = bb.run(stats);
 
   const bnb::Grid<D>& base = pyramid.levels.front();

@@ -85,7 +85,7 @@ Status save_pyramid(const std::string& file, const std::string& key, const bnb::
   std::string payload;
   detail::put(payload, static_cast<std::uint32_t>(D));
   detail::put(payload, static_cast<std::uint32_t>(pyramid.levels.size()));
-  detail::put(payload, static_cast<std::uint32_t>(pyramid.sliding ? 1 : 0));
+  detail::put(payload, static_cast<std::uint32_t>(pyramid.sliding_levels));
   for (const bnb::Grid<D>& g : pyramid.levels) {
     for (int a = 0; a < D; ++a) detail::put(payload, static_cast<std::int32_t>(g.min[a]));
     for (int a = 0; a < D; ++a) detail::put(payload, static_cast<std::int32_t>(g.size[a]));
@@ -155,11 +155,11 @@ Status load_pyramid(const std::string& file, const std::string& key, bnb::Pyrami
   std::size_t p = 0;
   std::uint32_t dims = 0, levels = 0, sliding = 0;
   if (!detail::get(payload, p, dims) || dims != D || !detail::get(payload, p, levels) || levels == 0 || levels > 32 ||
-      !detail::get(payload, p, sliding) || sliding > 1) {
+      !detail::get(payload, p, sliding) || sliding >= levels) {
     return corrupt("bad pyramid header");
   }
   bnb::Pyramid<D> loaded;
-  loaded.sliding = sliding == 1;
+  loaded.sliding_levels = static_cast<int>(sliding);
   for (std::uint32_t l = 0; l < levels; ++l) {
     bnb::Index<D> first{}, cells{};
     std::size_t count = 1;

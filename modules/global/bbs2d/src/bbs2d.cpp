@@ -25,7 +25,8 @@ namespace {
 struct Bbs2dSettings {
   double resolution = 0.25;       ///< [m] cell of the occupancy grid
   double sigma = 0.25;            ///< [m] standard deviation of the score kernel around occupied cells
-  int depth = 6;                  ///< pyramid levels above the grid (root blocks of 2^depth cells)
+  int depth = 8;                  ///< pyramid levels above the grid (root blocks of 2^depth cells)
+  int sliding_levels = 0;         ///< of those, the lowest this many at full resolution (tight, one read per point)
   bool slice_from_ground = true;  ///< slice.reference: ground (true) or world
   double slice_min = 0.3;         ///< [m] lower end of the map's slice
   double slice_max = 2.8;         ///< [m] upper end of the map's slice
@@ -46,6 +47,10 @@ class Bbs2d final : public GlobalLocalizer {
     t.add_double("resolution", d.resolution, "m", "cell of the 2D occupancy grid").range(0.02, 5.0);
     t.add_double("sigma", d.sigma, "m", "standard deviation of the score kernel around occupied cells").range(0.01, 5.0);
     t.add_int("depth", d.depth, "", "pyramid levels above the grid: root blocks of 2^depth cells").range(1, 12);
+    t.add_int("sliding_levels", d.sliding_levels, "",
+              "the lowest pyramid levels kept at full resolution (bounds as wide as a node, one read per scan "
+              "cell); the levels above are block levels (twice as wide, one read per block)")
+        .range(0, 12);
     t.add_enum("slice.reference", "ground", {"ground", "world"},
                "heights of the slice: above the local ground (map and scan), or world z (scan placed by slice.sensor_z)");
     t.add_double("slice.min_height", d.slice_min, "m", "lower end of the height slice").range(-1000.0, 1000.0);
@@ -63,12 +68,14 @@ class Bbs2d final : public GlobalLocalizer {
     return t;
   }
 
-  Status configure(const Config& params, const ModuleContext&) override {
+  Status configure(const Config& params, const ModuleContext& context) override {
     try {
       Bbs2dSettings s;
       s.resolution = params.get<double>("resolution");
       s.sigma = params.get<double>("sigma");
       s.depth = params.get<int>("depth");
+      s.sliding_levels = params.get<int>("sliding_levels");
+      if (s.sliding_levels > s.depth) return invalid(params["sliding_levels"], "must not exceed depth");
       const std::string reference = params["slice"]["reference"].as<std::string>();
       if (reference != "ground" && reference != "world") {
         return invalid(params["slice"]["reference"], "must be ground or world, got '" + reference + "'");
@@ -91,6 +98,7 @@ class Bbs2d final : public GlobalLocalizer {
       }
       if (!(s.resolution > 0.0) || !(s.sigma > 0.0)) return invalid(params["resolution"], "must be positive");
       settings_ = s;
+      num_threads_ = std::max(1, context.num_threads);
       return Status::ok();
     } catch (const std::exception& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
@@ -173,13 +181,14 @@ class Bbs2d final : public GlobalLocalizer {
     d.resolution = s.resolution;
     d.sigma = s.sigma;
     s.search.apply_to(d);
+    d.num_threads = num_threads_;
     const bnb::Grid<2>& base = pyramid_.levels.front();
     const Index<2> first{base.min[0], base.min[1]};
     const Index<2> last{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1};
     bnb::SearchStats stats;
     ranked = search<2>(pyramid_, points, first, last, hint, max_hypotheses, d, &stats);
-    spdlog::debug("bbs2d: {} scan cells, {} roots, {} nodes, {} leaves, {} hypotheses", points.size(), stats.roots,
-                  stats.nodes, stats.leaves, ranked.size());
+    spdlog::debug("bbs2d: {} scan cells, {} roots, {} nodes, {} leaves, {} grid reads, {} hypotheses", points.size(),
+                  stats.roots, stats.nodes, stats.leaves, stats.reads, ranked.size());
     for (PoseHypothesis& h : ranked) {
       const Vector3 t = h.T_world_imu.translation();
       if (s.slice_from_ground) {
@@ -205,7 +214,8 @@ class Bbs2d final : public GlobalLocalizer {
     const Bbs2dSettings& s = settings_;
     std::ostringstream k;
     k.precision(17);
-    k << "bbs2d/2 resolution=" << s.resolution << " sigma=" << s.sigma << " depth=" << s.depth
+    k << "bbs2d/3 resolution=" << s.resolution << " sigma=" << s.sigma << " depth=" << s.depth
+      << " sliding=" << s.sliding_levels
       << " reference=" << (s.slice_from_ground ? "ground" : "world") << " slice=" << s.slice_min << "," << s.slice_max
       << " ground=" << s.ground_cell << "," << s.ground_window << " points=" << map.size() << " hash=" << hex16(hash_points(map));
     return k.str();
@@ -232,7 +242,7 @@ class Bbs2d final : public GlobalLocalizer {
     }
     std::sort(occupied.begin(), occupied.end());
     occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
-    pyramid_ = bnb::Pyramid<2>::build_sliding(make_score_grid<2>(occupied, s.resolution, s.sigma), s.depth);
+    pyramid_ = bnb::Pyramid<2>::build(make_score_grid<2>(occupied, s.resolution, s.sigma), s.depth, s.sliding_levels);
     return Status::ok();
   }
 
@@ -242,6 +252,7 @@ class Bbs2d final : public GlobalLocalizer {
   Bbs2dSettings settings_;
   bnb::Pyramid<2> pyramid_;
   GroundField ground_;
+  int num_threads_ = 1;  ///< the host's thread count, for the search
   bool ready_ = false;
   bool last_cache_loaded_ = false;
   double last_set_map_ms_ = 0.0;

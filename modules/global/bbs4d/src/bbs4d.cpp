@@ -57,7 +57,7 @@ class Bbs4d final : public GlobalLocalizer {
     return t;
   }
 
-  Status configure(const Config& params, const ModuleContext&) override {
+  Status configure(const Config& params, const ModuleContext& context) override {
     try {
       Bbs4dSettings s;
       s.resolution = params.get<double>("resolution");
@@ -76,6 +76,7 @@ class Bbs4d final : public GlobalLocalizer {
                              params["z_window"].location().to_string() + ": expected [] or [min, max] with min <= max");
       }
       settings_ = s;
+      num_threads_ = std::max(1, context.num_threads);
       return Status::ok();
     } catch (const std::exception& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
@@ -163,6 +164,7 @@ class Bbs4d final : public GlobalLocalizer {
     d.resolution = s.resolution;
     d.sigma = s.sigma;
     s.search.apply_to(d);
+    d.num_threads = num_threads_;
     const bnb::Grid<3>& base = pyramid_.levels.front();
     Index<3> lo{base.min[0], base.min[1], base.min[2]};
     Index<3> hi{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1, base.min[2] + base.size[2] - 1};
@@ -172,8 +174,8 @@ class Bbs4d final : public GlobalLocalizer {
     }
     bnb::SearchStats stats;
     ranked = search<3>(pyramid_, used, lo, hi, hint, max_hypotheses, d, &stats);
-    spdlog::debug("bbs4d: {} scan voxels ({} floor), {} roots, {} nodes, {} leaves, {} hypotheses", used.size(), keep, stats.roots, stats.nodes,
-                  stats.leaves, ranked.size());
+    spdlog::debug("bbs4d: {} scan voxels ({} floor), {} roots, {} nodes, {} leaves, {} grid reads, {} hypotheses", used.size(),
+                  keep, stats.roots, stats.nodes, stats.leaves, stats.reads, ranked.size());
     return Status::ok();
   }
 
@@ -192,6 +194,7 @@ class Bbs4d final : public GlobalLocalizer {
 
   Bbs4dSettings settings_;
   bnb::Pyramid<3> pyramid_;
+  int num_threads_ = 1;  ///< the host's thread count, for the search
   bool ready_ = false;
 };
 
