@@ -776,6 +776,13 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
         } else {
           spdlog::warn("global initialization at {:.2f} s (attempt {}) failed: {}; retrying", a.stamp, global_init->attempts(),
                        a.status.message());
+          for (const VerifiedHypothesis& h : a.hypotheses) {
+            const Vector3 p = h.T_world_imu.translation();
+            const Matrix3 R = h.T_world_imu.linear();
+            spdlog::debug("  hypothesis x {:.2f} y {:.2f} z {:.2f} m, yaw {:.1f} deg: score {:.3f}, {:.1f}% inliers, cost {:.3f} per inlier",
+                          p.x(), p.y(), p.z(), std::atan2(R(1, 0), R(0, 0)) * 180.0 / M_PI, h.score,
+                          100.0 * h.inlier_fraction, h.cost_per_inlier);
+          }
         }
       }
     }

@@ -102,6 +102,7 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
     v.T_world_imu = refined->T_target_source;
     v.score = h.score;
     v.inlier_fraction = refined->terms.num_points ? static_cast<double>(refined->terms.inliers) / static_cast<double>(refined->terms.num_points) : 0.0;
+    v.cost_per_inlier = refined->terms.inliers ? refined->terms.cost / static_cast<double>(refined->terms.inliers) : 0.0;
     last_.hypotheses.push_back(v);
   }
   last_.refine_ms = ms_between(t2, Clock::now());

@@ -47,6 +47,7 @@ struct VerifiedHypothesis {
   Isometry3 T_world_imu = Isometry3::Identity();  ///< refined pose of the last frame
   double score = 0.0;                              ///< the localizer's score
   double inlier_fraction = 0.0;                    ///< after refinement
+  double cost_per_inlier = 0.0;                    ///< the refined registration cost over its inliers
 };
 
 /// What the last attempt did.
