@@ -125,7 +125,11 @@ std::vector<PipelineSection> make_sections() {
     t.add_double("scan_span", g.scan_span, "s", "global start: the window's last frames merged into the scan that is searched").range(0.0, 30.0);
     t.add_int("max_hypotheses", static_cast<int>(g.max_hypotheses), "", "global start: hypotheses refined and verified").range(1, 100);
     t.add_double("min_inlier_fraction", g.min_inlier_fraction, "", "global start: a refined hypothesis keeps this share of the scan on the map").range(0.0, 1.0);
-    t.add_double("min_margin", g.min_margin, "", "global start: ... and this much more than the best distinct place").range(0.0, 1.0);
+    t.add_double("min_margin", g.min_margin, "", "global start: ... and this much more of it on the map's surface than the best distinct place").range(0.0, 1.0);
+    t.add_double("surface_distance", g.surface_distance, "m",
+                 "global start: a point is on the map's surface when a map point shares its voxel of this edge, or a "
+                 "neighbouring one; the margin is then taken on that share (0: on the inlier fraction)")
+        .range(0.0, 2.0);
     t.add_double("retry_interval", g.retry_interval, "s", "global start: time between attempts while nothing verifies").range(0.0, 60.0);
     t.add_double_list("hint", {}, "m", "global start: [x, y, radius]: search only there");
     sections.push_back(s);
@@ -635,6 +639,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       g.max_hypotheses = static_cast<std::size_t>(init_node.get<int>("max_hypotheses"));
       g.min_inlier_fraction = init_node.get<double>("min_inlier_fraction");
       g.min_margin = init_node.get<double>("min_margin");
+      g.surface_distance = init_node.get<double>("surface_distance");
       g.retry_interval = init_node.get<double>("retry_interval");
       const std::vector<double> hint = init_node.has("hint") ? init_node.get<std::vector<double>>("hint") : std::vector<double>{};
       if (hint.size() == 3) {
@@ -645,6 +650,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
         return Status::error(Status::Code::kInvalidArgument, init_node["hint"].location().to_string() + ": expected [x, y, radius]");
       }
       global_init = std::make_unique<GlobalInitializer>(g, *registration, map, *localizer);
+      global_init->set_map_points(*map_cloud);
       spdlog::info("no initial pose: gravity estimation over {:.1f} s, then global localization with '{}'", g.gravity.window,
                    pipeline["global"]["module"].scalar());
     } else {
@@ -779,9 +785,10 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
           for (const VerifiedHypothesis& h : a.hypotheses) {
             const Vector3 p = h.T_world_imu.translation();
             const Matrix3 R = h.T_world_imu.linear();
-            spdlog::debug("  hypothesis x {:.2f} y {:.2f} z {:.2f} m, yaw {:.1f} deg: score {:.3f}, {:.1f}% inliers, cost {:.3f} per inlier",
+            spdlog::debug("  hypothesis x {:.2f} y {:.2f} z {:.2f} m, yaw {:.1f} deg: score {:.3f}, {:.1f}% inliers, "
+                          "{:.1f}% on the surface, cost {:.3f} per inlier",
                           p.x(), p.y(), p.z(), std::atan2(R(1, 0), R(0, 0)) * 180.0 / M_PI, h.score,
-                          100.0 * h.inlier_fraction, h.cost_per_inlier);
+                          100.0 * h.inlier_fraction, 100.0 * h.surface_fraction, h.cost_per_inlier);
           }
         }
       }

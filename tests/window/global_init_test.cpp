@@ -73,6 +73,34 @@ TEST(GlobalInitialization, OdometryModeStartsInTheMapFrame) {
   std::filesystem::remove_all(out);
 }
 
+// indoor_easy's Kinect with bbs4d: 10 s of odometry, and the margin taken on the points on the
+// map's surface (3 cm voxels). On the registration inlier fraction the right room (99.7 %) and its
+// mirror across the hall (99.1 %) cannot be told apart and every attempt is refused.
+TEST(GlobalInitialization, IndoorStartWithBbs4dVerifiesOnTheSurfaceTest) {
+  const std::string out = temp_dir("indoor");
+  const std::string pipeline = R"(
+source: { module: sim, scenario: indoor_easy, duration: 12 }
+preprocess:
+  - { module: crop, min_range: 0.3, max_range: 6.0 }
+  - { module: voxel_grid, leaf: 0.08 }
+registration: { module: vgicp, resolution: 0.25 }
+estimator: { mode: tight, window: 5.0 }
+global: { module: bbs4d }
+init: { gravity_window: 10.0, scan_span: 10.0, surface_distance: 0.03 }
+)";
+  auto summary = run_yaml(pipeline, out);
+  ASSERT_TRUE(summary) << summary.status().message();
+  EXPECT_TRUE(summary->init_verified);
+  EXPECT_LE(summary->init_stamp, 11.05);  // the first attempt (after the 10 s window) or the next
+  ASSERT_TRUE(summary->evaluated);
+  std::printf("indoor global start at %.1f s after %zu attempt(s): gravity %.0f ms, search %.0f ms, refinement %.0f ms; ATE max %.3f m\n",
+              summary->init_stamp, summary->init_attempts, summary->init_gravity_ms, summary->init_search_ms,
+              summary->init_refine_ms, summary->ate_max);
+  EXPECT_LT(summary->ate_max, 0.5);
+  EXPECT_EQ(summary->corruptions, 0u);
+  std::filesystem::remove_all(out);
+}
+
 TEST(GlobalInitialization, RefusesAMapOfAnotherPlace) {
   // The map of the indoor scenario, written by the simulator.
   const std::string maps = temp_dir("maps");

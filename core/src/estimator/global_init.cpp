@@ -28,6 +28,42 @@ GlobalInitializer::GlobalInitializer(const GlobalInitSettings& settings, const R
 
 GlobalInitializer::~GlobalInitializer() = default;
 
+void GlobalInitializer::set_map_points(const PointCloud& map) {
+  surface_ = VoxelIndex();
+  if (!(settings_.surface_distance > 0.0)) return;
+  const double inv = 1.0 / settings_.surface_distance;
+  std::int32_t next = 0;
+  for (const Eigen::Vector3f& p : map.points) {
+    std::uint64_t key;
+    if (!voxel_key(p, inv, key)) continue;
+    bool inserted = false;
+    surface_.insert(key, next, inserted);
+    if (inserted) ++next;
+  }
+}
+
+double GlobalInitializer::surface_fraction(const std::vector<Eigen::Vector3f>& points, const Isometry3& T_world_imu) const {
+  if (points.empty()) return 0.0;
+  const double inv = 1.0 / settings_.surface_distance;
+  const Eigen::Isometry3f T = T_world_imu.cast<float>();
+  std::size_t on = 0;
+  for (const Eigen::Vector3f& p : points) {
+    std::uint64_t key;
+    if (!voxel_key(T * p, inv, key)) continue;
+    bool found = false;
+    for (int dx = -1; dx <= 1 && !found; ++dx) {
+      for (int dy = -1; dy <= 1 && !found; ++dy) {
+        for (int dz = -1; dz <= 1 && !found; ++dz) {
+          std::uint64_t neighbour;
+          found = offset_voxel(key, dx, dy, dz, neighbour) && surface_.find(neighbour) >= 0;
+        }
+      }
+    }
+    on += found ? 1 : 0;
+  }
+  return static_cast<double>(on) / static_cast<double>(points.size());
+}
+
 void GlobalInitializer::add_imu(const ImuSample& sample) { gravity_.add_imu(sample); }
 
 std::optional<InitialState> GlobalInitializer::add_frame(const PointCloud& cloud) {
@@ -103,11 +139,14 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
     v.score = h.score;
     v.inlier_fraction = refined->terms.num_points ? static_cast<double>(refined->terms.inliers) / static_cast<double>(refined->terms.num_points) : 0.0;
     v.cost_per_inlier = refined->terms.inliers ? refined->terms.cost / static_cast<double>(refined->terms.inliers) : 0.0;
+    if (surface_.size() > 0) v.surface_fraction = surface_fraction(scan_last.points, v.T_world_imu);
     last_.hypotheses.push_back(v);
   }
   last_.refine_ms = ms_between(t2, Clock::now());
+  // Ranked by the measure the margin is taken on.
+  const auto fit = [](const VerifiedHypothesis& h) { return h.surface_fraction >= 0.0 ? h.surface_fraction : h.inlier_fraction; };
   std::sort(last_.hypotheses.begin(), last_.hypotheses.end(),
-            [](const VerifiedHypothesis& a, const VerifiedHypothesis& b) { return a.inlier_fraction > b.inlier_fraction; });
+            [&](const VerifiedHypothesis& a, const VerifiedHypothesis& b) { return fit(a) > fit(b); });
   if (last_.hypotheses.empty()) {
     last_.status = Status::error(Status::Code::kNotFound, "no hypothesis could be refined against the map");
     return std::nullopt;
@@ -119,7 +158,7 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
     const bool distinct = (h.T_world_imu.translation() - best.T_world_imu.translation()).norm() > settings_.distinct_distance ||
                           yaw_difference(h.T_world_imu, best.T_world_imu) > settings_.distinct_yaw;
     if (distinct) {
-      rival = h.inlier_fraction;
+      rival = fit(h);
       break;
     }
   }
@@ -130,9 +169,9 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
     last_.status = Status::error(Status::Code::kNotFound, buffer);
     return std::nullopt;
   }
-  if (best.inlier_fraction - rival < settings_.min_margin) {
-    std::snprintf(buffer, sizeof(buffer), "ambiguous: the best hypothesis keeps %.0f%% of the scan, another place %.0f%%",
-                  100.0 * best.inlier_fraction, 100.0 * rival);
+  if (fit(best) - rival < settings_.min_margin) {
+    std::snprintf(buffer, sizeof(buffer), "ambiguous: the best hypothesis keeps %.0f%% of the scan %s, another place %.0f%%",
+                  100.0 * fit(best), best.surface_fraction >= 0.0 ? "on the map's surface" : "on the map", 100.0 * rival);
     last_.status = Status::error(Status::Code::kNotFound, buffer);
     return std::nullopt;
   }

@@ -5,9 +5,15 @@
 // and verified. The best verified one starts tracking.
 //
 // Verification: a refined hypothesis must keep `min_inlier_fraction` of the merged scan's points
-// on the map, and beat the best hypothesis with a distinct pose (farther than distinct_distance
-// or distinct_yaw) by `min_margin` in inlier fraction; a place that looks like another (a row of
-// identical buildings) is then refused rather than guessed. When nothing verifies the attempt is
+// on the map (registration inliers), and beat the best hypothesis with a distinct pose (farther
+// than distinct_distance or distinct_yaw) by `min_margin` in the fraction of points on the map's
+// surface (a map point in the point's voxel of edge `surface_distance` or a neighbouring one),
+// or with surface_distance 0 (the default) or without the map's points in the inlier fraction
+// again. A registration inlier only needs a map voxel near it, and in a building most poses that
+// fit keep nearly all points so; the surface test is sharper where the map is dense enough for
+// its edge (a few centimetres for a depth camera's map; a sparse outdoor map leaves even the
+// right pose few points on the surface). A place that looks like another (a row of identical
+// buildings) is then refused rather than guessed. When nothing verifies the attempt is
 // reported and repeated every `retry_interval` seconds on the window as it slides; a wrong pose
 // is never handed out knowingly.
 //
@@ -20,6 +26,7 @@
 #include <tether/estimator/estimator.hpp>
 #include <tether/estimator/gravity_init.hpp>
 #include <tether/global_localizer.hpp>
+#include <tether/voxel_hash.hpp>
 
 #include <deque>
 #include <memory>
@@ -34,7 +41,8 @@ struct GlobalInitSettings {
   double scan_span = 1.0;             ///< [s] the window's last frames merged into the scan that is searched
   std::size_t max_hypotheses = 8;     ///< asked of the localizer
   double min_inlier_fraction = 0.6;   ///< refined inliers / points below this: rejected
-  double min_margin = 0.1;            ///< ... and this much above the best distinct pose
+  double min_margin = 0.1;            ///< ... and this much above the best distinct pose (surface fraction)
+  double surface_distance = 0.0;      ///< [m] voxel edge of the surface test; 0: margin on the inlier fraction
   double distinct_distance = 1.0;     ///< [m] hypotheses farther apart than this are distinct places...
   double distinct_yaw = 0.17;         ///< [rad] ... or turned more than this
   double retry_interval = 1.0;        ///< [s] between attempts while nothing verifies
@@ -48,6 +56,7 @@ struct VerifiedHypothesis {
   double score = 0.0;                              ///< the localizer's score
   double inlier_fraction = 0.0;                    ///< after refinement
   double cost_per_inlier = 0.0;                    ///< the refined registration cost over its inliers
+  double surface_fraction = -1.0;                  ///< points on the map's surface; -1 without the map's points
 };
 
 /// What the last attempt did.
@@ -65,6 +74,9 @@ class GlobalInitializer {
                     std::shared_ptr<const TargetModel> map, GlobalLocalizer& localizer);
   ~GlobalInitializer();
 
+  /// The map's points, for the surface test of the verification (optional; see the top).
+  void set_map_points(const PointCloud& map);
+
   /// Raw IMU samples (units as the sensor gives them; see acc_scale()).
   void add_imu(const ImuSample& sample);
   /// A preprocessed frame. Returns the initial state at cloud.stamp when initialization verified
@@ -78,11 +90,14 @@ class GlobalInitializer {
 
  private:
   std::optional<InitialState> attempt(double stamp);
+  /// Share of `points` (last-frame coordinates) on the map's surface at pose T_world_imu.
+  double surface_fraction(const std::vector<Eigen::Vector3f>& points, const Isometry3& T_world_imu) const;
 
   GlobalInitSettings settings_;
   const RegistrationBackend& backend_;
   std::shared_ptr<const TargetModel> map_;
   GlobalLocalizer& localizer_;
+  VoxelIndex surface_;  ///< voxels of edge surface_distance that hold map points (empty: no surface test)
   GravityInitializer gravity_;
   std::deque<PointCloudConstPtr> clouds_;  ///< frames of the current window, oldest first
   double last_attempt_ = -1e300;
