@@ -16,11 +16,12 @@ estimator:
   scan_to_scan: 3
 init:
   from_reference: true
-  # Used by a global start instead (from_reference: false, global: { module: bbs4d }): the Kinect's
-  # narrow view needs 10 s of odometry before a room tells itself from the others, and its dense
-  # map a sharp surface test for the margin.
+  # Used by a global start instead (--set init.from_reference=false): the Kinect's narrow view
+  # needs 10 s of odometry before a room tells itself from the others, and its dense map a sharp
+  # surface test for the margin.
   gravity_window: 10.0
   scan_span: 10.0
   surface_distance: 0.03
+global: { module: bbs4d, max_points: 500 }   # 500 of the ~1400 scan voxels: a third of the search, same pose
 sinks:
   - { module: trajectory, path: trajectory.tum }

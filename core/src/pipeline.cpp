@@ -123,6 +123,9 @@ std::vector<PipelineSection> make_sections() {
     const GlobalInitSettings g;
     t.add_double("gravity_window", g.gravity.window, "s", "global start: frames of LiDAR odometry + IMU for gravity and IMU state").range(0.3, 30.0);
     t.add_double("scan_span", g.scan_span, "s", "global start: the window's last frames merged into the scan that is searched").range(0.0, 30.0);
+    t.add_int("max_scan_points", static_cast<int>(g.max_scan_points), "",
+              "global start: that scan is thinned to at most this many points (regular stride) for search and refinement")
+        .range(1000, 10000000);
     t.add_int("max_hypotheses", static_cast<int>(g.max_hypotheses), "", "global start: hypotheses refined and verified").range(1, 100);
     t.add_double("min_inlier_fraction", g.min_inlier_fraction, "", "global start: a refined hypothesis keeps this share of the scan on the map").range(0.0, 1.0);
     t.add_double("min_margin", g.min_margin, "", "global start: ... and this much more of it on the map's surface than the best distinct place").range(0.0, 1.0);
@@ -636,6 +639,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       g.gravity.num_threads = context.num_threads;
       g.gravity.window = init_node.get<double>("gravity_window");
       g.scan_span = init_node.get<double>("scan_span");
+      g.max_scan_points = static_cast<std::size_t>(init_node.get<int>("max_scan_points"));
       g.max_hypotheses = static_cast<std::size_t>(init_node.get<int>("max_hypotheses"));
       g.min_inlier_fraction = init_node.get<double>("min_inlier_fraction");
       g.min_margin = init_node.get<double>("min_margin");

@@ -85,7 +85,7 @@ preprocess:
   - { module: voxel_grid, leaf: 0.08 }
 registration: { module: vgicp, resolution: 0.25 }
 estimator: { mode: tight, window: 5.0 }
-global: { module: bbs4d }
+global: { module: bbs4d, max_points: 500 }
 init: { gravity_window: 10.0, scan_span: 10.0, surface_distance: 0.03 }
 )";
   auto summary = run_yaml(pipeline, out);

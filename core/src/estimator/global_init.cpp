@@ -111,6 +111,18 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
     last_.status = Status::error(Status::Code::kInsufficientData, "the gravity window left no points to search with");
     return std::nullopt;
   }
+  // Thinned at a regular stride: ten seconds of a depth camera are 300k points, and refining eight
+  // hypotheses on all of them took seconds without changing the result.
+  const std::size_t n = scan_W.size();
+  if (settings_.max_scan_points > 0 && n > settings_.max_scan_points) {
+    const std::size_t m = settings_.max_scan_points;
+    for (std::size_t i = 0; i < m; ++i) {
+      scan_W.points[i] = scan_W.points[i * n / m];
+      scan_last.points[i] = scan_last.points[i * n / m];
+    }
+    scan_W.points.resize(m);
+    scan_last.points.resize(m);
+  }
 
   std::vector<PoseHypothesis> ranked;
   const Status searched = localizer_.localize(scan_W, settings_.hint, settings_.max_hypotheses, ranked);

@@ -39,6 +39,7 @@ namespace tether {
 struct GlobalInitSettings {
   GravityInitSettings gravity;
   double scan_span = 1.0;             ///< [s] the window's last frames merged into the scan that is searched
+  std::size_t max_scan_points = 50000;  ///< that scan thinned to at most this many points (regular stride)
   std::size_t max_hypotheses = 8;     ///< asked of the localizer
   double min_inlier_fraction = 0.6;   ///< refined inliers / points below this: rejected
   double min_margin = 0.1;            ///< ... and this much above the best distinct pose (surface fraction)
