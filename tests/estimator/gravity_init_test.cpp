@@ -263,6 +263,39 @@ TEST_F(GravityInitBadInput, TooFewFrames) {
   EXPECT_TRUE(init_->estimate());
 }
 
+// Real stamps are not multiples of the frame period: a 10 Hz sensor on a Unix clock, each stamp
+// up to 3 ms early or late. The window is ready with its 21st frame, and then at every frame, as
+// with exact stamps (with a microsecond tolerance it was ready only when the jitter fell right).
+TEST(GravityInitStamps, ReadyOnAJitteredClockOnceTheWindowIsCovered) {
+  const test::SinusoidTrajectory trajectory;
+  const std::vector<Vector3> world = landmarks();
+  ExactBackend backend;
+  GravityInitSettings settings;
+  settings.min_points = 10;
+  GravityInitializer init(settings, backend);
+  const double epoch = 1.7e9;  // the samples keep the trajectory's time; only the frames' stamps carry the clock
+  const std::vector<ImuSample> imu = trajectory.samples(0.9, 4.1, 200.0);
+  std::size_t next = 0;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> jitter(-0.003, 0.003);
+  int first_ready = -1, not_ready_after = 0;
+  for (int k = 0; k <= 30; ++k) {
+    const double t = 1.0 + 0.1 * k + jitter(rng);
+    for (; next < imu.size() && imu[next].stamp <= t + 0.02; ++next) {
+      ImuSample sample = imu[next];
+      sample.stamp += epoch;
+      init.add_imu(sample);
+    }
+    PointCloud frame = seen_from(trajectory.state(t).T_world_imu, world, t);
+    frame.stamp += epoch;
+    ASSERT_TRUE(init.add_frame(frame));
+    if (init.ready() && first_ready < 0) first_ready = k;
+    if (first_ready >= 0 && !init.ready()) ++not_ready_after;
+  }
+  EXPECT_EQ(first_ready, 20) << init.not_ready_reason();
+  EXPECT_EQ(not_ready_after, 0);
+}
+
 TEST_F(GravityInitBadInput, NoImu) {
   frames(1.0, 3.0, false);
   EXPECT_FALSE(init_->ready());

@@ -346,9 +346,19 @@ struct GravityInitializer::Impl {
     return status;
   }
 
+  // Half the mean frame interval: how far a window may fall short of `window` and still count
+  // as covering it. Stamps are not exact multiples of the frame period (clock jitter, rounding of
+  // large absolute stamps): with a fixed microsecond tolerance a 2 s window of 21 frames at 10 Hz
+  // came out at 20 frames over 1.9 s or 21 frames just short of 2 s, and was ready only when the
+  // rounding happened to favour it (6 s late on outdoor_02).
+  double slack() const {
+    if (frames.size() < 2) return 1e-6;
+    return 0.5 * (frames.back().stamp - frames.front().stamp) / static_cast<double>(frames.size() - 1);
+  }
+
   void trim() {
     if (frames.empty()) return;
-    const double oldest = frames.back().stamp - settings.window - 1e-6;
+    const double oldest = frames.back().stamp - settings.window - slack();
     while (frames.size() > 1 && frames.front().registered && frames.front().stamp < oldest) frames.pop_front();
     const double keep_from = frames.front().stamp - 0.5;
     const auto first =
@@ -360,7 +370,7 @@ struct GravityInitializer::Impl {
     if (frames.empty()) return "gravity init: no frames yet";
     const double span = frames.back().stamp - frames.front().stamp;
     const int min_frames = std::max(2, settings.min_frames);
-    if (static_cast<int>(frames.size()) < min_frames || span < settings.window - 1e-6) {
+    if (static_cast<int>(frames.size()) < min_frames || span < settings.window - slack()) {
       return format_message("gravity init: %.0f frames over %.3f s, the window needs %.3f s",
                             static_cast<double>(frames.size()), span, settings.window) +
              format_message(" and %.0f frames", min_frames);
@@ -604,6 +614,7 @@ Status GravityInitializer::add_frame(const PointCloud& cloud) {
 }
 
 bool GravityInitializer::ready() const { return impl_->not_ready_reason().empty(); }
+std::string GravityInitializer::not_ready_reason() const { return impl_->not_ready_reason(); }
 
 Result<GravityInitResult> GravityInitializer::estimate() { return impl_->estimate(); }
 

@@ -43,6 +43,7 @@
 #include <tether/types.hpp>
 
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace tether {
@@ -128,6 +129,8 @@ class GravityInitializer {
   /// True when the frames span `window` seconds (at least min_frames of them) and the IMU reaches
   /// the last one. estimate() may still fail (an IMU gap, units that fit nothing).
   bool ready() const;
+  /// Why ready() is false, as estimate() would say it (empty when ready).
+  std::string not_ready_reason() const;
 
   /// Runs the batch problem on the current window. Does not consume the window: frames may be
   /// added and estimate() called again (the window slides). Errors: kInsufficientData (not
