@@ -32,13 +32,10 @@ void GlobalInitializer::set_map_points(const PointCloud& map) {
   surface_ = VoxelIndex();
   if (!(settings_.surface_distance > 0.0)) return;
   const double inv = 1.0 / settings_.surface_distance;
-  std::int32_t next = 0;
   for (const Eigen::Vector3f& p : map.points) {
     std::uint64_t key;
-    if (!voxel_key(p, inv, key)) continue;
     bool inserted = false;
-    surface_.insert(key, next, inserted);
-    if (inserted) ++next;
+    if (voxel_key(p, inv, key)) surface_.insert(key, 0, inserted);  // a set: the slot is unused
   }
 }
 
@@ -51,13 +48,9 @@ double GlobalInitializer::surface_fraction(const std::vector<Eigen::Vector3f>& p
     std::uint64_t key;
     if (!voxel_key(T * p, inv, key)) continue;
     bool found = false;
-    for (int dx = -1; dx <= 1 && !found; ++dx) {
-      for (int dy = -1; dy <= 1 && !found; ++dy) {
-        for (int dz = -1; dz <= 1 && !found; ++dz) {
-          std::uint64_t neighbour;
-          found = offset_voxel(key, dx, dy, dz, neighbour) && surface_.find(neighbour) >= 0;
-        }
-      }
+    for (int o = 0; o < 27 && !found; ++o) {  // the voxel and its 26 neighbours
+      std::uint64_t neighbour;
+      found = offset_voxel(key, o % 3 - 1, o / 3 % 3 - 1, o / 9 - 1, neighbour) && surface_.find(neighbour) >= 0;
     }
     on += found ? 1 : 0;
   }

@@ -270,20 +270,19 @@ class BranchAndBound {
       first[a] = floor_div(space_.lo[a], step) * step;
       last[a] = space_.hi[a];
     }
-    // The roots: every block of the window at every yaw, bounded; yaws shared out among the threads.
-    std::vector<std::vector<Node>> roots_of(num_threads_);
-    std::vector<SearchStats> stats_of(num_threads_);
+    // The roots: every block of the window at every yaw, bounded; yaws shared out among the
+    // threads, each of which keeps its roots as the nodes for the first pass.
+    std::vector<Worker> workers(static_cast<std::size_t>(num_threads_));
     std::atomic<std::size_t> next_yaw{0};
     in_parallel([&](int thread) {
-      std::size_t bounded = 0, reads = 0;
+      Worker& w = workers[static_cast<std::size_t>(thread)];
       for (std::size_t y = next_yaw++; y < space_.yaws.size(); y = next_yaw++) {
         Index<D> t = first;
         while (true) {
           if (in_window(t, top)) {
-            const double b = bound(y, t, top);
-            ++bounded;
-            reads += level_points(y, top).offsets.size();
-            if (b > settings_.min_score) roots_of[thread].push_back(Node{y, t, top, b});
+            const double b = bound(y, t, top, w.stats.reads);
+            ++w.stats.roots;
+            if (b > settings_.min_score) w.aside.push_back(Node{y, t, top, b});
           }
           int a = 0;
           for (; a < D; ++a) {
@@ -294,21 +293,22 @@ class BranchAndBound {
           if (a == D) break;
         }
       }
-      stats_of[thread].roots = bounded;
-      stats_of[thread].reads = reads;
     });
-    std::vector<Node> roots;
-    for (const std::vector<Node>& r : roots_of) roots.insert(roots.end(), r.begin(), r.end());
-    sort_best_first(roots);
+    std::vector<Node> frontier = gather(workers, settings_.min_score);
+    // Best bound first; ties by yaw and translation, so the order does not depend on the threads.
+    std::sort(frontier.begin(), frontier.end(), [](const Node& l, const Node& r) {
+      if (l.bound != r.bound) return l.bound > r.bound;
+      if (l.yaw != r.yaw) return l.yaw < r.yaw;
+      return l.t < r.t;
+    });
     // Passes under a falling floor (see floor_). A pass explores every node whose bound is above
     // max(floor, threshold) and sets aside the nodes that only the floor pruned; it is complete
     // once the floor is at or below the threshold that the kept set implies. The next pass goes
     // on from the nodes set aside, with the floor at that threshold (then it is complete) or,
     // when nothing was kept, lower. No node is bounded twice.
     const double rel = settings_.relative_score;
-    floor_ = rel > 0.0 && !roots.empty() ? std::max(settings_.min_score, rel * roots.front().bound) : settings_.min_score;
-    std::vector<Worker> workers(static_cast<std::size_t>(num_threads_));
-    std::vector<Node> frontier = std::move(roots);
+    floor_ = rel > 0.0 && !frontier.empty() ? std::max(settings_.min_score, rel * frontier.front().bound)
+                                            : settings_.min_score;
     while (true) {
       implied_.store(compute_threshold(), std::memory_order_relaxed);
       threshold_.store(std::max(floor_, implied_.load(std::memory_order_relaxed)), std::memory_order_relaxed);
@@ -334,22 +334,13 @@ class BranchAndBound {
       floor_ = kept_.empty() ? std::max(settings_.min_score, rel * floor_) : implied;
       // The next frontier in the order the workers met it (depth first within each root): the
       // order hardly matters under a floor, and sorting millions of nodes costs more than it saves.
-      frontier.clear();
-      for (Worker& w : workers) {
-        for (const Node& node : w.aside) {
-          if (node.bound > implied) frontier.push_back(node);
-        }
-        w.aside.clear();
-      }
+      frontier = gather(workers, implied);
     }
     for (const Worker& w : workers) {
+      total.roots += w.stats.roots;
       total.nodes += w.stats.nodes;
       total.leaves += w.stats.leaves;
       total.reads += w.stats.reads;
-    }
-    for (const SearchStats& s : stats_of) {
-      total.roots += s.roots;
-      total.reads += s.reads;
     }
     if (stats != nullptr) *stats = total;
     std::vector<Leaf<D>> out = kept_;
@@ -358,7 +349,10 @@ class BranchAndBound {
   }
 
   /// Exact score of one pose (mean score grid value over the points, in [0, 1]).
-  double score(std::size_t yaw, const Index<D>& t) { return bound(yaw, t, 0); }
+  double score(std::size_t yaw, const Index<D>& t) {
+    std::size_t reads = 0;
+    return bound(yaw, t, 0, reads);
+  }
 
  private:
   struct Node {
@@ -368,21 +362,23 @@ class BranchAndBound {
     double bound;
   };
 
-  /// One thread's counters and set-aside nodes, padded so that no two threads write the same cache line.
-  struct Worker {
+  /// One thread's counters and the nodes it keeps for the next pass (its roots, then the nodes
+  /// that only the floor pruned); aligned so that no two threads write the same cache line.
+  struct alignas(64) Worker {
     SearchStats stats;
-    std::vector<Node> aside;  ///< nodes pruned by the floor only, for the next pass
-    char padding[64];
+    std::vector<Node> aside;
   };
 
-  /// Best bound first; ties by level, yaw and translation, so the order does not depend on the threads.
-  static void sort_best_first(std::vector<Node>& nodes) {
-    std::sort(nodes.begin(), nodes.end(), [](const Node& l, const Node& r) {
-      if (l.bound != r.bound) return l.bound > r.bound;
-      if (l.level != r.level) return l.level > r.level;
-      if (l.yaw != r.yaw) return l.yaw < r.yaw;
-      return l.t < r.t;
-    });
+  /// The workers' kept nodes whose bound is above `threshold`, in the workers' order; empties them.
+  static std::vector<Node> gather(std::vector<Worker>& workers, double threshold) {
+    std::vector<Node> nodes;
+    for (Worker& w : workers) {
+      for (const Node& node : w.aside) {
+        if (node.bound > threshold) nodes.push_back(node);
+      }
+      w.aside.clear();
+    }
+    return nodes;
   }
 
   /// Keeps the nodes of `nodes[0, n)` that only the floor pruned (bound above the threshold the
@@ -445,9 +441,11 @@ class BranchAndBound {
     }
   }
 
-  /// Sum of level `level` over the points of `yaw` shifted by `t` (a multiple of 2^level), scaled to [0, 1].
-  double bound(std::size_t yaw, const Index<D>& t, int level) {
+  /// Sum of level `level` over the points of `yaw` shifted by `t` (a multiple of 2^level), scaled
+  /// to [0, 1]; adds the grid values it read to `reads`.
+  double bound(std::size_t yaw, const Index<D>& t, int level, std::size_t& reads) {
     const LevelPoints& lp = level_points(yaw, level);
+    reads += lp.offsets.size();
     const Grid<D>& g = pyramid_.levels[static_cast<std::size_t>(level)];
     Index<D> shift{};
     bool inside = true;
@@ -521,9 +519,8 @@ class BranchAndBound {
       Index<D> t = node.t;
       for (int a = 0; a < D; ++a) t[a] += ((corner >> a) & 1) * half;
       if (!in_window(t, level)) continue;
-      const double b = bound(node.yaw, t, level);
+      const double b = bound(node.yaw, t, level, stats.reads);
       if (level > 0) ++stats.nodes;
-      stats.reads += level_points(node.yaw, level).offsets.size();
       children[static_cast<std::size_t>(n++)] = Node{node.yaw, t, level, b};
     }
     // Insertion sort, best bound first (at most 2^D children; std::sort here trips GCC 12's -Warray-bounds).

@@ -146,17 +146,17 @@ class KdTree {
   void build(Entry* entries, std::uint32_t id, std::uint32_t begin, std::uint32_t end) {
     Node& node = nodes_[id];
     const std::uint32_t n = end - begin;
-    Point lo = entries[begin].point;
-    Point hi = lo;
-    for (std::uint32_t i = begin + 1; i < end; ++i) {
-      lo = lo.cwiseMin(entries[i].point);
-      hi = hi.cwiseMax(entries[i].point);
-    }
     if (n <= static_cast<std::uint32_t>(leaf_size_)) {
       node.axis = -1;
       node.begin = begin;
       node.end = end;
       return;
+    }
+    Point lo = entries[begin].point;
+    Point hi = lo;
+    for (std::uint32_t i = begin + 1; i < end; ++i) {
+      lo = lo.cwiseMin(entries[i].point);
+      hi = hi.cwiseMax(entries[i].point);
     }
     int axis = 0;
     (hi - lo).maxCoeff(&axis);
