@@ -134,6 +134,10 @@ std::vector<PipelineSection> make_sections() {
                  "neighbouring one; the margin is then taken on that share (0: on the inlier fraction)")
         .range(0.0, 2.0);
     t.add_double("retry_interval", g.retry_interval, "s", "global start: time between attempts while nothing verifies").range(0.0, 60.0);
+    t.add_double("map_gravity_sigma", g.map_gravity_sigma, "rad",
+                 "global start: velocity and biases are estimated again with the verified pose's gravity direction held "
+                 "this tightly (0: the window's own)")
+        .range(0.0, 1.0);
     t.add_double_list("hint", {}, "m", "global start: [x, y, radius]: search only there");
     sections.push_back(s);
   }
@@ -645,6 +649,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       g.min_margin = init_node.get<double>("min_margin");
       g.surface_distance = init_node.get<double>("surface_distance");
       g.retry_interval = init_node.get<double>("retry_interval");
+      g.map_gravity_sigma = init_node.get<double>("map_gravity_sigma");
       const std::vector<double> hint = init_node.has("hint") ? init_node.get<std::vector<double>>("hint") : std::vector<double>{};
       if (hint.size() == 3) {
         g.hint.has_position = true;
@@ -778,10 +783,17 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
           summary.init_search_ms = a.search_ms;
           summary.init_refine_ms = a.refine_ms;
           const Vector3 p = state->T_world_imu.translation();
-          spdlog::info("global initialization at {:.2f} s (attempt {}): x {:.2f} y {:.2f} z {:.2f} m, {:.0f}% inliers; "
-                       "gravity {:.0f} ms, search {:.0f} ms, refinement {:.0f} ms",
-                       a.stamp, global_init->attempts(), p.x(), p.y(), p.z(),
+          const Matrix3 R = state->T_world_imu.linear();  // ZYX Euler angles for the log
+          const double deg = 180.0 / M_PI;
+          spdlog::info("global initialization at {:.2f} s (attempt {}): x {:.2f} y {:.2f} z {:.2f} m, roll {:.2f} pitch {:.2f} "
+                       "yaw {:.2f} deg, {:.0f}% inliers; gravity {:.0f} ms, search {:.0f} ms, refinement {:.0f} ms",
+                       a.stamp, global_init->attempts(), p.x(), p.y(), p.z(), std::atan2(R(2, 1), R(2, 2)) * deg,
+                       std::asin(std::clamp(-R(2, 0), -1.0, 1.0)) * deg, std::atan2(R(1, 0), R(0, 0)) * deg,
                        100.0 * a.hypotheses.front().inlier_fraction, a.gravity_ms, a.search_ms, a.refine_ms);
+          const Vector3 b0 = a.window_bias.acc, b1 = a.bias.acc;
+          spdlog::info("  the map's gravity direction is {:.2f} deg from the window's; accelerometer bias [{:.3f} {:.3f} {:.3f}] "
+                       "-> [{:.3f} {:.3f} {:.3f}] m/s^2",
+                       a.map_gravity_deg, b0.x(), b0.y(), b0.z(), b1.x(), b1.y(), b1.z());
           estimator->set_initial_state(*state);
         } else {
           spdlog::warn("global initialization at {:.2f} s (attempt {}) failed: {}; retrying", a.stamp, global_init->attempts(),

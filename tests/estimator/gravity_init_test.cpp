@@ -296,6 +296,20 @@ TEST(GravityInitStamps, ReadyOnAJitteredClockOnceTheWindowIsCovered) {
   EXPECT_EQ(not_ready_after, 0);
 }
 
+TEST_F(GravityInitBadInput, GivenGravityMustBeADirection) {
+  EXPECT_EQ(init_->estimate_given_gravity(Vector3(0, 0, -1), 0.002).status().code(), Status::Code::kInsufficientData);
+  frames(1.0, 3.0);
+  ASSERT_TRUE(init_->ready());
+  EXPECT_EQ(init_->estimate_given_gravity(Vector3::Zero(), 0.002).status().code(), Status::Code::kInvalidArgument);
+  EXPECT_EQ(init_->estimate_given_gravity(Vector3(0, 0, -1), 0.0).status().code(), Status::Code::kInvalidArgument);
+  EXPECT_EQ(init_->estimate_given_gravity(Vector3(0, 0, NAN), 0.002).status().code(), Status::Code::kInvalidArgument);
+  auto own = init_->estimate();
+  ASSERT_TRUE(own) << own.status().message();
+  auto given = init_->estimate_given_gravity(2.0 * own->gravity_imu, 0.002);  // normalized here
+  ASSERT_TRUE(given) << given.status().message();
+  EXPECT_LT(angle_deg(given->gravity_imu, own->gravity_imu), 1e-3);
+}
+
 TEST_F(GravityInitBadInput, NoImu) {
   frames(1.0, 3.0, false);
   EXPECT_FALSE(init_->ready());
@@ -434,12 +448,16 @@ struct SimOutcome {
   double span_rotation_deg = 0.0;  ///< first-to-last relative pose of the estimate against the truth
   double span_translation = 0.0;   ///< [m]
   double odom_rotation_deg = 0.0, odom_translation = 0.0;  ///< the same for the raw odometry
+  // With the true gravity direction of the last frame given (when run_sim is asked to).
+  double given_gravity_error_deg = -1.0;
+  Vector3 given_acc_bias_error = Vector3::Zero();
 };
 
 /// Feeds frames and IMU in stamp order from `start` [s after the scenario start] for 2 s and
 /// estimates. Points: lidar -> IMU (T_imu_lidar, as pipeline.cpp), crop, voxel grid.
+/// `given_sigma` > 0: estimate_given_gravity() with the true gravity direction too.
 Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting& mounting = {},
-                           GravityInitSettings settings = {}) {
+                           GravityInitSettings settings = {}, double given_sigma = 0.0) {
   SimScenario& s = scenario(name);
   if (!s.sim || !s.backend || s.chain.size() != 2 || !s.chain[0] || !s.chain[1]) {
     return Status::error(Status::Code::kInternal, "setup failed");
@@ -523,6 +541,13 @@ Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting
   }
   out.acc_bias_error = result->bias.acc - R_t.transpose() * sim.scenario().imu.acc_bias;
   out.gyro_bias_error = result->bias.gyro - R_t.transpose() * sim.scenario().imu.gyro_bias;
+  if (given_sigma > 0.0) {
+    const Vector3 gravity_true = R_true.transpose() * Vector3(0, 0, -1);
+    auto given = init.estimate_given_gravity(gravity_true, given_sigma);
+    if (!given) return given.status();
+    out.given_gravity_error_deg = angle_deg(given->gravity_imu, gravity_true);
+    out.given_acc_bias_error = given->bias.acc - R_t.transpose() * sim.scenario().imu.acc_bias;
+  }
   return out;
 }
 
@@ -598,6 +623,34 @@ TEST_P(GravityInitSimHard, GravityWithinADegree) {
 
 INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSimHard,
                          ::testing::Values(SimCase{"outdoor_02", 40.0}, SimCase{"indoor_hard", 100.0}), case_name);
+
+// The global start knows the last frame's attitude from the map (registration against a
+// gravity-aligned map). Given it, the horizontal accelerometer bias that the window alone leaves
+// at its zero prior is resolved: over the moving windows its error falls to less than 60 % of
+// what it was (about 0.055 -> 0.027 m/s^2 here; the accelerometer noise over 2 s sets the rest).
+TEST(GravityInitSimGiven, TheAttitudeResolvesTheHorizontalAccelerometerBias) {
+  double before = 0.0, after = 0.0;
+  int windows = 0;
+  for (const SimCase& c : {SimCase{"indoor_easy", 6.0}, SimCase{"indoor_easy", 60.0}, SimCase{"outdoor_01", 8.0},
+                           SimCase{"outdoor_01", 30.0}, SimCase{"outdoor_01", 70.0}, SimCase{"outdoor_01", 100.0},
+                           SimCase{"outdoor_02", 20.0}, SimCase{"outdoor_02", 40.0}, SimCase{"outdoor_02", 60.0},
+                           SimCase{"outdoor_02", 110.0}, SimCase{"indoor_hard", 100.0}}) {
+    auto o = run_sim(c.scenario, c.start, {}, {}, 0.002);
+    ASSERT_TRUE(o) << c.scenario << " @ " << c.start << ": " << o.status().message();
+    std::printf("%-12s @%5.0f s: gravity %.3f -> %.3f deg, horizontal b_a error %.3f -> %.3f m/s^2, vertical %.3f -> %.3f\n",
+                c.scenario.c_str(), c.start, o->gravity_error_deg, o->given_gravity_error_deg,
+                o->acc_bias_error.head<2>().norm(), o->given_acc_bias_error.head<2>().norm(), std::abs(o->acc_bias_error.z()),
+                std::abs(o->given_acc_bias_error.z()));
+    EXPECT_LT(o->given_gravity_error_deg, 0.2) << c.scenario << " @ " << c.start;
+    EXPECT_LT(std::abs(o->given_acc_bias_error.z()), 0.1) << c.scenario << " @ " << c.start;
+    before += o->acc_bias_error.head<2>().norm();
+    after += o->given_acc_bias_error.head<2>().norm();
+    ++windows;
+  }
+  std::printf("mean horizontal accelerometer bias error: %.3f -> %.3f m/s^2 over %d windows\n", before / windows,
+              after / windows, windows);
+  EXPECT_LT(after, 0.6 * before);
+}
 
 // Windows where the Kinect's narrow view loses the odometry (turning in a room, quick motion):
 // the relative-pose residuals give it away, and no state is returned rather than a wrong one.

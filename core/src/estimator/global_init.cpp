@@ -181,9 +181,27 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
     return std::nullopt;
   }
   last_.status = Status::ok();
+  last_.window_bias = gravity->bias;
+  const Vector3 gravity_map = best.T_world_imu.linear().transpose() * Vector3(0.0, 0.0, -1.0);
+  last_.map_gravity_deg =
+      std::atan2(gravity->gravity_imu.cross(gravity_map).norm(), gravity->gravity_imu.dot(gravity_map)) * 180.0 / M_PI;
+  if (settings_.map_gravity_sigma > 0.0) {
+    // The same window, its attitude from the map: bias and velocity consistent with the pose.
+    const auto t3 = Clock::now();
+    auto consistent = gravity_.estimate_given_gravity(gravity_map, settings_.map_gravity_sigma);
+    if (consistent) {
+      gravity = std::move(consistent);
+    } else {
+      spdlog::warn("global initialization: velocity and biases with the map's gravity direction: {}; the window's are kept",
+                   consistent.status().message());
+    }
+    last_.gravity_ms += ms_between(t3, Clock::now());
+  }
+  last_.bias = gravity->bias;
   InitialState state;
   state.T_world_imu = best.T_world_imu;
-  const Matrix3 R_map_W = best.T_world_imu.linear() * T_W_last.linear().transpose();
+  // W -> map: a yaw (and the small tilt left between the two attitudes).
+  const Matrix3 R_map_W = best.T_world_imu.linear() * gravity->T_world_imu.linear().transpose();
   state.v_world = R_map_W * gravity->v_world;
   state.bias = gravity->bias.vector();
   return state;

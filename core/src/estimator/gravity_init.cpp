@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <deque>
 #include <string>
+#include <utility>
 #include <tether/estimator/gravity_init.hpp>
 #include <tether/estimator/imu_factor.hpp>
 #include <tether/estimator/se3_manifold.hpp>
@@ -102,6 +103,24 @@ struct GaugePrior {
     const Vec3 phi = so3_log(Eigen::Quaternion<T>(q_ref_inv.cast<T>() * q));
     for (int k = 0; k < 3; ++k) residual[k] = (t[k] - T(t_ref[k])) * T(inv_sigma);
     residual[3] = up_in_ref.cast<T>().dot(phi) * T(inv_sigma);
+    return true;
+  }
+};
+
+/// The last frame's gravity direction known from elsewhere (a gravity-aligned map): world up as
+/// the estimate sees it in the IMU frame, against the given one. The cross product leaves the
+/// rotation about up free (two effective residuals; its magnitude is the sine of the angle).
+struct UpDirectionPrior {
+  Vector3 up_imu;  ///< unit: world z in the last IMU frame, as given
+  double inv_sigma;
+
+  template <typename T>
+  bool operator()(const T* x, T* residual) const {
+    using Vec3 = Eigen::Matrix<T, 3, 1>;
+    const Eigen::Map<const Eigen::Quaternion<T>> q(x + 3);
+    const Vec3 up_estimated = q.conjugate() * Vec3(T(0), T(0), T(1));
+    const Vec3 r = up_estimated.cross(up_imu.cast<T>());
+    for (int k = 0; k < 3; ++k) residual[k] = r[k] * T(inv_sigma);
     return true;
   }
 };
@@ -383,10 +402,11 @@ struct GravityInitializer::Impl {
     return "";
   }
 
-  Result<GravityInitResult> estimate();
+  /// `given`: the last frame's gravity direction (unit, IMU frame) and its sigma [rad], or null.
+  Result<GravityInitResult> estimate(const std::pair<Vector3, double>* given);
 };
 
-Result<GravityInitResult> GravityInitializer::Impl::estimate() {
+Result<GravityInitResult> GravityInitializer::Impl::estimate(const std::pair<Vector3, double>* given) {
   if (Status status = process_pending(true); !status) return status;
   trim();
   if (const std::string reason = not_ready_reason(); !reason.empty())
@@ -493,6 +513,11 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate() {
     problem.AddResidualBlock(new ceres::AutoDiffCostFunction<BiasPrior, 6, 6>(
                                  new BiasPrior{1.0 / settings.acc_bias_sigma, 1.0 / settings.gyro_bias_sigma}),
                              nullptr, bias.data());
+    if (given != nullptr) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<UpDirectionPrior, 3, 7>(
+                                   new UpDirectionPrior{-given->first, 1.0 / given->second}),
+                               nullptr, poses.back().data());
+    }
     for (std::size_t k = 0; k + 1 < n; ++k) {
       const Isometry3 T_meas = frames[k].T_odom_imu.inverse() * frames[k + 1].T_odom_imu;
       rp_blocks.push_back(problem.AddResidualBlock(
@@ -616,7 +641,16 @@ Status GravityInitializer::add_frame(const PointCloud& cloud) {
 bool GravityInitializer::ready() const { return impl_->not_ready_reason().empty(); }
 std::string GravityInitializer::not_ready_reason() const { return impl_->not_ready_reason(); }
 
-Result<GravityInitResult> GravityInitializer::estimate() { return impl_->estimate(); }
+Result<GravityInitResult> GravityInitializer::estimate() { return impl_->estimate(nullptr); }
+
+Result<GravityInitResult> GravityInitializer::estimate_given_gravity(const Vector3& gravity_imu, double sigma) {
+  if (!gravity_imu.allFinite() || !(gravity_imu.norm() > 1e-6) || !(sigma > 0.0) || !std::isfinite(sigma)) {
+    return Status::error(Status::Code::kInvalidArgument,
+                         "gravity init: the given gravity direction needs a finite non-zero vector and a sigma > 0");
+  }
+  const std::pair<Vector3, double> given(gravity_imu.normalized(), sigma);
+  return impl_->estimate(&given);
+}
 
 void GravityInitializer::reset() {
   impl_->frames.clear();

@@ -17,6 +17,12 @@
 // reported and repeated every `retry_interval` seconds on the window as it slides; a wrong pose
 // is never handed out knowingly.
 //
+// The hand-off: the verified pose carries the map's roll and pitch, which registration against a
+// gravity-aligned map measures far better than 2 s of IMU can (the window confuses tilt with the
+// horizontal accelerometer bias, see gravity_init.hpp). The window's batch is then solved once
+// more with that gravity direction held (map_gravity_sigma), so that the velocity and biases
+// handed over agree with the pose rather than with the window's own tilt.
+//
 // Frames: clouds in the IMU frame, preprocessed, as the estimator takes them. The initial state
 // is the last added frame's, in the map frame.
 //
@@ -47,6 +53,8 @@ struct GlobalInitSettings {
   double distinct_distance = 1.0;     ///< [m] hypotheses farther apart than this are distinct places...
   double distinct_yaw = 0.17;         ///< [rad] ... or turned more than this
   double retry_interval = 1.0;        ///< [s] between attempts while nothing verifies
+  double map_gravity_sigma = 0.002;   ///< [rad] the verified pose's gravity direction (from the map) held this tightly
+                                      ///< when the window's batch is solved again for velocity and biases; 0: keep the window's
   AlignSettings refine;               ///< registration of each hypothesis against the map
   GlobalSearchHint hint;              ///< optional: where to look
 };
@@ -66,6 +74,9 @@ struct GlobalInitAttempt {
   Status status;                                   ///< ok when it verified
   std::vector<VerifiedHypothesis> hypotheses;      ///< refined, best first
   double gravity_ms = 0.0, search_ms = 0.0, refine_ms = 0.0;
+  double map_gravity_deg = -1.0;  ///< [deg] between the window's gravity direction and the verified pose's; -1: not compared
+  ImuBias window_bias;            ///< the window's biases, before the map's gravity direction
+  ImuBias bias;                   ///< handed to the estimator (with the map's gravity direction unless map_gravity_sigma is 0)
 };
 
 class GlobalInitializer {

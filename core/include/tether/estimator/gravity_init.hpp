@@ -19,9 +19,14 @@
 //     odometry and the IMU disagree (the registration slipped) and no state is returned.
 //
 // What 2 s can resolve: the horizontal accelerometer bias is not separable from tilt without
-// much rotation; the zero prior keeps it near 0, so |b_a horizontal| / g goes into the gravity
-// direction (0.05 m/s^2 is 0.3 deg). The gyro bias is resolved down to the gyro's angle random
-// walk over the window. Give the IMU noise densities of the real sensor (estimator.imu).
+// rotation about a horizontal axis (under a turn about the vertical, both are constant in the
+// IMU frame); the zero prior keeps it near 0, so |b_a horizontal| / g goes into the gravity
+// direction (0.05 m/s^2 is 0.3 deg). On top of that the accelerometer's white noise, integrated
+// twice over the window, limits the tilt (0.02 m/s^2/sqrt(Hz) over 2 s: about 0.12 deg per axis,
+// 1 sigma). The gyro bias is resolved down to the gyro's angle random walk over the window. Give
+// the IMU noise densities of the real sensor (estimator.imu). When the attitude is known from
+// elsewhere (the global start registers the window against a gravity-aligned map),
+// estimate_given_gravity() resolves the bias instead.
 //
 // Frames: clouds are in the IMU frame (T_imu_lidar applied, as the estimator takes them). The
 // output world frame W is gravity-aligned (z up, gravity along -z), with its origin at the IMU
@@ -139,6 +144,14 @@ class GravityInitializer {
   /// relative-pose residuals exceed max_relative_pose_rms, as when the registration slipped;
   /// no state is returned then), kInternal (the solver failed).
   Result<GravityInitResult> estimate();
+
+  /// estimate() with the last frame's gravity direction known: `gravity_imu` (down, in the last
+  /// frame's IMU frame; normalized here) held by a prior of `sigma` [rad] per tilt axis, as when
+  /// the window's scan was registered against a gravity-aligned map. What the window alone cannot
+  /// separate, the horizontal accelerometer bias from tilt (top), is then resolved: velocity and
+  /// biases come out consistent with that attitude. Same window and errors as estimate(), and
+  /// kInvalidArgument for a direction that is not finite or zero, or a sigma that is not > 0.
+  Result<GravityInitResult> estimate_given_gravity(const Vector3& gravity_imu, double sigma);
 
   /// Forgets frames and IMU samples.
   void reset();
