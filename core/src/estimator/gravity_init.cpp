@@ -531,7 +531,7 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate(const std::pair<Vec
     }
 
     ceres::Solver::Options options;
-    options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;  // a chain of frames: banded; dense took 3 s on 100 frames
     options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
     options.max_num_iterations = settings.max_iterations;
     options.num_threads = std::max(1, settings.num_threads);
