@@ -412,13 +412,23 @@ struct SimScenario {
   std::vector<std::shared_ptr<Preprocessor>> chain;
 };
 
-SimScenario& scenario(const std::string& name) {
+/// What a run may change in the scenario's file.
+struct ScenarioChange {
+  std::uint64_t seed = 0;     ///< 0: the file's (another seed: other IMU and scan noise, same route)
+  bool zero_acc_bias = false;  ///< no accelerometer bias (its random walk stays)
+
+  std::string key() const { return std::to_string(seed) + (zero_acc_bias ? "z" : ""); }
+};
+
+SimScenario& scenario(const std::string& name, const ScenarioChange& change = {}) {
   static std::map<std::string, SimScenario> cache;
-  auto it = cache.find(name);
+  auto it = cache.find(name + "/" + change.key());
   if (it != cache.end()) return it->second;
-  SimScenario& s = cache[name];
-  const sim::Scenario spec =
+  SimScenario& s = cache[name + "/" + change.key()];
+  sim::Scenario spec =
       sim::parse_scenario(Config::load_file(std::string(TETHER_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml"));
+  if (change.seed != 0) spec.seed = change.seed;
+  if (change.zero_acc_bias) spec.imu.acc_bias.setZero();
   auto sim = sim::Simulator::create(spec, 2);
   EXPECT_TRUE(sim) << sim.status().message();
   if (sim) s.sim = std::move(sim.value());
@@ -457,8 +467,9 @@ struct SimOutcome {
 /// estimates. Points: lidar -> IMU (T_imu_lidar, as pipeline.cpp), crop, voxel grid.
 /// `given_sigma` > 0: estimate_given_gravity() with the true gravity direction too.
 Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting& mounting = {},
-                           GravityInitSettings settings = {}, double given_sigma = 0.0) {
-  SimScenario& s = scenario(name);
+                           GravityInitSettings settings = {}, double given_sigma = 0.0,
+                           const ScenarioChange& change = {}) {
+  SimScenario& s = scenario(name, change);
   if (!s.sim || !s.backend || s.chain.size() != 2 || !s.chain[0] || !s.chain[1]) {
     return Status::error(Status::Code::kInternal, "setup failed");
   }
@@ -650,6 +661,37 @@ TEST(GravityInitSimGiven, TheAttitudeResolvesTheHorizontalAccelerometerBias) {
   std::printf("mean horizontal accelerometer bias error: %.3f -> %.3f m/s^2 over %d windows\n", before / windows,
               after / windows, windows);
   EXPECT_LT(after, 0.6 * before);
+}
+
+// The noise floor behind the two misses above, for the record (slow: run with
+// --gtest_also_run_disabled_tests). Eight seeds of three outdoor_02 windows, once without the
+// accelerometer bias: what the IMU's and the odometry's noise alone leave (measured: 0.20 deg rms,
+// worst 0.45; the accelerometer's 0.02 m/s^2/sqrt(Hz) integrated twice over 2 s allows about
+// 0.1 deg per axis); once with it: the horizontal bias's |b| / g (0.34 deg here) on top (0.37 deg
+// rms, worst 0.70, 2 of 24 windows over 0.5 deg).
+TEST(GravityInitSimNoise, DISABLED_ErrorOverSeeds) {
+  for (const bool zero_bias : {true, false}) {
+    double sum_sq = 0.0, worst = 0.0;
+    int n = 0, over = 0;
+    for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+      for (const double start : {20.0, 40.0, 110.0}) {
+        ScenarioChange change;
+        change.seed = seed;
+        change.zero_acc_bias = zero_bias;
+        auto o = run_sim("outdoor_02", start, {}, {}, 0.0, change);
+        ASSERT_TRUE(o) << o.status().message();
+        sum_sq += o->gravity_error_deg * o->gravity_error_deg;
+        worst = std::max(worst, o->gravity_error_deg);
+        over += o->gravity_error_deg > 0.5 ? 1 : 0;
+        ++n;
+      }
+    }
+    std::printf("outdoor_02, %s accelerometer bias, %d windows: gravity error rms %.3f deg, worst %.3f, over 0.5 deg: %d\n",
+                zero_bias ? "no" : "the scenario's", n, std::sqrt(sum_sq / n), worst, over);
+    if (zero_bias) {
+      EXPECT_LT(std::sqrt(sum_sq / n), 0.3);
+    }
+  }
 }
 
 // Windows where the Kinect's narrow view loses the odometry (turning in a room, quick motion):
