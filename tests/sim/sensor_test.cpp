@@ -216,5 +216,26 @@ trajectory: { start: [3, 6.2, 0], waypoints: [[12, 6.2]] }
   EXPECT_LT(off_surface, map.size() / 20);
 }
 
+// The map belongs to the scenario, not to the run: a run cut short gets the same map (its
+// defects along the whole route), not one with every defect crowded where the cut run goes.
+TEST(SimSensor, TheMapDoesNotDependOnTheDuration) {
+  const std::string scenario = R"(
+name: map
+seed: 4
+world: indoor
+sensor: kinect
+map: { spacing: 0.2, noise: 0.01, missing_objects: 2, phantom_objects: 3, defect_radius: 3 }
+trajectory: { start: [3, 6.2, 0], waypoints: [[12, 6.2], [12, 15.0]] })";
+  auto whole = simulator_from(scenario);
+  auto cut = simulator_from(scenario + "\nduration: 3\n");
+  ASSERT_TRUE(whole);
+  ASSERT_TRUE(cut);
+  ASSERT_GT(whole->duration(), 10.0);
+  ASSERT_NEAR(cut->duration(), 3.0, 1e-9);
+  const PointCloud a = whole->make_map(), b = cut->make_map();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) ASSERT_EQ(a.points[i], b.points[i]) << "point " << i;
+}
+
 }  // namespace
 }  // namespace tether::sim

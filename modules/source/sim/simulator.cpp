@@ -80,6 +80,28 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const Scenario& scenario, i
   std::size_t j = 0;
   while (sim->imu_offset_ns(j) <= end_ns) ++j;
   sim->num_imu_ = j;
+  // Route samples for the map's defects, over the whole route even when the run is cut short.
+  {
+    SplineTrajectory whole;
+    const SplineTrajectory* path = &sim->trajectory_;
+    double end = sim->duration_;
+    if (scenario.duration > 0.0 && scenario.duration < route) {
+      Scenario uncut = sim->scenario_;
+      uncut.duration = 0.0;
+      double unused = 0.0;
+      try {
+        whole = make_trajectory(uncut, *sim->world_, unused);
+      } catch (const std::exception& e) {
+        return Status::error(Status::Code::kInvalidArgument, e.what());
+      }
+      path = &whole;
+      end = std::floor(route * rate + 1e-9) / rate;  // as the uncut run's duration
+    }
+    for (double t = 0.0; t < end; t += 0.5) {
+      const Vector3 p = path->pose(t).translation();
+      if (sim->defect_route_.empty() || (sim->defect_route_.back() - p).norm() > 1.0) sim->defect_route_.push_back(p);
+    }
+  }
   sim->pattern_fixed_ = scenario.sensor.model != "mid360";
   if (sim->pattern_fixed_) sim->sensor_.pattern(0, sim->fixed_pattern_);
   return sim;
@@ -205,12 +227,8 @@ PointCloud Simulator::make_map() const {
   const MapSettings& m = scenario_.map;
   Rng rng(hash_key(scenario_.seed, static_cast<std::uint64_t>(Stream::kDefects)));
 
-  // Route samples every metre or so, for placing defects near where the sensor goes.
-  std::vector<Vector3> route;
-  for (double t = 0.0; t < duration_; t += 0.5) {
-    const Vector3 p = trajectory_.pose(t).translation();
-    if (route.empty() || (route.back() - p).norm() > 1.0) route.push_back(p);
-  }
+  // Defects go near where the sensor goes (the whole route, see create()).
+  const std::vector<Vector3>& route = defect_route_;
   auto near_route = [&](const Vector3& p, double radius) {
     for (const Vector3& r : route)
       if ((r.head<2>() - p.head<2>()).norm() < radius) return true;

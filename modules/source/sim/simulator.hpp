@@ -82,6 +82,9 @@ class Simulator {
   int num_threads_ = 1;
   double duration_ = 0.0;
   std::size_t num_scans_ = 0, num_imu_ = 0;
+  /// The whole route every metre or so, where the map's defects go: the same for a run cut short,
+  /// so that the map of a scenario does not depend on how much of it is run.
+  std::vector<Vector3> defect_route_;
   RayPattern fixed_pattern_;       ///< for sensors whose pattern is the same in every frame
   bool pattern_fixed_ = false;
 };

@@ -21,9 +21,9 @@
 // What 2 s can resolve: the horizontal accelerometer bias is not separable from tilt without
 // rotation about a horizontal axis (under a turn about the vertical, both are constant in the
 // IMU frame); the zero prior keeps it near 0, so |b_a horizontal| / g goes into the gravity
-// direction (0.05 m/s^2 is 0.3 deg). On top of that the accelerometer's white noise, integrated
-// twice over the window, limits the tilt (0.02 m/s^2/sqrt(Hz) over 2 s: about 0.12 deg per axis,
-// 1 sigma). The gyro bias is resolved down to the gyro's angle random walk over the window. Give
+// direction (0.05 m/s^2 is 0.3 deg). On top of that the IMU's and the odometry's noise leave
+// about 0.2 deg rms over 2 s with a 0.02 m/s^2/sqrt(Hz) accelerometer (test
+// GravityInitSimNoise). The gyro bias is resolved down to the gyro's angle random walk over the window. Give
 // the IMU noise densities of the real sensor (estimator.imu). When the attitude is known from
 // elsewhere (the global start registers the window against a gravity-aligned map),
 // estimate_given_gravity() resolves the bias instead.
