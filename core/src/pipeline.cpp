@@ -794,6 +794,11 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
           spdlog::info("  the map's gravity direction is {:.2f} deg from the window's; accelerometer bias [{:.3f} {:.3f} {:.3f}] "
                        "-> [{:.3f} {:.3f} {:.3f}] m/s^2",
                        a.map_gravity_deg, b0.x(), b0.y(), b0.z(), b1.x(), b1.y(), b1.z());
+          if (a.map_gravity_deg > 3.0) {
+            spdlog::warn("the map's gravity direction is {:.1f} deg from the IMU's: is the map's z axis up? (the global "
+                         "localizers and the start assume a gravity-aligned map)",
+                         a.map_gravity_deg);
+          }
           estimator->set_initial_state(*state);
         } else {
           spdlog::warn("global initialization at {:.2f} s (attempt {}) failed: {}; retrying", a.stamp, global_init->attempts(),
