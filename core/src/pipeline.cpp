@@ -102,6 +102,10 @@ std::vector<PipelineSection> make_sections() {
     t.add_double("max_solver_time", d.max_solver_time, "s", "solver time budget per frame").range(1e-3, 10.0);
     t.add_int("min_points", d.min_points, "", "fewer points after preprocessing: no registration factors").range(0, 1000000);
     t.add_double("off_map_inlier_fraction", d.off_map_inlier_fraction, "", "map inliers / points below this: tracking off map").range(0.0, 1.0);
+    t.add_double("lost_after", d.lost_after, "s",
+                 "off the map this long where the map has been mapped (its footprint): lost (0: never)")
+        .range(0.0, 3600.0);
+    t.add_double("footprint_cell", 1.0, "m", "cells of the map's footprint (seen from above) for `lost`").range(0.1, 100.0);
     t.add_double("degenerate_ratio", d.degenerate_ratio, "", "smallest / largest registration Hessian eigenvalue below this: degraded").range(0.0, 1.0);
     t.add_double("max_imu_gap", d.max_imu_gap, "s", "longer IMU gaps are reported").range(0.0, 100.0);
     sections.push_back(s);
@@ -139,6 +143,10 @@ std::vector<PipelineSection> make_sections() {
                  "this tightly (0: the window's own)")
         .range(0.0, 1.0);
     t.add_double_list("hint", {}, "m", "global start: [x, y, radius]: search only there");
+    t.add_bool("relocalize", false,
+               "when tracking is `lost`, search with the `global:` localizer near the estimate and restart there");
+    t.add_double("relocalize_radius", 20.0, "m", "re-localization: search this far around the lost estimate (0: the whole map)")
+        .range(0.0, 1e6);
     sections.push_back(s);
   }
   sections.push_back(module_section("global", Shape::kModule, ModuleKind::kGlobal,
@@ -475,6 +483,9 @@ std::string RunSummary::to_json() const {
                                   {"gravity_ms", init_gravity_ms},    {"search_ms", init_search_ms},
                                   {"refine_ms", init_refine_ms}};
   }
+  if (relocalization_attempts > 0) {
+    j["relocalization"] = {{"attempts", relocalization_attempts}, {"verified", relocalizations}};
+  }
   return j.dump(2);
 }
 
@@ -504,6 +515,7 @@ EstimatorSettings estimator_settings(const Config& est, const Config& init, int 
   s.max_solver_time = est.get<double>("max_solver_time");
   s.min_points = est.get<int>("min_points");
   s.off_map_inlier_fraction = est.get<double>("off_map_inlier_fraction");
+  s.lost_after = est.get<double>("lost_after");
   s.degenerate_ratio = est.get<double>("degenerate_ratio");
   s.max_imu_gap = est.get<double>("max_imu_gap");
   s.init_rotation_sigma = init.get<double>("rotation_sigma");
@@ -586,6 +598,19 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::shared_ptr<GlobalLocalizer> localizer;
   std::unique_ptr<GlobalInitializer> global_init;
   bool init_from_reference = false;
+  // What a restarted estimator (re-localization) is made of.
+  EstimatorSettings estimator_settings_used;
+  std::shared_ptr<const TargetModel> estimator_map;
+  std::shared_ptr<const MapFootprint> footprint;
+  std::unique_ptr<GlobalInitializer> relocalizer;
+  GlobalInitSettings relocalize_settings;
+  double relocalize_radius = 0.0;
+  const auto make_estimator = [&]() {
+    auto made = std::make_unique<Estimator>(estimator_settings_used, *registration, estimator_map);
+    for (auto& [name, plugin] : plugins) made->add_plugin(plugin, name);
+    if (footprint) made->set_map_footprint(footprint);
+    return made;
+  };
   if (registration) {
     const EstimatorSettings settings = estimator_settings(est_node, init_node, context.num_threads);
     std::shared_ptr<const TargetModel> map;
@@ -614,8 +639,64 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       if (!report.warning.empty()) spdlog::warn("map cache: {}", report.warning);
       map = *target;
     }
-    estimator = std::make_unique<Estimator>(settings, *registration, settings.mode == "odometry" ? nullptr : map);
-    for (auto& [name, plugin] : plugins) estimator->add_plugin(plugin, name);
+    estimator_settings_used = settings;
+    estimator_map = settings.mode == "odometry" ? nullptr : map;
+    const bool relocalize = init_node.get<bool>("relocalize");
+    if (relocalize && (!pipeline.has("global") || !estimator_map)) {
+      return Status::error(Status::Code::kInvalidArgument,
+                           init_node["relocalize"].location().to_string() +
+                               ": init.relocalize needs a `global:` localizer and a map the estimator uses (not odometry mode)");
+    }
+    // The map's points, when the footprint (lost detection) or a global localizer needs them.
+    const bool footprint_wanted = estimator_map && settings.lost_after > 0.0;
+    if (relocalize && !footprint_wanted) {
+      return Status::error(Status::Code::kInvalidArgument,
+                           init_node["relocalize"].location().to_string() + ": init.relocalize needs estimator.lost_after > 0");
+    }
+    std::optional<PointCloud> map_cloud;
+    if (footprint_wanted || ((global_start || relocalize) && map)) {
+      auto read = read_point_cloud(map_path);
+      if (!read) return read.status();
+      map_cloud = std::move(*read);
+    }
+    if (footprint_wanted) {
+      const auto t_footprint = Clock::now();
+      footprint = std::make_shared<const MapFootprint>(MapFootprint::build(*map_cloud, est_node.get<double>("footprint_cell")));
+      spdlog::info("map footprint: {} cells of {:.1f} m ({:.0f} ms); off the map there for {:.1f} s: lost", footprint->size(),
+                   footprint->cell(), ms_since(t_footprint), settings.lost_after);
+    }
+    estimator = make_estimator();
+    if ((global_start || relocalize) && map) {
+      auto made = make_module<GlobalLocalizer>(host, pipeline["global"], ModuleKind::kGlobal, "module", context);
+      if (!made) return made.status();
+      localizer = std::move(*made);
+      const auto t_map = Clock::now();
+      if (Status s = localizer->set_map(*map_cloud, map_node.get<bool>("cache") ? map_path + ".global" : ""); !s) {
+        return Status::error(s.code(), "global: " + s.message());
+      }
+      spdlog::info("global localizer: map prepared in {:.0f} ms", ms_since(t_map));
+    }
+    GlobalInitSettings g;
+    g.gravity.imu = settings.imu;
+    g.gravity.gravity = settings.gravity;
+    g.gravity.num_threads = context.num_threads;
+    g.gravity.window = init_node.get<double>("gravity_window");
+    g.scan_span = init_node.get<double>("scan_span");
+    g.max_scan_points = static_cast<std::size_t>(init_node.get<int>("max_scan_points"));
+    g.max_hypotheses = static_cast<std::size_t>(init_node.get<int>("max_hypotheses"));
+    g.min_inlier_fraction = init_node.get<double>("min_inlier_fraction");
+    g.min_margin = init_node.get<double>("min_margin");
+    g.surface_distance = init_node.get<double>("surface_distance");
+    g.retry_interval = init_node.get<double>("retry_interval");
+    g.map_gravity_sigma = init_node.get<double>("map_gravity_sigma");
+    if (relocalize && localizer) {
+      relocalizer = std::make_unique<GlobalInitializer>(g, *registration, map, *localizer);
+      relocalizer->set_map_points(*map_cloud);
+      relocalize_settings = g;
+      relocalize_radius = init_node.get<double>("relocalize_radius");
+      spdlog::info("re-localization: when tracking is lost, '{}' searches {}", pipeline["global"]["module"].scalar(),
+                   relocalize_radius > 0.0 ? fmt::format("{:.0f} m around the estimate", relocalize_radius) : std::string("the whole map"));
+    }
     InitialState initial;
     const std::vector<double> v0 = init_node.get<std::vector<double>>("velocity");
     initial.v_world = Vector3(v0[0], v0[1], v0[2]);
@@ -627,29 +708,6 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     } else if (init_node.get<bool>("from_reference")) {
       init_from_reference = true;
     } else if (global_start && map) {
-      auto made = make_module<GlobalLocalizer>(host, pipeline["global"], ModuleKind::kGlobal, "module", context);
-      if (!made) return made.status();
-      localizer = std::move(*made);
-      auto map_cloud = read_point_cloud(map_path);
-      if (!map_cloud) return map_cloud.status();
-      const auto t_map = Clock::now();
-      if (Status s = localizer->set_map(*map_cloud, map_node.get<bool>("cache") ? map_path + ".global" : ""); !s) {
-        return Status::error(s.code(), "global: " + s.message());
-      }
-      spdlog::info("global localizer: map prepared in {:.0f} ms", ms_since(t_map));
-      GlobalInitSettings g;
-      g.gravity.imu = settings.imu;
-      g.gravity.gravity = settings.gravity;
-      g.gravity.num_threads = context.num_threads;
-      g.gravity.window = init_node.get<double>("gravity_window");
-      g.scan_span = init_node.get<double>("scan_span");
-      g.max_scan_points = static_cast<std::size_t>(init_node.get<int>("max_scan_points"));
-      g.max_hypotheses = static_cast<std::size_t>(init_node.get<int>("max_hypotheses"));
-      g.min_inlier_fraction = init_node.get<double>("min_inlier_fraction");
-      g.min_margin = init_node.get<double>("min_margin");
-      g.surface_distance = init_node.get<double>("surface_distance");
-      g.retry_interval = init_node.get<double>("retry_interval");
-      g.map_gravity_sigma = init_node.get<double>("map_gravity_sigma");
       const std::vector<double> hint = init_node.has("hint") ? init_node.get<std::vector<double>>("hint") : std::vector<double>{};
       if (hint.size() == 3) {
         g.hint.has_position = true;
@@ -686,6 +744,56 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
 
   std::optional<Scan> pending_scan;
   double pending_chain_ms = 0.0;
+  // Re-localization: the last frames with their poses (the merged scan to search with) and the
+  // last IMU samples (replayed into the restarted estimator).
+  struct RecentFrame {
+    PointCloudConstPtr cloud;
+    FrameOutput output;
+  };
+  std::deque<RecentFrame> recent_frames;
+  std::deque<ImuSample> recent_imu;
+  double last_relocalization = -std::numeric_limits<double>::infinity();
+  const auto relocalize_at = [&](std::uint64_t index, const PointCloud& cloud, const FrameOutput& lost) {
+    ++summary.relocalization_attempts;
+    std::vector<PosedCloud> frames;
+    for (const RecentFrame& f : recent_frames) {
+      if (f.output.status != TrackingStatus::kInitializing) frames.push_back(PosedCloud{f.cloud, f.output.T_world_imu});
+    }
+    GlobalSearchHint hint;
+    if (relocalize_radius > 0.0) {
+      hint.has_position = true;
+      hint.position = Vector3(lost.T_world_imu.translation().x(), lost.T_world_imu.translation().y(), 0.0);
+      hint.radius = relocalize_radius;
+    }
+    const std::optional<Isometry3> found = relocalizer->relocalize(frames, hint);
+    const GlobalInitAttempt& a = relocalizer->last_attempt();
+    if (!found) {
+      spdlog::warn("lost at {:.2f} s: re-localization attempt {} failed: {}", lost.stamp, summary.relocalization_attempts,
+                   a.status.message());
+      return;
+    }
+    // A fresh estimator from the verified pose; velocity and biases carried over (the velocity
+    // turned with the correction), the last IMU samples replayed, this frame its first.
+    InitialState state;
+    state.T_world_imu = *found;
+    state.v_world = found->linear() * lost.T_world_imu.linear().transpose() * lost.v_world;
+    state.bias << lost.acc_bias, lost.gyro_bias;
+    std::unique_ptr<Estimator> fresh = make_estimator();
+    for (const ImuSample& sample : recent_imu) fresh->add_imu(sample);
+    fresh->set_initial_state(state);
+    if (auto first = fresh->add_frame(index, cloud); !first) {
+      spdlog::warn("lost at {:.2f} s: the restarted estimator refused the frame: {}", lost.stamp, first.status().message());
+      return;
+    }
+    estimator = std::move(fresh);
+    recent_frames.clear();
+    ++summary.relocalizations;
+    const Vector3 moved = found->translation() - lost.T_world_imu.translation();
+    spdlog::info("re-localized at {:.2f} s (attempt {}): moved {:.2f} m (x {:+.2f} y {:+.2f} z {:+.2f}), {:.0f}% inliers; "
+                 "search {:.0f} ms, refinement {:.0f} ms",
+                 lost.stamp, summary.relocalization_attempts, moved.norm(), moved.x(), moved.y(), moved.z(),
+                 100.0 * a.hypotheses.front().inlier_fraction, a.search_ms, a.refine_ms);
+  };
   const auto process_frame = [&](std::uint64_t index, const PointCloud& cloud, double chain_ms) {
     const auto frame_start = Clock::now();
     FrameOutput output;
@@ -722,6 +830,14 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       if (Status s = sinks[k].second->write(output); !s) {
         spdlog::error("sink '{}': {}; it gets no more frames", sinks[k].first, s.message());
         sink_ok[k] = false;
+      }
+    }
+    if (relocalizer && estimator) {
+      recent_frames.push_back(RecentFrame{std::make_shared<const PointCloud>(cloud), output});
+      while (recent_frames.front().output.stamp < output.stamp - relocalize_settings.scan_span - 1e-6) recent_frames.pop_front();
+      if (output.status == TrackingStatus::kLost && output.stamp - last_relocalization >= relocalize_settings.retry_interval) {
+        last_relocalization = output.stamp;
+        relocalize_at(index, cloud, output);
       }
     }
   };
@@ -846,6 +962,10 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       if (global_init && !estimator->has_initial_state()) global_init->add_imu(*imu);
       if (global_init && global_init->acc_scale() > 0.0 && global_init->acc_scale() != 1.0) imu->acc *= global_init->acc_scale();
       if (estimator) estimator->add_imu(*imu);
+      if (relocalizer) {
+        recent_imu.push_back(*imu);
+        while (recent_imu.front().stamp < imu->stamp - 2.0) recent_imu.pop_front();
+      }
       last_imu_stamp = std::max(last_imu_stamp, imu->stamp);
       while (!awaiting_imu.empty() && awaiting_imu.front().span.second <= last_imu_stamp) {
         handle_scan(awaiting_imu.front().scan, awaiting_imu.front().span);

@@ -85,6 +85,9 @@ struct RunSummary {
   double init_stamp = 0.0;           ///< [s] data time of the frame tracking started from
   double init_compute_ms = 0.0;      ///< gravity + search + refinement of every attempt, summed
   double init_gravity_ms = 0.0, init_search_ms = 0.0, init_refine_ms = 0.0;  ///< of the attempt that verified
+  // Re-localization after `lost` (init.relocalize).
+  std::size_t relocalization_attempts = 0;
+  std::size_t relocalizations = 0;   ///< attempts that verified (the estimator restarted there)
 
   std::string to_json() const;
 };

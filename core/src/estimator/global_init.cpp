@@ -70,38 +70,21 @@ std::optional<InitialState> GlobalInitializer::add_frame(const PointCloud& cloud
   return attempt(cloud.stamp);
 }
 
-std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
-  ++attempts_;
-  last_ = GlobalInitAttempt{};
-  last_.stamp = stamp;
-  const auto t0 = Clock::now();
-  auto gravity = gravity_.estimate();
-  const auto t1 = Clock::now();
-  last_.gravity_ms = ms_between(t0, t1);
-  if (!gravity) {
-    last_.status = Status::error(gravity.status().code(), "gravity estimation: " + gravity.status().message());
-    return std::nullopt;
-  }
-  acc_scale_ = gravity->acc_scale;
-
-  // The window's last frames in the gravity-aligned frame W (origin at the last IMU position),
-  // and the same points in the last IMU frame for the refinement.
-  const Isometry3 T_W_last = gravity->T_world_imu;
+std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std::vector<PosedCloud>& frames,
+                                                                     const Isometry3& T_W_last, const GlobalSearchHint& hint,
+                                                                     std::chrono::steady_clock::time_point t_search) {
+  // The frames merged in W, and the same points in the last IMU frame for the refinement.
   PointCloud scan_W, scan_last;
-  scan_W.stamp = scan_last.stamp = gravity->stamp;
-  for (const ReferencePose& pose : gravity->trajectory) {
-    if (pose.stamp < gravity->stamp - settings_.scan_span - 1e-6) continue;
-    const auto it = std::find_if(clouds_.begin(), clouds_.end(), [&](const PointCloudConstPtr& c) { return std::abs(c->stamp - pose.stamp) < 1e-6; });
-    if (it == clouds_.end()) continue;
-    const Eigen::Isometry3f T_W = pose.T_world_imu.cast<float>();
-    const Eigen::Isometry3f T_last = (T_W_last.inverse() * pose.T_world_imu).cast<float>();
-    for (const Eigen::Vector3f& p : (*it)->points) {
+  for (const PosedCloud& frame : frames) {
+    const Eigen::Isometry3f T_W = frame.T_world_imu.cast<float>();
+    const Eigen::Isometry3f T_last = (T_W_last.inverse() * frame.T_world_imu).cast<float>();
+    for (const Eigen::Vector3f& p : frame.cloud->points) {
       scan_W.points.push_back(T_W * p);
       scan_last.points.push_back(T_last * p);
     }
   }
   if (scan_W.empty()) {
-    last_.status = Status::error(Status::Code::kInsufficientData, "the gravity window left no points to search with");
+    last_.status = Status::error(Status::Code::kInsufficientData, "no points to search with");
     return std::nullopt;
   }
   // Thinned at a regular stride: ten seconds of a depth camera are 300k points, and refining eight
@@ -118,9 +101,9 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
   }
 
   std::vector<PoseHypothesis> ranked;
-  const Status searched = localizer_.localize(scan_W, settings_.hint, settings_.max_hypotheses, ranked);
+  const Status searched = localizer_.localize(scan_W, hint, settings_.max_hypotheses, ranked);
   const auto t2 = Clock::now();
-  last_.search_ms = ms_between(t1, t2);
+  last_.search_ms = ms_between(t_search, t2);
   if (!searched) {
     last_.status = Status::error(searched.code(), "global localizer: " + searched.message());
     return std::nullopt;
@@ -136,7 +119,7 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
     return std::nullopt;
   }
   for (const PoseHypothesis& h : ranked) {
-    const Isometry3 T_init = h.T_world_imu * T_W_last;  // T_map_W * T_W_imu(last)
+    const Isometry3 T_init = h.T_world_imu * T_W_last;  // T_map_W * T_world_imu(last)
     auto refined = backend_.align(*map_, **source, T_init, settings_.refine);
     if (!refined) continue;
     VerifiedHypothesis v;
@@ -180,6 +163,60 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
     last_.status = Status::error(Status::Code::kNotFound, buffer);
     return std::nullopt;
   }
+  return best;
+}
+
+std::optional<Isometry3> GlobalInitializer::relocalize(const std::vector<PosedCloud>& frames, const GlobalSearchHint& hint) {
+  last_ = GlobalInitAttempt{};
+  if (frames.empty() || !frames.back().cloud) {
+    last_.status = Status::error(Status::Code::kInsufficientData, "no frames to relocalize with");
+    return std::nullopt;
+  }
+  last_.stamp = frames.back().cloud->stamp;
+  // W: the map frame moved to the last frame and turned to its heading (gravity-aligned as the
+  // map is; the localizer searches x, y, yaw in it).
+  const Isometry3& T_map_last = frames.back().T_world_imu;
+  const Vector3 heading = T_map_last.linear().col(0);
+  Isometry3 T_map_W = Isometry3::Identity();
+  T_map_W.linear() = Eigen::AngleAxisd(std::atan2(heading.y(), heading.x()), Vector3::UnitZ()).toRotationMatrix();
+  T_map_W.translation() = T_map_last.translation();
+  const Isometry3 T_W_map = T_map_W.inverse();
+  std::vector<PosedCloud> posed;
+  posed.reserve(frames.size());
+  for (const PosedCloud& frame : frames) {
+    if (frame.cloud) posed.push_back(PosedCloud{frame.cloud, T_W_map * frame.T_world_imu});
+  }
+  const std::optional<VerifiedHypothesis> verified = search_and_verify(posed, T_W_map * T_map_last, hint, Clock::now());
+  if (!verified) return std::nullopt;
+  last_.status = Status::ok();
+  return verified->T_world_imu;
+}
+
+std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
+  ++attempts_;
+  last_ = GlobalInitAttempt{};
+  last_.stamp = stamp;
+  const auto t0 = Clock::now();
+  auto gravity = gravity_.estimate();
+  const auto t1 = Clock::now();
+  last_.gravity_ms = ms_between(t0, t1);
+  if (!gravity) {
+    last_.status = Status::error(gravity.status().code(), "gravity estimation: " + gravity.status().message());
+    return std::nullopt;
+  }
+  acc_scale_ = gravity->acc_scale;
+
+  // The window's last frames, posed in the gravity-aligned frame W (origin at the last IMU
+  // position, yaw 0 there).
+  std::vector<PosedCloud> posed;
+  for (const ReferencePose& pose : gravity->trajectory) {
+    if (pose.stamp < gravity->stamp - settings_.scan_span - 1e-6) continue;
+    const auto it = std::find_if(clouds_.begin(), clouds_.end(), [&](const PointCloudConstPtr& c) { return std::abs(c->stamp - pose.stamp) < 1e-6; });
+    if (it != clouds_.end()) posed.push_back(PosedCloud{*it, pose.T_world_imu});
+  }
+  const std::optional<VerifiedHypothesis> verified = search_and_verify(posed, gravity->T_world_imu, settings_.hint, t1);
+  if (!verified) return std::nullopt;
+  const VerifiedHypothesis best = *verified;
   last_.status = Status::ok();
   last_.window_bias = gravity->bias;
   const Vector3 gravity_map = best.T_world_imu.linear().transpose() * Vector3(0.0, 0.0, -1.0);

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <deque>
 
 namespace tether {
@@ -78,6 +79,8 @@ struct Estimator::Impl : public FactorWindow {
 
   bool has_initial = false;
   InitialState initial;
+  std::shared_ptr<const MapFootprint> footprint;
+  double off_map_since = std::numeric_limits<double>::quiet_NaN();  ///< [s] stamp of the first frame of the current off-map stretch inside the footprint
   EstimatorStats stats;
   std::size_t evaluations_of_removed = 0;
   double last_imu_warning = -1e300;
@@ -448,6 +451,19 @@ struct Estimator::Impl : public FactorWindow {
     return TrackingStatus::kTrackingOnMap;
   }
 
+  // Off the map for lost_after seconds while inside the map's footprint, where the map should be
+  // seen: lost. Degraded frames (nothing to register) neither start nor end the stretch.
+  TrackingStatus lost_or(TrackingStatus status, const Frame& newest) {
+    if (!footprint || !(settings.lost_after > 0.0) || status == TrackingStatus::kDegraded) return status;
+    const Vector3 p = newest.T().translation();
+    if (status != TrackingStatus::kTrackingOffMap || !footprint->contains(p.x(), p.y())) {
+      off_map_since = std::numeric_limits<double>::quiet_NaN();
+      return status;
+    }
+    if (std::isnan(off_map_since)) off_map_since = newest.stamp;
+    return newest.stamp - off_map_since >= settings.lost_after ? TrackingStatus::kLost : status;
+  }
+
   Result<FrameOutput> add_frame(std::uint64_t index, const PointCloud& cloud) {
     using Clock = std::chrono::steady_clock;
     const auto t0 = Clock::now();
@@ -522,7 +538,7 @@ struct Estimator::Impl : public FactorWindow {
 
     optimize();
     refresh_imu_factors();
-    out.status = assess(f);
+    out.status = lost_or(assess(f), f);
     out.T_world_imu = f.T();
     out.v_world = f.v();
     out.acc_bias = f.b().head<3>();
@@ -569,6 +585,7 @@ void Estimator::add_measurement(const AuxMeasurement& measurement) {
 void Estimator::add_plugin(std::shared_ptr<FactorPlugin> plugin, std::string name) {
   impl_->plugins.emplace_back(std::move(name), std::move(plugin));
 }
+void Estimator::set_map_footprint(std::shared_ptr<const MapFootprint> footprint) { impl_->footprint = std::move(footprint); }
 Result<FrameOutput> Estimator::add_frame(std::uint64_t index, const PointCloud& cloud) { return impl_->add_frame(index, cloud); }
 
 Status Estimator::predict_motion(double begin, double end, ImuMotionPrediction& prediction) const {

@@ -16,6 +16,7 @@
 
 #include <tether/estimator/imu_motion.hpp>
 #include <tether/estimator/imu_preintegration.hpp>
+#include <tether/estimator/map_footprint.hpp>
 #include <tether/estimator/registration_factor.hpp>
 #include <tether/factor_plugin.hpp>
 #include <tether/registration.hpp>
@@ -63,6 +64,7 @@ struct EstimatorSettings {
   int num_threads = 2;
   int min_points = 50;                     ///< fewer points after preprocessing: no registration factors
   double off_map_inlier_fraction = 0.3;    ///< map inliers / points below this: tracking off map
+  double lost_after = 3.0;                 ///< [s] off the map this long inside the map's footprint: lost (0: never)
   double degenerate_ratio = 1e-3;          ///< smallest / largest Hessian eigenvalue below this: degraded
   double max_imu_gap = 1.0;                ///< [s] longer IMU gaps are reported (and bridged by holding)
   // Prior on the initial state (when it is given, e.g. init.pose).
@@ -112,6 +114,8 @@ class Estimator {
   /// Passes an auxiliary measurement to the factor plugins.
   void add_measurement(const AuxMeasurement& measurement);
   void add_plugin(std::shared_ptr<FactorPlugin> plugin, std::string name);
+  /// Where the map should be seen (see map_footprint.hpp); without it a frame is never lost.
+  void set_map_footprint(std::shared_ptr<const MapFootprint> footprint);
 
   /// Adds a frame: points in the IMU frame, stamp = cloud.stamp. Returns the output for it.
   /// Errors: a stamp not after the previous frame's (the frame is refused; the state is kept).

@@ -34,6 +34,7 @@
 #include <tether/global_localizer.hpp>
 #include <tether/voxel_hash.hpp>
 
+#include <chrono>
 #include <deque>
 #include <memory>
 #include <optional>
@@ -57,6 +58,12 @@ struct GlobalInitSettings {
                                       ///< when the window's batch is solved again for velocity and biases; 0: keep the window's
   AlignSettings refine;               ///< registration of each hypothesis against the map
   GlobalSearchHint hint;              ///< optional: where to look
+};
+
+/// A preprocessed frame (IMU frame) and its pose.
+struct PosedCloud {
+  PointCloudConstPtr cloud;
+  Isometry3 T_world_imu = Isometry3::Identity();
 };
 
 /// One refined hypothesis, for the report.
@@ -95,6 +102,13 @@ class GlobalInitializer {
   /// with this frame, nothing otherwise (not ready yet, or the attempt failed: see last_attempt()).
   std::optional<InitialState> add_frame(const PointCloud& cloud);
 
+  /// Re-localization after tracking was lost: the same search, refinement and verification on
+  /// frames the estimator has posed (map frame; oldest first, the last is the one to place), near
+  /// `hint` (none: the whole map). The estimator's roll and pitch stand in for the gravity window
+  /// and its trajectory, locally right even when it has drifted off the map, for the odometry.
+  /// Returns the verified pose of the last frame in the map, or nothing (last_attempt() says why).
+  std::optional<Isometry3> relocalize(const std::vector<PosedCloud>& frames, const GlobalSearchHint& hint);
+
   /// The accelerometer scale found (1 for m/s^2, g for a sensor in g), 0 before the first estimate.
   double acc_scale() const { return acc_scale_; }
   const GlobalInitAttempt& last_attempt() const { return last_; }
@@ -102,6 +116,11 @@ class GlobalInitializer {
 
  private:
   std::optional<InitialState> attempt(double stamp);
+  /// Search, refinement and verification of `frames` posed in a gravity-aligned frame W (the
+  /// localizer's), the last of them at T_W_last. Fills last_ but its status when verified.
+  std::optional<VerifiedHypothesis> search_and_verify(const std::vector<PosedCloud>& frames, const Isometry3& T_W_last,
+                                                      const GlobalSearchHint& hint,
+                                                      std::chrono::steady_clock::time_point t_search);
   /// Share of `points` (last-frame coordinates) on the map's surface at pose T_world_imu.
   double surface_fraction(const std::vector<Eigen::Vector3f>& points, const Isometry3& T_world_imu) const;
 
