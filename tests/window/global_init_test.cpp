@@ -4,6 +4,8 @@
 #include <tether/pipeline.hpp>
 #include <tether/source.hpp>
 
+#include "pipeline_run.hpp"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -13,19 +15,9 @@
 namespace tether {
 namespace {
 
-std::string temp_dir(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("tether_global_init_" + name + "_" + std::to_string(::getpid()))).string();
-}
+std::string temp_dir(const std::string& name) { return test::temp_dir("global_init", name); }
 
-Result<RunSummary> run_yaml(const std::string& yaml, const std::string& out) {
-  const Config pipeline = Config::parse(yaml, std::string(TETHER_SOURCE_DIR) + "/config/test_pipeline.yaml");
-  ModuleHost host;
-  for (const auto& problem : check_pipeline(pipeline, host)) ADD_FAILURE() << problem.to_string();
-  RunOptions options;
-  options.output_dir = out;
-  options.progress = false;
-  return run_pipeline(pipeline, host, options);
-}
+using test::run_yaml;
 
 // outdoor_01's first seconds (the walker stands, then starts), MID-360, with a hint of 15 m
 // around the start so that the search stays short in a test.

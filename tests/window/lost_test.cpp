@@ -4,7 +4,6 @@
 #include <tether/pipeline.hpp>
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -12,6 +11,8 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "pipeline_run.hpp"
 
 namespace tether {
 namespace {
@@ -51,18 +52,10 @@ global: { module: bbs4d, max_points: 500 }
 init: )" + init + R"(
 sinks: [ { module: trajectory, path: trajectory.tum } ]
 )";
-  const Config pipeline = Config::parse(yaml, std::string(TETHER_SOURCE_DIR) + "/config/test_pipeline.yaml");
-  ModuleHost host;
-  for (const auto& p : check_pipeline(pipeline, host)) ADD_FAILURE() << p.to_string();
-  RunOptions options;
-  options.output_dir = out;
-  options.progress = false;
-  return run_pipeline(pipeline, host, options);
+  return test::run_yaml(yaml, out);
 }
 
-std::string out_dir(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("tether_lost_" + name + "_" + std::to_string(::getpid()))).string();
-}
+std::string out_dir(const std::string& name) { return test::temp_dir("lost", name); }
 
 const std::string kWrongStart = "pose: [5.5, 6.2, 1.25, 0.0, 0.0, 0.0]";
 
