@@ -93,7 +93,7 @@ enum class TrackingStatus {
   kTrackingOnMap,     ///< map factors constrain the pose
   kTrackingOffMap,    ///< no overlap with the map: range-inertial odometry
   kDegraded,          ///< degenerate geometry or missing points; IMU bridges the gap
-  kLost,              ///< the estimate is not trustworthy
+  kLost,              ///< the estimate is not trustworthy: off the map where the map has been mapped (estimator.lost_after)
 };
 
 const char* to_string(TrackingStatus status);

@@ -7,6 +7,10 @@
 // marginalization leaves behind. Frames older than the window are marginalized (Schur
 // complement), so the cost per frame stays bounded.
 //
+// Status per frame: degraded when the registration Hessian is (nearly) singular, off the map
+// when the map factor keeps fewer than off_map_inlier_fraction of the points, lost when that has
+// lasted lost_after seconds inside the map's footprint (set_map_footprint), else on the map.
+//
 // Modes (same code, set in YAML): `tight` (the paper), `odometry` (no map factors),
 // `decoupled` (scan-to-map registration and IMU prediction only: no scan-to-scan factors and a
 // window of two frames, like a filter such as hdl_localization).
