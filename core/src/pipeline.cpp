@@ -603,7 +603,6 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::shared_ptr<const TargetModel> estimator_map;
   std::shared_ptr<const MapFootprint> footprint;
   std::unique_ptr<GlobalInitializer> relocalizer;
-  GlobalInitSettings relocalize_settings;
   double relocalize_radius = 0.0;
   const auto make_estimator = [&]() {
     auto made = std::make_unique<Estimator>(estimator_settings_used, *registration, estimator_map);
@@ -692,7 +691,6 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     if (relocalize && localizer) {
       relocalizer = std::make_unique<GlobalInitializer>(g, *registration, map, *localizer);
       relocalizer->set_map_points(*map_cloud);
-      relocalize_settings = g;
       relocalize_radius = init_node.get<double>("relocalize_radius");
       spdlog::info("re-localization: when tracking is lost, '{}' searches {}", pipeline["global"]["module"].scalar(),
                    relocalize_radius > 0.0 ? fmt::format("{:.0f} m around the estimate", relocalize_radius) : std::string("the whole map"));
@@ -794,7 +792,8 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
                  lost.stamp, summary.relocalization_attempts, moved.norm(), moved.x(), moved.y(), moved.z(),
                  100.0 * a.hypotheses.front().inlier_fraction, a.search_ms, a.refine_ms);
   };
-  const auto process_frame = [&](std::uint64_t index, const PointCloud& cloud, double chain_ms) {
+  const auto process_frame = [&](std::uint64_t index, const PointCloudPtr& cloud_ptr, double chain_ms) {
+    const PointCloud& cloud = *cloud_ptr;
     const auto frame_start = Clock::now();
     FrameOutput output;
     output.index = index;
@@ -833,9 +832,10 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       }
     }
     if (relocalizer && estimator) {
-      recent_frames.push_back(RecentFrame{std::make_shared<const PointCloud>(cloud), output});
-      while (recent_frames.front().output.stamp < output.stamp - relocalize_settings.scan_span - 1e-6) recent_frames.pop_front();
-      if (output.status == TrackingStatus::kLost && output.stamp - last_relocalization >= relocalize_settings.retry_interval) {
+      recent_frames.push_back(RecentFrame{cloud_ptr, output});
+      const GlobalInitSettings& g = relocalizer->settings();
+      while (recent_frames.front().output.stamp < output.stamp - g.scan_span - 1e-6) recent_frames.pop_front();
+      if (output.status == TrackingStatus::kLost && output.stamp - last_relocalization >= g.retry_interval) {
         last_relocalization = output.stamp;
         relocalize_at(index, cloud, output);
       }
@@ -936,7 +936,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       pending_chain_ms = chain_ms;
       return;
     }
-    process_frame(scan.index, cloud, chain_ms);
+    process_frame(scan.index, scan.cloud, chain_ms);
     progress.update(summary.frames, last_stamp - first_stamp);
   };
 
@@ -981,7 +981,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
         initial.v_world = Vector3(v0[0], v0[1], v0[2]);
         estimator->set_initial_state(initial);
         if (pending_scan && std::abs(pending_scan->cloud->stamp - ref->stamp) < 1e-6) {
-          process_frame(pending_scan->index, *pending_scan->cloud, pending_chain_ms);
+          process_frame(pending_scan->index, pending_scan->cloud, pending_chain_ms);
         }
         pending_scan.reset();
       }

@@ -638,7 +638,7 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSimHard,
 // The global start knows the last frame's attitude from the map (registration against a
 // gravity-aligned map). Given it, the horizontal accelerometer bias that the window alone leaves
 // at its zero prior is resolved: over the moving windows its error falls to less than 60 % of
-// what it was (about 0.055 -> 0.027 m/s^2 here; the accelerometer noise over 2 s sets the rest).
+// what it was (measured: 0.058 -> 0.026 m/s^2; the accelerometer noise over 2 s sets the rest).
 TEST(GravityInitSimGiven, TheAttitudeResolvesTheHorizontalAccelerometerBias) {
   double before = 0.0, after = 0.0;
   int windows = 0;

@@ -14,10 +14,15 @@ using Clock = std::chrono::steady_clock;
 
 double ms_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
 
-// Heading difference of two poses about world z [rad].
+// Heading about world z [rad]: the direction of the IMU's x axis seen from above.
+double heading(const Isometry3& T) {
+  const Vector3 x = T.linear().col(0);
+  return std::atan2(x.y(), x.x());
+}
+
+// Heading difference of two poses [rad].
 double yaw_difference(const Isometry3& a, const Isometry3& b) {
-  const Vector3 xa = a.linear().col(0), xb = b.linear().col(0);
-  return std::abs(std::remainder(std::atan2(xa.y(), xa.x()) - std::atan2(xb.y(), xb.x()), 2.0 * M_PI));
+  return std::abs(std::remainder(heading(a) - heading(b), 2.0 * M_PI));
 }
 
 }  // namespace
@@ -176,9 +181,8 @@ std::optional<Isometry3> GlobalInitializer::relocalize(const std::vector<PosedCl
   // W: the map frame moved to the last frame and turned to its heading (gravity-aligned as the
   // map is; the localizer searches x, y, yaw in it).
   const Isometry3& T_map_last = frames.back().T_world_imu;
-  const Vector3 heading = T_map_last.linear().col(0);
   Isometry3 T_map_W = Isometry3::Identity();
-  T_map_W.linear() = Eigen::AngleAxisd(std::atan2(heading.y(), heading.x()), Vector3::UnitZ()).toRotationMatrix();
+  T_map_W.linear() = Eigen::AngleAxisd(heading(T_map_last), Vector3::UnitZ()).toRotationMatrix();
   T_map_W.translation() = T_map_last.translation();
   const Isometry3 T_W_map = T_map_W.inverse();
   std::vector<PosedCloud> posed;

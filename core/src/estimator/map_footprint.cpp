@@ -1,37 +1,44 @@
 #include <tether/estimator/map_footprint.hpp>
 
-#include <cmath>
+#include <vector>
 
 namespace tether {
 
-std::uint64_t MapFootprint::key(std::int64_t i, std::int64_t j) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(i)) << 32) | static_cast<std::uint32_t>(j);
+namespace {
+
+// The cell of (x, y): a voxel of the shared voxel keys at z = 0.
+bool cell_key(double x, double y, double inv_cell, std::uint64_t& key) {
+  return voxel_key(Eigen::Vector3d(x, y, 0.0), inv_cell, key);
 }
+
+}  // namespace
 
 MapFootprint MapFootprint::build(const PointCloud& map, double cell) {
   MapFootprint out;
-  out.cell_ = cell > 0.0 ? cell : 1.0;
-  std::unordered_set<std::uint64_t> occupied;
-  occupied.reserve(map.size() / 16 + 1);
+  out.inv_cell_ = 1.0 / (cell > 0.0 ? cell : 1.0);
+  VoxelIndex occupied;
+  std::vector<std::uint64_t> keys;
   for (const Eigen::Vector3f& p : map.points) {
-    if (!p.allFinite()) continue;
-    occupied.insert(key(static_cast<std::int64_t>(std::floor(p.x() / out.cell_)),
-                        static_cast<std::int64_t>(std::floor(p.y() / out.cell_))));
+    std::uint64_t key;
+    bool inserted = false;
+    if (cell_key(p.x(), p.y(), out.inv_cell_, key)) occupied.insert(key, 0, inserted);
+    if (inserted) keys.push_back(key);
   }
-  out.cells_.reserve(occupied.size());
-  for (const std::uint64_t k : occupied) {
-    const std::int64_t i = static_cast<std::int32_t>(k >> 32), j = static_cast<std::int32_t>(k & 0xffffffffu);
+  for (const std::uint64_t key : keys) {
     bool interior = true;
-    for (int di = -1; di <= 1 && interior; ++di)
-      for (int dj = -1; dj <= 1 && interior; ++dj) interior = occupied.count(key(i + di, j + dj)) > 0;
-    if (interior) out.cells_.insert(k);
+    for (int o = 0; o < 9 && interior; ++o) {  // the cell and its 8 neighbours
+      std::uint64_t neighbour;
+      interior = offset_voxel(key, o % 3 - 1, o / 3 - 1, 0, neighbour) && occupied.find(neighbour) >= 0;
+    }
+    bool inserted = false;
+    if (interior) out.cells_.insert(key, 0, inserted);
   }
   return out;
 }
 
 bool MapFootprint::contains(double x, double y) const {
-  if (!std::isfinite(x) || !std::isfinite(y)) return false;
-  return cells_.count(key(static_cast<std::int64_t>(std::floor(x / cell_)), static_cast<std::int64_t>(std::floor(y / cell_)))) > 0;
+  std::uint64_t key;
+  return cell_key(x, y, inv_cell_, key) && cells_.find(key) >= 0;
 }
 
 }  // namespace tether

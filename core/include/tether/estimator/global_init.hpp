@@ -112,6 +112,7 @@ class GlobalInitializer {
   /// The accelerometer scale found (1 for m/s^2, g for a sensor in g), 0 before the first estimate.
   double acc_scale() const { return acc_scale_; }
   const GlobalInitAttempt& last_attempt() const { return last_; }
+  const GlobalInitSettings& settings() const { return settings_; }
   std::size_t attempts() const { return attempts_; }
 
  private:

@@ -8,9 +8,7 @@
 #pragma once
 
 #include <tether/types.hpp>
-
-#include <cstdint>
-#include <unordered_set>
+#include <tether/voxel_hash.hpp>
 
 namespace tether {
 
@@ -23,13 +21,11 @@ class MapFootprint {
   /// True when (x, y) falls in a footprint cell.
   bool contains(double x, double y) const;
   std::size_t size() const { return cells_.size(); }  ///< footprint cells
-  double cell() const { return cell_; }
+  double cell() const { return 1.0 / inv_cell_; }
 
  private:
-  static std::uint64_t key(std::int64_t i, std::int64_t j);
-
-  double cell_ = 1.0;
-  std::unordered_set<std::uint64_t> cells_;
+  double inv_cell_ = 1.0;
+  VoxelIndex cells_;  ///< a set (slots unused) of the shared voxel keys at z = 0
 };
 
 }  // namespace tether
