@@ -1,7 +1,9 @@
 # The demo that `tether run` runs with no arguments: localization in the simulator's
-# indoor_hard scenario (quick motion, a featureless corridor, facing a wall, unmapped rooms),
-# started from the first ground-truth pose. Prints ATE, corruptions and per-frame timings, and
-# writes summary.json and trajectory.tum into --out (default tether_out/).
+# indoor_hard scenario (quick motion, a featureless corridor, 8 s facing a wall, unmapped rooms;
+# 180 s of a hand-held Azure Kinect), started from the first ground-truth pose, with
+# re-localization on should tracking be lost. Prints how it went (ATE, corruptions, whether the
+# statuses told the truth, real-time factor) and writes summary.json, trajectory.tum and plot.png
+# (map, truth, the estimate coloured by status, error over time) into --out (default tether_out/).
 source:
   module: sim
   scenario: indoor_hard
@@ -16,7 +18,19 @@ estimator:
   mode: tight
   window: 5.0
   scan_to_scan: 3
+  imu:                       # the scenario's Kinect IMU (LSM6DSM at twice its datasheet noise)
+    acc_noise: 0.00177
+    gyro_noise: 0.000133
+    acc_bias_random_walk: 0.0002
+    gyro_bias_random_walk: 0.00001
 init:
   from_reference: true
+  # Used by a global start instead (--set init.from_reference=false): the Kinect's narrow view
+  # needs 10 s of odometry before a room tells itself from the others, and its dense map a sharp
+  # surface test for the margin.
+  gravity_window: 10.0
+  scan_span: 10.0
+  surface_distance: 0.03
+global: { module: bbs4d, max_points: 500 }   # 500 of the ~1400 scan voxels: a third of the search, same pose
 sinks:
   - { module: trajectory, path: trajectory.tum }

@@ -14,6 +14,11 @@ estimator:
   mode: tight
   window: 5.0
   scan_to_scan: 3
+  imu:                       # the scenario's Kinect IMU (LSM6DSM at twice its datasheet noise)
+    acc_noise: 0.00177
+    gyro_noise: 0.000133
+    acc_bias_random_walk: 0.0002
+    gyro_bias_random_walk: 0.00001
 init:
   from_reference: true
   # Used by a global start instead (--set init.from_reference=false): the Kinect's narrow view

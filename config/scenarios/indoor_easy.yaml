@@ -11,11 +11,15 @@ sensor:
   # Optical frame (z forward, x right, y down) to the IMU (x forward, z up), tilted 10 deg down.
   T_imu_lidar: { xyz: [0.05, -0.032, 0.002], rpy_deg: [-100, 0, -90] }
 imu:
+  # The Azure Kinect's IMU (ST LSM6DSM) at twice its datasheet noise: accelerometer
+  # 2 x 90 ug/sqrt(Hz) = 1.77e-3 m/s^2/sqrt(Hz), gyro 2 x 3.8 mdps/sqrt(Hz) = 1.33e-4 rad/s/sqrt(Hz).
+  # The datasheet gives no bias random walk; these are those of Kinect calibrations
+  # (Kalibr-style, consumer MEMS): 2e-4 m/s^3/sqrt(Hz) and 1e-5 rad/s^2/sqrt(Hz).
   rate: 200
-  acc_noise: 0.015
-  gyro_noise: 0.0015
-  acc_bias_rw: 0.0004
-  gyro_bias_rw: 0.00002
+  acc_noise: 0.00177
+  gyro_noise: 0.000133
+  acc_bias_rw: 0.0002
+  gyro_bias_rw: 0.00001
   acc_bias: [0.04, -0.03, 0.05]
   gyro_bias: [0.002, -0.001, 0.0015]
 map:
