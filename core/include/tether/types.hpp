@@ -106,7 +106,8 @@ struct FrameTimings {
   // The estimator's part, split (their sum is the estimator's share of preprocess + optimize).
   double model_ms = 0.0;        ///< registration source model (covariances)
   double prealign_ms = 0.0;     ///< pre-alignment of the newest frame
-  double solve_ms = 0.0;        ///< factor creation and the window solve
+  double solve_ms = 0.0;        ///< factor creation and the window solve (covariance included)
+  double covariance_ms = 0.0;   ///< the newest pose's marginal covariance
   double marginalize_ms = 0.0;  ///< marginalization of the frames that left the window
 };
 

@@ -13,8 +13,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <deque>
+#include <limits>
+#include <optional>
 
 namespace tether {
 
@@ -81,6 +82,19 @@ struct Estimator::Impl : public FactorWindow {
   InitialState initial;
   std::shared_ptr<const MapFootprint> footprint;
   double off_map_since = std::numeric_limits<double>::quiet_NaN();  ///< [s] stamp of the first frame of the current off-map stretch inside the footprint
+  std::optional<Matrix6> newest_covariance;  ///< of the newest pose after its solve (null: unknown)
+  bool lost = false;                         ///< latched: only a restart (re-localization) clears it
+  double covariance_ms = 0.0;                ///< of the newest frame
+  // What the newest frame's registration factors kept, in its tangent [omega; v]: the map factor,
+  // and the scan-to-scan factors.
+  Matrix6 map_information = Matrix6::Zero();
+  Matrix6 registration_information = Matrix6::Zero();
+  // The integrity allowance [m]: error that the window's covariance does not model, accumulated
+  // since the map last pinned both horizontal directions (see integrity()).
+  double allowance_dead_reckoning = 0.0;  ///< [s] time no registration constrained a horizontal direction
+  double allowance_odometry = 0.0;        ///< [m] distance travelled without the map pinning the position
+  double allowance_gap = 0.0;             ///< [m] how far the sensor may have gone during sensing gaps
+  double last_gap = 0.0;                  ///< [s] the newest frame interval without IMU (0: none)
   EstimatorStats stats;
   std::size_t evaluations_of_removed = 0;
   double last_imu_warning = -1e300;
@@ -338,6 +352,7 @@ struct Estimator::Impl : public FactorWindow {
   void optimize() {
     if (settings.relinearize_in_solver) {
       solve();
+      update_covariance();
       return;
     }
     for (Factor& f : factors) {
@@ -348,17 +363,22 @@ struct Estimator::Impl : public FactorWindow {
       if (round > 0 && !moved) break;
       solve();
     }
+    // Frozen, the registration factors answer from their linearization: no backend calls.
+    update_covariance();
     for (Factor& f : factors) {
       if (f.registration) f.registration->set_frozen(false);
     }
   }
 
-  void solve() {
-    ceres::Problem::Options problem_options;
-    problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    ceres::Problem problem(problem_options);
+  // The window as a Ceres problem; the window keeps ownership of every cost, loss and manifold.
+  static ceres::Problem::Options problem_options() {
+    ceres::Problem::Options options;
+    options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    return options;
+  }
+  void fill(ceres::Problem& problem) {
     for (auto& f : frames) {
       problem.AddParameterBlock(f->pose, 7, &manifold);
       problem.AddParameterBlock(f->vel, 3);
@@ -369,6 +389,37 @@ struct Estimator::Impl : public FactorWindow {
       for (const BlockRef& b : f.record.blocks) blocks.push_back(b.data);
       problem.AddResidualBlock(f.record.cost.get(), f.record.loss.get(), blocks);
     }
+  }
+
+  // The marginal covariance of the newest pose in its tangent [omega; v] (rad^2, m^2): what the
+  // whole window (IMU, registration, plugins and the marginalization prior) knows of it, at the
+  // linearization the last solve used. Null when the window's Jacobian is rank deficient.
+  std::optional<Matrix6> newest_pose_covariance() {
+    ceres::Problem problem(problem_options());
+    fill(problem);
+    ceres::Covariance::Options options;
+    options.algorithm_type = ceres::SPARSE_QR;
+    options.num_threads = settings.num_threads;
+    ceres::Covariance covariance(options);
+    double* pose = frames.back()->pose;
+    const std::vector<std::pair<const double*, const double*>> blocks = {{pose, pose}};
+    if (!covariance.Compute(blocks, &problem)) return std::nullopt;
+    Eigen::Matrix<double, 6, 6, Eigen::RowMajor> C;
+    if (!covariance.GetCovarianceBlockInTangentSpace(pose, pose, C.data())) return std::nullopt;
+    if (!C.allFinite()) return std::nullopt;
+    return Matrix6(0.5 * (C + C.transpose()));
+  }
+
+  void update_covariance() {
+    const auto t0 = std::chrono::steady_clock::now();
+    newest_covariance = newest_pose_covariance();
+    covariance_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    spdlog::debug("frame {}: position sigma {:.3f} m ({:.1f} ms)", frames.back()->index, position_sigma(), covariance_ms);
+  }
+
+  void solve() {
+    ceres::Problem problem(problem_options());
+    fill(problem);
     ceres::Solver::Options options;
     options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -426,7 +477,9 @@ struct Estimator::Impl : public FactorWindow {
   }
 
   // Status of the newest frame from its registration factors.
-  TrackingStatus assess(const Frame& newest) const {
+  TrackingStatus assess(const Frame& newest) {
+    map_information.setZero();
+    registration_information.setZero();
     if (!newest.source) return TrackingStatus::kDegraded;
     Matrix6 H = Matrix6::Zero();
     double map_inliers = 0.0;
@@ -435,6 +488,8 @@ struct Estimator::Impl : public FactorWindow {
       if (!f.registration || f.source_frame != &newest) continue;
       const RegistrationLinearization lin = f.registration->last_linearization();
       H += lin.terms.hessian;
+      const Matrix6 used = lin.A.transpose() * lin.A;  // what the factor keeps, in the source's tangent
+      (f.type == FactorType::kMap ? map_information : registration_information) += used;
       if (f.type == FactorType::kMap) {
         has_map_factor = true;
         map_inliers = lin.terms.num_points ? static_cast<double>(lin.terms.inliers) / static_cast<double>(lin.terms.num_points) : 0.0;
@@ -451,9 +506,62 @@ struct Estimator::Impl : public FactorWindow {
     return TrackingStatus::kTrackingOnMap;
   }
 
-  // Off the map for lost_after seconds while inside the map's footprint, where the map should be
-  // seen: lost. Degraded frames (nothing to register) neither start nor end the stretch.
-  TrackingStatus lost_or(TrackingStatus status, const Frame& newest) {
+  // The newest position's largest standard deviation [m] (infinite when unknown).
+  double position_sigma() const {
+    if (!newest_covariance) return std::numeric_limits<double>::infinity();
+    const Eigen::SelfAdjointEigenSolver<Matrix3> e(newest_covariance->bottomRightCorner<3, 3>());
+    return std::sqrt(std::max(0.0, e.eigenvalues()(2)));
+  }
+
+  // Integrity: a status is a promise about the pose's error. With a map, the frame is lost (and
+  // stays lost until a restart) when the window's own uncertainty of its position passes
+  // lost_sigma, or when it has been off the map for lost_after seconds inside the map's
+  // footprint, where the sensor should see the map (the estimate has left it, not the sensor).
+  // It is on the map only while that uncertainty stays within on_map_sigma: the map factor fits
+  // along a corridor wherever the estimate slides, so its inliers alone cannot say it.
+  // Whether `information` (a tangent [omega; v] information of the newest frame) constrains both
+  // horizontal directions of its position in the world.
+  bool pins_horizontal(const Matrix6& information, const Frame& newest) const {
+    const Matrix3 R = newest.T().linear();
+    const Eigen::Matrix2d I = (R * information.bottomRightCorner<3, 3>() * R.transpose()).topLeftCorner<2, 2>();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> e(0.5 * (I + I.transpose()));
+    return e.eigenvalues()(1) > 0.0 && e.eigenvalues()(0) >= settings.integrity_ratio * e.eigenvalues()(1);
+  }
+
+  // The window's covariance assumes its models are right; the allowance is the error they do not
+  // model, grown since the map last pinned both horizontal directions of the position:
+  //  - where no registration factor constrains a horizontal direction (a corridor's axis, a wall
+  //    faced), only the IMU carries it, and a small tilt or bias error integrates twice:
+  //    0.5 a t^2 with a = integrity_acceleration;
+  //  - off the map with scan-to-scan registration, odometry drift: integrity_drift of the distance;
+  //  - a gap in the IMU (and scans): the sensor may have been carried integrity_speed x gap away.
+  double allowance(const Frame& newest, const Frame* previous, bool map_pins) {
+    if (map_pins) {
+      allowance_dead_reckoning = allowance_odometry = allowance_gap = 0.0;
+      return 0.0;
+    }
+    const double dt = previous ? newest.stamp - previous->stamp : 0.0;
+    if (last_gap > 0.0) allowance_gap += settings.integrity_speed * last_gap;
+    if (!pins_horizontal(map_information + registration_information, newest)) allowance_dead_reckoning += dt;
+    if (previous) allowance_odometry += settings.integrity_drift * (newest.T().translation() - previous->T().translation()).norm();
+    return 0.5 * settings.integrity_acceleration * allowance_dead_reckoning * allowance_dead_reckoning + allowance_odometry +
+           allowance_gap;
+  }
+
+  TrackingStatus integrity(TrackingStatus status, const Frame& newest, const Frame* previous) {
+    if (!map) return status;
+    if (lost) return TrackingStatus::kLost;
+    const bool map_pins = status == TrackingStatus::kTrackingOnMap && pins_horizontal(map_information, newest);
+    const double extra = allowance(newest, previous, map_pins);
+    const double sigma = std::hypot(position_sigma(), extra);
+    if (settings.lost_sigma > 0.0 && sigma > settings.lost_sigma) {
+      spdlog::info("frame {} ({:.2f} s): position uncertainty {:.2f} m (window {:.2f} m, unmodelled {:.2f} m) > estimator.lost_sigma "
+                   "{:.2f} m: lost",
+                   newest.index, newest.stamp, sigma, position_sigma(), extra, settings.lost_sigma);
+      lost = true;
+      return TrackingStatus::kLost;
+    }
+    if (status == TrackingStatus::kTrackingOnMap && !(sigma <= settings.on_map_sigma)) status = TrackingStatus::kDegraded;
     if (!footprint || !(settings.lost_after > 0.0) || status == TrackingStatus::kDegraded) return status;
     const Vector3 p = newest.T().translation();
     if (status != TrackingStatus::kTrackingOffMap || !footprint->contains(p.x(), p.y())) {
@@ -461,7 +569,9 @@ struct Estimator::Impl : public FactorWindow {
       return status;
     }
     if (std::isnan(off_map_since)) off_map_since = newest.stamp;
-    return newest.stamp - off_map_since >= settings.lost_after ? TrackingStatus::kLost : status;
+    if (newest.stamp - off_map_since < settings.lost_after) return status;
+    lost = true;
+    return TrackingStatus::kLost;
   }
 
   Result<FrameOutput> add_frame(std::uint64_t index, const PointCloud& cloud) {
@@ -510,7 +620,11 @@ struct Estimator::Impl : public FactorWindow {
     } else {
       Frame& prev = *frames.back();
       frames.push_back(std::move(frame));
-      if (!add_imu_factor(prev, f)) add_hold_priors(prev, f);
+      last_gap = 0.0;
+      if (!add_imu_factor(prev, f)) {
+        add_hold_priors(prev, f);
+        last_gap = f.stamp - prev.stamp;
+      }
       add_bias_factor(prev, f);
     }
     const Prealignment prealigned = prev_frame ? prealign(f, prev_frame->source ? prev_frame : nullptr) : Prealignment{};
@@ -538,8 +652,9 @@ struct Estimator::Impl : public FactorWindow {
 
     optimize();
     refresh_imu_factors();
-    out.status = lost_or(assess(f), f);
+    out.status = integrity(assess(f), f, prev_frame);
     out.T_world_imu = f.T();
+    if (newest_covariance) out.covariance = *newest_covariance;
     out.v_world = f.v();
     out.acc_bias = f.b().head<3>();
     out.gyro_bias = f.b().tail<3>();
@@ -558,6 +673,7 @@ struct Estimator::Impl : public FactorWindow {
     out.timings.prealign_ms = ms(t_model, t_prealign);
     out.timings.solve_ms = ms(t_prealign, t_solve);
     out.timings.marginalize_ms = ms(t_solve, t1);
+    out.timings.covariance_ms = covariance_ms;
     return out;
   }
 };

@@ -7,9 +7,13 @@
 // marginalization leaves behind. Frames older than the window are marginalized (Schur
 // complement), so the cost per frame stays bounded.
 //
-// Status per frame: degraded when the registration Hessian is (nearly) singular, off the map
-// when the map factor keeps fewer than off_map_inlier_fraction of the points, lost when that has
-// lasted lost_after seconds inside the map's footprint (set_map_footprint), else on the map.
+// Status per frame (a promise about the pose's error, checked against the truth by the bench):
+// degraded when the registration Hessian is (nearly) singular or the window's uncertainty of the
+// newest position passes on_map_sigma; off the map when the map factor keeps fewer than
+// off_map_inlier_fraction of the points; lost when the position uncertainty passes lost_sigma or
+// the frame has been off the map for lost_after seconds inside the map's footprint
+// (set_map_footprint); else on the map. Lost is latched: a new estimator (re-localization) ends
+// it. Without a map (odometry) a frame is never lost. Every output carries the covariance.
 //
 // Modes (same code, set in YAML): `tight` (the paper), `odometry` (no map factors),
 // `decoupled` (scan-to-map registration and IMU prediction only: no scan-to-scan factors and a
@@ -69,6 +73,15 @@ struct EstimatorSettings {
   int min_points = 50;                     ///< fewer points after preprocessing: no registration factors
   double off_map_inlier_fraction = 0.3;    ///< map inliers / points below this: tracking off map
   double lost_after = 3.0;                 ///< [s] off the map this long inside the map's footprint: lost (0: never)
+  // Integrity, from the marginal covariance of the newest pose (FrameOutput::covariance).
+  double on_map_sigma = 0.3;               ///< [m] a larger position standard deviation is not `tracking_on_map` (degraded)
+  double lost_sigma = 0.7;                 ///< [m] a larger one is lost (0: never)
+  // ... with an allowance for what the window does not model, grown while the map does not pin
+  // both horizontal directions of the position (sliding_window.cpp, allowance()).
+  double integrity_acceleration = 0.004;   ///< [m/s^2] unmodelled acceleration error where no registration constrains a direction
+  double integrity_drift = 0.02;           ///< odometry drift per distance travelled off the map [m/m]
+  double integrity_speed = 2.0;            ///< [m/s] how fast the sensor may have moved during an IMU gap
+  double integrity_ratio = 0.01;           ///< weakest / strongest horizontal information below this: a direction is unconstrained
   double degenerate_ratio = 1e-3;          ///< smallest / largest Hessian eigenvalue below this: degraded
   double max_imu_gap = 1.0;                ///< [s] longer IMU gaps are reported (and bridged by holding)
   // Prior on the initial state (when it is given, e.g. init.pose).
