@@ -106,6 +106,21 @@ std::vector<PipelineSection> make_sections() {
                  "off the map this long where the map has been mapped (its footprint): lost (0: never)")
         .range(0.0, 3600.0);
     t.add_double("footprint_cell", 1.0, "m", "cells of the map's footprint (seen from above) for `lost`").range(0.1, 100.0);
+    t.add_double("on_map_sigma", d.on_map_sigma, "m",
+                 "integrity: a larger standard deviation of the position (the window's marginal covariance) is not "
+                 "tracking_on_map but degraded")
+        .range(0.0, 100.0);
+    t.add_double("lost_sigma", d.lost_sigma, "m", "integrity: a larger one is lost until re-localized (0: never)").range(0.0, 1000.0);
+    t.add_double("integrity_acceleration", d.integrity_acceleration, "m/s^2",
+                 "integrity: unmodelled acceleration error while no registration constrains a horizontal direction "
+                 "(adds 0.5 a t^2 to the position's uncertainty)")
+        .range(0.0, 10.0);
+    t.add_double("integrity_drift", d.integrity_drift, "", "integrity: odometry drift per distance travelled off the map").range(0.0, 1.0);
+    t.add_double("integrity_speed", d.integrity_speed, "m/s", "integrity: how fast the sensor may have moved during an IMU gap")
+        .range(0.0, 100.0);
+    t.add_double("integrity_ratio", d.integrity_ratio, "",
+                 "integrity: weakest / strongest horizontal registration information below this leaves a direction unconstrained")
+        .range(0.0, 1.0);
     t.add_double("degenerate_ratio", d.degenerate_ratio, "", "smallest / largest registration Hessian eigenvalue below this: degraded").range(0.0, 1.0);
     t.add_double("max_imu_gap", d.max_imu_gap, "s", "longer IMU gaps are reported").range(0.0, 100.0);
     sections.push_back(s);
@@ -143,8 +158,9 @@ std::vector<PipelineSection> make_sections() {
                  "this tightly (0: the window's own)")
         .range(0.0, 1.0);
     t.add_double_list("hint", {}, "m", "global start: [x, y, radius]: search only there");
-    t.add_bool("relocalize", false,
-               "when tracking is `lost`, search with the `global:` localizer near the estimate and restart there");
+    t.add_bool("relocalize", true,
+               "when tracking is `lost`, search with the `global:` localizer near the estimate and restart there "
+               "(applies with a map and a `global:` localizer; off in odometry mode)");
     t.add_double("relocalize_radius", 20.0, "m", "re-localization: search this far around the lost estimate (0: the whole map)")
         .range(0.0, 1e6);
     sections.push_back(s);
@@ -484,8 +500,16 @@ std::string RunSummary::to_json() const {
                                   {"refine_ms", init_refine_ms}};
   }
   if (relocalization_attempts > 0) {
-    j["relocalization"] = {{"attempts", relocalization_attempts}, {"verified", relocalizations}};
+    j["relocalization"] = {{"attempts", relocalization_attempts}, {"verified", relocalizations}, {"wrong", wrong_relocalizations}};
+    nlohmann::json events = nlohmann::json::array();
+    for (const Relocalization& r : relocalization_events) {
+      const Vector3 p = r.T_world_imu.translation();
+      events.push_back({{"stamp", r.stamp}, {"position", {p.x(), p.y(), p.z()}},
+                        {"error_m", std::isfinite(r.error_m) ? nlohmann::json(r.error_m) : nlohmann::json(nullptr)}});
+    }
+    j["relocalization"]["events"] = events;
   }
+  if (integrity_evaluated) j["integrity"] = nlohmann::json::parse(format_integrity_json(integrity));
   return j.dump(2);
 }
 
@@ -516,6 +540,12 @@ EstimatorSettings estimator_settings(const Config& est, const Config& init, int 
   s.min_points = est.get<int>("min_points");
   s.off_map_inlier_fraction = est.get<double>("off_map_inlier_fraction");
   s.lost_after = est.get<double>("lost_after");
+  s.on_map_sigma = est.get<double>("on_map_sigma");
+  s.lost_sigma = est.get<double>("lost_sigma");
+  s.integrity_acceleration = est.get<double>("integrity_acceleration");
+  s.integrity_drift = est.get<double>("integrity_drift");
+  s.integrity_speed = est.get<double>("integrity_speed");
+  s.integrity_ratio = est.get<double>("integrity_ratio");
   s.degenerate_ratio = est.get<double>("degenerate_ratio");
   s.max_imu_gap = est.get<double>("max_imu_gap");
   s.init_rotation_sigma = init.get<double>("rotation_sigma");
@@ -604,6 +634,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::shared_ptr<const MapFootprint> footprint;
   std::unique_ptr<GlobalInitializer> relocalizer;
   double relocalize_radius = 0.0;
+  std::string map_path_used;  ///< the prior map's file, for the plot
   const auto make_estimator = [&]() {
     auto made = std::make_unique<Estimator>(estimator_settings_used, *registration, estimator_map);
     for (auto& [name, plugin] : plugins) made->add_plugin(plugin, name);
@@ -617,6 +648,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     // find where it is (the trajectory is then in the map's frame, comparable with the others).
     const bool global_start = !init_node.has("pose") && !init_node.get<bool>("from_reference") && pipeline.has("global");
     const std::string map_path = map_node.has("path") ? map_node.resolve_path(map_node.get<std::string>("path")) : info.map_path;
+    map_path_used = map_path;
     if (settings.mode != "odometry" || global_start) {
       if (map_path.empty()) {
         if (settings.mode == "odometry") {
@@ -640,18 +672,25 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     }
     estimator_settings_used = settings;
     estimator_map = settings.mode == "odometry" ? nullptr : map;
-    const bool relocalize = init_node.get<bool>("relocalize");
-    if (relocalize && (!pipeline.has("global") || !estimator_map)) {
-      return Status::error(Status::Code::kInvalidArgument,
-                           init_node["relocalize"].location().to_string() +
-                               ": init.relocalize needs a `global:` localizer and a map the estimator uses (not odometry mode)");
+    // Re-localization is on wherever it can work: a map the estimator uses (not odometry mode)
+    // and a `global:` localizer. Asked for explicitly without a localizer, it is an error;
+    // odometry mode has nothing to re-localize against and runs without it.
+    const bool relocalize_asked = pipeline["init"].has("relocalize");
+    bool relocalize = init_node.get<bool>("relocalize");
+    if (relocalize && !estimator_map) {
+      if (relocalize_asked) spdlog::info("re-localization: off in {} mode (no map factors, never lost)", settings.mode);
+      relocalize = false;
+    }
+    if (relocalize && !pipeline.has("global")) {
+      if (relocalize_asked) {
+        return Status::error(Status::Code::kInvalidArgument, init_node["relocalize"].location().to_string() +
+                                                                 ": init.relocalize needs a `global:` localizer (bbs2d, bbs4d, ...)");
+      }
+      spdlog::info("re-localization: off (no `global:` localizer): a lost estimate stays lost");
+      relocalize = false;
     }
     // The map's points, when the footprint (lost detection) or a global localizer needs them.
     const bool footprint_wanted = estimator_map && settings.lost_after > 0.0;
-    if (relocalize && !footprint_wanted) {
-      return Status::error(Status::Code::kInvalidArgument,
-                           init_node["relocalize"].location().to_string() + ": init.relocalize needs estimator.lost_after > 0");
-    }
     std::optional<PointCloud> map_cloud;
     if (footprint_wanted || ((global_start || relocalize) && map)) {
       auto read = read_point_cloud(map_path);
@@ -732,6 +771,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::vector<double> preprocess_times, optimize_times, total_times;
   std::map<std::string, std::vector<double>> stage_times;
   std::vector<ReferencePose> reference, estimate;
+  std::vector<TrackingStatus> estimate_status;  ///< of each estimated pose
   double first_stamp = 0.0, last_stamp = 0.0;
   bool any_event = false;
   ProgressBar progress(options.progress, info.num_scans, info.duration);
@@ -786,6 +826,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     estimator = std::move(fresh);
     recent_frames.clear();
     ++summary.relocalizations;
+    summary.relocalization_events.push_back(RunSummary::Relocalization{lost.stamp, *found, NAN});
     const Vector3 moved = found->translation() - lost.T_world_imu.translation();
     spdlog::info("re-localized at {:.2f} s (attempt {}): moved {:.2f} m (x {:+.2f} y {:+.2f} z {:+.2f}), {:.0f}% inliers; "
                  "search {:.0f} ms, refinement {:.0f} ms",
@@ -813,6 +854,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       stage_times["estimator: source model"].push_back(output.timings.model_ms);
       stage_times["estimator: pre-alignment"].push_back(output.timings.prealign_ms);
       stage_times["estimator: window solve"].push_back(output.timings.solve_ms);
+      stage_times["estimator: covariance"].push_back(output.timings.covariance_ms);
       stage_times["estimator: marginalization"].push_back(output.timings.marginalize_ms);
     }
     output.timings.preprocess_ms += chain_ms;
@@ -823,7 +865,10 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     preprocess_times.push_back(output.timings.preprocess_ms);
     optimize_times.push_back(output.timings.optimize_ms);
     total_times.push_back(output.timings.total_ms);
-    if (output.status != TrackingStatus::kInitializing) estimate.push_back(ReferencePose{output.stamp, output.T_world_imu});
+    if (output.status != TrackingStatus::kInitializing) {
+      estimate.push_back(ReferencePose{output.stamp, output.T_world_imu});
+      estimate_status.push_back(output.status);
+    }
     for (std::size_t k = 0; k < sinks.size(); ++k) {
       if (!sink_ok[k]) continue;
       if (Status s = sinks[k].second->write(output); !s) {
@@ -1051,6 +1096,42 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       summary.rotation_rmse_deg = report->ape.rotation_deg.rmse;
       summary.corruptions = report->corruption.count;
       summary.time_corrupted = report->corruption.time_corrupted_s;
+      std::vector<TrackingStatus> statuses;
+      for (std::size_t k : report->association.est_indices) statuses.push_back(estimate_status[k]);
+      summary.integrity = evaluate_integrity(report->stamps, report->ape.translation_m, statuses);
+      summary.integrity_evaluated = true;
+      for (RunSummary::Relocalization& r : summary.relocalization_events) {
+        const auto near = std::min_element(reference.begin(), reference.end(), [&](const ReferencePose& a, const ReferencePose& b) {
+          return std::abs(a.stamp - r.stamp) < std::abs(b.stamp - r.stamp);
+        });
+        if (std::abs(near->stamp - r.stamp) > eval.association.max_diff_s) continue;
+        const Isometry3 E = near->T_world_imu.inverse() * r.T_world_imu;
+        r.error_m = E.translation().norm();
+        const double angle = Eigen::AngleAxisd(E.linear()).angle();
+        if (r.error_m > 1.0 || angle > 5.0 * M_PI / 180.0) ++summary.wrong_relocalizations;
+      }
+      if (options.plot) {
+        PlotSettings plot;
+        plot.title = info.description.empty() ? std::string("tether run") : info.description;
+        plot.est_label = "tether";
+        plot.est_status = statuses;
+        std::optional<PointCloud> plot_map;
+        if (!map_path_used.empty()) {
+          if (auto read = read_point_cloud(map_path_used)) plot_map = std::move(*read);
+        }
+        if (plot_map) plot.map = &*plot_map;
+        // Challenge intervals shipped beside the source's map (the simulator and dataset folders).
+        const std::filesystem::path intervals_path = std::filesystem::path(map_path_used).parent_path() / "intervals.csv";
+        if (!map_path_used.empty() && std::filesystem::exists(intervals_path)) {
+          if (auto intervals = read_challenge_intervals(intervals_path.string())) plot.intervals = std::move(*intervals);
+        }
+        const std::string path = (std::filesystem::path(options.output_dir) / "plot.png").string();
+        if (Status s = write_eval_plot(path, *report, plot); s) {
+          summary.plot_path = path;
+        } else {
+          spdlog::warn("plot: {}", s.message());
+        }
+      }
     } else {
       spdlog::warn("evaluation against the reference: {}", report.status().message());
     }

@@ -62,7 +62,7 @@ const std::string kWrongStart = "pose: [5.5, 6.2, 1.25, 0.0, 0.0, 0.0]";
 TEST(LostStatus, AWrongStartInsideTheMapIsLostAfterTheDelay) {
   {
     const std::string out = out_dir("wrong");
-    auto summary = run_indoor("{ " + kWrongStart + " }", "lost_after: 2.0", out);
+    auto summary = run_indoor("{ " + kWrongStart + ", relocalize: false }", "lost_after: 2.0", out);
     ASSERT_TRUE(summary) << summary.status().message();
     ASSERT_TRUE(summary->evaluated);
     EXPECT_GT(summary->ate_rmse, 2.0) << "nothing corrects the wrong start";
@@ -72,9 +72,9 @@ TEST(LostStatus, AWrongStartInsideTheMapIsLostAfterTheDelay) {
   }
   {
     const std::string out = out_dir("never");
-    auto summary = run_indoor("{ " + kWrongStart + " }", "lost_after: 0", out);
+    auto summary = run_indoor("{ " + kWrongStart + ", relocalize: false }", "lost_after: 0, lost_sigma: 0", out);
     ASSERT_TRUE(summary) << summary.status().message();
-    EXPECT_EQ(summary->status_counts["lost"], 0u) << "lost_after: 0 never reports lost";
+    EXPECT_EQ(summary->status_counts["lost"], 0u) << "lost_after: 0 and lost_sigma: 0 never report lost";
     std::filesystem::remove_all(out);
   }
   {
@@ -147,6 +147,27 @@ init: { from_reference: true, relocalize: true }
   EXPECT_NE(summary.status().message().find("bad.yaml"), std::string::npos) << summary.status().message();
   EXPECT_NE(summary.status().message().find("init.relocalize needs a `global:` localizer"), std::string::npos)
       << summary.status().message();
+  std::filesystem::remove_all(out);
+}
+
+// Re-localization is on by default where it can work, and odometry mode (no map factors, never
+// lost) runs the same file without it instead of refusing it: `tether bench` runs every mode
+// from one pipeline.
+TEST(Relocalization, OnByDefaultAndIgnoredInOdometryMode) {
+  const std::string out = out_dir("modes");
+  const std::string yaml = R"(
+source: { module: sim, scenario: indoor_easy, duration: 2 }
+preprocess: [ { module: voxel_grid, leaf: 0.1 } ]
+registration: { module: vgicp, resolution: 0.25 }
+estimator: { mode: odometry }
+global: { module: bbs4d, max_points: 500 }
+init: { from_reference: true, relocalize: true }
+)";
+  auto summary = test::run_yaml(yaml, out);
+  ASSERT_TRUE(summary) << summary.status().message();
+  EXPECT_EQ(summary->relocalization_attempts, 0u);
+  EXPECT_EQ(summary->status_counts["lost"], 0u);
+  EXPECT_GT(summary->frames, 10u);
   std::filesystem::remove_all(out);
 }
 

@@ -28,7 +28,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct BenchOptions {
-  std::vector<std::string> scenarios = {"indoor_easy", "indoor_hard", "outdoor_01", "outdoor_02"};
+  std::vector<std::string> scenarios = {"indoor_easy", "indoor_hard", "outdoor_01", "outdoor_02", "indoor_blind", "indoor_kidnap"};
   std::vector<std::string> modes = {"tight", "odometry", "decoupled"};
   std::vector<int> seeds = {1};
   std::vector<std::string> sets;
@@ -44,9 +44,33 @@ struct Cell {
   double time_corrupted = 0.0, data_duration = 0.0, wall_time = 0.0;
   std::vector<double> median_ms, p99_ms;
   std::string error;
+  // Integrity (eval.hpp), summed over seeds.
+  std::size_t on_map_violations = 0, unflagged = 0, excursions = 0, lost_in_time = 0, recovered = 0;
+  double time_beyond = 0.0;
+  std::size_t reloc_attempts = 0, relocalizations = 0, wrong_relocalizations = 0;
+  std::map<std::string, std::vector<std::size_t>> status_buckets;
 
   void add(const RunSummary& s) {
     ++runs;
+    reloc_attempts += s.relocalization_attempts;
+    relocalizations += s.relocalizations;
+    wrong_relocalizations += s.wrong_relocalizations;
+    if (s.integrity_evaluated) {
+      const IntegrityReport& r = s.integrity;
+      on_map_violations += r.on_map_violations;
+      unflagged += r.unflagged_frames;
+      time_beyond += r.time_beyond_s;
+      for (const IntegrityExcursion& x : r.excursions) {
+        ++excursions;
+        if (!std::isnan(x.lost_s) && x.lost_s - x.start_s <= 3.0) ++lost_in_time;
+        if (!std::isnan(x.end_s)) ++recovered;
+      }
+      for (const auto& [status, counts] : r.counts) {
+        auto& row = status_buckets[status];
+        row.resize(counts.size(), 0);
+        for (std::size_t k = 0; k < counts.size(); ++k) row[k] += counts[k];
+      }
+    }
     data_duration += s.data_duration;
     wall_time += s.wall_time;
     median_ms.push_back(s.total_ms.median);
@@ -149,6 +173,9 @@ int bench_main(const BenchOptions& o) {
           entry["frame_ms_median"] = summary->total_ms.median;
           entry["frame_ms_p99"] = summary->total_ms.p99;
           entry["real_time_factor"] = summary->real_time_factor;
+          if (summary->integrity_evaluated) entry["integrity"] = nlohmann::json::parse(format_integrity_json(summary->integrity));
+          entry["relocalization"] = {{"attempts", summary->relocalization_attempts}, {"verified", summary->relocalizations},
+                                     {"wrong", summary->wrong_relocalizations}};
           spdlog::info("  ATE {:.3f} ± {:.3f} m, {} corruptions, {:.1f} ms median per frame", summary->ate_mean, summary->ate_std,
                        summary->corruptions, summary->total_ms.median);
         }
@@ -169,6 +196,33 @@ int bench_main(const BenchOptions& o) {
     std::snprintf(b, sizeof(b), "%.1f / %.1f", median_of(c.median_ms), median_of(c.p99_ms));
     return std::string(b);
   });
+  print_table(o, cells,
+              "Integrity: frames on_map > 1 m off / frames > 2 m off for over 3 s not `lost` / excursions > 2 m "
+              "(lost within 3 s, recovered) / time > 2 m [s]",
+              [](const Cell& c) {
+                if (c.runs == 0) return std::string("-");
+                char b[96];
+                std::snprintf(b, sizeof(b), "%zu / %zu / %zu (%zu, %zu) / %.1f", c.on_map_violations, c.unflagged, c.excursions,
+                              c.lost_in_time, c.recovered, c.time_beyond);
+                return std::string(b);
+              });
+  print_table(o, cells, "Re-localizations: verified / attempts, wrong", [](const Cell& c) {
+    if (c.runs == 0) return std::string("-");
+    char b[64];
+    std::snprintf(b, sizeof(b), "%zu / %zu, %zu wrong", c.relocalizations, c.reloc_attempts, c.wrong_relocalizations);
+    return std::string(b);
+  });
+  // Status x error bucket, per scenario and mode, pooled over seeds.
+  std::printf("\nStatus x error (frames, pooled over seeds)\n\n| scenario | mode | status | < 0.3 m | 0.3-1 m | 1-2 m | > 2 m |\n|---|---|---|---|---|---|---|\n");
+  for (const std::string& sc : o.scenarios) {
+    for (const std::string& m : o.modes) {
+      for (const auto& [status, row] : cells.at(sc).at(m).status_buckets) {
+        std::printf("| %s | %s | %s |", sc.c_str(), m.c_str(), status.c_str());
+        for (std::size_t v : row) std::printf(" %zu |", v);
+        std::printf("\n");
+      }
+    }
+  }
   std::printf("\n");
 
   nlohmann::json table = nlohmann::json::object();
@@ -177,7 +231,13 @@ int bench_main(const BenchOptions& o) {
       table[scenario][mode] = {{"runs", c.runs},         {"failed", c.failed},     {"poses", c.poses},
                                {"ate_mean", c.mean()},   {"ate_std", c.std_dev()}, {"corruptions", c.corruptions},
                                {"time_corrupted_s", c.time_corrupted},
-                               {"frame_ms_median", median_of(c.median_ms)}, {"frame_ms_p99", median_of(c.p99_ms)}};
+                               {"frame_ms_median", median_of(c.median_ms)}, {"frame_ms_p99", median_of(c.p99_ms)},
+                               {"integrity", {{"on_map_violations", c.on_map_violations}, {"unflagged_frames", c.unflagged},
+                                              {"excursions", c.excursions}, {"lost_within_3s", c.lost_in_time},
+                                              {"recovered", c.recovered}, {"time_beyond_s", c.time_beyond},
+                                              {"status_buckets", c.status_buckets}}},
+                               {"relocalization", {{"attempts", c.reloc_attempts}, {"verified", c.relocalizations},
+                                                   {"wrong", c.wrong_relocalizations}}}};
     }
   }
   std::error_code ec;

@@ -19,6 +19,43 @@ struct RunCommandOptions {
   bool no_progress = false;
 };
 
+// How the run went, in words a newcomer reads: tracked or not, lost and found again, whether the
+// statuses told the truth, how fast.
+void print_verdict(const RunSummary& s) {
+  if (!s.evaluated) return;
+  std::printf("\n  How it went: ");
+  const std::size_t lost = s.status_counts.count("lost") ? s.status_counts.at("lost") : 0;
+  if (s.corruptions == 0 && lost == 0) {
+    std::printf("tether tracked the whole run (ATE %.3f m, never more than 2 m off).\n", s.ate_rmse);
+  } else if (s.corruptions == 0) {
+    std::printf("tether tracked the whole run (ATE %.3f m, never more than 2 m off), though for %zu frames it was not\n"
+                "  sure enough of its pose and said `lost`.\n", s.ate_rmse, lost);
+  } else {
+    std::printf("tether was more than 2 m off %zu time%s (%.1f s in all)", s.corruptions, s.corruptions == 1 ? "" : "s", s.time_corrupted);
+    if (s.relocalizations > 0) {
+      std::printf(", knew it, and found itself again %zu time%s (ATE %.3f m over the whole run).\n", s.relocalizations,
+                  s.relocalizations == 1 ? "" : "s", s.ate_rmse);
+    } else {
+      std::printf(" and did not find itself again (ATE %.3f m).\n", s.ate_rmse);
+    }
+  }
+  if (s.integrity_evaluated) {
+    const IntegrityReport& r = s.integrity;
+    if (r.on_map_violations == 0 && r.unflagged_frames == 0) {
+      std::printf("  Its statuses told the truth: no frame said tracking_on_map while more than 1 m off, and every\n"
+                  "  stretch more than 2 m off was reported `lost` within 3 s.\n");
+    } else {
+      std::printf("  Its statuses did NOT always tell the truth: %zu frames said tracking_on_map more than 1 m off, %zu frames\n"
+                  "  were more than 2 m off for over 3 s without saying `lost`.\n", r.on_map_violations, r.unflagged_frames);
+    }
+  }
+  if (s.wrong_relocalizations > 0) std::printf("  %zu re-localizations went to a wrong place.\n", s.wrong_relocalizations);
+  if (s.real_time_factor > 0.0) {
+    std::printf("  It ran %.1fx %s than real time (%.1f ms a frame, median).\n", s.real_time_factor >= 1.0 ? s.real_time_factor : 1.0 / s.real_time_factor,
+                s.real_time_factor >= 1.0 ? "faster" : "slower", s.total_ms.median);
+  }
+}
+
 void print_summary(const RunSummary& s) {
   std::printf("\n  frames            %zu (%zu dropped)\n", s.frames, s.dropped_frames);
   std::printf("  imu samples       %zu\n", s.imu_samples);
@@ -36,7 +73,10 @@ void print_summary(const RunSummary& s) {
                 s.ate_rmse, s.ate_mean, s.ate_std, s.ate_median, s.ate_max, s.evaluated_poses, s.rotation_rmse_deg);
     std::printf("  corruptions       %zu (%.1f s corrupted; threshold 2 m)\n", s.corruptions, s.time_corrupted);
   }
-  std::printf("  summary           %s/summary.json\n\n", s.output_dir.c_str());
+  std::printf("  summary           %s/summary.json\n", s.output_dir.c_str());
+  if (!s.plot_path.empty()) std::printf("  plot              %s\n", s.plot_path.c_str());
+  print_verdict(s);
+  std::printf("\n");
 }
 
 int run_main(const RunCommandOptions& options) {

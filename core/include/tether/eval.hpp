@@ -12,7 +12,9 @@
 #include <tether/status.hpp>
 #include <tether/types.hpp>
 
+#include <cmath>
 #include <cstddef>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
@@ -176,6 +178,44 @@ CorruptionResult count_corruptions(const std::vector<double>& stamps, const std:
                                    const CorruptionSettings& settings);
 
 // ---------------------------------------------------------------------------------------------
+// Integrity: whether the statuses told the truth about the error
+//
+// A status is a promise: `tracking_on_map` is never said of a pose more than on_map_error_m off,
+// and a pose more than lost_error_m off is labelled `lost` within lost_within_s of passing it.
+// An excursion starts at the first pose beyond lost_error_m and ends at the first one back
+// within recovered_error_m; its frames from lost_within_s after its start on must be lost.
+
+struct IntegritySettings {
+  double on_map_error_m = 1.0;     ///< tracking_on_map farther than this is a broken promise [m]
+  double lost_error_m = 2.0;       ///< farther than this must be labelled lost ... [m]
+  double lost_within_s = 3.0;      ///< ... within this long [s]
+  double recovered_error_m = 0.3;  ///< an excursion ends when the estimate is back within this [m]
+  std::vector<double> bucket_edges_m = {0.3, 1.0, 2.0};  ///< error buckets: [0, e0), [e0, e1), ..., [e_last, inf) [m]
+};
+
+struct IntegrityExcursion {
+  double start_s = 0.0;      ///< first pose beyond lost_error_m [s]
+  double lost_s = NAN;       ///< first pose labelled lost at or after the error passed on_map_error_m, in this stretch; NaN: never
+  double end_s = NAN;        ///< first pose back within recovered_error_m; NaN: never
+  double peak_error_m = 0.0;
+};
+
+struct IntegrityReport {
+  std::vector<double> bucket_edges_m;
+  std::map<std::string, std::vector<std::size_t>> counts;  ///< per status name: frames per error bucket
+  std::size_t on_map_violations = 0;   ///< frames tracking_on_map beyond on_map_error_m
+  std::size_t unflagged_frames = 0;    ///< frames of an excursion, lost_within_s after its start, not labelled lost
+  double time_beyond_s = 0.0;          ///< time spent beyond lost_error_m [s]
+  std::vector<IntegrityExcursion> excursions;
+};
+
+/// Precondition: the three vectors have one entry per associated pose, stamps non-decreasing.
+IntegrityReport evaluate_integrity(const std::vector<double>& stamps, const std::vector<double>& errors_m,
+                                   const std::vector<TrackingStatus>& statuses, const IntegritySettings& settings = {});
+/// The report as a JSON object; a markdown table of it (status x error bucket).
+std::string format_integrity_json(const IntegrityReport& report, int indent = 2);
+
+// ---------------------------------------------------------------------------------------------
 // The whole evaluation
 
 struct EvalSettings {
@@ -239,6 +279,7 @@ struct PlotSettings {
   std::string est_label = "estimate";         ///< legend entry of the estimate
   const PointCloud* map = nullptr;            ///< drawn top-down under the trajectories, in the reference's world; not owned, may be null
   std::vector<ChallengeInterval> intervals;   ///< shaded on the error-over-time panel
+  std::vector<TrackingStatus> est_status;     ///< per associated pose (report.stamps): the estimate coloured by status; empty: one colour
   int width_px = 1400;                        ///< figure width [px]; the height follows
 };
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <tether/config.hpp>
+#include <tether/eval.hpp>
 #include <tether/host.hpp>
 #include <tether/params.hpp>
 #include <tether/status.hpp>
@@ -42,6 +43,7 @@ struct RunOptions {
   std::string output_dir = "tether_out";  ///< summary.json and relative sink outputs go here
   bool progress = true;                   ///< a progress bar on stderr when it is a terminal
   long max_frames = -1;                   ///< stop after this many scans (-1: all)
+  bool plot = true;                       ///< with a reference: plot.png (map, truth, estimate by status, error over time)
 };
 
 /// Percentiles of a per-frame time series [ms].
@@ -88,6 +90,17 @@ struct RunSummary {
   // Re-localization after `lost` (init.relocalize).
   std::size_t relocalization_attempts = 0;
   std::size_t relocalizations = 0;   ///< attempts that verified (the estimator restarted there)
+  struct Relocalization {
+    double stamp = 0.0;              ///< [s] the frame the estimator restarted from
+    Isometry3 T_world_imu = Isometry3::Identity();  ///< the verified pose
+    double error_m = NAN;            ///< against the reference (NaN: no reference pose there)
+  };
+  std::vector<Relocalization> relocalization_events;
+  std::size_t wrong_relocalizations = 0;  ///< verified more than 1 m or 5 deg from the reference
+  // Integrity against the reference: did the statuses tell the truth (eval.hpp)?
+  bool integrity_evaluated = false;
+  IntegrityReport integrity;
+  std::string plot_path;             ///< the evaluation plot, when written
 
   std::string to_json() const;
 };

@@ -29,6 +29,17 @@ const Color kCorrupted{0.84, 0.15, 0.16};
 const Color kStart{0.10, 0.60, 0.20};
 const Color kMap{0.35, 0.35, 0.40};
 // Interval shades; red and blue stay for corruption and the estimate.
+// The estimate by status: blue on the map, green off it, orange degraded, purple lost (red is
+// for corrupted stretches, drawn over them).
+Color status_color(TrackingStatus status) {
+  switch (status) {
+    case TrackingStatus::kTrackingOnMap: return kEstimate;
+    case TrackingStatus::kTrackingOffMap: return Color{0.15, 0.62, 0.45};
+    case TrackingStatus::kDegraded: return Color{0.95, 0.55, 0.05};
+    case TrackingStatus::kLost: return Color{0.55, 0.20, 0.70};
+    default: return Color{0.5, 0.5, 0.5};
+  }
+}
 const Color kIntervalColors[] = {{1.00, 0.60, 0.10}, {0.30, 0.70, 0.30}, {0.60, 0.40, 0.80}, {0.55, 0.35, 0.25},
                                  {0.90, 0.45, 0.70}, {0.60, 0.60, 0.15}, {0.10, 0.70, 0.80}, {0.50, 0.50, 0.50}};
 
@@ -289,7 +300,20 @@ void add_top_view(Figure& fig, const EvalReport& report, const PlotSettings& set
     return decimate(out);
   };
   add_line(fig, to_px(ref, 0, ref.size() - 1), kReference, 2.0, 8.0, 5.0);
-  add_line(fig, to_px(est, 0, est.size() - 1), kEstimate, 2.0);
+  const bool by_status = settings.est_status.size() == est.size() && !est.empty();
+  if (by_status) {
+    // Runs of one status, each joined to the next pose so that the line has no gaps.
+    for (std::size_t i = 0; i < est.size();) {
+      std::size_t j = i;
+      while (j + 1 < est.size() && settings.est_status[j + 1] == settings.est_status[i]) ++j;
+      auto points = to_px(est, i, std::min(j + 1, est.size() - 1));
+      if (points.size() == 1) points.push_back(points.front() + Eigen::Vector2d(0.5, 0.0));
+      add_line(fig, std::move(points), status_color(settings.est_status[i]), 2.0);
+      i = j + 1;
+    }
+  } else {
+    add_line(fig, to_px(est, 0, est.size() - 1), kEstimate, 2.0);
+  }
   // The corrupted stretches of the estimate, from the first bad pose to the first good one.
   const std::vector<double>& stamps = report.stamps;
   for (const CorruptionEpisode& e : report.corruption.episodes) {
@@ -307,8 +331,17 @@ void add_top_view(Figure& fig, const EvalReport& report, const PlotSettings& set
   fig.items.emplace_back(start);
   add_frame(fig, f);
 
-  std::vector<LegendEntry> entries = {{LegendEntry::kDashed, kReference, settings.ref_label},
-                                      {LegendEntry::kLine, kEstimate, settings.est_label}};
+  std::vector<LegendEntry> entries = {{LegendEntry::kDashed, kReference, settings.ref_label}};
+  if (by_status) {
+    for (TrackingStatus status : {TrackingStatus::kTrackingOnMap, TrackingStatus::kTrackingOffMap, TrackingStatus::kDegraded,
+                                  TrackingStatus::kLost}) {
+      if (std::find(settings.est_status.begin(), settings.est_status.end(), status) != settings.est_status.end()) {
+        entries.push_back({LegendEntry::kLine, status_color(status), settings.est_label + ": " + to_string(status)});
+      }
+    }
+  } else {
+    entries.push_back({LegendEntry::kLine, kEstimate, settings.est_label});
+  }
   if (report.corruption.count > 0) {
     entries.push_back({LegendEntry::kLine, kCorrupted, "corrupted (> " + printf_string("%g", report.settings.corruption.threshold_m) + " m)"});
   }
