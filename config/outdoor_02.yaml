@@ -18,5 +18,6 @@ estimator:
   scan_to_scan: 3
 init:
   from_reference: true
+global: { module: bbs2d }                      # re-localization, should tracking be lost
 sinks:
   - { module: trajectory, path: trajectory.tum }
