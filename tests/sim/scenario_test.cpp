@@ -83,7 +83,7 @@ TEST(SimScenario, BadFilesNameTheFileLineAndKeyPath) {
 }
 
 TEST(SimScenario, ShippedScenariosParse) {
-  for (const char* name : {"indoor_easy", "indoor_hard", "outdoor_01", "outdoor_02"}) {
+  for (const char* name : {"indoor_easy", "indoor_hard", "indoor_kidnap", "outdoor_01", "outdoor_02"}) {
     const std::string path = std::string(TETHER_SOURCE_DIR) + "/config/scenarios/" + name + ".yaml";
     Scenario s;
     ASSERT_NO_THROW(s = parse_scenario(Config::load_file(path))) << path;

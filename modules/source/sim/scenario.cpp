@@ -196,13 +196,14 @@ WaypointSpec waypoint(const Config& node) {
     w.xy = Eigen::Vector2d(v[0], v[1]);
     return w;
   }
-  allow_keys(node, {"xy", "height", "speed", "turn_rate", "yaw_deg", "wait"});
+  allow_keys(node, {"xy", "height", "speed", "turn_rate", "yaw_deg", "accel", "wait"});
   const std::vector<double> xy = numbers(node["xy"], 2, 2);
   w.xy = Eigen::Vector2d(xy[0], xy[1]);
   if (node.has("height")) w.height = number(node, "height", 1.0, 0.0, 100.0);
   if (node.has("speed")) w.speed = number(node, "speed", 1.0, 0.01, 30.0);
   if (node.has("turn_rate")) w.turn_rate = number(node, "turn_rate", 1.0, 0.01, 20.0);
   if (node.has("yaw_deg")) w.yaw = number(node, "yaw_deg", 0.0, -720.0, 720.0) * kDeg;
+  if (node.has("accel")) w.accel = number(node, "accel", 1.0, 0.01, 50.0);
   w.wait = number(node, "wait", 0.0, 0.0, 3600.0);
   return w;
 }
@@ -236,13 +237,14 @@ void parse_challenges(const Config& list, std::vector<ChallengeSpec>& out) {
   const std::vector<std::string> types = {"quick_motion", "shaking", "blackout", "degeneration"};
   for (std::size_t i = 0; i < list.size(); ++i) {
     const Config node = list[i];
-    allow_keys(node, {"type", "start", "end", "label", "speed", "turn_rate", "rate", "max_range"});
+    allow_keys(node, {"type", "start", "end", "label", "speed", "turn_rate", "rate", "max_range", "imu"});
     ChallengeSpec c;
     c.type = node.get<std::string>("type");
     bool known = false;
     for (const std::string& t : types) known |= t == c.type;
     if (!known) {
-      std::string reason = "unknown challenge '" + c.type + "' (quick_motion, shaking, blackout, degeneration)";
+      std::string reason = "unknown challenge '" + c.type +
+                           "' (quick_motion, shaking, blackout (imu: false also darkens the IMU: a kidnapping), degeneration)";
       if (auto guess = did_you_mean(c.type, types)) reason += "; did you mean '" + *guess + "'?";
       throw ConfigError(node["type"].location(), reason);
     }
@@ -255,6 +257,10 @@ void parse_challenges(const Config& list, std::vector<ChallengeSpec>& out) {
     c.turn_rate = number(node, "turn_rate", c.turn_rate, 0.0, 20.0);
     c.rate = number(node, "rate", c.rate, 0.0, 50.0);
     c.max_range = number(node, "max_range", c.max_range, 0.0, 1000.0);
+    if (node.has("imu")) {
+      if (c.type != "blackout") throw ConfigError(node["imu"].location(), "only a blackout can darken the IMU (imu: false)");
+      c.imu = node.get<bool>("imu");
+    }
     out.push_back(c);
   }
 }

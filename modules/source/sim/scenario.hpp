@@ -1,6 +1,14 @@
 // A scenario file: which world, which sensor and IMU, the route and its challenges, and how the
 // prior map is made. Parsing validates every key and throws ConfigError naming file, line and key
 // path on the first problem.
+//
+// Challenges (challenges: [{ type, start, end, ... }], times [s] from the scenario start):
+//  - quick_motion { speed, turn_rate }: fast walking with swings;
+//  - shaking { rate }: violent shaking at that RMS angular rate;
+//  - blackout: the LiDAR returns nothing (frames still arrive, empty); with `imu: false` the whole
+//    rig is dark: no scan events and no IMU samples in [start, end) while the route carries the
+//    sensor on, which is how a kidnapping is made (label it, e.g. `label: kidnap`);
+//  - degeneration { max_range }: a label, and optionally a range limit.
 #pragma once
 
 #include "sensor.hpp"
@@ -59,6 +67,7 @@ struct WaypointSpec {
   std::optional<double> speed;     ///< [m/s] cruise speed towards this waypoint
   std::optional<double> turn_rate; ///< [rad/s] yaw rate limit towards this waypoint
   std::optional<double> yaw;       ///< [rad] hold this heading (strafe) instead of facing the way
+  std::optional<double> accel;     ///< [m/s^2] acceleration limit towards this waypoint
   double wait = 0.0;               ///< [s] stand still on arrival
 };
 
@@ -86,6 +95,7 @@ struct ChallengeSpec {
   double turn_rate = 1.1;     ///< quick_motion [rad/s]: also the peak rate of the swings
   double rate = 5.0;          ///< shaking: RMS angular rate [rad/s]
   double max_range = 0.0;     ///< degeneration: range limit while active [m], 0 = label only
+  bool imu = true;            ///< blackout: false darkens the IMU too and drops the scan events (kidnapping)
 };
 
 struct Scenario {

@@ -65,6 +65,9 @@ class SimSource : public Source {
     if (!sim_) return Status::error(Status::Code::kInvalidArgument, "sim: next() before a successful configure()");
     // Merge three streams by (stamp, rank): IMU before scan before reference pose at equal stamps.
     constexpr std::int64_t kNone = std::numeric_limits<std::int64_t>::max();
+    // Frames of a dark rig (a kidnapping) are neither scanned nor referenced.
+    while (scan_index_ < sim_->num_scans() && !sim_->scan_emitted(scan_index_)) ++scan_index_;
+    while (ref_index_ < scan_index_ && !sim_->scan_emitted(ref_index_)) ++ref_index_;
     const std::int64_t t_imu = imu_index_ < sim_->num_imu() ? sim_->imu_offset_ns(imu_index_) : kNone;
     const std::int64_t t_scan = scan_index_ < sim_->num_scans() ? sim_->scan_offset_ns(scan_index_) : kNone;
     const std::int64_t t_ref = ref_index_ < scan_index_ ? sim_->scan_offset_ns(ref_index_) : kNone;
@@ -75,7 +78,7 @@ class SimSource : public Source {
     }
     if (t_imu == kNone && t_scan == kNone && t_ref == kNone) return Status::error(Status::Code::kEndOfStream, "end of simulation");
     if (t_imu <= t_scan && t_imu <= t_ref) {
-      event = imu_->next(static_cast<double>(t_imu) * 1e-9, sim_->stamp(t_imu));
+      event = sim_->imu_sample(imu_index_, *imu_);
       ++imu_index_;
     } else if (t_scan <= t_ref) {
       auto cloud = std::make_shared<PointCloud>();
@@ -189,7 +192,7 @@ class SimSource : public Source {
     info_.map_path = map_path;
     info_.T_imu_lidar = sim_->scenario().T_imu_lidar;
     info_.duration = sim_->duration();
-    info_.num_scans = sim_->num_scans();
+    info_.num_scans = sim_->num_emitted_scans();
     const double fix_rate = params.get_or<double>("position_fix_rate", 0.0);
     fix_noise_ = params.get_or<double>("position_fix_noise", 0.5);
     if (fix_rate > 0.0) {

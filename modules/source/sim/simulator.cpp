@@ -75,11 +75,16 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const Scenario& scenario, i
   const double rate = scenario.sensor.rate;
   sim->num_scans_ = static_cast<std::size_t>(std::floor(duration * rate + 1e-9));
   sim->duration_ = static_cast<double>(sim->num_scans_) / rate;
+  for (const ChallengeSpec& c : scenario.challenges)
+    if (c.type == "blackout" && !c.imu) sim->dark_.emplace_back(c.start, c.end);
+  for (std::size_t k = 0; k < sim->num_scans_; ++k) sim->num_emitted_scans_ += sim->scan_emitted(k) ? 1 : 0;
   // IMU samples cover the last sweep too: up to and including the end of the last frame.
   const std::int64_t end_ns = sim->scan_offset_ns(sim->num_scans_);
-  std::size_t j = 0;
-  while (sim->imu_offset_ns(j) <= end_ns) ++j;
-  sim->num_imu_ = j;
+  for (std::size_t j = 0;; ++j) {
+    const std::int64_t offset = std::llround(static_cast<double>(j) * 1e9 / scenario.imu.rate);
+    if (offset > end_ns) break;
+    if (!sim->dark(static_cast<double>(offset) * 1e-9)) sim->imu_offsets_.push_back(offset);
+  }
   // Route samples for the map's defects, over the whole route even when the run is cut short.
   {
     SplineTrajectory whole;
@@ -112,7 +117,23 @@ std::int64_t Simulator::scan_offset_ns(std::size_t k) const {
 }
 
 std::int64_t Simulator::imu_offset_ns(std::size_t j) const {
-  return std::llround(static_cast<double>(j) * 1e9 / scenario_.imu.rate);
+  if (j < imu_offsets_.size()) return imu_offsets_[j];
+  const std::int64_t last = imu_offsets_.empty() ? 0 : imu_offsets_.back();
+  const double beyond = static_cast<double>(j + (imu_offsets_.empty() ? 0 : 1) - imu_offsets_.size());
+  return last + std::llround(beyond * 1e9 / scenario_.imu.rate);
+}
+
+bool Simulator::dark(double t) const {
+  for (const auto& d : dark_)
+    if (t >= d.first && t < d.second) return true;
+  return false;
+}
+
+bool Simulator::scan_emitted(std::size_t k) const { return !dark(static_cast<double>(scan_offset_ns(k)) * 1e-9); }
+
+ImuSample Simulator::imu_sample(std::size_t j, ImuGenerator& generator) const {
+  const std::int64_t offset = imu_offset_ns(j);
+  return generator.next(static_cast<double>(offset) * 1e-9, stamp(offset));
 }
 
 void Simulator::make_scan(std::size_t k, PointCloud& out) const {

@@ -52,11 +52,20 @@ class Simulator {
   const SensorModel& sensor() const { return sensor_; }
 
   double duration() const { return duration_; }          ///< [s] of data: num_scans() frame periods
+  /// Frames on the sensor's clock, dark ones included (see scan_emitted()).
   std::size_t num_scans() const { return num_scans_; }
-  std::size_t num_imu() const { return num_imu_; }
+  /// Frames that are emitted: all but those inside a blackout that darkens the IMU too.
+  std::size_t num_emitted_scans() const { return num_emitted_scans_; }
+  /// False for frame k when the whole rig is dark (blackout with imu: false): no scan event.
+  bool scan_emitted(std::size_t k) const;
+  /// IMU samples emitted: on the rate grid, none in a dark blackout.
+  std::size_t num_imu() const { return imu_offsets_.size(); }
   /// Offsets from start_stamp in integer nanoseconds, so that IMU and scan stamps that coincide are equal.
   std::int64_t scan_offset_ns(std::size_t k) const;
+  /// Sample j's offset; past num_imu(), extrapolated on the rate grid.
   std::int64_t imu_offset_ns(std::size_t j) const;
+  /// IMU sample j from the generator, which must be called in order of j.
+  ImuSample imu_sample(std::size_t j, ImuGenerator& generator) const;
   double stamp(std::int64_t offset_ns) const { return scenario_.start_stamp + static_cast<double>(offset_ns) * 1e-9; }
 
   /// Scan k in the lidar frame, each point measured from the sensor pose at its own time.
@@ -81,7 +90,11 @@ class Simulator {
   SplineTrajectory trajectory_;
   int num_threads_ = 1;
   double duration_ = 0.0;
-  std::size_t num_scans_ = 0, num_imu_ = 0;
+  std::size_t num_scans_ = 0, num_emitted_scans_ = 0;
+  std::vector<std::int64_t> imu_offsets_;     ///< [ns] of every emitted IMU sample
+  /// [start, end) [s] of the blackouts that darken the whole rig.
+  std::vector<std::pair<double, double>> dark_;
+  bool dark(double t) const;
   /// The whole route every metre or so, where the map's defects go: the same for a run cut short,
   /// so that the map of a scenario does not depend on how much of it is run.
   std::vector<Vector3> defect_route_;

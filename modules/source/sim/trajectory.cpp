@@ -65,9 +65,9 @@ std::vector<RouteSample> simulate_route(const Scenario& s, double dt, double& ro
     yaw += yaw_rate * dt;
     return e;
   };
-  auto accelerate = [&](const Eigen::Vector2d& v_cmd) {
+  auto accelerate = [&](const Eigen::Vector2d& v_cmd, double accel) {
     Eigen::Vector2d dv = v_cmd - v;
-    const double max_dv = tr.accel * dt;
+    const double max_dv = accel * dt;
     if (dv.norm() > max_dv) dv *= max_dv / dv.norm();
     v += dv;
     p += v * dt;
@@ -88,6 +88,7 @@ std::vector<RouteSample> simulate_route(const Scenario& s, double dt, double& ro
     }
     const double seg_len = std::max(1e-6, (wp.xy - prev_xy).norm());
     const double target_height = wp.height.value_or(prev_height);
+    const double accel = wp.accel.value_or(tr.accel);
     long steps = 0;
     while (true) {
       const ChallengeSpec* quick = active(s.challenges, "quick_motion", t);
@@ -101,9 +102,9 @@ std::vector<RouteSample> simulate_route(const Scenario& s, double dt, double& ro
       // Facing the way: turn on the spot first when the target is behind.
       const double facing = wp.yaw ? 1.0 : std::clamp((std::cos(e) - 0.5) / 0.5, 0.0, 1.0);
       const double v_end = stop_here ? 0.0 : speed * corner;
-      const double brake = std::sqrt(v_end * v_end + 1.6 * tr.accel * std::max(dist - (stop_here ? 0.0 : reach), 0.0));
+      const double brake = std::sqrt(v_end * v_end + 1.6 * accel * std::max(dist - (stop_here ? 0.0 : reach), 0.0));
       const double v_target = std::min(speed * facing, brake);
-      accelerate(dist > 1e-9 ? Eigen::Vector2d(v_target * to / dist) : Eigen::Vector2d::Zero());
+      accelerate(dist > 1e-9 ? Eigen::Vector2d(v_target * to / dist) : Eigen::Vector2d::Zero(), accel);
       height = prev_height + (target_height - prev_height) * std::clamp(1.0 - dist / seg_len, 0.0, 1.0);
       t += dt;
       record();
@@ -118,7 +119,7 @@ std::vector<RouteSample> simulate_route(const Scenario& s, double dt, double& ro
     for (long i = 0; i < wait; ++i) {
       if (wp.yaw) turn_towards(*wp.yaw, wp.turn_rate.value_or(tr.turn_rate));
       else turn_towards(yaw, tr.turn_rate);
-      accelerate(Eigen::Vector2d::Zero());
+      accelerate(Eigen::Vector2d::Zero(), accel);
       t += dt;
       record();
     }
@@ -128,7 +129,7 @@ std::vector<RouteSample> simulate_route(const Scenario& s, double dt, double& ro
   }
   for (long guard = 0; (v.norm() > 1e-3 || std::abs(yaw_rate) > 1e-3) && guard < 100000; ++guard) {
     turn_towards(yaw, tr.turn_rate);
-    accelerate(Eigen::Vector2d::Zero());
+    accelerate(Eigen::Vector2d::Zero(), tr.accel);
     t += dt;
     record();
   }
