@@ -1,8 +1,10 @@
 #include "scenario.hpp"
 
+#include <tether/io.hpp>
 #include <tether/params.hpp>
 
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 namespace tether::sim {
@@ -152,10 +154,31 @@ void parse_sensor(const Config& node, Scenario& s) {
   if (node.has("T_imu_lidar")) s.T_imu_lidar = transform(node["T_imu_lidar"]);
 }
 
+// A recorded file named at `key`: relative to the scenario file; missing or unreadable is an error
+// at that key, with the reader's file:line reason.
+std::string existing_file(const Config& node, const std::string& key) {
+  const std::string path = std::filesystem::path(node.resolve_path(node.get<std::string>(key))).lexically_normal().string();
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw ConfigError(node[key].location(), "no such file: " + path);
+  return path;
+}
+
 void parse_imu(const Config& node, Scenario& s) {
-  allow_keys(node, {"rate", "acc_noise", "gyro_noise", "acc_bias_rw", "gyro_bias_rw", "acc_bias", "gyro_bias", "acc_range",
-                    "gyro_range", "gravity", "noise"});
   ImuSettings& m = s.imu;
+  if (node.has("file")) {
+    // The recording is the IMU: its noise, biases, rate and gravity are the real ones.
+    allow_keys(node, {"file"});
+    m.file = existing_file(node, "file");
+    Result<std::vector<ImuSample>> samples = read_imu_csv(m.file);
+    if (!samples) throw ConfigError(node["file"].location(), samples.status().message());
+    if (samples.value().size() < 2) throw ConfigError(node["file"].location(), m.file + ": fewer than two samples");
+    m.recorded = std::move(samples.value());
+    const double span = m.recorded.back().stamp - m.recorded.front().stamp;
+    m.rate = static_cast<double>(m.recorded.size() - 1) / span;
+    return;
+  }
+  allow_keys(node, {"rate", "acc_noise", "gyro_noise", "acc_bias_rw", "gyro_bias_rw", "acc_bias", "gyro_bias", "acc_range",
+                    "gyro_range", "gravity", "noise", "file"});
   m.rate = number(node, "rate", m.rate, 1.0, 10000.0);
   m.acc_noise = number(node, "acc_noise", m.acc_noise, 0.0, 10.0);
   m.gyro_noise = number(node, "gyro_noise", m.gyro_noise, 0.0, 10.0);
@@ -208,9 +231,39 @@ WaypointSpec waypoint(const Config& node) {
   return w;
 }
 
+// trajectory: { file: TUM, offset, yaw_deg, start, duration, level }: the TUM poses are read and
+// checked here; the spline through them is fitted by the simulator.
+void parse_recorded_trajectory(const Config& node, RecordedTrajectory& r) {
+  allow_keys(node, {"file", "offset", "yaw_deg", "start", "duration", "level"});
+  r.file = existing_file(node, "file");
+  Result<std::vector<ReferencePose>> poses = read_tum(r.file);
+  if (!poses) throw ConfigError(node["file"].location(), poses.status().message());
+  r.poses = std::move(poses.value());
+  if (r.poses.size() < 4) throw ConfigError(node["file"].location(), r.file + ": fewer than four poses");
+  for (std::size_t i = 1; i < r.poses.size(); ++i) {
+    if (!(r.poses[i].stamp > r.poses[i - 1].stamp)) {
+      throw ConfigError(node["file"].location(), r.file + ": pose " + std::to_string(i + 1) + ": stamps must increase");
+    }
+  }
+  if (node.has("offset")) r.offset = vector3(node["offset"]);
+  r.yaw = number(node, "yaw_deg", 0.0, -720.0, 720.0) * kDeg;
+  const double span = r.poses.back().stamp - r.poses.front().stamp;
+  r.start = number(node, "start", 0.0, 0.0, 1e6);
+  if (r.start >= span) throw ConfigError(node["start"].location(), "the file holds " + format_number(span) + " s only");
+  r.duration = number(node, "duration", 0.0, 0.0, 1e6);
+  if (r.start + r.duration > span + 1e-6) {
+    throw ConfigError(node["duration"].location(), "start + duration is past the file's end (" + format_number(span) + " s)");
+  }
+  if (node.has("level")) r.level = node.get<bool>("level");
+}
+
 void parse_trajectory(const Config& node, TrajectorySettings& t) {
+  if (node.has("file")) {
+    parse_recorded_trajectory(node, t.recorded);
+    return;
+  }
   allow_keys(node, {"start", "height", "speed", "turn_rate", "accel", "yaw_accel", "idle_start", "idle_end", "knot_dt", "sway",
-                    "waypoints"});
+                    "waypoints", "file"});
   if (node.has("start")) {
     const std::vector<double> v = numbers(node["start"], 2, 3);
     t.start_xy = Eigen::Vector2d(v[0], v[1]);
@@ -288,10 +341,25 @@ Scenario parse_scenario(const Config& root) {
   if (s.world.type == "campus") s.map.spacing = 0.25;
   if (root.has("map")) parse_map(root["map"], s.map);
   if (root.has("trajectory")) parse_trajectory(root["trajectory"], s.trajectory);
-  if (s.trajectory.waypoints.empty() && s.duration <= 0.0) {
+  if (s.trajectory.waypoints.empty() && s.trajectory.recorded.file.empty() && s.duration <= 0.0) {
     throw ConfigError(root["duration"].location(), "a scenario without waypoints needs a duration");
   }
   if (root.has("challenges")) parse_challenges(root["challenges"], s.challenges);
+  if (!s.imu.file.empty() && s.trajectory.recorded.file.empty()) {
+    // A recording's motion is its own: simulated scans along another route would contradict it.
+    throw ConfigError(root["imu"]["file"].location(), "a recorded IMU needs the trajectory it was recorded on (trajectory.file)");
+  }
+  if (s.trajectory.recorded.level && s.imu.recorded.empty()) {
+    throw ConfigError(root["trajectory"]["level"].location(), "levelling takes gravity from a recorded IMU (imu.file)");
+  }
+  if (!s.trajectory.recorded.file.empty()) {
+    for (std::size_t i = 0; i < s.challenges.size(); ++i) {
+      const std::string& type = s.challenges[i].type;
+      if (type == "quick_motion" || type == "shaking") {
+        throw ConfigError(root["challenges"][i]["type"].location(), type + " overlays the waypoint route; a recorded trajectory is played as it is");
+      }
+    }
+  }
   return s;
 }
 

@@ -1,6 +1,7 @@
 // A scenario file: which world, which sensor and IMU, the route and its challenges, and how the
 // prior map is made. Parsing validates every key and throws ConfigError naming file, line and key
-// path on the first problem.
+// path on the first problem; the recorded files a scenario may replay (trajectory.file, imu.file)
+// are read here too, so that a missing file or a bad line is reported with the key that named it.
 //
 // Challenges (challenges: [{ type, start, end, ... }], times [s] from the scenario start):
 //  - quick_motion { speed, turn_rate }: fast walking with swings;
@@ -9,6 +10,13 @@
 //    rig is dark: no scan events and no IMU samples in [start, end) while the route carries the
 //    sensor on, which is how a kidnapping is made (label it, e.g. `label: kidnap`);
 //  - degeneration { max_range }: a label, and optionally a range limit.
+//
+// Recorded motion: `trajectory: { file: TUM, offset: [x, y, z], yaw_deg, start, duration, level }`
+// replaces the waypoint route by a recorded trajectory of the IMU frame, placed in the world by
+// p_world = Rz(yaw) R_level p_file + offset (R_level: identity unless `level`); the scenario's time
+// 0 is the file's first stamp plus `start`. `imu: { file: CSV }` replays recorded samples
+// (stamp ax ay az gx gy gz, m/s^2 and rad/s, in the IMU frame of that trajectory, on the same
+// clock as the TUM stamps) instead of simulating them.
 #pragma once
 
 #include "sensor.hpp"
@@ -44,6 +52,8 @@ struct ImuSettings {
   double acc_range = 0.0;          ///< saturation [m/s^2], 0 = none
   double gyro_range = 0.0;         ///< saturation [rad/s], 0 = none
   double gravity = 9.80665;        ///< [m/s^2]
+  std::string file;                ///< recorded samples to replay instead ("" = simulate)
+  std::vector<ImuSample> recorded; ///< the file's samples, as read (file clock, IMU frame)
 };
 
 struct RegionSpec {
@@ -71,6 +81,17 @@ struct WaypointSpec {
   double wait = 0.0;               ///< [s] stand still on arrival
 };
 
+/// A recorded trajectory (TUM, poses of the IMU) that replaces the waypoint route.
+struct RecordedTrajectory {
+  std::string file;                   ///< TUM file ("" = none: follow the waypoints)
+  Vector3 offset = Vector3::Zero();   ///< [m] world position of the file's origin (after the rotations)
+  double yaw = 0.0;                   ///< [rad] rotation of the file's frame about the world z
+  double start = 0.0;                 ///< [s] after the file's first stamp: the scenario's time 0
+  double duration = 0.0;              ///< [s] used from there, 0 = to the end of the file
+  bool level = false;                 ///< rotate the file's frame so that the recorded IMU's gravity is -z
+  std::vector<ReferencePose> poses;   ///< the file, as read (file frame and clock)
+};
+
 struct TrajectorySettings {
   Eigen::Vector2d start_xy = Eigen::Vector2d::Zero();  ///< [m]
   double start_yaw = 0.0;     ///< [rad]
@@ -84,6 +105,7 @@ struct TrajectorySettings {
   double knot_dt = 0.02;      ///< [s] B-spline knot spacing
   double sway = 1.0;          ///< scale of the hand-held sway (0 = none)
   std::vector<WaypointSpec> waypoints;
+  RecordedTrajectory recorded;  ///< trajectory.file and its placement; excludes the waypoint keys
 };
 
 struct ChallengeSpec {

@@ -29,6 +29,13 @@ std::vector<fs::path> scenario_dirs() {
   return {fs::path(TETHER_SIM_SCENARIO_DIR), fs::path(TETHER_SIM_INSTALL_SCENARIO_DIR)};
 }
 
+// A YAML single-quoted scalar.
+std::string yaml_quoted(const std::string& text) {
+  std::string out = "'";
+  for (char c : text) out += c == '\'' ? std::string("''") : std::string(1, c);
+  return out + "'";
+}
+
 }  // namespace
 
 class SimSource : public Source {
@@ -154,6 +161,10 @@ class SimSource : public Source {
     const double cap = params.get_or<double>("duration", 0.0);
     if (cap > 0.0) scenario.duration = cap;
     if (!scenario_node.has("seed")) scenario_node.set("seed", std::to_string(scenario.seed), "<seed>");
+    // The recorded files as found, so that the scenario written next to the data still finds them.
+    const std::string& trajectory_file = scenario.trajectory.recorded.file;
+    if (!trajectory_file.empty()) scenario_node.set("trajectory.file", yaml_quoted(trajectory_file), "<resolved>");
+    if (!scenario.imu.file.empty()) scenario_node.set("imu.file", yaml_quoted(scenario.imu.file), "<resolved>");
 
     Result<std::unique_ptr<Simulator>> sim = Simulator::create(scenario, std::max(1, context.num_threads));
     if (!sim) return sim.status();

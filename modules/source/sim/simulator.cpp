@@ -2,6 +2,8 @@
 
 #include "rng.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -80,10 +82,35 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const Scenario& scenario, i
   for (std::size_t k = 0; k < sim->num_scans_; ++k) sim->num_emitted_scans_ += sim->scan_emitted(k) ? 1 : 0;
   // IMU samples cover the last sweep too: up to and including the end of the last frame.
   const std::int64_t end_ns = sim->scan_offset_ns(sim->num_scans_);
-  for (std::size_t j = 0;; ++j) {
-    const std::int64_t offset = std::llround(static_cast<double>(j) * 1e9 / scenario.imu.rate);
-    if (offset > end_ns) break;
-    if (!sim->dark(static_cast<double>(offset) * 1e-9)) sim->imu_offsets_.push_back(offset);
+  const std::vector<ImuSample>& recorded = scenario.imu.recorded;
+  if (recorded.empty()) {
+    for (std::size_t j = 0;; ++j) {
+      const std::int64_t offset = std::llround(static_cast<double>(j) * 1e9 / scenario.imu.rate);
+      if (offset > end_ns) break;
+      if (!sim->dark(static_cast<double>(offset) * 1e-9)) sim->imu_offsets_.push_back(offset);
+    }
+  } else {
+    // The recording and the trajectory share a clock: time 0 is the trajectory's chosen start.
+    const RecordedTrajectory& r = scenario.trajectory.recorded;
+    const double t_zero = r.poses.front().stamp + r.start;
+    for (std::size_t i = 0; i < recorded.size(); ++i) {
+      const std::int64_t offset = std::llround((recorded[i].stamp - t_zero) * 1e9);
+      if (offset < 0) continue;
+      if (offset > end_ns) break;
+      if (sim->dark(static_cast<double>(offset) * 1e-9)) continue;
+      sim->imu_offsets_.push_back(offset);
+      sim->recorded_index_.push_back(i);
+    }
+    if (sim->imu_offsets_.empty()) {
+      return Status::error(Status::Code::kInvalidArgument,
+                           scenario.imu.file + ": no IMU sample within the trajectory's window (the files must share a clock)");
+    }
+    const double first = static_cast<double>(sim->imu_offsets_.front()) * 1e-9;
+    const double last = static_cast<double>(sim->imu_offsets_.back()) * 1e-9;
+    if (first > 0.05 || last < static_cast<double>(end_ns) * 1e-9 - 0.05) {
+      spdlog::warn("sim: {}: the recorded IMU covers {:.2f} to {:.2f} s of the scenario's 0 to {:.2f} s", scenario.imu.file, first,
+                   last, static_cast<double>(end_ns) * 1e-9);
+    }
   }
   // Route samples for the map's defects, over the whole route even when the run is cut short.
   {
@@ -133,7 +160,10 @@ bool Simulator::scan_emitted(std::size_t k) const { return !dark(static_cast<dou
 
 ImuSample Simulator::imu_sample(std::size_t j, ImuGenerator& generator) const {
   const std::int64_t offset = imu_offset_ns(j);
-  return generator.next(static_cast<double>(offset) * 1e-9, stamp(offset));
+  if (recorded_index_.empty()) return generator.next(static_cast<double>(offset) * 1e-9, stamp(offset));
+  ImuSample s = scenario_.imu.recorded[recorded_index_[j]];
+  s.stamp = stamp(offset);
+  return s;
 }
 
 void Simulator::make_scan(std::size_t k, PointCloud& out) const {

@@ -58,13 +58,14 @@ class Simulator {
   std::size_t num_emitted_scans() const { return num_emitted_scans_; }
   /// False for frame k when the whole rig is dark (blackout with imu: false): no scan event.
   bool scan_emitted(std::size_t k) const;
-  /// IMU samples emitted: on the rate grid, none in a dark blackout.
+  /// IMU samples emitted: on the rate grid (or the recording's stamps), none in a dark blackout.
   std::size_t num_imu() const { return imu_offsets_.size(); }
   /// Offsets from start_stamp in integer nanoseconds, so that IMU and scan stamps that coincide are equal.
   std::int64_t scan_offset_ns(std::size_t k) const;
   /// Sample j's offset; past num_imu(), extrapolated on the rate grid.
   std::int64_t imu_offset_ns(std::size_t j) const;
-  /// IMU sample j from the generator, which must be called in order of j.
+  /// IMU sample j: the recording's (re-stamped) when the scenario replays one, else the
+  /// generator's, which must then be called in order of j.
   ImuSample imu_sample(std::size_t j, ImuGenerator& generator) const;
   double stamp(std::int64_t offset_ns) const { return scenario_.start_stamp + static_cast<double>(offset_ns) * 1e-9; }
 
@@ -92,6 +93,7 @@ class Simulator {
   double duration_ = 0.0;
   std::size_t num_scans_ = 0, num_emitted_scans_ = 0;
   std::vector<std::int64_t> imu_offsets_;     ///< [ns] of every emitted IMU sample
+  std::vector<std::size_t> recorded_index_;   ///< per emitted sample, its index in scenario.imu.recorded
   /// [start, end) [s] of the blackouts that darken the whole rig.
   std::vector<std::pair<double, double>> dark_;
   bool dark(double t) const;

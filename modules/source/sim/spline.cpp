@@ -101,4 +101,49 @@ Kinematics SplineTrajectory::kinematics(double t) const {
   return k;
 }
 
+SplineTrajectory interpolating_spline(double t0, double dt, const std::vector<Isometry3>& poses, double* max_error) {
+  const std::size_t n = poses.size();
+  std::vector<Vector3> p(n);
+  std::vector<Eigen::Quaterniond> q(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    p[i] = poses[i].translation();
+    q[i] = Eigen::Quaterniond(poses[i].linear()).normalized();
+    if (i > 0 && q[i].dot(q[i - 1]) < 0.0) q[i].coeffs() = -q[i].coeffs();
+  }
+  // Control point i + 1 belongs to pose i; the outer two are extrapolated linearly (natural ends)
+  // and held, and the inner ones are corrected until the curve passes through every pose. At a
+  // knot the curve is (c_i + 4 c_{i+1} + c_{i+2}) / 6: a diagonally dominant system, so the
+  // fixed-point iteration below converges by at least 2/3 per round, on SO(3) as in R^3.
+  std::vector<Vector3> cp(n + 2);
+  std::vector<Eigen::Quaterniond> cq(n + 2);
+  for (std::size_t i = 0; i < n; ++i) {
+    cp[i + 1] = p[i];
+    cq[i + 1] = q[i];
+  }
+  const std::size_t a = n >= 2 ? 1 : 0;
+  cp[0] = 2.0 * p[0] - p[a];
+  cq[0] = q[0] * so3_exp(Vector3(-so3_log(Eigen::Quaterniond(q[0].conjugate() * q[a]))));
+  cp[n + 1] = 2.0 * p[n - 1] - p[n - 1 - a];
+  cq[n + 1] = q[n - 1] * so3_exp(Vector3(so3_log(Eigen::Quaterniond(q[n - 1 - a].conjugate() * q[n - 1]))));
+  SplineTrajectory spline;
+  double error = 0.0;
+  for (int round = 0; round < 200; ++round) {
+    spline = SplineTrajectory(t0, dt, cp, cq);
+    error = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      Eigen::Quaterniond qs;
+      Vector3 ps;
+      spline.pose(t0 + static_cast<double>(i) * dt, qs, ps);
+      const Vector3 dp = p[i] - ps;
+      const Vector3 dr = so3_log(Eigen::Quaterniond(qs.conjugate() * q[i]));
+      error = std::max({error, dp.norm(), dr.norm()});
+      cp[i + 1] += dp;
+      cq[i + 1] = (cq[i + 1] * so3_exp(dr)).normalized();
+    }
+    if (error < 1e-10) break;
+  }
+  if (max_error != nullptr) *max_error = error;
+  return SplineTrajectory(t0, dt, std::move(cp), std::move(cq));
+}
+
 }  // namespace tether::sim

@@ -50,4 +50,10 @@ class SplineTrajectory {
   std::vector<Vector3> deltas_;  ///< Log(R_{k-1}^T R_k), k >= 1 (deltas_[0] unused)
 };
 
+/// The spline that passes through `poses` at t0 + i dt (i = 0..N-1), defined on
+/// [t0, t0 + (N - 1) dt]: control points solved so that the C2 curve interpolates instead of
+/// smoothing, with natural ends. `max_error` receives the largest residual at the knots
+/// (position [m], rotation [rad], whichever is the larger number). Needs N >= 2.
+SplineTrajectory interpolating_spline(double t0, double dt, const std::vector<Isometry3>& poses, double* max_error = nullptr);
+
 }  // namespace tether::sim

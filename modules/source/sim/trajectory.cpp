@@ -162,9 +162,80 @@ struct Wobble {
   }
 };
 
+// The file's pose at `stamp` (linear in position, slerp in rotation between its neighbours).
+Isometry3 interpolate(const std::vector<ReferencePose>& poses, double stamp) {
+  auto after = std::lower_bound(poses.begin(), poses.end(), stamp, [](const ReferencePose& p, double t) { return p.stamp < t; });
+  if (after == poses.begin()) return poses.front().T_world_imu;
+  if (after == poses.end()) return poses.back().T_world_imu;
+  const ReferencePose& b = *after;
+  const ReferencePose& a = *(after - 1);
+  const double w = (stamp - a.stamp) / (b.stamp - a.stamp);
+  const Eigen::Quaterniond qa(a.T_world_imu.linear()), qb(b.T_world_imu.linear());
+  Isometry3 T = Isometry3::Identity();
+  T.linear() = qa.slerp(w, qb).normalized().toRotationMatrix();
+  T.translation() = (1.0 - w) * a.T_world_imu.translation() + w * b.T_world_imu.translation();
+  return T;
+}
+
+// Mean specific force of the recorded IMU in the file's frame, over [t_begin, t_end] (file clock):
+// at rest or averaged over a walk it is gravity's reaction, so it should point along +z.
+Vector3 mean_specific_force(const std::vector<ReferencePose>& poses, const std::vector<ImuSample>& imu, double t_begin,
+                            double t_end) {
+  Vector3 sum = Vector3::Zero();
+  for (const ImuSample& sample : imu) {
+    if (sample.stamp < t_begin || sample.stamp > t_end) continue;
+    sum += interpolate(poses, sample.stamp).linear() * sample.acc;
+  }
+  return sum;
+}
+
+// A recorded trajectory, placed: the interpolating spline through the file's poses on their own
+// (median) spacing, so that pose(t) returns the file's poses at its stamps, and velocity,
+// acceleration and body rate come from the same C2 curve for a simulated IMU.
+SplineTrajectory recorded_trajectory(const Scenario& s, double& route_duration) {
+  const RecordedTrajectory& r = s.trajectory.recorded;
+  const std::vector<ReferencePose>& poses = r.poses;
+  const double t_first = poses.front().stamp, t_last = poses.back().stamp;
+  const double t_zero = t_first + r.start;  // file stamp of the scenario's time 0
+  const double t_end = r.duration > 0.0 ? t_zero + r.duration : t_last;
+
+  Eigen::Matrix3d R_level = Eigen::Matrix3d::Identity();
+  if (!s.imu.recorded.empty()) {
+    const Vector3 f = mean_specific_force(poses, s.imu.recorded, t_zero, t_end);
+    if (f.norm() > 0.0) {
+      const double tilt = std::acos(std::clamp(f.normalized().z(), -1.0, 1.0)) * 180.0 / M_PI;
+      spdlog::info("sim: the recorded IMU's mean specific force is {:.2f} deg off the trajectory file's +z{}", tilt,
+                   r.level ? "; levelled" : "");
+      if (!r.level && tilt > 2.0) spdlog::warn("sim: {}: the trajectory's frame is not level; set trajectory.level: true", r.file);
+      if (r.level) R_level = Eigen::Quaterniond::FromTwoVectors(f, Vector3::UnitZ()).toRotationMatrix();
+    }
+  }
+  Isometry3 T_world_file = Isometry3::Identity();
+  T_world_file.linear() = Eigen::AngleAxisd(r.yaw, Vector3::UnitZ()).toRotationMatrix() * R_level;
+  T_world_file.translation() = r.offset;
+
+  std::vector<double> gaps(poses.size() - 1);
+  for (std::size_t i = 1; i < poses.size(); ++i) gaps[i - 1] = poses[i].stamp - poses[i - 1].stamp;
+  std::nth_element(gaps.begin(), gaps.begin() + static_cast<long>(gaps.size() / 2), gaps.end());
+  const double dt = gaps[gaps.size() / 2];
+  // Knots on the file's own spacing from its first stamp, so that a uniform file is hit exactly;
+  // a ragged one is resampled there first.
+  const std::size_t n = static_cast<std::size_t>(std::floor((t_last - t_first) / dt + 1e-6)) + 1;
+  std::vector<Isometry3> knots(n);
+  for (std::size_t i = 0; i < n; ++i) knots[i] = T_world_file * interpolate(poses, t_first + static_cast<double>(i) * dt);
+  double error = 0.0;
+  SplineTrajectory spline = interpolating_spline(t_first - t_zero, dt, knots, &error);
+  spdlog::debug("sim: {} poses from {}, knot spacing {:.4f} s, fit residual {:.1e}", n, r.file, dt, error);
+  // The last sweep and IMU samples need the pose a little past the data.
+  const double margin = r.duration > 0.0 ? 0.0 : 0.2;
+  route_duration = std::max(0.0, std::min(t_end, spline.end_time() + t_zero) - t_zero - margin);
+  return spline;
+}
+
 }  // namespace
 
 SplineTrajectory make_trajectory(const Scenario& s, const World& world, double& route_duration) {
+  if (!s.trajectory.recorded.file.empty()) return recorded_trajectory(s, route_duration);
   const TrajectorySettings& tr = s.trajectory;
   const double dt = tr.knot_dt;
   std::vector<RouteSample> route = simulate_route(s, dt, route_duration);
