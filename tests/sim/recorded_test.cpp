@@ -1,6 +1,7 @@
 // Recorded motion: a trajectory from a TUM file (placed by offset and yaw) and IMU samples replayed
 // from a recorded file, on the recording's clock; the parser names the key and the file's line for
-// a missing file or a bad line.
+// a missing file or a bad line; the shipped real-motion scenario on the shared real data (skipped
+// when that data is absent).
 #include "test_util.hpp"
 
 #include <tether/host.hpp>
@@ -10,6 +11,7 @@
 #include <tether/source.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 
 namespace tether::sim {
@@ -226,6 +228,55 @@ TEST(SimRecorded, ErrorsNameTheKeyAndTheFileLine) {
   error = parse_error("recorded_imu_alone", "name: x\nworld: indoor\nsensor: kinect\nduration: 5\nimu: { file: imu.txt }\n");
   EXPECT_NE(error.find("imu.file"), std::string::npos) << error;
   EXPECT_NE(error.find("needs the trajectory"), std::string::npos) << error;
+}
+
+// The shipped scenario on the real recording: its data live outside the repository (evaluation
+// only), at $TETHER_SHARED_DATA_DIR or the build's default.
+std::string shared_data_dir() {
+  const char* env = std::getenv("TETHER_SHARED_DATA_DIR");
+  return env != nullptr && *env != '\0' ? std::string(env) : std::string(TETHER_SHARED_DATA_DIR);
+}
+
+TEST(SimRecorded, TheRealMotionScenarioReplaysTheRecording) {
+  const std::string data = shared_data_dir() + "/imu/real_imu_with_trajectory/";
+  std::error_code ec;
+  if (!fs::exists(data + "traj.txt", ec) || !fs::exists(data + "imu.txt", ec)) GTEST_SKIP() << "no real IMU data at " << data;
+  Config node = Config::load_file(std::string(TETHER_SOURCE_DIR) + "/config/scenarios/indoor_real_motion.yaml");
+  node.set("trajectory.file", "'" + data + "traj.txt'", "<test>");
+  node.set("imu.file", "'" + data + "imu.txt'", "<test>");
+  node.set("sensor", "{ type: kinect, columns: 8, rows: 8 }", "<test>");
+  Scenario scenario = parse_scenario(node);
+  const RecordedTrajectory r = scenario.trajectory.recorded;
+  auto sim = Simulator::create(scenario, 1);
+  ASSERT_TRUE(sim.is_ok()) << sim.status().to_string();
+  Isometry3 T_world_file = Isometry3::Identity();
+  T_world_file.linear() = Eigen::AngleAxisd(r.yaw, Vector3::UnitZ()).toRotationMatrix();
+  T_world_file.translation() = r.offset;
+  double max_m = 0.0, max_deg = 0.0;
+  EXPECT_EQ(compare_to_file(**sim, r.poses, T_world_file, r.poses.front().stamp + r.start, 0.0, (*sim)->duration(), max_m, max_deg),
+            801u);
+  EXPECT_LT(max_m, 1e-3);
+  EXPECT_LT(max_deg, 0.05);
+  // Every recorded sample of the window, none made up.
+  const double t_zero = r.poses.front().stamp + r.start;
+  std::size_t in_window = 0;
+  for (const ImuSample& s : scenario.imu.recorded) {
+    const double t = s.stamp - t_zero;
+    in_window += t >= -1e-6 && t <= (*sim)->duration() + 1e-6 ? 1 : 0;
+  }
+  EXPECT_EQ((*sim)->num_imu(), in_window);
+  EXPECT_NEAR(static_cast<double>(in_window), 100.0 * (*sim)->duration(), 2.0);
+  // The recording's gravity is the trajectory's -z: mean specific force along the walk, rotated
+  // by the poses, within a degree of up (which is why the scenario does not level it).
+  ImuGenerator unused(scenario, (*sim)->trajectory());
+  Vector3 mean = Vector3::Zero();
+  for (std::size_t j = 0; j < (*sim)->num_imu(); ++j) {
+    const ImuSample s = (*sim)->imu_sample(j, unused);
+    mean += (*sim)->trajectory().pose(static_cast<double>((*sim)->imu_offset_ns(j)) * 1e-9).linear() * s.acc;
+  }
+  mean /= static_cast<double>((*sim)->num_imu());
+  EXPECT_LT(std::acos(mean.normalized().z()) * 180.0 / M_PI, 1.0);
+  EXPECT_NEAR(mean.norm(), 9.81, 0.05);
 }
 
 }  // namespace
