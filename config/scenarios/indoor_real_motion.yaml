@@ -7,8 +7,11 @@
 # Fitting it in: the recording is 237 s of slow walking (0.19 m/s on average) over 7 x 9 m that
 # climbs 3.6 m (stairs), so neither all of it nor its height fits one 3 m floor; it is not scaled
 # (real motion stays real). The 80 s from 15 s into the file stay within 0.53 m of height
-# (0.30-0.82 m in the file); placed in room N2 (yaw 140 deg, the window's centroid at (20.5, 17.5))
-# the walk keeps at least 1.7 m from the room's walls and furniture, 1.15-1.67 m above the floor.
+# (0.30-0.82 m in the file). Placed in the hall (yaw 60 deg, the window's centroid at (7, 5)) the
+# walk stays between the furniture, at least 0.5 m from it and the walls (x 3.6-12.5, y 3.1-8.3),
+# 1.15-1.67 m above the floor. The middle of an empty room fits it more loosely (room N2: 1.7 m
+# clear) but there, within the Kinect's 5.5 m, one direction goes unseen for tens of seconds and
+# the estimate slides along it (ATE 7.4 m); the hall's furniture keeps every direction in view.
 #
 # Gravity: the recorded accelerometer, rotated by the poses and averaged over the window, points
 # 0.12 deg off the file's +z (0.05 deg over the whole file): the file's frame is level, and the
@@ -16,7 +19,7 @@
 # The rig's IMU is camera-like (measured: it walks along its +z, gravity along its +y), so the
 # Kinect sits with its optical axes along the IMU's, tilted 10 deg down.
 name: indoor_real_motion
-description: "indoor floor, Azure Kinect on a real hand-held trajectory with its recorded IMU (80 s, room N2)"
+description: "indoor floor, Azure Kinect on a real hand-held trajectory with its recorded IMU (80 s in the hall)"
 seed: 14
 world: indoor
 sensor:
@@ -32,5 +35,5 @@ trajectory:
   file: ../../../shared/data/imu/real_imu_with_trajectory/traj.txt
   start: 15                        # s after the file's first pose (stamp 1647090478.400633)
   duration: 80
-  yaw_deg: 140
-  offset: [20.029, 14.971, 0.85]   # the window's centroid (1.26, -2.24) to (20.5, 17.5)
+  yaw_deg: 60
+  offset: [4.418, 5.018, 0.85]     # the window's centroid (1.28, -2.24) to (7, 5)
