@@ -1,6 +1,22 @@
 // A scenario file: which world, which sensor and IMU, the route and its challenges, and how the
 // prior map is made. Parsing validates every key and throws ConfigError naming file, line and key
-// path on the first problem.
+// path on the first problem; the recorded files a scenario may replay (trajectory.file, imu.file)
+// are read here too, so that a missing file or a bad line is reported with the key that named it.
+//
+// Challenges (challenges: [{ type, start, end, ... }], times [s] from the scenario start):
+//  - quick_motion { speed, turn_rate }: fast walking with swings;
+//  - shaking { rate }: violent shaking at that RMS angular rate;
+//  - blackout: the LiDAR returns nothing (frames still arrive, empty); with `imu: false` the whole
+//    rig is dark: no scan events and no IMU samples in [start, end) while the route carries the
+//    sensor on, which is how a kidnapping is made (label it, e.g. `label: kidnap`);
+//  - degeneration { max_range }: a label, and optionally a range limit.
+//
+// Recorded motion: `trajectory: { file: TUM, offset: [x, y, z], yaw_deg, start, duration, level }`
+// replaces the waypoint route by a recorded trajectory of the IMU frame, placed in the world by
+// p_world = Rz(yaw) R_level p_file + offset (R_level: identity unless `level`); the scenario's time
+// 0 is the file's first stamp plus `start`. `imu: { file: CSV }` replays recorded samples
+// (stamp ax ay az gx gy gz, m/s^2 and rad/s, in the IMU frame of that trajectory, on the same
+// clock as the TUM stamps) instead of simulating them.
 #pragma once
 
 #include "sensor.hpp"
@@ -36,6 +52,8 @@ struct ImuSettings {
   double acc_range = 0.0;          ///< saturation [m/s^2], 0 = none
   double gyro_range = 0.0;         ///< saturation [rad/s], 0 = none
   double gravity = 9.80665;        ///< [m/s^2]
+  std::string file;                ///< recorded samples to replay instead ("" = simulate)
+  std::vector<ImuSample> recorded; ///< the file's samples, as read (file clock, IMU frame)
 };
 
 struct RegionSpec {
@@ -59,7 +77,19 @@ struct WaypointSpec {
   std::optional<double> speed;     ///< [m/s] cruise speed towards this waypoint
   std::optional<double> turn_rate; ///< [rad/s] yaw rate limit towards this waypoint
   std::optional<double> yaw;       ///< [rad] hold this heading (strafe) instead of facing the way
+  std::optional<double> accel;     ///< [m/s^2] acceleration limit towards this waypoint
   double wait = 0.0;               ///< [s] stand still on arrival
+};
+
+/// A recorded trajectory (TUM, poses of the IMU) that replaces the waypoint route.
+struct RecordedTrajectory {
+  std::string file;                   ///< TUM file ("" = none: follow the waypoints)
+  Vector3 offset = Vector3::Zero();   ///< [m] world position of the file's origin (after the rotations)
+  double yaw = 0.0;                   ///< [rad] rotation of the file's frame about the world z
+  double start = 0.0;                 ///< [s] after the file's first stamp: the scenario's time 0
+  double duration = 0.0;              ///< [s] used from there, 0 = to the end of the file
+  bool level = false;                 ///< rotate the file's frame so that the recorded IMU's gravity is -z
+  std::vector<ReferencePose> poses;   ///< the file, as read (file frame and clock)
 };
 
 struct TrajectorySettings {
@@ -75,6 +105,7 @@ struct TrajectorySettings {
   double knot_dt = 0.02;      ///< [s] B-spline knot spacing
   double sway = 1.0;          ///< scale of the hand-held sway (0 = none)
   std::vector<WaypointSpec> waypoints;
+  RecordedTrajectory recorded;  ///< trajectory.file and its placement; excludes the waypoint keys
 };
 
 struct ChallengeSpec {
@@ -86,6 +117,7 @@ struct ChallengeSpec {
   double turn_rate = 1.1;     ///< quick_motion [rad/s]: also the peak rate of the swings
   double rate = 5.0;          ///< shaking: RMS angular rate [rad/s]
   double max_range = 0.0;     ///< degeneration: range limit while active [m], 0 = label only
+  bool imu = true;            ///< blackout: false darkens the IMU too and drops the scan events (kidnapping)
 };
 
 struct Scenario {

@@ -2,6 +2,8 @@
 
 #include "rng.hpp"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -75,11 +77,41 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const Scenario& scenario, i
   const double rate = scenario.sensor.rate;
   sim->num_scans_ = static_cast<std::size_t>(std::floor(duration * rate + 1e-9));
   sim->duration_ = static_cast<double>(sim->num_scans_) / rate;
+  for (const ChallengeSpec& c : scenario.challenges)
+    if (c.type == "blackout" && !c.imu) sim->dark_.emplace_back(c.start, c.end);
+  for (std::size_t k = 0; k < sim->num_scans_; ++k) sim->num_emitted_scans_ += sim->scan_emitted(k) ? 1 : 0;
   // IMU samples cover the last sweep too: up to and including the end of the last frame.
   const std::int64_t end_ns = sim->scan_offset_ns(sim->num_scans_);
-  std::size_t j = 0;
-  while (sim->imu_offset_ns(j) <= end_ns) ++j;
-  sim->num_imu_ = j;
+  const std::vector<ImuSample>& recorded = scenario.imu.recorded;
+  if (recorded.empty()) {
+    for (std::size_t j = 0;; ++j) {
+      const std::int64_t offset = std::llround(static_cast<double>(j) * 1e9 / scenario.imu.rate);
+      if (offset > end_ns) break;
+      if (!sim->dark(static_cast<double>(offset) * 1e-9)) sim->imu_offsets_.push_back(offset);
+    }
+  } else {
+    // The recording and the trajectory share a clock: time 0 is the trajectory's chosen start.
+    const RecordedTrajectory& r = scenario.trajectory.recorded;
+    const double t_zero = r.poses.front().stamp + r.start;
+    for (std::size_t i = 0; i < recorded.size(); ++i) {
+      const std::int64_t offset = std::llround((recorded[i].stamp - t_zero) * 1e9);
+      if (offset < 0) continue;
+      if (offset > end_ns) break;
+      if (sim->dark(static_cast<double>(offset) * 1e-9)) continue;
+      sim->imu_offsets_.push_back(offset);
+      sim->recorded_index_.push_back(i);
+    }
+    if (sim->imu_offsets_.empty()) {
+      return Status::error(Status::Code::kInvalidArgument,
+                           scenario.imu.file + ": no IMU sample within the trajectory's window (the files must share a clock)");
+    }
+    const double first = static_cast<double>(sim->imu_offsets_.front()) * 1e-9;
+    const double last = static_cast<double>(sim->imu_offsets_.back()) * 1e-9;
+    if (first > 0.05 || last < static_cast<double>(end_ns) * 1e-9 - 0.05) {
+      spdlog::warn("sim: {}: the recorded IMU covers {:.2f} to {:.2f} s of the scenario's 0 to {:.2f} s", scenario.imu.file, first,
+                   last, static_cast<double>(end_ns) * 1e-9);
+    }
+  }
   // Route samples for the map's defects, over the whole route even when the run is cut short.
   {
     SplineTrajectory whole;
@@ -112,7 +144,26 @@ std::int64_t Simulator::scan_offset_ns(std::size_t k) const {
 }
 
 std::int64_t Simulator::imu_offset_ns(std::size_t j) const {
-  return std::llround(static_cast<double>(j) * 1e9 / scenario_.imu.rate);
+  if (j < imu_offsets_.size()) return imu_offsets_[j];
+  const std::int64_t last = imu_offsets_.empty() ? 0 : imu_offsets_.back();
+  const double beyond = static_cast<double>(j + (imu_offsets_.empty() ? 0 : 1) - imu_offsets_.size());
+  return last + std::llround(beyond * 1e9 / scenario_.imu.rate);
+}
+
+bool Simulator::dark(double t) const {
+  for (const auto& d : dark_)
+    if (t >= d.first && t < d.second) return true;
+  return false;
+}
+
+bool Simulator::scan_emitted(std::size_t k) const { return !dark(static_cast<double>(scan_offset_ns(k)) * 1e-9); }
+
+ImuSample Simulator::imu_sample(std::size_t j, ImuGenerator& generator) const {
+  const std::int64_t offset = imu_offset_ns(j);
+  if (recorded_index_.empty()) return generator.next(static_cast<double>(offset) * 1e-9, stamp(offset));
+  ImuSample s = scenario_.imu.recorded[recorded_index_[j]];
+  s.stamp = stamp(offset);
+  return s;
 }
 
 void Simulator::make_scan(std::size_t k, PointCloud& out) const {
