@@ -26,6 +26,7 @@ init:
   # surface test for the margin.
   gravity_window: 10.0
   scan_span: 10.0
+  relocalize_span: 20.0       # re-localization: 20 s of frames merged (rooms here repeat)
   surface_distance: 0.03
 global: { module: bbs4d, max_points: 500 }   # 500 of the ~1400 scan voxels: a third of the search, same pose
 sinks:

@@ -161,6 +161,10 @@ std::vector<PipelineSection> make_sections() {
     t.add_bool("relocalize", true,
                "when tracking is `lost`, search with the `global:` localizer near the estimate and restart there "
                "(applies with a map and a `global:` localizer; off in odometry mode)");
+    t.add_double("relocalize_span", 0.0, "s",
+                 "re-localization: the last frames (since the last gap in the data) merged into the scan searched "
+                 "(0: init.scan_span)")
+        .range(0.0, 120.0);
     t.add_double("relocalize_radius", 20.0, "m", "re-localization: search this far around the lost estimate (0: the whole map)")
         .range(0.0, 1e6);
     sections.push_back(s);
@@ -728,7 +732,9 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     g.retry_interval = init_node.get<double>("retry_interval");
     g.map_gravity_sigma = init_node.get<double>("map_gravity_sigma");
     if (relocalize && localizer) {
-      relocalizer = std::make_unique<GlobalInitializer>(g, *registration, map, *localizer);
+      GlobalInitSettings r = g;
+      if (init_node.get<double>("relocalize_span") > 0.0) r.scan_span = init_node.get<double>("relocalize_span");
+      relocalizer = std::make_unique<GlobalInitializer>(r, *registration, map, *localizer);
       relocalizer->set_map_points(*map_cloud);
       relocalize_radius = init_node.get<double>("relocalize_radius");
       spdlog::info("re-localization: when tracking is lost, '{}' searches {}", pipeline["global"]["module"].scalar(),
@@ -791,6 +797,21 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::deque<RecentFrame> recent_frames;
   std::deque<ImuSample> recent_imu;
   double last_relocalization = -std::numeric_limits<double>::infinity();
+  // A re-localization waiting for its confirmation: the verified pose and the estimate it replaced.
+  struct Candidate {
+    Isometry3 found, estimate;
+  };
+  std::optional<Candidate> candidate;
+  const auto log_hypotheses = [](const GlobalInitAttempt& a) {
+    for (const VerifiedHypothesis& h : a.hypotheses) {
+      const Vector3 p = h.T_world_imu.translation();
+      const Matrix3 R = h.T_world_imu.linear();
+      spdlog::debug("  hypothesis x {:.2f} y {:.2f} z {:.2f} m, yaw {:.1f} deg: score {:.3f}, {:.1f}% inliers, "
+                    "{:.1f}% on the surface, cost {:.3f} per inlier",
+                    p.x(), p.y(), p.z(), std::atan2(R(1, 0), R(0, 0)) * 180.0 / M_PI, h.score, 100.0 * h.inlier_fraction,
+                    100.0 * h.surface_fraction, h.cost_per_inlier);
+    }
+  };
   const auto relocalize_at = [&](std::uint64_t index, const PointCloud& cloud, const FrameOutput& lost) {
     ++summary.relocalization_attempts;
     std::vector<PosedCloud> frames;
@@ -805,9 +826,30 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     }
     const std::optional<Isometry3> found = relocalizer->relocalize(frames, hint);
     const GlobalInitAttempt& a = relocalizer->last_attempt();
+    // One verified place is not enough where rooms repeat: the same place must verify again at
+    // the next attempt, where the estimator's own motion since then puts it (0.3 m, 3 deg).
+    if (found) {
+      const std::optional<Candidate> previous = candidate;
+      candidate = Candidate{*found, lost.T_world_imu};
+      bool confirmed = false;
+      if (previous) {
+        const Isometry3 expected = previous->found * previous->estimate.inverse() * lost.T_world_imu;
+        const Isometry3 E = expected.inverse() * *found;
+        confirmed = E.translation().norm() < 0.3 && Eigen::AngleAxisd(E.linear()).angle() < 3.0 * M_PI / 180.0;
+      }
+      if (!confirmed) {
+        const Vector3 p = found->translation();
+        spdlog::info("lost at {:.2f} s: re-localization attempt {} verified x {:.2f} y {:.2f}; waiting for it to verify again",
+                     lost.stamp, summary.relocalization_attempts, p.x(), p.y());
+        return;
+      }
+    } else {
+      candidate.reset();
+    }
     if (!found) {
       spdlog::warn("lost at {:.2f} s: re-localization attempt {} failed: {}", lost.stamp, summary.relocalization_attempts,
                    a.status.message());
+      log_hypotheses(a);
       return;
     }
     // A fresh estimator from the verified pose; velocity and biases carried over (the velocity
@@ -825,6 +867,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     }
     estimator = std::move(fresh);
     recent_frames.clear();
+    candidate.reset();
     ++summary.relocalizations;
     summary.relocalization_events.push_back(RunSummary::Relocalization{lost.stamp, *found, NAN});
     const Vector3 moved = found->translation() - lost.T_world_imu.translation();
@@ -877,6 +920,11 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       }
     }
     if (relocalizer && estimator) {
+      // After a gap in the data (a kidnapping, a driver restart) the frames before it do not fit
+      // with those after: the merged scan starts again.
+      if (!recent_frames.empty() && output.stamp - recent_frames.back().output.stamp > estimator->settings().max_imu_gap) {
+        recent_frames.clear();
+      }
       recent_frames.push_back(RecentFrame{cloud_ptr, output});
       const GlobalInitSettings& g = relocalizer->settings();
       while (recent_frames.front().output.stamp < output.stamp - g.scan_span - 1e-6) recent_frames.pop_front();
@@ -964,14 +1012,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
         } else {
           spdlog::warn("global initialization at {:.2f} s (attempt {}) failed: {}; retrying", a.stamp, global_init->attempts(),
                        a.status.message());
-          for (const VerifiedHypothesis& h : a.hypotheses) {
-            const Vector3 p = h.T_world_imu.translation();
-            const Matrix3 R = h.T_world_imu.linear();
-            spdlog::debug("  hypothesis x {:.2f} y {:.2f} z {:.2f} m, yaw {:.1f} deg: score {:.3f}, {:.1f}% inliers, "
-                          "{:.1f}% on the surface, cost {:.3f} per inlier",
-                          p.x(), p.y(), p.z(), std::atan2(R(1, 0), R(0, 0)) * 180.0 / M_PI, h.score,
-                          100.0 * h.inlier_fraction, 100.0 * h.surface_fraction, h.cost_per_inlier);
-          }
+          log_hypotheses(a);
         }
       }
     }

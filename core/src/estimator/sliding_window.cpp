@@ -260,6 +260,7 @@ struct Estimator::Impl : public FactorWindow {
       ++stats.imu_gaps;
       spdlog::warn("frames {} -> {}: IMU gap of {:.2f} s bridged by holding the last sample", prev.index, next.index,
                    preintegration.longest_gap());
+      last_gap = preintegration.longest_gap();  // the sensor may have been carried anywhere meanwhile
     }
     const NavState predicted = preintegration.predict(NavState{prev.T(), prev.v()}, ImuBias::from_vector(b));
     pose_to_block(predicted.T_world_imu, next.pose);
@@ -630,6 +631,9 @@ struct Estimator::Impl : public FactorWindow {
     const Prealignment prealigned = prev_frame ? prealign(f, prev_frame->source ? prev_frame : nullptr) : Prealignment{};
     const auto t_prealign = Clock::now();
     if (f.source) {
+      // Lost, the map factor stays: where rooms repeat it holds the frames on a consistent copy
+      // of the structure, which keeps the scan merged for re-localization sharp (without it,
+      // odometry alone blurred it: 49 % on the map's surface for the true place instead of 70 %).
       if (map) {
         RegistrationFactor* factor = add_registration_factor(FactorType::kMap, nullptr, f);
         if (factor && prealigned.to_map) factor->seed(f.T(), prealigned.terms);
