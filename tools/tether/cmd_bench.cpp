@@ -28,7 +28,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct BenchOptions {
-  std::vector<std::string> scenarios = {"indoor_easy", "indoor_hard", "outdoor_01", "outdoor_02", "indoor_blind", "indoor_kidnap"};
+  std::vector<std::string> scenarios = {"indoor_easy", "indoor_hard", "outdoor_01", "outdoor_02", "indoor_blind", "indoor_kidnap", "indoor_real_motion"};
   std::vector<std::string> modes = {"tight", "odometry", "decoupled"};
   std::vector<int> seeds = {1};
   std::vector<std::string> sets;
