@@ -8,8 +8,11 @@ set(TETHER_SHARED_DATA_DIR "${tether_default_data_dir}" CACHE PATH "Folder with 
 # tether_add_test(<name> SOURCES ... [LIBRARIES ...])
 # A GoogleTest executable; each TEST becomes one CTest test. The executables live in the build
 # tree's bin/ folder so that the host finds the modules next to them.
+# tether_add_test(<name> SOURCES ... [LIBRARIES ...] [TIMEOUT s] [LABELS ...]): a GoogleTest
+# executable; LABELS `integration` marks whole-scenario runs, which the sanitizer pass of CI
+# leaves out (tools/test.sh --sanitize) and the Release pass runs.
 function(tether_add_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBRARIES" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBRARIES;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   tether_target_options(${name})
   target_link_libraries(${name} PRIVATE tether::core GTest::gtest GTest::gtest_main ${ARG_LIBRARIES})
@@ -21,7 +24,11 @@ function(tether_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${ARG_TIMEOUT})
+  if(ARG_LABELS)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${ARG_TIMEOUT})
+  endif()
 endfunction()
 
 find_package(benchmark QUIET)

@@ -20,4 +20,10 @@ fi
 
 cmake -S . -B "$dir" "${options[@]}"
 cmake --build "$dir" -j2
-ctest --test-dir "$dir" --output-on-failure -j2
+if [ "${1:-}" = "--sanitize" ]; then
+  # Whole-scenario runs (label integration) take minutes under the sanitizers; the shorter runs of
+  # the same paths (lost, re-localization, integrity) stay in, and the Release pass runs them all.
+  ctest --test-dir "$dir" --output-on-failure -j2 -LE integration
+else
+  ctest --test-dir "$dir" --output-on-failure -j2
+fi

@@ -639,8 +639,13 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::unique_ptr<GlobalInitializer> relocalizer;
   double relocalize_radius = 0.0;
   std::string map_path_used;  ///< the prior map's file, for the plot
-  const auto make_estimator = [&]() {
-    auto made = std::make_unique<Estimator>(estimator_settings_used, *registration, estimator_map);
+  const auto make_estimator = [&](bool restart) {
+    EstimatorSettings settings = estimator_settings_used;
+    // A restart carries the lost estimator's velocity, which its IMU factors kept to centimetres
+    // per second: the start's 0.5 m/s would let the position's uncertainty grow by that much a
+    // second wherever the first frames do not pin it, and call the fresh estimate lost again.
+    if (restart) settings.init_velocity_sigma = std::min(settings.init_velocity_sigma, 0.1);
+    auto made = std::make_unique<Estimator>(settings, *registration, estimator_map);
     for (auto& [name, plugin] : plugins) made->add_plugin(plugin, name);
     if (footprint) made->set_map_footprint(footprint);
     return made;
@@ -707,7 +712,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       spdlog::info("map footprint: {} cells of {:.1f} m ({:.0f} ms); off the map there for {:.1f} s: lost", footprint->size(),
                    footprint->cell(), ms_since(t_footprint), settings.lost_after);
     }
-    estimator = make_estimator();
+    estimator = make_estimator(false);
     if ((global_start || relocalize) && map) {
       auto made = make_module<GlobalLocalizer>(host, pipeline["global"], ModuleKind::kGlobal, "module", context);
       if (!made) return made.status();
@@ -797,6 +802,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::deque<RecentFrame> recent_frames;
   std::deque<ImuSample> recent_imu;
   double last_relocalization = -std::numeric_limits<double>::infinity();
+  std::size_t failed_attempts = 0;  ///< in a row, while lost
   // A re-localization waiting for its confirmation: the verified pose and the estimate it replaced.
   struct Candidate {
     Isometry3 found, estimate;
@@ -858,7 +864,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     state.T_world_imu = *found;
     state.v_world = found->linear() * lost.T_world_imu.linear().transpose() * lost.v_world;
     state.bias << lost.acc_bias, lost.gyro_bias;
-    std::unique_ptr<Estimator> fresh = make_estimator();
+    std::unique_ptr<Estimator> fresh = make_estimator(true);
     for (const ImuSample& sample : recent_imu) fresh->add_imu(sample);
     fresh->set_initial_state(state);
     if (auto first = fresh->add_frame(index, cloud); !first) {
@@ -928,8 +934,14 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       recent_frames.push_back(RecentFrame{cloud_ptr, output});
       const GlobalInitSettings& g = relocalizer->settings();
       while (recent_frames.front().output.stamp < output.stamp - g.scan_span - 1e-6) recent_frames.pop_front();
-      if (output.status == TrackingStatus::kLost && output.stamp - last_relocalization >= g.retry_interval) {
+      // Attempts back off while they keep failing (along a corridor every one is refused and each
+      // costs seconds), up to 4 x retry_interval; a candidate waiting for its confirmation is
+      // tried again at the next interval.
+      if (output.status != TrackingStatus::kLost) failed_attempts = 0;
+      const double retry = g.retry_interval * (candidate ? 1.0 : std::min(4.0, std::pow(2.0, static_cast<double>(failed_attempts / 3))));
+      if (output.status == TrackingStatus::kLost && output.stamp - last_relocalization >= retry) {
         last_relocalization = output.stamp;
+        ++failed_attempts;  // reset by the restart (a fresh estimator is not lost)
         relocalize_at(index, cloud, output);
       }
     }

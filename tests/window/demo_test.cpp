@@ -39,5 +39,32 @@ TEST(Demo, TheFirstMinuteIsTrackedAndItsStatusesAreTrue) {
   std::filesystem::remove_all(options.output_dir);
 }
 
+// indoor_kidnap: the sensor is carried 10.6 m into another room during a 3 s blackout of scans
+// and IMU (41.4-44.4 s). The first frame after it must be lost (the sensor may have gone
+// anywhere), no status may claim the map while metres off, and no wrong place may be accepted.
+TEST(Kidnapping, LostAtTheFirstFrameAfterTheBlackoutAndNoWrongPlace) {
+  std::vector<Diagnostic> problems;
+  auto pipeline = load_pipeline(std::string(TETHER_SOURCE_DIR) + "/config/indoor_kidnap.yaml", {"source.duration=52"}, problems);
+  ASSERT_TRUE(pipeline) << (problems.empty() ? std::string() : problems.front().to_string());
+  ModuleHost host;
+  for (const Diagnostic& d : check_pipeline(*pipeline, host)) ADD_FAILURE() << d.to_string();
+  RunOptions options;
+  options.output_dir = test::temp_dir("demo", "kidnap");
+  options.progress = false;
+  options.plot = false;
+  auto summary = run_pipeline(*pipeline, host, options);
+  ASSERT_TRUE(summary) << summary.status().message();
+  ASSERT_TRUE(summary->integrity_evaluated);
+  EXPECT_GT(summary->status_counts["lost"], 50u);
+  ASSERT_EQ(summary->integrity.excursions.size(), 1u);
+  const IntegrityExcursion& x = summary->integrity.excursions.front();
+  EXPECT_NEAR(x.start_s, 44.4, 0.15);
+  EXPECT_LE(x.lost_s - x.start_s, 0.15) << "lost at the first frame after the blackout";
+  EXPECT_EQ(summary->integrity.on_map_violations, 0u);
+  EXPECT_EQ(summary->integrity.unflagged_frames, 0u);
+  EXPECT_EQ(summary->wrong_relocalizations, 0u);
+  std::filesystem::remove_all(options.output_dir);
+}
+
 }  // namespace
 }  // namespace tether
