@@ -122,7 +122,7 @@ std::vector<PipelineSection> make_sections() {
                  "integrity: weakest / strongest horizontal registration information below this leaves a direction unconstrained")
         .range(0.0, 1.0);
     t.add_double("degenerate_ratio", d.degenerate_ratio, "", "smallest / largest registration Hessian eigenvalue below this: degraded").range(0.0, 1.0);
-    t.add_double("max_imu_gap", d.max_imu_gap, "s", "longer IMU gaps are reported").range(0.0, 100.0);
+    t.add_double("max_imu_gap", d.max_imu_gap, "s", "longer IMU gaps get no IMU factor: the pose is held loosely (and lost: integrity_speed)").range(0.0, 100.0);
     sections.push_back(s);
   }
   {

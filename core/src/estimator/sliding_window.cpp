@@ -257,10 +257,12 @@ struct Estimator::Impl : public FactorWindow {
       return false;
     }
     if (preintegration.longest_gap() > settings.max_imu_gap) {
+      // Holding the last sample over a long gap integrates whatever turn or acceleration it caught
+      // for seconds (a sensor carried away while turning at 3 rad/s came back 9 rad off and the
+      // estimate then fell away at 1 m/s^2): the frame gets the hold priors instead.
       ++stats.imu_gaps;
-      spdlog::warn("frames {} -> {}: IMU gap of {:.2f} s bridged by holding the last sample", prev.index, next.index,
-                   preintegration.longest_gap());
-      last_gap = preintegration.longest_gap();  // the sensor may have been carried anywhere meanwhile
+      spdlog::warn("frames {} -> {}: IMU gap of {:.2f} s; the pose is held", prev.index, next.index, preintegration.longest_gap());
+      return false;
     }
     const NavState predicted = preintegration.predict(NavState{prev.T(), prev.v()}, ImuBias::from_vector(b));
     pose_to_block(predicted.T_world_imu, next.pose);

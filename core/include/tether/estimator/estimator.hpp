@@ -83,7 +83,7 @@ struct EstimatorSettings {
   double integrity_speed = 2.0;            ///< [m/s] how fast the sensor may have moved during an IMU gap
   double integrity_ratio = 0.01;           ///< weakest / strongest horizontal information below this: a direction is unconstrained
   double degenerate_ratio = 1e-3;          ///< smallest / largest Hessian eigenvalue below this: degraded
-  double max_imu_gap = 1.0;                ///< [s] longer IMU gaps are reported (and bridged by holding)
+  double max_imu_gap = 1.0;                ///< [s] longer IMU gaps: no IMU factor, the pose held loosely (and lost, see integrity_speed)
   // Prior on the initial state (when it is given, e.g. init.pose).
   double init_rotation_sigma = 0.01;       ///< [rad]
   double init_position_sigma = 0.05;       ///< [m]
