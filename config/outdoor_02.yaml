@@ -16,6 +16,9 @@ estimator:
   mode: tight
   window: 5.0
   scan_to_scan: 3
+  # Integrity: a 360 deg LiDAR's odometry off the map drifts far less than the Kinect's (here about
+  # 0.1 % of the distance; 0.3 % keeps a margin of 3): lost after ~230 m off the map, not 35 m.
+  integrity_drift: 0.003
 init:
   from_reference: true
 global: { module: bbs2d }                      # re-localization, should tracking be lost

@@ -684,7 +684,8 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     // Re-localization is on wherever it can work: a map the estimator uses (not odometry mode)
     // and a `global:` localizer. Asked for explicitly without a localizer, it is an error;
     // odometry mode has nothing to re-localize against and runs without it.
-    const bool relocalize_asked = pipeline["init"].has("relocalize");
+    // (init_node carries the defaults, and yaml-cpp nodes share their data: a default is told by its location.)
+    const bool relocalize_asked = init_node["relocalize"].location().file != "<default>";
     bool relocalize = init_node.get<bool>("relocalize");
     if (relocalize && !estimator_map) {
       if (relocalize_asked) spdlog::info("re-localization: off in {} mode (no map factors, never lost)", settings.mode);

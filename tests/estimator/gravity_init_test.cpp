@@ -621,7 +621,9 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSim,
                          case_name);
 
 // Windows where the 0.5 deg goal is missed (quick motion in outdoor_02 at 40 s: 0.7 deg; the
-// corridor's end in indoor_hard at 100 s: 0.51 deg): still well within a degree.
+// corridor's end at 100 s on indoor_hard's old route, now indoor_blind: 0.51 deg with the old IMU,
+// 0.25 deg with the fair one): still well within a degree. (On indoor_hard's new route the
+// corridor ends at 96.5 s; windows at 98.5-103 s slide along its axis: |v| 0.58 m/s off.)
 class GravityInitSimHard : public ::testing::TestWithParam<SimCase> {};
 
 TEST_P(GravityInitSimHard, GravityWithinADegree) {
@@ -633,7 +635,7 @@ TEST_P(GravityInitSimHard, GravityWithinADegree) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSimHard,
-                         ::testing::Values(SimCase{"outdoor_02", 40.0}, SimCase{"indoor_hard", 100.0}), case_name);
+                         ::testing::Values(SimCase{"outdoor_02", 40.0}, SimCase{"indoor_blind", 100.0}), case_name);
 
 // The global start knows the last frame's attitude from the map (registration against a
 // gravity-aligned map). Given it, the horizontal accelerometer bias that the window alone leaves
@@ -645,7 +647,7 @@ TEST(GravityInitSimGiven, TheAttitudeResolvesTheHorizontalAccelerometerBias) {
   for (const SimCase& c : {SimCase{"indoor_easy", 6.0}, SimCase{"indoor_easy", 60.0}, SimCase{"outdoor_01", 8.0},
                            SimCase{"outdoor_01", 30.0}, SimCase{"outdoor_01", 70.0}, SimCase{"outdoor_01", 100.0},
                            SimCase{"outdoor_02", 20.0}, SimCase{"outdoor_02", 40.0}, SimCase{"outdoor_02", 60.0},
-                           SimCase{"outdoor_02", 110.0}, SimCase{"indoor_hard", 100.0}}) {
+                           SimCase{"outdoor_02", 110.0}, SimCase{"indoor_blind", 100.0}}) {
     auto o = run_sim(c.scenario, c.start, {}, {}, 0.002);
     ASSERT_TRUE(o) << c.scenario << " @ " << c.start << ": " << o.status().message();
     std::printf("%-12s @%5.0f s: gravity %.3f -> %.3f deg, horizontal b_a error %.3f -> %.3f m/s^2, vertical %.3f -> %.3f\n",
