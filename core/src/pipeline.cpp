@@ -936,10 +936,11 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       const GlobalInitSettings& g = relocalizer->settings();
       while (recent_frames.front().output.stamp < output.stamp - g.scan_span - 1e-6) recent_frames.pop_front();
       // Attempts back off while they keep failing (along a corridor every one is refused and each
-      // costs seconds), up to 4 x retry_interval; a candidate waiting for its confirmation is
-      // tried again at the next interval.
+      // costs seconds), to 2 x retry_interval (at 4 x the demo re-localized 8 s later, on its way
+      // into unmapped rooms, and its fresh biases drifted 1.4 m there); a candidate waiting for
+      // its confirmation is tried again at the next interval.
       if (output.status != TrackingStatus::kLost) failed_attempts = 0;
-      const double retry = g.retry_interval * (candidate ? 1.0 : std::min(4.0, std::pow(2.0, static_cast<double>(failed_attempts / 3))));
+      const double retry = g.retry_interval * (candidate || failed_attempts < 3 ? 1.0 : 2.0);
       if (output.status == TrackingStatus::kLost && output.stamp - last_relocalization >= retry) {
         last_relocalization = output.stamp;
         ++failed_attempts;  // reset by the restart (a fresh estimator is not lost)
