@@ -639,6 +639,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::unique_ptr<GlobalInitializer> relocalizer;
   double relocalize_radius = 0.0;
   std::string map_path_used;  ///< the prior map's file, for the plot
+  std::optional<PointCloud> map_cloud;  ///< its points, when the footprint, a global localizer or the plot needs them
   const auto make_estimator = [&](bool restart) {
     EstimatorSettings settings = estimator_settings_used;
     // A restart carries the lost estimator's velocity, which its IMU factors kept to centimetres
@@ -701,7 +702,6 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     }
     // The map's points, when the footprint (lost detection) or a global localizer needs them.
     const bool footprint_wanted = estimator_map && settings.lost_after > 0.0;
-    std::optional<PointCloud> map_cloud;
     if (footprint_wanted || ((global_start || relocalize) && map)) {
       auto read = read_point_cloud(map_path);
       if (!read) return read.status();
@@ -1170,11 +1170,10 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
         plot.title = info.description.empty() ? std::string("tether run") : info.description;
         plot.est_label = "tether";
         plot.est_status = statuses;
-        std::optional<PointCloud> plot_map;
-        if (!map_path_used.empty()) {
-          if (auto read = read_point_cloud(map_path_used)) plot_map = std::move(*read);
+        if (!map_cloud && !map_path_used.empty()) {
+          if (auto read = read_point_cloud(map_path_used)) map_cloud = std::move(*read);
         }
-        if (plot_map) plot.map = &*plot_map;
+        if (map_cloud) plot.map = &*map_cloud;
         // Challenge intervals shipped beside the source's map (the simulator and dataset folders).
         const std::filesystem::path intervals_path = std::filesystem::path(map_path_used).parent_path() / "intervals.csv";
         if (!map_path_used.empty() && std::filesystem::exists(intervals_path)) {

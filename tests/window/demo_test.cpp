@@ -15,17 +15,23 @@
 namespace tether {
 namespace {
 
-TEST(Demo, TheFirstMinuteIsTrackedAndItsStatusesAreTrue) {
+// A shipped pipeline (config/NAME) with overrides, checked (every problem a failure) and run.
+Result<RunSummary> run_config(const std::string& name, const std::vector<std::string>& sets, RunOptions options) {
   std::vector<Diagnostic> problems;
-  auto pipeline = load_pipeline(std::string(TETHER_SOURCE_DIR) + "/config/demo.yaml", {}, problems);
-  ASSERT_TRUE(pipeline) << (problems.empty() ? std::string() : problems.front().to_string());
+  auto pipeline = load_pipeline(std::string(TETHER_SOURCE_DIR) + "/config/" + name, sets, problems);
+  for (const Diagnostic& d : problems) ADD_FAILURE() << d.to_string();
+  if (!pipeline) return pipeline.status();
   ModuleHost host;
   for (const Diagnostic& d : check_pipeline(*pipeline, host)) ADD_FAILURE() << d.to_string();
+  options.progress = false;
+  return run_pipeline(*pipeline, host, options);
+}
+
+TEST(Demo, TheFirstMinuteIsTrackedAndItsStatusesAreTrue) {
   RunOptions options;
   options.output_dir = test::temp_dir("demo", "first_minute");
-  options.progress = false;
   options.max_frames = 600;
-  auto summary = run_pipeline(*pipeline, host, options);
+  auto summary = run_config("demo.yaml", {}, options);
   ASSERT_TRUE(summary) << summary.status().message();
   ASSERT_TRUE(summary->evaluated);
   EXPECT_EQ(summary->frames, 600u);
@@ -43,16 +49,10 @@ TEST(Demo, TheFirstMinuteIsTrackedAndItsStatusesAreTrue) {
 // and IMU (41.4-44.4 s). The first frame after it must be lost (the sensor may have gone
 // anywhere), no status may claim the map while metres off, and no wrong place may be accepted.
 TEST(Kidnapping, LostAtTheFirstFrameAfterTheBlackoutAndNoWrongPlace) {
-  std::vector<Diagnostic> problems;
-  auto pipeline = load_pipeline(std::string(TETHER_SOURCE_DIR) + "/config/indoor_kidnap.yaml", {"source.duration=52"}, problems);
-  ASSERT_TRUE(pipeline) << (problems.empty() ? std::string() : problems.front().to_string());
-  ModuleHost host;
-  for (const Diagnostic& d : check_pipeline(*pipeline, host)) ADD_FAILURE() << d.to_string();
   RunOptions options;
   options.output_dir = test::temp_dir("demo", "kidnap");
-  options.progress = false;
   options.plot = false;
-  auto summary = run_pipeline(*pipeline, host, options);
+  auto summary = run_config("indoor_kidnap.yaml", {"source.duration=52"}, options);
   ASSERT_TRUE(summary) << summary.status().message();
   ASSERT_TRUE(summary->integrity_evaluated);
   EXPECT_GT(summary->status_counts["lost"], 50u);
