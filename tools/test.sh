@@ -13,7 +13,10 @@ dir=build
 options=(-DCMAKE_BUILD_TYPE=Release "-DTETHER_WERROR=${TETHER_WERROR:-OFF}")
 if [ "${1:-}" = "--sanitize" ]; then
   dir=build-asan
-  options=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_SANITIZE=ON -DTETHER_BUILD_BENCHMARKS=OFF "-DTETHER_WERROR=${TETHER_WERROR:-OFF}")
+  # -O1 with line tables only: what the sanitizers' own docs recommend, and 40 % less compile time
+  # than -O2 -g (pipeline.cpp: 65 against 111 s), which is most of this pass.
+  options=(-DCMAKE_BUILD_TYPE=RelWithDebInfo "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" -DTETHER_SANITIZE=ON
+    -DTETHER_BUILD_BENCHMARKS=OFF "-DTETHER_WERROR=${TETHER_WERROR:-OFF}")
   export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:${ASAN_OPTIONS:-}"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 fi

@@ -1,7 +1,8 @@
 // Unit tests of the pieces inside the registration modules: k-NN, covariance regularization,
-// the voxel hash, the NDT score constants.
+// the voxel hash, the NDT score constants, the surface layers of a voxel.
 #include "covariance.hpp"
 #include "kdtree.hpp"
+#include <tether/surface_layers.hpp>
 #include <tether/voxel_hash.hpp>
 
 #include "../../modules/registration/ndt/src/ndt_error.hpp"
@@ -181,3 +182,83 @@ TEST(NdtScore, ConstantsMatchMagnusson) {
 
 }  // namespace
 }  // namespace tether::ndt
+
+namespace tether {
+namespace {
+
+// A voxel's samples on planes x = offsets[i] (normal x), plus a floor (normal z) when asked.
+void planes(const std::vector<double>& offsets, bool floor, unsigned seed, std::vector<Eigen::Vector3d>& positions,
+            std::vector<Eigen::Vector3d>& normals) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  positions.clear();
+  normals.clear();
+  for (const double x : offsets) {
+    for (int i = 0; i < 60; ++i) {
+      positions.emplace_back(x + noise(rng), unit(rng), 0.1 + 0.9 * unit(rng));
+      normals.emplace_back(i % 2 == 0 ? 1.0 : -1.0, 0.0, 0.0);  // the sign is not known
+    }
+  }
+  if (floor) {
+    for (int i = 0; i < 80; ++i) {
+      positions.emplace_back(unit(rng), unit(rng), noise(rng));
+      normals.emplace_back(0.0, 0.0, 1.0);
+    }
+  }
+}
+
+TEST(SurfaceLayers, KeepsTheTwoFacesOfAThinWallApart) {
+  std::vector<Eigen::Vector3d> positions, normals;
+  std::vector<std::uint32_t> labels;
+  planes({0.40, 0.50}, false, 1, positions, normals);
+  ASSERT_EQ(label_surface_layers(positions, normals, SurfaceLayerSettings{}, labels), 2u);
+  for (std::size_t i = 0; i < 120; ++i) EXPECT_EQ(labels[i], labels[i < 60 ? 0 : 60]) << i;
+  EXPECT_NE(labels[0], labels[60]);
+  // With a floor in the same voxel: the floor is a surface of its own.
+  planes({0.40, 0.60}, true, 2, positions, normals);
+  ASSERT_EQ(label_surface_layers(positions, normals, SurfaceLayerSettings{}, labels), 3u);
+  EXPECT_NE(labels[0], labels[60]);
+  EXPECT_NE(labels[0], labels[150]);
+  EXPECT_NE(labels[60], labels[150]);
+}
+
+TEST(SurfaceLayers, LeavesSingleSurfacesAndCornersWhole) {
+  std::vector<Eigen::Vector3d> positions, normals;
+  std::vector<std::uint32_t> labels;
+  planes({0.5}, false, 3, positions, normals);
+  EXPECT_EQ(label_surface_layers(positions, normals, SurfaceLayerSettings{}, labels), 1u);
+  planes({0.5}, true, 4, positions, normals);  // a wall standing on the floor
+  EXPECT_EQ(label_surface_layers(positions, normals, SurfaceLayerSettings{}, labels), 1u);
+  // Faces closer than the gap are one surface; a gap of 0 turns splitting off.
+  planes({0.50, 0.53}, false, 5, positions, normals);
+  EXPECT_EQ(label_surface_layers(positions, normals, SurfaceLayerSettings{}, labels), 1u);
+  planes({0.40, 0.60}, false, 6, positions, normals);
+  SurfaceLayerSettings off;
+  off.min_gap = 0.0;
+  EXPECT_EQ(label_surface_layers(positions, normals, off, labels), 1u);
+  EXPECT_TRUE(std::all_of(labels.begin(), labels.end(), [](std::uint32_t l) { return l == 0; }));
+}
+
+TEST(SurfaceLayers, StrayPointsJoinASurfaceAndUnknownNormalsTheNearest) {
+  std::vector<Eigen::Vector3d> positions, normals;
+  std::vector<std::uint32_t> labels;
+  planes({0.40, 0.60}, false, 7, positions, normals);
+  positions.emplace_back(0.9, 0.5, 0.5);  // too few to be a layer: joins the nearer face
+  normals.emplace_back(1.0, 0.0, 0.0);
+  positions.emplace_back(0.41, 0.5, 0.5);  // no normal: takes the label of its nearest sample
+  normals.emplace_back(0.0, 0.0, 0.0);
+  ASSERT_EQ(label_surface_layers(positions, normals, SurfaceLayerSettings{}, labels), 2u);
+  EXPECT_EQ(labels[120], labels[60]);
+  EXPECT_EQ(labels[121], labels[0]);
+}
+
+TEST(SurfaceLayers, ThinScatterNeedsNoSplit) {
+  const Eigen::Matrix3d flat = Eigen::Vector3d(0.1, 0.1, 1e-5).asDiagonal();
+  const Eigen::Matrix3d thick = Eigen::Vector3d(0.1, 0.1, 0.0025).asDiagonal();  // two faces 0.1 m apart
+  EXPECT_FALSE(may_hold_layers(flat, SurfaceLayerSettings{}));
+  EXPECT_TRUE(may_hold_layers(thick, SurfaceLayerSettings{}));
+}
+
+}  // namespace
+}  // namespace tether

@@ -8,6 +8,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -217,14 +219,15 @@ TEST_P(RegistrationConformance, Kitti5To0AgreesWithChainedPairs) {
 }
 
 TEST_P(RegistrationConformance, ConvergesFromRandomInitialErrors) {
+  // Odometry without an IMU, the refinement of a global hypothesis and re-localization start
+  // registration without a prediction: from up to 1 m and 5 deg off, every run on every real
+  // pair must land where the backend lands from the reference itself.
   std::mt19937 rng(20240601);
 #ifdef TETHER_REGISTRATION_QUICK
   const int trials_per_pair = 2;  // sanitizer builds: the same code paths, fewer repetitions
 #else
-  const int trials_per_pair = 8;
+  const int trials_per_pair = 20;
 #endif
-  int successes = 0;
-  int trials = 0;
   for (const std::string name : {"small_gicp_pair", "kitti00_1_to_0", "kitti00_5_to_0"}) {
     const RegistrationPair& pair = pair_named(name);
     ASSERT_FALSE(pair.source.empty());
@@ -238,9 +241,12 @@ TEST_P(RegistrationConformance, ConvergesFromRandomInitialErrors) {
     RegistrationPair basin = pair;
     basin.T_target_source = converged->T_target_source;
     int pair_successes = 0;
+    std::vector<double> times_ms;
     for (int trial = 0; trial < trials_per_pair; ++trial) {
-      const Isometry3 T_init = pair.T_target_source * random_perturbation(rng, 10.0 * kDeg, 0.5);
+      const Isometry3 T_init = pair.T_target_source * random_perturbation(rng, 5.0 * kDeg, 1.0);
+      const auto start = std::chrono::steady_clock::now();
       const AlignOutcome outcome = align_pair(*backend_, models, basin, T_init);
+      times_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
       const bool success = outcome.ok && outcome.rotation_error < 0.5 * kDeg && outcome.translation_error < 0.1;
       pair_successes += success ? 1 : 0;
       if (!success) {
@@ -250,16 +256,15 @@ TEST_P(RegistrationConformance, ConvergesFromRandomInitialErrors) {
                     outcome.rotation_error / kDeg);
       }
     }
-    std::printf("[ result   ] %s: %d / %d random initial errors (<= 10 deg, <= 0.5 m) converged\n", name.c_str(),
-                pair_successes, trials_per_pair);
-    successes += pair_successes;
-    trials += trials_per_pair;
-  }
-  const double rate = static_cast<double>(successes) / trials;
-  RecordProperty("success_rate", std::to_string(rate));
+    const double rate = static_cast<double>(pair_successes) / trials_per_pair;
+    std::nth_element(times_ms.begin(), times_ms.begin() + times_ms.size() / 2, times_ms.end());
+    std::printf("[ result   ] %s: %d / %d random initial errors (<= 5 deg, <= 1 m) converged (median %.1f ms an alignment)\n",
+                name.c_str(), pair_successes, trials_per_pair, times_ms[times_ms.size() / 2]);
+    RecordProperty(name + "_success_rate", std::to_string(rate));
 #ifndef TETHER_REGISTRATION_QUICK
-  EXPECT_GE(rate, GetParam().min_success_rate);
+    EXPECT_GE(rate, GetParam().min_success_rate) << name;
 #endif
+  }
 }
 
 // --- derivatives ------------------------------------------------------------------------------
@@ -358,6 +363,47 @@ TEST_P(RegistrationConformance, CorridorHessianIsDegenerateAlongTheAxis) {
   EXPECT_LT(values[0], 0.05 * std::min(terms.hessian(4, 4), terms.hessian(5, 5)))
       << "diagonal " << terms.hessian.diagonal().transpose();
   EXPECT_LT(values[0], 1e-3 * values[5]);
+}
+
+TEST_P(RegistrationConformance, ThinWallsKeepTheirFaces) {
+  // A building map holds both faces of every wall, and one voxel of 1 m can hold both faces of
+  // a 0.1-0.3 m wall (the partition here and the outer walls). A scan sees one face only; from
+  // the true pose it must stay there, not be drawn toward the middle of the wall.
+  // The floor on a voxel boundary and inside a voxel with the slab's underside.
+  for (const auto& [thickness, floor_z] : {std::pair{0.1, 0.0}, std::pair{0.2, 0.0}, std::pair{0.1, 0.37}, std::pair{0.2, 0.37}}) {
+    const double x0 = 0.43;  // the partition's first face, inside the voxel [0, 1) of a 1 m grid
+    const std::vector<Box> rooms = make_partitioned_rooms(thickness, x0, floor_z);
+    const PointCloud map = sample_box_surfaces(rooms, 0.07, 0.004, 7);
+    auto target = backend_->build_target(map);
+    ASSERT_TRUE(target.is_ok()) << target.status().to_string();
+    struct View {
+      const char* side;
+      Eigen::Vector3d position;
+      double yaw;
+    };
+    for (const View& view : {View{"west", {x0 - 2.4, 0.9, floor_z + 1.4}, 25.0},
+                             View{"east", {x0 + thickness + 2.6, -0.7, floor_z + 1.1}, -140.0}}) {
+      Isometry3 T_map_sensor = Isometry3::Identity();
+      T_map_sensor.linear() = (Eigen::AngleAxisd(view.yaw * kDeg, Eigen::Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(2.0 * kDeg, Eigen::Vector3d::UnitX()))
+                                  .toRotationMatrix();
+      T_map_sensor.translation() = view.position;
+      const PointCloud scan = downsample(ray_cast(rooms, T_map_sensor, 32, 900, 0.01, 11), 0.1);
+      auto source = backend_->build_source(scan);
+      ASSERT_TRUE(source.is_ok()) << source.status().to_string();
+      AlignSettings settings;
+      settings.max_iterations = 50;
+      auto aligned = backend_->align(**target, **source, T_map_sensor, settings);
+      ASSERT_TRUE(aligned.is_ok()) << aligned.status().to_string();
+      const Isometry3 error = T_map_sensor.inverse() * aligned->T_target_source;
+      const Vector3 residual = T_map_sensor.linear() * error.translation();  // map frame
+      std::printf("[ result   ] %.1f m wall, floor at %.2f m, %s side: %.1f mm (x %.1f y %.1f z %.1f) / %.3f deg (%zu scan, %zu map points)\n",
+                  thickness, floor_z, view.side, error.translation().norm() * 1e3, residual.x() * 1e3, residual.y() * 1e3,
+                  residual.z() * 1e3, rotation_angle(error) / kDeg, scan.size(), map.size());
+      EXPECT_LT(error.translation().norm(), 0.01) << thickness << " m wall, " << view.side << " side";
+      EXPECT_LT(rotation_angle(error), 0.1 * kDeg) << thickness << " m wall, " << view.side << " side";
+    }
+  }
 }
 
 // --- bad input ---------------------------------------------------------------------------------

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <unordered_map>
 
@@ -206,6 +207,111 @@ PointCloud make_corridor(double length, double width, double height, double spac
   sample(length * width, [&](double u, double v) { return Eigen::Vector3d(x0 + u * length, -half_w + v * width, height); });
   sample(length * height, [&](double u, double v) { return Eigen::Vector3d(x0 + u * length, -half_w, v * height); });
   sample(length * height, [&](double u, double v) { return Eigen::Vector3d(x0 + u * length, half_w, v * height); });
+  return cloud;
+}
+
+std::vector<Box> make_partitioned_rooms(double thickness, double x0, double floor_z) {
+  const double xmin = -5.5;
+  const double xmax = 5.7;
+  const double ymin = -3.6;
+  const double ymax = 4.4;
+  const double height = 3.0;
+  const double outer = 0.3;
+  std::vector<Box> boxes = {
+      {{xmin - outer, ymin - outer, -0.2}, {xmax + outer, ymax + outer, 0.0}},                // floor slab
+      {{xmin - outer, ymin - outer, height}, {xmax + outer, ymax + outer, height + 0.2}},     // ceiling slab
+      {{xmin - outer, ymin - outer, 0.0}, {xmin, ymax + outer, height}},                     // outer walls
+      {{xmax, ymin - outer, 0.0}, {xmax + outer, ymax + outer, height}},
+      {{xmin, ymin - outer, 0.0}, {xmax, ymin, height}},
+      {{xmin, ymax, 0.0}, {xmax, ymax + outer, height}},
+      {{x0, ymin, 0.0}, {x0 + thickness, ymax, height}},                                    // the partition
+      {{xmin, -1.3, 0.0}, {xmin + 0.6, -0.4, 1.1}},                                         // a cabinet per room
+      {{xmax - 0.8, 1.7, 0.0}, {xmax, 2.3, 0.9}},
+  };
+  for (Box& b : boxes) {
+    b.lo.z() += floor_z;
+    b.hi.z() += floor_z;
+  }
+  return boxes;
+}
+
+namespace {
+
+bool inside_other(const std::vector<Box>& boxes, std::size_t self, const Eigen::Vector3d& p) {
+  constexpr double kSkin = 1e-6;
+  for (std::size_t j = 0; j < boxes.size(); ++j) {
+    if (j == self) continue;
+    const Box& b = boxes[j];
+    if ((p.array() > b.lo.array() - kSkin).all() && (p.array() < b.hi.array() + kSkin).all()) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+PointCloud sample_box_surfaces(const std::vector<Box>& boxes, double spacing, double noise, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::normal_distribution<double> gauss(0.0, noise);
+  PointCloud cloud;
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    const Box& b = boxes[i];
+    const Eigen::Vector3d size = b.hi - b.lo;
+    for (int axis = 0; axis < 3; ++axis) {
+      const int u = (axis + 1) % 3;
+      const int v = (axis + 2) % 3;
+      const int n = static_cast<int>(size[u] * size[v] / (spacing * spacing));
+      for (const double side : {b.lo[axis], b.hi[axis]}) {
+        for (int k = 0; k < n; ++k) {
+          Eigen::Vector3d p;
+          p[axis] = side;
+          p[u] = b.lo[u] + unit(rng) * size[u];
+          p[v] = b.lo[v] + unit(rng) * size[v];
+          if (inside_other(boxes, i, p)) continue;
+          p += Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng));
+          cloud.points.push_back(p.cast<float>());
+        }
+      }
+    }
+  }
+  return cloud;
+}
+
+PointCloud ray_cast(const std::vector<Box>& boxes, const Isometry3& T_world_sensor, int beams, int azimuths, double noise,
+                    unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> gauss(0.0, noise);
+  PointCloud cloud;
+  const Eigen::Vector3d origin = T_world_sensor.translation();
+  for (int b = 0; b < beams; ++b) {
+    const double elevation = (-25.0 + 50.0 * b / std::max(1, beams - 1)) * M_PI / 180.0;
+    for (int a = 0; a < azimuths; ++a) {
+      const double azimuth = 2.0 * M_PI * a / azimuths;
+      const Eigen::Vector3d ray(std::cos(elevation) * std::cos(azimuth), std::cos(elevation) * std::sin(azimuth),
+                                std::sin(elevation));
+      const Eigen::Vector3d direction = T_world_sensor.linear() * ray;
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const Box& box : boxes) {
+        // Slab test: the entry distance of the ray into the box, if it enters ahead of the origin.
+        double enter = 0.0;
+        double leave = std::numeric_limits<double>::infinity();
+        for (int axis = 0; axis < 3; ++axis) {
+          if (std::abs(direction[axis]) < 1e-12) {
+            if (origin[axis] < box.lo[axis] || origin[axis] > box.hi[axis]) leave = -1.0;
+            continue;
+          }
+          double t0 = (box.lo[axis] - origin[axis]) / direction[axis];
+          double t1 = (box.hi[axis] - origin[axis]) / direction[axis];
+          if (t0 > t1) std::swap(t0, t1);
+          enter = std::max(enter, t0);
+          leave = std::min(leave, t1);
+        }
+        if (enter <= leave && enter > 1e-6) nearest = std::min(nearest, enter);
+      }
+      if (!std::isfinite(nearest)) continue;
+      cloud.points.push_back(((nearest + gauss(rng)) * ray).cast<float>());
+    }
+  }
   return cloud;
 }
 

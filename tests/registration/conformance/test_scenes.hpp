@@ -43,6 +43,26 @@ Result<Isometry3> kitti_T_velo0_velo(int index);
 /// with `noise` [m] Gaussian noise. Same seed, same points.
 PointCloud make_corridor(double length, double width, double height, double spacing, double noise, unsigned seed);
 
+/// A solid axis-aligned box [lo, hi] (a wall, a floor slab) [m].
+struct Box {
+  Eigen::Vector3d lo;
+  Eigen::Vector3d hi;
+};
+
+/// Two rooms of a building, 3 m high, with 0.3 m outer walls and 0.2 m floor and ceiling slabs,
+/// split by a partition wall of `thickness` [m] whose first face is at x = `x0`; the floor is at
+/// z = `floor_z`. Every face of every wall and slab is a solid surface.
+std::vector<Box> make_partitioned_rooms(double thickness, double x0, double floor_z);
+
+/// Points on every face of every box that is not inside another box (what a map of the
+/// building holds: both faces of every wall), `spacing` [m] apart on average, with `noise`.
+PointCloud sample_box_surfaces(const std::vector<Box>& boxes, double spacing, double noise, unsigned seed);
+
+/// A spinning LiDAR at T_world_sensor: `beams` rings over +-25 deg elevation, `azimuths` rays a
+/// ring, the first box surface each ray hits, with `noise` [m] along the ray, in the sensor frame.
+PointCloud ray_cast(const std::vector<Box>& boxes, const Isometry3& T_world_sensor, int beams, int azimuths, double noise,
+                    unsigned seed);
+
 /// Rotation angle [rad] and translation norm [m] of T_a^-1 * T_b.
 double rotation_error(const Isometry3& T_a, const Isometry3& T_b);
 double translation_error(const Isometry3& T_a, const Isometry3& T_b);

@@ -13,7 +13,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <istream>
+#include <limits>
 #include <ostream>
 #include <sstream>
 
@@ -24,10 +26,11 @@ struct Settings {
   double resolution = 1.0;        ///< [m] cell edge of the target grid
   double outlier_ratio = 0.55;    ///< expected fraction of source points without a matching cell
   int min_points_per_cell = 6;    ///< cells with fewer points get no distribution
-  double eigenvalue_ratio = 0.01; ///< cell covariance eigenvalues are raised to this times the largest
+  double eigenvalue_ratio = 0.001; ///< cell covariance eigenvalues are raised to this times the largest
   int neighbor_cells = 1;         ///< cells scored per source point: 1, 7 or 27
   int coarse_levels = 0;          ///< extra coarser grids that align() runs first (coarse to fine)
   double coarse_factor = 2.0;     ///< resolution ratio between consecutive levels
+  double split_gap = 0.05;        ///< [m] parallel surfaces further apart get a distribution each; 0: off
   int num_threads = 1;            ///< threads for the reductions
 };
 
@@ -96,7 +99,28 @@ std::vector<const NdtLevel*> levels_of(const TargetModel& target) {
   return levels;
 }
 
-constexpr char kMagic[8] = {'T', 'N', 'D', 'T', 'G', 'R', 'D', '1'};
+constexpr char kMagic[8] = {'T', 'N', 'D', 'T', 'G', 'R', 'D', '2'};
+
+/// Scores source point x against cell slot `c`: its only distribution, or, where the cell holds
+/// several surfaces, the one the point is nearest to (least Mahalanobis distance).
+inline void accumulate_cell(const NdtLevel& level, std::int32_t c, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                            const Eigen::Vector3d& x, const Eigen::Vector3d& p, const ScoreConstants& k, TermsAccumulator& acc) {
+  const std::uint32_t begin = level.first[static_cast<std::size_t>(c)];
+  const std::uint32_t end = level.first[static_cast<std::size_t>(c) + 1];
+  std::uint32_t best = begin;
+  if (end - begin > 1) {
+    double best_distance = std::numeric_limits<double>::infinity();
+    for (std::uint32_t g = begin; g < end; ++g) {
+      const Eigen::Vector3d q = p - level.means[g];
+      const double distance = q.dot(level.inv_covs[g] * q);
+      if (distance < best_distance) {
+        best_distance = distance;
+        best = g;
+      }
+    }
+  }
+  accumulate_p2d(R, t, x, level.means[best], level.inv_covs[best], k, acc);
+}
 
 template <typename T>
 void write_pod(std::ostream& out, const T& value) {
@@ -131,6 +155,10 @@ class NdtBackend final : public RegistrationBackend {
     table.add_int("neighbor_cells", s.neighbor_cells, "", "cells scored per source point: 1, 7 or 27").range(1, 27);
     table.add_int("coarse_levels", s.coarse_levels, "", "coarser grids that align() runs first (coarse to fine)").range(0, 4);
     table.add_double("coarse_factor", s.coarse_factor, "", "resolution ratio between consecutive levels").range(1.5, 8.0);
+    table.add_double("split_gap", s.split_gap, "m",
+                     "parallel surfaces in one cell further apart than this (both faces of a thin wall) keep a distribution "
+                     "each; 0 merges them")
+        .range(0.0, 10.0);
     return table;
   }
 
@@ -144,6 +172,7 @@ class NdtBackend final : public RegistrationBackend {
       s.neighbor_cells = params.get<int>("neighbor_cells");
       s.coarse_levels = params.get<int>("coarse_levels");
       s.coarse_factor = params.get<double>("coarse_factor");
+      s.split_gap = params.get<double>("split_gap");
       s.num_threads = std::max(1, context.num_threads);
       if (!(s.resolution >= 0.05 && s.resolution <= 100.0)) return invalid(params["resolution"], "must be in [0.05, 100] m");
       if (!(s.outlier_ratio >= 0.0 && s.outlier_ratio <= 0.99)) return invalid(params["outlier_ratio"], "must be in [0, 0.99]");
@@ -156,6 +185,7 @@ class NdtBackend final : public RegistrationBackend {
       }
       if (s.coarse_levels < 0 || s.coarse_levels > 4) return invalid(params["coarse_levels"], "must be in [0, 4]");
       if (!(s.coarse_factor >= 1.5 && s.coarse_factor <= 8.0)) return invalid(params["coarse_factor"], "must be in [1.5, 8]");
+      if (!(s.split_gap >= 0.0 && s.split_gap <= 10.0)) return invalid(params["split_gap"], "must be in [0, 10] m");
       settings_ = s;
       return Status::ok();
     } catch (const std::exception& e) {
@@ -192,6 +222,14 @@ class NdtBackend final : public RegistrationBackend {
       for (const Eigen::Vector3d& x : frame->points) accumulator.add(x, 0);
       target->levels.push_back(
           accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_cell), settings_.eigenvalue_ratio));
+      if (settings_.split_gap > 0.0) {
+        // Every grid keeps parallel surfaces apart: a coarse grid that averaged a wall's faces
+        // would hand the fine one a pose nearer the wrong face.
+        SurfaceLayerSettings layers;
+        layers.min_gap = settings_.split_gap;
+        layers.min_samples = static_cast<std::size_t>(settings_.min_points_per_cell);
+        target->levels.back() = split_surface_layers(target->levels.back(), frame->points, settings_.eigenvalue_ratio, layers);
+      }
       if (target->levels.back().size() == 0) {
         return Status::error(Status::Code::kInsufficientData,
                              "ndt: no cell of " + std::to_string(resolution) + " m has min_points_per_cell = " +
@@ -252,8 +290,11 @@ class NdtBackend final : public RegistrationBackend {
     for (const NdtLevel& level : one_shot->levels) {
       write_pod(out, level.resolution);
       write_pod(out, static_cast<std::uint64_t>(level.size()));
+      write_pod(out, static_cast<std::uint64_t>(level.means.size()));
       out.write(reinterpret_cast<const char*>(level.keys.data()), static_cast<std::streamsize>(level.size() * sizeof(std::uint64_t)));
-      for (std::size_t i = 0; i < level.size(); ++i) {
+      out.write(reinterpret_cast<const char*>(level.first.data()),
+                static_cast<std::streamsize>(level.first.size() * sizeof(std::uint32_t)));
+      for (std::size_t i = 0; i < level.means.size(); ++i) {
         const Eigen::Matrix3d& A = level.inv_covs[i];
         const double values[9] = {level.means[i].x(), level.means[i].y(), level.means[i].z(), A(0, 0), A(0, 1),
                                   A(0, 2),            A(1, 1),            A(1, 2),            A(2, 2)};
@@ -286,15 +327,23 @@ class NdtBackend final : public RegistrationBackend {
     for (std::uint64_t l = 0; l < num_levels; ++l) {
       NdtLevel level;
       std::uint64_t count = 0;
-      if (!read_pod(in, level.resolution) || !read_pod(in, count) || !(level.resolution > 0.0) || count > (1ull << 34)) {
+      std::uint64_t num_distributions = 0;
+      if (!read_pod(in, level.resolution) || !read_pod(in, count) || !read_pod(in, num_distributions) ||
+          !(level.resolution > 0.0) || count > (1ull << 31) || num_distributions < count || num_distributions > (1ull << 34)) {
         return Status::error(Status::Code::kParseError, "ndt: bad level header in the target");
       }
       level.inv_resolution = 1.0 / level.resolution;
       level.keys.resize(count);
-      level.means.resize(count);
-      level.inv_covs.resize(count);
+      level.first.resize(count + 1);
+      level.means.resize(num_distributions);
+      level.inv_covs.resize(num_distributions);
       in.read(reinterpret_cast<char*>(level.keys.data()), static_cast<std::streamsize>(count * sizeof(std::uint64_t)));
-      for (std::uint64_t i = 0; i < count && in; ++i) {
+      in.read(reinterpret_cast<char*>(level.first.data()), static_cast<std::streamsize>((count + 1) * sizeof(std::uint32_t)));
+      if (!in || level.first.front() != 0 || level.first.back() != num_distributions ||
+          std::adjacent_find(level.first.begin(), level.first.end(), std::greater_equal<std::uint32_t>()) != level.first.end()) {
+        return Status::error(Status::Code::kParseError, "ndt: bad cell offsets in the target");
+      }
+      for (std::uint64_t i = 0; i < num_distributions && in; ++i) {
         double v[9];
         in.read(reinterpret_cast<char*>(v), sizeof(v));
         level.means[i] = Eigen::Vector3d(v[0], v[1], v[2]);
@@ -314,9 +363,9 @@ class NdtBackend final : public RegistrationBackend {
   std::string target_fingerprint() const override {
     std::ostringstream out;
     out.precision(17);
-    out << "ndt/1 resolution=" << settings_.resolution << " min_points=" << settings_.min_points_per_cell
+    out << "ndt/2 resolution=" << settings_.resolution << " min_points=" << settings_.min_points_per_cell
         << " eigenvalue_ratio=" << settings_.eigenvalue_ratio << " coarse_levels=" << settings_.coarse_levels
-        << " coarse_factor=" << settings_.coarse_factor;
+        << " coarse_factor=" << settings_.coarse_factor << " split_gap=" << settings_.split_gap;
     return out.str();
   }
 
@@ -348,7 +397,7 @@ class NdtBackend final : public RegistrationBackend {
         if (neighbors == 1) {
           const std::int32_t slot = level.index.find(key);
           if (slot >= 0) {
-            accumulate_p2d(R, t, x, level.means[slot], level.inv_covs[slot], k, acc);
+            accumulate_cell(level, slot, R, t, x, p, k, acc);
             found = true;
           }
         } else {
@@ -360,7 +409,7 @@ class NdtBackend final : public RegistrationBackend {
                 if (!offset_voxel(key, dx, dy, dz, neighbor)) continue;
                 const std::int32_t slot = level.index.find(neighbor);
                 if (slot < 0) continue;
-                accumulate_p2d(R, t, x, level.means[slot], level.inv_covs[slot], k, acc);
+                accumulate_cell(level, slot, R, t, x, p, k, acc);
                 found = true;
               }
             }

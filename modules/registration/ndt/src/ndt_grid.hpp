@@ -1,13 +1,17 @@
 // The NDT target: a grid of cells of edge r, each with the normal distribution of its points
-// (Biber and Strasser 2003; Magnusson 2009), stored as mean and inverse covariance.
+// (Biber and Strasser 2003; Magnusson 2009), stored as mean and inverse covariance. A cell that
+// holds parallel surfaces (both faces of a thin wall) holds one distribution per surface.
 #pragma once
 
+#include <tether/surface_layers.hpp>
 #include <tether/voxel_hash.hpp>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cstdint>
+#include <numeric>
 #include <vector>
 
 namespace tether::ndt {
@@ -16,12 +20,19 @@ namespace tether::ndt {
 struct NdtLevel {
   double resolution = 1.0;                  ///< [m] cell edge
   double inv_resolution = 1.0;              ///< [1/m]
-  VoxelIndex index;                         ///< cell key -> slot
-  std::vector<std::uint64_t> keys;          ///< per slot
-  std::vector<Eigen::Vector3d> means;       ///< [m] per slot
-  std::vector<Eigen::Matrix3d> inv_covs;    ///< [1/m^2] per slot, regularized
+  VoxelIndex index;                         ///< cell key -> cell slot
+  std::vector<std::uint64_t> keys;          ///< per cell slot
+  std::vector<std::uint32_t> first;         ///< per cell slot + 1: its distributions are [first[c], first[c + 1])
+  std::vector<Eigen::Vector3d> means;       ///< [m] per distribution
+  std::vector<Eigen::Matrix3d> inv_covs;    ///< [1/m^2] per distribution, regularized
 
-  std::size_t size() const { return means.size(); }
+  std::size_t size() const { return keys.size(); }
+
+  /// One distribution per cell: first = 0, 1, ..., n.
+  void one_distribution_per_cell() {
+    first.resize(keys.size() + 1);
+    std::iota(first.begin(), first.end(), 0u);
+  }
 };
 
 /// How cell covariances are made well-conditioned: eigenvalues below `eigenvalue_ratio` times
@@ -85,6 +96,7 @@ struct CellAccumulator {
       level.means.push_back(origins[i] + mean);
       level.inv_covs.push_back(inv);
     }
+    level.one_distribution_per_cell();
     level.index.rebuild(level.keys);
     return level;
   }
@@ -111,5 +123,138 @@ struct CellAccumulator {
     index.rebuild(keys);
   }
 };
+
+/// Mean and regularized inverse covariance of `points` (at least 2); false when degenerate.
+inline bool distribution_of(const std::vector<Eigen::Vector3d>& points, double eigenvalue_ratio, Eigen::Vector3d& mean,
+                            Eigen::Matrix3d& inv) {
+  if (points.size() < 2) return false;
+  const Eigen::Vector3d origin = points.front();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d sum_squares = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& p : points) {
+    sum += p - origin;
+    sum_squares += (p - origin) * (p - origin).transpose();
+  }
+  const double n = static_cast<double>(points.size());
+  const Eigen::Vector3d offset = sum / n;
+  const Eigen::Matrix3d C = (sum_squares - n * offset * offset.transpose()) / (n - 1.0);
+  mean = origin + offset;
+  return regularized_inverse(C, eigenvalue_ratio, inv);
+}
+
+/// Normals of the points of one cell (zero where unknown): the thinnest direction of the points
+/// in each sub-cell of edge `edge` [m], where those points are flat.
+inline void sub_cell_normals(const std::vector<Eigen::Vector3d>& points, double edge, std::vector<Eigen::Vector3d>& normals) {
+  const Eigen::Vector3d origin = points.front();
+  VoxelIndex index;
+  std::vector<std::uint64_t> keys;
+  std::vector<std::int32_t> sub(points.size(), -1);
+  std::vector<int> counts;
+  std::vector<Eigen::Vector3d> sums;
+  std::vector<Eigen::Matrix3d> outers;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d q = points[i] - origin;
+    std::uint64_t key;
+    if (!voxel_key(q, 1.0 / edge, key)) continue;
+    bool inserted = false;
+    sub[i] = index.insert(key, static_cast<std::int32_t>(keys.size()), inserted);
+    if (inserted) {
+      keys.push_back(key);
+      counts.push_back(0);
+      sums.push_back(Eigen::Vector3d::Zero());
+      outers.push_back(Eigen::Matrix3d::Zero());
+    }
+    sums[sub[i]] += q;
+    outers[sub[i]] += q * q.transpose();
+    ++counts[sub[i]];
+  }
+  std::vector<Eigen::Vector3d> sub_normal(counts.size(), Eigen::Vector3d::Zero());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  for (std::size_t c = 0; c < counts.size(); ++c) {
+    if (counts[c] < 4) continue;
+    const Eigen::Vector3d mean = sums[c] / counts[c];
+    solver.computeDirect(outers[c] / counts[c] - mean * mean.transpose());
+    const Eigen::Vector3d values = solver.eigenvalues();
+    if (values[0] < 0.1 * values[1]) sub_normal[c] = solver.eigenvectors().col(0);
+  }
+  normals.assign(points.size(), Eigen::Vector3d::Zero());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (sub[i] >= 0) normals[i] = sub_normal[static_cast<std::size_t>(sub[i])];
+  }
+}
+
+/// `merged` (one distribution per cell, from `points`) with every cell that holds parallel
+/// surfaces split into one distribution per surface; the other cells are kept as they are.
+inline NdtLevel split_surface_layers(const NdtLevel& merged, const std::vector<Eigen::Vector3d>& points,
+                                     double eigenvalue_ratio, const SurfaceLayerSettings& settings) {
+  const std::size_t num_cells = merged.size();
+  std::vector<std::int32_t> cell_of(points.size(), -1);
+  std::vector<std::uint32_t> start(num_cells + 1, 0);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::uint64_t key;
+    if (!voxel_key(points[i], merged.inv_resolution, key)) continue;
+    cell_of[i] = merged.index.find(key);
+    if (cell_of[i] >= 0) ++start[static_cast<std::size_t>(cell_of[i]) + 1];
+  }
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<std::uint32_t> members(start.back());
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (cell_of[i] >= 0) members[fill[static_cast<std::size_t>(cell_of[i])]++] = static_cast<std::uint32_t>(i);
+  }
+
+  NdtLevel level;
+  level.resolution = merged.resolution;
+  level.inv_resolution = merged.inv_resolution;
+  level.keys = merged.keys;
+  level.first.reserve(num_cells + 1);
+  level.first.push_back(0);
+  std::vector<Eigen::Vector3d> cell_points;
+  std::vector<Eigen::Vector3d> normals;
+  std::vector<std::uint32_t> labels;
+  std::vector<std::vector<Eigen::Vector3d>> layers;
+  for (std::size_t c = 0; c < num_cells; ++c) {
+    const std::uint32_t begin = start[c];
+    const std::uint32_t count = start[c + 1] - begin;
+    const std::size_t before = level.means.size();
+    if (count >= 2 * settings.min_samples) {
+      cell_points.clear();
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (std::uint32_t j = 0; j < count; ++j) {
+        cell_points.push_back(points[members[begin + j]]);
+        mean += cell_points.back();
+      }
+      mean /= count;
+      Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+      for (const Eigen::Vector3d& p : cell_points) scatter += (p - mean) * (p - mean).transpose();
+      scatter /= count;
+      std::size_t num_layers = 1;
+      if (may_hold_layers(scatter, settings)) {
+        // Normals from patches a few gaps wide (at most a quarter of the cell): small enough to
+        // be flat, large enough to hold a handful of points.
+        sub_cell_normals(cell_points, std::min(0.25 * merged.resolution, 5.0 * settings.min_gap), normals);
+        num_layers = label_surface_layers(cell_points, normals, settings, labels);
+      }
+      if (num_layers > 1) {
+        layers.assign(num_layers, {});
+        for (std::uint32_t j = 0; j < count; ++j) layers[labels[j]].push_back(cell_points[j]);
+        for (const std::vector<Eigen::Vector3d>& layer : layers) {
+          Eigen::Vector3d layer_mean;
+          Eigen::Matrix3d inv;
+          if (layer.size() < settings.min_samples || !distribution_of(layer, eigenvalue_ratio, layer_mean, inv)) continue;
+          level.means.push_back(layer_mean);
+          level.inv_covs.push_back(inv);
+        }
+      }
+    }
+    if (level.means.size() == before) {
+      level.means.push_back(merged.means[c]);
+      level.inv_covs.push_back(merged.inv_covs[c]);
+    }
+    level.first.push_back(static_cast<std::uint32_t>(level.means.size()));
+  }
+  level.index.rebuild(level.keys);
+  return level;
+}
 
 }  // namespace tether::ndt

@@ -13,7 +13,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <istream>
+#include <limits>
 #include <ostream>
 #include <sstream>
 
@@ -29,6 +31,7 @@ struct Settings {
   int coarse_levels = 0;                                   ///< extra coarser target levels used by align()
   double coarse_factor = 2.0;                              ///< resolution ratio between consecutive levels
   int min_points_per_voxel = 1;                            ///< voxels with fewer Gaussians are dropped
+  double split_gap = 0.05;                                 ///< [m] parallel surfaces further apart get a Gaussian each; 0: off
   int num_threads = 1;                                     ///< threads for covariances and reductions
 };
 
@@ -98,6 +101,30 @@ class VgicpIncrementalTarget final : public IncrementalTarget {
   VoxelLevel level_;
 };
 
+/// Adds the error of one source Gaussian against voxel slot `v`: against its only Gaussian, or,
+/// where the voxel holds several surfaces, against the one it fits best (least error).
+inline bool accumulate_voxel(const VoxelLevel& level, std::int32_t v, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                             const Eigen::Vector3d& mu_s, const Eigen::Matrix3d& C_s, TermsAccumulator& acc) {
+  const std::uint32_t begin = level.first[static_cast<std::size_t>(v)];
+  const std::uint32_t end = level.first[static_cast<std::size_t>(v) + 1];
+  std::uint32_t best = begin;
+  if (end - begin > 1) {
+    // The surface the point is nearest to by the target's own shape (the fused covariance
+    // would cost an inverse per candidate and chooses the same surface: they are far apart).
+    const Eigen::Vector3d p = R * mu_s + t;
+    double best_distance = std::numeric_limits<double>::infinity();
+    for (std::uint32_t g = begin; g < end; ++g) {
+      const Eigen::Vector3d d = p - level.means[g];
+      const double distance = d.dot(level.selectors[g] * d);
+      if (distance < best_distance) {
+        best_distance = distance;
+        best = g;
+      }
+    }
+  }
+  return accumulate_d2d<true>(R, t, mu_s, C_s, level.means[best], level.covs[best], acc);
+}
+
 /// The finest level of a target from this backend, or null.
 const VoxelLevel* finest_level(const TargetModel& target) {
   if (const auto* one_shot = dynamic_cast<const VgicpTarget*>(&target)) {
@@ -108,7 +135,7 @@ const VoxelLevel* finest_level(const TargetModel& target) {
 }
 
 // Binary target format: magic, format version, fingerprint, levels.
-constexpr char kMagic[8] = {'T', 'V', 'G', 'I', 'C', 'P', 'T', '1'};
+constexpr char kMagic[8] = {'T', 'V', 'G', 'I', 'C', 'P', 'T', '2'};
 
 template <typename T>
 void write_pod(std::ostream& out, const T& value) {
@@ -141,6 +168,10 @@ class VgicpBackend final : public RegistrationBackend {
         .range(0, 4);
     table.add_double("coarse_factor", s.coarse_factor, "", "resolution ratio between consecutive levels").range(1.5, 8.0);
     table.add_int("min_points_per_voxel", s.min_points_per_voxel, "", "voxels with fewer points are dropped").range(1, 1000);
+    table.add_double("split_gap", s.split_gap, "m",
+                     "parallel surfaces in one voxel further apart than this (both faces of a thin wall) keep a Gaussian each; "
+                     "0 averages them")
+        .range(0.0, 10.0);
     return table;
   }
 
@@ -164,6 +195,7 @@ class VgicpBackend final : public RegistrationBackend {
       s.coarse_levels = params.get<int>("coarse_levels");
       s.coarse_factor = params.get<double>("coarse_factor");
       s.min_points_per_voxel = params.get<int>("min_points_per_voxel");
+      s.split_gap = params.get<double>("split_gap");
       s.num_threads = std::max(1, context.num_threads);
 
       if (!(s.resolution >= 0.01 && s.resolution <= 100.0)) return invalid(params["resolution"], "must be in [0.01, 100] m");
@@ -177,6 +209,7 @@ class VgicpBackend final : public RegistrationBackend {
       if (s.coarse_levels < 0 || s.coarse_levels > 4) return invalid(params["coarse_levels"], "must be in [0, 4]");
       if (!(s.coarse_factor >= 1.5 && s.coarse_factor <= 8.0)) return invalid(params["coarse_factor"], "must be in [1.5, 8]");
       if (s.min_points_per_voxel < 1) return invalid(params["min_points_per_voxel"], "must be at least 1");
+      if (!(s.split_gap >= 0.0 && s.split_gap <= 10.0)) return invalid(params["split_gap"], "must be in [0, 10] m");
       settings_ = s;
       return Status::ok();
     } catch (const std::exception& e) {
@@ -208,6 +241,13 @@ class VgicpBackend final : public RegistrationBackend {
       accumulator.with_spread = level > 0;
       for (std::size_t i = 0; i < frame->means.size(); ++i) accumulator.add(frame->means[i], frame->covs[i], 0);
       target->levels.push_back(accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_voxel)));
+      if (settings_.split_gap > 0.0) {
+        // Every level keeps parallel surfaces apart: a coarse level that averaged a wall's faces
+        // would hand the fine level a pose nearer the wrong face.
+        SurfaceLayerSettings layers;
+        layers.min_gap = settings_.split_gap;
+        target->levels.back() = split_surface_layers(target->levels.back(), frame->means, frame->covs, layers, level > 0);
+      }
       if (target->levels.back().size() == 0) {
         return Status::error(Status::Code::kInsufficientData,
                              "vgicp: no voxel has min_points_per_voxel = " + std::to_string(settings_.min_points_per_voxel) +
@@ -280,8 +320,11 @@ class VgicpBackend final : public RegistrationBackend {
     for (const VoxelLevel& level : one_shot->levels) {
       write_pod(out, level.resolution);
       write_pod(out, static_cast<std::uint64_t>(level.size()));
+      write_pod(out, static_cast<std::uint64_t>(level.means.size()));
       out.write(reinterpret_cast<const char*>(level.keys.data()), static_cast<std::streamsize>(level.size() * sizeof(std::uint64_t)));
-      for (std::size_t i = 0; i < level.size(); ++i) {
+      out.write(reinterpret_cast<const char*>(level.first.data()),
+                static_cast<std::streamsize>(level.first.size() * sizeof(std::uint32_t)));
+      for (std::size_t i = 0; i < level.means.size(); ++i) {
         const Eigen::Matrix3d& C = level.covs[i];
         const double values[9] = {level.means[i].x(), level.means[i].y(), level.means[i].z(), C(0, 0), C(0, 1),
                                   C(0, 2),            C(1, 1),            C(1, 2),            C(2, 2)};
@@ -315,15 +358,23 @@ class VgicpBackend final : public RegistrationBackend {
     for (std::uint64_t l = 0; l < num_levels; ++l) {
       VoxelLevel level;
       std::uint64_t count = 0;
-      if (!read_pod(in, level.resolution) || !read_pod(in, count) || !(level.resolution > 0.0) || count > (1ull << 34)) {
+      std::uint64_t num_gaussians = 0;
+      if (!read_pod(in, level.resolution) || !read_pod(in, count) || !read_pod(in, num_gaussians) ||
+          !(level.resolution > 0.0) || count > (1ull << 31) || num_gaussians < count || num_gaussians > (1ull << 34)) {
         return Status::error(Status::Code::kParseError, "vgicp: bad level header in the target");
       }
       level.inv_resolution = 1.0 / level.resolution;
       level.keys.resize(count);
-      level.means.resize(count);
-      level.covs.resize(count);
+      level.first.resize(count + 1);
+      level.means.resize(num_gaussians);
+      level.covs.resize(num_gaussians);
       in.read(reinterpret_cast<char*>(level.keys.data()), static_cast<std::streamsize>(count * sizeof(std::uint64_t)));
-      for (std::uint64_t i = 0; i < count && in; ++i) {
+      in.read(reinterpret_cast<char*>(level.first.data()), static_cast<std::streamsize>((count + 1) * sizeof(std::uint32_t)));
+      if (!in || level.first.front() != 0 || level.first.back() != num_gaussians ||
+          std::adjacent_find(level.first.begin(), level.first.end(), std::greater_equal<std::uint32_t>()) != level.first.end()) {
+        return Status::error(Status::Code::kParseError, "vgicp: bad voxel offsets in the target");
+      }
+      for (std::uint64_t i = 0; i < num_gaussians && in; ++i) {
         double v[9];
         in.read(reinterpret_cast<char*>(v), sizeof(v));
         level.means[i] = Eigen::Vector3d(v[0], v[1], v[2]);
@@ -335,6 +386,7 @@ class VgicpBackend final : public RegistrationBackend {
       if (!in) return Status::error(Status::Code::kParseError, "vgicp: truncated target data");
       level.index.rebuild(level.keys);
       if (level.index.size() != count) return Status::error(Status::Code::kParseError, "vgicp: duplicate voxels in the target");
+      level.prepare_selectors();
       target->levels.push_back(std::move(level));
     }
     return std::shared_ptr<const TargetModel>(std::move(target));
@@ -343,10 +395,10 @@ class VgicpBackend final : public RegistrationBackend {
   std::string target_fingerprint() const override {
     std::ostringstream out;
     out.precision(17);
-    out << "vgicp/1 resolution=" << settings_.resolution << " k=" << settings_.k_neighbors
+    out << "vgicp/2 resolution=" << settings_.resolution << " k=" << settings_.k_neighbors
         << " regularization=" << to_string(settings_.regularization) << " epsilon=" << settings_.regularization_epsilon
         << " coarse_levels=" << settings_.coarse_levels << " coarse_factor=" << settings_.coarse_factor
-        << " min_points=" << settings_.min_points_per_voxel;
+        << " min_points=" << settings_.min_points_per_voxel << " split_gap=" << settings_.split_gap;
     return out.str();
   }
 
@@ -390,9 +442,7 @@ class VgicpBackend final : public RegistrationBackend {
         bool found = false;
         if (neighbors == 1) {
           const std::int32_t slot = level.index.find(key);
-          if (slot >= 0) {
-            found = accumulate_d2d<true>(R, t, frame.means[i], frame.covs[i], level.means[slot], level.covs[slot], acc);
-          }
+          if (slot >= 0) found = accumulate_voxel(level, slot, R, t, frame.means[i], frame.covs[i], acc);
         } else {
           const int reach = 1;
           for (int dx = -reach; dx <= reach; ++dx) {
@@ -403,7 +453,7 @@ class VgicpBackend final : public RegistrationBackend {
                 if (!offset_voxel(key, dx, dy, dz, neighbor)) continue;
                 const std::int32_t slot = level.index.find(neighbor);
                 if (slot < 0) continue;
-                found |= accumulate_d2d<true>(R, t, frame.means[i], frame.covs[i], level.means[slot], level.covs[slot], acc);
+                found |= accumulate_voxel(level, slot, R, t, frame.means[i], frame.covs[i], acc);
               }
             }
           }

@@ -1,12 +1,16 @@
 // The VGICP target: voxels of resolution r, each holding the mean of its points' means and the
-// mean of their covariances (paper, Sec. "Point Cloud Registration Factor").
+// mean of their covariances (paper, Sec. "Point Cloud Registration Factor"). A voxel that holds
+// parallel surfaces (both faces of a thin wall) holds one such Gaussian per surface.
 #pragma once
 
+#include <tether/surface_layers.hpp>
 #include <tether/voxel_hash.hpp>
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 
 #include <cstdint>
+#include <numeric>
 #include <vector>
 
 namespace tether::vgicp {
@@ -15,12 +19,34 @@ namespace tether::vgicp {
 struct VoxelLevel {
   double resolution = 1.0;                ///< [m] voxel edge
   double inv_resolution = 1.0;            ///< [1/m]
-  VoxelIndex index;                       ///< voxel key -> slot
-  std::vector<std::uint64_t> keys;        ///< per slot
-  std::vector<Eigen::Vector3d> means;     ///< [m] per slot, target frame
-  std::vector<Eigen::Matrix3d> covs;      ///< [m^2] per slot
+  VoxelIndex index;                       ///< voxel key -> voxel slot
+  std::vector<std::uint64_t> keys;        ///< per voxel slot
+  std::vector<std::uint32_t> first;       ///< per voxel slot + 1: its Gaussians are [first[v], first[v + 1])
+  std::vector<Eigen::Vector3d> means;     ///< [m] per Gaussian, target frame
+  std::vector<Eigen::Matrix3d> covs;      ///< [m^2] per Gaussian
+  /// [1/m^2] per Gaussian of a voxel with several (identity elsewhere): picks the surface a point
+  /// belongs to with one product instead of a fused inverse per candidate.
+  std::vector<Eigen::Matrix3d> selectors;
 
-  std::size_t size() const { return means.size(); }
+  std::size_t size() const { return keys.size(); }
+
+  /// Fills `selectors` from `covs` and `first`.
+  void prepare_selectors() {
+    selectors.assign(covs.size(), Eigen::Matrix3d::Identity());
+    for (std::size_t v = 0; v + 1 < first.size(); ++v) {
+      if (first[v + 1] - first[v] < 2) continue;
+      for (std::uint32_t g = first[v]; g < first[v + 1]; ++g) {
+        const Eigen::Matrix3d inverse = covs[g].inverse();
+        if (inverse.allFinite()) selectors[g] = inverse;
+      }
+    }
+  }
+
+  /// One Gaussian per voxel: first = 0, 1, ..., n.
+  void one_gaussian_per_voxel() {
+    first.resize(keys.size() + 1);
+    std::iota(first.begin(), first.end(), 0u);
+  }
 };
 
 /// Running sums of the Gaussians that fell into each voxel.
@@ -83,6 +109,7 @@ struct VoxelAccumulator {
       }
       level.covs.push_back(cov);
     }
+    level.one_gaussian_per_voxel();
     level.index.rebuild(level.keys);
     return level;
   }
@@ -107,5 +134,97 @@ struct VoxelAccumulator {
     index.rebuild(keys);
   }
 };
+
+/// `merged` (one Gaussian per voxel, from `means` and `covs`) with every voxel that holds parallel
+/// surfaces split into one Gaussian per surface; the other voxels are kept as they are. With
+/// `with_spread` (coarse levels), each surface's Gaussian also spans the scatter of its means.
+inline VoxelLevel split_surface_layers(const VoxelLevel& merged, const std::vector<Eigen::Vector3d>& means,
+                                       const std::vector<Eigen::Matrix3d>& covs, const SurfaceLayerSettings& settings,
+                                       bool with_spread) {
+  // Members of each voxel, by counting sort.
+  const std::size_t num_voxels = merged.size();
+  std::vector<std::int32_t> voxel_of(means.size(), -1);
+  std::vector<std::uint32_t> start(num_voxels + 1, 0);
+  for (std::size_t i = 0; i < means.size(); ++i) {
+    std::uint64_t key;
+    if (!voxel_key(means[i], merged.inv_resolution, key)) continue;
+    voxel_of[i] = merged.index.find(key);
+    if (voxel_of[i] >= 0) ++start[static_cast<std::size_t>(voxel_of[i]) + 1];
+  }
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<std::uint32_t> members(start.back());
+  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+  for (std::size_t i = 0; i < means.size(); ++i) {
+    if (voxel_of[i] >= 0) members[fill[static_cast<std::size_t>(voxel_of[i])]++] = static_cast<std::uint32_t>(i);
+  }
+
+  VoxelLevel level;
+  level.resolution = merged.resolution;
+  level.inv_resolution = merged.inv_resolution;
+  level.keys = merged.keys;
+  level.first.reserve(num_voxels + 1);
+  level.first.push_back(0);
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Vector3d> normals;
+  std::vector<std::uint32_t> labels;
+  for (std::size_t v = 0; v < num_voxels; ++v) {
+    const std::uint32_t begin = start[v];
+    const std::uint32_t count = start[v + 1] - begin;
+    std::size_t num_layers = 1;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    if (count >= 2 * settings.min_samples) {
+      positions.clear();
+      for (std::uint32_t j = 0; j < count; ++j) {
+        positions.push_back(means[members[begin + j]]);
+        mean += positions.back();
+      }
+      mean /= count;
+      Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+      for (const Eigen::Vector3d& p : positions) scatter += (p - mean) * (p - mean).transpose();
+      scatter /= count;
+      if (may_hold_layers(scatter, settings)) {
+        normals.clear();
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+        for (std::uint32_t j = 0; j < count; ++j) {
+          solver.computeDirect(covs[members[begin + j]]);
+          // A normal only where the neighbourhood is flat; a rounder one says nothing.
+          const Eigen::Vector3d values = solver.eigenvalues();
+          normals.push_back(values[0] < 0.1 * values[1] ? Eigen::Vector3d(solver.eigenvectors().col(0))
+                                                        : Eigen::Vector3d::Zero());
+        }
+        num_layers = label_surface_layers(positions, normals, settings, labels);
+      }
+    }
+    if (num_layers == 1) {
+      level.means.push_back(merged.means[v]);
+      level.covs.push_back(merged.covs[v]);
+    } else {
+      std::vector<Eigen::Vector3d> sum_means(num_layers, Eigen::Vector3d::Zero());
+      std::vector<Eigen::Matrix3d> sum_covs(num_layers, Eigen::Matrix3d::Zero());
+      std::vector<Eigen::Matrix3d> sum_outer(num_layers, Eigen::Matrix3d::Zero());
+      std::vector<std::uint32_t> counts(num_layers, 0);
+      for (std::uint32_t j = 0; j < count; ++j) {
+        const std::uint32_t i = members[begin + j];
+        const Eigen::Vector3d d = means[i] - mean;  // relative to the voxel's mean, for precision
+        sum_means[labels[j]] += d;
+        sum_covs[labels[j]] += covs[i];
+        sum_outer[labels[j]] += d * d.transpose();
+        ++counts[labels[j]];
+      }
+      for (std::size_t l = 0; l < num_layers; ++l) {
+        if (counts[l] == 0) continue;
+        const Eigen::Vector3d offset = sum_means[l] / counts[l];
+        Eigen::Matrix3d cov = sum_covs[l] / counts[l];
+        if (with_spread) cov += sum_outer[l] / counts[l] - offset * offset.transpose();
+        level.means.push_back(mean + offset);
+        level.covs.push_back(cov);
+      }
+    }
+    level.first.push_back(static_cast<std::uint32_t>(level.means.size()));
+  }
+  level.index.rebuild(level.keys);
+  level.prepare_selectors();
+  return level;
+}
 
 }  // namespace tether::vgicp
