@@ -208,10 +208,16 @@ class NdtBackend final : public RegistrationBackend {
     NdtSource points;
     points.points.resize(cloud.points.size());
     for (std::size_t i = 0; i < cloud.points.size(); ++i) points.points[i] = cloud.points[i].cast<double>();
-    return build_target(points);
+    return build(points, true);
   }
 
+  // A scan's own model (scan-to-scan targets, one per frame) sees each wall from one side, so only
+  // targets from clouds (maps, built once and cached) pay for keeping parallel surfaces apart.
   Result<std::shared_ptr<const TargetModel>> build_target(const SourceModel& source) const override {
+    return build(source, false);
+  }
+
+  Result<std::shared_ptr<const TargetModel>> build(const SourceModel& source, bool split_surfaces) const {
     const auto* frame = dynamic_cast<const NdtSource*>(&source);
     if (frame == nullptr) return Status::error(Status::Code::kInvalidArgument, "ndt: the source model is not an ndt source");
     auto target = std::make_shared<NdtTarget>();
@@ -222,7 +228,7 @@ class NdtBackend final : public RegistrationBackend {
       for (const Eigen::Vector3d& x : frame->points) accumulator.add(x, 0);
       target->levels.push_back(
           accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_cell), settings_.eigenvalue_ratio));
-      if (settings_.split_gap > 0.0) {
+      if (split_surfaces && settings_.split_gap > 0.0) {
         // Every grid keeps parallel surfaces apart: a coarse grid that averaged a wall's faces
         // would hand the fine one a pose nearer the wrong face.
         SurfaceLayerSettings layers;

@@ -226,10 +226,16 @@ class VgicpBackend final : public RegistrationBackend {
   Result<std::shared_ptr<const TargetModel>> build_target(const PointCloud& cloud) const override {
     auto source = make_source(cloud, "vgicp: target");
     if (!source) return source.status();
-    return build_target(*source.value());
+    return build(*source.value(), true);
   }
 
+  // A scan's own model (scan-to-scan targets, one per frame) sees each wall from one side, so only
+  // targets from clouds (maps, built once and cached) pay for keeping parallel surfaces apart.
   Result<std::shared_ptr<const TargetModel>> build_target(const SourceModel& source) const override {
+    return build(source, false);
+  }
+
+  Result<std::shared_ptr<const TargetModel>> build(const SourceModel& source, bool split_surfaces) const {
     const auto* frame = dynamic_cast<const VgicpSource*>(&source);
     if (frame == nullptr) return Status::error(Status::Code::kInvalidArgument, "vgicp: the source model is not a vgicp source");
     if (frame->means.empty()) return Status::error(Status::Code::kInsufficientData, "vgicp: the source model is empty");
@@ -241,7 +247,7 @@ class VgicpBackend final : public RegistrationBackend {
       accumulator.with_spread = level > 0;
       for (std::size_t i = 0; i < frame->means.size(); ++i) accumulator.add(frame->means[i], frame->covs[i], 0);
       target->levels.push_back(accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_voxel)));
-      if (settings_.split_gap > 0.0) {
+      if (split_surfaces && settings_.split_gap > 0.0) {
         // Every level keeps parallel surfaces apart: a coarse level that averaged a wall's faces
         // would hand the fine level a pose nearer the wrong face.
         SurfaceLayerSettings layers;
