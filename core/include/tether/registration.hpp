@@ -68,6 +68,10 @@ struct AlignSettings {
   double rotation_epsilon = 1e-4;      ///< [rad] stop when the update's rotation is below this...
   double translation_epsilon = 1e-4;   ///< [m] ...and its translation below this
   double initial_lambda = 1e-6;        ///< LM damping at the first iteration
+  /// Run the target's coarser levels first (a backend's `coarse_levels`), which widens the basin to
+  /// about a metre and several degrees. Off when T_init is already good to a voxel (an IMU
+  /// prediction), where they would only cost time.
+  bool coarse_to_fine = true;
 };
 
 /// Outcome of align().

@@ -216,6 +216,7 @@ struct Estimator::Impl : public FactorWindow {
     align_settings.max_iterations = settings.prealign_iterations;
     align_settings.rotation_epsilon = 1e-4;
     align_settings.translation_epsilon = 1e-3;
+    align_settings.coarse_to_fine = false;  // from the IMU prediction: already within a voxel
     const Isometry3 predicted = f.T();
     const auto plausible = [&](const Isometry3& T_world_imu) {
       const Vector6 xi = se3_log(predicted.inverse() * T_world_imu);

@@ -265,11 +265,12 @@ class NdtBackend final : public RegistrationBackend {
 
   Result<AlignResult> align(const TargetModel& target, const SourceModel& source, const Isometry3& T_init,
                             const AlignSettings& settings) const override {
-    const std::vector<const NdtLevel*> levels = levels_of(target);
+    std::vector<const NdtLevel*> levels = levels_of(target);
     const auto* frame = dynamic_cast<const NdtSource*>(&source);
     if (levels.empty() || frame == nullptr) {
       return Status::error(Status::Code::kInvalidArgument, "ndt: align() needs a target and a source built by ndt");
     }
+    if (!settings.coarse_to_fine) levels.erase(levels.begin(), levels.end() - 1);
     if (!T_init.matrix().allFinite()) return Status::error(Status::Code::kInvalidArgument, "ndt: T_init is not finite");
     AlignResult result;
     result.T_target_source = T_init;

@@ -12,8 +12,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <atomic>
 #include <cstring>
 #include <functional>
+#include <mutex>
 #include <istream>
 #include <limits>
 #include <ostream>
@@ -28,7 +30,7 @@ struct Settings {
   Regularization regularization = Regularization::kPlane;  ///< how neighbourhood covariances are conditioned
   double regularization_epsilon = 1e-3;                    ///< smallest eigenvalue after regularization (see above)
   int neighbor_voxels = 1;                                 ///< voxels looked up per source point: 1, 7 or 27
-  int coarse_levels = 0;                                   ///< extra coarser target levels used by align()
+  int coarse_levels = 2;                                   ///< extra coarser target levels used by align()
   double coarse_factor = 2.0;                              ///< resolution ratio between consecutive levels
   int min_points_per_voxel = 1;                            ///< voxels with fewer Gaussians are dropped
   double split_gap = 0.05;                                 ///< [m] parallel surfaces further apart get a Gaussian each; 0: off
@@ -55,10 +57,62 @@ class VgicpSource final : public SourceModel {
 };
 
 /// One-shot target; levels_[0] is the finest, the others are coarser (for align()).
+/// One-shot target: the fine level, and the coarser ones that align() runs first. Targets of
+/// maps get them at once (they are built once and cached); a scan's own target (one per frame)
+/// builds them on the first align() that asks, which the estimator's alignments from the IMU
+/// prediction never do.
 class VgicpTarget final : public TargetModel {
  public:
-  std::size_t size() const override { return levels.empty() ? 0 : levels.front().size(); }
-  std::vector<VoxelLevel> levels;
+  std::size_t size() const override { return fine.size(); }
+
+  VoxelLevel fine;
+  bool split_surfaces = false;  ///< parallel surfaces keep a Gaussian each (targets from clouds)
+
+  /// The coarse levels, finest first, built from the fine level's Gaussians on first use.
+  /// Thread-safe: `fine` is never touched, and the coarse levels are built once under a lock.
+  const std::vector<VoxelLevel>& coarse_levels(const Settings& settings) const {
+    if (!coarse_complete_.load(std::memory_order_acquire)) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!coarse_complete_.load(std::memory_order_relaxed)) {
+        coarse_ = build_coarse_levels(settings);
+        coarse_complete_.store(true, std::memory_order_release);
+      }
+    }
+    return coarse_;
+  }
+
+  /// For a target read back from a cache: its coarse levels as stored.
+  void set_coarse_levels(std::vector<VoxelLevel> levels) {
+    coarse_ = std::move(levels);
+    coarse_complete_.store(true, std::memory_order_release);
+  }
+
+ private:
+  std::vector<VoxelLevel> build_coarse_levels(const Settings& settings) const {
+    std::vector<VoxelLevel> levels;
+    double resolution = settings.resolution;
+    for (int level = 1; level <= settings.coarse_levels; ++level) {
+      resolution *= settings.coarse_factor;
+      VoxelAccumulator accumulator;
+      accumulator.resolution = resolution;
+      accumulator.with_spread = true;  // a coarse voxel is as wide as what it holds: the wider basin
+      for (std::size_t g = 0; g < fine.means.size(); ++g) accumulator.add(fine.means[g], fine.covs[g], 0);
+      levels.push_back(accumulator.finalize(1));
+      if (split_surfaces && settings.split_gap > 0.0) {
+        // A coarse level that averaged a wall's faces would hand the fine one a pose nearer the
+        // wrong face. Each fine Gaussian stands for a patch, so two of them make a layer.
+        SurfaceLayerSettings layers;
+        layers.min_gap = settings.split_gap;
+        layers.min_samples = 2;
+        levels.back() = split_surface_layers(levels.back(), fine.means, fine.covs, layers, true);
+      }
+    }
+    return levels;
+  }
+
+  mutable std::mutex mutex_;
+  mutable std::atomic<bool> coarse_complete_{false};
+  mutable std::vector<VoxelLevel> coarse_;
 };
 
 class VgicpIncrementalTarget final : public IncrementalTarget {
@@ -127,9 +181,7 @@ inline bool accumulate_voxel(const VoxelLevel& level, std::int32_t v, const Eige
 
 /// The finest level of a target from this backend, or null.
 const VoxelLevel* finest_level(const TargetModel& target) {
-  if (const auto* one_shot = dynamic_cast<const VgicpTarget*>(&target)) {
-    return one_shot->levels.empty() ? nullptr : &one_shot->levels.front();
-  }
+  if (const auto* one_shot = dynamic_cast<const VgicpTarget*>(&target)) return &one_shot->fine;
   if (const auto* incremental = dynamic_cast<const VgicpIncrementalTarget*>(&target)) return &incremental->level();
   return nullptr;
 }
@@ -164,7 +216,9 @@ class VgicpBackend final : public RegistrationBackend {
                      "smallest eigenvalue after regularization (m^2 for min_eig, relative otherwise)")
         .range(1e-6, 1.0);
     table.add_int("neighbor_voxels", s.neighbor_voxels, "", "voxels looked up per source point: 1, 7 or 27").range(1, 27);
-    table.add_int("coarse_levels", s.coarse_levels, "", "coarser target levels that align() runs first (coarse to fine)")
+    table.add_int("coarse_levels", s.coarse_levels, "",
+                  "coarser target levels that align() runs first (coarse to fine) unless told the start is a prediction; "
+                  "0: a basin of about a voxel")
         .range(0, 4);
     table.add_double("coarse_factor", s.coarse_factor, "", "resolution ratio between consecutive levels").range(1.5, 8.0);
     table.add_int("min_points_per_voxel", s.min_points_per_voxel, "", "voxels with fewer points are dropped").range(1, 1000);
@@ -240,27 +294,23 @@ class VgicpBackend final : public RegistrationBackend {
     if (frame == nullptr) return Status::error(Status::Code::kInvalidArgument, "vgicp: the source model is not a vgicp source");
     if (frame->means.empty()) return Status::error(Status::Code::kInsufficientData, "vgicp: the source model is empty");
     auto target = std::make_shared<VgicpTarget>();
-    double resolution = settings_.resolution;
-    for (int level = 0; level <= settings_.coarse_levels; ++level) {
-      VoxelAccumulator accumulator;
-      accumulator.resolution = resolution;
-      accumulator.with_spread = level > 0;
-      for (std::size_t i = 0; i < frame->means.size(); ++i) accumulator.add(frame->means[i], frame->covs[i], 0);
-      target->levels.push_back(accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_voxel)));
-      if (split_surfaces && settings_.split_gap > 0.0) {
-        // Every level keeps parallel surfaces apart: a coarse level that averaged a wall's faces
-        // would hand the fine level a pose nearer the wrong face.
-        SurfaceLayerSettings layers;
-        layers.min_gap = settings_.split_gap;
-        target->levels.back() = split_surface_layers(target->levels.back(), frame->means, frame->covs, layers, level > 0);
-      }
-      if (target->levels.back().size() == 0) {
-        return Status::error(Status::Code::kInsufficientData,
-                             "vgicp: no voxel has min_points_per_voxel = " + std::to_string(settings_.min_points_per_voxel) +
-                                 " points");
-      }
-      resolution *= settings_.coarse_factor;
+    target->split_surfaces = split_surfaces && settings_.split_gap > 0.0;
+    VoxelAccumulator accumulator;
+    accumulator.resolution = settings_.resolution;
+    for (std::size_t i = 0; i < frame->means.size(); ++i) accumulator.add(frame->means[i], frame->covs[i], 0);
+    target->fine = accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_voxel));
+    if (target->fine.size() == 0) {
+      return Status::error(Status::Code::kInsufficientData,
+                           "vgicp: no voxel has min_points_per_voxel = " + std::to_string(settings_.min_points_per_voxel) +
+                               " points");
     }
+    if (target->split_surfaces) {
+      SurfaceLayerSettings layers;
+      layers.min_gap = settings_.split_gap;
+      target->fine = split_surface_layers(target->fine, frame->means, frame->covs, layers, false);
+    }
+    // A map's coarse levels now, while it is built once; a scan's when an alignment needs them.
+    if (split_surfaces) target->coarse_levels(settings_);
     return std::shared_ptr<const TargetModel>(std::move(target));
   }
 
@@ -288,7 +338,11 @@ class VgicpBackend final : public RegistrationBackend {
     const auto* frame = dynamic_cast<const VgicpSource*>(&source);
     std::vector<const VoxelLevel*> levels;  // coarse to fine
     if (const auto* one_shot = dynamic_cast<const VgicpTarget*>(&target)) {
-      for (auto it = one_shot->levels.rbegin(); it != one_shot->levels.rend(); ++it) levels.push_back(&*it);
+      if (settings.coarse_to_fine) {
+        const std::vector<VoxelLevel>& coarse = one_shot->coarse_levels(settings_);
+        for (auto it = coarse.rbegin(); it != coarse.rend(); ++it) levels.push_back(&*it);
+      }
+      levels.push_back(&one_shot->fine);
     } else if (const auto* incremental = dynamic_cast<const VgicpIncrementalTarget*>(&target)) {
       levels.push_back(&incremental->level());
     }
@@ -322,8 +376,11 @@ class VgicpBackend final : public RegistrationBackend {
     const std::string fingerprint = target_fingerprint();
     write_pod(out, static_cast<std::uint64_t>(fingerprint.size()));
     out.write(fingerprint.data(), static_cast<std::streamsize>(fingerprint.size()));
-    write_pod(out, static_cast<std::uint64_t>(one_shot->levels.size()));
-    for (const VoxelLevel& level : one_shot->levels) {
+    std::vector<const VoxelLevel*> levels{&one_shot->fine};
+    for (const VoxelLevel& level : one_shot->coarse_levels(settings_)) levels.push_back(&level);
+    write_pod(out, static_cast<std::uint64_t>(levels.size()));
+    for (const VoxelLevel* stored : levels) {
+      const VoxelLevel& level = *stored;
       write_pod(out, level.resolution);
       write_pod(out, static_cast<std::uint64_t>(level.size()));
       write_pod(out, static_cast<std::uint64_t>(level.means.size()));
@@ -357,10 +414,12 @@ class VgicpBackend final : public RegistrationBackend {
                            "vgicp: the target was built with other parameters (" + fingerprint + ")");
     }
     std::uint64_t num_levels = 0;
-    if (!read_pod(in, num_levels) || num_levels == 0 || num_levels > 5) {
+    if (!read_pod(in, num_levels) || num_levels != static_cast<std::uint64_t>(settings_.coarse_levels) + 1) {
       return Status::error(Status::Code::kParseError, "vgicp: bad level count in the target");
     }
     auto target = std::make_shared<VgicpTarget>();
+    target->split_surfaces = settings_.split_gap > 0.0;  // saved targets are maps
+    std::vector<VoxelLevel> coarse;
     for (std::uint64_t l = 0; l < num_levels; ++l) {
       VoxelLevel level;
       std::uint64_t count = 0;
@@ -393,8 +452,13 @@ class VgicpBackend final : public RegistrationBackend {
       level.index.rebuild(level.keys);
       if (level.index.size() != count) return Status::error(Status::Code::kParseError, "vgicp: duplicate voxels in the target");
       level.prepare_selectors();
-      target->levels.push_back(std::move(level));
+      if (l == 0) {
+        target->fine = std::move(level);
+      } else {
+        coarse.push_back(std::move(level));
+      }
     }
+    target->set_coarse_levels(std::move(coarse));
     return std::shared_ptr<const TargetModel>(std::move(target));
   }
 
