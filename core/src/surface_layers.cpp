@@ -151,4 +151,24 @@ std::size_t label_surface_layers(const std::vector<Eigen::Vector3d>& positions, 
   return count;
 }
 
+VoxelMembers voxel_members(const std::vector<Eigen::Vector3d>& points, const VoxelIndex& index, std::size_t num_slots,
+                           double inv_resolution) {
+  std::vector<std::int32_t> slot_of(points.size(), -1);
+  VoxelMembers out;
+  out.start.assign(num_slots + 1, 0);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::uint64_t key;
+    if (!voxel_key(points[i], inv_resolution, key)) continue;
+    slot_of[i] = index.find(key);
+    if (slot_of[i] >= 0) ++out.start[static_cast<std::size_t>(slot_of[i]) + 1];
+  }
+  std::partial_sum(out.start.begin(), out.start.end(), out.start.begin());
+  out.members.resize(out.start.back());
+  std::vector<std::uint32_t> fill(out.start.begin(), out.start.end() - 1);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (slot_of[i] >= 0) out.members[fill[static_cast<std::size_t>(slot_of[i])]++] = static_cast<std::uint32_t>(i);
+  }
+  return out;
+}
+
 }  // namespace tether

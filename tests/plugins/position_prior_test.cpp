@@ -180,7 +180,6 @@ Result<RunSummary> run_odometry_from_wrong_start(bool with_plugin) {
   for (const auto& problem : check_pipeline(pipeline, host)) ADD_FAILURE() << problem.to_string();
   RunOptions options;
   options.output_dir = (std::filesystem::temp_directory_path() / ("tether_plugins_" + std::to_string(::getpid()))).string();
-  options.progress = false;
   auto summary = run_pipeline(pipeline, host, options);
   std::filesystem::remove_all(options.output_dir);
   return summary;

@@ -23,7 +23,6 @@ Result<RunSummary> run_config(const std::string& name, const std::vector<std::st
   if (!pipeline) return pipeline.status();
   ModuleHost host;
   for (const Diagnostic& d : check_pipeline(*pipeline, host)) ADD_FAILURE() << d.to_string();
-  options.progress = false;
   return run_pipeline(*pipeline, host, options);
 }
 

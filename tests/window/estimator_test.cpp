@@ -168,7 +168,6 @@ init: { from_reference: true }
   for (const auto& p : problems) ADD_FAILURE() << p.to_string();
   RunOptions options;
   options.output_dir = out;
-  options.progress = false;
   auto summary = run_pipeline(pipeline, host, options);
   ASSERT_TRUE(summary) << summary.status().message();
   EXPECT_GT(summary->frames, 100u);

@@ -141,7 +141,6 @@ init: { from_reference: true, relocalize: true }
   ModuleHost host;
   RunOptions options;
   options.output_dir = out;
-  options.progress = false;
   auto summary = run_pipeline(pipeline, host, options);
   ASSERT_FALSE(summary);
   EXPECT_NE(summary.status().message().find("bad.yaml"), std::string::npos) << summary.status().message();

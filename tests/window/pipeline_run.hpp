@@ -24,7 +24,6 @@ inline Result<RunSummary> run_yaml(const std::string& yaml, const std::string& o
   for (const auto& problem : check_pipeline(pipeline, host)) ADD_FAILURE() << problem.to_string();
   RunOptions options;
   options.output_dir = out;
-  options.progress = false;
   return run_pipeline(pipeline, host, options);
 }
 

@@ -153,7 +153,6 @@ int bench_main(const BenchOptions& o) {
         }
         RunOptions run;
         run.output_dir = (fs::path(o.out) / scenario / mode / ("seed" + std::to_string(seed))).string();
-        run.progress = false;
         spdlog::info("[{}/{}] {} {} seed {}", done, total, scenario, mode, seed);
         auto summary = run_pipeline(*pipeline, host, run);
         nlohmann::json entry = {{"scenario", scenario}, {"mode", mode}, {"seed", seed}, {"output_dir", run.output_dir}};

@@ -1,5 +1,6 @@
 // tether run [PIPELINE.yaml]: runs a pipeline (config/demo.yaml by default).
 #include "commands.hpp"
+#include "run_ui.hpp"
 
 #include <tether/log.hpp>
 #include <tether/pipeline.hpp>
@@ -97,8 +98,11 @@ int run_main(const RunCommandOptions& options) {
   spdlog::info("pipeline: {}", path);
   RunOptions run;
   run.output_dir = options.out;
-  run.progress = !options.no_progress;
   run.max_frames = options.max_frames;
+  ProgressBar progress(!options.no_progress);
+  run.on_progress = [&progress](const RunProgress& p) { progress.update(p); };
+  StopSignalScope signals;
+  run.stop = &g_stop_requested;
   auto summary = run_pipeline(*pipeline, host, run);
   if (!summary) {
     spdlog::error("{}", summary.status().message());

@@ -8,7 +8,10 @@
 #include <tether/params.hpp>
 #include <tether/status.hpp>
 
+#include <atomic>
+#include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -38,12 +41,22 @@ Result<Config> load_pipeline(const std::string& path, const std::vector<std::str
 /// keys, missing files. Returns every problem found; empty means the pipeline is valid.
 std::vector<Diagnostic> check_pipeline(const Config& pipeline, const ModuleHost& host);
 
+/// How far a run has come, for a front end's progress display.
+struct RunProgress {
+  std::size_t frames = 0;                   ///< frames so far
+  double data_time = 0.0;                   ///< [s] of data read so far
+  std::optional<std::size_t> total_frames;  ///< what the source says it holds, when it knows
+  std::optional<double> duration;           ///< [s]
+  bool done = false;                        ///< the last call: the source is read (or the run stopped)
+};
+
 /// How `tether run` runs a pipeline.
 struct RunOptions {
   std::string output_dir = "tether_out";  ///< summary.json and relative sink outputs go here
-  bool progress = true;                   ///< a progress bar on stderr when it is a terminal
   long max_frames = -1;                   ///< stop after this many scans (-1: all)
   bool plot = true;                       ///< with a reference: plot.png (map, truth, estimate by status, error over time)
+  std::function<void(const RunProgress&)> on_progress;  ///< after each event that made frames ready
+  const std::atomic<bool>* stop = nullptr;               ///< set (by a signal handler) to end the run cleanly
 };
 
 /// Percentiles of a per-frame time series [ms].
@@ -105,9 +118,10 @@ struct RunSummary {
   std::string to_json() const;
 };
 
-/// Runs a checked pipeline to the end of its source (or max_frames). Returns the summary, or
-/// the error that stopped the run (a broken source, a module that failed to configure).
-/// SIGINT/SIGTERM stop the run cleanly: sinks are finished and the summary is written.
+/// Runs a checked pipeline to the end of its source (or max_frames, or `stop`): the source's
+/// events go to a LocalizationSession (engine/session.hpp) and its frames to the sinks. Returns
+/// the summary, or the error that stopped the run (a broken source, a module that failed to
+/// configure). A stopped run still finishes its sinks and writes its summary.
 Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, const RunOptions& options);
 
 }  // namespace tether

@@ -4,6 +4,8 @@
 // such surfaces apart as separate Gaussians of the same voxel.
 #pragma once
 
+#include <tether/voxel_hash.hpp>
+
 #include <Eigen/Core>
 
 #include <cstddef>
@@ -35,5 +37,14 @@ std::size_t label_surface_layers(const std::vector<Eigen::Vector3d>& positions, 
 /// Whether samples this spread across their thinnest direction could hold two layers at all
 /// (a cheap test before label_surface_layers): `scatter` is the samples' covariance [m^2].
 bool may_hold_layers(const Eigen::Matrix3d& scatter, const SurfaceLayerSettings& settings);
+
+/// The points of each voxel of an index, by counting sort: slot v's are
+/// members[start[v]] ... members[start[v + 1] - 1]; points in no indexed voxel are left out.
+struct VoxelMembers {
+  std::vector<std::uint32_t> start;    ///< per slot + 1
+  std::vector<std::uint32_t> members;  ///< point indices
+};
+VoxelMembers voxel_members(const std::vector<Eigen::Vector3d>& points, const VoxelIndex& index, std::size_t num_slots,
+                           double inv_resolution);
 
 }  // namespace tether

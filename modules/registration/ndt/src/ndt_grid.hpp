@@ -188,20 +188,9 @@ inline void sub_cell_normals(const std::vector<Eigen::Vector3d>& points, double 
 inline NdtLevel split_surface_layers(const NdtLevel& merged, const std::vector<Eigen::Vector3d>& points,
                                      double eigenvalue_ratio, const SurfaceLayerSettings& settings) {
   const std::size_t num_cells = merged.size();
-  std::vector<std::int32_t> cell_of(points.size(), -1);
-  std::vector<std::uint32_t> start(num_cells + 1, 0);
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    std::uint64_t key;
-    if (!voxel_key(points[i], merged.inv_resolution, key)) continue;
-    cell_of[i] = merged.index.find(key);
-    if (cell_of[i] >= 0) ++start[static_cast<std::size_t>(cell_of[i]) + 1];
-  }
-  std::partial_sum(start.begin(), start.end(), start.begin());
-  std::vector<std::uint32_t> members(start.back());
-  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    if (cell_of[i] >= 0) members[fill[static_cast<std::size_t>(cell_of[i])]++] = static_cast<std::uint32_t>(i);
-  }
+  const VoxelMembers grouped = voxel_members(points, merged.index, num_cells, merged.inv_resolution);
+  const std::vector<std::uint32_t>& start = grouped.start;
+  const std::vector<std::uint32_t>& members = grouped.members;
 
   NdtLevel level;
   level.resolution = merged.resolution;

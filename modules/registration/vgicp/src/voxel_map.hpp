@@ -141,22 +141,10 @@ struct VoxelAccumulator {
 inline VoxelLevel split_surface_layers(const VoxelLevel& merged, const std::vector<Eigen::Vector3d>& means,
                                        const std::vector<Eigen::Matrix3d>& covs, const SurfaceLayerSettings& settings,
                                        bool with_spread) {
-  // Members of each voxel, by counting sort.
   const std::size_t num_voxels = merged.size();
-  std::vector<std::int32_t> voxel_of(means.size(), -1);
-  std::vector<std::uint32_t> start(num_voxels + 1, 0);
-  for (std::size_t i = 0; i < means.size(); ++i) {
-    std::uint64_t key;
-    if (!voxel_key(means[i], merged.inv_resolution, key)) continue;
-    voxel_of[i] = merged.index.find(key);
-    if (voxel_of[i] >= 0) ++start[static_cast<std::size_t>(voxel_of[i]) + 1];
-  }
-  std::partial_sum(start.begin(), start.end(), start.begin());
-  std::vector<std::uint32_t> members(start.back());
-  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-  for (std::size_t i = 0; i < means.size(); ++i) {
-    if (voxel_of[i] >= 0) members[fill[static_cast<std::size_t>(voxel_of[i])]++] = static_cast<std::uint32_t>(i);
-  }
+  const VoxelMembers grouped = voxel_members(means, merged.index, num_voxels, merged.inv_resolution);
+  const std::vector<std::uint32_t>& start = grouped.start;
+  const std::vector<std::uint32_t>& members = grouped.members;
 
   VoxelLevel level;
   level.resolution = merged.resolution;

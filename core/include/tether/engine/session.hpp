@@ -1,0 +1,152 @@
+// The engine's one entry point: a localization session. Every front end (`tether run`, a live
+// daemon, a ROS node, a bag reader) pushes the events of its sensors in and gets back the frames
+// that became ready; it never reaches into the estimator or the initializers.
+//
+//   auto setup = make_session_setup(pipeline, host, context, source_info);   // modules, map, settings
+//   LocalizationSession session(std::move(*setup));
+//   for each event:  for (const SessionFrame& f : session.add_scan(scan)) sink.write(f.output);
+//   at the end:      for (const SessionFrame& f : session.finish()) ...
+//
+// Threading: a session is not thread-safe; one thread pushes events, in stamp order per stream
+// (IMU samples in order, scans in order; the two streams may interleave as they arrive). The
+// modules it holds parallelize their own work (ModuleContext::num_threads).
+// Ownership: the session owns its estimator, initializers and re-localization history; it shares
+// the modules and the map model with whoever built them (SessionSetup holds shared_ptrs).
+#pragma once
+
+#include <tether/estimator/estimator.hpp>
+#include <tether/estimator/global_init.hpp>
+#include <tether/estimator/map_footprint.hpp>
+#include <tether/factor_plugin.hpp>
+#include <tether/global_localizer.hpp>
+#include <tether/host.hpp>
+#include <tether/preprocessor.hpp>
+#include <tether/registration.hpp>
+#include <tether/source.hpp>
+#include <tether/status.hpp>
+#include <tether/types.hpp>
+
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace tether {
+
+class Config;
+
+/// Everything a session is made of. make_session_setup() fills it from a pipeline; a front end
+/// may also fill it by hand.
+struct SessionSetup {
+  /// Preprocessing stages in order, with their instance names (for timings and messages).
+  std::vector<std::pair<std::string, std::shared_ptr<Preprocessor>>> preprocess;
+  /// Null: no estimator; scans are only preprocessed and every frame is `initializing`.
+  std::shared_ptr<RegistrationBackend> registration;
+  std::vector<std::pair<std::string, std::shared_ptr<FactorPlugin>>> plugins;
+  EstimatorSettings estimator;
+  /// The prior map's registration model for the estimator (null in odometry mode).
+  std::shared_ptr<const TargetModel> estimator_map;
+  /// The map model the global localizer refines against (also in odometry with a global start).
+  std::shared_ptr<const TargetModel> map;
+  std::string map_path;                           ///< the prior map's file, when there is one
+  std::shared_ptr<const PointCloud> map_points;  ///< the map's points, when the footprint or a localizer needs them
+  std::shared_ptr<const MapFootprint> footprint;  ///< for lost detection, or null
+  std::shared_ptr<GlobalLocalizer> localizer;     ///< for the global start and re-localization, or null
+  std::string localizer_name;                     ///< its module name, for messages
+  /// Applied to every scan before anything else (the pipeline's extrinsics or the source's).
+  Isometry3 T_imu_lidar = Isometry3::Identity();
+
+  enum class Start {
+    kNone,           ///< no initial state: frames stay `initializing`
+    kPose,           ///< `initial` as given
+    kFromReference,  ///< the first reference pose of the source (each scan waits for its own)
+    kGlobal,         ///< gravity estimation, then global localization (`global`)
+  };
+  Start start = Start::kNone;
+  InitialState initial;           ///< kPose: the state; every start: its velocity
+  GlobalInitSettings global;      ///< kGlobal
+  /// Re-localization when tracking is lost (needs a localizer and an estimator map).
+  bool relocalize = false;
+  GlobalInitSettings relocalize_settings;
+  double relocalize_radius = 0.0;  ///< [m] searched around the lost estimate; 0: the whole map
+};
+
+/// Builds a session's setup from a checked pipeline: creates the preprocessing, registration,
+/// factor and global modules, loads (or builds and caches) the map model, builds the footprint,
+/// and resolves the start and re-localization settings. Errors name the key that caused them.
+Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost& host, const ModuleContext& context,
+                                        const SourceInfo& source);
+
+/// A frame that became ready: what sinks get, and what a recorder needs to time it.
+struct SessionFrame {
+  FrameOutput output;
+  PointCloudConstPtr cloud;                          ///< after preprocessing, in the IMU frame
+  std::vector<std::pair<std::string, double>> stage_ms;  ///< per preprocessing stage and estimator step [ms]
+};
+
+/// What the session did so far (counters for a run's summary).
+struct SessionStats {
+  std::size_t frames = 0;          ///< scans that became frames
+  std::size_t dropped_frames = 0;  ///< scans a stage or the estimator refused
+  std::size_t points_out = 0;      ///< points after preprocessing, all frames
+  std::size_t imu_samples = 0;
+  // Global initialization (Start::kGlobal).
+  std::size_t init_attempts = 0;
+  bool init_verified = false;
+  double init_stamp = 0.0;       ///< [s] data time of the frame tracking started from
+  double init_compute_ms = 0.0;  ///< gravity + search + refinement of every attempt, summed
+  double init_gravity_ms = 0.0, init_search_ms = 0.0, init_refine_ms = 0.0;  ///< of the attempt that verified
+  // Re-localization.
+  std::size_t relocalization_attempts = 0;
+  struct Relocalization {
+    double stamp = 0.0;                              ///< [s] the frame the estimator restarted from
+    Isometry3 T_world_imu = Isometry3::Identity();  ///< the verified pose
+  };
+  std::vector<Relocalization> relocalizations;
+  EstimatorStats estimator;
+};
+
+/// Where the session stands.
+struct SessionStatus {
+  TrackingStatus tracking = TrackingStatus::kInitializing;  ///< of the last frame
+  bool initialized = false;       ///< the estimator has an initial state
+  std::size_t scans_waiting = 0;  ///< for the IMU to cover their sweep, or for their reference pose
+  double last_stamp = 0.0;        ///< [s] of the last frame
+};
+
+class LocalizationSession {
+ public:
+  explicit LocalizationSession(SessionSetup setup);
+  ~LocalizationSession();
+  LocalizationSession(const LocalizationSession&) = delete;
+  LocalizationSession& operator=(const LocalizationSession&) = delete;
+
+  /// An IMU sample. Scans waiting for the IMU to cover their sweep may become ready.
+  std::vector<SessionFrame> add_imu(ImuSample sample);
+  /// A scan in the LiDAR frame (the session applies T_imu_lidar). It becomes a frame now, or
+  /// waits: for the IMU to cover its sweep when a stage deskews (at most 3 scans wait; the
+  /// oldest goes without when the IMU stops), or for its reference pose (Start::kFromReference).
+  std::vector<SessionFrame> add_scan(Scan scan);
+  /// A reference pose (ground truth, for Start::kFromReference; otherwise only counted).
+  std::vector<SessionFrame> add_reference(const ReferencePose& pose);
+  /// An auxiliary measurement for the factor plugins.
+  void add_aux(const AuxMeasurement& measurement);
+  /// End of the stream: the scans still waiting become frames with what IMU there is.
+  std::vector<SessionFrame> finish();
+
+  /// Asks for a re-localization at the next frame, searching around `hint` (or the whole map),
+  /// whatever the status. A verified place restarts the estimator there.
+  void request_relocalization(const GlobalSearchHint& hint = GlobalSearchHint{});
+
+  SessionStatus status() const;
+  SessionStats stats() const;
+  const EstimatorSettings* estimator_settings() const;  ///< null without an estimator
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tether

@@ -1,0 +1,435 @@
+#include <tether/engine/session.hpp>
+
+#include <tether/estimator/imu_motion.hpp>
+#include <tether/estimator/map_footprint.hpp>
+#include <tether/log.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <limits>
+
+namespace tether {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+// First and last point time of a sweep [s, absolute]; the stamp for a cloud without times.
+std::pair<double, double> sweep_span(const PointCloud& cloud) {
+  if (!cloud.has_times()) return {cloud.stamp, cloud.stamp};
+  float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+  for (float t : cloud.times) {
+    if (!std::isfinite(t)) continue;
+    lo = std::min(lo, t);
+    hi = std::max(hi, t);
+  }
+  if (lo > hi) return {cloud.stamp, cloud.stamp};
+  return {cloud.stamp + static_cast<double>(lo), cloud.stamp + static_cast<double>(hi)};
+}
+
+void log_hypotheses(const GlobalInitAttempt& a) {
+  for (const VerifiedHypothesis& h : a.hypotheses) {
+    const Vector3 p = h.T_world_imu.translation();
+    const Matrix3 R = h.T_world_imu.linear();
+    spdlog::debug("  hypothesis x {:.2f} y {:.2f} z {:.2f} m, yaw {:.1f} deg: score {:.3f}, {:.1f}% inliers, "
+                  "{:.1f}% on the surface, cost {:.3f} per inlier",
+                  p.x(), p.y(), p.z(), std::atan2(R(1, 0), R(0, 0)) * 180.0 / M_PI, h.score, 100.0 * h.inlier_fraction,
+                  100.0 * h.surface_fraction, h.cost_per_inlier);
+  }
+}
+
+}  // namespace
+
+class LocalizationSession::Impl {
+ public:
+  explicit Impl(SessionSetup s) : setup(std::move(s)) {
+    R_imu_lidar = setup.T_imu_lidar.linear().cast<float>();
+    t_imu_lidar = setup.T_imu_lidar.translation().cast<float>();
+    if (!setup.registration) return;
+    estimator = make_estimator(false);
+    switch (setup.start) {
+      case SessionSetup::Start::kPose: estimator->set_initial_state(setup.initial); break;
+      case SessionSetup::Start::kFromReference: init_from_reference = true; break;
+      case SessionSetup::Start::kGlobal:
+        if (setup.map && setup.localizer) {
+          global_init = std::make_unique<GlobalInitializer>(setup.global, *setup.registration, setup.map, *setup.localizer);
+          if (setup.map_points) global_init->set_map_points(*setup.map_points);
+        }
+        break;
+      case SessionSetup::Start::kNone: break;
+    }
+    if (setup.relocalize && setup.localizer && setup.map) {
+      relocalizer = std::make_unique<GlobalInitializer>(setup.relocalize_settings, *setup.registration, setup.map, *setup.localizer);
+      if (setup.map_points) relocalizer->set_map_points(*setup.map_points);
+    }
+    // Deskewing: scans wait for the IMU to cover their sweep, then get a motion prediction.
+    deskewing = std::any_of(setup.preprocess.begin(), setup.preprocess.end(), [](const auto& stage) { return stage.second->uses_motion(); });
+    if (deskewing) spdlog::info("deskewing: each scan with per-point times waits for the IMU to cover its sweep");
+    // The deskew module extrapolates (and warns) past the prediction itself; the prediction stays
+    // close to its samples, which cover every sweep the session hands out.
+    ImuMotionSettings prediction_settings;
+    prediction_settings.max_extrapolation = 0.005;
+    prediction_settings.gravity_world = Vector3(0.0, 0.0, -setup.estimator.gravity);
+    prediction = std::make_unique<ImuMotionPrediction>(prediction_settings);
+  }
+
+  std::unique_ptr<Estimator> make_estimator(bool restart) const {
+    EstimatorSettings settings = setup.estimator;
+    // A restart carries the lost estimator's velocity, which its IMU factors kept to centimetres
+    // per second: the start's 0.5 m/s would let the position's uncertainty grow by that much a
+    // second wherever the first frames do not pin it, and call the fresh estimate lost again.
+    if (restart) settings.init_velocity_sigma = std::min(settings.init_velocity_sigma, 0.1);
+    auto made = std::make_unique<Estimator>(settings, *setup.registration, setup.estimator_map);
+    for (const auto& [name, plugin] : setup.plugins) made->add_plugin(plugin, name);
+    if (setup.footprint) made->set_map_footprint(setup.footprint);
+    return made;
+  }
+
+  void add_imu(ImuSample& imu, std::vector<SessionFrame>& ready) {
+    ++stats.imu_samples;
+    if (global_init && !estimator->has_initial_state()) global_init->add_imu(imu);
+    // A sensor in g: scaled to m/s^2 once the gravity estimate has told which it is.
+    if (global_init && global_init->acc_scale() > 0.0 && global_init->acc_scale() != 1.0) imu.acc *= global_init->acc_scale();
+    if (estimator) estimator->add_imu(imu);
+    if (relocalizer) {
+      recent_imu.push_back(imu);
+      while (recent_imu.front().stamp < imu.stamp - 2.0) recent_imu.pop_front();
+    }
+    last_imu_stamp = std::max(last_imu_stamp, imu.stamp);
+    while (!awaiting_imu.empty() && awaiting_imu.front().span.second <= last_imu_stamp) {
+      handle_scan(awaiting_imu.front().scan, awaiting_imu.front().span, ready);
+      awaiting_imu.pop_front();
+    }
+  }
+
+  void add_scan(Scan& scan, std::vector<SessionFrame>& ready) {
+    PointCloud& cloud = *scan.cloud;
+    for (Eigen::Vector3f& p : cloud.points) p = R_imu_lidar * p + t_imu_lidar;
+    // A deskewing chain needs the IMU over the whole sweep: the scan waits for it (in order).
+    const std::pair<double, double> span = deskewing ? sweep_span(cloud) : std::make_pair(cloud.stamp, cloud.stamp);
+    if (!awaiting_imu.empty() || (deskewing && cloud.has_times() && span.second > last_imu_stamp)) {
+      awaiting_imu.push_back({scan, span});
+      // The IMU stopped (or never came): do not hold scans for ever.
+      while (awaiting_imu.size() > kMaxAwaitingScans) {
+        handle_scan(awaiting_imu.front().scan, awaiting_imu.front().span, ready);
+        awaiting_imu.pop_front();
+      }
+    } else {
+      handle_scan(scan, span, ready);
+    }
+  }
+
+  void add_reference(const ReferencePose& ref, std::vector<SessionFrame>& ready) {
+    if (!estimator || !init_from_reference || estimator->has_initial_state()) return;
+    InitialState initial;
+    initial.T_world_imu = ref.T_world_imu;
+    initial.v_world = setup.initial.v_world;
+    estimator->set_initial_state(initial);
+    if (pending && std::abs(pending->scan.cloud->stamp - ref.stamp) < 1e-6) {
+      process_frame(pending->scan.index, pending->scan.cloud, pending->chain_ms, pending->stage_ms, ready);
+    }
+    pending.reset();
+  }
+
+  void finish(std::vector<SessionFrame>& ready) {
+    // The last sweeps, with what IMU there is.
+    for (WaitingScan& waiting : awaiting_imu) handle_scan(waiting.scan, waiting.span, ready);
+    awaiting_imu.clear();
+  }
+
+  // Preprocessing, the global start and the from-reference wait of one scan.
+  void handle_scan(Scan& scan, const std::pair<double, double>& span, std::vector<SessionFrame>& ready) {
+    const auto frame_start = Clock::now();
+    PointCloud& cloud = *scan.cloud;
+    PreprocessContext preprocess_context;
+    if (deskewing && estimator && cloud.has_times()) {
+      const Status s = estimator->predict_motion(span.first, span.second, *prediction);
+      if (s) {
+        preprocess_context.motion = prediction.get();
+      } else if (!prediction_warned) {
+        spdlog::warn("frame {}: no motion prediction for deskewing ({}); further ones are not reported", scan.index, s.message());
+        prediction_warned = true;
+      }
+    }
+    std::vector<std::pair<std::string, double>> stage_ms;
+    for (auto& [name, stage] : setup.preprocess) {
+      const auto stage_start = Clock::now();
+      Status s = stage->process(cloud, preprocess_context);
+      stage_ms.emplace_back(name, ms_since(stage_start));
+      if (!s) {
+        spdlog::warn("frame {}: {} dropped it: {}", scan.index, name, s.message());
+        ++stats.dropped_frames;
+        return;
+      }
+    }
+    const double chain_ms = ms_since(frame_start);
+    if (global_init && !estimator->has_initial_state()) start_globally(cloud);
+    if (estimator && init_from_reference && !estimator->has_initial_state()) {
+      // Its reference pose comes right after the scan: wait for it.
+      pending = PendingScan{scan, chain_ms, std::move(stage_ms)};
+      return;
+    }
+    process_frame(scan.index, scan.cloud, chain_ms, std::move(stage_ms), ready);
+  }
+
+  void start_globally(const PointCloud& cloud) {
+    const std::size_t attempts = global_init->attempts();
+    const std::optional<InitialState> state = global_init->add_frame(cloud);
+    if (global_init->attempts() == attempts) return;
+    const GlobalInitAttempt& a = global_init->last_attempt();
+    stats.init_attempts = global_init->attempts();
+    stats.init_compute_ms += a.gravity_ms + a.search_ms + a.refine_ms;
+    if (!state) {
+      spdlog::warn("global initialization at {:.2f} s (attempt {}) failed: {}; retrying", a.stamp, global_init->attempts(),
+                   a.status.message());
+      log_hypotheses(a);
+      return;
+    }
+    stats.init_verified = true;
+    stats.init_stamp = a.stamp;
+    stats.init_gravity_ms = a.gravity_ms;
+    stats.init_search_ms = a.search_ms;
+    stats.init_refine_ms = a.refine_ms;
+    const Vector3 p = state->T_world_imu.translation();
+    const Matrix3 R = state->T_world_imu.linear();  // ZYX Euler angles for the log
+    const double deg = 180.0 / M_PI;
+    spdlog::info("global initialization at {:.2f} s (attempt {}): x {:.2f} y {:.2f} z {:.2f} m, roll {:.2f} pitch {:.2f} "
+                 "yaw {:.2f} deg, {:.0f}% inliers; gravity {:.0f} ms, search {:.0f} ms, refinement {:.0f} ms",
+                 a.stamp, global_init->attempts(), p.x(), p.y(), p.z(), std::atan2(R(2, 1), R(2, 2)) * deg,
+                 std::asin(std::clamp(-R(2, 0), -1.0, 1.0)) * deg, std::atan2(R(1, 0), R(0, 0)) * deg,
+                 100.0 * a.hypotheses.front().inlier_fraction, a.gravity_ms, a.search_ms, a.refine_ms);
+    const Vector3 b0 = a.window_bias.acc, b1 = a.bias.acc;
+    spdlog::info("  the map's gravity direction is {:.2f} deg from the window's; accelerometer bias [{:.3f} {:.3f} {:.3f}] "
+                 "-> [{:.3f} {:.3f} {:.3f}] m/s^2",
+                 a.map_gravity_deg, b0.x(), b0.y(), b0.z(), b1.x(), b1.y(), b1.z());
+    if (a.map_gravity_deg > 3.0) {
+      spdlog::warn("the map's gravity direction is {:.1f} deg from the IMU's: is the map's z axis up? (the global "
+                   "localizers and the start assume a gravity-aligned map)",
+                   a.map_gravity_deg);
+    }
+    estimator->set_initial_state(*state);
+  }
+
+  // The estimator's step for one preprocessed scan, then re-localization when it is lost.
+  void process_frame(std::uint64_t index, const PointCloudPtr& cloud_ptr, double chain_ms,
+                     std::vector<std::pair<std::string, double>> stage_ms, std::vector<SessionFrame>& ready) {
+    const PointCloud& cloud = *cloud_ptr;
+    const auto frame_start = Clock::now();
+    FrameOutput output;
+    output.index = index;
+    output.stamp = cloud.stamp;
+    output.num_points = cloud.size();
+    output.status = TrackingStatus::kInitializing;
+    if (estimator) {
+      auto result = estimator->add_frame(index, cloud);
+      if (!result) {
+        spdlog::warn("{}", result.status().message());
+        ++stats.dropped_frames;
+        return;
+      }
+      output = *result;
+    }
+    output.timings.preprocess_ms += chain_ms;
+    output.timings.total_ms = chain_ms + ms_since(frame_start);
+    ++stats.frames;
+    stats.points_out += cloud.size();
+    current.tracking = output.status;
+    current.last_stamp = output.stamp;
+    ready.push_back(SessionFrame{output, cloud_ptr, std::move(stage_ms)});
+    if (relocalizer && estimator) track_for_relocalization(index, cloud_ptr, output);
+  }
+
+  void track_for_relocalization(std::uint64_t index, const PointCloudPtr& cloud_ptr, const FrameOutput& output) {
+    // After a gap in the data (a kidnapping, a driver restart) the frames before it do not fit
+    // with those after: the merged scan starts again.
+    if (!recent_frames.empty() && output.stamp - recent_frames.back().output.stamp > estimator->settings().max_imu_gap) {
+      recent_frames.clear();
+    }
+    recent_frames.push_back(RecentFrame{cloud_ptr, output});
+    const GlobalInitSettings& g = relocalizer->settings();
+    while (recent_frames.front().output.stamp < output.stamp - g.scan_span - 1e-6) recent_frames.pop_front();
+    // Attempts back off while they keep failing (along a corridor every one is refused and each
+    // costs seconds), to 2 x retry_interval (at 4 x the demo re-localized 8 s later, on its way
+    // into unmapped rooms, and its fresh biases drifted 1.4 m there); a candidate waiting for
+    // its confirmation is tried again at the next interval.
+    const bool asked = requested.has_value();
+    if (output.status != TrackingStatus::kLost && !asked) failed_attempts = 0;
+    const double retry = g.retry_interval * (candidate || failed_attempts < 3 ? 1.0 : 2.0);
+    const bool due = output.stamp - last_relocalization >= retry;
+    if ((output.status == TrackingStatus::kLost && due) || (asked && (due || !candidate))) {
+      last_relocalization = output.stamp;
+      ++failed_attempts;  // reset by the restart (a fresh estimator is not lost)
+      relocalize_at(index, *cloud_ptr, output);
+    }
+  }
+
+  void relocalize_at(std::uint64_t index, const PointCloud& cloud, const FrameOutput& lost) {
+    ++stats.relocalization_attempts;
+    std::vector<PosedCloud> frames;
+    for (const RecentFrame& f : recent_frames) {
+      if (f.output.status != TrackingStatus::kInitializing) frames.push_back(PosedCloud{f.cloud, f.output.T_world_imu});
+    }
+    GlobalSearchHint hint;
+    if (requested) {
+      hint = *requested;
+    } else if (setup.relocalize_radius > 0.0) {
+      hint.has_position = true;
+      hint.position = Vector3(lost.T_world_imu.translation().x(), lost.T_world_imu.translation().y(), 0.0);
+      hint.radius = setup.relocalize_radius;
+    }
+    const std::optional<Isometry3> found = relocalizer->relocalize(frames, hint);
+    const GlobalInitAttempt& a = relocalizer->last_attempt();
+    // One verified place is not enough where rooms repeat: the same place must verify again at
+    // the next attempt, where the estimator's own motion since then puts it (0.3 m, 3 deg).
+    if (!found) {
+      candidate.reset();
+      requested.reset();
+      spdlog::warn("{} at {:.2f} s: re-localization attempt {} failed: {}", status_word(lost), lost.stamp,
+                   stats.relocalization_attempts, a.status.message());
+      log_hypotheses(a);
+      return;
+    }
+    const std::optional<Candidate> previous = candidate;
+    candidate = Candidate{*found, lost.T_world_imu};
+    bool confirmed = false;
+    if (previous) {
+      const Isometry3 expected = previous->found * previous->estimate.inverse() * lost.T_world_imu;
+      const Isometry3 E = expected.inverse() * *found;
+      confirmed = E.translation().norm() < 0.3 && Eigen::AngleAxisd(E.linear()).angle() < 3.0 * M_PI / 180.0;
+    }
+    if (!confirmed) {
+      const Vector3 p = found->translation();
+      spdlog::info("{} at {:.2f} s: re-localization attempt {} verified x {:.2f} y {:.2f}; waiting for it to verify again",
+                   status_word(lost), lost.stamp, stats.relocalization_attempts, p.x(), p.y());
+      return;
+    }
+    // A fresh estimator from the verified pose; velocity and biases carried over (the velocity
+    // turned with the correction), the last IMU samples replayed, this frame its first.
+    InitialState fresh_state;
+    fresh_state.T_world_imu = *found;
+    fresh_state.v_world = found->linear() * lost.T_world_imu.linear().transpose() * lost.v_world;
+    fresh_state.bias << lost.acc_bias, lost.gyro_bias;
+    std::unique_ptr<Estimator> fresh = make_estimator(true);
+    for (const ImuSample& sample : recent_imu) fresh->add_imu(sample);
+    fresh->set_initial_state(fresh_state);
+    if (auto first = fresh->add_frame(index, cloud); !first) {
+      spdlog::warn("{} at {:.2f} s: the restarted estimator refused the frame: {}", status_word(lost), lost.stamp,
+                   first.status().message());
+      return;
+    }
+    estimator = std::move(fresh);
+    recent_frames.clear();
+    candidate.reset();
+    requested.reset();
+    stats.relocalizations.push_back(SessionStats::Relocalization{lost.stamp, *found});
+    const Vector3 moved = found->translation() - lost.T_world_imu.translation();
+    spdlog::info("re-localized at {:.2f} s (attempt {}): moved {:.2f} m (x {:+.2f} y {:+.2f} z {:+.2f}), {:.0f}% inliers; "
+                 "search {:.0f} ms, refinement {:.0f} ms",
+                 lost.stamp, stats.relocalization_attempts, moved.norm(), moved.x(), moved.y(), moved.z(),
+                 100.0 * a.hypotheses.front().inlier_fraction, a.search_ms, a.refine_ms);
+  }
+
+  static const char* status_word(const FrameOutput& frame) {
+    return frame.status == TrackingStatus::kLost ? "lost" : "asked";
+  }
+
+  static constexpr std::size_t kMaxAwaitingScans = 3;
+
+  struct WaitingScan {
+    Scan scan;
+    std::pair<double, double> span;  ///< the sweep's [first, last] point time
+  };
+  struct PendingScan {
+    Scan scan;
+    double chain_ms = 0.0;
+    std::vector<std::pair<std::string, double>> stage_ms;
+  };
+  // Re-localization: the last frames with their poses (the merged scan to search with) and the
+  // last IMU samples (replayed into the restarted estimator).
+  struct RecentFrame {
+    PointCloudConstPtr cloud;
+    FrameOutput output;
+  };
+  // A re-localization waiting for its confirmation: the verified pose and the estimate it replaced.
+  struct Candidate {
+    Isometry3 found, estimate;
+  };
+
+  SessionSetup setup;
+  Eigen::Matrix3f R_imu_lidar;
+  Eigen::Vector3f t_imu_lidar;
+  std::unique_ptr<Estimator> estimator;
+  std::unique_ptr<GlobalInitializer> global_init;
+  std::unique_ptr<GlobalInitializer> relocalizer;
+  bool init_from_reference = false;
+  bool deskewing = false;
+  std::unique_ptr<ImuMotionPrediction> prediction;
+  bool prediction_warned = false;
+  std::deque<WaitingScan> awaiting_imu;
+  double last_imu_stamp = -std::numeric_limits<double>::infinity();
+  std::optional<PendingScan> pending;  ///< waiting for its reference pose
+  std::deque<RecentFrame> recent_frames;
+  std::deque<ImuSample> recent_imu;
+  double last_relocalization = -std::numeric_limits<double>::infinity();
+  std::size_t failed_attempts = 0;  ///< in a row, while lost
+  std::optional<Candidate> candidate;
+  std::optional<GlobalSearchHint> requested;  ///< request_relocalization()
+  SessionStats stats;
+  SessionStatus current;
+};
+
+LocalizationSession::LocalizationSession(SessionSetup setup) : impl_(std::make_unique<Impl>(std::move(setup))) {}
+LocalizationSession::~LocalizationSession() = default;
+
+std::vector<SessionFrame> LocalizationSession::add_imu(ImuSample sample) {
+  std::vector<SessionFrame> ready;
+  impl_->add_imu(sample, ready);
+  return ready;
+}
+
+std::vector<SessionFrame> LocalizationSession::add_scan(Scan scan) {
+  std::vector<SessionFrame> ready;
+  impl_->add_scan(scan, ready);
+  return ready;
+}
+
+std::vector<SessionFrame> LocalizationSession::add_reference(const ReferencePose& pose) {
+  std::vector<SessionFrame> ready;
+  impl_->add_reference(pose, ready);
+  return ready;
+}
+
+void LocalizationSession::add_aux(const AuxMeasurement& measurement) {
+  if (impl_->estimator) impl_->estimator->add_measurement(measurement);
+}
+
+std::vector<SessionFrame> LocalizationSession::finish() {
+  std::vector<SessionFrame> ready;
+  impl_->finish(ready);
+  return ready;
+}
+
+void LocalizationSession::request_relocalization(const GlobalSearchHint& hint) { impl_->requested = hint; }
+
+SessionStatus LocalizationSession::status() const {
+  SessionStatus s = impl_->current;
+  s.initialized = impl_->estimator && impl_->estimator->has_initial_state();
+  s.scans_waiting = impl_->awaiting_imu.size() + (impl_->pending ? 1 : 0);
+  return s;
+}
+
+SessionStats LocalizationSession::stats() const {
+  SessionStats s = impl_->stats;
+  if (impl_->estimator) s.estimator = impl_->estimator->stats();
+  return s;
+}
+
+const EstimatorSettings* LocalizationSession::estimator_settings() const {
+  return impl_->estimator ? &impl_->estimator->settings() : nullptr;
+}
+
+}  // namespace tether
