@@ -123,7 +123,7 @@ TEST(LocalizationSession, ARequestedRelocalizationSearchesAtOnceAndNeverTakesAWr
                                    hint.has_position = true;
                                    hint.position = Vector3(frame.T_world_imu.translation().x(), frame.T_world_imu.translation().y(), 0.0);
                                    hint.radius = 3.0;
-                                   session.request_relocalization(hint);
+                                   EXPECT_TRUE(session.request_relocalization(hint).is_ok());
                                    asked_at = session.stats().relocalization_attempts;
                                  });
   EXPECT_EQ(asked_at, 0u);  // tracking well: nothing searched before the request
@@ -136,6 +136,22 @@ TEST(LocalizationSession, ARequestedRelocalizationSearchesAtOnceAndNeverTakesAWr
   }
   EXPECT_LT(ate(pushed), 0.1);
   std::filesystem::remove_all(test::temp_dir("session", "asked"));
+}
+
+TEST(LocalizationSession, ARelocalizationRequestWithoutALocalizerIsAnError) {
+  SessionSetup setup;  // no estimator at all: scans are only preprocessed
+  LocalizationSession session(std::move(setup));
+  const Status status = session.request_relocalization();
+  EXPECT_FALSE(status.is_ok());
+  EXPECT_NE(status.message().find("global"), std::string::npos) << status.message();
+  Scan scan;
+  scan.cloud = std::make_shared<PointCloud>();
+  scan.cloud->stamp = 1.0;
+  scan.cloud->points.emplace_back(1.0f, 2.0f, 3.0f);
+  const std::vector<SessionFrame> ready = session.add_scan(scan);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready.front().output.status, TrackingStatus::kInitializing);
+  EXPECT_EQ(session.status().tracking, TrackingStatus::kInitializing);
 }
 
 }  // namespace

@@ -413,7 +413,14 @@ std::vector<SessionFrame> LocalizationSession::finish() {
   return ready;
 }
 
-void LocalizationSession::request_relocalization(const GlobalSearchHint& hint) { impl_->requested = hint; }
+Status LocalizationSession::request_relocalization(const GlobalSearchHint& hint) {
+  if (!impl_->relocalizer || !impl_->estimator) {
+    return Status::error(Status::Code::kUnsupported,
+                         "re-localization needs an estimator with a map and a `global:` localizer (init.relocalize)");
+  }
+  impl_->requested = hint;
+  return Status::ok();
+}
 
 SessionStatus LocalizationSession::status() const {
   SessionStatus s = impl_->current;

@@ -137,8 +137,10 @@ class LocalizationSession {
   std::vector<SessionFrame> finish();
 
   /// Asks for a re-localization at the next frame, searching around `hint` (or the whole map),
-  /// whatever the status. A verified place restarts the estimator there.
-  void request_relocalization(const GlobalSearchHint& hint = GlobalSearchHint{});
+  /// whatever the status. A place verified twice restarts the estimator there; a failed search
+  /// ends the request. An error when the session has no re-localization (no `global:` localizer,
+  /// no estimator map).
+  Status request_relocalization(const GlobalSearchHint& hint = GlobalSearchHint{});
 
   SessionStatus status() const;
   SessionStats stats() const;
