@@ -1,6 +1,8 @@
 #include <tether/io.hpp>
 #include <tether/map_cache.hpp>
 
+#include <tether/cache_file.hpp>
+
 #include <unistd.h>
 
 #include <atomic>
@@ -18,23 +20,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr char kMagic[8] = {'T', 'M', 'A', 'P', 'C', 'A', 'C', 'H'};
-constexpr std::uint32_t kFormatVersion = 1;
+// The framing of tether/cache_file.hpp; the digit is the framing's version (1 had a version word).
+constexpr char kMagic[8] = {'T', 'M', 'A', 'P', 'C', 'A', 'C', '2'};
 constexpr std::size_t kHashedBytes = 64 * 1024;  // from each end of the map file
-
-std::uint64_t fnv1a(const char* data, std::size_t size, std::uint64_t hash = 0xcbf29ce484222325ull) {
-  for (std::size_t i = 0; i < size; ++i) {
-    hash ^= static_cast<unsigned char>(data[i]);
-    hash *= 0x100000001b3ull;
-  }
-  return hash;
-}
-
-std::string hex16(std::uint64_t value) {
-  char text[17];
-  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(value));
-  return text;
-}
 
 /// The map file's identity as text, or the reason it cannot be read.
 Result<std::string> map_identity(const std::string& map_path) {
@@ -65,47 +53,12 @@ Result<std::string> map_identity(const std::string& map_path) {
   return out.str();
 }
 
-template <typename T>
-void write_pod(std::ostream& out, const T& value) {
-  out.write(reinterpret_cast<const char*>(&value), sizeof(T));
-}
-
-template <typename T>
-bool read_pod(std::istream& in, T& value) {
-  in.read(reinterpret_cast<char*>(&value), sizeof(T));
-  return static_cast<bool>(in);
-}
-
 /// The model stored in `cache_path` under `key`, or why there is none usable.
 Result<std::shared_ptr<const TargetModel>> read_cache(const RegistrationBackend& backend, const std::string& cache_path,
                                                       const std::string& key) {
-  std::ifstream in(cache_path, std::ios::binary);
-  if (!in) return Status::error(Status::Code::kNotFound, "no cache file " + cache_path);
-  char magic[sizeof(kMagic)];
-  std::uint32_t version = 0;
-  in.read(magic, sizeof(magic));
-  if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0 || !read_pod(in, version) || version != kFormatVersion) {
-    return Status::error(Status::Code::kParseError, cache_path + ": not a map cache of this version");
-  }
-  std::uint64_t key_size = 0;
-  if (!read_pod(in, key_size) || key_size > (1u << 20)) return Status::error(Status::Code::kParseError, cache_path + ": truncated");
-  std::string stored_key(static_cast<std::size_t>(key_size), '\0');
-  in.read(stored_key.data(), static_cast<std::streamsize>(key_size));
-  if (!in) return Status::error(Status::Code::kParseError, cache_path + ": truncated");
-  if (stored_key != key) return Status::error(Status::Code::kInvalidArgument, cache_path + ": built for another map file or parameters");
-  std::uint64_t payload_size = 0;
-  if (!read_pod(in, payload_size)) return Status::error(Status::Code::kParseError, cache_path + ": truncated");
-  std::error_code ec;
-  const std::uintmax_t file_size = fs::file_size(cache_path, ec);
-  if (ec || payload_size > file_size) return Status::error(Status::Code::kParseError, cache_path + ": truncated");
-  std::string payload(static_cast<std::size_t>(payload_size), '\0');
-  in.read(payload.data(), static_cast<std::streamsize>(payload_size));
-  std::uint64_t checksum = 0;
-  if (!in || !read_pod(in, checksum)) return Status::error(Status::Code::kParseError, cache_path + ": truncated");
-  if (checksum != fnv1a(payload.data(), payload.size())) {
-    return Status::error(Status::Code::kParseError, cache_path + ": checksum mismatch (corrupt)");
-  }
-  std::istringstream model(payload);
+  auto payload = read_cache_file(cache_path, kMagic, key);
+  if (!payload) return payload.status();
+  std::istringstream model(*payload);
   auto loaded = backend.load_target(model);
   if (!loaded) return Status::error(loaded.status().code(), cache_path + ": " + loaded.status().message());
   return loaded;
@@ -116,34 +69,7 @@ Status write_cache(const RegistrationBackend& backend, const TargetModel& target
   std::ostringstream model;
   Status status = backend.save_target(target, model);
   if (!status) return status;
-  const std::string payload = model.str();
-  static std::atomic<unsigned> counter{0};
-  const std::string temporary =
-      cache_path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter.fetch_add(1));
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::error(Status::Code::kIoError, temporary + ": cannot open for writing");
-    out.write(kMagic, sizeof(kMagic));
-    write_pod(out, kFormatVersion);
-    write_pod(out, static_cast<std::uint64_t>(key.size()));
-    out.write(key.data(), static_cast<std::streamsize>(key.size()));
-    write_pod(out, static_cast<std::uint64_t>(payload.size()));
-    out.write(payload.data(), static_cast<std::streamsize>(payload.size()));
-    write_pod(out, fnv1a(payload.data(), payload.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(temporary, ec);
-      return Status::error(Status::Code::kIoError, temporary + ": write failed");
-    }
-  }
-  std::error_code ec;
-  fs::rename(temporary, cache_path, ec);
-  if (ec) {
-    fs::remove(temporary, ec);
-    return Status::error(Status::Code::kIoError, cache_path + ": cannot move the cache into place");
-  }
-  return Status::ok();
+  return write_cache_file(cache_path, kMagic, key, model.str());
 }
 
 }  // namespace

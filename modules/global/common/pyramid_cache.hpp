@@ -2,14 +2,14 @@
 // binary file per map and parameter set:
 //   <cache_path>.<module>.<16 hex digits of hash(key)>.tglobal
 // The key names the module, its format, every parameter that shapes the pyramid and a hash of the
-// map's points, so another map or other parameters never read a stale file. The file holds the
-// key again (checked on load), the payload and its checksum; anything that does not match is
-// reported as a reason to rebuild, never as an error. Writes go to a temporary file that is
-// renamed into place, so concurrent readers see a whole file or none.
+// map's points, so another map or other parameters never read a stale file. The framing (key,
+// payload, checksum, written atomically) is tether/cache_file.hpp's; anything that does not match
+// is reported as a reason to rebuild, never as an error.
 #pragma once
 
 #include "branch_and_bound.hpp"
 
+#include <tether/cache_file.hpp>
 #include <tether/status.hpp>
 #include <tether/types.hpp>
 
@@ -25,15 +25,6 @@
 
 namespace tether::global {
 
-inline std::uint64_t fnv1a(const void* data, std::size_t size, std::uint64_t hash = 0xcbf29ce484222325ull) {
-  const auto* bytes = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < size; ++i) {
-    hash ^= bytes[i];
-    hash *= 0x100000001b3ull;
-  }
-  return hash;
-}
-
 /// A hash of the map's point coordinates (word-wise mixing: ~1 ns per point).
 inline std::uint64_t hash_points(const PointCloud& map) {
   std::uint64_t h = 0x9e3779b97f4a7c15ull ^ map.points.size();
@@ -47,12 +38,6 @@ inline std::uint64_t hash_points(const PointCloud& map) {
     }
   }
   return h;
-}
-
-inline std::string hex16(std::uint64_t value) {
-  char text[17];
-  std::snprintf(text, sizeof(text), "%016llx", static_cast<unsigned long long>(value));
-  return text;
 }
 
 inline std::string cache_file_name(const std::string& cache_path, const std::string& module, const std::string& key) {
@@ -93,33 +78,7 @@ Status save_pyramid(const std::string& file, const std::string& key, const bnb::
   }
   detail::put(payload, static_cast<std::uint64_t>(extra.size()));
   payload += extra;
-  static std::atomic<unsigned> counter{0};
-  const std::string temporary = file + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter.fetch_add(1));
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::error(Status::Code::kIoError, temporary + ": cannot open for writing");
-    std::string header(detail::kCacheMagic, sizeof(detail::kCacheMagic));
-    detail::put(header, static_cast<std::uint64_t>(key.size()));
-    header += key;
-    detail::put(header, static_cast<std::uint64_t>(payload.size()));
-    out.write(header.data(), static_cast<std::streamsize>(header.size()));
-    out.write(payload.data(), static_cast<std::streamsize>(payload.size()));
-    const std::uint64_t checksum = fnv1a(payload.data(), payload.size());
-    out.write(reinterpret_cast<const char*>(&checksum), sizeof(checksum));
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(temporary, ec);
-      return Status::error(Status::Code::kIoError, temporary + ": write failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(temporary, file, ec);
-  if (ec) {
-    std::filesystem::remove(temporary, ec);
-    return Status::error(Status::Code::kIoError, file + ": cannot move the cache into place (" + ec.message() + ")");
-  }
-  return Status::ok();
+  return write_cache_file(file, detail::kCacheMagic, key, payload);
 }
 
 /// Reads the pyramid stored under `key` in `file`: kNotFound when there is no file, another error
@@ -127,31 +86,10 @@ Status save_pyramid(const std::string& file, const std::string& key, const bnb::
 template <int D>
 Status load_pyramid(const std::string& file, const std::string& key, bnb::Pyramid<D>& pyramid,
                     std::string* extra = nullptr) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) return Status::error(Status::Code::kNotFound, file + ": no cache file");
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  const std::string data = buffer.str();
+  auto read = read_cache_file(file, detail::kCacheMagic, key);
+  if (!read) return read.status();
+  const std::string& payload = *read;
   const auto corrupt = [&](const std::string& why) { return Status::error(Status::Code::kParseError, file + ": " + why); };
-  if (data.size() < sizeof(detail::kCacheMagic) || std::memcmp(data.data(), detail::kCacheMagic, sizeof(detail::kCacheMagic)) != 0) {
-    return corrupt("not a global localizer cache (bad magic)");
-  }
-  std::size_t pos = sizeof(detail::kCacheMagic);
-  std::uint64_t key_size = 0, payload_size = 0;
-  if (!detail::get(data, pos, key_size) || key_size > data.size() - pos) return corrupt("truncated header");
-  if (data.compare(pos, key_size, key) != 0 || key_size != key.size()) {
-    return Status::error(Status::Code::kInvalidArgument, file + ": built for another map or other parameters");
-  }
-  pos += key_size;
-  if (!detail::get(data, pos, payload_size) || payload_size + sizeof(std::uint64_t) != data.size() - pos) {
-    return corrupt("truncated or oversized payload");
-  }
-  const std::string payload = data.substr(pos, payload_size);
-  std::uint64_t checksum = 0;
-  pos += payload_size;
-  detail::get(data, pos, checksum);
-  if (checksum != fnv1a(payload.data(), payload.size())) return corrupt("checksum mismatch (corrupt)");
-
   std::size_t p = 0;
   std::uint32_t dims = 0, levels = 0, sliding = 0;
   if (!detail::get(payload, p, dims) || dims != D || !detail::get(payload, p, levels) || levels == 0 || levels > 32 ||

@@ -5,6 +5,7 @@
 #include "ndt_error.hpp"
 #include "ndt_grid.hpp"
 
+#include <tether/cache_file.hpp>
 #include <tether/lie.hpp>
 #include <tether/registration.hpp>
 
@@ -122,16 +123,6 @@ inline void accumulate_cell(const NdtLevel& level, std::int32_t c, const Eigen::
   accumulate_p2d(R, t, x, level.means[best], level.inv_covs[best], k, acc);
 }
 
-template <typename T>
-void write_pod(std::ostream& out, const T& value) {
-  out.write(reinterpret_cast<const char*>(&value), sizeof(T));
-}
-
-template <typename T>
-bool read_pod(std::istream& in, T& value) {
-  in.read(reinterpret_cast<char*>(&value), sizeof(T));
-  return static_cast<bool>(in);
-}
 
 Status invalid(const Config& node, const std::string& reason) {
   return Status::error(Status::Code::kInvalidArgument, node.location().to_string() + ": " + reason);
@@ -289,79 +280,32 @@ class NdtBackend final : public RegistrationBackend {
   Status save_target(const TargetModel& target, std::ostream& out) const override {
     const auto* one_shot = dynamic_cast<const NdtTarget*>(&target);
     if (one_shot == nullptr) return Status::error(Status::Code::kInvalidArgument, "ndt: save_target() takes a target from build_target()");
-    out.write(kMagic, sizeof(kMagic));
-    const std::string fingerprint = target_fingerprint();
-    write_pod(out, static_cast<std::uint64_t>(fingerprint.size()));
-    out.write(fingerprint.data(), static_cast<std::streamsize>(fingerprint.size()));
+    write_model_header(out, kMagic, target_fingerprint());
     write_pod(out, static_cast<std::uint64_t>(one_shot->levels.size()));
-    for (const NdtLevel& level : one_shot->levels) {
-      write_pod(out, level.resolution);
-      write_pod(out, static_cast<std::uint64_t>(level.size()));
-      write_pod(out, static_cast<std::uint64_t>(level.means.size()));
-      out.write(reinterpret_cast<const char*>(level.keys.data()), static_cast<std::streamsize>(level.size() * sizeof(std::uint64_t)));
-      out.write(reinterpret_cast<const char*>(level.first.data()),
-                static_cast<std::streamsize>(level.first.size() * sizeof(std::uint32_t)));
-      for (std::size_t i = 0; i < level.means.size(); ++i) {
-        const Eigen::Matrix3d& A = level.inv_covs[i];
-        const double values[9] = {level.means[i].x(), level.means[i].y(), level.means[i].z(), A(0, 0), A(0, 1),
-                                  A(0, 2),            A(1, 1),            A(1, 2),            A(2, 2)};
-        out.write(reinterpret_cast<const char*>(values), sizeof(values));
-      }
-    }
+    for (const NdtLevel& level : one_shot->levels) write_voxel_level(out, level.resolution, level.keys, level.first, level.means, level.inv_covs);
     if (!out) return Status::error(Status::Code::kIoError, "ndt: writing the target failed");
     return Status::ok();
   }
 
   Result<std::shared_ptr<const TargetModel>> load_target(std::istream& in) const override {
-    char magic[sizeof(kMagic)];
-    in.read(magic, sizeof(magic));
-    if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
-      return Status::error(Status::Code::kParseError, "ndt: not an ndt target (bad magic)");
-    }
-    std::uint64_t length = 0;
-    if (!read_pod(in, length) || length > 4096) return Status::error(Status::Code::kParseError, "ndt: truncated target header");
-    std::string fingerprint(length, '\0');
-    in.read(fingerprint.data(), static_cast<std::streamsize>(length));
-    if (!in) return Status::error(Status::Code::kParseError, "ndt: truncated target header");
-    if (fingerprint != target_fingerprint()) {
-      return Status::error(Status::Code::kInvalidArgument, "ndt: the target was built with other parameters (" + fingerprint + ")");
-    }
+    if (Status header = read_model_header(in, kMagic, target_fingerprint(), "ndt"); !header) return header;
     std::uint64_t num_levels = 0;
-    if (!read_pod(in, num_levels) || num_levels == 0 || num_levels > 5) {
+    if (!read_pod(in, num_levels) || num_levels != static_cast<std::uint64_t>(settings_.coarse_levels) + 1) {
       return Status::error(Status::Code::kParseError, "ndt: bad level count in the target");
     }
     auto target = std::make_shared<NdtTarget>();
     for (std::uint64_t l = 0; l < num_levels; ++l) {
+      StoredVoxelLevel stored;
+      if (Status read = read_voxel_level(in, stored, "ndt"); !read) return read;
       NdtLevel level;
-      std::uint64_t count = 0;
-      std::uint64_t num_distributions = 0;
-      if (!read_pod(in, level.resolution) || !read_pod(in, count) || !read_pod(in, num_distributions) ||
-          !(level.resolution > 0.0) || count > (1ull << 31) || num_distributions < count || num_distributions > (1ull << 34)) {
-        return Status::error(Status::Code::kParseError, "ndt: bad level header in the target");
-      }
-      level.inv_resolution = 1.0 / level.resolution;
-      level.keys.resize(count);
-      level.first.resize(count + 1);
-      level.means.resize(num_distributions);
-      level.inv_covs.resize(num_distributions);
-      in.read(reinterpret_cast<char*>(level.keys.data()), static_cast<std::streamsize>(count * sizeof(std::uint64_t)));
-      in.read(reinterpret_cast<char*>(level.first.data()), static_cast<std::streamsize>((count + 1) * sizeof(std::uint32_t)));
-      if (!in || level.first.front() != 0 || level.first.back() != num_distributions ||
-          std::adjacent_find(level.first.begin(), level.first.end(), std::greater_equal<std::uint32_t>()) != level.first.end()) {
-        return Status::error(Status::Code::kParseError, "ndt: bad cell offsets in the target");
-      }
-      for (std::uint64_t i = 0; i < num_distributions && in; ++i) {
-        double v[9];
-        in.read(reinterpret_cast<char*>(v), sizeof(v));
-        level.means[i] = Eigen::Vector3d(v[0], v[1], v[2]);
-        level.inv_covs[i] << v[3], v[4], v[5], v[4], v[6], v[7], v[5], v[7], v[8];
-        if (!level.means[i].allFinite() || !level.inv_covs[i].allFinite()) {
-          return Status::error(Status::Code::kParseError, "ndt: non-finite cell in the target");
-        }
-      }
-      if (!in) return Status::error(Status::Code::kParseError, "ndt: truncated target data");
+      level.resolution = stored.resolution;
+      level.inv_resolution = 1.0 / stored.resolution;
+      level.keys = std::move(stored.keys);
+      level.first = std::move(stored.first);
+      level.means = std::move(stored.means);
+      level.inv_covs = std::move(stored.matrices);
       level.index.rebuild(level.keys);
-      if (level.index.size() != count) return Status::error(Status::Code::kParseError, "ndt: duplicate cells in the target");
+      if (level.index.size() != level.keys.size()) return Status::error(Status::Code::kParseError, "ndt: duplicate cells in the target");
       target->levels.push_back(std::move(level));
     }
     return std::shared_ptr<const TargetModel>(std::move(target));

@@ -5,6 +5,7 @@
 #include "d2d_error.hpp"
 #include "voxel_map.hpp"
 
+#include <tether/cache_file.hpp>
 #include <tether/lie.hpp>
 #include <tether/registration.hpp>
 
@@ -189,16 +190,6 @@ const VoxelLevel* finest_level(const TargetModel& target) {
 // Binary target format: magic, format version, fingerprint, levels.
 constexpr char kMagic[8] = {'T', 'V', 'G', 'I', 'C', 'P', 'T', '2'};
 
-template <typename T>
-void write_pod(std::ostream& out, const T& value) {
-  out.write(reinterpret_cast<const char*>(&value), sizeof(T));
-}
-
-template <typename T>
-bool read_pod(std::istream& in, T& value) {
-  in.read(reinterpret_cast<char*>(&value), sizeof(T));
-  return static_cast<bool>(in);
-}
 
 }  // namespace
 
@@ -372,47 +363,17 @@ class VgicpBackend final : public RegistrationBackend {
     if (one_shot == nullptr) {
       return Status::error(Status::Code::kInvalidArgument, "vgicp: save_target() takes a target from build_target()");
     }
-    out.write(kMagic, sizeof(kMagic));
-    const std::string fingerprint = target_fingerprint();
-    write_pod(out, static_cast<std::uint64_t>(fingerprint.size()));
-    out.write(fingerprint.data(), static_cast<std::streamsize>(fingerprint.size()));
+    write_model_header(out, kMagic, target_fingerprint());
     std::vector<const VoxelLevel*> levels{&one_shot->fine};
     for (const VoxelLevel& level : one_shot->coarse_levels(settings_)) levels.push_back(&level);
     write_pod(out, static_cast<std::uint64_t>(levels.size()));
-    for (const VoxelLevel* stored : levels) {
-      const VoxelLevel& level = *stored;
-      write_pod(out, level.resolution);
-      write_pod(out, static_cast<std::uint64_t>(level.size()));
-      write_pod(out, static_cast<std::uint64_t>(level.means.size()));
-      out.write(reinterpret_cast<const char*>(level.keys.data()), static_cast<std::streamsize>(level.size() * sizeof(std::uint64_t)));
-      out.write(reinterpret_cast<const char*>(level.first.data()),
-                static_cast<std::streamsize>(level.first.size() * sizeof(std::uint32_t)));
-      for (std::size_t i = 0; i < level.means.size(); ++i) {
-        const Eigen::Matrix3d& C = level.covs[i];
-        const double values[9] = {level.means[i].x(), level.means[i].y(), level.means[i].z(), C(0, 0), C(0, 1),
-                                  C(0, 2),            C(1, 1),            C(1, 2),            C(2, 2)};
-        out.write(reinterpret_cast<const char*>(values), sizeof(values));
-      }
-    }
+    for (const VoxelLevel* level : levels) write_voxel_level(out, level->resolution, level->keys, level->first, level->means, level->covs);
     if (!out) return Status::error(Status::Code::kIoError, "vgicp: writing the target failed");
     return Status::ok();
   }
 
   Result<std::shared_ptr<const TargetModel>> load_target(std::istream& in) const override {
-    char magic[sizeof(kMagic)];
-    in.read(magic, sizeof(magic));
-    if (!in || std::memcmp(magic, kMagic, sizeof(kMagic)) != 0) {
-      return Status::error(Status::Code::kParseError, "vgicp: not a vgicp target (bad magic)");
-    }
-    std::uint64_t length = 0;
-    if (!read_pod(in, length) || length > 4096) return Status::error(Status::Code::kParseError, "vgicp: truncated target header");
-    std::string fingerprint(length, '\0');
-    in.read(fingerprint.data(), static_cast<std::streamsize>(length));
-    if (!in) return Status::error(Status::Code::kParseError, "vgicp: truncated target header");
-    if (fingerprint != target_fingerprint()) {
-      return Status::error(Status::Code::kInvalidArgument,
-                           "vgicp: the target was built with other parameters (" + fingerprint + ")");
-    }
+    if (Status header = read_model_header(in, kMagic, target_fingerprint(), "vgicp"); !header) return header;
     std::uint64_t num_levels = 0;
     if (!read_pod(in, num_levels) || num_levels != static_cast<std::uint64_t>(settings_.coarse_levels) + 1) {
       return Status::error(Status::Code::kParseError, "vgicp: bad level count in the target");
@@ -421,36 +382,19 @@ class VgicpBackend final : public RegistrationBackend {
     target->split_surfaces = settings_.split_gap > 0.0;  // saved targets are maps
     std::vector<VoxelLevel> coarse;
     for (std::uint64_t l = 0; l < num_levels; ++l) {
+      StoredVoxelLevel stored;
+      if (Status read = read_voxel_level(in, stored, "vgicp"); !read) return read;
       VoxelLevel level;
-      std::uint64_t count = 0;
-      std::uint64_t num_gaussians = 0;
-      if (!read_pod(in, level.resolution) || !read_pod(in, count) || !read_pod(in, num_gaussians) ||
-          !(level.resolution > 0.0) || count > (1ull << 31) || num_gaussians < count || num_gaussians > (1ull << 34)) {
-        return Status::error(Status::Code::kParseError, "vgicp: bad level header in the target");
-      }
-      level.inv_resolution = 1.0 / level.resolution;
-      level.keys.resize(count);
-      level.first.resize(count + 1);
-      level.means.resize(num_gaussians);
-      level.covs.resize(num_gaussians);
-      in.read(reinterpret_cast<char*>(level.keys.data()), static_cast<std::streamsize>(count * sizeof(std::uint64_t)));
-      in.read(reinterpret_cast<char*>(level.first.data()), static_cast<std::streamsize>((count + 1) * sizeof(std::uint32_t)));
-      if (!in || level.first.front() != 0 || level.first.back() != num_gaussians ||
-          std::adjacent_find(level.first.begin(), level.first.end(), std::greater_equal<std::uint32_t>()) != level.first.end()) {
-        return Status::error(Status::Code::kParseError, "vgicp: bad voxel offsets in the target");
-      }
-      for (std::uint64_t i = 0; i < num_gaussians && in; ++i) {
-        double v[9];
-        in.read(reinterpret_cast<char*>(v), sizeof(v));
-        level.means[i] = Eigen::Vector3d(v[0], v[1], v[2]);
-        level.covs[i] << v[3], v[4], v[5], v[4], v[6], v[7], v[5], v[7], v[8];
-        if (!level.means[i].allFinite() || !level.covs[i].allFinite()) {
-          return Status::error(Status::Code::kParseError, "vgicp: non-finite voxel in the target");
-        }
-      }
-      if (!in) return Status::error(Status::Code::kParseError, "vgicp: truncated target data");
+      level.resolution = stored.resolution;
+      level.inv_resolution = 1.0 / stored.resolution;
+      level.keys = std::move(stored.keys);
+      level.first = std::move(stored.first);
+      level.means = std::move(stored.means);
+      level.covs = std::move(stored.matrices);
       level.index.rebuild(level.keys);
-      if (level.index.size() != count) return Status::error(Status::Code::kParseError, "vgicp: duplicate voxels in the target");
+      if (level.index.size() != level.keys.size()) {
+        return Status::error(Status::Code::kParseError, "vgicp: duplicate voxels in the target");
+      }
       level.prepare_selectors();
       if (l == 0) {
         target->fine = std::move(level);
