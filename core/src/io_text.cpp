@@ -1,6 +1,8 @@
 // Text formats: IMU CSV, TUM and KITTI trajectories.
 #include <tether/io.hpp>
 
+#include "text_file.hpp"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -12,18 +14,8 @@ namespace tether {
 
 namespace {
 
-Status line_error(const std::string& path, int line, const std::string& reason) {
-  return Status::error(Status::Code::kParseError, path + ":" + std::to_string(line) + ": " + reason);
-}
-
-Status open_text(const std::string& path, std::ifstream& in) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) return Status::error(Status::Code::kNotFound, path + ": no such file");
-  if (std::filesystem::is_directory(path, ec)) return Status::error(Status::Code::kIoError, path + ": is a folder, not a file");
-  in.open(path);
-  if (!in) return Status::error(Status::Code::kIoError, path + ": cannot open for reading");
-  return Status::ok();
-}
+using detail::line_error;
+using detail::open_text;
 
 // Splits a line on commas and whitespace into numbers. Returns false if a token is not a number.
 bool parse_numbers(const std::string& line, std::vector<double>& out, std::string& bad_token) {

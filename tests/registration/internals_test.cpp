@@ -2,6 +2,7 @@
 // the voxel hash, the NDT score constants, the surface layers of a voxel.
 #include "covariance.hpp"
 #include "kdtree.hpp"
+#include <tether/registration.hpp>
 #include <tether/surface_layers.hpp>
 #include <tether/voxel_hash.hpp>
 
@@ -124,12 +125,12 @@ TEST(Covariance, PlaneFarFromTheOriginKeepsItsNormal) {
 
 TEST(Covariance, CheckCloudNamesTheProblem) {
   std::vector<Eigen::Vector3f> points(20, Eigen::Vector3f(1, 1, 1));
-  EXPECT_EQ(check_cloud(points, 10, "source").code(), Status::Code::kDegenerate);
+  EXPECT_EQ(tether::check_registration_cloud(points, 10, "source").code(), Status::Code::kDegenerate);
   points[3] = Eigen::Vector3f(std::nanf(""), 0, 0);
-  const Status nan = check_cloud(points, 10, "source");
+  const Status nan = tether::check_registration_cloud(points, 10, "source");
   EXPECT_EQ(nan.code(), Status::Code::kInvalidArgument);
   EXPECT_NE(nan.message().find("point 3"), std::string::npos);
-  EXPECT_EQ(check_cloud(std::vector<Eigen::Vector3f>{}, 10, "source").code(), Status::Code::kInsufficientData);
+  EXPECT_EQ(tether::check_registration_cloud(std::vector<Eigen::Vector3f>{}, 10, "source").code(), Status::Code::kInsufficientData);
 }
 
 TEST(VoxelHash, KeysFloorAndRoundTrip) {

@@ -14,6 +14,7 @@
 #include <iosfwd>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace tether {
 
@@ -81,6 +82,10 @@ struct AlignResult {
   int iterations = 0;
   bool converged = false;              ///< the update fell below the epsilons
 };
+
+/// What is wrong with a cloud as a registration input, or ok: empty, a non-finite point, fewer
+/// than `min_points`, all points identical or collinear. `what` names the cloud in messages.
+Status check_registration_cloud(const std::vector<Eigen::Vector3f>& points, std::size_t min_points, const std::string& what);
 
 /// A registration backend. Parameters come from the pipeline's `registration:` section.
 ///

@@ -1,6 +1,8 @@
 // Readers for the evaluation's side inputs: KITTI stamp files and challenge-interval CSVs.
 #include <tether/eval.hpp>
 
+#include "../text_file.hpp"
+
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -10,18 +12,8 @@
 namespace tether {
 namespace {
 
-Status line_error(const std::string& path, int line, const std::string& reason) {
-  return Status::error(Status::Code::kParseError, path + ":" + std::to_string(line) + ": " + reason);
-}
-
-Status open_text(const std::string& path, std::ifstream& in) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) return Status::error(Status::Code::kNotFound, path + ": no such file");
-  if (std::filesystem::is_directory(path, ec)) return Status::error(Status::Code::kIoError, path + ": is a folder, not a file");
-  in.open(path);
-  if (!in) return Status::error(Status::Code::kIoError, path + ": cannot open for reading");
-  return Status::ok();
-}
+using detail::line_error;
+using detail::open_text;
 
 std::string trim(const std::string& text) {
   const std::size_t begin = text.find_first_not_of(" \t\r\n");

@@ -1,7 +1,6 @@
 // NDT registration backend (Biber and Strasser 2003; Magnusson 2009) with the same contract as
 // VGICP: source points are scored against the normal distributions of a target grid, and the
 // score is turned into a non-negative cost with an exact gradient and a PSD Gauss-Newton Hessian.
-#include "cloud_check.hpp"
 #include "ndt_error.hpp"
 #include "ndt_grid.hpp"
 
@@ -185,7 +184,7 @@ class NdtBackend final : public RegistrationBackend {
   }
 
   Result<std::shared_ptr<const SourceModel>> build_source(const PointCloud& cloud) const override {
-    Status status = check_cloud(cloud.points, 3, "ndt: source");
+    Status status = check_registration_cloud(cloud.points, 3, "ndt: source");
     if (!status) return status;
     auto source = std::make_shared<NdtSource>();
     source->points.resize(cloud.points.size());
@@ -194,7 +193,7 @@ class NdtBackend final : public RegistrationBackend {
   }
 
   Result<std::shared_ptr<const TargetModel>> build_target(const PointCloud& cloud) const override {
-    Status status = check_cloud(cloud.points, static_cast<std::size_t>(settings_.min_points_per_cell), "ndt: target");
+    Status status = check_registration_cloud(cloud.points, static_cast<std::size_t>(settings_.min_points_per_cell), "ndt: target");
     if (!status) return status;
     NdtSource points;
     points.points.resize(cloud.points.size());

@@ -49,44 +49,6 @@ Eigen::Matrix<Scalar, 3, 3> regularize_covariance(const Eigen::Matrix<Scalar, 3,
   return U * values.asDiagonal() * U.transpose();
 }
 
-/// What is wrong with a cloud as a registration input, or ok. `min_points` is the fewest points
-/// the caller can work with; `what` names the cloud in messages ("source", "target").
-template <typename Point>
-Status check_cloud(const std::vector<Point>& points, std::size_t min_points, const std::string& what) {
-  if (points.empty()) return Status::error(Status::Code::kInsufficientData, what + " cloud is empty");
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    if (!points[i].allFinite()) {
-      return Status::error(Status::Code::kInvalidArgument,
-                           what + " point " + std::to_string(i) + " is not finite (NaN or Inf); drop such points first");
-    }
-  }
-  if (points.size() < min_points) {
-    return Status::error(Status::Code::kInsufficientData, what + " cloud has " + std::to_string(points.size()) +
-                                                              " points; at least " + std::to_string(min_points) +
-                                                              " are needed");
-  }
-  // The spread of the whole cloud: a line or a single location has no surface to register to.
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : points) mean += p.template cast<double>();
-  mean /= static_cast<double>(points.size());
-  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
-  for (const auto& p : points) {
-    const Eigen::Vector3d d = p.template cast<double>() - mean;
-    scatter += d * d.transpose();
-  }
-  scatter /= static_cast<double>(points.size());
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter, Eigen::EigenvaluesOnly);
-  const Eigen::Vector3d values = solver.eigenvalues();
-  const double scale = 1.0 + mean.squaredNorm();
-  if (values[2] <= 1e-12 * scale) {
-    return Status::error(Status::Code::kDegenerate, what + " cloud: all points are identical");
-  }
-  if (values[1] <= 1e-8 * values[2]) {
-    return Status::error(Status::Code::kDegenerate, what + " cloud: all points are collinear");
-  }
-  return Status::ok();
-}
-
 /// Covariance of each point from its k nearest neighbours (itself included), regularized.
 /// Parallel over points with up to `num_threads` threads.
 inline std::vector<Eigen::Matrix3d> estimate_covariances(const std::vector<Eigen::Vector3f>& points, int k,

@@ -422,7 +422,7 @@ class VgicpBackend final : public RegistrationBackend {
   }
 
   Result<std::shared_ptr<VgicpSource>> make_source(const PointCloud& cloud, const std::string& what) const {
-    Status status = check_cloud(cloud.points, static_cast<std::size_t>(settings_.k_neighbors), what);
+    Status status = check_registration_cloud(cloud.points, static_cast<std::size_t>(settings_.k_neighbors), what);
     if (!status) return status;
     auto source = std::make_shared<VgicpSource>();
     source->covs = estimate_covariances(cloud.points, settings_.k_neighbors, settings_.regularization,
