@@ -343,4 +343,10 @@ std::string Config::dump() const {
   return out.c_str();
 }
 
+std::optional<std::pair<std::string, std::string>> parse_assignment(const std::string& text) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos || eq == 0) return std::nullopt;
+  return std::make_pair(text.substr(0, eq), text.substr(eq + 1));
+}
+
 }  // namespace tether

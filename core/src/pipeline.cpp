@@ -244,14 +244,14 @@ Result<Config> load_pipeline(const std::string& path, const std::vector<std::str
   }
   bool ok = true;
   for (const std::string& assignment : overrides) {
-    const std::size_t eq = assignment.find('=');
-    if (eq == std::string::npos || eq == 0) {
+    const auto parsed = parse_assignment(assignment);
+    if (!parsed) {
       problems.push_back({SourceLocation{"<command line>", 0, 0, assignment}, "expected --set key.path=value"});
       ok = false;
       continue;
     }
     try {
-      config.set(assignment.substr(0, eq), assignment.substr(eq + 1));
+      config.set(parsed->first, parsed->second);
     } catch (const ConfigError& e) {
       problems.push_back({e.where(), e.reason()});
       ok = false;

@@ -134,5 +134,13 @@ TEST(Params, DidYouMean) {
   EXPECT_EQ(did_you_mean("zzz", {"crop", "voxel_grid"}), std::nullopt);
 }
 
+TEST(Config, AssignmentsSplitAtTheFirstEquals) {
+  EXPECT_EQ(parse_assignment("a.b=1"), std::make_optional(std::make_pair(std::string("a.b"), std::string("1"))));
+  EXPECT_EQ(parse_assignment("sinks[0].path=a=b.tum"), std::make_optional(std::make_pair(std::string("sinks[0].path"), std::string("a=b.tum"))));
+  EXPECT_EQ(parse_assignment("init.hint="), std::make_optional(std::make_pair(std::string("init.hint"), std::string())));
+  EXPECT_EQ(parse_assignment("=1"), std::nullopt);
+  EXPECT_EQ(parse_assignment("no_value"), std::nullopt);
+}
+
 }  // namespace
 }  // namespace tether

@@ -1,6 +1,8 @@
 // tether: the command line of the tether localization framework.
 #include "commands.hpp"
 
+#include <tether/config.hpp>
+
 #include <tether/log.hpp>
 #include <tether/version.hpp>
 
@@ -33,12 +35,12 @@ std::string default_pipeline_path() {
 bool parse_overrides(const std::vector<std::string>& sets, std::vector<std::pair<std::string, std::string>>& out,
                      std::string& error) {
   for (const std::string& set : sets) {
-    const std::size_t eq = set.find('=');
-    if (eq == std::string::npos || eq == 0) {
+    auto parsed = tether::parse_assignment(set);
+    if (!parsed) {
       error = "--set '" + set + "': expected key.path=value";
       return false;
     }
-    out.emplace_back(set.substr(0, eq), set.substr(eq + 1));
+    out.push_back(std::move(*parsed));
   }
   return true;
 }

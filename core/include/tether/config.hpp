@@ -8,6 +8,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace tether {
@@ -115,5 +116,9 @@ class Config {
   explicit Config(std::shared_ptr<Impl> impl);
   std::shared_ptr<Impl> impl_;
 };
+
+/// Splits an override "key.path=value" (`--set`, a scenario's `set:` list) at its first '=';
+/// nothing when there is no '=' or no key. The value may be empty or hold more '='.
+std::optional<std::pair<std::string, std::string>> parse_assignment(const std::string& text);
 
 }  // namespace tether

@@ -148,11 +148,11 @@ class SimSource : public Source {
                            spec.location().to_string() + ": expected a scenario file, a scenario name or a map");
     }
     for (const std::string& set : params.get_or<std::vector<std::string>>("set", {})) {
-      const std::size_t eq = set.find('=');
-      if (eq == std::string::npos || eq == 0) {
+      const auto parsed = parse_assignment(set);
+      if (!parsed) {
         return Status::error(Status::Code::kInvalidArgument, params["set"].location().to_string() + ": '" + set + "': expected key.path=value");
       }
-      scenario_node.set(set.substr(0, eq), set.substr(eq + 1), "<set " + set.substr(0, eq) + ">");
+      scenario_node.set(parsed->first, parsed->second, "<set " + parsed->first + ">");
     }
     const long long seed = params.get_or<long long>("seed", -1);
     if (seed >= 0) scenario_node.set("seed", std::to_string(seed), "<seed>");
