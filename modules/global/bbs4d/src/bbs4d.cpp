@@ -5,9 +5,7 @@
 // The map's voxels, smoothed by a Gaussian kernel, are the score grid; the bounds come from a max
 // pyramid built like OctoMap's inner nodes (branch_and_bound.hpp). The whole gravity-aligned scan
 // is matched, floor and ceiling included: they fix z, walls and furniture fix x, y and yaw.
-#include "ground.hpp"
-#include "localizer_common.hpp"
-#include "pyramid_cache.hpp"
+#include "pyramid_localizer.hpp"
 
 #include <tether/global_localizer.hpp>
 
@@ -21,17 +19,11 @@ namespace {
 
 /// Parameters of global/bbs4d.
 struct Bbs4dSettings {
-  double resolution = 0.2;       ///< [m] voxel edge of the 3D occupancy
-  double sigma = 0.2;            ///< [m] standard deviation of the score kernel around occupied voxels
-  int depth = 5;                 ///< pyramid levels above the voxels (root blocks of 2^depth voxels)
-  int max_points = 2000;         ///< scan voxels used by the search (taken at a regular stride)
-  int min_points = 30;           ///< fewer structure voxels in the scan than this: no hypotheses
+  /// Voxels of 0.2 m, root blocks of 2^5 voxels, 2000 scan voxels, 30 structure voxels at least.
+  GridSettings grid{0.2, 0.2, 5, 2000, 30, 1.0, 4, SearchParams{0.0, 0.75, 0.1, 1.0, 20.0}};
   double structure_height = 0.3; ///< [m] voxels this far above the scan's ground count as structure
   double max_floor_fraction = 0.25;  ///< floor voxels are thinned to at most this fraction of those searched
-  double ground_cell = 1.0;      ///< [m] cell of the scan's ground estimate
-  int ground_window = 4;         ///< cells searched around each ground cell for the lowest point
   std::vector<double> z_window;  ///< [m] world z range of the IMU searched; empty = the map's height range
-  SearchParams search{0.0, 0.75, 0.1, 1.0, 20.0};  ///< yaw step, score pruning, suppression
 };
 
 class Bbs4d final : public GlobalLocalizer {
@@ -39,41 +31,26 @@ class Bbs4d final : public GlobalLocalizer {
   static ParamTable parameters() {
     const Bbs4dSettings d;
     ParamTable t;
-    t.add_double("resolution", d.resolution, "m", "voxel edge of the 3D occupancy").range(0.02, 5.0);
-    t.add_double("sigma", d.sigma, "m", "standard deviation of the score kernel around occupied voxels").range(0.01, 5.0);
-    t.add_int("depth", d.depth, "", "pyramid levels above the voxels: root blocks of 2^depth voxels").range(1, 10);
-    t.add_int("max_points", d.max_points, "", "scan voxels used by the search (regular stride)").range(10, 100000);
-    t.add_int("min_points", d.min_points, "", "fewer structure voxels (above the scan's ground) than this: no hypotheses")
-        .range(1, 100000);
+    d.grid.declare(t, GridWords{"voxel edge of the 3D occupancy", "voxel", "x, y, z",
+                                "fewer structure voxels (above the scan's ground) than this: no hypotheses", 10});
     t.add_double("structure_height", d.structure_height, "m", "scan voxels this far above the scan's ground are structure")
         .range(0.0, 10.0);
     t.add_double("max_floor_fraction", d.max_floor_fraction, "",
                  "floor voxels (below structure_height) are thinned to at most this fraction of the scan")
         .range(0.0, 0.95);
-    t.add_double("ground.cell", d.ground_cell, "m", "cell of the scan's ground estimate").range(0.1, 20.0);
-    t.add_int("ground.window", d.ground_window, "", "cells on each side searched for the lowest point").range(0, 50);
     t.add_double_list("z_window", {}, "m", "world z range [min, max] of the IMU to search; [] = the map's height range");
-    d.search.declare(t, "voxel", "x, y, z");
     return t;
   }
 
   Status configure(const Config& params, const ModuleContext& context) override {
     try {
       Bbs4dSettings s;
-      s.resolution = params.get<double>("resolution");
-      s.sigma = params.get<double>("sigma");
-      s.depth = params.get<int>("depth");
-      s.max_points = params.get<int>("max_points");
-      s.min_points = params.get<int>("min_points");
+      s.grid = GridSettings::read(params);
       s.structure_height = params.get<double>("structure_height");
       s.max_floor_fraction = params.get<double>("max_floor_fraction");
-      s.ground_cell = params["ground"]["cell"].as<double>();
-      s.ground_window = params["ground"]["window"].as<int>();
       s.z_window = params.get_or<std::vector<double>>("z_window", {});
-      s.search = SearchParams::read(params);
       if (!s.z_window.empty() && (s.z_window.size() != 2 || !(s.z_window[1] >= s.z_window[0]))) {
-        return Status::error(Status::Code::kInvalidArgument,
-                             params["z_window"].location().to_string() + ": expected [] or [min, max] with min <= max");
+        return invalid_param(params["z_window"], "expected [] or [min, max] with min <= max");
       }
       settings_ = s;
       num_threads_ = std::max(1, context.num_threads);
@@ -89,35 +66,28 @@ class Bbs4d final : public GlobalLocalizer {
     std::size_t finite = 0;
     for (const Eigen::Vector3f& p : map.points) finite += p.allFinite() ? 1 : 0;
     if (finite == 0) return Status::error(Status::Code::kInsufficientData, "bbs4d: the map has no (finite) points");
-    const std::string key = cache_key(map);
-    std::string file;
-    if (!cache_path.empty()) {
-      file = cache_file_name(cache_path, "bbs4d", key);
-      const Status loaded = load_pyramid<3>(file, key, pyramid_);
-      if (loaded) {
-        ready_ = true;
-        spdlog::info("bbs4d: map voxels loaded from {} in {:.1f} ms", file, elapsed_ms(start));
-        return Status::ok();
+    std::size_t occupied = 0;
+    const auto build = [&]() {
+      const double inv = 1.0 / settings_.grid.resolution;
+      std::vector<Index<3>> cells;
+      cells.reserve(map.size());
+      for (const Eigen::Vector3f& p : map.points) {
+        if (p.allFinite()) cells.push_back(cell_of<3>(p.cast<double>(), inv));
       }
-      if (loaded.code() != Status::Code::kNotFound) spdlog::warn("bbs4d: cache {} not used ({}); rebuilding", file, loaded.message());
-    }
-    const double inv = 1.0 / settings_.resolution;
-    std::vector<Index<3>> occupied;
-    occupied.reserve(map.size());
-    for (const Eigen::Vector3f& p : map.points) {
-      if (p.allFinite()) occupied.push_back(cell_of<3>(p.cast<double>(), inv));
-    }
-    std::sort(occupied.begin(), occupied.end());
-    occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
-    pyramid_ = bnb::Pyramid<3>::build(make_score_grid<3>(occupied, settings_.resolution, settings_.sigma), settings_.depth);
-    if (!file.empty()) {
-      const Status saved = save_pyramid<3>(file, key, pyramid_);
-      if (!saved) spdlog::warn("bbs4d: map cache not written: {}", saved.message());
-    }
+      std::sort(cells.begin(), cells.end());
+      cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+      occupied = cells.size();
+      pyramid_ = bnb::Pyramid<3>::build(make_score_grid<3>(cells, settings_.grid.resolution, settings_.grid.sigma), settings_.grid.depth);
+      return Status::ok();
+    };
+    auto loaded = load_or_build_pyramid<3>("bbs4d", cache_path, cache_key(map), pyramid_, build, [] { return std::string(); },
+                                           [](const std::string& extra) { return extra.empty(); });
+    if (!loaded) return loaded.status();
     ready_ = true;
+    if (*loaded) return Status::ok();
     const bnb::Grid<3>& g = pyramid_.levels.front();
-    spdlog::info("bbs4d: {} occupied voxels in {} x {} x {} at {} m, {} levels, built in {:.1f} ms", occupied.size(), g.size[0],
-                 g.size[1], g.size[2], settings_.resolution, pyramid_.depth(), elapsed_ms(start));
+    spdlog::info("bbs4d: {} occupied voxels in {} x {} x {} at {} m, {} levels, built in {:.1f} ms", occupied, g.size[0],
+                 g.size[1], g.size[2], settings_.grid.resolution, pyramid_.depth(), elapsed_ms(start));
     return Status::ok();
   }
 
@@ -134,23 +104,19 @@ class Bbs4d final : public GlobalLocalizer {
     for (const Eigen::Vector3f& p : scan.points) {
       if (p.allFinite()) finite.push_back(p.cast<double>());
     }
-    const std::vector<Eigen::Vector3d> points = downsample<3>(finite, s.resolution, static_cast<std::size_t>(s.max_points));
+    const std::vector<Eigen::Vector3d> points = downsample<3>(finite, s.grid.resolution, static_cast<std::size_t>(s.grid.max_points));
     // A scan of the floor alone matches the floor anywhere: require structure above it.
-    GroundField::Settings gs;
-    gs.cell = s.ground_cell;
-    gs.window = s.ground_window;
-    gs.plane_fallback = true;
     std::vector<Eigen::Vector3f> as_float;
     as_float.reserve(points.size());
     for (const Eigen::Vector3d& p : points) as_float.push_back(p.cast<float>());
-    const GroundField ground = GroundField::estimate(as_float, gs);
+    const GroundField ground = GroundField::estimate(as_float, s.grid.ground(true));
     std::vector<Eigen::Vector3d> structure, floor;
     for (std::size_t i = 0; i < points.size(); ++i) {
       const Eigen::Vector3f& p = as_float[i];
       (p.z() - ground.height(p.x(), p.y()) > s.structure_height ? structure : floor).push_back(points[i]);
     }
-    if (structure.size() < static_cast<std::size_t>(s.min_points)) {
-      spdlog::debug("bbs4d: {} structure voxels in the scan (< {}): no hypotheses", structure.size(), s.min_points);
+    if (structure.size() < static_cast<std::size_t>(s.grid.min_points)) {
+      spdlog::debug("bbs4d: {} structure voxels in the scan (< {}): no hypotheses", structure.size(), s.grid.min_points);
       return Status::ok();
     }
     // The floor fits everywhere: keep enough of it to fix z, not so much that it drowns the walls.
@@ -160,17 +126,13 @@ class Bbs4d final : public GlobalLocalizer {
     const std::size_t keep = std::min(floor.size(), max_floor);
     for (std::size_t i = 0; i < keep; ++i) used.push_back(floor[i * floor.size() / keep]);
 
-    DriverSettings d;
-    d.resolution = s.resolution;
-    d.sigma = s.sigma;
-    s.search.apply_to(d);
-    d.num_threads = num_threads_;
+    const DriverSettings d = s.grid.driver(num_threads_);
     const bnb::Grid<3>& base = pyramid_.levels.front();
     Index<3> lo{base.min[0], base.min[1], base.min[2]};
     Index<3> hi{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1, base.min[2] + base.size[2] - 1};
     if (!s.z_window.empty()) {
-      lo[2] = static_cast<int>(std::floor(s.z_window[0] / s.resolution));
-      hi[2] = static_cast<int>(std::ceil(s.z_window[1] / s.resolution));
+      lo[2] = static_cast<int>(std::floor(s.z_window[0] / s.grid.resolution));
+      hi[2] = static_cast<int>(std::ceil(s.z_window[1] / s.grid.resolution));
     }
     bnb::SearchStats stats;
     ranked = search<3>(pyramid_, used, lo, hi, hint, max_hypotheses, d, &stats);
@@ -180,14 +142,10 @@ class Bbs4d final : public GlobalLocalizer {
   }
 
  private:
-  static double elapsed_ms(std::chrono::steady_clock::time_point start) {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  }
-
   std::string cache_key(const PointCloud& map) const {
     std::ostringstream k;
     k.precision(17);
-    k << "bbs4d/1 resolution=" << settings_.resolution << " sigma=" << settings_.sigma << " depth=" << settings_.depth
+    k << "bbs4d/1 resolution=" << settings_.grid.resolution << " sigma=" << settings_.grid.sigma << " depth=" << settings_.grid.depth
       << " points=" << map.size() << " hash=" << hex16(hash_points(map));
     return k.str();
   }
