@@ -24,9 +24,14 @@ fi
 cmake -S . -B "$dir" "${options[@]}"
 cmake --build "$dir" -j2
 if [ "${1:-}" = "--sanitize" ]; then
-  # Whole-scenario runs (label integration) take minutes under the sanitizers; the shorter runs of
-  # the same paths (lost, re-localization, integrity) stay in, and the Release pass runs them all.
-  ctest --test-dir "$dir" --output-on-failure -j2 -LE integration
+  # Whole-scenario runs (label integration) take minutes under the sanitizers, and so do these
+  # whole-pipeline tests (2.5 to 6.5 min each, 40 % of the pass's test time). Shorter runs of the
+  # same paths stay in (the global start without a pose and in odometry mode, a requested
+  # re-localization, the lost transition, bbs2d's accuracy), and the Release pass runs them all.
+  long_pipelines='Relocalization\.AKidnappedStartIsFoundAgainAndTracked'
+  long_pipelines+='|GlobalInitialization\.(RefusesAMapOfAnotherPlace|IndoorStartWithBbs4dVerifiesOnTheSurfaceTest)'
+  long_pipelines+='|GlobalAccuracy\.TopHypothesisWithinHalfMetreAndTwoDegrees/bbs4d_indoor'
+  ctest --test-dir "$dir" --output-on-failure -j2 -LE integration -E "$long_pipelines"
 else
   ctest --test-dir "$dir" --output-on-failure -j2
 fi

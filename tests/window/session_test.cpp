@@ -17,13 +17,14 @@ namespace tether {
 namespace {
 
 // A short piece of indoor_easy that starts from its reference (the wait for it is the session's).
+// The solver's time budget is lifted so that the result does not depend on the machine's load.
 constexpr const char* kPipeline = R"(
 source: { module: sim, scenario: indoor_easy, duration: 8 }
 preprocess:
   - { module: crop, min_range: 0.3, max_range: 6.0 }
   - { module: voxel_grid, leaf: 0.1 }
 registration: { module: vgicp, resolution: 0.3 }
-estimator: { mode: tight, window: 3.0 }
+estimator: { mode: tight, window: 3.0, max_solver_time: 10.0 }
 global: { module: bbs4d }
 )";
 
