@@ -1,35 +1,15 @@
+// The pipeline description: its sections and their parameters, loading with `--set` overrides,
+// and the check of a whole pipeline before it runs (run.cpp runs it).
 #include <tether/estimator/estimator.hpp>
 #include <tether/estimator/global_init.hpp>
-#include <tether/global_localizer.hpp>
-#include <tether/eval.hpp>
-#include <tether/io.hpp>
-#include <tether/map_cache.hpp>
-#include <tether/lie.hpp>
 #include <tether/log.hpp>
 #include <tether/pipeline.hpp>
-#include <tether/preprocessor.hpp>
-#include <tether/registration.hpp>
-#include <tether/sink.hpp>
-#include <tether/source.hpp>
 
 #include "pipeline_parts.hpp"
 
-#include <nlohmann/json.hpp>
-
-#include <unistd.h>
-
-#include <algorithm>
-#include <atomic>
-#include <chrono>
-#include <deque>
 #include <cmath>
-#include <csignal>
-#include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <limits>
 #include <map>
-#include <optional>
 #include <set>
 
 namespace tether {
