@@ -304,7 +304,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
         }
       }
       if (!frames.empty() && options.on_progress) {
-        options.on_progress(RunProgress{session.stats().frames, recorder.data_elapsed(), info.num_scans, info.duration});
+        options.on_progress(RunProgress{session.status().frames, recorder.data_elapsed(), info.num_scans, info.duration});
       }
     };
 
@@ -312,7 +312,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     Status stop_status;
     bool end_of_stream = false;
     while (options.stop == nullptr || !options.stop->load()) {
-      const SessionStats counts = session.stats();
+      const SessionStatus counts = session.status();
       if (max_frames >= 0 && static_cast<long>(counts.frames + counts.dropped_frames) >= max_frames) break;
       Event event;
       Status status = (*source)->next(event);
@@ -340,9 +340,9 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     }
     if (end_of_stream) deliver(session.finish());
     if (options.on_progress) {
-      options.on_progress(RunProgress{session.stats().frames, recorder.data_elapsed(), info.num_scans, info.duration, true});
+      options.on_progress(RunProgress{session.status().frames, recorder.data_elapsed(), info.num_scans, info.duration, true});
     }
-    if (options.stop != nullptr && options.stop->load()) spdlog::warn("stopped by a signal after {} frames", session.stats().frames);
+    if (options.stop != nullptr && options.stop->load()) spdlog::warn("stopped by a signal after {} frames", session.status().frames);
     for (auto& [name, sink] : sinks) {
       if (Status s = sink->finish(); !s) spdlog::error("sink '{}': {}", name, s.message());
     }

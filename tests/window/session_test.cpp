@@ -70,6 +70,7 @@ Pushed push_all(const Config& pipeline, const ModuleHost& host, const std::strin
   take(session.finish());
   pushed.stats = session.stats();
   EXPECT_EQ(session.status().scans_waiting, 0u);
+  EXPECT_EQ(session.status().frames, pushed.frames.size());
   return pushed;
 }
 

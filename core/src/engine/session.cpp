@@ -426,6 +426,8 @@ SessionStatus LocalizationSession::status() const {
   SessionStatus s = impl_->current;
   s.initialized = impl_->estimator && impl_->estimator->has_initial_state();
   s.scans_waiting = impl_->awaiting_imu.size() + (impl_->pending ? 1 : 0);
+  s.frames = impl_->stats.frames;
+  s.dropped_frames = impl_->stats.dropped_frames;
   return s;
 }
 

@@ -114,6 +114,8 @@ struct SessionStatus {
   bool initialized = false;       ///< the estimator has an initial state
   std::size_t scans_waiting = 0;  ///< for the IMU to cover their sweep, or for their reference pose
   double last_stamp = 0.0;        ///< [s] of the last frame
+  std::size_t frames = 0;         ///< scans that became frames so far
+  std::size_t dropped_frames = 0; ///< scans a stage or the estimator refused so far
 };
 
 class LocalizationSession {
@@ -142,8 +144,8 @@ class LocalizationSession {
   /// no estimator map).
   Status request_relocalization(const GlobalSearchHint& hint = GlobalSearchHint{});
 
-  SessionStatus status() const;
-  SessionStats stats() const;
+  SessionStatus status() const;  ///< cheap: fine to ask after every event
+  SessionStats stats() const;    ///< the full counters (copies the re-localization events)
   const EstimatorSettings* estimator_settings() const;  ///< null without an estimator
 
  private:
