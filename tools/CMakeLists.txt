@@ -10,3 +10,5 @@ target_compile_definitions(tether_cli PRIVATE
   TETHER_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config"
   TETHER_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_PREFIX}/${TETHER_CONFIG_INSTALL_DIR}")
 install(TARGETS tether_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+add_subdirectory(reports)

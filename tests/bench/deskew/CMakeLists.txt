@@ -5,7 +5,7 @@ if(TARGET bench_deskew)
 endif()
 
 # Evidence tools (not run by CTest): the simulator's distortion over whole intervals.
-if(TARGET tether_sim_internal)
+if(TARGET tether_sim_internal AND TETHER_BUILD_BENCHMARKS)
   add_executable(deskew_sim_report sim_report.cpp)
   tether_target_options(deskew_sim_report)
   target_include_directories(deskew_sim_report PRIVATE ${PROJECT_SOURCE_DIR}/tests/deskew)
@@ -14,11 +14,3 @@ if(TARGET tether_sim_internal)
   add_dependencies(deskew_sim_report tether_preprocess_deskew)
 endif()
 
-# Evidence tool: the real Ouster frames raw vs deskewed, registered to their map.
-add_executable(deskew_ouster_report ouster_report.cpp)
-tether_target_options(deskew_ouster_report)
-target_include_directories(deskew_ouster_report PRIVATE ${PROJECT_SOURCE_DIR}/tests/deskew)
-target_link_libraries(deskew_ouster_report PRIVATE tether::core)
-target_compile_definitions(deskew_ouster_report PRIVATE TETHER_SHARED_DATA_DIR="${TETHER_SHARED_DATA_DIR}")
-add_dependencies(deskew_ouster_report tether_preprocess_deskew tether_preprocess_crop tether_preprocess_voxel_grid
-  tether_registration_vgicp)

@@ -1,9 +1,10 @@
 // Dead reckoning with tether's IMU preintegration on a simulated scenario's perfect IMU (no noise,
 // no bias), from the true state, against the true trajectory: the integration's own error, which
 // the estimator cannot tell from motion where registration does not see (a corridor's axis).
-// An evidence tool (not run by CTest).
+// An evidence tool.
 //
-//   build/bin/imu_drift_report SCENARIO.yaml [BEGIN END STEP HORIZON]
+//   tether-imu-drift-report SCENARIO.yaml [--begin S] [--end S] [--step S] [--horizon S]
+#include "report_util.hpp"
 #include "scenario.hpp"
 #include "simulator.hpp"
 
@@ -11,27 +12,21 @@
 #include <tether/estimator/imu_preintegration.hpp>
 #include <tether/lie.hpp>
 
+#include <CLI/CLI.hpp>
+
 #include <cstdio>
-#include <cstdlib>
+#include <string>
 #include <vector>
 
-int main(int argc, char** argv) {
+namespace {
+
+int report(const std::string& scenario_path, double begin, double end, double step, double horizon) {
   using namespace tether;
-  if (argc < 2) {
-    std::fprintf(stderr, "usage: %s SCENARIO.yaml [BEGIN END STEP HORIZON]\n", argv[0]);
-    return 2;
-  }
-  const double begin = argc > 2 ? std::atof(argv[2]) : 10.0;
-  const double end = argc > 3 ? std::atof(argv[3]) : 100.0;
-  const double step = argc > 4 ? std::atof(argv[4]) : 10.0;
-  const double horizon = argc > 5 ? std::atof(argv[5]) : 5.0;
-  sim::Scenario scenario = sim::parse_scenario(Config::load_file(argv[1]));
+  using reports::fail;
+  sim::Scenario scenario = sim::parse_scenario(Config::load_file(scenario_path));
   scenario.imu_noise = false;
   auto created = sim::Simulator::create(scenario, 1);
-  if (!created) {
-    std::fprintf(stderr, "%s\n", created.status().to_string().c_str());
-    return 1;
-  }
+  if (!created) fail(created.status().to_string());
   const sim::Simulator& sim = **created;
   sim::ImuGenerator generator(sim.scenario(), sim.trajectory());
   std::vector<ImuSample> imu;
@@ -58,4 +53,23 @@ int main(int argc, char** argv) {
                 acc.x(), acc.y(), acc.z());
   }
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  using tether::reports::fail;
+  CLI::App app{"IMU dead reckoning on a simulated scenario's perfect IMU, against the true trajectory"};
+  std::string scenario_path;
+  double begin = 10.0, end = 100.0, step = 10.0, horizon = 5.0;
+  app.add_option("scenario", scenario_path, "Scenario YAML (config/scenarios/...)")->required()->check(CLI::ExistingFile);
+  app.add_option("--begin", begin, "[s] first start time")->capture_default_str();
+  app.add_option("--end", end, "[s] no horizon ends later")->capture_default_str();
+  app.add_option("--step", step, "[s] between start times")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--horizon", horizon, "[s] integration time")->capture_default_str()->check(CLI::PositiveNumber);
+  CLI11_PARSE(app, argc, argv);
+  try {
+    return report(scenario_path, begin, end, step, horizon);
+  } catch (const tether::ConfigError& e) {  // a malformed file, a key of the wrong type
+    fail(e.what(), 2);
+  }
 }

@@ -1,18 +1,22 @@
-// Real data: the Ouster OS1-128 frames of ../shared/data/sequences/ouster_os1_128, raw and
-// deskewed with their IMU (gyro only, and full state with the velocity from consecutive
-// reference poses), each registered to map.ply with preprocess/voxel_grid + registration/vgicp
-// through the host. Prints the inlier fraction and the pose difference to poses_kitti.txt.
+// Deskewing on a real recording: Ouster frames raw and deskewed with their IMU (gyro only, and
+// full state with the velocity from consecutive reference poses), each registered to the map with
+// preprocess/voxel_grid + registration/vgicp through the module host. Prints the inlier fraction
+// and the pose difference to the reference poses.
 //
-//   build/bin/deskew_ouster_report [data folder]
+//   tether-ouster-deskew-report FOLDER
 //
-// Frames: PCD in the sensor frame with t = seconds since the frame's first column; the frame's
-// sensor time is in the PCD's header comment. IMU: accel_ts (ns), g, deg/s, in the IMU frame;
-// p_sensor = imu_to_sensor_transform * p_imu (translation in mm) from the metadata json.
+// FOLDER holds the layout of the shared data's sequences/ouster_os1_128: frame_*.pcd (the sensor
+// frame, t = seconds since the frame's first column, the frame's sensor time in the header
+// comment "sensor ts <ns>"), imu.csv (accel_ts in ns, g, deg/s, in the IMU frame), the metadata
+// *.json (imu_to_sensor_transform, translation in mm: p_sensor = T * p_imu), map.ply and
+// poses_kitti.txt (a pose of the sensor per frame).
 // Full state: gravity is not known in the map frame, so it is taken as the negated mean specific
-// force over the frame (the platform moves nearly uniformly: 2.5 m/s, 0.25 m per frame).
-// Caveat: map.ply and poses_kitti.txt were made from these same frames (how is not documented),
-// so they are a reference, not independent ground truth; the frame-to-frame registration printed
-// first checks the direction and size of the motion from the frames alone.
+// force over the frame (fine when the platform moves nearly uniformly, as in that recording).
+// Caveat for that recording: map.ply and poses_kitti.txt were made from the same frames (how is
+// not documented), so they are a reference, not independent ground truth; the frame-to-frame
+// registration printed first checks the direction and size of the motion from the frames alone.
+#include "report_util.hpp"
+
 #include <tether/estimator/imu_motion.hpp>
 #include <tether/host.hpp>
 #include <tether/io.hpp>
@@ -23,6 +27,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <sstream>
@@ -30,20 +35,14 @@
 #include <unordered_map>
 #include <vector>
 
-#include "deskew_fixture.hpp"
-
 namespace {
 
 using namespace tether;
-
-[[noreturn]] void fail(const std::string& what) {
-  std::fprintf(stderr, "%s\n", what.c_str());
-  std::exit(1);
-}
+using reports::fail;
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) fail("cannot read " + path);
+  if (!in) fail("cannot read " + path, 2);
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
@@ -51,14 +50,14 @@ std::string slurp(const std::string& path) {
 double frame_stamp(const std::string& path) {
   const std::string text = slurp(path).substr(0, 512);
   const std::size_t at = text.find("sensor ts ");
-  if (at == std::string::npos) fail(path + ": no sensor ts in the header");
+  if (at == std::string::npos) fail(path + ": no \"sensor ts\" in the header", 2);
   return std::stod(text.substr(at + 10)) * 1e-9;
 }
 
 Isometry3 imu_to_sensor(const std::string& json_path) {
   const std::string text = slurp(json_path);
   std::size_t at = text.find("\"imu_to_sensor_transform\"");
-  if (at == std::string::npos) fail(json_path + ": no imu_to_sensor_transform");
+  if (at == std::string::npos) fail(json_path + ": no imu_to_sensor_transform", 2);
   at = text.find('[', at);
   std::istringstream in(text.substr(at + 1, text.find(']', at) - at - 1));
   double m[16];
@@ -104,60 +103,76 @@ class NearestMap {
   std::unordered_map<std::int64_t, std::vector<std::uint32_t>> cells_;
 };
 
-template <typename Interface>
-std::shared_ptr<Interface> make(const std::string& name, const std::string& yaml) {
-  ModuleHost host;
-  auto info = host.find(KindOf<Interface>::value, name);
-  auto object = host.create<Interface>(name);
-  if (!info || !object) fail("cannot load module " + name);
-  ModuleContext context;
-  context.instance_name = name;
-  if (const Status s = (*object)->configure(with_defaults(Config::parse(yaml, "report.yaml"), info->params), context); !s) {
-    fail(s.to_string());
+// The folder's files matching `prefix`*`suffix`, sorted by name.
+std::vector<std::string> files_like(const std::string& dir, const std::string& prefix, const std::string& suffix) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() >= prefix.size() + suffix.size() && name.compare(0, prefix.size(), prefix) == 0 &&
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      out.push_back(entry.path().string());
+    }
   }
-  return *object;
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string dir = argc > 1 ? argv[1] : TETHER_SHARED_DATA_DIR "/sequences/ouster_os1_128";
+  if (argc != 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+    std::fprintf(stderr, "usage: %s FOLDER   (the layout of ../shared/data/sequences/ouster_os1_128)\n", argv[0]);
+    return argc == 2 ? 0 : 2;
+  }
+  const std::string dir = argv[1];
+  if (!std::filesystem::is_directory(dir)) fail(dir + ": not a folder", 2);
   ImuCsvFormat format;
   format.columns = {1, 3, 4, 5, 6, 7, 8};
   format.stamp_scale = 1e-9;
   format.acc_scale = 9.80665;
   format.gyro_scale = M_PI / 180.0;
   auto imu = read_imu_csv(dir + "/imu.csv", format);
+  if (!imu) fail(imu.status().to_string(), 2);
   auto poses = read_kitti(dir + "/poses_kitti.txt");
+  if (!poses) fail(poses.status().to_string(), 2);
   auto map = read_point_cloud(dir + "/map.ply");
-  if (!imu || !poses || !map) fail("cannot read imu.csv, poses_kitti.txt or map.ply");
-  const Isometry3 T_sensor_imu = imu_to_sensor(dir + "/OS-1-128_v2.3.0_1024x10.json");
+  if (!map) fail(map.status().to_string(), 2);
+  const std::vector<std::string> metadata = files_like(dir, "", ".json");
+  if (metadata.size() != 1) fail(dir + ": needs exactly one metadata .json, found " + std::to_string(metadata.size()), 2);
+  const Isometry3 T_sensor_imu = imu_to_sensor(metadata.front());
   const Isometry3 T_imu_sensor = T_sensor_imu.inverse();
 
+  const std::vector<std::string> frame_files = files_like(dir, "frame_", ".pcd");
+  if (frame_files.size() < 2) fail(dir + ": needs at least two frame_*.pcd", 2);
+  if (poses->size() < frame_files.size()) {
+    fail(dir + "/poses_kitti.txt: " + std::to_string(poses->size()) + " poses for " + std::to_string(frame_files.size()) +
+             " frames", 2);
+  }
+  const int num_frames = static_cast<int>(frame_files.size());
   std::vector<PointCloud> frames;
   std::vector<double> stamps;
-  for (int k = 0; k < 3; ++k) {
-    const std::string path = dir + "/frame_" + std::to_string(k) + ".pcd";
+  for (const std::string& path : frame_files) {
     auto cloud = read_point_cloud(path);
-    if (!cloud) fail(cloud.status().to_string());
+    if (!cloud) fail(cloud.status().to_string(), 2);
     cloud->stamp = frame_stamp(path);
     stamps.push_back(cloud->stamp);
     frames.push_back(std::move(*cloud));
   }
-  std::printf("IMU %zu samples [%.4f, %.4f] s; frames at %.4f %.4f %.4f s; T_sensor_imu t = [%.4f %.4f %.4f] m\n",
-              imu->size(), imu->front().stamp, imu->back().stamp, stamps[0], stamps[1], stamps[2],
+  std::printf("IMU %zu samples [%.4f, %.4f] s; %d frames from %.4f s to %.4f s; T_sensor_imu t = [%.4f %.4f %.4f] m\n",
+              imu->size(), imu->front().stamp, imu->back().stamp, num_frames, stamps.front(), stamps.back(),
               T_sensor_imu.translation().x(), T_sensor_imu.translation().y(), T_sensor_imu.translation().z());
 
-  auto crop = make<Preprocessor>("crop", "{min_range: 1.0, max_range: 120.0}");
-  auto grid = make<Preprocessor>("voxel_grid", "leaf: 0.25");
-  auto vgicp = make<RegistrationBackend>("vgicp", "resolution: 1.0");
+  auto crop = reports::configured_module<Preprocessor>("crop", "{min_range: 1.0, max_range: 120.0}");
+  auto grid = reports::configured_module<Preprocessor>("voxel_grid", "leaf: 0.25");
+  auto vgicp = reports::configured_module<RegistrationBackend>("vgicp", "resolution: 1.0");
   auto target = vgicp->build_target(*map);
   if (!target) fail(target.status().to_string());
   const NearestMap nearest(map->points);
 
   // The motion between frames from the frames alone (raw frame k to raw frame 0, from identity),
   // against the reference poses.
-  for (int k = 1; k < 3; ++k) {
+  for (int k = 1; k < num_frames; ++k) {
     PointCloud t0 = frames[0], tk = frames[static_cast<std::size_t>(k)];
     if (!crop->process(t0, {}) || !grid->process(t0, {}) || !crop->process(tk, {}) || !grid->process(tk, {})) fail("preprocessing failed");
     auto frame_target = vgicp->build_target(t0);
@@ -177,10 +192,10 @@ int main(int argc, char** argv) {
 
   std::printf("\n| frame | deskew | reference | vgicp inliers | points < 0.1 m of map | median dist [m] | dt to poses_kitti [m] | dR [deg] |\n"
               "|---|---|---|---|---|---|---|---|\n");
-  for (int k = 0; k < 3; ++k) {
+  for (int k = 0; k < num_frames; ++k) {
     const Isometry3 T_map_sensor = (*poses)[static_cast<std::size_t>(k)].T_world_imu;  // poses are of the sensor
     // Velocity from the neighbouring reference poses (central difference where there are two).
-    const int a = std::max(0, k - 1), b = std::min(2, k + 1);
+    const int a = std::max(0, k - 1), b = std::min(num_frames - 1, k + 1);
     const Isometry3 T_map_imu = T_map_sensor * T_sensor_imu;
     const Vector3 p_a = ((*poses)[static_cast<std::size_t>(a)].T_world_imu * T_sensor_imu).translation();
     const Vector3 p_b = ((*poses)[static_cast<std::size_t>(b)].T_world_imu * T_sensor_imu).translation();
@@ -217,7 +232,8 @@ int main(int argc, char** argv) {
       context.motion = v.motion;
       if (v.motion) {
         const std::string ref = v.reference;
-        auto deskew = test::make_deskew(ref == "middle" ? "{reference: offset, offset: 0.05}" : "reference: " + ref);
+        auto deskew = reports::configured_module<Preprocessor>(
+            "deskew", ref == "middle" ? "{reference: offset, offset: 0.05}" : "reference: " + ref);
         for (Eigen::Vector3f& p : cloud.points) p = (T_imu_sensor * p.cast<double>()).cast<float>();
         if (const Status s = deskew->process(cloud, context); !s) fail(s.to_string());
         for (Eigen::Vector3f& p : cloud.points) p = (T_sensor_imu * p.cast<double>()).cast<float>();

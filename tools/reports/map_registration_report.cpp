@@ -1,78 +1,58 @@
 // Scan-to-map registration on a simulated scenario, frame by frame, from the true pose and from
 // the true pose shifted: where the map alone pins the pose, how far a converged alignment lands
 // from the truth, and how weak the weakest constrained direction is. An evidence tool for the
-// estimator's accuracy (not run by CTest).
+// estimator's accuracy.
 //
-//   build/bin/map_registration_report SCENARIO.yaml PIPELINE.yaml [BEGIN END STRIDE SHIFT]
+//   tether-map-registration-report SCENARIO.yaml PIPELINE.yaml [--begin S] [--end S] [--stride N]
+//                                  [--shift M] [--rotation] [--profile-x]
 //
 // The scan goes through the pipeline's preprocess chain and registration backend, so the figures
-// are those the estimator's scan-to-map factor sees. With ROTATION set, each frame also prints the
-// world-frame rotation error of the alignment from the truth [mrad]; with PROFILE_X, the cost
-// along world x through the true pose (+-0.32 m in 0.04 m steps).
-#include "module_fixture.hpp"
+// are those the estimator's scan-to-map factor sees. --rotation also prints each frame's
+// world-frame rotation error of the alignment from the truth [mrad]; --profile-x the cost along
+// world x through the true pose (+-0.32 m in 0.04 m steps).
+#include "report_util.hpp"
 #include "scenario.hpp"
 #include "simulator.hpp"
 
 #include <tether/config.hpp>
 #include <tether/lie.hpp>
-#include <tether/params.hpp>
 #include <tether/preprocessor.hpp>
 #include <tether/registration.hpp>
 
+#include <CLI/CLI.hpp>
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
 
-int main(int argc, char** argv) {
-  using namespace tether;
-  if (argc < 3) {
-    std::fprintf(stderr, "usage: %s SCENARIO.yaml PIPELINE.yaml [BEGIN END STRIDE SHIFT]\n", argv[0]);
-    return 2;
-  }
-  const double begin = argc > 3 ? std::atof(argv[3]) : 0.0;
-  const double end = argc > 4 ? std::atof(argv[4]) : 1e9;
-  const int stride = argc > 5 ? std::max(1, std::atoi(argv[5])) : 10;
-  const double shift = argc > 6 ? std::atof(argv[6]) : 0.15;
+namespace {
 
-  const sim::Scenario scenario = sim::parse_scenario(Config::load_file(argv[1]));
+int report(const std::string& scenario_path, const std::string& pipeline_path, double begin, double end, int stride,
+           double shift, bool print_rotation, bool profile_x) {
+  using namespace tether;
+  using reports::fail;
+  const sim::Scenario scenario = sim::parse_scenario(Config::load_file(scenario_path));
+  const Config pipeline = Config::load_file(pipeline_path);
   auto created = sim::Simulator::create(scenario, 2);
-  if (!created) {
-    std::fprintf(stderr, "%s\n", created.status().to_string().c_str());
-    return 1;
-  }
+  if (!created) fail(created.status().to_string());
   const sim::Simulator& sim = **created;
-  const Config pipeline = Config::load_file(argv[2]);
 
   std::vector<std::shared_ptr<Preprocessor>> chain;
   for (std::size_t i = 0; i < pipeline["preprocess"].size(); ++i) {
     const Config stage = pipeline["preprocess"][i];
     const std::string name = stage.get<std::string>("module");
     if (name == "deskew") continue;  // the simulated depth camera has a global shutter
-    auto p = test::make_configured<Preprocessor>(name, stage, "", 2);
-    if (!p) {
-      std::fprintf(stderr, "%s\n", p.status().to_string().c_str());
-      return 1;
-    }
-    chain.push_back(*p);
+    chain.push_back(reports::configured_module<Preprocessor>(name, stage, 2));
   }
   const Config reg = pipeline["registration"];
-  auto made = test::make_configured<RegistrationBackend>(reg.get<std::string>("module"), reg, "", 2);
-  if (!made) {
-    std::fprintf(stderr, "%s\n", made.status().to_string().c_str());
-    return 1;
-  }
-  const std::shared_ptr<RegistrationBackend> backend = *made;
+  const std::shared_ptr<RegistrationBackend> backend =
+      reports::configured_module<RegistrationBackend>(reg.get_or<std::string>("module", "vgicp"), reg, 2);
   auto target = backend->build_target(sim.make_map());
-  if (!target) {
-    std::fprintf(stderr, "%s\n", target.status().to_string().c_str());
-    return 1;
-  }
+  if (!target) fail(target.status().to_string());
 
   std::printf("%6s %6s %6s | %-26s | %-26s | %-26s | %s\n", "t", "pts", "inl%", "from truth: dx dy dz [m]",
               "from +x shift: dx dy dz", "from +y shift: dx dy dz", "weakest eig (dir)");
@@ -102,14 +82,14 @@ int main(int argc, char** argv) {
       auto r = backend->align(**target, **source, T0, settings);
       Vector3 d = Vector3::Zero();
       if (r) d = r->T_target_source.translation() - T_true.translation();
-      if (r && offset.isZero() && std::getenv("ROTATION") != nullptr) {  // world-frame rotation error [mrad]
+      if (r && offset.isZero() && print_rotation) {  // world-frame rotation error [mrad]
         const Vector3 w = 1e3 * so3_log(Matrix3(r->T_target_source.linear() * T_true.linear().transpose()));
         std::printf("%6.1f rotation error (world) %+.3f %+.3f %+.3f mrad\n", t, w.x(), w.y(), w.z());
       }
       if (r && offset.isZero()) terms = r->terms;
       return d;
     };
-    if (std::getenv("PROFILE_X") != nullptr) {  // the cost along world x through the true pose
+    if (profile_x) {  // the cost along world x through the true pose
       for (int i = -8; i <= 8; ++i) {
         Isometry3 T = T_true;
         T.translation().x() += 0.04 * i;
@@ -142,4 +122,32 @@ int main(int argc, char** argv) {
   std::printf("\nmedian |error| from truth %.4f m, from a %.2f m shift %.4f m (worse of x, y), %zu frames\n",
               median(err_truth), shift, median(err_shift), err_truth.size());
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using tether::reports::fail;
+  CLI::App app{"Scan-to-map registration on a simulated scenario, from the true pose and from it shifted"};
+  std::string scenario_path, pipeline_path;
+  double begin = 0.0, end = 1e9, shift = 0.15;
+  int stride = 10;
+  bool print_rotation = false, profile_x = false;
+  app.add_option("scenario", scenario_path, "Scenario YAML (config/scenarios/...)")->required()->check(CLI::ExistingFile);
+  app.add_option("pipeline", pipeline_path, "Pipeline YAML whose preprocess chain and registration are used")
+      ->required()
+      ->check(CLI::ExistingFile);
+  app.add_option("--begin", begin, "[s] first frame time")->capture_default_str();
+  app.add_option("--end", end, "[s] last frame time");
+  app.add_option("--stride", stride, "every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--shift", shift, "[m] initial offset along world x and y")->capture_default_str();
+  app.add_flag("--rotation", print_rotation, "print the world-frame rotation error of each alignment");
+  app.add_flag("--profile-x", profile_x, "print the cost along world x through the true pose");
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    return report(scenario_path, pipeline_path, begin, end, stride, shift, print_rotation, profile_x);
+  } catch (const tether::ConfigError& e) {  // a malformed file, a key of the wrong type
+    fail(e.what(), 2);
+  }
 }

@@ -1,0 +1,45 @@
+// What the report tools share: a module created and configured the way the pipeline does it,
+// and one way out on an error.
+#pragma once
+
+#include <tether/config.hpp>
+#include <tether/host.hpp>
+#include <tether/params.hpp>
+#include <tether/status.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+
+namespace tether::reports {
+
+/// Exit statuses, as the `tether` command line's: 1 a failure while running, 2 invalid input.
+[[noreturn]] inline void fail(const std::string& what, int exit_code = 1) {
+  std::fprintf(stderr, "error: %s\n", what.c_str());
+  std::exit(exit_code);
+}
+
+/// Module `name` of `Interface`, found by the module host and configured from `node` with the
+/// defaults of its parameter table filled in; exits with the host's or the module's message.
+template <typename Interface>
+std::shared_ptr<Interface> configured_module(const std::string& name, const Config& node, int num_threads = 1) {
+  ModuleHost host;
+  auto info = host.find(KindOf<Interface>::value, name);
+  if (!info) fail(info.status().to_string(), 2);
+  auto object = host.create<Interface>(name);
+  if (!object) fail(object.status().to_string(), 2);
+  ModuleContext context;
+  context.instance_name = name;
+  context.num_threads = num_threads;
+  if (const Status s = (*object)->configure(with_defaults(node, info->params), context); !s) fail(s.to_string(), 2);
+  return *object;
+}
+
+/// The same from a YAML text.
+template <typename Interface>
+std::shared_ptr<Interface> configured_module(const std::string& name, const std::string& yaml, int num_threads = 1) {
+  return configured_module<Interface>(name, Config::parse(yaml, "<" + name + " settings>"), num_threads);
+}
+
+}  // namespace tether::reports
