@@ -64,9 +64,9 @@ int main(int argc, char** argv) {
   app.add_option("scenario", scenario_path, "Scenario YAML (config/scenarios/...)")->required()->check(CLI::ExistingFile);
   app.add_option("--begin", begin, "[s] first start time")->capture_default_str();
   app.add_option("--end", end, "[s] no horizon ends later")->capture_default_str();
-  app.add_option("--step", step, "[s] between start times")->capture_default_str()->check(CLI::PositiveNumber);
-  app.add_option("--horizon", horizon, "[s] integration time")->capture_default_str()->check(CLI::PositiveNumber);
-  CLI11_PARSE(app, argc, argv);
+  app.add_option("--step", step, "[s] between start times")->capture_default_str()->check(CLI::Range(0.01, 1e4));
+  app.add_option("--horizon", horizon, "[s] integration time")->capture_default_str()->check(CLI::Range(0.01, 1e4));
+  tether::reports::parse_arguments(app, argc, argv);
   try {
     return report(scenario_path, begin, end, step, horizon);
   } catch (const tether::ConfigError& e) {  // a malformed file, a key of the wrong type

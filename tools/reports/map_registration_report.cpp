@@ -139,11 +139,11 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   app.add_option("--begin", begin, "[s] first frame time")->capture_default_str();
   app.add_option("--end", end, "[s] last frame time");
-  app.add_option("--stride", stride, "every N-th frame")->capture_default_str()->check(CLI::PositiveNumber);
+  app.add_option("--stride", stride, "every N-th frame")->capture_default_str()->check(CLI::Range(1, 100000));
   app.add_option("--shift", shift, "[m] initial offset along world x and y")->capture_default_str();
   app.add_flag("--rotation", print_rotation, "print the world-frame rotation error of each alignment");
   app.add_flag("--profile-x", profile_x, "print the cost along world x through the true pose");
-  CLI11_PARSE(app, argc, argv);
+  tether::reports::parse_arguments(app, argc, argv);
 
   try {
     return report(scenario_path, pipeline_path, begin, end, stride, shift, print_rotation, profile_x);

@@ -7,6 +7,8 @@
 #include <tether/params.hpp>
 #include <tether/status.hpp>
 
+#include <CLI/CLI.hpp>
+
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -18,6 +20,16 @@ namespace tether::reports {
 [[noreturn]] inline void fail(const std::string& what, int exit_code = 1) {
   std::fprintf(stderr, "error: %s\n", what.c_str());
   std::exit(exit_code);
+}
+
+/// Parses the command line; on --help prints it and exits 0, on a bad argument prints why and
+/// exits 2 (CLI11's own codes are not the CLI's).
+inline void parse_arguments(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    std::exit(app.exit(e) == 0 ? 0 : 2);
+  }
 }
 
 /// Module `name` of `Interface`, found by the module host and configured from `node` with the
