@@ -2,7 +2,9 @@
 # tether tests: builds the tree (installing missing packages first) and runs the whole CTest suite.
 #
 #   tools/test.sh             Release build in build/
-#   tools/test.sh --sanitize  AddressSanitizer + UndefinedBehaviorSanitizer build in build-asan/
+#   tools/test.sh --sanitize  AddressSanitizer + UndefinedBehaviorSanitizer build in build-asan/: the
+#                             unit tests and a chosen set of integration tests
+# Labels (tests/CMakeLists.txt): `ctest --test-dir build -L unit` is the fast suite.
 # TETHER_WERROR=ON makes warnings errors (CI).
 set -euo pipefail
 
@@ -24,14 +26,19 @@ fi
 cmake -S . -B "$dir" "${options[@]}"
 cmake --build "$dir" -j2
 if [ "${1:-}" = "--sanitize" ]; then
-  # Whole-scenario runs (label integration) take minutes under the sanitizers, and so do these
-  # whole-pipeline tests (2.5 to 6.5 min each, 40 % of the pass's test time). Shorter runs of the
-  # same paths stay in (the global start without a pose and in odometry mode, a requested
-  # re-localization, the lost transition, bbs2d's accuracy), and the Release pass runs them all.
-  long_pipelines='Relocalization\.AKidnappedStartIsFoundAgainAndTracked'
-  long_pipelines+='|GlobalInitialization\.(RefusesAMapOfAnotherPlace|IndoorStartWithBbs4dVerifiesOnTheSurfaceTest)'
-  long_pipelines+='|GlobalAccuracy\.TopHypothesisWithinHalfMetreAndTwoDegrees/bbs4d_indoor'
-  ctest --test-dir "$dir" --output-on-failure -j2 -LE integration -E "$long_pipelines"
+  # Every unit test, and the integration tests that reach code no unit test does in a short run:
+  # the CLI, the global start without a pose, re-localization's configuration and its default,
+  # the session API, the position-prior plugin, the global localizers' bad input, search hint and
+  # bbs2d's accuracy (on two places). Whole scenarios and the long pipelines (minutes each under
+  # the sanitizers) are the Release pass's.
+  ctest --test-dir "$dir" --output-on-failure -j2 -L unit
+  chosen='^(Cli\.|MapFootprint\.|PositionPrior\.|GlobalHint\.'
+  chosen+='|GlobalInitialization\.StartsTrackingWithNoInitialPose'
+  chosen+='|Relocalization\.(OnByDefaultAndIgnoredInOdometryMode|ConfigurationErrorsNameTheKey)'
+  chosen+='|LocalizationSession\.(APushedStreamGivesTheRunsTrajectory|ARelocalizationRequestWithoutALocalizerIsAnError)'
+  chosen+='|GlobalBadInput\.(EmptyMapIsAnError|MapWithNothingInTheSliceIsAClearError|EmptyScanIsAnError|ScanOfTheFloorAloneGivesNoHypothesis)'
+  chosen+='|Sim/GlobalAccuracy\..*/bbs2d_)'
+  ctest --test-dir "$dir" --output-on-failure -j2 -L integration -R "$chosen"
 else
   ctest --test-dir "$dir" --output-on-failure -j2
 fi

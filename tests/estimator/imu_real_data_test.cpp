@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include "common/test_data.hpp"
+
 #include <algorithm>
 #include <cstdio>
 #include <string>
@@ -16,7 +18,7 @@
 namespace tether {
 namespace {
 
-const std::string kDir = std::string(TETHER_SHARED_DATA_DIR) + "/imu/real_imu_with_trajectory/";
+const std::string kDir = testing::shared_data("imu/real_imu_with_trajectory/");
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -27,6 +29,10 @@ double median(std::vector<double> v) {
 class RealImu : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+    if (!testing::missing_shared_data({"imu/real_imu_with_trajectory/imu.txt", "imu/real_imu_with_trajectory/traj.txt"})
+             .empty()) {
+      return;  // SetUp skips every test
+    }
     auto imu_result = read_imu_csv(kDir + "imu.txt");
     auto traj_result = read_tum(kDir + "traj.txt");
     ASSERT_TRUE(imu_result.is_ok()) << imu_result.status().to_string();
@@ -37,6 +43,9 @@ class RealImu : public ::testing::Test {
     for (const ReferencePose& p : traj_result.value()) {
       if (p.stamp >= imu_->front().stamp && p.stamp <= imu_->back().stamp) traj_->push_back(p);
     }
+  }
+  void SetUp() override {
+    TETHER_SKIP_WITHOUT_SHARED_DATA("imu/real_imu_with_trajectory/imu.txt", "imu/real_imu_with_trajectory/traj.txt");
   }
   static void TearDownTestSuite() {
     delete imu_;

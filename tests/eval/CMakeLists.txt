@@ -1,9 +1,9 @@
 # Evaluation: evo's published KITTI 00 figures, unit tests, the plot, and the `tether eval` CLI.
-tether_add_test(eval_evo_test SOURCES eval_evo_test.cpp)
-tether_add_test(eval_unit_test SOURCES eval_unit_test.cpp integrity_test.cpp)
+tether_add_test(eval_evo_test SOURCES eval_evo_test.cpp LABELS unit data)
+tether_add_test(eval_unit_test SOURCES eval_unit_test.cpp integrity_test.cpp LABELS unit)
 
 # The plot test reaches the internal figure header and, when zlib is there, inflates the PNG back.
-tether_add_test(eval_plot_test SOURCES eval_plot_test.cpp)
+tether_add_test(eval_plot_test SOURCES eval_plot_test.cpp LABELS unit)
 target_include_directories(eval_plot_test PRIVATE "${PROJECT_SOURCE_DIR}/core/src/eval")
 find_package(ZLIB QUIET)
 if(ZLIB_FOUND)
@@ -11,5 +11,5 @@ if(ZLIB_FOUND)
   target_compile_definitions(eval_plot_test PRIVATE TETHER_TEST_HAVE_ZLIB)
 endif()
 
-tether_add_test(eval_cli_test SOURCES eval_cli_test.cpp LIBRARIES nlohmann_json::nlohmann_json)
+tether_add_test(eval_cli_test SOURCES eval_cli_test.cpp LIBRARIES nlohmann_json::nlohmann_json LABELS unit data)
 add_dependencies(eval_cli_test tether_cli)

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include "common/test_data.hpp"
+
 #include <sys/wait.h>
 
 #include <array>
@@ -15,7 +17,7 @@ namespace {
 namespace fs = std::filesystem;
 
 const std::string kTether = std::string(TETHER_BINARY_DIR) + "/bin/tether";
-const std::string kDir = std::string(TETHER_SHARED_DATA_DIR) + "/trajectories/evo_kitti00/";
+const std::string kDir = tether::testing::shared_data("trajectories/evo_kitti00/");
 
 struct CliRun {
   int exit_code = -1;
@@ -42,6 +44,7 @@ fs::path temp_dir() {
 }
 
 TEST(EvalCli, KittiOrbJson) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("trajectories/evo_kitti00/KITTI_00_gt.txt", "trajectories/evo_kitti00/KITTI_00_ORB.txt");
   const CliRun r = run_tether("eval " + kDir + "KITTI_00_gt.txt " + kDir + "KITTI_00_ORB.txt --align se3 --rpe-delta 10 --rpe-unit m --json");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
@@ -53,6 +56,8 @@ TEST(EvalCli, KittiOrbJson) {
 }
 
 TEST(EvalCli, KittiSptamTextWithStampsAndPlot) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("trajectories/evo_kitti00/KITTI_00_gt.txt", "trajectories/evo_kitti00/KITTI_00_SPTAM.txt",
+                                  "trajectories/evo_kitti00/KITTI_00_gt_times.txt");
   const fs::path dir = temp_dir();
   const std::string plot = (dir / "sptam.png").string();
   const CliRun r = run_tether("eval " + kDir + "KITTI_00_gt.txt " + kDir + "KITTI_00_SPTAM.txt --format kitti --ref-times " + kDir +
@@ -93,7 +98,8 @@ TEST(EvalCli, BadInputExitsWithTwo) {
 
   // KITTI files of different lengths without stamps cannot be paired.
   std::ofstream(dir / "short.kitti") << "1 0 0 0 0 1 0 0 0 0 1 0\n";
-  r = run_tether("eval " + kDir + "KITTI_00_gt.txt " + (dir / "short.kitti").string(), true);
+  std::ofstream(dir / "long.kitti") << "1 0 0 0 0 1 0 0 0 0 1 0\n1 0 0 1 0 1 0 0 0 0 1 0\n";
+  r = run_tether("eval " + (dir / "long.kitti").string() + " " + (dir / "short.kitti").string(), true);
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.out.find("--ref-times"), std::string::npos) << r.out;
   fs::remove_all(dir);

@@ -5,13 +5,15 @@
 
 #include <gtest/gtest.h>
 
+#include "common/test_data.hpp"
+
 #include <cmath>
 #include <string>
 
 namespace tether {
 namespace {
 
-const std::string kDir = std::string(TETHER_SHARED_DATA_DIR) + "/trajectories/evo_kitti00/";
+const std::string kDir = testing::shared_data("trajectories/evo_kitti00/");
 
 std::vector<ReferencePose> load(const std::string& name) {
   auto poses = read_kitti(kDir + name);
@@ -49,6 +51,7 @@ EvalReport evaluate(const std::string& est_name, AlignMode align, double rpe_del
 }
 
 TEST(EvalEvo, OrbApeSe3) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("trajectories/evo_kitti00/KITTI_00_gt.txt");
   const EvalReport r = evaluate("KITTI_00_ORB.txt", AlignMode::kSe3, 10.0);
   EXPECT_EQ(r.association.size(), 4541u);
   expect_stats(r.ape.translation, {1.3034497145650266, 1.1569971285389768, 1.065624769555848, 0.6002822693968323,
@@ -56,12 +59,14 @@ TEST(EvalEvo, OrbApeSe3) {
 }
 
 TEST(EvalEvo, SptamApeSe3) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("trajectories/evo_kitti00/KITTI_00_gt.txt");
   const EvalReport r = evaluate("KITTI_00_SPTAM.txt", AlignMode::kSe3, 10.0);
   expect_stats(r.ape.translation, {3.738487907582613, 3.4909766330848684, 3.6425846417432637, 1.3376748418045645,
                                    0.694787347406252, 7.7689774065713175, 63466.34122337722});
 }
 
 TEST(EvalEvo, OrbRpe10m) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("trajectories/evo_kitti00/KITTI_00_gt.txt");
   const EvalReport r = evaluate("KITTI_00_ORB.txt", AlignMode::kNone, 10.0);
   ASSERT_TRUE(r.rpe_status.is_ok()) << r.rpe_status.to_string();
   expect_stats(r.rpe.translation, {0.22626134329310163, 0.16901737200653275, 0.13848432516645606, 0.1504238127053164,
@@ -69,6 +74,7 @@ TEST(EvalEvo, OrbRpe10m) {
 }
 
 TEST(EvalEvo, SptamRpe10m) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("trajectories/evo_kitti00/KITTI_00_gt.txt");
   const EvalReport r = evaluate("KITTI_00_SPTAM.txt", AlignMode::kNone, 10.0);
   ASSERT_TRUE(r.rpe_status.is_ok()) << r.rpe_status.to_string();
   expect_stats(r.rpe.translation, {0.27607109043606004, 0.22284797909537604, 0.1783338691210611, 0.16295405851853487,
@@ -77,6 +83,7 @@ TEST(EvalEvo, SptamRpe10m) {
 
 // The README's note: pairs chosen on the reference's path would give 0.2181 for ORB.
 TEST(EvalEvo, RpePairsComeFromTheEstimate) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("trajectories/evo_kitti00/KITTI_00_gt.txt");
   const EvalReport r = evaluate("KITTI_00_ORB.txt", AlignMode::kNone, 10.0);
   auto by_reference = compute_rpe(r.T_world_est, r.T_world_ref, {10.0, DeltaUnit::kMetres});
   ASSERT_TRUE(by_reference.is_ok());

@@ -5,6 +5,7 @@ set(global_modules tether_global_bbs2d tether_global_bbs4d)
 tether_add_test(global_accuracy_test
   SOURCES accuracy_test.cpp
   LIBRARIES tether_sim_internal
+  LABELS integration
   TIMEOUT 1800)  # bbs4d indoors takes ~50 s in Release; several times that under the sanitizers
 target_include_directories(global_accuracy_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
 add_dependencies(global_accuracy_test ${global_modules})
@@ -18,20 +19,22 @@ target_link_libraries(test_global_map_centroid PRIVATE tether::core)
 set_target_properties(test_global_map_centroid PROPERTIES PREFIX "lib" OUTPUT_NAME "tether_global_map_centroid"
   LIBRARY_OUTPUT_DIRECTORY "${external_global_dir}" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
-tether_add_test(global_host_test SOURCES host_test.cpp)
+tether_add_test(global_host_test SOURCES host_test.cpp LABELS unit)
 target_include_directories(global_host_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
 target_compile_definitions(global_host_test PRIVATE TETHER_EXTERNAL_GLOBAL_DIR="${external_global_dir}")
 add_dependencies(global_host_test ${global_modules} test_global_map_centroid)
 
 tether_add_test(global_bad_input_test
   SOURCES bad_input_test.cpp
-  LIBRARIES tether_sim_internal)
+  LIBRARIES tether_sim_internal
+  LABELS integration)
 target_include_directories(global_bad_input_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
 add_dependencies(global_bad_input_test ${global_modules})
 
 tether_add_test(global_cache_test
   SOURCES cache_test.cpp
-  LIBRARIES tether_sim_internal)
+  LIBRARIES tether_sim_internal
+  LABELS unit)
 target_include_directories(global_cache_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
 add_dependencies(global_cache_test ${global_modules})
 if(TETHER_SANITIZE)

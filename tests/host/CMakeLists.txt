@@ -20,6 +20,6 @@ endforeach()
 file(WRITE "${test_module_dir}/libtether_preprocess_text.so" "this is a text file, not an ELF object\n")
 file(WRITE "${test_module_dir}/libtether_preprocess_empty.so" "")
 
-tether_add_test(host_test SOURCES host_test.cpp)
+tether_add_test(host_test SOURCES host_test.cpp LABELS unit)
 target_compile_definitions(host_test PRIVATE TETHER_TEST_MODULE_DIR="${test_module_dir}")
 add_dependencies(host_test ${test_lib_targets})

@@ -3,5 +3,5 @@
 if(NOT TETHER_SANITIZE)  # the installed, unsanitized layout is what users get
   add_test(NAME install.prefix_and_external_module
     COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh" "${PROJECT_BINARY_DIR}" "${PROJECT_SOURCE_DIR}")
-  set_tests_properties(install.prefix_and_external_module PROPERTIES TIMEOUT 600)
+  set_tests_properties(install.prefix_and_external_module PROPERTIES TIMEOUT 600 LABELS integration)
 endif()

@@ -1,1 +1,1 @@
-tether_add_test(io_test SOURCES io_test.cpp)
+tether_add_test(io_test SOURCES io_test.cpp LABELS unit data)

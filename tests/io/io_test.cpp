@@ -1,5 +1,7 @@
-// Readers on the real scans in ../shared/data, and on broken files.
+// Readers on real scans (tests/data and the shared data folder), and on broken files.
 #include <tether/io.hpp>
+
+#include "common/test_data.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -13,7 +15,8 @@ namespace fs = std::filesystem;
 namespace tether {
 namespace {
 
-const std::string kData = TETHER_SHARED_DATA_DIR;
+using testing::shared_data;
+using testing::test_data;
 
 class TempDir {
  public:
@@ -38,7 +41,7 @@ std::string slurp(const std::string& path) {
 // First and last points below were read from the files' raw bytes independently of tether.
 
 TEST(ReadPly, SmallGicpPair) {
-  auto source = read_point_cloud(kData + "/registration/small_gicp_pair/source.ply");
+  auto source = read_point_cloud(test_data("small_gicp_pair/source.ply"));
   ASSERT_TRUE(source) << source.status().message();
   ASSERT_EQ(source->size(), 69792u);
   EXPECT_EQ(source->points.front(), Eigen::Vector3f(0.004045109264552593f, 2.5751945972442627f, -1.5272173881530762f));
@@ -47,7 +50,7 @@ TEST(ReadPly, SmallGicpPair) {
   EXPECT_EQ(source->intensities.front(), 70.0f);
   EXPECT_FALSE(source->has_times());
 
-  auto target = read_point_cloud(kData + "/registration/small_gicp_pair/target.ply");
+  auto target = read_point_cloud(test_data("small_gicp_pair/target.ply"));
   ASSERT_TRUE(target) << target.status().message();
   ASSERT_EQ(target->size(), 69088u);
   EXPECT_EQ(target->points.front(), Eigen::Vector3f(0.0031398916617035866f, 2.570034980773926f, -1.5241568088531494f));
@@ -55,13 +58,14 @@ TEST(ReadPly, SmallGicpPair) {
 }
 
 TEST(ReadKittiBin, Frames0And5) {
-  auto f0 = read_point_cloud(kData + "/registration/kitti00/000000.bin");
+  TETHER_SKIP_WITHOUT_SHARED_DATA("registration/kitti00/000000.bin", "registration/kitti00/000005.bin");
+  auto f0 = read_point_cloud(shared_data("registration/kitti00/000000.bin"));
   ASSERT_TRUE(f0) << f0.status().message();
   ASSERT_EQ(f0->size(), 124668u);
   EXPECT_EQ(f0->points.front(), Eigen::Vector3f(52.89794158935547f, 0.02298973873257637f, 1.9979945421218872f));
   EXPECT_EQ(f0->intensities.front(), 0.07999999821186066f);
   EXPECT_EQ(f0->points.back(), Eigen::Vector3f(4.0923752784729f, -1.5071961879730225f, -1.8955610990524292f));
-  auto f5 = read_point_cloud(kData + "/registration/kitti00/000005.bin");
+  auto f5 = read_point_cloud(shared_data("registration/kitti00/000005.bin"));
   ASSERT_TRUE(f5);
   ASSERT_EQ(f5->size(), 123924u);
   EXPECT_EQ(f5->points.front(), Eigen::Vector3f(67.97630310058594f, 0.3578560948371887f, 2.5079216957092285f));
@@ -69,11 +73,13 @@ TEST(ReadKittiBin, Frames0And5) {
 }
 
 TEST(ReadPcd, OusterFramesWithRingAndTime) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("sequences/ouster_os1_128/frame_0.pcd", "sequences/ouster_os1_128/frame_1.pcd",
+                                  "sequences/ouster_os1_128/frame_2.pcd");
   const std::size_t counts[] = {107647, 107357, 107532};
   const float last_t[] = {0.09985139220952988f, 0.09991154819726944f, 0.09997899830341339f};
   for (int k = 0; k < 3; ++k) {
     CloudReadReport report;
-    auto cloud = read_point_cloud(kData + "/sequences/ouster_os1_128/frame_" + std::to_string(k) + ".pcd", &report);
+    auto cloud = read_point_cloud(shared_data("sequences/ouster_os1_128/frame_" + std::to_string(k) + ".pcd"), &report);
     ASSERT_TRUE(cloud) << cloud.status().message();
     ASSERT_EQ(cloud->size(), counts[k]);
     EXPECT_EQ(report.dropped_non_finite, 0u);
@@ -84,7 +90,7 @@ TEST(ReadPcd, OusterFramesWithRingAndTime) {
     EXPECT_EQ(*hi, last_t[k]);
     EXPECT_EQ(cloud->times.back(), last_t[k]);
   }
-  auto f0 = read_point_cloud(kData + "/sequences/ouster_os1_128/frame_0.pcd");
+  auto f0 = read_point_cloud(shared_data("sequences/ouster_os1_128/frame_0.pcd"));
   EXPECT_EQ(f0->points.front(), Eigen::Vector3f(-55.360069274902344f, -4.073940277099609f, 6.594507217407227f));
   EXPECT_EQ(f0->rings.front(), 43);
   EXPECT_EQ(f0->intensities.front(), 13.0f);
@@ -138,8 +144,9 @@ void expect_parse_error(const Result<PointCloud>& r, const std::string& file, co
 }
 
 TEST(ReadPcd, BadInput) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("sequences/ouster_os1_128/frame_0.pcd");
   TempDir dir;
-  const std::string real = slurp(kData + "/sequences/ouster_os1_128/frame_0.pcd");
+  const std::string real = slurp(shared_data("sequences/ouster_os1_128/frame_0.pcd"));
   dir.write("truncated.pcd", real.substr(0, real.size() / 2));
   expect_parse_error(read_point_cloud(dir.file("truncated.pcd")), dir.file("truncated.pcd"), "truncated");
   dir.write("header_only.pcd", real.substr(0, 120));
@@ -173,12 +180,13 @@ TEST(ReadPcd, NonFinitePointsAreDroppedAndCounted) {
 }
 
 TEST(ReadImuCsv, RealOusterImuInGAndDegreesPerSecond) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("sequences/ouster_os1_128/imu.csv");
   ImuCsvFormat format;
   format.columns = {1, 3, 4, 5, 6, 7, 8};
   format.stamp_scale = 1e-9;
   format.acc_scale = 9.80665;
   format.gyro_scale = M_PI / 180.0;
-  auto imu = read_imu_csv(kData + "/sequences/ouster_os1_128/imu.csv", format);
+  auto imu = read_imu_csv(shared_data("sequences/ouster_os1_128/imu.csv"), format);
   ASSERT_TRUE(imu) << imu.status().message();
   ASSERT_EQ(imu->size(), 30u);
   EXPECT_DOUBLE_EQ(imu->front().stamp, 991608897160e-9);
@@ -231,7 +239,8 @@ TEST(ReadTum, RoundTripAndErrors) {
 }
 
 TEST(ReadKitti, EvoReferenceTrajectory) {
-  auto gt = read_kitti(kData + "/trajectories/evo_kitti00/KITTI_00_gt.txt");
+  TETHER_SKIP_WITHOUT_SHARED_DATA("trajectories/evo_kitti00/KITTI_00_gt.txt");
+  auto gt = read_kitti(shared_data("trajectories/evo_kitti00/KITTI_00_gt.txt"));
   ASSERT_TRUE(gt) << gt.status().message();
   EXPECT_EQ(gt->size(), 4541u);
   EXPECT_TRUE(gt->front().T_world_imu.isApprox(Isometry3::Identity(), 1e-5));

@@ -1,1 +1,1 @@
-tether_add_test(modules_test SOURCES dataset_source_test.cpp preprocess_test.cpp trajectory_sink_test.cpp)
+tether_add_test(modules_test SOURCES dataset_source_test.cpp preprocess_test.cpp trajectory_sink_test.cpp LABELS unit data)

@@ -1,6 +1,8 @@
 // source/dataset on the real Ouster frames and on synthetic folders.
 #include "module_fixture.hpp"
 
+#include "common/test_data.hpp"
+
 #include <tether/io.hpp>
 #include <tether/source.hpp>
 
@@ -25,8 +27,9 @@ std::vector<Event> drain(Source& source, Status* end = nullptr) {
 }
 
 TEST(DatasetSource, RealOusterFrames) {
-  const std::string yaml = "path: " + std::string(TETHER_SHARED_DATA_DIR) +
-                           "/sequences/ouster_os1_128\nscans: \"frame_*.pcd\"\nfirst_stamp: 991.58736452\n"
+  TETHER_SKIP_WITHOUT_SHARED_DATA("sequences/ouster_os1_128/frame_0.pcd", "sequences/ouster_os1_128/imu.csv");
+  const std::string yaml = "path: " + testing::shared_data("sequences/ouster_os1_128") +
+                           "\nscans: \"frame_*.pcd\"\nfirst_stamp: 991.58736452\n"
                            "imu_columns: [1, 3, 4, 5, 6, 7, 8]\nimu_stamp_unit: ns\nacc_unit: g\ngyro_unit: deg/s\n";
   auto source = make_configured<Source>("dataset", yaml);
   ASSERT_TRUE(source) << source.status().message();

@@ -1,6 +1,8 @@
 // preprocess/crop and preprocess/voxel_grid.
 #include "module_fixture.hpp"
 
+#include "common/test_data.hpp"
+
 #include <tether/io.hpp>
 #include <tether/preprocessor.hpp>
 
@@ -108,7 +110,8 @@ TEST(VoxelGrid, MinPointsDeterminismAndEdges) {
 }
 
 TEST(VoxelGrid, RealOusterFrame) {
-  auto cloud = read_point_cloud(std::string(TETHER_SHARED_DATA_DIR) + "/sequences/ouster_os1_128/frame_0.pcd");
+  TETHER_SKIP_WITHOUT_SHARED_DATA("sequences/ouster_os1_128/frame_0.pcd");
+  auto cloud = read_point_cloud(testing::shared_data("sequences/ouster_os1_128/frame_0.pcd"));
   ASSERT_TRUE(cloud);
   auto grid = make_configured<Preprocessor>("voxel_grid", "leaf: 0.25\n");
   ASSERT_TRUE(grid);

@@ -5,6 +5,7 @@ set(conformance_sources conformance/registration_conformance.cpp conformance/tes
 
 tether_add_test(registration_conformance_test
   SOURCES backends_test.cpp ${conformance_sources}
+  LABELS unit data
   TIMEOUT 900)
 add_dependencies(registration_conformance_test tether_registration_vgicp tether_registration_ndt)
 if(TETHER_SANITIZE)
@@ -12,11 +13,13 @@ if(TETHER_SANITIZE)
 endif()
 
 tether_add_test(registration_map_cache_test
-  SOURCES map_cache_test.cpp conformance/test_scenes.cpp)
+  SOURCES map_cache_test.cpp conformance/test_scenes.cpp
+  LABELS unit)
 add_dependencies(registration_map_cache_test tether_registration_vgicp tether_registration_ndt)
 
 # The modules' private building blocks (k-NN, covariances, voxel hash, NDT score).
 tether_add_test(registration_internals_test
   SOURCES internals_test.cpp
-  LIBRARIES OpenMP::OpenMP_CXX)
+  LIBRARIES OpenMP::OpenMP_CXX
+  LABELS unit)
 target_include_directories(registration_internals_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src")

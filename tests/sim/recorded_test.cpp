@@ -3,6 +3,7 @@
 // a missing file or a bad line; the shipped real-motion scenario on the shared real data (skipped
 // when that data is absent).
 #include "test_util.hpp"
+#include "common/test_data.hpp"
 
 #include <tether/host.hpp>
 #include <tether/io.hpp>
@@ -231,16 +232,10 @@ TEST(SimRecorded, ErrorsNameTheKeyAndTheFileLine) {
 }
 
 // The shipped scenario on the real recording: its data live outside the repository (evaluation
-// only), at $TETHER_SHARED_DATA_DIR or the build's default.
-std::string shared_data_dir() {
-  const char* env = std::getenv("TETHER_SHARED_DATA_DIR");
-  return env != nullptr && *env != '\0' ? std::string(env) : std::string(TETHER_SHARED_DATA_DIR);
-}
-
+// only), in the shared data folder.
 TEST(SimRecorded, TheRealMotionScenarioReplaysTheRecording) {
-  const std::string data = shared_data_dir() + "/imu/real_imu_with_trajectory/";
-  std::error_code ec;
-  if (!fs::exists(data + "traj.txt", ec) || !fs::exists(data + "imu.txt", ec)) GTEST_SKIP() << "no real IMU data at " << data;
+  TETHER_SKIP_WITHOUT_SHARED_DATA("imu/real_imu_with_trajectory/traj.txt", "imu/real_imu_with_trajectory/imu.txt");
+  const std::string data = tether::testing::shared_data("imu/real_imu_with_trajectory/");
   Config node = Config::load_file(std::string(TETHER_SOURCE_DIR) + "/config/scenarios/indoor_real_motion.yaml");
   node.set("trajectory.file", "'" + data + "traj.txt'", "<test>");
   node.set("imu.file", "'" + data + "imu.txt'", "<test>");

@@ -1,8 +1,18 @@
-# The corridor of the registration conformance suite serves the registration factor's tests too.
-tether_add_test(window_test SOURCES registration_factor_test.cpp marginalization_test.cpp estimator_test.cpp global_init_test.cpp
-  lost_test.cpp session_test.cpp
-  ${PROJECT_SOURCE_DIR}/tests/registration/conformance/test_scenes.cpp TIMEOUT 900)
+# The sliding window's parts: the registration factor (on the corridor of the registration
+# conformance suite and the small_gicp pair), marginalization, the estimator on a short scene.
+tether_add_test(window_test
+  SOURCES registration_factor_test.cpp marginalization_test.cpp estimator_test.cpp
+    ${PROJECT_SOURCE_DIR}/tests/registration/conformance/test_scenes.cpp
+  LABELS unit
+  TIMEOUT 900)
 target_include_directories(window_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/registration/conformance)
 
-# Whole scenarios (the demo's first minute, a kidnapping): labelled integration.
+# The whole pipeline on simulated scenes: the global start, lost detection and re-localization,
+# the session API.
+tether_add_test(window_pipeline_test
+  SOURCES global_init_test.cpp lost_test.cpp session_test.cpp
+  LABELS integration
+  TIMEOUT 900)
+
+# Whole scenarios (the demo's first minute, a kidnapping).
 tether_add_test(scenario_test SOURCES demo_test.cpp LABELS integration TIMEOUT 900)

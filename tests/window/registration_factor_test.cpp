@@ -36,8 +36,8 @@ const Fixture& fixture() {
     ModuleHost host;
     out.backend = make<RegistrationBackend>(host, "vgicp", "resolution: 1.0\n");
     auto grid = make<Preprocessor>(host, "voxel_grid", "leaf: 0.25\n");
-    auto target = read_point_cloud(std::string(TETHER_SHARED_DATA_DIR) + "/registration/small_gicp_pair/target.ply");
-    auto source = read_point_cloud(std::string(TETHER_SHARED_DATA_DIR) + "/registration/small_gicp_pair/source.ply");
+    auto target = read_point_cloud(testing::test_data("small_gicp_pair/target.ply"));
+    auto source = read_point_cloud(testing::test_data("small_gicp_pair/source.ply"));
     if (!out.backend || !grid || !target || !source) return out;
     grid->process(*target, {});
     out.target = *out.backend->build_target(*target);

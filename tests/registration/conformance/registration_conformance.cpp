@@ -64,6 +64,9 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
+// Frames 0-5 and the rows of the KITTI pairs, in the shared data folder (not redistributable).
+#define kKittiFrames "registration/kitti00/000000.bin", "registration/kitti00/000005.bin", "registration/kitti00/poses_camera0.txt"
+
 // Data is loaded once per process; every backend sees the same downsampled clouds.
 const RegistrationPair& pair_named(const std::string& name) {
   static std::mutex mutex;
@@ -76,7 +79,7 @@ const RegistrationPair& pair_named(const std::string& name) {
   if (name == "kitti00_1_to_0") pair = load_kitti_pair(1, 0, 0.25);
   if (name == "kitti00_5_to_0") pair = load_kitti_pair(5, 0, 0.25);
   if (!pair) {
-    ADD_FAILURE() << "cannot load " << name << " from " << shared_data_dir() << ": " << pair.status().to_string();
+    ADD_FAILURE() << "cannot load " << name << ": " << pair.status().to_string();
     pair = RegistrationPair{};
   }
   return cache.emplace(name, std::move(pair.value())).first->second;
@@ -163,9 +166,13 @@ void check_pair_from(const RegistrationBackend& backend, const std::string& name
 
 TEST_P(RegistrationConformance, SmallGicpPairFromIdentity) { check_pair_from(*backend_, "small_gicp_pair", nullptr); }
 
-TEST_P(RegistrationConformance, Kitti1To0FromIdentity) { check_pair_from(*backend_, "kitti00_1_to_0", nullptr); }
+TEST_P(RegistrationConformance, Kitti1To0FromIdentity) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA(kKittiFrames);
+  check_pair_from(*backend_, "kitti00_1_to_0", nullptr);
+}
 
 TEST_P(RegistrationConformance, Kitti5To0FromConstantVelocityGuess) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA(kKittiFrames);
   // Frame 5 is 4.3 m ahead: start from the motion of frame 1 extrapolated (what odometry
   // would predict), which is still ~0.1 m and ~0.1 deg off per frame.
   auto T_0_1 = kitti_T_velo0_velo(1);
@@ -176,6 +183,7 @@ TEST_P(RegistrationConformance, Kitti5To0FromConstantVelocityGuess) {
 }
 
 TEST_P(RegistrationConformance, Kitti5To0AgreesWithChainedPairs) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA(kKittiFrames);
   // The reference rows do not describe these scans to better than ~0.17 m per frame (see
   // load_kitti_pair), so the accuracy that the data can show is checked against the scans
   // themselves: the direct 5 -> 0 registration and the chain of the five consecutive ones
@@ -228,7 +236,9 @@ TEST_P(RegistrationConformance, ConvergesFromRandomInitialErrors) {
 #else
   const int trials_per_pair = 20;
 #endif
+  const bool kitti = testing::missing_shared_data({kKittiFrames}).empty();
   for (const std::string name : {"small_gicp_pair", "kitti00_1_to_0", "kitti00_5_to_0"}) {
+    if (!kitti && name != "small_gicp_pair") continue;
     const RegistrationPair& pair = pair_named(name);
     ASSERT_FALSE(pair.source.empty());
     const Models models = build_models(*backend_, pair);
@@ -265,6 +275,7 @@ TEST_P(RegistrationConformance, ConvergesFromRandomInitialErrors) {
     EXPECT_GE(rate, GetParam().min_success_rate) << name;
 #endif
   }
+  if (!kitti) GTEST_SKIP() << "small_gicp_pair passed; the KITTI pairs " << testing::missing_shared_data({kKittiFrames});
 }
 
 // --- derivatives ------------------------------------------------------------------------------
@@ -560,6 +571,7 @@ TEST_P(RegistrationConformance, NoOverlapIsOkWithZeroTerms) {
 // --- incremental targets, serialization, threads ------------------------------------------------
 
 TEST_P(RegistrationConformance, IncrementalOdometryOnKitti) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA(kKittiFrames);
   // Frame-to-local-map odometry over KITTI 00 frames 0-5 against the ground truth.
   auto map = backend_->create_incremental_target();
   ASSERT_TRUE(map.is_ok()) << map.status().to_string();

@@ -10,16 +10,7 @@
 #include <sstream>
 #include <unordered_map>
 
-#ifndef TETHER_SHARED_DATA_DIR
-#define TETHER_SHARED_DATA_DIR "../shared/data"
-#endif
-
 namespace tether::testing {
-
-std::string shared_data_dir() {
-  const char* env = std::getenv("TETHER_SHARED_DATA_DIR");
-  return env != nullptr && *env != '\0' ? std::string(env) : std::string(TETHER_SHARED_DATA_DIR);
-}
 
 PointCloud downsample(const PointCloud& cloud, double leaf) {
   struct Cell {
@@ -103,12 +94,12 @@ Result<Isometry3> kitti_camera_pose(const std::string& dir, int index) {
   return Status::error(Status::Code::kNotFound, dir + "/poses_camera0.txt: no row " + std::to_string(index));
 }
 
-std::string kitti_dir() { return shared_data_dir() + "/registration/kitti00"; }
+std::string kitti_dir() { return shared_data("registration/kitti00"); }
 
 }  // namespace
 
 Result<RegistrationPair> load_small_gicp_pair(double leaf) {
-  const std::string dir = shared_data_dir() + "/registration/small_gicp_pair";
+  const std::string dir = test_data("small_gicp_pair");
   auto source = read_point_cloud(dir + "/source.ply");
   if (!source) return source.status();
   auto target = read_point_cloud(dir + "/target.ply");

@@ -1,18 +1,17 @@
-// Inputs for registration tests: the real pairs in ../shared/data (downsampled the same way for
-// every backend), a simulated corridor, and pose-error helpers.
+// Inputs for registration tests: the real pairs (small_gicp's in tests/data, KITTI's in the shared
+// data folder; downsampled the same way for every backend), simulated scenes, and pose-error helpers.
 #pragma once
 
 #include <tether/status.hpp>
 #include <tether/types.hpp>
+
+#include "common/test_data.hpp"
 
 #include <random>
 #include <string>
 #include <vector>
 
 namespace tether::testing {
-
-/// Folder of the shared real data: $TETHER_SHARED_DATA_DIR if set, else the build-time default.
-std::string shared_data_dir();
 
 /// Voxel-grid downsampling: one point (the centroid) per occupied voxel of edge `leaf` [m].
 PointCloud downsample(const PointCloud& cloud, double leaf);
@@ -27,7 +26,7 @@ struct RegistrationPair {
   double max_translation_error = 0.0;  ///< [m]
 };
 
-/// The small_gicp PLY pair, downsampled at `leaf`; reference from T_target_source.txt.
+/// The small_gicp PLY pair (tests/data), downsampled at `leaf`; reference from T_target_source.txt.
 Result<RegistrationPair> load_small_gicp_pair(double leaf = 0.25);
 
 /// KITTI 00 frame `source_index` to frame `target_index` (0-5), downsampled at `leaf`, with the
