@@ -1,8 +1,21 @@
 configure_file(include/tether/version.hpp.in "${PROJECT_BINARY_DIR}/include/tether/version.hpp" @ONLY)
 
-# Sources: src/*.cpp and one folder level below (src/eval/, src/estimator/, ...).
+# The evaluation (APE/RPE, corruptions, integrity, the plots): its own library, the one place
+# that draws (Cairo). Its objects are part of libtether_core, whose run summary uses them and
+# which exports tether/eval.hpp to the CLI.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET GLOBAL cairo cairo-svg cairo-pdf cairo-png)
+file(GLOB eval_sources CONFIGURE_DEPENDS src/eval/*.cpp)
+add_library(tether_eval OBJECT ${eval_sources})
+tether_target_options(tether_eval)
+set_target_properties(tether_eval PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(tether_eval PRIVATE include "${PROJECT_BINARY_DIR}/include")
+target_link_libraries(tether_eval PRIVATE Eigen3::Eigen spdlog::spdlog PkgConfig::CAIRO)
+
+# Sources: src/*.cpp and one folder level below (src/estimator/, src/engine/, ...).
 file(GLOB core_sources CONFIGURE_DEPENDS src/*.cpp src/*/*.cpp)
-add_library(tether_core SHARED ${core_sources})
+list(FILTER core_sources EXCLUDE REGEX "/src/eval/")
+add_library(tether_core SHARED ${core_sources} $<TARGET_OBJECTS:tether_eval>)
 add_library(tether::core ALIAS tether_core)
 tether_target_options(tether_core)
 set_target_properties(tether_core PROPERTIES OUTPUT_NAME tether_core EXPORT_NAME core
@@ -15,7 +28,7 @@ target_include_directories(tether_core PUBLIC
 # (and PCL) stay private.
 target_link_libraries(tether_core
   PUBLIC Eigen3::Eigen spdlog::spdlog Ceres::ceres
-  PRIVATE yaml-cpp nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS} Threads::Threads)
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::CAIRO ${CMAKE_DL_LIBS} Threads::Threads)
 
 file(RELATIVE_PATH module_dir_from_bin "/prefix/${CMAKE_INSTALL_BINDIR}" "/prefix/${TETHER_MODULE_INSTALL_DIR}")
 target_compile_definitions(tether_core PRIVATE

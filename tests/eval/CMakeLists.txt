@@ -2,14 +2,9 @@
 tether_add_test(eval_evo_test SOURCES eval_evo_test.cpp LABELS unit data)
 tether_add_test(eval_unit_test SOURCES eval_unit_test.cpp integrity_test.cpp LABELS unit)
 
-# The plot test reaches the internal figure header and, when zlib is there, inflates the PNG back.
-tether_add_test(eval_plot_test SOURCES eval_plot_test.cpp LABELS unit)
+# The plot test reaches the internal figure header and reads the PNG back with Cairo.
+tether_add_test(eval_plot_test SOURCES eval_plot_test.cpp LIBRARIES PkgConfig::CAIRO LABELS unit)
 target_include_directories(eval_plot_test PRIVATE "${PROJECT_SOURCE_DIR}/core/src/eval")
-find_package(ZLIB QUIET)
-if(ZLIB_FOUND)
-  target_link_libraries(eval_plot_test PRIVATE ZLIB::ZLIB)
-  target_compile_definitions(eval_plot_test PRIVATE TETHER_TEST_HAVE_ZLIB)
-endif()
 
 tether_add_test(eval_cli_test SOURCES eval_cli_test.cpp LIBRARIES nlohmann_json::nlohmann_json LABELS unit data)
 add_dependencies(eval_cli_test tether_cli)

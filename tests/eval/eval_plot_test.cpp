@@ -1,57 +1,58 @@
-// The evaluation figure: valid PNG (decoded back with zlib when available) and SVG, with a map
-// and challenge intervals; and the PNG encoder's deflate on its own.
+// The evaluation figure: a PNG read back by Cairo (through libpng) with the trajectory's colour
+// and text in it, an SVG and a PDF with their structure, and bad paths refused; and the figure's
+// text handling on its own.
 #include <tether/eval.hpp>
 
 #include "figure.hpp"
 
+#include <cairo.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <random>
-
-#ifdef TETHER_TEST_HAVE_ZLIB
-#include <zlib.h>
-#endif
 
 namespace tether {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<std::uint8_t> read_bytes(const fs::path& path) {
+std::string read_text(const fs::path& path) {
   std::ifstream in(path, std::ios::binary);
-  return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
 }
 
-std::uint32_t be32(const std::uint8_t* p) {
-  return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | p[3];
+fs::path temp_file(const std::string& extension) {
+  return fs::temp_directory_path() / ("tether_eval_plot_" + std::to_string(::getpid()) + extension);
 }
 
-#ifdef TETHER_TEST_HAVE_ZLIB
-std::vector<std::uint8_t> inflate_all(const std::vector<std::uint8_t>& z, std::size_t expected_size) {
-  std::vector<std::uint8_t> out(expected_size + 16);
-  uLongf size = static_cast<uLongf>(out.size());
-  const int rc = uncompress(out.data(), &size, z.data(), static_cast<uLong>(z.size()));
-  EXPECT_EQ(rc, Z_OK);
-  out.resize(size);
+// The pixels of a PNG as 0xRRGGBB, decoded by libpng through Cairo.
+struct Pixels {
+  int width = 0, height = 0;
+  std::vector<std::uint32_t> rgb;
+  std::uint32_t at(int x, int y) const { return rgb[static_cast<std::size_t>(y) * width + x]; }
+};
+
+Pixels read_png(const fs::path& path) {
+  std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
+      cairo_image_surface_create_from_png(path.c_str()), cairo_surface_destroy);
+  Pixels out;
+  EXPECT_EQ(cairo_surface_status(surface.get()), CAIRO_STATUS_SUCCESS) << path;
+  if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) return out;
+  out.width = cairo_image_surface_get_width(surface.get());
+  out.height = cairo_image_surface_get_height(surface.get());
+  const int stride = cairo_image_surface_get_stride(surface.get());
+  const unsigned char* data = cairo_image_surface_get_data(surface.get());
+  for (int y = 0; y < out.height; ++y) {
+    const auto* row = reinterpret_cast<const std::uint32_t*>(data + static_cast<std::ptrdiff_t>(y) * stride);
+    for (int x = 0; x < out.width; ++x) out.rgb.push_back(row[x] & 0xFFFFFF);
+  }
   return out;
 }
-
-TEST(Deflate, RoundTripsThroughZlib) {
-  std::mt19937 rng(3);
-  std::vector<std::uint8_t> data;
-  for (int i = 0; i < 200000; ++i) data.push_back(static_cast<std::uint8_t>(i % 7 == 0 ? rng() : (i / 1000) % 3));
-  for (int i = 0; i < 100000; ++i) data.push_back(255);
-  const auto z = figure::zlib_compress(data);
-  EXPECT_LT(z.size(), data.size() / 3);
-  EXPECT_EQ(inflate_all(z, data.size()), data);
-  EXPECT_EQ(inflate_all(figure::zlib_compress({}), 0), std::vector<std::uint8_t>{});
-  EXPECT_EQ(inflate_all(figure::zlib_compress({42}), 1), std::vector<std::uint8_t>{42});
-}
-#endif
 
 // A looping route of 60 s with one corrupted stretch, a square room as the map, three intervals.
 struct Scene {
@@ -88,70 +89,103 @@ Scene make_scene() {
   return scene;
 }
 
-TEST(Plot, WritesAValidPng) {
+TEST(Plot, WritesAPngWithTheTrajectoryAndItsText) {
   const Scene scene = make_scene();
   ASSERT_EQ(scene.report.corruption.count, 1u);
-  const fs::path path = fs::temp_directory_path() / ("tether_eval_plot_" + std::to_string(::getpid()) + ".png");
+  const fs::path path = temp_file(".png");
   PlotSettings settings;
   settings.title = "unit test";
   settings.map = &scene.map;
   settings.intervals = scene.intervals;
   settings.width_px = 900;
   ASSERT_TRUE(write_eval_plot(path.string(), scene.report, settings).is_ok());
-  const auto png = read_bytes(path);
-  ASSERT_GT(png.size(), 1000u);
-  const std::uint8_t signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-  ASSERT_TRUE(std::equal(signature, signature + 8, png.begin()));
-  ASSERT_EQ(std::string(png.begin() + 12, png.begin() + 16), "IHDR");
-  const std::uint32_t width = be32(&png[16]), height = be32(&png[20]);
-  EXPECT_EQ(width, 900u);
-  EXPECT_GT(height, 600u);
-  EXPECT_EQ(png[24], 8);  // bit depth
-  EXPECT_EQ(png[25], 2);  // RGB
-  // Walk the chunks: IDAT then IEND, and the image data inflates to one filter byte plus a row per line.
-  std::size_t at = 8;
-  std::vector<std::uint8_t> idat;
-  std::string last;
-  while (at + 12 <= png.size()) {
-    const std::uint32_t length = be32(&png[at]);
-    last = std::string(png.begin() + static_cast<std::ptrdiff_t>(at + 4), png.begin() + static_cast<std::ptrdiff_t>(at + 8));
-    if (last == "IDAT") idat.insert(idat.end(), png.begin() + static_cast<std::ptrdiff_t>(at + 8), png.begin() + static_cast<std::ptrdiff_t>(at + 8 + length));
-    at += 12 + length;
-  }
-  EXPECT_EQ(last, "IEND");
-  EXPECT_EQ(at, png.size());
-#ifdef TETHER_TEST_HAVE_ZLIB
-  const std::size_t raw_size = (width * 3 + 1) * height;
-  const auto raw = inflate_all(idat, raw_size);
-  ASSERT_EQ(raw.size(), raw_size);
-  // Not blank: the trajectory's blue is there.
+  const Pixels png = read_png(path);
+  EXPECT_EQ(png.width, 900);
+  EXPECT_GT(png.height, 600);
+  // The estimate's blue (and its anti-aliased edge) is there, and so is dark text in the title
+  // line, left-aligned at the margin.
   std::size_t blue = 0;
-  for (std::size_t i = 0; i + 2 < raw.size(); ++i) {
-    if (raw[i] < 60 && raw[i + 1] > 80 && raw[i + 1] < 130 && raw[i + 2] > 170) ++blue;
+  for (const std::uint32_t c : png.rgb) {
+    const int r = c >> 16, g = (c >> 8) & 0xFF, b = c & 0xFF;
+    blue += (r < 60 && g > 80 && g < 130 && b > 170) ? 1 : 0;
   }
   EXPECT_GT(blue, 500u);
-#endif
+  std::size_t title_ink = 0, right_of_title = 0;
+  for (int y = 15; y < 45; ++y) {
+    for (int x = 0; x < png.width; ++x) {
+      const std::uint32_t c = png.at(x, y);
+      const bool dark = (c >> 16) < 80 && ((c >> 8) & 0xFF) < 80 && (c & 0xFF) < 80;
+      (x < png.width / 2 ? title_ink : right_of_title) += dark ? 1 : 0;
+    }
+  }
+  EXPECT_GT(title_ink, 100u);
+  EXPECT_EQ(right_of_title, 0u);
   fs::remove(path);
 }
 
-TEST(Plot, WritesSvgAndRejectsOtherExtensions) {
+TEST(Plot, WritesSvgAndPdfAndRejectsOtherPaths) {
   const Scene scene = make_scene();
-  const fs::path path = fs::temp_directory_path() / ("tether_eval_plot_" + std::to_string(::getpid()) + ".svg");
   PlotSettings settings;
   settings.map = &scene.map;
   settings.intervals = scene.intervals;
-  ASSERT_TRUE(write_eval_plot(path.string(), scene.report, settings).is_ok());
-  const auto bytes = read_bytes(path);
-  const std::string svg(bytes.begin(), bytes.end());
+  const fs::path svg_path = temp_file(".svg");
+  ASSERT_TRUE(write_eval_plot(svg_path.string(), scene.report, settings).is_ok());
+  const std::string svg = read_text(svg_path);
+  EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
   EXPECT_NE(svg.find("<svg"), std::string::npos);
   EXPECT_NE(svg.find("</svg>"), std::string::npos);
-  EXPECT_NE(svg.find("<polyline"), std::string::npos);
-  EXPECT_NE(svg.find("data:image/png;base64,"), std::string::npos);  // the map density
-  EXPECT_NE(svg.find("blackout"), std::string::npos);                // the intervals' legend
-  fs::remove(path);
+  EXPECT_NE(svg.find("<path"), std::string::npos);                   // lines, stroked as vectors
+  EXPECT_NE(svg.find("<image"), std::string::npos);                  // the map density
+  EXPECT_NE(svg.find("<g id=\"glyph"), std::string::npos);            // text as glyph outlines
+  fs::remove(svg_path);
+
+  const fs::path pdf_path = temp_file(".PDF");
+  ASSERT_TRUE(write_eval_plot(pdf_path.string(), scene.report, settings).is_ok());
+  const std::string pdf = read_text(pdf_path);
+  EXPECT_EQ(pdf.rfind("%PDF-", 0), 0u);
+  EXPECT_NE(pdf.find("%%EOF"), std::string::npos);
+  fs::remove(pdf_path);
+
   EXPECT_EQ(write_eval_plot("/tmp/plot.jpg", scene.report, settings).code(), Status::Code::kInvalidArgument);
-  EXPECT_EQ(write_eval_plot("/no/such/folder/plot.png", scene.report, settings).code(), Status::Code::kIoError);
+  for (const char* unwritable : {"/no/such/folder/plot.png", "/no/such/folder/plot.svg", "/no/such/folder/plot.pdf"}) {
+    const Status s = write_eval_plot(unwritable, scene.report, settings);
+    EXPECT_EQ(s.code(), Status::Code::kIoError) << unwritable << ": " << s.to_string();
+    EXPECT_NE(s.message().find(unwritable), std::string::npos) << s.message();
+  }
   EXPECT_EQ(write_eval_plot("/tmp/plot.png", EvalReport{}, settings).code(), Status::Code::kInvalidArgument);
+}
+
+TEST(Figure, TextIsMeasuredAndBadBytesDoNotStopTheDrawing) {
+  EXPECT_GT(figure::text_width("Translation error", 15.0), figure::text_width("error", 15.0));
+  EXPECT_NEAR(figure::text_width("error", 30.0), 2.0 * figure::text_width("error", 15.0), 1.0);
+  EXPECT_GT(figure::text_width("bold", 15.0, true), figure::text_width("bold", 15.0, false));
+  // A label with a byte that is not UTF-8 is drawn with '?', and what follows it is drawn too.
+  figure::Figure fig;
+  fig.width = 200;
+  fig.height = 100;
+  figure::Text label;
+  label.x = 10;
+  label.y = 30;
+  label.text = "bad \xff byte";
+  fig.items.emplace_back(label);
+  figure::Rect after;
+  after.x = 100;
+  after.y = 60;
+  after.w = 50;
+  after.h = 30;
+  after.fill = figure::Color{1.0, 0.0, 0.0, 1.0};
+  fig.items.emplace_back(after);
+  const fs::path path = temp_file("_text.png");
+  ASSERT_TRUE(figure::write_figure(fig, path.string()).is_ok());
+  const Pixels png = read_png(path);
+  ASSERT_EQ(png.width, 200);
+  EXPECT_EQ(png.at(125, 75), 0xFF0000u);
+  std::size_t ink = 0;
+  for (int y = 15; y < 45; ++y) {
+    for (int x = 0; x < 200; ++x) ink += png.at(x, y) != 0xFFFFFFu ? 1 : 0;
+  }
+  EXPECT_GT(ink, 50u);
+  fs::remove(path);
 }
 
 }  // namespace

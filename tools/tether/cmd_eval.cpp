@@ -195,7 +195,7 @@ void add_eval_command(CLI::App& app, std::function<int()>& body) {
   sub->add_option("--corruption-recovery", o->corruption_recovery_s,
                   "a corrupted estimate is back once within the threshold this long [s]")->capture_default_str();
   sub->add_flag("--json", o->json, "print the results as JSON on stdout");
-  sub->add_option("--plot", o->plot, "write a figure: FILE.png or FILE.svg");
+  sub->add_option("--plot", o->plot, "write a figure: FILE.png, FILE.svg or FILE.pdf");
   sub->add_option("--map", o->map, "point-cloud map (PCD/PLY) drawn top-down under the trajectories in the plot");
   sub->add_option("--intervals", o->intervals, "challenge intervals CSV (start_s,end_s,label) shaded in the plot");
   sub->add_option("--title", o->title, "title of the plot");

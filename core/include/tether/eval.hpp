@@ -286,8 +286,9 @@ struct PlotSettings {
 /// Writes a figure of two panels: the trajectories seen from above (the plane of the two axes
 /// along which the reference extends most; the map's points as a density underneath), and the
 /// APE translation error over time with the corruption threshold, the corrupted episodes and the
-/// challenge intervals shaded. The format follows the extension: .png or .svg. Fails with
-/// kInvalidArgument for another extension or an empty report, kIoError when writing fails.
+/// challenge intervals shaded, drawn by Cairo. The format follows the extension: .png, .svg or
+/// .pdf. Fails with kInvalidArgument for another extension or an empty report, kIoError when
+/// writing fails.
 Status write_eval_plot(const std::string& path, const EvalReport& report, const PlotSettings& settings = {});
 
 }  // namespace tether

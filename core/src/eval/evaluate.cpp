@@ -3,6 +3,7 @@
 #include <tether/eval.hpp>
 #include <tether/lie.hpp>
 
+#include <Eigen/Geometry>
 #include <Eigen/SVD>
 
 #include <algorithm>
@@ -156,42 +157,24 @@ Result<SimilarityTransform> umeyama_alignment(const std::vector<Vector3>& source
                    " target points");
   }
   if (source.empty()) return invalid("umeyama: no points");
-  const double n = static_cast<double>(source.size());
+  const Eigen::Map<const Eigen::Matrix3Xd> from(source.front().data(), 3, static_cast<Eigen::Index>(source.size()));
+  const Eigen::Map<const Eigen::Matrix3Xd> to(target.front().data(), 3, static_cast<Eigen::Index>(target.size()));
 
-  // Umeyama (1991), Eqs. (34)-(43).
-  Vector3 mean_source = Vector3::Zero();
-  Vector3 mean_target = Vector3::Zero();
-  for (std::size_t i = 0; i < source.size(); ++i) {
-    mean_source += source[i];
-    mean_target += target[i];
-  }
-  mean_source /= n;
-  mean_target /= n;
-
-  double sigma_source = 0.0;
-  Matrix3 covariance = Matrix3::Zero();
-  for (std::size_t i = 0; i < source.size(); ++i) {
-    const Vector3 ds = source[i] - mean_source;
-    sigma_source += ds.squaredNorm();
-    covariance += (target[i] - mean_target) * ds.transpose();
-  }
-  sigma_source /= n;
-  covariance /= n;
-
-  const Eigen::JacobiSVD<Matrix3> svd(covariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Vector3 d = svd.singularValues();
+  // Eigen::umeyama solves Umeyama (1991), Eqs. (34)-(43), but does not say when the answer is
+  // not determined: the cross-covariance of the centred points must have rank 2 or more.
+  const Matrix3 covariance = (to.colwise() - to.rowwise().mean()) * (from.colwise() - from.rowwise().mean()).transpose() /
+                             static_cast<double>(source.size());
+  const Vector3 d = Eigen::JacobiSVD<Matrix3>(covariance).singularValues();
   const int rank = static_cast<int>((d.array() > std::numeric_limits<double>::epsilon()).count());
   if (rank < 2) {
     return Status::error(Status::Code::kDegenerate, "umeyama: the points are coincident or collinear (covariance rank " +
                                                         std::to_string(rank) + "), the alignment is not determined");
   }
-  Matrix3 S = Matrix3::Identity();
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0.0) S(2, 2) = -1.0;  // a rotation, not a reflection
-
+  const Eigen::Matrix4d T = Eigen::umeyama(from, to, with_scale);
   SimilarityTransform result;
-  result.R_ref_est = svd.matrixU() * S * svd.matrixV().transpose();
-  result.scale = with_scale ? (d.asDiagonal() * S).trace() / sigma_source : 1.0;
-  result.t_ref_est = mean_target - result.scale * (result.R_ref_est * mean_source);
+  result.scale = with_scale ? T.topLeftCorner<3, 3>().col(0).norm() : 1.0;
+  result.R_ref_est = T.topLeftCorner<3, 3>() / result.scale;
+  result.t_ref_est = T.topRightCorner<3, 1>();
   return result;
 }
 

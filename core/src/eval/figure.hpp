@@ -1,8 +1,9 @@
 // A minimal vector figure (lines, rectangles, circles, text, images in pixel coordinates, y
-// down) and its two outputs: SVG text, and a raster rendered by a small anti-aliasing
-// rasterizer and written as PNG by our own encoder (deflate with fixed Huffman codes, so no
-// image or compression library is needed). Internal to the evaluation's plots.
+// down), drawn by Cairo to PNG, SVG or PDF: anti-aliased, with a real sans-serif font found by
+// fontconfig. Internal to the evaluation's plots.
 #pragma once
+
+#include <tether/status.hpp>
 
 #include <Eigen/Core>
 
@@ -40,11 +41,13 @@ struct Circle {
 
 enum class Anchor { kStart, kMiddle, kEnd };
 
-/// Text in the built-in 5x7 pixel font; (x, y) is the anchor on the line's vertical middle.
+/// One line of sans-serif text; (x, y) is the anchor on the line's vertical middle (half the
+/// capital height above the baseline).
 struct Text {
   double x = 0.0, y = 0.0;
-  std::string text;        ///< ASCII; other bytes show as '?'
-  int scale = 2;           ///< font pixel size [px]; a glyph is 5 x 7 font pixels, the advance 6
+  std::string text;        ///< UTF-8
+  double size = 15.0;      ///< font size (em) [px]
+  bool bold = false;
   Color color;
   Anchor anchor = Anchor::kStart;
   bool vertical = false;   ///< rotated to read bottom to top
@@ -65,27 +68,11 @@ struct Figure {
   std::vector<Item> items;        ///< painted in order
 };
 
-/// Width of a text line in the pixel font [px].
-double text_width(const std::string& text, int scale);
-/// Height of a glyph cell's body (cap height) in the pixel font [px].
-inline double text_height(int scale) { return 7.0 * scale; }
+/// Width of a line of text as write_figure draws it [px].
+double text_width(const std::string& text, double size, bool bold = false);
 
-/// The 5x7 glyph of c, rows top to bottom, bit 4 the leftmost column; 9 rows (two below the
-/// baseline for descenders). Unknown characters give '?'.
-const std::uint8_t* glyph_rows(char c);
-constexpr int kGlyphRows = 9;
-
-std::string to_svg(const Figure& figure);
-
-/// Renders to 8-bit RGB, width * height * 3 bytes.
-std::vector<std::uint8_t> rasterize(const Figure& figure);
-
-/// PNG bytes of an 8-bit image with 3 (RGB) or 4 (RGBA) channels.
-std::vector<std::uint8_t> encode_png(int width, int height, int channels, const std::vector<std::uint8_t>& pixels);
-
-/// The zlib stream (RFC 1950/1951) of `data`, deflated with fixed Huffman codes.
-std::vector<std::uint8_t> zlib_compress(const std::vector<std::uint8_t>& data);
-
-std::string base64(const std::vector<std::uint8_t>& bytes);
+/// Draws `figure` to `path`: PNG, SVG or PDF by the path's extension (any case). Errors name the
+/// file: another extension, a file that cannot be written.
+Status write_figure(const Figure& figure, const std::string& path);
 
 }  // namespace tether::figure

@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
 
 namespace tether {
@@ -43,8 +42,8 @@ Color status_color(TrackingStatus status) {
 const Color kIntervalColors[] = {{1.00, 0.60, 0.10}, {0.30, 0.70, 0.30}, {0.60, 0.40, 0.80}, {0.55, 0.35, 0.25},
                                  {0.90, 0.45, 0.70}, {0.60, 0.60, 0.15}, {0.10, 0.70, 0.80}, {0.50, 0.50, 0.50}};
 
-constexpr int kTextScale = 2;
-constexpr int kTitleScale = 3;
+constexpr double kTextSize = 15.0;   ///< [px] labels, ticks, legend
+constexpr double kTitleSize = 22.0;  ///< [px]
 
 std::string printf_string(const char* format, double value) {
   char buffer[64];
@@ -88,13 +87,14 @@ struct Frame {
   double py(double y) const { return y0 + h - (y - lo_y) / (hi_y - lo_y) * h; }
 };
 
-void add_text(Figure& fig, double x, double y, std::string text, int scale = kTextScale, Anchor anchor = Anchor::kStart,
+void add_text(Figure& fig, double x, double y, std::string text, double size = kTextSize, Anchor anchor = Anchor::kStart,
               bool vertical = false, Color color = kBlack) {
   Text t;
   t.x = x;
   t.y = y;
   t.text = std::move(text);
-  t.scale = scale;
+  t.size = size;
+  t.bold = size >= kTitleSize;
   t.anchor = anchor;
   t.vertical = vertical;
   t.color = color;
@@ -142,14 +142,14 @@ void add_axes(Figure& fig, const Frame& f, double step_x, double step_y, const s
   const int dx = step_decimals(step_x), dy = step_decimals(step_y);
   for (double v : tx) {
     add_line(fig, {{f.px(v), f.y0 + f.h}, {f.px(v), f.y0 + f.h + 6}}, kAxis, 1.5);
-    add_text(fig, f.px(v), f.y0 + f.h + 20, number_text(v, dx), kTextScale, Anchor::kMiddle);
+    add_text(fig, f.px(v), f.y0 + f.h + 20, number_text(v, dx), kTextSize, Anchor::kMiddle);
   }
   for (double v : ty) {
     add_line(fig, {{f.x0 - 6, f.py(v)}, {f.x0, f.py(v)}}, kAxis, 1.5);
-    add_text(fig, f.x0 - 10, f.py(v), number_text(v, dy), kTextScale, Anchor::kEnd);
+    add_text(fig, f.x0 - 10, f.py(v), number_text(v, dy), kTextSize, Anchor::kEnd);
   }
-  add_text(fig, f.x0 + 0.5 * f.w, f.y0 + f.h + 48, label_x, kTextScale, Anchor::kMiddle);
-  add_text(fig, f.x0 - 82, f.y0 + 0.5 * f.h, label_y, kTextScale, Anchor::kMiddle, true);
+  add_text(fig, f.x0 + 0.5 * f.w, f.y0 + f.h + 48, label_x, kTextSize, Anchor::kMiddle);
+  add_text(fig, f.x0 - 82, f.y0 + 0.5 * f.h, label_y, kTextSize, Anchor::kMiddle, true);
 }
 
 void add_frame(Figure& fig, const Frame& f) { add_rect(fig, f.x0, f.y0, f.w, f.h, Color{0, 0, 0, 0}, kAxis, 1.5); }
@@ -172,7 +172,7 @@ LegendLayout layout_legend(const std::vector<LegendEntry>& entries, double max_w
   LegendLayout layout;
   double x = kLegendPad, y = kLegendPad, widest = 0.0;
   for (const LegendEntry& e : entries) {
-    const double w = kLegendSwatch + 8.0 + figure::text_width(e.label, kTextScale);
+    const double w = kLegendSwatch + 8.0 + figure::text_width(e.label, kTextSize);
     if (x > kLegendPad && x + w + kLegendPad > max_width) {
       x = kLegendPad;
       y += kLegendRow;
@@ -446,13 +446,10 @@ std::string subtitle(const EvalReport& r) {
 
 Status write_eval_plot(const std::string& path, const EvalReport& report, const PlotSettings& settings) {
   std::string extension;
-  const std::size_t dot = path.rfind('.');
-  if (dot != std::string::npos) {
-    extension = path.substr(dot + 1);
-    for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  }
-  if (extension != "png" && extension != "svg") {
-    return Status::error(Status::Code::kInvalidArgument, path + ": the plot must be a .png or .svg file");
+  if (const std::size_t dot = path.rfind('.'); dot != std::string::npos) extension = path.substr(dot + 1);
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (extension != "png" && extension != "svg" && extension != "pdf") {
+    return Status::error(Status::Code::kInvalidArgument, path + ": the plot must be a .png, .svg or .pdf file");
   }
   if (report.stamps.empty() || report.T_world_ref.size() != report.stamps.size() ||
       report.T_world_est.size() != report.stamps.size() || report.ape.translation_m.size() != report.stamps.size()) {
@@ -476,25 +473,14 @@ Status write_eval_plot(const std::string& path, const EvalReport& report, const 
   bottom.h = std::round(0.28 * plot_w);
   fig.height = static_cast<int>(bottom.y0 + bottom.h + 64.0);
 
-  add_text(fig, layout.margin_left, 30.0, settings.title.empty() ? "Trajectory evaluation" : settings.title, kTitleScale);
+  add_text(fig, layout.margin_left, 30.0, settings.title.empty() ? "Trajectory evaluation" : settings.title, kTitleSize);
   add_text(fig, layout.margin_left, 62.0, subtitle(report));
   add_text(fig, top.x0, top.y0 - 18.0, "Top view: " + settings.ref_label + " and " + settings.est_label);
   add_top_view(fig, report, settings, top);
   add_text(fig, bottom.x0, bottom.y0 - 18.0, "Translation error over time");
   add_error_over_time(fig, report, settings, bottom);
 
-  std::ofstream out(path, std::ios::binary);
-  if (!out) return Status::error(Status::Code::kIoError, path + ": cannot open for writing");
-  if (extension == "png") {
-    const std::vector<std::uint8_t> png = figure::encode_png(fig.width, fig.height, 3, figure::rasterize(fig));
-    out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-  } else {
-    const std::string svg = figure::to_svg(fig);
-    out.write(svg.data(), static_cast<std::streamsize>(svg.size()));
-  }
-  out.close();
-  if (!out) return Status::error(Status::Code::kIoError, path + ": write failed");
-  return Status::ok();
+  return figure::write_figure(fig, path);
 }
 
 }  // namespace tether
