@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the build tree into a temporary prefix, checks that the installed `tether` finds the
-# installed modules and config, and builds and loads an out-of-tree module with find_package(tether).
+# installed modules and config, and builds and loads an out-of-tree module and the two templates
+# with find_package(tether).
 set -euo pipefail
 build_dir="$1"
 source_dir="$2"
@@ -27,4 +28,14 @@ cmake -S "$source_dir/tests/install/external_module" -B "$work/ext" -DCMAKE_PREF
 cmake --build "$work/ext" -j2 > "$work/ext_build.log"
 TETHER_MODULE_PATH="$work/ext" "$tether" modules --kind preprocess > "$work/ext_modules.txt"
 grep -q "preprocess/mirror 0.0.1" "$work/ext_modules.txt" || { cat "$work/ext_modules.txt"; exit 1; }
+# The templates users copy (modules/template, plugins/template) build the same way and load.
+for template in modules/template plugins/template; do
+  dir="$work/$(echo "$template" | tr / _)"
+  cmake -S "$source_dir/$template" -B "$dir" -DCMAKE_PREFIX_PATH="$work/prefix" -DCMAKE_BUILD_TYPE=Release \
+    > "$dir.log" 2>&1 || { cat "$dir.log"; exit 1; }
+  cmake --build "$dir" -j2 > "$dir.build.log" 2>&1 || { cat "$dir.build.log"; exit 1; }
+done
+TETHER_MODULE_PATH="$work/modules_template:$work/plugins_template" "$tether" modules > "$work/templates.txt"
+grep -q "preprocess/intensity_filter 0.1.0" "$work/templates.txt" || { cat "$work/templates.txt"; exit 1; }
+grep -q "factor/heading_prior 0.1.0" "$work/templates.txt" || { cat "$work/templates.txt"; exit 1; }
 echo "install test: ok"

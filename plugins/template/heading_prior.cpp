@@ -1,0 +1,115 @@
+// factor/heading_prior: the template factor plugin. Ties the yaw of frames of the window to
+// heading measurements (a compass, a dual-antenna GNSS receiver).
+//
+// Measurements of kind `heading` (AuxMeasurement, from the source) carry [yaw] or [yaw sigma]
+// [rad]: the angle of the IMU's x axis in the world's x-y plane, counter-clockwise from world x.
+// Each is matched to the window frame nearest in time, within `max_time_offset`; the residual is
+//   r = wrap(yaw(R_world_imu) - z) / sigma,
+// with a Huber loss of width `huber` sigmas. A plugin
+//  - receives measurements in on_measurement() (keep them until their frame exists);
+//  - adds Ceres residual blocks on the newest frame's states in on_frame(), through
+//    FactorWindow::add_residual (the window owns them and marginalizes them with their frame).
+// The pose block is [tx ty tz qx qy qz qw] = T_world_imu (tether/factor_plugin.hpp).
+#include <tether/factor_plugin.hpp>
+#include <tether/log.hpp>
+
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/loss_function.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <deque>
+#include <limits>
+
+namespace {
+
+using tether::Status;
+
+struct HeadingResidual {
+  HeadingResidual(double measured_yaw, double sigma) : yaw(measured_yaw), inverse_sigma(1.0 / sigma) {}
+
+  template <typename T>
+  bool operator()(const T* pose, T* residual) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> q(pose + 3);
+    const Eigen::Matrix<T, 3, 1> x_axis = q * Eigen::Matrix<T, 3, 1>::UnitX();
+    const T error = ceres::atan2(x_axis.y(), x_axis.x()) - T(yaw);
+    residual[0] = ceres::atan2(ceres::sin(error), ceres::cos(error)) * T(inverse_sigma);  // wrapped to (-pi, pi]
+    return true;
+  }
+
+  double yaw, inverse_sigma;
+};
+
+struct Heading {
+  double stamp = 0.0, yaw = 0.0, sigma = 0.0;
+};
+
+class HeadingPrior : public tether::FactorPlugin {
+ public:
+  static tether::ParamTable parameters() {
+    tether::ParamTable t;
+    t.add_string("kind", "heading", "aux measurement kind to consume");
+    t.add_double("sigma", 0.05, "rad", "standard deviation when the measurement carries none").range(1e-5, 10.0);
+    t.add_double("max_time_offset", 0.05, "s", "a heading is applied to the nearest frame within this time").range(0.0, 10.0);
+    t.add_double("huber", 3.0, "", "Huber loss width in sigmas (0: plain least squares)").range(0.0, 100.0);
+    return t;
+  }
+
+  Status configure(const tether::Config& params, const tether::ModuleContext&) override {
+    kind_ = params.get<std::string>("kind");
+    default_sigma_ = params.get<double>("sigma");
+    max_offset_ = params.get<double>("max_time_offset");
+    huber_ = params.get<double>("huber");
+    return Status::ok();
+  }
+
+  void on_measurement(const tether::AuxMeasurement& m) override {
+    if (m.kind != kind_) return;
+    const bool shaped = m.value.size() == 1 || m.value.size() == 2;
+    if (!shaped || !m.value.allFinite() || !std::isfinite(m.stamp) || (m.value.size() == 2 && m.value(1) <= 0.0)) {
+      if (!warned_) spdlog::warn("heading_prior: a '{}' measurement needs [yaw] or [yaw sigma > 0], finite; skipped", kind_);
+      warned_ = true;
+      return;
+    }
+    pending_.push_back(Heading{m.stamp, m.value(0), m.value.size() == 2 ? m.value(1) : default_sigma_});
+  }
+
+  void on_frame(tether::FactorWindow& window) override {
+    const std::size_t n = window.num_frames();
+    if (n == 0) return;
+    const double newest = window.frame(n - 1).stamp;
+    for (auto it = pending_.begin(); it != pending_.end();) {
+      std::size_t best = n;
+      double best_offset = std::numeric_limits<double>::infinity();
+      for (std::size_t i = 0; i < n; ++i) {
+        const double offset = std::abs(window.frame(i).stamp - it->stamp);
+        if (offset < best_offset) {
+          best_offset = offset;
+          best = i;
+        }
+      }
+      if (best < n && best_offset <= max_offset_) {
+        auto* cost = new ceres::AutoDiffCostFunction<HeadingResidual, 1, 7>(new HeadingResidual(it->yaw, it->sigma));
+        ceres::LossFunction* loss = huber_ > 0.0 ? new ceres::HuberLoss(huber_) : nullptr;
+        window.add_residual(cost, loss, {tether::StateRef{best, tether::StateBlock::kPose}});
+        it = pending_.erase(it);
+      } else if (it->stamp < newest - max_offset_) {
+        it = pending_.erase(it);  // its frame is gone, or never came
+      } else {
+        ++it;  // newer than every frame: wait for one
+      }
+    }
+  }
+
+ private:
+  std::string kind_ = "heading";
+  double default_sigma_ = 0.05, max_offset_ = 0.05, huber_ = 3.0;
+  std::deque<Heading> pending_;
+  bool warned_ = false;
+};
+
+}  // namespace
+
+TETHER_MODULE(tether::FactorPlugin, HeadingPrior, "heading_prior", "0.1.0",
+              "yaw prior from heading measurements (a compass), with a Huber loss (template factor plugin)")
