@@ -136,7 +136,7 @@ TEST(Plot, WritesSvgAndPdfAndRejectsOtherPaths) {
   EXPECT_NE(svg.find("</svg>"), std::string::npos);
   EXPECT_NE(svg.find("<path"), std::string::npos);                   // lines, stroked as vectors
   EXPECT_NE(svg.find("<image"), std::string::npos);                  // the map density
-  EXPECT_NE(svg.find("<g id=\"glyph"), std::string::npos);            // text as glyph outlines
+  EXPECT_NE(svg.find("<symbol overflow=\"visible\" id=\"glyph"), std::string::npos);  // text as glyph outlines
   fs::remove(svg_path);
 
   const fs::path pdf_path = temp_file(".PDF");
