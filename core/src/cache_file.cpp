@@ -4,10 +4,10 @@
 
 #include <algorithm>
 #include <atomic>
-#include <functional>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
 namespace tether {
@@ -72,7 +72,8 @@ Result<std::string> read_cache_file(const std::string& path, const char (&magic)
   std::string stored_key(static_cast<std::size_t>(key_size), '\0');
   in.read(stored_key.data(), static_cast<std::streamsize>(key_size));
   if (!in) return corrupt("truncated header");
-  if (stored_key != key) return Status::error(Status::Code::kInvalidArgument, path + ": built for another map or other parameters");
+  if (stored_key != key)
+    return Status::error(Status::Code::kInvalidArgument, path + ": built for another map or other parameters");
   std::uint64_t payload_size = 0;
   if (!read_pod(in, payload_size)) return corrupt("truncated header");
   const std::uintmax_t expected = sizeof(magic) + 2 * sizeof(std::uint64_t) + key_size + payload_size + sizeof(std::uint64_t);
@@ -103,7 +104,8 @@ Status read_model_header(std::istream& in, const char (&magic)[8], const std::st
   in.read(stored_fingerprint.data(), static_cast<std::streamsize>(length));
   if (!in) return Status::error(Status::Code::kParseError, what + ": truncated target header");
   if (stored_fingerprint != fingerprint) {
-    return Status::error(Status::Code::kInvalidArgument, what + ": the target was built with other parameters (" + stored_fingerprint + ")");
+    return Status::error(Status::Code::kInvalidArgument,
+                         what + ": the target was built with other parameters (" + stored_fingerprint + ")");
   }
   return Status::ok();
 }
@@ -124,14 +126,17 @@ void write_voxel_level(std::ostream& out, double resolution, const std::vector<s
 }
 
 Status read_voxel_level(std::istream& in, StoredVoxelLevel& level, const std::string& what) {
-  const auto bad = [&](const std::string& why) { return Status::error(Status::Code::kParseError, what + ": " + why + " in the target"); };
+  const auto bad = [&](const std::string& why) {
+    return Status::error(Status::Code::kParseError, what + ": " + why + " in the target");
+  };
   std::uint64_t count = 0;
   std::uint64_t num_gaussians = 0;
   if (!read_pod(in, level.resolution) || !read_pod(in, count) || !read_pod(in, num_gaussians) || !(level.resolution > 0.0) ||
       count > (1ull << 31) || num_gaussians < count || num_gaussians > (1ull << 34)) {
     return bad("bad level header");
   }
-  if (!read_pods(in, static_cast<std::size_t>(count), level.keys) || !read_pods(in, static_cast<std::size_t>(count) + 1, level.first)) {
+  if (!read_pods(in, static_cast<std::size_t>(count), level.keys) ||
+      !read_pods(in, static_cast<std::size_t>(count) + 1, level.first)) {
     return bad("truncated voxel data");
   }
   if (level.first.front() != 0 || level.first.back() != num_gaussians ||

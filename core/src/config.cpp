@@ -33,31 +33,22 @@ namespace {
 
 // State shared by every node of one document.
 struct Document {
-  std::string file;                                ///< name used in messages
-  std::string base_dir;                            ///< folder of the file
-  std::map<std::string, std::string> origin;       ///< key path -> "<command line>" / "<default>"
+  std::string file;                           ///< name used in messages
+  std::string base_dir;                       ///< folder of the file
+  std::map<std::string, std::string> origin;  ///< key path -> "<command line>" / "<default>"
 };
 
-std::string join_key(const std::string& parent, const std::string& key) {
-  return parent.empty() ? key : parent + "." + key;
-}
+std::string join_key(const std::string& parent, const std::string& key) { return parent.empty() ? key : parent + "." + key; }
 
-std::string join_index(const std::string& parent, std::size_t index) {
-  return parent + "[" + std::to_string(index) + "]";
-}
+std::string join_index(const std::string& parent, std::size_t index) { return parent + "[" + std::to_string(index) + "]"; }
 
 std::string describe_value(const YAML::Node& node) {
   switch (node.Type()) {
-    case YAML::NodeType::Scalar:
-      return "'" + node.Scalar() + "'";
-    case YAML::NodeType::Sequence:
-      return "a list";
-    case YAML::NodeType::Map:
-      return "a map";
-    case YAML::NodeType::Null:
-      return "nothing (null)";
-    default:
-      return "nothing";
+    case YAML::NodeType::Scalar: return "'" + node.Scalar() + "'";
+    case YAML::NodeType::Sequence: return "a list";
+    case YAML::NodeType::Map: return "a map";
+    case YAML::NodeType::Null: return "nothing (null)";
+    default: return "nothing";
   }
 }
 
@@ -86,9 +77,9 @@ bool is_index(const std::string& s) {
 struct Config::Impl {
   std::shared_ptr<Document> doc;
   YAML::Node node;
-  std::string path;       ///< key path of this node
-  bool defined = true;    ///< false for a missing child
-  int parent_line = 0;    ///< for missing children: line of the parent (best location we have)
+  std::string path;     ///< key path of this node
+  bool defined = true;  ///< false for a missing child
+  int parent_line = 0;  ///< for missing children: line of the parent (best location we have)
 };
 
 Config::Config() : impl_(std::make_shared<Impl>()) {
@@ -104,8 +95,7 @@ Config& Config::operator=(const Config&) = default;
 Config Config::load_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) {
-    throw ConfigError(SourceLocation{path, 0, 0, ""},
-                      std::filesystem::exists(path) ? "cannot read the file" : "no such file");
+    throw ConfigError(SourceLocation{path, 0, 0, ""}, std::filesystem::exists(path) ? "cannot read the file" : "no such file");
   }
   std::stringstream buffer;
   buffer << in.rdbuf();
@@ -132,16 +122,11 @@ Config Config::parse(const std::string& text, const std::string& name) {
 Config::Kind Config::kind() const {
   if (!impl_->defined || !impl_->node.IsDefined()) return Kind::kUndefined;
   switch (impl_->node.Type()) {
-    case YAML::NodeType::Null:
-      return Kind::kNull;
-    case YAML::NodeType::Scalar:
-      return Kind::kScalar;
-    case YAML::NodeType::Sequence:
-      return Kind::kSequence;
-    case YAML::NodeType::Map:
-      return Kind::kMap;
-    default:
-      return Kind::kUndefined;
+    case YAML::NodeType::Null: return Kind::kNull;
+    case YAML::NodeType::Scalar: return Kind::kScalar;
+    case YAML::NodeType::Sequence: return Kind::kSequence;
+    case YAML::NodeType::Map: return Kind::kMap;
+    default: return Kind::kUndefined;
   }
 }
 
@@ -179,9 +164,7 @@ Config Config::operator[](std::size_t index) const {
   return Config(child);
 }
 
-std::size_t Config::size() const {
-  return (is_map() || is_sequence()) ? impl_->node.size() : 0;
-}
+std::size_t Config::size() const { return (is_map() || is_sequence()) ? impl_->node.size() : 0; }
 
 std::vector<std::string> Config::keys() const {
   std::vector<std::string> out;
@@ -238,7 +221,8 @@ T convert_scalar(const YAML::Node& node, const SourceLocation& where, const char
 
 template <typename T>
 std::vector<T> convert_list(const YAML::Node& node, const SourceLocation& where, const char* expected) {
-  if (!node.IsSequence()) throw ConfigError(where, std::string("expected a list of ") + expected + ", got " + describe_value(node));
+  if (!node.IsSequence())
+    throw ConfigError(where, std::string("expected a list of ") + expected + ", got " + describe_value(node));
   std::vector<T> out;
   out.reserve(node.size());
   for (std::size_t i = 0; i < node.size(); ++i) {
@@ -251,13 +235,13 @@ std::vector<T> convert_list(const YAML::Node& node, const SourceLocation& where,
 
 }  // namespace
 
-#define TETHER_CONFIG_AS(T, EXPECTED, CONVERT)                                       \
-  template <>                                                                        \
-  T Config::as<T>() const {                                                          \
-    if (!impl_->defined || !impl_->node.IsDefined()) {                               \
-      throw ConfigError(location(), "missing required key");                         \
-    }                                                                                \
-    return CONVERT(impl_->node, location(), EXPECTED);                               \
+#define TETHER_CONFIG_AS(T, EXPECTED, CONVERT)               \
+  template <>                                                \
+  T Config::as<T>() const {                                  \
+    if (!impl_->defined || !impl_->node.IsDefined()) {       \
+      throw ConfigError(location(), "missing required key"); \
+    }                                                        \
+    return CONVERT(impl_->node, location(), EXPECTED);       \
   }
 
 TETHER_CONFIG_AS(bool, "true or false", convert_scalar<bool>)
@@ -293,7 +277,8 @@ void Config::set(const std::string& dotted_path, const std::string& value_text, 
     const std::string& part = parts[i];
     const bool last = i + 1 == parts.size();
     if (current.IsSequence()) {
-      if (!is_index(part)) throw ConfigError(SourceLocation{"<command line>", 0, 0, path}, "is a list; use an index, not '" + part + "'");
+      if (!is_index(part))
+        throw ConfigError(SourceLocation{"<command line>", 0, 0, path}, "is a list; use an index, not '" + part + "'");
       const std::size_t index = std::stoul(part);
       if (index >= current.size()) {
         throw ConfigError(SourceLocation{"<command line>", 0, 0, path},

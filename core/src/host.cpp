@@ -136,9 +136,9 @@ Result<std::shared_ptr<LoadedLibrary>> ModuleHost::open(const std::string& path)
   if (descriptor->abi_version != TETHER_ABI_VERSION) {
     const unsigned got = descriptor->abi_version;
     dlclose(handle);
-    return Status::error(Status::Code::kAbiMismatch,
-                         path + ": built for module ABI " + std::to_string(got) + ", this tether uses ABI " +
-                             std::to_string(TETHER_ABI_VERSION) + "; rebuild the module against this SDK");
+    return Status::error(Status::Code::kAbiMismatch, path + ": built for module ABI " + std::to_string(got) +
+                                                         ", this tether uses ABI " + std::to_string(TETHER_ABI_VERSION) +
+                                                         "; rebuild the module against this SDK");
   }
   if (descriptor->cxx_abi == nullptr || std::string(descriptor->cxx_abi) != TETHER_CXX_ABI_TAG) {
     const std::string got = descriptor->cxx_abi ? descriptor->cxx_abi : "(none)";
@@ -261,8 +261,8 @@ Result<std::shared_ptr<void>> ModuleHost::create_raw(ModuleKind kind, const std:
     std::snprintf(error, sizeof(error), "create() let an exception escape");
   }
   if (object == nullptr) {
-    return load_error(library_path, std::string("module '") + d.name + "' failed to create an object: " +
-                                        (error[0] ? error : "no reason given"));
+    return load_error(library_path, std::string("module '") + d.name +
+                                        "' failed to create an object: " + (error[0] ? error : "no reason given"));
   }
   std::shared_ptr<LoadedLibrary> keep = std::move(*library);
   // The library destroys what it created, and stays loaded until then.

@@ -41,10 +41,16 @@ enum class Scalar { kI8, kU8, kI16, kU16, kI32, kU32, kI64, kU64, kF32, kF64 };
 
 std::size_t scalar_size(Scalar s) {
   switch (s) {
-    case Scalar::kI8: case Scalar::kU8: return 1;
-    case Scalar::kI16: case Scalar::kU16: return 2;
-    case Scalar::kI32: case Scalar::kU32: case Scalar::kF32: return 4;
-    case Scalar::kI64: case Scalar::kU64: case Scalar::kF64: return 8;
+    case Scalar::kI8:
+    case Scalar::kU8: return 1;
+    case Scalar::kI16:
+    case Scalar::kU16: return 2;
+    case Scalar::kI32:
+    case Scalar::kU32:
+    case Scalar::kF32: return 4;
+    case Scalar::kI64:
+    case Scalar::kU64:
+    case Scalar::kF64: return 8;
   }
   return 0;
 }
@@ -112,9 +118,15 @@ Status assemble(const std::string& path, const std::vector<Field>& fields, std::
       case Channel::kX: fx = static_cast<int>(f); break;
       case Channel::kY: fy = static_cast<int>(f); break;
       case Channel::kZ: fz = static_cast<int>(f); break;
-      case Channel::kIntensity: if (fi < 0) fi = static_cast<int>(f); break;
-      case Channel::kRing: if (fr < 0) fr = static_cast<int>(f); break;
-      case Channel::kTime: if (ft < 0) ft = static_cast<int>(f); break;
+      case Channel::kIntensity:
+        if (fi < 0) fi = static_cast<int>(f);
+        break;
+      case Channel::kRing:
+        if (fr < 0) fr = static_cast<int>(f);
+        break;
+      case Channel::kTime:
+        if (ft < 0) ft = static_cast<int>(f);
+        break;
       case Channel::kNone: break;
     }
   }
@@ -246,17 +258,28 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
     const std::size_t size = std::strtoul(sizes[f].c_str(), nullptr, 10);
     const char type = types[f].empty() ? '?' : types[f][0];
     Scalar s;
-    if (type == 'F' && size == 4) s = Scalar::kF32;
-    else if (type == 'F' && size == 8) s = Scalar::kF64;
-    else if (type == 'U' && size == 1) s = Scalar::kU8;
-    else if (type == 'U' && size == 2) s = Scalar::kU16;
-    else if (type == 'U' && size == 4) s = Scalar::kU32;
-    else if (type == 'U' && size == 8) s = Scalar::kU64;
-    else if (type == 'I' && size == 1) s = Scalar::kI8;
-    else if (type == 'I' && size == 2) s = Scalar::kI16;
-    else if (type == 'I' && size == 4) s = Scalar::kI32;
-    else if (type == 'I' && size == 8) s = Scalar::kI64;
-    else return parse_error(path, "field '" + fields[f].name + "' has unsupported TYPE/SIZE " + types[f] + "/" + sizes[f]);
+    if (type == 'F' && size == 4)
+      s = Scalar::kF32;
+    else if (type == 'F' && size == 8)
+      s = Scalar::kF64;
+    else if (type == 'U' && size == 1)
+      s = Scalar::kU8;
+    else if (type == 'U' && size == 2)
+      s = Scalar::kU16;
+    else if (type == 'U' && size == 4)
+      s = Scalar::kU32;
+    else if (type == 'U' && size == 8)
+      s = Scalar::kU64;
+    else if (type == 'I' && size == 1)
+      s = Scalar::kI8;
+    else if (type == 'I' && size == 2)
+      s = Scalar::kI16;
+    else if (type == 'I' && size == 4)
+      s = Scalar::kI32;
+    else if (type == 'I' && size == 8)
+      s = Scalar::kI64;
+    else
+      return parse_error(path, "field '" + fields[f].name + "' has unsupported TYPE/SIZE " + types[f] + "/" + sizes[f]);
     fields[f].type = s;
     fields[f].count = counts.empty() ? 1 : std::strtoul(counts[f].c_str(), nullptr, 10);
     if (fields[f].count == 0) return parse_error(path, "field '" + fields[f].name + "' has COUNT 0");
@@ -274,9 +297,10 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
       return parse_error(path, "truncated: " + std::to_string(points) + " points need " + std::to_string(needed) +
                                    " bytes of data, the file has " + std::to_string(body_size));
     }
-    status = assemble(path, fields, points,
-                      [&](std::size_t i, int f) { return load_scalar(body + i * record + fields[f].offset, fields[f].type, false); },
-                      cloud, report);
+    status = assemble(
+        path, fields, points,
+        [&](std::size_t i, int f) { return load_scalar(body + i * record + fields[f].offset, fields[f].type, false); }, cloud,
+        report);
   } else if (encoding == "binary_compressed") {
     if (body_size < 8) return parse_error(path, "truncated: no compressed block header");
     const std::uint32_t compressed = load<std::uint32_t>(body, false);
@@ -284,8 +308,7 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
     if (body_size - 8 < compressed) return parse_error(path, "truncated: the compressed block is shorter than its header says");
     if (uncompressed != record * points) return parse_error(path, "binary_compressed: the block size does not match POINTS");
     std::vector<unsigned char> raw(uncompressed);
-    if (points > 0 &&
-        !lzf_decompress(reinterpret_cast<const unsigned char*>(body + 8), compressed, raw.data(), raw.size())) {
+    if (points > 0 && !lzf_decompress(reinterpret_cast<const unsigned char*>(body + 8), compressed, raw.data(), raw.size())) {
       return parse_error(path, "binary_compressed: corrupt LZF data");
     }
     // Column-major: each field's values for all points, one field after the other.
@@ -296,11 +319,12 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
       offset += scalar_size(fields[f].type) * fields[f].count * points;
     }
     const char* base = reinterpret_cast<const char*>(raw.data());
-    status = assemble(path, fields, points,
-                      [&](std::size_t i, int f) {
-                        return load_scalar(base + column[f] + i * scalar_size(fields[f].type) * fields[f].count, fields[f].type, false);
-                      },
-                      cloud, report);
+    status = assemble(
+        path, fields, points,
+        [&](std::size_t i, int f) {
+          return load_scalar(base + column[f] + i * scalar_size(fields[f].type) * fields[f].count, fields[f].type, false);
+        },
+        cloud, report);
   } else if (encoding == "ascii") {
     std::size_t total_values = 0;
     std::vector<std::size_t> first(fields.size());
@@ -333,8 +357,8 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
         p = next;
       }
     }
-    status = assemble(path, fields, points, [&](std::size_t i, int f) { return values[i * total_values + first[f]]; }, cloud,
-                      report);
+    status = assemble(
+        path, fields, points, [&](std::size_t i, int f) { return values[i * total_values + first[f]]; }, cloud, report);
   } else {
     return parse_error(path, "unsupported PCD DATA encoding '" + encoding + "' (ascii, binary, binary_compressed)");
   }
@@ -346,10 +370,10 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
 
 bool parse_ply_type(const std::string& word, Scalar& s) {
   static const std::pair<const char*, Scalar> kTypes[] = {
-      {"char", Scalar::kI8},     {"int8", Scalar::kI8},     {"uchar", Scalar::kU8},   {"uint8", Scalar::kU8},
-      {"short", Scalar::kI16},   {"int16", Scalar::kI16},   {"ushort", Scalar::kU16}, {"uint16", Scalar::kU16},
-      {"int", Scalar::kI32},     {"int32", Scalar::kI32},   {"uint", Scalar::kU32},   {"uint32", Scalar::kU32},
-      {"float", Scalar::kF32},   {"float32", Scalar::kF32}, {"double", Scalar::kF64}, {"float64", Scalar::kF64}};
+      {"char", Scalar::kI8},   {"int8", Scalar::kI8},     {"uchar", Scalar::kU8},   {"uint8", Scalar::kU8},
+      {"short", Scalar::kI16}, {"int16", Scalar::kI16},   {"ushort", Scalar::kU16}, {"uint16", Scalar::kU16},
+      {"int", Scalar::kI32},   {"int32", Scalar::kI32},   {"uint", Scalar::kU32},   {"uint32", Scalar::kU32},
+      {"float", Scalar::kF32}, {"float32", Scalar::kF32}, {"double", Scalar::kF64}, {"float64", Scalar::kF64}};
   for (const auto& [name, type] : kTypes) {
     if (word == name) {
       s = type;
@@ -396,7 +420,8 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
         in_vertex = seen_vertex = true;
         vertices = count;
       } else {
-        if (!seen_vertex && count > 0) return parse_error(path, line_no, "element '" + name + "' before the vertices is not supported");
+        if (!seen_vertex && count > 0)
+          return parse_error(path, line_no, "element '" + name + "' before the vertices is not supported");
         in_vertex = false;
       }
     } else if (key == "property" && in_vertex) {
@@ -427,9 +452,10 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
       return parse_error(path, "truncated: " + std::to_string(vertices) + " vertices need " + std::to_string(record * vertices) +
                                    " bytes, the file has " + std::to_string(body_size));
     }
-    status = assemble(path, fields, vertices,
-                      [&](std::size_t i, int f) { return load_scalar(body + i * record + fields[f].offset, fields[f].type, swap); },
-                      cloud, report);
+    status = assemble(
+        path, fields, vertices,
+        [&](std::size_t i, int f) { return load_scalar(body + i * record + fields[f].offset, fields[f].type, swap); }, cloud,
+        report);
   } else if (format == "ascii") {
     std::vector<double> values;
     values.reserve(vertices * fields.size());
@@ -448,7 +474,8 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
         values.push_back(v);
       }
     }
-    status = assemble(path, fields, vertices, [&](std::size_t i, int f) { return values[i * fields.size() + f]; }, cloud, report);
+    status = assemble(
+        path, fields, vertices, [&](std::size_t i, int f) { return values[i * fields.size() + f]; }, cloud, report);
   } else {
     return parse_error(path, "unsupported PLY format '" + format + "'");
   }
@@ -473,8 +500,8 @@ Result<PointCloud> read_kitti_bin(const std::string& path, CloudReadReport* repo
   PointCloud cloud;
   Status status = assemble(
       path, fields, bytes.size() / 16,
-      [&](std::size_t i, int f) { return static_cast<double>(load<float>(bytes.data() + i * 16 + fields[f].offset, false)); }, cloud,
-      report);
+      [&](std::size_t i, int f) { return static_cast<double>(load<float>(bytes.data() + i * 16 + fields[f].offset, false)); },
+      cloud, report);
   if (!status) return status;
   return cloud;
 }
@@ -494,18 +521,44 @@ Status write_pcd(const std::string& path, const PointCloud& cloud) {
   const std::size_t n = cloud.size();
   std::string fields = "x y z", sizes = "4 4 4", types = "F F F", counts = "1 1 1";
   std::size_t record = 12;
-  if (cloud.has_intensities()) { fields += " intensity"; sizes += " 4"; types += " F"; counts += " 1"; record += 4; }
-  if (cloud.has_times()) { fields += " t"; sizes += " 4"; types += " F"; counts += " 1"; record += 4; }
-  if (cloud.has_rings()) { fields += " ring"; sizes += " 2"; types += " U"; counts += " 1"; record += 2; }
+  if (cloud.has_intensities()) {
+    fields += " intensity";
+    sizes += " 4";
+    types += " F";
+    counts += " 1";
+    record += 4;
+  }
+  if (cloud.has_times()) {
+    fields += " t";
+    sizes += " 4";
+    types += " F";
+    counts += " 1";
+    record += 4;
+  }
+  if (cloud.has_rings()) {
+    fields += " ring";
+    sizes += " 2";
+    types += " U";
+    counts += " 1";
+    record += 2;
+  }
 
   std::string body(record * n, '\0');
   for (std::size_t i = 0; i < n; ++i) {
     char* p = body.data() + i * record;
     std::memcpy(p, cloud.points[i].data(), 12);
     p += 12;
-    if (cloud.has_intensities()) { std::memcpy(p, &cloud.intensities[i], 4); p += 4; }
-    if (cloud.has_times()) { std::memcpy(p, &cloud.times[i], 4); p += 4; }
-    if (cloud.has_rings()) { std::memcpy(p, &cloud.rings[i], 2); }
+    if (cloud.has_intensities()) {
+      std::memcpy(p, &cloud.intensities[i], 4);
+      p += 4;
+    }
+    if (cloud.has_times()) {
+      std::memcpy(p, &cloud.times[i], 4);
+      p += 4;
+    }
+    if (cloud.has_rings()) {
+      std::memcpy(p, &cloud.rings[i], 2);
+    }
   }
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) return Status::error(Status::Code::kIoError, path + ": cannot open for writing");

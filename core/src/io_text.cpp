@@ -90,8 +90,8 @@ Result<std::vector<ImuSample>> read_imu_csv(const std::string& path, const ImuCs
     first_data = false;
     if (!parse_numbers(line, values, bad)) return line_error(path, line_no, "not a number: '" + bad + "'");
     if (static_cast<int>(values.size()) <= max_column) {
-      return line_error(path, line_no, "expected at least " + std::to_string(max_column + 1) + " columns, got " +
-                                           std::to_string(values.size()));
+      return line_error(path, line_no,
+                        "expected at least " + std::to_string(max_column + 1) + " columns, got " + std::to_string(values.size()));
     }
     ImuSample s;
     s.stamp = values[format.columns[0]] * format.stamp_scale;
@@ -101,8 +101,9 @@ Result<std::vector<ImuSample>> read_imu_csv(const std::string& path, const ImuCs
       return line_error(path, line_no, "non-finite value");
     }
     if (!samples.empty() && s.stamp <= samples.back().stamp) {
-      return line_error(path, line_no, "stamp " + format_double(s.stamp) + " does not increase (line " +
-                                           std::to_string(previous_line) + " has " + format_double(samples.back().stamp) + ")");
+      return line_error(path, line_no,
+                        "stamp " + format_double(s.stamp) + " does not increase (line " + std::to_string(previous_line) +
+                            " has " + format_double(samples.back().stamp) + ")");
     }
     samples.push_back(s);
     previous_line = line_no;
@@ -122,7 +123,8 @@ Result<std::vector<ReferencePose>> read_tum(const std::string& path) {
     ++line_no;
     if (is_comment_or_blank(line)) continue;
     if (!parse_numbers(line, v, bad)) return line_error(path, line_no, "not a number: '" + bad + "'");
-    if (v.size() != 8) return line_error(path, line_no, "expected 8 numbers (stamp x y z qx qy qz qw), got " + std::to_string(v.size()));
+    if (v.size() != 8)
+      return line_error(path, line_no, "expected 8 numbers (stamp x y z qx qy qz qw), got " + std::to_string(v.size()));
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     if (!std::isfinite(q.norm()) || std::abs(q.norm() - 1.0) > 1e-3) {
       return line_error(path, line_no, "the quaternion is not unit length (norm " + format_double(q.norm()) + ")");
@@ -169,8 +171,8 @@ Result<std::vector<ReferencePose>> read_kitti(const std::string& path, const std
 std::string format_tum(double stamp, const Isometry3& T) {
   const Eigen::Quaterniond q(T.rotation());
   char buffer[256];
-  std::snprintf(buffer, sizeof(buffer), "%.9f %.9g %.9g %.9g %.9g %.9g %.9g %.9g", stamp, T.translation().x(), T.translation().y(),
-                T.translation().z(), q.x(), q.y(), q.z(), q.w());
+  std::snprintf(buffer, sizeof(buffer), "%.9f %.9g %.9g %.9g %.9g %.9g %.9g %.9g", stamp, T.translation().x(),
+                T.translation().y(), T.translation().z(), q.x(), q.y(), q.z(), q.w());
   return buffer;
 }
 

@@ -80,10 +80,8 @@ std::string default_map_cache_path(const RegistrationBackend& backend, const std
 }
 
 Result<std::shared_ptr<const TargetModel>> load_or_build_map_target(const RegistrationBackend& backend,
-                                                                    const std::string& map_path,
-                                                                    const MapLoader& loader,
-                                                                    const MapCacheOptions& options,
-                                                                    MapCacheReport* report) {
+                                                                    const std::string& map_path, const MapLoader& loader,
+                                                                    const MapCacheOptions& options, MapCacheReport* report) {
   const auto start = std::chrono::steady_clock::now();
   MapCacheReport local;
   MapCacheReport& out = report != nullptr ? *report : local;

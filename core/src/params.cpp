@@ -82,11 +82,13 @@ ParamTable::Ref ParamTable::add_bool(const std::string& name, bool fallback, con
   return add(make_spec(name, ParamType::kBool, fallback ? "true" : "false", "", doc));
 }
 
-ParamTable::Ref ParamTable::add_int(const std::string& name, long long fallback, const std::string& unit, const std::string& doc) {
+ParamTable::Ref ParamTable::add_int(const std::string& name, long long fallback, const std::string& unit,
+                                    const std::string& doc) {
   return add(make_spec(name, ParamType::kInt, std::to_string(fallback), unit, doc));
 }
 
-ParamTable::Ref ParamTable::add_double(const std::string& name, double fallback, const std::string& unit, const std::string& doc) {
+ParamTable::Ref ParamTable::add_double(const std::string& name, double fallback, const std::string& unit,
+                                       const std::string& doc) {
   return add(make_spec(name, ParamType::kDouble, format_number(fallback), unit, doc));
 }
 
@@ -174,21 +176,15 @@ void check_range(const ParamSpec& spec, double value, const Config& node, std::v
 void check_value(const ParamSpec& spec, const Config& node, const ValidationOptions& options, std::vector<Diagnostic>& out) {
   try {
     switch (spec.type) {
-      case ParamType::kBool:
-        node.as<bool>();
-        break;
+      case ParamType::kBool: node.as<bool>(); break;
       case ParamType::kInt: {
         const long long value = node.as<long long>();
         check_range(spec, static_cast<double>(value), node, out);
         break;
       }
-      case ParamType::kDouble:
-        check_range(spec, node.as<double>(), node, out);
-        break;
+      case ParamType::kDouble: check_range(spec, node.as<double>(), node, out); break;
       case ParamType::kString:
-      case ParamType::kOutputPath:
-        node.as<std::string>();
-        break;
+      case ParamType::kOutputPath: node.as<std::string>(); break;
       case ParamType::kEnum: {
         const std::string value = node.as<std::string>();
         if (std::find(spec.choices.begin(), spec.choices.end(), value) == spec.choices.end()) {
@@ -209,16 +205,14 @@ void check_value(const ParamSpec& spec, const Config& node, const ValidationOpti
       case ParamType::kDoubleList: {
         const std::vector<double> values = node.as<std::vector<double>>();
         if (spec.list_size > 0 && static_cast<int>(values.size()) != spec.list_size) {
-          out.push_back({node.location(), "expected " + std::to_string(spec.list_size) + " numbers, got " + std::to_string(values.size())});
+          out.push_back(
+              {node.location(), "expected " + std::to_string(spec.list_size) + " numbers, got " + std::to_string(values.size())});
         }
         for (std::size_t i = 0; i < values.size(); ++i) check_range(spec, values[i], node[i], out);
         break;
       }
-      case ParamType::kStringList:
-        node.as<std::vector<std::string>>();
-        break;
-      case ParamType::kAny:
-        break;
+      case ParamType::kStringList: node.as<std::vector<std::string>>(); break;
+      case ParamType::kAny: break;
     }
   } catch (const ConfigError& e) {
     out.push_back({e.where(), e.reason()});
@@ -243,7 +237,8 @@ void walk(const Config& node, const std::string& prefix, const ParamTable& table
   if (prefix.empty()) here.insert(here.end(), options.reserved_keys.begin(), options.reserved_keys.end());
 
   for (const std::string& key : node.keys()) {
-    if (prefix.empty() && std::find(options.reserved_keys.begin(), options.reserved_keys.end(), key) != options.reserved_keys.end()) {
+    if (prefix.empty() &&
+        std::find(options.reserved_keys.begin(), options.reserved_keys.end(), key) != options.reserved_keys.end()) {
       continue;
     }
     const Config child = node[key];

@@ -63,30 +63,41 @@ std::vector<PipelineSection> make_sections() {
     t.add_enum("mode", d.mode, {"tight", "odometry", "decoupled"},
                "tight: the paper; odometry: no map factors; decoupled: scan-to-map + IMU prediction only");
     t.add_double("window", d.window, "s", "frames older than this are marginalized").range(0.0, 60.0);
-    t.add_int("scan_to_scan", d.scan_to_scan, "", "N_pre: scan-to-scan factors from the newest frame to its predecessors").range(0, 20);
+    t.add_int("scan_to_scan", d.scan_to_scan, "", "N_pre: scan-to-scan factors from the newest frame to its predecessors")
+        .range(0, 20);
     t.add_double("imu.acc_noise", d.imu.acc_noise, "m/s^2/sqrt(Hz)", "accelerometer white noise density").range(1e-6, 10.0);
     t.add_double("imu.gyro_noise", d.imu.gyro_noise, "rad/s/sqrt(Hz)", "gyro white noise density").range(1e-7, 1.0);
-    t.add_double("imu.acc_bias_random_walk", d.imu.acc_bias_random_walk, "m/s^3/sqrt(Hz)", "accelerometer bias random walk").range(1e-8, 1.0);
-    t.add_double("imu.gyro_bias_random_walk", d.imu.gyro_bias_random_walk, "rad/s^2/sqrt(Hz)", "gyro bias random walk").range(1e-9, 1.0);
+    t.add_double("imu.acc_bias_random_walk", d.imu.acc_bias_random_walk, "m/s^3/sqrt(Hz)", "accelerometer bias random walk")
+        .range(1e-8, 1.0);
+    t.add_double("imu.gyro_bias_random_walk", d.imu.gyro_bias_random_walk, "rad/s^2/sqrt(Hz)", "gyro bias random walk")
+        .range(1e-9, 1.0);
     t.add_double("gravity", d.gravity, "m/s^2", "gravity magnitude (along -z of the map)").range(9.0, 10.5);
-    t.add_double("registration.weight", d.registration.weight, "", "scales every registration factor against the IMU").range(1e-6, 1e6);
+    t.add_double("registration.weight", d.registration.weight, "", "scales every registration factor against the IMU")
+        .range(1e-6, 1e6);
     t.add_double("registration.relinearize_rotation", d.registration.relinearize_rotation, "rad",
-                 "re-evaluate a registration factor when its relative pose rotated more than this").range(0.0, 1.0);
+                 "re-evaluate a registration factor when its relative pose rotated more than this")
+        .range(0.0, 1.0);
     t.add_double("registration.relinearize_translation", d.registration.relinearize_translation, "m",
-                 "... or moved more than this").range(0.0, 10.0);
+                 "... or moved more than this")
+        .range(0.0, 10.0);
     t.add_double("registration.eigen_floor", d.registration.eigen_floor, "",
-                 "Hessian directions with eigenvalue below this times the largest are left to the IMU").range(0.0, 1.0);
+                 "Hessian directions with eigenvalue below this times the largest are left to the IMU")
+        .range(0.0, 1.0);
     t.add_int("max_iterations", d.max_iterations, "", "Levenberg-Marquardt iterations per frame").range(1, 100);
     t.add_int("solve_rounds", d.solve_rounds, "", "solves per frame, registration factors relinearized before each").range(1, 20);
     t.add_bool("relinearize_in_solver", d.relinearize_in_solver,
                "re-evaluate registration factors inside the solver whenever they move (more backend calls)");
-    t.add_bool("prealign", d.prealign, "register the newest frame alone (to the map, else the previous frame) before the window solve");
+    t.add_bool("prealign", d.prealign,
+               "register the newest frame alone (to the map, else the previous frame) before the window solve");
     t.add_int("prealign_iterations", d.prealign_iterations, "", "iterations of that alignment").range(1, 100);
-    t.add_double("prealign_max_rotation", d.prealign_max_rotation, "rad", "a larger correction of the IMU prediction is not trusted").range(0.0, 3.2);
+    t.add_double("prealign_max_rotation", d.prealign_max_rotation, "rad",
+                 "a larger correction of the IMU prediction is not trusted")
+        .range(0.0, 3.2);
     t.add_double("prealign_max_translation", d.prealign_max_translation, "m", "... nor a larger shift").range(0.0, 100.0);
     t.add_double("max_solver_time", d.max_solver_time, "s", "solver time budget per frame").range(1e-3, 10.0);
     t.add_int("min_points", d.min_points, "", "fewer points after preprocessing: no registration factors").range(0, 1000000);
-    t.add_double("off_map_inlier_fraction", d.off_map_inlier_fraction, "", "map inliers / points below this: tracking off map").range(0.0, 1.0);
+    t.add_double("off_map_inlier_fraction", d.off_map_inlier_fraction, "", "map inliers / points below this: tracking off map")
+        .range(0.0, 1.0);
     t.add_double("lost_after", d.lost_after, "s",
                  "off the map this long where the map has been mapped (its footprint): lost (0: never)")
         .range(0.0, 3600.0);
@@ -95,19 +106,25 @@ std::vector<PipelineSection> make_sections() {
                  "integrity: a larger standard deviation of the position (the window's marginal covariance) is not "
                  "tracking_on_map but degraded")
         .range(0.0, 100.0);
-    t.add_double("lost_sigma", d.lost_sigma, "m", "integrity: a larger one is lost until re-localized (0: never)").range(0.0, 1000.0);
+    t.add_double("lost_sigma", d.lost_sigma, "m", "integrity: a larger one is lost until re-localized (0: never)")
+        .range(0.0, 1000.0);
     t.add_double("integrity_acceleration", d.integrity_acceleration, "m/s^2",
                  "integrity: unmodelled acceleration error while no registration constrains a horizontal direction "
                  "(adds 0.5 a t^2 to the position's uncertainty)")
         .range(0.0, 10.0);
-    t.add_double("integrity_drift", d.integrity_drift, "", "integrity: odometry drift per distance travelled off the map").range(0.0, 1.0);
+    t.add_double("integrity_drift", d.integrity_drift, "", "integrity: odometry drift per distance travelled off the map")
+        .range(0.0, 1.0);
     t.add_double("integrity_speed", d.integrity_speed, "m/s", "integrity: how fast the sensor may have moved during an IMU gap")
         .range(0.0, 100.0);
     t.add_double("integrity_ratio", d.integrity_ratio, "",
                  "integrity: weakest / strongest horizontal registration information below this leaves a direction unconstrained")
         .range(0.0, 1.0);
-    t.add_double("degenerate_ratio", d.degenerate_ratio, "", "smallest / largest registration Hessian eigenvalue below this: degraded").range(0.0, 1.0);
-    t.add_double("max_imu_gap", d.max_imu_gap, "s", "longer IMU gaps get no IMU factor: the pose is held loosely (and lost: integrity_speed)").range(0.0, 100.0);
+    t.add_double("degenerate_ratio", d.degenerate_ratio, "",
+                 "smallest / largest registration Hessian eigenvalue below this: degraded")
+        .range(0.0, 1.0);
+    t.add_double("max_imu_gap", d.max_imu_gap, "s",
+                 "longer IMU gaps get no IMU factor: the pose is held loosely (and lost: integrity_speed)")
+        .range(0.0, 100.0);
     sections.push_back(s);
   }
   {
@@ -125,19 +142,28 @@ std::vector<PipelineSection> make_sections() {
     t.add_double("acc_bias_sigma", d.init_acc_bias_sigma, "m/s^2", "prior on the initial accelerometer bias").range(1e-6, 10.0);
     t.add_double("gyro_bias_sigma", d.init_gyro_bias_sigma, "rad/s", "prior on the initial gyro bias").range(1e-7, 1.0);
     const GlobalInitSettings g;
-    t.add_double("gravity_window", g.gravity.window, "s", "global start: frames of LiDAR odometry + IMU for gravity and IMU state").range(0.3, 30.0);
-    t.add_double("scan_span", g.scan_span, "s", "global start: the window's last frames merged into the scan that is searched").range(0.0, 30.0);
+    t.add_double("gravity_window", g.gravity.window, "s",
+                 "global start: frames of LiDAR odometry + IMU for gravity and IMU state")
+        .range(0.3, 30.0);
+    t.add_double("scan_span", g.scan_span, "s", "global start: the window's last frames merged into the scan that is searched")
+        .range(0.0, 30.0);
     t.add_int("max_scan_points", static_cast<int>(g.max_scan_points), "",
               "global start: that scan is thinned to at most this many points (regular stride) for search and refinement")
         .range(1000, 10000000);
-    t.add_int("max_hypotheses", static_cast<int>(g.max_hypotheses), "", "global start: hypotheses refined and verified").range(1, 100);
-    t.add_double("min_inlier_fraction", g.min_inlier_fraction, "", "global start: a refined hypothesis keeps this share of the scan on the map").range(0.0, 1.0);
-    t.add_double("min_margin", g.min_margin, "", "global start: ... and this much more of it on the map's surface than the best distinct place").range(0.0, 1.0);
+    t.add_int("max_hypotheses", static_cast<int>(g.max_hypotheses), "", "global start: hypotheses refined and verified")
+        .range(1, 100);
+    t.add_double("min_inlier_fraction", g.min_inlier_fraction, "",
+                 "global start: a refined hypothesis keeps this share of the scan on the map")
+        .range(0.0, 1.0);
+    t.add_double("min_margin", g.min_margin, "",
+                 "global start: ... and this much more of it on the map's surface than the best distinct place")
+        .range(0.0, 1.0);
     t.add_double("surface_distance", g.surface_distance, "m",
                  "global start: a point is on the map's surface when a map point shares its voxel of this edge, or a "
                  "neighbouring one; the margin is then taken on that share (0: on the inlier fraction)")
         .range(0.0, 2.0);
-    t.add_double("retry_interval", g.retry_interval, "s", "global start: time between attempts while nothing verifies").range(0.0, 60.0);
+    t.add_double("retry_interval", g.retry_interval, "s", "global start: time between attempts while nothing verifies")
+        .range(0.0, 60.0);
     t.add_double("map_gravity_sigma", g.map_gravity_sigma, "rad",
                  "global start: velocity and biases are estimated again with the verified pose's gravity direction held "
                  "this tightly (0: the window's own)")
@@ -210,7 +236,8 @@ const std::vector<PipelineSection>& pipeline_sections() {
   return sections;
 }
 
-Result<Config> load_pipeline(const std::string& path, const std::vector<std::string>& overrides, std::vector<Diagnostic>& problems) {
+Result<Config> load_pipeline(const std::string& path, const std::vector<std::string>& overrides,
+                             std::vector<Diagnostic>& problems) {
   Config config;
   try {
     config = Config::load_file(path);
@@ -257,12 +284,8 @@ std::vector<Diagnostic> check_pipeline(const Config& pipeline, const ModuleHost&
       continue;
     }
     switch (section->shape) {
-      case PipelineSection::Shape::kCoreParams:
-        validate(node, section->params, ValidationOptions{}, out);
-        break;
-      case PipelineSection::Shape::kModule:
-        check_module_instance(node, *section, host, cache, out);
-        break;
+      case PipelineSection::Shape::kCoreParams: validate(node, section->params, ValidationOptions{}, out); break;
+      case PipelineSection::Shape::kModule: check_module_instance(node, *section, host, cache, out); break;
       case PipelineSection::Shape::kModuleList: {
         if (node.kind() == Config::Kind::kNull) break;
         if (!node.is_sequence()) {
@@ -327,8 +350,9 @@ Result<Isometry3> parse_extrinsic(const Config& node) {
     }
     T.linear() = q.normalized().toRotationMatrix();
   } else {
-    return Status::error(Status::Code::kInvalidArgument,
-                         node.location().to_string() + ": expected 6 ([x y z roll pitch yaw]) or 7 ([x y z qx qy qz qw]) numbers");
+    return Status::error(
+        Status::Code::kInvalidArgument,
+        node.location().to_string() + ": expected 6 ([x y z roll pitch yaw]) or 7 ([x y z qx qy qz qw]) numbers");
   }
   T.translation() = Vector3(v[0], v[1], v[2]);
   return T;

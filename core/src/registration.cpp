@@ -70,8 +70,7 @@ Status check_registration_cloud(const std::vector<Eigen::Vector3f>& points, std:
   }
   if (points.size() < min_points) {
     return Status::error(Status::Code::kInsufficientData, what + " cloud has " + std::to_string(points.size()) +
-                                                              " points; at least " + std::to_string(min_points) +
-                                                              " are needed");
+                                                              " points; at least " + std::to_string(min_points) + " are needed");
   }
   // The spread of the whole cloud: a line or a single location has no surface to register to.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();

@@ -63,31 +63,38 @@ std::string RunSummary::to_json() const {
   j["wall_time_s"] = wall_time;
   j["real_time_factor"] = real_time_factor;
   j["estimator"] = estimator;
-  j["timings_ms"] = {{"preprocess", timing_json(preprocess_ms)}, {"optimize", timing_json(optimize_ms)}, {"total", timing_json(total_ms)}};
+  j["timings_ms"] = {
+      {"preprocess", timing_json(preprocess_ms)}, {"optimize", timing_json(optimize_ms)}, {"total", timing_json(total_ms)}};
   nlohmann::json stages = nlohmann::json::object();
   for (const auto& [name, stats] : stage_ms) stages[name] = timing_json(stats);
   j["timings_ms"]["stages"] = stages;
   j["output_dir"] = output_dir;
   j["status_counts"] = status_counts;
   if (evaluated) {
-    j["evaluation"] = {{"poses", evaluated_poses},       {"ate_rmse_m", ate_rmse},  {"ate_mean_m", ate_mean},
-                       {"ate_std_m", ate_std},           {"ate_median_m", ate_median}, {"ate_max_m", ate_max},
-                       {"rotation_rmse_deg", rotation_rmse_deg}, {"corruptions", corruptions},
+    j["evaluation"] = {{"poses", evaluated_poses},
+                       {"ate_rmse_m", ate_rmse},
+                       {"ate_mean_m", ate_mean},
+                       {"ate_std_m", ate_std},
+                       {"ate_median_m", ate_median},
+                       {"ate_max_m", ate_max},
+                       {"rotation_rmse_deg", rotation_rmse_deg},
+                       {"corruptions", corruptions},
                        {"time_corrupted_s", time_corrupted}};
   }
   j["estimator_stats"] = {{"backend_evaluations", backend_evaluations}, {"marginalized_frames", marginalized_frames}};
   if (init_attempts > 0) {
-    j["global_initialization"] = {{"attempts", init_attempts},        {"verified", init_verified},
-                                  {"stamp", init_stamp},              {"compute_ms", init_compute_ms},
-                                  {"gravity_ms", init_gravity_ms},    {"search_ms", init_search_ms},
+    j["global_initialization"] = {{"attempts", init_attempts},     {"verified", init_verified},     {"stamp", init_stamp},
+                                  {"compute_ms", init_compute_ms}, {"gravity_ms", init_gravity_ms}, {"search_ms", init_search_ms},
                                   {"refine_ms", init_refine_ms}};
   }
   if (relocalization_attempts > 0) {
-    j["relocalization"] = {{"attempts", relocalization_attempts}, {"verified", relocalizations}, {"wrong", wrong_relocalizations}};
+    j["relocalization"] = {
+        {"attempts", relocalization_attempts}, {"verified", relocalizations}, {"wrong", wrong_relocalizations}};
     nlohmann::json events = nlohmann::json::array();
     for (const Relocalization& r : relocalization_events) {
       const Vector3 p = r.T_world_imu.translation();
-      events.push_back({{"stamp", r.stamp}, {"position", {p.x(), p.y(), p.z()}},
+      events.push_back({{"stamp", r.stamp},
+                        {"position", {p.x(), p.y(), p.z()}},
                         {"error_m", std::isfinite(r.error_m) ? nlohmann::json(r.error_m) : nlohmann::json(nullptr)}});
     }
     j["relocalization"]["events"] = events;
@@ -214,9 +221,10 @@ class RunRecorder {
     summary.integrity = evaluate_integrity(report->stamps, report->ape.translation_m, statuses);
     summary.integrity_evaluated = true;
     for (RunSummary::Relocalization& r : summary.relocalization_events) {
-      const auto near = std::min_element(reference_.begin(), reference_.end(), [&](const ReferencePose& a, const ReferencePose& b) {
-        return std::abs(a.stamp - r.stamp) < std::abs(b.stamp - r.stamp);
-      });
+      const auto near =
+          std::min_element(reference_.begin(), reference_.end(), [&](const ReferencePose& a, const ReferencePose& b) {
+            return std::abs(a.stamp - r.stamp) < std::abs(b.stamp - r.stamp);
+          });
       if (std::abs(near->stamp - r.stamp) > eval.association.max_diff_s) continue;
       const Isometry3 E = near->T_world_imu.inverse() * r.T_world_imu;
       r.error_m = E.translation().norm();
@@ -342,7 +350,8 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     if (options.on_progress) {
       options.on_progress(RunProgress{session.status().frames, recorder.data_elapsed(), info.num_scans, info.duration, true});
     }
-    if (options.stop != nullptr && options.stop->load()) spdlog::warn("stopped by a signal after {} frames", session.status().frames);
+    if (options.stop != nullptr && options.stop->load())
+      spdlog::warn("stopped by a signal after {} frames", session.status().frames);
     for (auto& [name, sink] : sinks) {
       if (Status s = sink->finish(); !s) spdlog::error("sink '{}': {}", name, s.message());
     }

@@ -14,7 +14,7 @@ namespace {
 constexpr std::size_t kMaxOrientations = 6;
 
 struct Orientation {
-  Eigen::Vector3d seed;                          ///< the first member's normal
+  Eigen::Vector3d seed;                             ///< the first member's normal
   Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();  ///< sum of n n^T (sign-free)
   std::vector<std::size_t> members;
 };

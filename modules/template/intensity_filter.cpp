@@ -32,8 +32,8 @@ class IntensityFilter : public tether::Preprocessor {
     min_ = params.get<double>("min_intensity");
     max_ = params.get<double>("max_intensity");
     if (min_ > max_) {
-      return Status::error(Status::Code::kInvalidArgument, "min_intensity " + std::to_string(min_) +
-                                                               " is above max_intensity " + std::to_string(max_));
+      return Status::error(Status::Code::kInvalidArgument,
+                           "min_intensity " + std::to_string(min_) + " is above max_intensity " + std::to_string(max_));
     }
     return Status::ok();
   }

@@ -84,8 +84,9 @@ class PositionPrior : public FactorPlugin {
     fix.stamp = m.stamp;
     const Eigen::Index n = m.value.size();
     if ((n != 3 && n != 4 && n != 6) || !m.value.allFinite() || !std::isfinite(m.stamp)) {
-      warn_once(bad_warned_, "a '" + kind_ + "' measurement needs [x y z], [x y z sigma] or [x y z sx sy sz], all finite; "
-                             "such measurements are skipped");
+      warn_once(bad_warned_, "a '" + kind_ +
+                                 "' measurement needs [x y z], [x y z sigma] or [x y z sx sy sz], all finite; "
+                                 "such measurements are skipped");
       ++rejected_;
       return;
     }
@@ -119,7 +120,8 @@ class PositionPrior : public FactorPlugin {
         }
       }
       if (best < n && best_offset <= max_offset_) {
-        auto* cost = new ceres::AutoDiffCostFunction<PositionResidual, 3, 7>(new PositionResidual(it->position, it->sigma, lever_));
+        auto* cost =
+            new ceres::AutoDiffCostFunction<PositionResidual, 3, 7>(new PositionResidual(it->position, it->sigma, lever_));
         ceres::LossFunction* loss = huber_ > 0.0 ? new ceres::HuberLoss(huber_) : nullptr;
         if (window.add_residual(cost, loss, {StateRef{best, StateBlock::kPose}})) ++applied_;
         it = pending_.erase(it);

@@ -53,8 +53,8 @@ inline std::string missing_shared_data(std::initializer_list<std::string> relati
 
 /// Skips the current test (or fixture SetUp) when any of the given paths, relative to the
 /// shared data folder, is missing.
-#define TETHER_SKIP_WITHOUT_SHARED_DATA(...)                                                     \
-  do {                                                                                           \
+#define TETHER_SKIP_WITHOUT_SHARED_DATA(...)                                                        \
+  do {                                                                                              \
     const std::string tether_missing_data_ = ::tether::testing::missing_shared_data({__VA_ARGS__}); \
-    if (!tether_missing_data_.empty()) GTEST_SKIP() << tether_missing_data_;                     \
+    if (!tether_missing_data_.empty()) GTEST_SKIP() << tether_missing_data_;                        \
   } while (false)

@@ -52,9 +52,7 @@ TEST(Config, MalformedYamlNamesFileAndLine) {
   }
 }
 
-TEST(Config, UnreadableFileIsAConfigError) {
-  EXPECT_THROW(Config::load_file("/no/such/pipeline.yaml"), ConfigError);
-}
+TEST(Config, UnreadableFileIsAConfigError) { EXPECT_THROW(Config::load_file("/no/such/pipeline.yaml"), ConfigError); }
 
 TEST(Config, SetOverridesNestedKeysAndListElements) {
   Config c = Config::parse("a:\n  b: 1\nlist:\n  - { x: 1 }\n  - { x: 2 }\n", "x.yaml");
@@ -136,7 +134,8 @@ TEST(Params, DidYouMean) {
 
 TEST(Config, AssignmentsSplitAtTheFirstEquals) {
   EXPECT_EQ(parse_assignment("a.b=1"), std::make_optional(std::make_pair(std::string("a.b"), std::string("1"))));
-  EXPECT_EQ(parse_assignment("sinks[0].path=a=b.tum"), std::make_optional(std::make_pair(std::string("sinks[0].path"), std::string("a=b.tum"))));
+  EXPECT_EQ(parse_assignment("sinks[0].path=a=b.tum"),
+            std::make_optional(std::make_pair(std::string("sinks[0].path"), std::string("a=b.tum"))));
   EXPECT_EQ(parse_assignment("init.hint="), std::make_optional(std::make_pair(std::string("init.hint"), std::string())));
   EXPECT_EQ(parse_assignment("=1"), std::nullopt);
   EXPECT_EQ(parse_assignment("no_value"), std::nullopt);

@@ -41,10 +41,14 @@ TEST(PipelineCheck, ValidPipelinePasses) {
 
 TEST(PipelineCheck, MalformedYaml) { expect_one("malformed.yaml", 4, "", "malformed YAML"); }
 TEST(PipelineCheck, UnknownModule) { expect_one("unknown_module.yaml", 2, "source.module", "did you mean 'dataset'?"); }
-TEST(PipelineCheck, WrongKind) { expect_one("wrong_kind.yaml", 2, "source.module", "'crop' is a preprocess module, not a source module"); }
+TEST(PipelineCheck, WrongKind) {
+  expect_one("wrong_kind.yaml", 2, "source.module", "'crop' is a preprocess module, not a source module");
+}
 TEST(PipelineCheck, UnknownKey) { expect_one("unknown_key.yaml", 6, "preprocess[0].lef", "did you mean 'leaf'?"); }
 TEST(PipelineCheck, WrongType) { expect_one("wrong_type.yaml", 6, "preprocess[0].leaf", "expected a number, got 'small'"); }
-TEST(PipelineCheck, OutOfRange) { expect_one("out_of_range.yaml", 6, "preprocess[0].leaf", "must be in [0.001, 100] m, got -0.5"); }
+TEST(PipelineCheck, OutOfRange) {
+  expect_one("out_of_range.yaml", 6, "preprocess[0].leaf", "must be in [0.001, 100] m, got -0.5");
+}
 TEST(PipelineCheck, MissingRequiredKey) { expect_one("missing_required.yaml", 2, "source.path", "missing required key"); }
 TEST(PipelineCheck, MissingFile) { expect_one("missing_file.yaml", 3, "source.path", "no such file or folder"); }
 
@@ -52,10 +56,18 @@ TEST(PipelineCheck, ReportsEveryProblemAtOnce) {
   const auto problems = check_file("everything_wrong.yaml");
   std::vector<std::pair<int, std::string>> got;
   for (const auto& d : problems) got.emplace_back(d.where.line, d.where.path);
-  const std::vector<std::pair<int, std::string>> expected = {
-      {5, "source.acc_unit"},      {3, "source.path"},          {8, "preprocess[0].max_rang"}, {10, "preprocess[1].leaf"},
-      {12, "preprocess[2].leaf"},  {11, "preprocess[2]"},        {13, "preprocess[3].module"},  {14, "preprocess[4].module"},
-      {18, "sinks[0].fsync"},      {22, "map.path"},             {23, "sinkz"},                 {20, "extrinsics.T_imu_lidar"}};
+  const std::vector<std::pair<int, std::string>> expected = {{5, "source.acc_unit"},
+                                                             {3, "source.path"},
+                                                             {8, "preprocess[0].max_rang"},
+                                                             {10, "preprocess[1].leaf"},
+                                                             {12, "preprocess[2].leaf"},
+                                                             {11, "preprocess[2]"},
+                                                             {13, "preprocess[3].module"},
+                                                             {14, "preprocess[4].module"},
+                                                             {18, "sinks[0].fsync"},
+                                                             {22, "map.path"},
+                                                             {23, "sinkz"},
+                                                             {20, "extrinsics.T_imu_lidar"}};
   EXPECT_EQ(got, expected);
 }
 

@@ -30,7 +30,8 @@ inline std::shared_ptr<Preprocessor> make_deskew(const std::string& yaml, int nu
   ModuleContext context;
   context.instance_name = "deskew";
   context.num_threads = num_threads;
-  const Status s = (*object)->configure(with_defaults(Config::parse(yaml.empty() ? "{}" : yaml, "test.yaml"), info->params), context);
+  const Status s =
+      (*object)->configure(with_defaults(Config::parse(yaml.empty() ? "{}" : yaml, "test.yaml"), info->params), context);
   if (status) *status = s;
   return s ? *object : nullptr;
 }

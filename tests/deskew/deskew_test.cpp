@@ -46,8 +46,10 @@ PointCloud processed(Preprocessor& deskew, PointCloud cloud, const MotionPredict
   PreprocessContext context;
   context.motion = motion;
   const Status s = deskew.process(cloud, context);
-  if (status) *status = s;
-  else EXPECT_TRUE(s.is_ok()) << s.to_string();
+  if (status)
+    *status = s;
+  else
+    EXPECT_TRUE(s.is_ok()) << s.to_string();
   return cloud;
 }
 
@@ -61,19 +63,19 @@ TEST(Deskew, ExactTrajectoryIsExactToFloatPrecision) {
     double reference;
     int threads;
   };
-  for (const Case& c : {Case{"reference: start", first, 1}, Case{"reference: end", last, 1},
-                        Case{"{reference: offset, offset: 0.05}", kStamp + 0.05, 1},
-                        Case{"{reference: offset, offset: -0.02}", kStamp - 0.02, 1},
-                        Case{"{reference: start, time_step: 0}", first, 1}, Case{"reference: end", last, 2},
-                        Case{"{reference: end, time_step: 0.0005}", last, 1}}) {
+  for (const Case& c :
+       {Case{"reference: start", first, 1}, Case{"reference: end", last, 1},
+        Case{"{reference: offset, offset: 0.05}", kStamp + 0.05, 1}, Case{"{reference: offset, offset: -0.02}", kStamp - 0.02, 1},
+        Case{"{reference: start, time_step: 0}", first, 1}, Case{"reference: end", last, 2},
+        Case{"{reference: end, time_step: 0.0005}", last, 1}}) {
     auto deskew = make_deskew(c.yaml, c.threads);
     ASSERT_TRUE(deskew) << c.yaml;
     const PointCloud out = processed(*deskew, sweep.cloud, &motion);
     ASSERT_EQ(out.size(), sweep.cloud.size());
     EXPECT_NEAR(out.stamp, c.reference, 1e-9) << c.yaml;
     const Errors e = errors_at(out, sweep.world, c.reference);
-    std::printf("%-38s threads %d: median %.2e m, max %.2e m (raw at start: median %.3f m, max %.3f m)\n", c.yaml,
-                c.threads, e.median, e.max, raw.median, raw.max);
+    std::printf("%-38s threads %d: median %.2e m, max %.2e m (raw at start: median %.3f m, max %.3f m)\n", c.yaml, c.threads,
+                e.median, e.max, raw.median, raw.max);
     EXPECT_LT(e.max, 1e-5) << c.yaml;
     for (std::size_t i = 0; i < out.size(); i += 997) {
       // Times: the firing time, relative to the new stamp.
@@ -265,8 +267,8 @@ TEST(Deskew, BoundedExtrapolationBeyondThePrediction) {
       double& worst = sweep.cloud.times[i] >= 0.01f ? covered_worst : extrapolated_worst;
       worst = std::max(worst, d);
     }
-    std::printf("%s, 10 ms not covered: covered points %.2e m, extrapolated %.4f m (max; raw max %.3f m)\n", yaml,
-                covered_worst, extrapolated_worst, raw.max);
+    std::printf("%s, 10 ms not covered: covered points %.2e m, extrapolated %.4f m (max; raw max %.3f m)\n", yaml, covered_worst,
+                extrapolated_worst, raw.max);
     // The reference's own extrapolation error moves every point when the reference is not covered.
     EXPECT_LT(covered_worst, reference == last ? 1e-5 : 0.05) << yaml;
     EXPECT_LT(extrapolated_worst, 0.05) << yaml;

@@ -23,9 +23,10 @@ TEST(DeskewSim, Outdoor01ShakingAndQuickMotion) {
   ASSERT_TRUE(deskew && gyro);
   for (const Interval& interval : {Interval{"C_shaking", 185.0, 193.0, 4}, Interval{"A_quick_motion", 62.0, 92.0, 10}}) {
     const test::DistortionFigures f = sim.measure(interval.begin, interval.end, interval.stride, *deskew, *gyro);
-    std::printf("outdoor_01 %s: %zu frames, %zu points: median distance to the true surfaces raw %.4f m, "
-                "IMU-deskewed %.4f m, gyro-only %.4f m, true trajectory %.4f m\n",
-                interval.label, f.frames, f.points, f.raw, f.imu, f.gyro, f.truth);
+    std::printf(
+        "outdoor_01 %s: %zu frames, %zu points: median distance to the true surfaces raw %.4f m, "
+        "IMU-deskewed %.4f m, gyro-only %.4f m, true trajectory %.4f m\n",
+        interval.label, f.frames, f.points, f.raw, f.imu, f.gyro, f.truth);
     ASSERT_GE(f.frames, 5u);
     // Deskewed with the IMU within a few millimetres of the noise floor, far below the raw smear.
     EXPECT_LT(f.imu, f.truth + 0.004) << interval.label;

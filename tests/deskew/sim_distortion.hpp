@@ -24,10 +24,10 @@ namespace tether::test {
 
 /// Median distances [m] over the points of the measured frames.
 struct DistortionFigures {
-  double raw = 0.0;     ///< no deskewing, frame at its stamp (the sweep's start)
-  double imu = 0.0;     ///< deskewed with ImuMotionPrediction (state from the previous frame)
-  double gyro = 0.0;    ///< deskewed with the gyro alone (rotation only)
-  double truth = 0.0;   ///< deskewed with the true trajectory: the sensor-noise floor
+  double raw = 0.0;    ///< no deskewing, frame at its stamp (the sweep's start)
+  double imu = 0.0;    ///< deskewed with ImuMotionPrediction (state from the previous frame)
+  double gyro = 0.0;   ///< deskewed with the gyro alone (rotation only)
+  double truth = 0.0;  ///< deskewed with the true trajectory: the sensor-noise floor
   std::size_t frames = 0, points = 0;
 };
 

@@ -193,8 +193,7 @@ TEST(GravityInitSynthetic, RecoversGravityVelocityAndBiasExactly) {
   EXPECT_EQ(result->frames, 21u);
   EXPECT_DOUBLE_EQ(result->stamp, t_last);
   EXPECT_EQ(result->acc_scale, 1.0);
-  const double gravity_error =
-      angle_deg(result->gravity_imu, truth.T_world_imu.linear().transpose() * Vector3(0, 0, -1));
+  const double gravity_error = angle_deg(result->gravity_imu, truth.T_world_imu.linear().transpose() * Vector3(0, 0, -1));
   EXPECT_LT(gravity_error, 1e-3);
   EXPECT_LT(test::rotation_error(result->T_world_imu.linear(), R_true) / kDeg, 1e-3);  // yaw 0 as documented
   EXPECT_LT(result->T_world_imu.translation().norm(), 1e-12);
@@ -207,8 +206,7 @@ TEST(GravityInitSynthetic, RecoversGravityVelocityAndBiasExactly) {
   for (int k = 0; k <= 20; ++k) {
     const double t = t0 + 0.1 * k;
     const Isometry3 expected_rel = T_true_last.inverse() * trajectory.state(t).T_world_imu;
-    const Isometry3 got_rel =
-        result->T_world_imu.inverse() * result->trajectory[static_cast<std::size_t>(k)].T_world_imu;
+    const Isometry3 got_rel = result->T_world_imu.inverse() * result->trajectory[static_cast<std::size_t>(k)].T_world_imu;
     EXPECT_LT((expected_rel.translation() - got_rel.translation()).norm(), 1e-5) << k;
     EXPECT_NEAR(result->trajectory[static_cast<std::size_t>(k)].stamp, t, 1e-12);
   }
@@ -217,8 +215,7 @@ TEST(GravityInitSynthetic, RecoversGravityVelocityAndBiasExactly) {
       "synthetic: gravity error %.2e deg, |dv| %.2e m/s, |d b_a| %.2e m/s^2, |d b_g| %.2e rad/s, "
       "Eq. (11) guess off by %.2f deg, %d iterations, IMU rms %.3f\n",
       gravity_error, (result->v_world - v_true).norm(), (result->bias.acc - bias.acc).norm(),
-      (result->bias.gyro - bias.gyro).norm(), result->gravity_correction_deg, result->iterations,
-      result->imu_residual_rms);
+      (result->bias.gyro - bias.gyro).norm(), result->gravity_correction_deg, result->iterations, result->imu_residual_rms);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -414,7 +411,7 @@ struct SimScenario {
 
 /// What a run may change in the scenario's file.
 struct ScenarioChange {
-  std::uint64_t seed = 0;     ///< 0: the file's (another seed: other IMU and scan noise, same route)
+  std::uint64_t seed = 0;      ///< 0: the file's (another seed: other IMU and scan noise, same route)
   bool zero_acc_bias = false;  ///< no accelerometer bias (its random walk stays)
 
   std::string key() const { return std::to_string(seed) + (zero_acc_bias ? "z" : ""); }
@@ -434,8 +431,8 @@ SimScenario& scenario(const std::string& name, const ScenarioChange& change = {}
   if (sim) s.sim = std::move(sim.value());
   const bool indoor = spec.world.type == "indoor";
   s.backend = make_module<RegistrationBackend>("vgicp", indoor ? "resolution: 0.3" : "resolution: 1.0");
-  s.chain.push_back(make_module<Preprocessor>(
-      "crop", indoor ? "{min_range: 0.3, max_range: 6.0}" : "{min_range: 1.0, max_range: 40.0}"));
+  s.chain.push_back(
+      make_module<Preprocessor>("crop", indoor ? "{min_range: 0.3, max_range: 6.0}" : "{min_range: 1.0, max_range: 40.0}"));
   s.chain.push_back(make_module<Preprocessor>("voxel_grid", indoor ? "leaf: 0.08" : "leaf: 0.25"));
   return s;
 }
@@ -455,8 +452,8 @@ struct SimOutcome {
   Vector3 acc_bias_error = Vector3::Zero(), gyro_bias_error = Vector3::Zero();
   double tilt_deg = 0.0;  ///< of the tested IMU frame from level at the last frame
   double total_ms = 0.0;
-  double span_rotation_deg = 0.0;  ///< first-to-last relative pose of the estimate against the truth
-  double span_translation = 0.0;   ///< [m]
+  double span_rotation_deg = 0.0;                          ///< first-to-last relative pose of the estimate against the truth
+  double span_translation = 0.0;                           ///< [m]
   double odom_rotation_deg = 0.0, odom_translation = 0.0;  ///< the same for the raw odometry
   // With the true gravity direction of the last frame given (when run_sim is asked to).
   double given_gravity_error_deg = -1.0;
@@ -467,8 +464,7 @@ struct SimOutcome {
 /// estimates. Points: lidar -> IMU (T_imu_lidar, as pipeline.cpp), crop, voxel grid.
 /// `given_sigma` > 0: estimate_given_gravity() with the true gravity direction too.
 Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting& mounting = {},
-                           GravityInitSettings settings = {}, double given_sigma = 0.0,
-                           const ScenarioChange& change = {}) {
+                           GravityInitSettings settings = {}, double given_sigma = 0.0, const ScenarioChange& change = {}) {
   SimScenario& s = scenario(name, change);
   if (!s.sim || !s.backend || s.chain.size() != 2 || !s.chain[0] || !s.chain[1]) {
     return Status::error(Status::Code::kInternal, "setup failed");
@@ -532,8 +528,7 @@ Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting
   const Vector3 v_true = yaw_removed(R_true) * R_true.transpose() * kin.v_world;
   out.velocity_error = (result->v_world - v_true).norm();
   {
-    const Isometry3 T_first_last_est =
-        result->trajectory.front().T_world_imu.inverse() * result->trajectory.back().T_world_imu;
+    const Isometry3 T_first_last_est = result->trajectory.front().T_world_imu.inverse() * result->trajectory.back().T_world_imu;
     const auto pose_true = [&](std::size_t k) {
       const sim::Kinematics kk = sim.trajectory().kinematics(static_cast<double>(sim.scan_offset_ns(k)) * 1e-9);
       Isometry3 T = Isometry3::Identity();
@@ -545,8 +540,8 @@ Result<SimOutcome> run_sim(const std::string& name, double start, const Mounting
     const Isometry3 E = T_first_last_true.inverse() * T_first_last_est;
     out.span_rotation_deg = rotation_angle(E) / kDeg;
     out.span_translation = E.translation().norm();
-    const Isometry3 O = T_first_last_true.inverse() *
-                        (result->odometry.front().T_world_imu.inverse() * result->odometry.back().T_world_imu);
+    const Isometry3 O =
+        T_first_last_true.inverse() * (result->odometry.front().T_world_imu.inverse() * result->odometry.back().T_world_imu);
     out.odom_rotation_deg = rotation_angle(O) / kDeg;
     out.odom_translation = O.translation().norm();
   }
@@ -570,9 +565,9 @@ void print(const std::string& what, const SimOutcome& o) {
       "%.2f rp %.2f\n",
       what.c_str(), o.gravity_error_deg, o.tilt_deg, o.velocity_error, o.mean_speed, o.max_rate, o.acc_bias_error.x(),
       o.acc_bias_error.y(), o.acc_bias_error.z(), o.gyro_bias_error.x(), o.gyro_bias_error.y(), o.gyro_bias_error.z(),
-      o.result.gravity_correction_deg, o.result.frames, o.result.degenerate_frames, o.result.iterations,
-      o.result.odometry_ms, o.result.optimization_ms, o.total_ms, o.span_rotation_deg, o.span_translation,
-      o.odom_rotation_deg, o.odom_translation, o.result.imu_residual_rms, o.result.relative_pose_residual_rms);
+      o.result.gravity_correction_deg, o.result.frames, o.result.degenerate_frames, o.result.iterations, o.result.odometry_ms,
+      o.result.optimization_ms, o.total_ms, o.span_rotation_deg, o.span_translation, o.odom_rotation_deg, o.odom_translation,
+      o.result.imu_residual_rms, o.result.relative_pose_residual_rms);
 }
 
 struct SimCase {
@@ -615,9 +610,9 @@ TEST_P(GravityInitSim, GravityWithinHalfADegreeWhileMoving) {
 INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSim,
                          ::testing::Values(SimCase{"indoor_easy", 6.0}, SimCase{"indoor_easy", 60.0},
                                            SimCase{"indoor_hard", 45.0, true}, SimCase{"outdoor_01", 8.0},
-                                           SimCase{"outdoor_01", 30.0}, SimCase{"outdoor_01", 70.0},
-                                           SimCase{"outdoor_01", 100.0}, SimCase{"outdoor_02", 20.0},
-                                           SimCase{"outdoor_02", 60.0}, SimCase{"outdoor_02", 110.0}),
+                                           SimCase{"outdoor_01", 30.0}, SimCase{"outdoor_01", 70.0}, SimCase{"outdoor_01", 100.0},
+                                           SimCase{"outdoor_02", 20.0}, SimCase{"outdoor_02", 60.0},
+                                           SimCase{"outdoor_02", 110.0}),
                          case_name);
 
 // Windows where the 0.5 deg goal is missed (quick motion in outdoor_02 at 40 s: 0.7 deg; the
@@ -644,24 +639,23 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, GravityInitSimHard,
 TEST(GravityInitSimGiven, TheAttitudeResolvesTheHorizontalAccelerometerBias) {
   double before = 0.0, after = 0.0;
   int windows = 0;
-  for (const SimCase& c : {SimCase{"indoor_easy", 6.0}, SimCase{"indoor_easy", 60.0}, SimCase{"outdoor_01", 8.0},
-                           SimCase{"outdoor_01", 30.0}, SimCase{"outdoor_01", 70.0}, SimCase{"outdoor_01", 100.0},
-                           SimCase{"outdoor_02", 20.0}, SimCase{"outdoor_02", 40.0}, SimCase{"outdoor_02", 60.0},
-                           SimCase{"outdoor_02", 110.0}, SimCase{"indoor_blind", 100.0}}) {
+  for (const SimCase& c :
+       {SimCase{"indoor_easy", 6.0}, SimCase{"indoor_easy", 60.0}, SimCase{"outdoor_01", 8.0}, SimCase{"outdoor_01", 30.0},
+        SimCase{"outdoor_01", 70.0}, SimCase{"outdoor_01", 100.0}, SimCase{"outdoor_02", 20.0}, SimCase{"outdoor_02", 40.0},
+        SimCase{"outdoor_02", 60.0}, SimCase{"outdoor_02", 110.0}, SimCase{"indoor_blind", 100.0}}) {
     auto o = run_sim(c.scenario, c.start, {}, {}, 0.002);
     ASSERT_TRUE(o) << c.scenario << " @ " << c.start << ": " << o.status().message();
     std::printf("%-12s @%5.0f s: gravity %.3f -> %.3f deg, horizontal b_a error %.3f -> %.3f m/s^2, vertical %.3f -> %.3f\n",
-                c.scenario.c_str(), c.start, o->gravity_error_deg, o->given_gravity_error_deg,
-                o->acc_bias_error.head<2>().norm(), o->given_acc_bias_error.head<2>().norm(), std::abs(o->acc_bias_error.z()),
-                std::abs(o->given_acc_bias_error.z()));
+                c.scenario.c_str(), c.start, o->gravity_error_deg, o->given_gravity_error_deg, o->acc_bias_error.head<2>().norm(),
+                o->given_acc_bias_error.head<2>().norm(), std::abs(o->acc_bias_error.z()), std::abs(o->given_acc_bias_error.z()));
     EXPECT_LT(o->given_gravity_error_deg, 0.2) << c.scenario << " @ " << c.start;
     EXPECT_LT(std::abs(o->given_acc_bias_error.z()), 0.1) << c.scenario << " @ " << c.start;
     before += o->acc_bias_error.head<2>().norm();
     after += o->given_acc_bias_error.head<2>().norm();
     ++windows;
   }
-  std::printf("mean horizontal accelerometer bias error: %.3f -> %.3f m/s^2 over %d windows\n", before / windows,
-              after / windows, windows);
+  std::printf("mean horizontal accelerometer bias error: %.3f -> %.3f m/s^2 over %d windows\n", before / windows, after / windows,
+              windows);
   EXPECT_LT(after, 0.6 * before);
 }
 
@@ -718,8 +712,7 @@ TEST(GravityInitSimMounting, TiltedSensor) {
   Mounting mounting;
   // 25 deg roll and 15 deg pitch of the IMU against the simulated (level) one: about 29 deg.
   mounting.R_imu_tilted =
-      (Eigen::AngleAxisd(15.0 * kDeg, Vector3::UnitY()) * Eigen::AngleAxisd(25.0 * kDeg, Vector3::UnitX()))
-          .toRotationMatrix();
+      (Eigen::AngleAxisd(15.0 * kDeg, Vector3::UnitY()) * Eigen::AngleAxisd(25.0 * kDeg, Vector3::UnitX())).toRotationMatrix();
   for (const SimCase& c : {SimCase{"outdoor_01", 30.0}, SimCase{"indoor_easy", 6.0}}) {
     auto outcome = run_sim(c.scenario, c.start, mounting);
     ASSERT_TRUE(outcome) << outcome.status().message();

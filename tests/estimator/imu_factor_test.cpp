@@ -128,9 +128,10 @@ TEST(ImuFactor, JacobiansThroughTheManifoldMatchFiniteDifferences) {
   const double e_bias_i = relative(J_bias_i, tangent_jacobian(2, 6));
   const double e_pose_j = relative(J_pose_j * se3_plus_jacobian(k.pose_j.data()), tangent_jacobian(3, 6));
   const double e_v_j = relative(J_v_j, tangent_jacobian(4, 3));
-  std::printf("IMU factor, whitened Jacobians (ambient x PlusJacobian) vs finite differences through Plus: "
-              "pose_i %.1e v_i %.1e bias_i %.1e pose_j %.1e v_j %.1e\n",
-              e_pose_i, e_v_i, e_bias_i, e_pose_j, e_v_j);
+  std::printf(
+      "IMU factor, whitened Jacobians (ambient x PlusJacobian) vs finite differences through Plus: "
+      "pose_i %.1e v_i %.1e bias_i %.1e pose_j %.1e v_j %.1e\n",
+      e_pose_i, e_v_i, e_bias_i, e_pose_j, e_v_j);
   for (double e : {e_pose_i, e_v_i, e_bias_i, e_pose_j, e_v_j}) EXPECT_LT(e, 1e-6);
 
   // The ambient Jacobian is also the plain derivative w.r.t. the 7 doubles (quaternion normalized).
@@ -146,7 +147,8 @@ TEST(ImuFactor, JacobiansThroughTheManifoldMatchFiniteDifferences) {
       }
       numeric.col(c) = (r_plus - r_minus) / (2.0 * h);
     }
-    const Eigen::Matrix<double, 9, 7> analytic = block == 0 ? Eigen::Matrix<double, 9, 7>(J_pose_i) : Eigen::Matrix<double, 9, 7>(J_pose_j);
+    const Eigen::Matrix<double, 9, 7> analytic =
+        block == 0 ? Eigen::Matrix<double, 9, 7>(J_pose_i) : Eigen::Matrix<double, 9, 7>(J_pose_j);
     EXPECT_LT((analytic - numeric).norm() / numeric.norm(), 1e-6) << "pose block " << block;
   }
 }
@@ -172,8 +174,7 @@ TEST(ImuFactor, PassesCeresGradientChecker) {
     const Eigen::MatrixXd& numeric = results.local_numeric_jacobians[b];
     worst = std::max(worst, (user - numeric).norm() / numeric.norm());
   }
-  std::printf("IMU factor, Ceres GradientChecker (tangent space through Se3Manifold): worst block relative error %.1e\n",
-              worst);
+  std::printf("IMU factor, Ceres GradientChecker (tangent space through Se3Manifold): worst block relative error %.1e\n", worst);
   EXPECT_LT(worst, 1e-7);
 }
 
@@ -212,8 +213,8 @@ TEST(ImuFactor, SolvesForTheNextStateWithCeres) {
   Blocks k = blocks_of(x_i, {}, start);
 
   ceres::Problem problem;
-  problem.AddResidualBlock(new ImuFactor(pre), nullptr, k.pose_i.data(), k.v_i.data(), k.bias_i.data(),
-                           k.pose_j.data(), k.v_j.data());
+  problem.AddResidualBlock(new ImuFactor(pre), nullptr, k.pose_i.data(), k.v_i.data(), k.bias_i.data(), k.pose_j.data(),
+                           k.v_j.data());
   problem.SetManifold(k.pose_i.data(), new Se3Manifold);
   problem.SetManifold(k.pose_j.data(), new Se3Manifold);
   problem.SetParameterBlockConstant(k.pose_i.data());

@@ -132,20 +132,20 @@ TEST(ImuMotionPrediction, RefusesToBridgeAnImuGap) {
   const SinusoidTrajectory traj;
   auto samples = traj.samples(0.0, 2.0, 100.0);
   // Drop (0.5, 0.8): sample 0.5 is held for 0.3 s.
-  samples.erase(std::remove_if(samples.begin(), samples.end(),
-                               [](const ImuSample& s) { return s.stamp > 0.505 && s.stamp < 0.795; }),
-                samples.end());
+  samples.erase(
+      std::remove_if(samples.begin(), samples.end(), [](const ImuSample& s) { return s.stamp > 0.505 && s.stamp < 0.795; }),
+      samples.end());
   ImuMotionSettings settings;
   settings.max_sample_gap = 0.1;
   ImuMotionPrediction motion(settings);
   ASSERT_TRUE(motion.reset(samples, 0.2, traj.state(0.2), {}).is_ok());
   Isometry3 T;
   EXPECT_TRUE(motion.relative_pose(0.3, 0.45, T));
-  EXPECT_FALSE(motion.relative_pose(0.45, 0.9, T));   // across the gap
-  EXPECT_FALSE(motion.relative_pose(0.6, 0.7, T));    // inside it
-  EXPECT_FALSE(motion.relative_pose(0.9, 1.0, T));    // after it, but the state is before it
+  EXPECT_FALSE(motion.relative_pose(0.45, 0.9, T));  // across the gap
+  EXPECT_FALSE(motion.relative_pose(0.6, 0.7, T));   // inside it
+  EXPECT_FALSE(motion.relative_pose(0.9, 1.0, T));   // after it, but the state is before it
   ASSERT_TRUE(motion.reset_gyro_only(samples).is_ok());
-  EXPECT_TRUE(motion.relative_pose(0.9, 1.0, T));     // gyro only: the gap is not in between
+  EXPECT_TRUE(motion.relative_pose(0.9, 1.0, T));  // gyro only: the gap is not in between
   EXPECT_FALSE(motion.relative_pose(0.45, 0.9, T));
 }
 

@@ -20,8 +20,7 @@ using test::SinusoidTrajectory;
 
 // Central differences of f: R^n -> R^9 around zero.
 template <int N>
-Eigen::Matrix<double, 9, N> numeric_jacobian(const std::function<Vector9(const Eigen::Matrix<double, N, 1>&)>& f,
-                                             double h) {
+Eigen::Matrix<double, 9, N> numeric_jacobian(const std::function<Vector9(const Eigen::Matrix<double, N, 1>&)>& f, double h) {
   Eigen::Matrix<double, 9, N> J;
   for (int k = 0; k < N; ++k) {
     Eigen::Matrix<double, N, 1> d = Eigen::Matrix<double, N, 1>::Zero();
@@ -120,8 +119,8 @@ TEST(ImuPreintegration, SinusoidMatchesAnalyticTrajectory) {
     p_err[r] = (x_j.T_world_imu.translation() - truth.T_world_imu.translation()).norm();
     v_err[r] = (x_j.v_world - truth.v_world).norm();
     r_err[r] = rotation_error(x_j.T_world_imu.linear(), truth.T_world_imu.linear());
-    std::printf("sinusoid over 2 s, %5.0f Hz: position %.3e m, velocity %.3e m/s, rotation %.3e rad\n", rates[r],
-                p_err[r], v_err[r], r_err[r]);
+    std::printf("sinusoid over 2 s, %5.0f Hz: position %.3e m, velocity %.3e m/s, rotation %.3e rad\n", rates[r], p_err[r],
+                v_err[r], r_err[r]);
   }
   // At 100 Hz the discretization error over 2 s of this motion is a fraction of a millimetre.
   EXPECT_LT(p_err[0], 1e-3);
@@ -222,8 +221,9 @@ TEST(ImuPreintegration, BiasJacobiansMatchFiniteDifferences) {
   const double e_vg = relative_error(pre.d_v_d_bg(), numeric.block<3, 3>(3, 3));
   const double e_pa = relative_error(pre.d_p_d_ba(), numeric.block<3, 3>(6, 0));
   const double e_pg = relative_error(pre.d_p_d_bg(), numeric.block<3, 3>(6, 3));
-  std::printf("bias Jacobians, relative error vs finite differences: dR/dbg %.1e dv/dba %.1e dv/dbg %.1e dp/dba %.1e dp/dbg %.1e\n",
-              e_R, e_va, e_vg, e_pa, e_pg);
+  std::printf(
+      "bias Jacobians, relative error vs finite differences: dR/dbg %.1e dv/dba %.1e dv/dbg %.1e dp/dba %.1e dp/dbg %.1e\n", e_R,
+      e_va, e_vg, e_pa, e_pg);
   EXPECT_LT(e_R, 1e-6);
   EXPECT_LT(e_va, 1e-6);
   EXPECT_LT(e_vg, 1e-6);
@@ -250,22 +250,21 @@ TEST(ImuPreintegration, ResidualJacobiansMatchFiniteDifferences) {
   EXPECT_EQ((r0 - pre.residual(x_i, bias_i, x_j)).norm(), 0.0);
 
   const double h = 1e-6;
-  const auto J_pose_i = numeric_jacobian<6>(
-      [&](const Vector6& d) { return pre.residual(perturbed(x_i, d, Vector3::Zero()), bias_i, x_j); }, h);
-  const auto J_v_i = numeric_jacobian<3>(
-      [&](const Vector3& d) { return pre.residual(perturbed(x_i, Vector6::Zero(), d), bias_i, x_j); }, h);
-  const auto J_bias_i = numeric_jacobian<6>(
-      [&](const Vector6& d) { return pre.residual(x_i, ImuBias::from_vector(bias_i.vector() + d), x_j); }, h);
-  const auto J_pose_j = numeric_jacobian<6>(
-      [&](const Vector6& d) { return pre.residual(x_i, bias_i, perturbed(x_j, d, Vector3::Zero())); }, h);
-  const auto J_v_j = numeric_jacobian<3>(
-      [&](const Vector3& d) { return pre.residual(x_i, bias_i, perturbed(x_j, Vector6::Zero(), d)); }, h);
+  const auto J_pose_i =
+      numeric_jacobian<6>([&](const Vector6& d) { return pre.residual(perturbed(x_i, d, Vector3::Zero()), bias_i, x_j); }, h);
+  const auto J_v_i =
+      numeric_jacobian<3>([&](const Vector3& d) { return pre.residual(perturbed(x_i, Vector6::Zero(), d), bias_i, x_j); }, h);
+  const auto J_bias_i =
+      numeric_jacobian<6>([&](const Vector6& d) { return pre.residual(x_i, ImuBias::from_vector(bias_i.vector() + d), x_j); }, h);
+  const auto J_pose_j =
+      numeric_jacobian<6>([&](const Vector6& d) { return pre.residual(x_i, bias_i, perturbed(x_j, d, Vector3::Zero())); }, h);
+  const auto J_v_j =
+      numeric_jacobian<3>([&](const Vector3& d) { return pre.residual(x_i, bias_i, perturbed(x_j, Vector6::Zero(), d)); }, h);
 
-  const double e[5] = {relative_error(J.d_pose_i, J_pose_i), relative_error(J.d_v_i, J_v_i),
-                       relative_error(J.d_bias_i, J_bias_i), relative_error(J.d_pose_j, J_pose_j),
-                       relative_error(J.d_v_j, J_v_j)};
-  std::printf("residual Jacobians, relative error: pose_i %.1e v_i %.1e bias_i %.1e pose_j %.1e v_j %.1e\n", e[0], e[1],
-              e[2], e[3], e[4]);
+  const double e[5] = {relative_error(J.d_pose_i, J_pose_i), relative_error(J.d_v_i, J_v_i), relative_error(J.d_bias_i, J_bias_i),
+                       relative_error(J.d_pose_j, J_pose_j), relative_error(J.d_v_j, J_v_j)};
+  std::printf("residual Jacobians, relative error: pose_i %.1e v_i %.1e bias_i %.1e pose_j %.1e v_j %.1e\n", e[0], e[1], e[2],
+              e[3], e[4]);
   for (double x : e) EXPECT_LT(x, 1e-6);
 }
 
@@ -291,9 +290,10 @@ TEST(ImuPreintegration, BiasCorrectionMatchesReintegration) {
   const double v_uncorrected = (pre.delta_v() - re.delta_v()).norm();
   const double p_corrected = (pre.corrected_delta_p(new_bias) - re.delta_p()).norm();
   const double p_uncorrected = (pre.delta_p() - re.delta_p()).norm();
-  std::printf("bias correction over 1 s (dba 0.07 m/s^2, dbg 0.007 rad/s): rotation %.2e (uncorrected %.2e) rad, "
-              "velocity %.2e (%.2e) m/s, position %.2e (%.2e) m\n",
-              rot_corrected, rot_uncorrected, v_corrected, v_uncorrected, p_corrected, p_uncorrected);
+  std::printf(
+      "bias correction over 1 s (dba 0.07 m/s^2, dbg 0.007 rad/s): rotation %.2e (uncorrected %.2e) rad, "
+      "velocity %.2e (%.2e) m/s, position %.2e (%.2e) m\n",
+      rot_corrected, rot_uncorrected, v_corrected, v_uncorrected, p_corrected, p_uncorrected);
   EXPECT_LT(rot_corrected, 1e-5);
   EXPECT_LT(v_corrected, 1e-4);
   EXPECT_LT(p_corrected, 5e-5);

@@ -85,8 +85,8 @@ TEST_F(RealImu, ImuFrameIsTheTrajectoryFrame) {
   std::vector<double> gyro_error, reference_rotation;
   for (std::size_t k = 1; k + 1 < traj_->size(); ++k) {
     const ReferencePose& p = (*traj_)[k];
-    const auto it = std::lower_bound(imu_->begin(), imu_->end(), p.stamp,
-                                     [](const ImuSample& s, double t) { return s.stamp < t; });
+    const auto it =
+        std::lower_bound(imu_->begin(), imu_->end(), p.stamp, [](const ImuSample& s, double t) { return s.stamp < t; });
     if (it == imu_->end()) continue;
     mean_world_specific_force += p.T_world_imu.linear() * it->acc;
     const ReferencePose& q = (*traj_)[k + 1];
@@ -97,10 +97,11 @@ TEST_F(RealImu, ImuFrameIsTheTrajectoryFrame) {
   }
   mean_world_specific_force /= static_cast<double>(traj_->size() - 2);
   const double tilt = std::acos(mean_world_specific_force.normalized().z());
-  std::printf("real IMU: mean specific force in the world %.3f %.3f %.3f m/s^2 (%.2f deg from +z); "
-              "gyro vs reference over 0.1 s: median %.4f rad error for %.4f rad of rotation\n",
-              mean_world_specific_force.x(), mean_world_specific_force.y(), mean_world_specific_force.z(),
-              tilt * 180.0 / M_PI, median(gyro_error), median(reference_rotation));
+  std::printf(
+      "real IMU: mean specific force in the world %.3f %.3f %.3f m/s^2 (%.2f deg from +z); "
+      "gyro vs reference over 0.1 s: median %.4f rad error for %.4f rad of rotation\n",
+      mean_world_specific_force.x(), mean_world_specific_force.y(), mean_world_specific_force.z(), tilt * 180.0 / M_PI,
+      median(gyro_error), median(reference_rotation));
   EXPECT_LT(tilt, 2.0 * M_PI / 180.0);
   EXPECT_NEAR(mean_world_specific_force.norm(), kStandardGravity, 0.3);
   EXPECT_LT(median(gyro_error), 0.25 * median(reference_rotation));
@@ -135,7 +136,7 @@ TEST_F(RealImu, PreintegrationPredictsTheReferencePose) {
 
   // Evaluation on the rest: from every other reference pose after 20 s, predict 0.1, 1 and 5 s ahead.
   struct Horizon {
-    int steps;  // reference poses ahead (10 Hz)
+    int steps;                          // reference poses ahead (10 Hz)
     double max_position, max_rotation;  // asserted bounds on the medians [m], [rad]
     std::vector<double> position, rotation;
   };
@@ -159,14 +160,14 @@ TEST_F(RealImu, PreintegrationPredictsTheReferencePose) {
   }
   for (const Horizon& h : horizons) {
     const double p = median(h.position), r = median(h.rotation);
-    std::printf("real IMU: prediction over %.1f s (%zu starts): median position error %.4f m, rotation error %.4f rad "
-                "(%.3f deg)\n",
-                0.1 * h.steps, h.position.size(), p, r, r * 180.0 / M_PI);
+    std::printf(
+        "real IMU: prediction over %.1f s (%zu starts): median position error %.4f m, rotation error %.4f rad "
+        "(%.3f deg)\n",
+        0.1 * h.steps, h.position.size(), p, r, r * 180.0 / M_PI);
     EXPECT_LT(p, h.max_position) << 0.1 * h.steps << " s";
     EXPECT_LT(r, h.max_rotation) << 0.1 * h.steps << " s";
   }
-  std::printf("real IMU: negative control, gravity flipped: median 1 s position error %.2f m\n",
-              median(flipped_gravity_1s));
+  std::printf("real IMU: negative control, gravity flipped: median 1 s position error %.2f m\n", median(flipped_gravity_1s));
   EXPECT_GT(median(flipped_gravity_1s), 5.0);
 }
 

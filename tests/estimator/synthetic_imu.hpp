@@ -98,9 +98,9 @@ inline NavState integrate_world(const std::vector<ImuSample>& samples, double t_
     for (int n = 0; n < substeps; ++n) {
       const Matrix3 R_mid = R * so3_exp(Vector3(w * (0.5 * dt))).toRotationMatrix();
       const Vector3 a_world = R_mid * (s.acc - bias.acc) + gravity;
-      p += v * dt + 0.5 * a_world * dt * dt;                       // Eq. (6)
-      v += a_world * dt;                                           // Eq. (5)
-      R = R * so3_exp(Vector3(w * dt)).toRotationMatrix();          // Eq. (4)
+      p += v * dt + 0.5 * a_world * dt * dt;                // Eq. (6)
+      v += a_world * dt;                                    // Eq. (5)
+      R = R * so3_exp(Vector3(w * dt)).toRotationMatrix();  // Eq. (4)
     }
   });
   x.T_world_imu.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();

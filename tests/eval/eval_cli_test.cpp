@@ -45,11 +45,13 @@ fs::path temp_dir() {
 
 TEST(EvalCli, KittiOrbJson) {
   TETHER_SKIP_WITHOUT_SHARED_DATA("trajectories/evo_kitti00/KITTI_00_gt.txt", "trajectories/evo_kitti00/KITTI_00_ORB.txt");
-  const CliRun r = run_tether("eval " + kDir + "KITTI_00_gt.txt " + kDir + "KITTI_00_ORB.txt --align se3 --rpe-delta 10 --rpe-unit m --json");
+  const CliRun r =
+      run_tether("eval " + kDir + "KITTI_00_gt.txt " + kDir + "KITTI_00_ORB.txt --align se3 --rpe-delta 10 --rpe-unit m --json");
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_NEAR(j["ape"]["translation_m"]["rmse"].get<double>(), 1.3034497145650266, 1e-9);
-  EXPECT_NEAR(j["rpe"]["translation_m"]["rmse"].get<double>(), 0.22626134329310163, 1e-9);  // SE(3) alignment leaves the RPE as is
+  EXPECT_NEAR(j["rpe"]["translation_m"]["rmse"].get<double>(), 0.22626134329310163,
+              1e-9);  // SE(3) alignment leaves the RPE as is
   EXPECT_EQ(j["association"]["matched"].get<int>(), 4541);
   EXPECT_EQ(j["alignment"]["mode"], "se3");
   EXPECT_TRUE(j["corruption"]["count"].is_number_unsigned());
@@ -60,8 +62,8 @@ TEST(EvalCli, KittiSptamTextWithStampsAndPlot) {
                                   "trajectories/evo_kitti00/KITTI_00_gt_times.txt");
   const fs::path dir = temp_dir();
   const std::string plot = (dir / "sptam.png").string();
-  const CliRun r = run_tether("eval " + kDir + "KITTI_00_gt.txt " + kDir + "KITTI_00_SPTAM.txt --format kitti --ref-times " + kDir +
-                    "KITTI_00_gt_times.txt --align se3 --plot " + plot);
+  const CliRun r = run_tether("eval " + kDir + "KITTI_00_gt.txt " + kDir + "KITTI_00_SPTAM.txt --format kitti --ref-times " +
+                              kDir + "KITTI_00_gt_times.txt --align se3 --plot " + plot);
   ASSERT_EQ(r.exit_code, 0) << r.out;
   EXPECT_NE(r.out.find("3.738488"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("Corruptions"), std::string::npos);
@@ -118,7 +120,7 @@ TEST(EvalCli, CorruptionsOnTum) {
     }
   }
   const CliRun r = run_tether("eval " + (dir / "gt.tum").string() + " " + (dir / "est.tum").string() + " --json --plot " +
-                    (dir / "plot.svg").string() + " --intervals " + (dir / "intervals.csv").string());
+                              (dir / "plot.svg").string() + " --intervals " + (dir / "intervals.csv").string());
   ASSERT_EQ(r.exit_code, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["corruption"]["count"].get<int>(), 1);

@@ -38,8 +38,8 @@ struct Pixels {
 };
 
 Pixels read_png(const fs::path& path) {
-  std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(
-      cairo_image_surface_create_from_png(path.c_str()), cairo_surface_destroy);
+  std::unique_ptr<cairo_surface_t, decltype(&cairo_surface_destroy)> surface(cairo_image_surface_create_from_png(path.c_str()),
+                                                                             cairo_surface_destroy);
   Pixels out;
   EXPECT_EQ(cairo_surface_status(surface.get()), CAIRO_STATUS_SUCCESS) << path;
   if (cairo_surface_status(surface.get()) != CAIRO_STATUS_SUCCESS) return out;
@@ -134,8 +134,8 @@ TEST(Plot, WritesSvgAndPdfAndRejectsOtherPaths) {
   EXPECT_EQ(svg.rfind("<?xml", 0), 0u);
   EXPECT_NE(svg.find("<svg"), std::string::npos);
   EXPECT_NE(svg.find("</svg>"), std::string::npos);
-  EXPECT_NE(svg.find("<path"), std::string::npos);                   // lines, stroked as vectors
-  EXPECT_NE(svg.find("<image"), std::string::npos);                  // the map density
+  EXPECT_NE(svg.find("<path"), std::string::npos);                                    // lines, stroked as vectors
+  EXPECT_NE(svg.find("<image"), std::string::npos);                                   // the map density
   EXPECT_NE(svg.find("<symbol overflow=\"visible\" id=\"glyph"), std::string::npos);  // text as glyph outlines
   fs::remove(svg_path);
 

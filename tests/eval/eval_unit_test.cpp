@@ -18,8 +18,8 @@ namespace fs = std::filesystem;
 
 fs::path temp_dir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  fs::path dir = fs::temp_directory_path() / ("tether_eval_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" +
-                                              std::to_string(::getpid()));
+  fs::path dir = fs::temp_directory_path() /
+                 ("tether_eval_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return dir;
 }
@@ -276,7 +276,7 @@ TEST(Corruption, CountsEpisodesOnceAndTheirTime) {
     stamps.push_back(t);
     double e = 0.5;
     if (t >= 10.0 && t < 15.0) e = 3.0 + std::sin(5.0 * t);  // wobbles between 2 and 4: still one episode
-    if (t >= 15.0 && t < 20.0) e = 2.0;                        // at the threshold: not corrupted
+    if (t >= 15.0 && t < 20.0) e = 2.0;                      // at the threshold: not corrupted
     if (t >= 20.0 && t < 26.0) e = 5.0;
     stamps.back() = t;
     errors.push_back(e);

@@ -16,9 +16,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double ms_since(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
+double ms_since(Clock::time_point start) { return std::chrono::duration<double, std::milli>(Clock::now() - start).count(); }
 
 struct Case {
   std::string scenario;
@@ -68,26 +66,30 @@ TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
     const PoseError e = pose_error(ranked.front().T_world_imu, place.T_world_imu);
     const bool ok = e.xy < 0.5 && e.yaw < 2.0 * M_PI / 180.0;
     success += ok ? 1 : 0;
-    std::printf("  %s scan %zu at (%.1f, %.1f): %s xy %.2f m, z %.2f m, yaw %.2f deg, score %.3f, overlap %.3f, next %.3f/%.3f, %zu hyp, %.0f ms\n",
-                c.scenario.c_str(), k, t.x(), t.y(), ok ? "ok  " : "FAIL", e.xy, e.z, e.yaw * 180.0 / M_PI,
-                ranked.front().score, ranked.front().overlap, ranked.size() > 1 ? ranked[1].score : 0.0,
-                ranked.size() > 1 ? ranked[1].overlap : 0.0, ranked.size(), ms);
+    std::printf(
+        "  %s scan %zu at (%.1f, %.1f): %s xy %.2f m, z %.2f m, yaw %.2f deg, score %.3f, overlap %.3f, next %.3f/%.3f, %zu hyp, "
+        "%.0f ms\n",
+        c.scenario.c_str(), k, t.x(), t.y(), ok ? "ok  " : "FAIL", e.xy, e.z, e.yaw * 180.0 / M_PI, ranked.front().score,
+        ranked.front().overlap, ranked.size() > 1 ? ranked[1].score : 0.0, ranked.size() > 1 ? ranked[1].overlap : 0.0,
+        ranked.size(), ms);
   }
-  std::printf("%s on %s: %zu/%zu within 0.5 m and 2 deg; %.0f ms per localization (max %.0f); map preprocessing %.0f ms (%zu points)\n",
-              c.module.c_str(), c.scenario.c_str(), success, tried, total_ms / static_cast<double>(std::max<std::size_t>(tried, 1)),
-              max_ms, map_ms, scenario.map.size());
+  std::printf(
+      "%s on %s: %zu/%zu within 0.5 m and 2 deg; %.0f ms per localization (max %.0f); map preprocessing %.0f ms (%zu points)\n",
+      c.module.c_str(), c.scenario.c_str(), success, tried, total_ms / static_cast<double>(std::max<std::size_t>(tried, 1)),
+      max_ms, map_ms, scenario.map.size());
   EXPECT_GE(success, min_success);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Sim, GlobalAccuracy,
-    ::testing::Values(Case{"outdoor_01", "bbs2d", "{}", 8, 1, 5}, Case{"outdoor_02", "bbs2d", "{}", 8, 1, 4},
-                      // Hess's full-resolution pyramid (the default before block levels).
-                      Case{"outdoor_01", "bbs2d", "{depth: 6, sliding_levels: 6}", 4, 1, 3},
-                      Case{"indoor_easy", "bbs4d", "{}", 4, 50, 3}, Case{"indoor_hard", "bbs4d", "{}", 4, 50, 1}),
-    [](const ::testing::TestParamInfo<Case>& param_info) {
-      return param_info.param.module + "_" + param_info.param.scenario + (param_info.param.yaml == "{}" ? "" : "_sliding");
-    });
+INSTANTIATE_TEST_SUITE_P(Sim, GlobalAccuracy,
+                         ::testing::Values(Case{"outdoor_01", "bbs2d", "{}", 8, 1, 5}, Case{"outdoor_02", "bbs2d", "{}", 8, 1, 4},
+                                           // Hess's full-resolution pyramid (the default before block levels).
+                                           Case{"outdoor_01", "bbs2d", "{depth: 6, sliding_levels: 6}", 4, 1, 3},
+                                           Case{"indoor_easy", "bbs4d", "{}", 4, 50, 3},
+                                           Case{"indoor_hard", "bbs4d", "{}", 4, 50, 1}),
+                         [](const ::testing::TestParamInfo<Case>& param_info) {
+                           return param_info.param.module + "_" + param_info.param.scenario +
+                                  (param_info.param.yaml == "{}" ? "" : "_sliding");
+                         });
 
 // Two threads share the search (and its threshold); the best hypothesis is the one of a single
 // thread, at every place tried.

@@ -23,7 +23,7 @@ namespace tether::test {
 struct Place {
   std::size_t scan_index = 0;
   Isometry3 T_world_imu = Isometry3::Identity();  ///< ground truth
-  PointCloud scan;  ///< gravity-aligned at the IMU position: T_world_imu = Tz(yaw) * [R_rp, t]
+  PointCloud scan;                                ///< gravity-aligned at the IMU position: T_world_imu = Tz(yaw) * [R_rp, t]
 };
 
 struct SimScenario {
@@ -95,9 +95,9 @@ inline Place make_place(const sim::Simulator& sim, std::size_t k, int frames = 1
 
 /// Position and yaw error of a hypothesis.
 struct PoseError {
-  double xy = 0.0;    ///< [m]
-  double z = 0.0;     ///< [m]
-  double yaw = 0.0;   ///< [rad]
+  double xy = 0.0;   ///< [m]
+  double z = 0.0;    ///< [m]
+  double yaw = 0.0;  ///< [rad]
 };
 
 inline PoseError pose_error(const Isometry3& estimate, const Isometry3& truth) {

@@ -57,7 +57,9 @@ TEST(Host, RejectsAWrongAbiVersionBeforeAnythingElse) {
   EXPECT_EQ(info.status().code(), Status::Code::kAbiMismatch);
 }
 
-TEST(Host, RejectsAnUnknownKind) { expect_error(test_host().inspect(lib("bad_kind")).status(), lib("bad_kind"), "unknown module kind 42"); }
+TEST(Host, RejectsAnUnknownKind) {
+  expect_error(test_host().inspect(lib("bad_kind")).status(), lib("bad_kind"), "unknown module kind 42");
+}
 
 TEST(Host, RejectsALibraryWithoutEntryPoint) {
   expect_error(test_host().inspect(lib("no_entry")).status(), lib("no_entry"), "does not export tether_module_entry");
@@ -92,7 +94,7 @@ TEST(Host, MissingFileIsNotFound) {
 TEST(Host, DiscoverListsGoodModulesAndReportsEveryBrokenOne) {
   std::vector<LoadProblem> problems;
   std::vector<ModuleInfo> modules = test_host().discover(&problems);
-  ASSERT_EQ(modules.size(), 2u);  // counting, and throwing (whose descriptor is fine; only create() throws)
+  ASSERT_EQ(modules.size(), 2u);   // counting, and throwing (whose descriptor is fine; only create() throws)
   EXPECT_EQ(problems.size(), 6u);  // bad_abi, bad_kind, no_entry, text, empty, unresolved
   for (const LoadProblem& p : problems) EXPECT_FALSE(p.reason.empty()) << p.path;
 }

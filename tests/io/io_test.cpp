@@ -26,7 +26,9 @@ class TempDir {
   }
   ~TempDir() { fs::remove_all(path_); }
   std::string file(const std::string& name) const { return (path_ / name).string(); }
-  void write(const std::string& name, const std::string& content) const { std::ofstream(file(name), std::ios::binary) << content; }
+  void write(const std::string& name, const std::string& content) const {
+    std::ofstream(file(name), std::ios::binary) << content;
+  }
 
  private:
   static inline int counter_ = 0;
@@ -115,14 +117,17 @@ TEST(WritePcd, RoundTripIsBitExact) {
 
 TEST(ReadPcd, AsciiAndCompressed) {
   TempDir dir;
-  dir.write("a.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n");
+  dir.write(
+      "a.pcd",
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n");
   auto a = read_point_cloud(dir.file("a.pcd"));
   ASSERT_TRUE(a) << a.status().message();
   ASSERT_EQ(a->size(), 2u);
   EXPECT_EQ(a->points[1], Eigen::Vector3f(4, 5, 6));
 
   // binary_compressed with a literal-only LZF block: 2 points, columns x x y y z z.
-  std::string header = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary_compressed\n";
+  std::string header =
+      "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA binary_compressed\n";
   const float columns[6] = {1, 4, 2, 5, 3, 6};
   std::string raw(reinterpret_cast<const char*>(columns), sizeof(columns));
   std::string lzf;
@@ -153,9 +158,11 @@ TEST(ReadPcd, BadInput) {
   expect_parse_error(read_point_cloud(dir.file("header_only.pcd")), dir.file("header_only.pcd"), "no DATA line");
   dir.write("empty.pcd", "");
   expect_parse_error(read_point_cloud(dir.file("empty.pcd")), dir.file("empty.pcd"), "empty file");
-  dir.write("noxyz.pcd", "VERSION 0.7\nFIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
+  dir.write("noxyz.pcd",
+            "VERSION 0.7\nFIELDS a b c\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
   expect_parse_error(read_point_cloud(dir.file("noxyz.pcd")), dir.file("noxyz.pcd"), "no x y z fields (fields: a b c)");
-  dir.write("garbage.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 two 3\n");
+  dir.write("garbage.pcd",
+            "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 two 3\n");
   expect_parse_error(read_point_cloud(dir.file("garbage.pcd")), dir.file("garbage.pcd") + ":10", "not a number: 'two'");
   EXPECT_EQ(read_point_cloud(dir.file("missing.pcd")).status().code(), Status::Code::kNotFound);
   EXPECT_EQ(read_point_cloud(dir.file("x.xyz")).status().code(), Status::Code::kUnsupported);
@@ -203,7 +210,8 @@ TEST(ReadImuCsv, BadLinesAreNamed) {
   dir.write("bad.csv", "# stamp ax ay az gx gy gz\n0.0,0,0,9.8,0,0,0\n0.01,0,0,9.8,0,zero,0\n");
   auto bad = read_imu_csv(dir.file("bad.csv"));
   ASSERT_FALSE(bad);
-  EXPECT_NE(bad.status().message().find(dir.file("bad.csv") + ":3: not a number: 'zero'"), std::string::npos) << bad.status().message();
+  EXPECT_NE(bad.status().message().find(dir.file("bad.csv") + ":3: not a number: 'zero'"), std::string::npos)
+      << bad.status().message();
 
   dir.write("short.csv", "0.0,0,0,9.8,0,0,0\n0.01,0,0,9.8\n");
   auto short_line = read_imu_csv(dir.file("short.csv"));

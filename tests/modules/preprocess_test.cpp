@@ -62,11 +62,16 @@ TEST(VoxelGrid, CentroidPerVoxelWithChannels) {
   ASSERT_TRUE(cloud.consistent());
 
   // Reference: plain std::map by voxel.
-  struct Sum { Eigen::Vector3d p = Eigen::Vector3d::Zero(); double t = 0, i = 0; int n = 0; };
+  struct Sum {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    double t = 0, i = 0;
+    int n = 0;
+  };
   std::map<std::tuple<int, int, int>, Sum> reference;
   for (std::size_t k = 0; k < original.size(); ++k) {
     const auto& p = original.points[k];
-    Sum& s = reference[{static_cast<int>(std::floor(p.x())), static_cast<int>(std::floor(p.y())), static_cast<int>(std::floor(p.z()))}];
+    Sum& s = reference[{static_cast<int>(std::floor(p.x())), static_cast<int>(std::floor(p.y())),
+                        static_cast<int>(std::floor(p.z()))}];
     s.p += p.cast<double>();
     s.t += original.times[k];
     s.i += original.intensities[k];
@@ -75,7 +80,8 @@ TEST(VoxelGrid, CentroidPerVoxelWithChannels) {
   ASSERT_EQ(cloud.size(), reference.size());
   for (std::size_t k = 0; k < cloud.size(); ++k) {
     const auto& p = cloud.points[k];
-    const auto it = reference.find({static_cast<int>(std::floor(p.x())), static_cast<int>(std::floor(p.y())), static_cast<int>(std::floor(p.z()))});
+    const auto it = reference.find(
+        {static_cast<int>(std::floor(p.x())), static_cast<int>(std::floor(p.y())), static_cast<int>(std::floor(p.z()))});
     ASSERT_NE(it, reference.end());
     EXPECT_LT((p.cast<double>() - it->second.p / it->second.n).norm(), 1e-5);
     EXPECT_NEAR(cloud.times[k], it->second.t / it->second.n, 1e-6);

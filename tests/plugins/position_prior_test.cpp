@@ -126,11 +126,11 @@ TEST(PositionPrior, MalformedMeasurementsAreSkipped) {
   ASSERT_TRUE(plugin);
   FakeWindow window;
   window.frames = {frame_at(1.0, Isometry3::Identity())};
-  plugin->on_measurement(fix(1.0, {1.0, 2.0}));                 // too short
-  plugin->on_measurement(fix(1.0, {1.0, 2.0, NAN}));            // not finite
-  plugin->on_measurement(fix(1.0, {1.0, 2.0, 3.0, -1.0}));      // sigma <= 0
+  plugin->on_measurement(fix(1.0, {1.0, 2.0}));             // too short
+  plugin->on_measurement(fix(1.0, {1.0, 2.0, NAN}));        // not finite
+  plugin->on_measurement(fix(1.0, {1.0, 2.0, 3.0, -1.0}));  // sigma <= 0
   AuxMeasurement other = fix(1.0, {1.0, 2.0, 3.0});
-  other.kind = "wheel_speed";                                   // not ours
+  other.kind = "wheel_speed";  // not ours
   plugin->on_measurement(other);
   plugin->on_frame(window);
   EXPECT_TRUE(window.added.empty());
@@ -148,7 +148,8 @@ Isometry3 first_reference(const std::string& scenario) {
   if (!info || !source) return Isometry3::Identity();
   ModuleContext context;
   context.output_dir = (std::filesystem::temp_directory_path() / ("tether_plugins_ref_" + std::to_string(::getpid()))).string();
-  EXPECT_TRUE((*source)->configure(with_defaults(Config::parse("scenario: " + scenario + "\nduration: 2"), info->params), context));
+  EXPECT_TRUE(
+      (*source)->configure(with_defaults(Config::parse("scenario: " + scenario + "\nduration: 2"), info->params), context));
   Event event;
   while ((*source)->next(event)) {
     if (const auto* ref = std::get_if<ReferencePose>(&event)) {

@@ -1,10 +1,10 @@
 // Unit tests of the pieces inside the registration modules: k-NN, covariance regularization,
 // the voxel hash, the NDT score constants, the surface layers of a voxel.
-#include "covariance.hpp"
-#include "kdtree.hpp"
 #include <tether/registration.hpp>
 #include <tether/surface_layers.hpp>
 #include <tether/voxel_hash.hpp>
+#include "covariance.hpp"
+#include "kdtree.hpp"
 
 #include "../../modules/registration/ndt/src/ndt_error.hpp"
 
@@ -33,7 +33,8 @@ TEST(KdTree, MatchesBruteForce) {
   std::mt19937 rng(2);
   std::uniform_real_distribution<float> unit(-11.0f, 11.0f);
   for (int q = 0; q < 200; ++q) {
-    const Eigen::Vector3f query = q < 100 ? points[static_cast<std::size_t>(q * 7)] : Eigen::Vector3f(unit(rng), unit(rng), unit(rng));
+    const Eigen::Vector3f query =
+        q < 100 ? points[static_cast<std::size_t>(q * 7)] : Eigen::Vector3f(unit(rng), unit(rng), unit(rng));
     for (const int k : {1, 5, 10, 20}) {
       std::uint32_t indices[64];
       float sq[64];
@@ -87,7 +88,8 @@ TEST(Covariance, PlaneRegularizationKeepsThePlane) {
   EXPECT_NEAR(solver.eigenvalues()[2], 1.0, 1e-12);
   EXPECT_NEAR(std::abs(solver.eigenvectors().col(0).dot(R.col(2))), 1.0, 1e-9);
   // A line or a point is no longer singular.
-  for (const Eigen::Matrix3d& degenerate : {Eigen::Matrix3d(Eigen::Vector3d(1.0, 0.0, 0.0).asDiagonal()), Eigen::Matrix3d::Zero().eval()}) {
+  for (const Eigen::Matrix3d& degenerate :
+       {Eigen::Matrix3d(Eigen::Vector3d(1.0, 0.0, 0.0).asDiagonal()), Eigen::Matrix3d::Zero().eval()}) {
     for (const Regularization method : {Regularization::kPlane, Regularization::kNormalizedMinEig, Regularization::kMinEig}) {
       const Eigen::Matrix3d r = regularize_covariance<double>(degenerate, method, 1e-3);
       EXPECT_TRUE(r.allFinite());
@@ -130,7 +132,8 @@ TEST(Covariance, CheckCloudNamesTheProblem) {
   const Status nan = tether::check_registration_cloud(points, 10, "source");
   EXPECT_EQ(nan.code(), Status::Code::kInvalidArgument);
   EXPECT_NE(nan.message().find("point 3"), std::string::npos);
-  EXPECT_EQ(tether::check_registration_cloud(std::vector<Eigen::Vector3f>{}, 10, "source").code(), Status::Code::kInsufficientData);
+  EXPECT_EQ(tether::check_registration_cloud(std::vector<Eigen::Vector3f>{}, 10, "source").code(),
+            Status::Code::kInsufficientData);
 }
 
 TEST(VoxelHash, KeysFloorAndRoundTrip) {

@@ -32,7 +32,7 @@ challenges:
 struct Stream {
   std::shared_ptr<Source> source;  ///< outlives the events (their clouds come from the module)
   std::vector<Event> events;
-  std::string intervals;           ///< intervals.csv as written
+  std::string intervals;  ///< intervals.csv as written
 };
 
 Stream run(const std::string& text, const std::string& name) {
@@ -44,7 +44,8 @@ Stream run(const std::string& text, const std::string& name) {
   auto source = host.create<Source>("sim");
   EXPECT_TRUE(source.is_ok());
   if (!info || !source) return {};
-  Config params = Config::parse("scenario: '" + (dir / "scenario.yaml").string() + "'\ncache_dir: '" + (dir / "cache").string() + "'\n");
+  Config params =
+      Config::parse("scenario: '" + (dir / "scenario.yaml").string() + "'\ncache_dir: '" + (dir / "cache").string() + "'\n");
   ModuleContext context;
   context.num_threads = 2;
   const Status status = (*source)->configure(with_defaults(params, info->params), context);

@@ -31,7 +31,8 @@ std::string scenario_text(const std::string& model) {
 seed: 21
 start_stamp: 1700000000.25
 world: indoor
-sensor: )" + sensor + R"(
+sensor: )" +
+         sensor + R"(
 map: { spacing: 0.3 }
 trajectory: { start: [3, 6.2, 0], speed: 1.0, idle_start: 0.3, waypoints: [[9, 6.2]] }
 challenges: [ { type: blackout, start: 0.6, end: 0.85 }, { type: shaking, start: 1.0, end: 2.0 } ]
@@ -75,7 +76,8 @@ SimRun simulate(const std::string& text, const fs::path& dir, int threads, long 
   fs::create_directories(dir);
   const fs::path file = dir.parent_path() / (dir.filename().string() + ".yaml");
   std::ofstream(file) << text;
-  Config params = Config::parse("scenario: '" + file.string() + "'\ncache_dir: '" + dir.string() + "'\nseed: " + std::to_string(seed) + "\n");
+  Config params =
+      Config::parse("scenario: '" + file.string() + "'\ncache_dir: '" + dir.string() + "'\nseed: " + std::to_string(seed) + "\n");
   auto source = make_source("sim", params, threads, "");
   EXPECT_TRUE(source.is_ok()) << source.status().to_string();
   if (!source) return {};
@@ -196,7 +198,8 @@ TEST(SimDataset, CanonicalPosesSurviveTheTumFileBitForBit) {
     ReferencePose p;
     p.stamp = 1e9 + 0.1 * i;
     Eigen::Quaterniond q(rng.normal(), rng.normal(), rng.normal(), rng.normal());
-    if (i % 4 == 1) q = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Vector3(rng.normal(), rng.normal(), rng.normal()).normalized()));
+    if (i % 4 == 1)
+      q = Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Vector3(rng.normal(), rng.normal(), rng.normal()).normalized()));
     if (i % 4 == 2) q = Eigen::Quaterniond(Eigen::AngleAxisd(1e-9 * rng.normal(), Vector3::UnitZ()));
     p.T_world_imu.linear() = q.normalized().toRotationMatrix();
     p.T_world_imu.translation() = Vector3(rng.normal(), rng.normal(), rng.normal()) * 100.0;

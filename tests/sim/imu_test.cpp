@@ -29,9 +29,9 @@ duration: 62
 )";
 
 struct Drift {
-  double position = 0.0;  ///< [m] max over the run
-  double rotation = 0.0;  ///< [rad] max over the run
-  double travelled = 0.0; ///< [m] straight-line distance from the start after 60 s
+  double position = 0.0;   ///< [m] max over the run
+  double rotation = 0.0;   ///< [rad] max over the run
+  double travelled = 0.0;  ///< [m] straight-line distance from the start after 60 s
 };
 
 // Plain numerical integration of a noise-free IMU at `rate`: trapezoidal rule, nothing else.

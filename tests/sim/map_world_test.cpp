@@ -22,7 +22,8 @@ TEST(SimMapWorld, OctoMapOfASampledWorldCastsLikeTheWorld) {
 
   auto sim = testing::simulator_from(R"(
 name: map_world
-world: { type: "map:)" + (dir / "hall.pcd").string() + R"(", resolution: 0.1, ground_z: 0.0 }
+world: { type: "map:)" + (dir / "hall.pcd").string() +
+                                     R"(", resolution: 0.1, ground_z: 0.0 }
 sensor: { type: vlp16, dropout: 0, range_noise: 0 }
 trajectory: { start: [12.5, 6.2, 0], sway: 0 }
 map: { spacing: 0.2 }

@@ -60,7 +60,7 @@ TEST(SimRaycast, RotatedBoxCylinderEllipsoid) {
   const AnalyticWorld poles = one_primitive_world(pole);
   ASSERT_TRUE(poles.cast(Vector3(0, 0, 1), Vector3(0, 1, 0), 100.0, hit));
   EXPECT_NEAR(hit.range, 5.5, 1e-12);
-  EXPECT_FALSE(poles.cast(Vector3(0, 0, 7), Vector3(0, 1, 0), 100.0, hit));  // above its top
+  EXPECT_FALSE(poles.cast(Vector3(0, 0, 7), Vector3(0, 1, 0), 100.0, hit));   // above its top
   ASSERT_TRUE(poles.cast(Vector3(0, 6, 10), Vector3(0, 0, -1), 100.0, hit));  // onto the cap
   EXPECT_NEAR(hit.range, 4.0, 1e-12);
 

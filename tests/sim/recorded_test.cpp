@@ -2,8 +2,8 @@
 // from a recorded file, on the recording's clock; the parser names the key and the file's line for
 // a missing file or a bad line; the shipped real-motion scenario on the shared real data (skipped
 // when that data is absent).
-#include "test_util.hpp"
 #include "common/test_data.hpp"
+#include "test_util.hpp"
 
 #include <tether/host.hpp>
 #include <tether/io.hpp>
@@ -126,7 +126,8 @@ TEST(SimRecorded, TheTrajectoryPassesThroughTheFilePoses) {
 
 TEST(SimRecorded, TheImuReplaysTheFileOnTheTrajectorysClock) {
   const fs::path dir = write_case("recorded_imu", scenario_text("imu: { file: imu.txt }\n"));
-  Config params = Config::parse("scenario: '" + (dir / "scenario.yaml").string() + "'\ncache_dir: '" + (dir / "cache").string() + "'\n");
+  Config params =
+      Config::parse("scenario: '" + (dir / "scenario.yaml").string() + "'\ncache_dir: '" + (dir / "cache").string() + "'\n");
   ModuleHost host;
   auto info = host.find(ModuleKind::kSource, "sim");
   ASSERT_TRUE(info.is_ok()) << info.status().to_string();
@@ -172,8 +173,9 @@ TEST(SimRecorded, LevellingTakesGravityFromTheRecordedImu) {
     imu.precision(12);
     for (int i = 0; i < 490; ++i) imu << kT0 + 0.01 * i << " 0 0 9.81 0 0 0\n";
   }
-  const std::string text = "name: level\nworld: indoor\nsensor: kinect\nimu: { file: imu.txt }\n"
-                           "trajectory: { file: tilted.tum, offset: [5, 5, 1.2], level: LEVEL }\n";
+  const std::string text =
+      "name: level\nworld: indoor\nsensor: kinect\nimu: { file: imu.txt }\n"
+      "trajectory: { file: tilted.tum, offset: [5, 5, 1.2], level: LEVEL }\n";
   auto up_error_deg = [&](const std::string& level) {
     std::string yaml = text;
     yaml.replace(yaml.find("LEVEL"), 5, level);
@@ -189,7 +191,8 @@ TEST(SimRecorded, LevellingTakesGravityFromTheRecordedImu) {
 }
 
 std::string replace_all(std::string text, const std::string& from, const std::string& to) {
-  for (std::size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size())) text.replace(at, from.size(), to);
+  for (std::size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
+    text.replace(at, from.size(), to);
   return text;
 }
 
@@ -216,9 +219,8 @@ TEST(SimRecorded, ErrorsNameTheKeyAndTheFileLine) {
   EXPECT_NE(error.find("scenario.yaml:7: trajectory.file"), std::string::npos) << error;
   EXPECT_NE(error.find("traj.tum:152: expected 8 numbers"), std::string::npos) << error;
 
-  error = parse_error("recorded_bad_imu", scenario_text("imu: { file: imu.txt }\n"), [](const fs::path& dir) {
-    std::ofstream(dir / "imu.txt", std::ios::app) << "1647090500.0 0 0 x 0 0 0\n";
-  });
+  error = parse_error("recorded_bad_imu", scenario_text("imu: { file: imu.txt }\n"),
+                      [](const fs::path& dir) { std::ofstream(dir / "imu.txt", std::ios::app) << "1647090500.0 0 0 x 0 0 0\n"; });
   EXPECT_NE(error.find("scenario.yaml:8: imu.file"), std::string::npos) << error;
   EXPECT_NE(error.find("imu.txt:1401"), std::string::npos) << error;
 
@@ -248,8 +250,9 @@ TEST(SimRecorded, TheRealMotionScenarioReplaysTheRecording) {
   T_world_file.linear() = Eigen::AngleAxisd(r.yaw, Vector3::UnitZ()).toRotationMatrix();
   T_world_file.translation() = r.offset;
   double max_m = 0.0, max_deg = 0.0;
-  EXPECT_EQ(compare_to_file(**sim, r.poses, T_world_file, r.poses.front().stamp + r.start, 0.0, (*sim)->duration(), max_m, max_deg),
-            801u);
+  EXPECT_EQ(
+      compare_to_file(**sim, r.poses, T_world_file, r.poses.front().stamp + r.start, 0.0, (*sim)->duration(), max_m, max_deg),
+      801u);
   EXPECT_LT(max_m, 1e-3);
   EXPECT_LT(max_deg, 0.05);
   // Every recorded sample of the window, none made up.

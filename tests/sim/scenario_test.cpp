@@ -77,7 +77,8 @@ TEST(SimScenario, BadFilesNameTheFileLineAndKeyPath) {
   };
   for (const Case& c : cases) {
     const std::string error = configure_error(c.text);
-    EXPECT_NE(error.find(c.expect_location), std::string::npos) << "got: " << error << "\nexpected location: " << c.expect_location;
+    EXPECT_NE(error.find(c.expect_location), std::string::npos)
+        << "got: " << error << "\nexpected location: " << c.expect_location;
     EXPECT_NE(error.find(c.expect_reason), std::string::npos) << "got: " << error << "\nexpected reason: " << c.expect_reason;
   }
 }

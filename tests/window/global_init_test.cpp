@@ -29,7 +29,8 @@ preprocess:
   - { module: crop, min_range: 0.5, max_range: 60.0 }
   - { module: voxel_grid, leaf: 0.25 }
 registration: { module: vgicp, resolution: 1.0 }
-estimator: { mode: )" + mode + R"(, window: 3.0 }
+estimator: { mode: )" +
+         mode + R"(, window: 3.0 }
 global: { module: bbs2d }
 init: { gravity_window: 2.0, hint: [25.0, 5.0, 15.0] }
 )" + map_line;
@@ -43,9 +44,10 @@ TEST(GlobalInitialization, StartsTrackingWithNoInitialPose) {
   EXPECT_GE(summary->init_attempts, 1u);
   EXPECT_LE(summary->init_stamp, 3.5);  // the first attempt (after the 2 s window) or the next
   ASSERT_TRUE(summary->evaluated);
-  std::printf("global start at %.1f s after %zu attempt(s): gravity %.0f ms, search %.0f ms, refinement %.0f ms; ATE %.3f m (max %.3f)\n",
-              summary->init_stamp, summary->init_attempts, summary->init_gravity_ms, summary->init_search_ms,
-              summary->init_refine_ms, summary->ate_rmse, summary->ate_max);
+  std::printf(
+      "global start at %.1f s after %zu attempt(s): gravity %.0f ms, search %.0f ms, refinement %.0f ms; ATE %.3f m (max %.3f)\n",
+      summary->init_stamp, summary->init_attempts, summary->init_gravity_ms, summary->init_search_ms, summary->init_refine_ms,
+      summary->ate_rmse, summary->ate_max);
   EXPECT_LT(summary->ate_max, 0.5);  // every tracked pose, the first included, within 0.5 m of the truth
   EXPECT_EQ(summary->corruptions, 0u);
   EXPECT_GT(summary->status_counts["tracking_on_map"], 10u);
@@ -85,9 +87,10 @@ init: { gravity_window: 10.0, scan_span: 10.0, surface_distance: 0.03 }
   EXPECT_TRUE(summary->init_verified);
   EXPECT_LE(summary->init_stamp, 11.05);  // the first attempt (after the 10 s window) or the next
   ASSERT_TRUE(summary->evaluated);
-  std::printf("indoor global start at %.1f s after %zu attempt(s): gravity %.0f ms, search %.0f ms, refinement %.0f ms; ATE max %.3f m\n",
-              summary->init_stamp, summary->init_attempts, summary->init_gravity_ms, summary->init_search_ms,
-              summary->init_refine_ms, summary->ate_max);
+  std::printf(
+      "indoor global start at %.1f s after %zu attempt(s): gravity %.0f ms, search %.0f ms, refinement %.0f ms; ATE max %.3f m\n",
+      summary->init_stamp, summary->init_attempts, summary->init_gravity_ms, summary->init_search_ms, summary->init_refine_ms,
+      summary->ate_max);
   EXPECT_LT(summary->ate_max, 0.5);
   EXPECT_EQ(summary->corruptions, 0u);
   std::filesystem::remove_all(out);

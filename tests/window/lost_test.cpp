@@ -47,7 +47,8 @@ preprocess:
   - { module: crop, min_range: 0.3, max_range: 6.0 }
   - { module: voxel_grid, leaf: 0.08 }
 registration: { module: vgicp, resolution: 0.25 }
-estimator: { mode: tight, window: 3.0, off_map_inlier_fraction: 0.9, )" + estimator + R"( }
+estimator: { mode: tight, window: 3.0, off_map_inlier_fraction: 0.9, )" +
+                           estimator + R"( }
 global: { module: bbs4d, max_points: 500 }
 init: )" + init + R"(
 sinks: [ { module: trajectory, path: trajectory.tum } ]
@@ -104,8 +105,9 @@ std::vector<std::vector<double>> read_tum(const std::string& path) {
 // estimator, and tracking goes on from there.
 TEST(Relocalization, AKidnappedStartIsFoundAgainAndTracked) {
   const std::string out = out_dir("relocalize");
-  auto summary = run_indoor("{ " + kWrongStart + ", relocalize: true, relocalize_radius: 3.0, scan_span: 2.0, surface_distance: 0.03 }",
-                            "lost_after: 1.0", out);
+  auto summary =
+      run_indoor("{ " + kWrongStart + ", relocalize: true, relocalize_radius: 3.0, scan_span: 2.0, surface_distance: 0.03 }",
+                 "lost_after: 1.0", out);
   ASSERT_TRUE(summary) << summary.status().message();
   EXPECT_EQ(summary->relocalizations, 1u);
   EXPECT_GE(summary->relocalization_attempts, summary->relocalizations);

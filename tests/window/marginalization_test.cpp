@@ -24,7 +24,8 @@ class LinearFactor final : public ceres::CostFunction {
     if (jacobians) {
       for (int k = 0; k < n; ++k) {
         if (jacobians[k]) {
-          Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(jacobians[k], z_.size(), 2) = M_.middleCols(2 * k, 2);
+          Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(jacobians[k], z_.size(), 2) =
+              M_.middleCols(2 * k, 2);
         }
       }
     }

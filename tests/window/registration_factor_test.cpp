@@ -6,8 +6,8 @@
 #include <tether/lie.hpp>
 #include <tether/preprocessor.hpp>
 
-#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 
 #include "test_scenes.hpp"
 

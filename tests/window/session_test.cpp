@@ -118,22 +118,23 @@ TEST(LocalizationSession, ARequestedRelocalizationSearchesAtOnceAndNeverTakesAWr
   ModuleHost host;
   for (const auto& problem : check_pipeline(pipeline, host)) ADD_FAILURE() << problem.to_string();
   std::size_t asked_at = 0;
-  const Pushed pushed = push_all(pipeline, host, test::temp_dir("session", "asked"),
-                                 [&](LocalizationSession& session, const FrameOutput& frame) {
-                                   if (frame.index != 40) return;
-                                   GlobalSearchHint hint;
-                                   hint.has_position = true;
-                                   hint.position = Vector3(frame.T_world_imu.translation().x(), frame.T_world_imu.translation().y(), 0.0);
-                                   hint.radius = 3.0;
-                                   EXPECT_TRUE(session.request_relocalization(hint).is_ok());
-                                   asked_at = session.stats().relocalization_attempts;
-                                 });
+  const Pushed pushed =
+      push_all(pipeline, host, test::temp_dir("session", "asked"), [&](LocalizationSession& session, const FrameOutput& frame) {
+        if (frame.index != 40) return;
+        GlobalSearchHint hint;
+        hint.has_position = true;
+        hint.position = Vector3(frame.T_world_imu.translation().x(), frame.T_world_imu.translation().y(), 0.0);
+        hint.radius = 3.0;
+        EXPECT_TRUE(session.request_relocalization(hint).is_ok());
+        asked_at = session.stats().relocalization_attempts;
+      });
   EXPECT_EQ(asked_at, 0u);  // tracking well: nothing searched before the request
   EXPECT_GE(pushed.stats.relocalization_attempts, 1u);
   for (const SessionStats::Relocalization& r : pushed.stats.relocalizations) {
-    const auto near = std::min_element(pushed.reference.begin(), pushed.reference.end(), [&](const ReferencePose& a, const ReferencePose& b) {
-      return std::abs(a.stamp - r.stamp) < std::abs(b.stamp - r.stamp);
-    });
+    const auto near =
+        std::min_element(pushed.reference.begin(), pushed.reference.end(), [&](const ReferencePose& a, const ReferencePose& b) {
+          return std::abs(a.stamp - r.stamp) < std::abs(b.stamp - r.stamp);
+        });
     EXPECT_LT((near->T_world_imu.translation() - r.T_world_imu.translation()).norm(), 0.3) << "at " << r.stamp << " s";
   }
   EXPECT_LT(ate(pushed), 0.1);

@@ -49,8 +49,8 @@ int report(const std::string& scenario_path, double begin, double end, double st
     const Vector3 dp = predicted.T_world_imu.translation() - k1.p_world;
     const Vector3 dr = 1e3 * so3_log(Matrix3(predicted.T_world_imu.linear() * k1.q_world_imu.toRotationMatrix().transpose()));
     const Vector3 acc = 2.0 * dp / (horizon * horizon);
-    std::printf("%7.1f %8.1f | %+8.4f %+8.4f %+8.4f | %8.3f     | %+.5f %+.5f %+.5f\n", t0, horizon, dp.x(), dp.y(), dp.z(), dr.norm(),
-                acc.x(), acc.y(), acc.z());
+    std::printf("%7.1f %8.1f | %+8.4f %+8.4f %+8.4f | %8.3f     | %+.5f %+.5f %+.5f\n", t0, horizon, dp.x(), dp.y(), dp.z(),
+                dr.norm(), acc.x(), acc.y(), acc.z());
   }
   return 0;
 }

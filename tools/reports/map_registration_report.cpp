@@ -31,8 +31,8 @@
 
 namespace {
 
-int report(const std::string& scenario_path, const std::string& pipeline_path, double begin, double end, int stride,
-           double shift, bool print_rotation, bool profile_x) {
+int report(const std::string& scenario_path, const std::string& pipeline_path, double begin, double end, int stride, double shift,
+           bool print_rotation, bool profile_x) {
   using namespace tether;
   using reports::fail;
   const sim::Scenario scenario = sim::parse_scenario(Config::load_file(scenario_path));
@@ -109,18 +109,21 @@ int report(const std::string& scenario_path, const std::string& pipeline_path, d
     const Matrix3 R = T_true.linear();
     const Eigen::SelfAdjointEigenSolver<Matrix3> eig(R * Ht * R.transpose());
     const Vector3 v = eig.eigenvectors().col(0);
-    std::printf("%6.1f %6zu %5.1f%% | %+.3f %+.3f %+.3f          | %+.3f %+.3f %+.3f          | %+.3f %+.3f %+.3f          | %.3g/%.3g (%+.2f %+.2f %+.2f)\n",
-                t, cloud.size(), 100.0 * static_cast<double>(terms.inliers) / static_cast<double>(std::max<std::size_t>(1, terms.num_points)),
-                d0.x(), d0.y(), d0.z(), dx.x(), dx.y(), dx.z(), dy.x(), dy.y(), dy.z(), eig.eigenvalues()(0),
-                eig.eigenvalues()(2), v.x(), v.y(), v.z());
+    std::printf(
+        "%6.1f %6zu %5.1f%% | %+.3f %+.3f %+.3f          | %+.3f %+.3f %+.3f          | %+.3f %+.3f %+.3f          | %.3g/%.3g "
+        "(%+.2f %+.2f %+.2f)\n",
+        t, cloud.size(),
+        100.0 * static_cast<double>(terms.inliers) / static_cast<double>(std::max<std::size_t>(1, terms.num_points)), d0.x(),
+        d0.y(), d0.z(), dx.x(), dx.y(), dx.z(), dy.x(), dy.y(), dy.z(), eig.eigenvalues()(0), eig.eigenvalues()(2), v.x(), v.y(),
+        v.z());
   }
   auto median = [](std::vector<double> v) {
     if (v.empty()) return 0.0;
     std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
     return v[v.size() / 2];
   };
-  std::printf("\nmedian |error| from truth %.4f m, from a %.2f m shift %.4f m (worse of x, y), %zu frames\n",
-              median(err_truth), shift, median(err_shift), err_truth.size());
+  std::printf("\nmedian |error| from truth %.4f m, from a %.2f m shift %.4f m (worse of x, y), %zu frames\n", median(err_truth),
+              shift, median(err_shift), err_truth.size());
   return 0;
 }
 

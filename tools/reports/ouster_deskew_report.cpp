@@ -147,7 +147,8 @@ int main(int argc, char** argv) {
   if (frame_files.size() < 2) fail(dir + ": needs at least two frame_*.pcd", 2);
   if (poses->size() < frame_files.size()) {
     fail(dir + "/poses_kitti.txt: " + std::to_string(poses->size()) + " poses for " + std::to_string(frame_files.size()) +
-             " frames", 2);
+             " frames",
+         2);
   }
   const int num_frames = static_cast<int>(frame_files.size());
   std::vector<PointCloud> frames;
@@ -174,15 +175,16 @@ int main(int argc, char** argv) {
   // against the reference poses.
   for (int k = 1; k < num_frames; ++k) {
     PointCloud t0 = frames[0], tk = frames[static_cast<std::size_t>(k)];
-    if (!crop->process(t0, {}) || !grid->process(t0, {}) || !crop->process(tk, {}) || !grid->process(tk, {})) fail("preprocessing failed");
+    if (!crop->process(t0, {}) || !grid->process(t0, {}) || !crop->process(tk, {}) || !grid->process(tk, {}))
+      fail("preprocessing failed");
     auto frame_target = vgicp->build_target(t0);
     auto frame_source = vgicp->build_source(tk);
     if (!frame_target || !frame_source) fail("frame models failed");
     auto r = vgicp->align(**frame_target, **frame_source, Isometry3::Identity(), AlignSettings{});
     if (!r) fail(r.status().to_string());
     const Vector3 t = r->T_target_source.translation(), ref = (*poses)[static_cast<std::size_t>(k)].T_world_imu.translation();
-    std::printf("raw frame %d to raw frame 0: t = [%.3f %.3f %.3f] m; poses_kitti: [%.3f %.3f %.3f] m\n", k, t.x(), t.y(),
-                t.z(), ref.x(), ref.y(), ref.z());
+    std::printf("raw frame %d to raw frame 0: t = [%.3f %.3f %.3f] m; poses_kitti: [%.3f %.3f %.3f] m\n", k, t.x(), t.y(), t.z(),
+                ref.x(), ref.y(), ref.z());
   }
 
   // A fixed perturbation of the reference pose as the initial guess: 0.3 m and about 1.5 deg.
@@ -190,8 +192,10 @@ int main(int argc, char** argv) {
   xi << 0.01, -0.015, 0.02, 0.3, -0.2, 0.1;
   const Isometry3 perturbation = se3_exp(xi);
 
-  std::printf("\n| frame | deskew | reference | vgicp inliers | points < 0.1 m of map | median dist [m] | dt to poses_kitti [m] | dR [deg] |\n"
-              "|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "\n| frame | deskew | reference | vgicp inliers | points < 0.1 m of map | median dist [m] | dt to poses_kitti [m] | dR "
+      "[deg] |\n"
+      "|---|---|---|---|---|---|---|---|\n");
   for (int k = 0; k < num_frames; ++k) {
     const Isometry3 T_map_sensor = (*poses)[static_cast<std::size_t>(k)].T_world_imu;  // poses are of the sensor
     // Velocity from the neighbouring reference poses (central difference where there are two).
@@ -251,10 +255,11 @@ int main(int argc, char** argv) {
         close += dist.back() < 0.1 ? 1 : 0;
       }
       std::nth_element(dist.begin(), dist.begin() + static_cast<std::ptrdiff_t>(dist.size() / 2), dist.end());
-      std::printf("| %d | %s | %s | %.4f | %.4f | %.4f | %.4f | %.3f |\n", k, v.name, v.reference,
-                  static_cast<double>(result->terms.inliers) / static_cast<double>(std::max<std::size_t>(1, result->terms.num_points)),
-                  static_cast<double>(close) / static_cast<double>(cloud.size()), dist[dist.size() / 2],
-                  d.translation().norm(), Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI);
+      std::printf(
+          "| %d | %s | %s | %.4f | %.4f | %.4f | %.4f | %.3f |\n", k, v.name, v.reference,
+          static_cast<double>(result->terms.inliers) / static_cast<double>(std::max<std::size_t>(1, result->terms.num_points)),
+          static_cast<double>(close) / static_cast<double>(cloud.size()), dist[dist.size() / 2], d.translation().norm(),
+          Eigen::AngleAxisd(d.linear()).angle() * 180.0 / M_PI);
     }
   }
   return 0;

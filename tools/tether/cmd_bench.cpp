@@ -28,7 +28,8 @@ namespace {
 namespace fs = std::filesystem;
 
 struct BenchOptions {
-  std::vector<std::string> scenarios = {"indoor_easy", "indoor_hard", "outdoor_01", "outdoor_02", "indoor_blind", "indoor_kidnap", "indoor_real_motion"};
+  std::vector<std::string> scenarios = {"indoor_easy",  "indoor_hard",   "outdoor_01",        "outdoor_02",
+                                        "indoor_blind", "indoor_kidnap", "indoor_real_motion"};
   std::vector<std::string> modes = {"tight", "odometry", "decoupled"};
   std::vector<int> seeds = {1};
   std::vector<std::string> sets;
@@ -173,7 +174,8 @@ int bench_main(const BenchOptions& o) {
           entry["frame_ms_p99"] = summary->total_ms.p99;
           entry["real_time_factor"] = summary->real_time_factor;
           if (summary->integrity_evaluated) entry["integrity"] = nlohmann::json::parse(format_integrity_json(summary->integrity));
-          entry["relocalization"] = {{"attempts", summary->relocalization_attempts}, {"verified", summary->relocalizations},
+          entry["relocalization"] = {{"attempts", summary->relocalization_attempts},
+                                     {"verified", summary->relocalizations},
                                      {"wrong", summary->wrong_relocalizations}};
           spdlog::info("  ATE {:.3f} ± {:.3f} m, {} corruptions, {:.1f} ms median per frame", summary->ate_mean, summary->ate_std,
                        summary->corruptions, summary->total_ms.median);
@@ -212,7 +214,9 @@ int bench_main(const BenchOptions& o) {
     return std::string(b);
   });
   // Status x error bucket, per scenario and mode, pooled over seeds.
-  std::printf("\nStatus x error (frames, pooled over seeds)\n\n| scenario | mode | status | < 0.3 m | 0.3-1 m | 1-2 m | > 2 m |\n|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "\nStatus x error (frames, pooled over seeds)\n\n| scenario | mode | status | < 0.3 m | 0.3-1 m | 1-2 m | > 2 m "
+      "|\n|---|---|---|---|---|---|---|\n");
   for (const std::string& sc : o.scenarios) {
     for (const std::string& m : o.modes) {
       for (const auto& [status, row] : cells.at(sc).at(m).status_buckets) {
@@ -227,16 +231,26 @@ int bench_main(const BenchOptions& o) {
   nlohmann::json table = nlohmann::json::object();
   for (const auto& [scenario, by_mode] : cells) {
     for (const auto& [mode, c] : by_mode) {
-      table[scenario][mode] = {{"runs", c.runs},         {"failed", c.failed},     {"poses", c.poses},
-                               {"ate_mean", c.mean()},   {"ate_std", c.std_dev()}, {"corruptions", c.corruptions},
-                               {"time_corrupted_s", c.time_corrupted},
-                               {"frame_ms_median", median_of(c.median_ms)}, {"frame_ms_p99", median_of(c.p99_ms)},
-                               {"integrity", {{"on_map_violations", c.on_map_violations}, {"unflagged_frames", c.unflagged},
-                                              {"excursions", c.excursions}, {"lost_within_3s", c.lost_in_time},
-                                              {"recovered", c.recovered}, {"time_beyond_s", c.time_beyond},
-                                              {"status_buckets", c.status_buckets}}},
-                               {"relocalization", {{"attempts", c.reloc_attempts}, {"verified", c.relocalizations},
-                                                   {"wrong", c.wrong_relocalizations}}}};
+      table[scenario][mode] = {
+          {"runs", c.runs},
+          {"failed", c.failed},
+          {"poses", c.poses},
+          {"ate_mean", c.mean()},
+          {"ate_std", c.std_dev()},
+          {"corruptions", c.corruptions},
+          {"time_corrupted_s", c.time_corrupted},
+          {"frame_ms_median", median_of(c.median_ms)},
+          {"frame_ms_p99", median_of(c.p99_ms)},
+          {"integrity",
+           {{"on_map_violations", c.on_map_violations},
+            {"unflagged_frames", c.unflagged},
+            {"excursions", c.excursions},
+            {"lost_within_3s", c.lost_in_time},
+            {"recovered", c.recovered},
+            {"time_beyond_s", c.time_beyond},
+            {"status_buckets", c.status_buckets}}},
+          {"relocalization",
+           {{"attempts", c.reloc_attempts}, {"verified", c.relocalizations}, {"wrong", c.wrong_relocalizations}}}};
     }
   }
   std::error_code ec;
@@ -260,8 +274,12 @@ int bench_main(const BenchOptions& o) {
 void add_bench_command(CLI::App& app, std::function<int()>& body) {
   auto o = std::make_shared<BenchOptions>();
   CLI::App* sub = app.add_subcommand("bench", "Run the simulated suite (scenarios x modes x seeds); print Tables I and II");
-  sub->add_option("--scenarios", o->scenarios, "scenarios, each run from <config>/<name>.yaml")->delimiter(',')->capture_default_str();
-  sub->add_option("--modes", o->modes, "estimator modes")->delimiter(',')->capture_default_str()
+  sub->add_option("--scenarios", o->scenarios, "scenarios, each run from <config>/<name>.yaml")
+      ->delimiter(',')
+      ->capture_default_str();
+  sub->add_option("--modes", o->modes, "estimator modes")
+      ->delimiter(',')
+      ->capture_default_str()
       ->check(CLI::IsMember({"tight", "odometry", "decoupled"}));
   sub->add_option("--seeds", o->seeds, "simulator seeds")->delimiter(',')->capture_default_str();
   sub->add_option("--duration", o->duration, "cut every scenario to this many seconds (0: whole)")->check(CLI::NonNegativeNumber);

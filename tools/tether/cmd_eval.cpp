@@ -124,15 +124,15 @@ int eval_main(const EvalOptions& o) {
     if (est_stamps_for_read) {
       if (est_stamps_for_read->size() != est->size()) {
         std::cerr << "tether eval: " << o.est_path << ": " << est->size() << " poses but "
-                  << (o.est_times.empty() ? o.ref_times : o.est_times) << " has " << est_stamps_for_read->size()
-                  << " stamps" << (o.est_times.empty() ? " (give --est-times)" : "") << "\n";
+                  << (o.est_times.empty() ? o.ref_times : o.est_times) << " has " << est_stamps_for_read->size() << " stamps"
+                  << (o.est_times.empty() ? " (give --est-times)" : "") << "\n";
         return kExitInvalid;
       }
       for (std::size_t i = 0; i < est->size(); ++i) (*est)[i].stamp = (*est_stamps_for_read)[i];
     } else if (ref->size() != est->size()) {
       // Without stamps the poses pair up by line, which is only meaningful line for line (evo's rule).
-      std::cerr << "tether eval: KITTI files without stamps must have as many poses: " << o.ref_path << " has "
-                << ref->size() << ", " << o.est_path << " has " << est->size() << " (give --ref-times / --est-times)\n";
+      std::cerr << "tether eval: KITTI files without stamps must have as many poses: " << o.ref_path << " has " << ref->size()
+                << ", " << o.est_path << " has " << est->size() << " (give --ref-times / --est-times)\n";
       return kExitInvalid;
     }
   }
@@ -183,7 +183,8 @@ void add_eval_command(CLI::App& app, std::function<int()>& body) {
   sub->add_option("ref", o->ref_path, "reference trajectory (ground truth)")->required();
   sub->add_option("est", o->est_path, "estimated trajectory")->required();
   sub->add_option("--format", o->format, "tum, kitti, or auto (8 numbers a line: tum, 12: kitti)")->capture_default_str();
-  sub->add_option("--ref-times", o->ref_times, "KITTI: stamps of the reference, one a line [s] (also the estimate's if it has as many poses)");
+  sub->add_option("--ref-times", o->ref_times,
+                  "KITTI: stamps of the reference, one a line [s] (also the estimate's if it has as many poses)");
   sub->add_option("--est-times", o->est_times, "KITTI: stamps of the estimate, one a line [s]");
   sub->add_option("--align", o->align, "none, se3 or sim3 (Umeyama); applies to APE, RPE and corruptions")->capture_default_str();
   sub->add_option("--max-diff", o->max_diff_s, "largest stamp difference of an associated pair [s]")->capture_default_str();
@@ -191,9 +192,11 @@ void add_eval_command(CLI::App& app, std::function<int()>& body) {
   sub->add_option("--rpe-delta", o->rpe_delta, "RPE pair spacing, in --rpe-unit")->capture_default_str();
   sub->add_option("--rpe-unit", o->rpe_unit, "m (path of the estimate) or frames")->capture_default_str();
   sub->add_option("--corruption-threshold", o->corruption_threshold_m,
-                  "an estimate farther than this from the reference is corrupted [m]")->capture_default_str();
+                  "an estimate farther than this from the reference is corrupted [m]")
+      ->capture_default_str();
   sub->add_option("--corruption-recovery", o->corruption_recovery_s,
-                  "a corrupted estimate is back once within the threshold this long [s]")->capture_default_str();
+                  "a corrupted estimate is back once within the threshold this long [s]")
+      ->capture_default_str();
   sub->add_flag("--json", o->json, "print the results as JSON on stdout");
   sub->add_option("--plot", o->plot, "write a figure: FILE.png, FILE.svg or FILE.pdf");
   sub->add_option("--map", o->map, "point-cloud map (PCD/PLY) drawn top-down under the trajectories in the plot");

@@ -49,18 +49,19 @@ std::string short_type(const ParamSpec& p) {
 int modules_main(const ModulesOptions& options) {
   ModuleKind filter{};
   if (!options.kind.empty() && !parse_module_kind(options.kind, filter)) {
-    std::cerr << "tether modules: unknown kind '" << options.kind << "' (source, preprocess, registration, global, sink, factor)\n";
+    std::cerr << "tether modules: unknown kind '" << options.kind
+              << "' (source, preprocess, registration, global, sink, factor)\n";
     return kExitInvalid;
   }
   ModuleHost host;
   std::vector<LoadProblem> problems;
   std::vector<ModuleInfo> modules = host.discover(&problems);
   if (!options.kind.empty()) {
-    modules.erase(std::remove_if(modules.begin(), modules.end(), [&](const ModuleInfo& m) { return m.kind != filter; }), modules.end());
+    modules.erase(std::remove_if(modules.begin(), modules.end(), [&](const ModuleInfo& m) { return m.kind != filter; }),
+                  modules.end());
   }
-  std::sort(modules.begin(), modules.end(), [](const ModuleInfo& a, const ModuleInfo& b) {
-    return a.kind != b.kind ? a.kind < b.kind : a.name < b.name;
-  });
+  std::sort(modules.begin(), modules.end(),
+            [](const ModuleInfo& a, const ModuleInfo& b) { return a.kind != b.kind ? a.kind < b.kind : a.name < b.name; });
 
   if (options.json) {
     nlohmann::json out;
@@ -77,8 +78,12 @@ int modules_main(const ModulesOptions& options) {
         if (p.list_size > 0) jp["size"] = p.list_size;
         params.push_back(jp);
       }
-      out["modules"].push_back({{"name", m.name}, {"kind", to_string(m.kind)}, {"version", m.version}, {"description", m.description},
-                                {"path", m.path}, {"parameters", params}});
+      out["modules"].push_back({{"name", m.name},
+                                {"kind", to_string(m.kind)},
+                                {"version", m.version},
+                                {"description", m.description},
+                                {"path", m.path},
+                                {"parameters", params}});
     }
     out["problems"] = nlohmann::json::array();
     for (const LoadProblem& p : problems) out["problems"].push_back({{"path", p.path}, {"reason", p.reason}});
@@ -91,7 +96,8 @@ int modules_main(const ModulesOptions& options) {
     for (const auto& dir : host.search_path()) std::cout << "  " << dir << "\n";
   }
   for (const ModuleInfo& m : modules) {
-    std::printf("%s/%s %s — %s\n  %s\n", to_string(m.kind), m.name.c_str(), m.version.c_str(), m.description.c_str(), m.path.c_str());
+    std::printf("%s/%s %s — %s\n  %s\n", to_string(m.kind), m.name.c_str(), m.version.c_str(), m.description.c_str(),
+                m.path.c_str());
     if (m.params.empty()) {
       std::printf("    (no parameters)\n\n");
       continue;

@@ -29,10 +29,13 @@ void print_verdict(const RunSummary& s) {
   if (s.corruptions == 0 && lost == 0) {
     std::printf("tether tracked the whole run (ATE %.3f m, never more than 2 m off).\n", s.ate_rmse);
   } else if (s.corruptions == 0) {
-    std::printf("tether tracked the whole run (ATE %.3f m, never more than 2 m off), though for %zu frames it was not\n"
-                "  sure enough of its pose and said `lost`.\n", s.ate_rmse, lost);
+    std::printf(
+        "tether tracked the whole run (ATE %.3f m, never more than 2 m off), though for %zu frames it was not\n"
+        "  sure enough of its pose and said `lost`.\n",
+        s.ate_rmse, lost);
   } else {
-    std::printf("tether was more than 2 m off %zu time%s (%.1f s in all)", s.corruptions, s.corruptions == 1 ? "" : "s", s.time_corrupted);
+    std::printf("tether was more than 2 m off %zu time%s (%.1f s in all)", s.corruptions, s.corruptions == 1 ? "" : "s",
+                s.time_corrupted);
     if (s.relocalizations > 0) {
       std::printf(", knew it, and found itself again %zu time%s (ATE %.3f m over the whole run).\n", s.relocalizations,
                   s.relocalizations == 1 ? "" : "s", s.ate_rmse);
@@ -43,16 +46,20 @@ void print_verdict(const RunSummary& s) {
   if (s.integrity_evaluated) {
     const IntegrityReport& r = s.integrity;
     if (r.on_map_violations == 0 && r.unflagged_frames == 0) {
-      std::printf("  Its statuses told the truth: no frame said tracking_on_map while more than 1 m off, and every\n"
-                  "  stretch more than 2 m off was reported `lost` within 3 s.\n");
+      std::printf(
+          "  Its statuses told the truth: no frame said tracking_on_map while more than 1 m off, and every\n"
+          "  stretch more than 2 m off was reported `lost` within 3 s.\n");
     } else {
-      std::printf("  Its statuses did NOT always tell the truth: %zu frames said tracking_on_map more than 1 m off, %zu frames\n"
-                  "  were more than 2 m off for over 3 s without saying `lost`.\n", r.on_map_violations, r.unflagged_frames);
+      std::printf(
+          "  Its statuses did NOT always tell the truth: %zu frames said tracking_on_map more than 1 m off, %zu frames\n"
+          "  were more than 2 m off for over 3 s without saying `lost`.\n",
+          r.on_map_violations, r.unflagged_frames);
     }
   }
   if (s.wrong_relocalizations > 0) std::printf("  %zu re-localizations went to a wrong place.\n", s.wrong_relocalizations);
   if (s.real_time_factor > 0.0) {
-    std::printf("  It ran %.1fx %s than real time (%.1f ms a frame, median).\n", s.real_time_factor >= 1.0 ? s.real_time_factor : 1.0 / s.real_time_factor,
+    std::printf("  It ran %.1fx %s than real time (%.1f ms a frame, median).\n",
+                s.real_time_factor >= 1.0 ? s.real_time_factor : 1.0 / s.real_time_factor,
                 s.real_time_factor >= 1.0 ? "faster" : "slower", s.total_ms.median);
   }
 }

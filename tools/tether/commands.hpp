@@ -13,8 +13,8 @@ namespace tether::cli {
 /// Exit statuses shared by every subcommand.
 enum ExitCode : int {
   kExitOk = 0,
-  kExitFailure = 1,   ///< the command ran and failed (a broken source, an I/O error)
-  kExitInvalid = 2,   ///< the input is invalid (a pipeline that does not check, bad arguments)
+  kExitFailure = 1,  ///< the command ran and failed (a broken source, an I/O error)
+  kExitInvalid = 2,  ///< the input is invalid (a pipeline that does not check, bad arguments)
 };
 
 /// Adds a subcommand to `app`. When the subcommand is selected, the adder stores its body in
@@ -38,5 +38,4 @@ bool parse_overrides(const std::vector<std::string>& sets, std::vector<std::pair
 
 }  // namespace tether::cli
 
-#define TETHER_REGISTER_COMMAND(adder) \
-  static const ::tether::cli::CommandRegistrar tether_command_registrar_##adder(&adder)
+#define TETHER_REGISTER_COMMAND(adder) static const ::tether::cli::CommandRegistrar tether_command_registrar_##adder(&adder)

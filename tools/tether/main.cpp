@@ -26,7 +26,8 @@ std::string default_pipeline_path() {
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   const fs::path relative = exe.parent_path() / ".." / "share" / "tether" / "config" / "demo.yaml";
   // An installed binary prefers the config installed beside it.
-  if (!ec && fs::exists(relative) && !fs::exists(exe.parent_path() / ".." / "CMakeCache.txt")) return relative.lexically_normal().string();
+  if (!ec && fs::exists(relative) && !fs::exists(exe.parent_path() / ".." / "CMakeCache.txt"))
+    return relative.lexically_normal().string();
   if (fs::exists(source)) return source.string();
   if (fs::exists(installed)) return installed.string();
   return source.string();

@@ -51,8 +51,10 @@ class ProgressBar {
     if (now - last_ < std::chrono::milliseconds(100)) return;
     last_ = now;
     double fraction = -1.0;
-    if (p.total_frames && *p.total_frames > 0) fraction = static_cast<double>(p.frames) / static_cast<double>(*p.total_frames);
-    else if (p.duration && *p.duration > 0) fraction = p.data_time / *p.duration;
+    if (p.total_frames && *p.total_frames > 0)
+      fraction = static_cast<double>(p.frames) / static_cast<double>(*p.total_frames);
+    else if (p.duration && *p.duration > 0)
+      fraction = p.data_time / *p.duration;
     if (fraction >= 0.0) {
       fraction = std::clamp(fraction, 0.0, 1.0);
       const int width = 30, filled = static_cast<int>(fraction * width);

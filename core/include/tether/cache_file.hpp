@@ -72,11 +72,11 @@ Status read_model_header(std::istream& in, const char (&magic)[8], const std::st
 /// offset of its first Gaussian, per Gaussian a mean and a symmetric 3x3 matrix (a covariance, or
 /// its inverse).
 struct StoredVoxelLevel {
-  double resolution = 0.0;                 ///< [m]
-  std::vector<std::uint64_t> keys;         ///< per voxel
-  std::vector<std::uint32_t> first;        ///< per voxel + 1, strictly increasing, from 0 to means.size()
-  std::vector<Eigen::Vector3d> means;      ///< per Gaussian
-  std::vector<Eigen::Matrix3d> matrices;   ///< per Gaussian, symmetric
+  double resolution = 0.0;                ///< [m]
+  std::vector<std::uint64_t> keys;        ///< per voxel
+  std::vector<std::uint32_t> first;       ///< per voxel + 1, strictly increasing, from 0 to means.size()
+  std::vector<Eigen::Vector3d> means;     ///< per Gaussian
+  std::vector<Eigen::Matrix3d> matrices;  ///< per Gaussian, symmetric
 };
 
 void write_voxel_level(std::ostream& out, double resolution, const std::vector<std::uint64_t>& keys,

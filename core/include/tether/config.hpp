@@ -15,10 +15,10 @@ namespace tether {
 
 /// Where a value was written: "pipeline.yaml:12:5" and the key path "preprocess[1].leaf".
 struct SourceLocation {
-  std::string file;     ///< file name as given, or "<command line>" for --set, or "<default>"
-  int line = 0;         ///< 1-based; 0 when unknown
-  int column = 0;       ///< 1-based; 0 when unknown
-  std::string path;     ///< key path from the document root, e.g. "sinks[0].path"
+  std::string file;  ///< file name as given, or "<command line>" for --set, or "<default>"
+  int line = 0;      ///< 1-based; 0 when unknown
+  int column = 0;    ///< 1-based; 0 when unknown
+  std::string path;  ///< key path from the document root, e.g. "sinks[0].path"
 
   /// "file:line: path" (omitting what is unknown).
   std::string to_string() const;
@@ -101,8 +101,7 @@ class Config {
   /// YAML value `value_text`, creating maps as needed. Used for `--set a.b.c=value`.
   /// Throws ConfigError if the path goes through a scalar or an index is out of range.
   /// `origin` is what error messages name as the value's source instead of a file line.
-  void set(const std::string& dotted_path, const std::string& value_text,
-           const std::string& origin = "<command line>");
+  void set(const std::string& dotted_path, const std::string& value_text, const std::string& origin = "<command line>");
   /// Sets child `key` of this map to a copy of `value` (deep copy).
   void set_child(const std::string& key, const Config& value);
 

@@ -30,9 +30,9 @@ namespace tether {
 
 /// A labelled time interval of a dataset (a challenge, an unmapped stretch).
 struct DatasetInterval {
-  double start = 0.0;   ///< [s] stamp clock
-  double end = 0.0;     ///< [s] stamp clock
-  std::string label;    ///< e.g. "shaking", "blackout", "unmapped"; no commas or newlines
+  double start = 0.0;  ///< [s] stamp clock
+  double end = 0.0;    ///< [s] stamp clock
+  std::string label;   ///< e.g. "shaking", "blackout", "unmapped"; no commas or newlines
 };
 
 /// Writes `intervals` as intervals.csv ('# start_s,end_s,label' header).

@@ -25,8 +25,8 @@ namespace tether {
 // Association
 
 struct AssociationSettings {
-  double max_diff_s = 0.01;    ///< largest |t_est + est_offset_s - t_ref| accepted as a match [s] (evo: --t_max_diff)
-  double est_offset_s = 0.0;   ///< added to the estimate's stamps before matching [s] (evo: --t_offset)
+  double max_diff_s = 0.01;   ///< largest |t_est + est_offset_s - t_ref| accepted as a match [s] (evo: --t_max_diff)
+  double est_offset_s = 0.0;  ///< added to the estimate's stamps before matching [s] (evo: --t_offset)
 };
 
 /// Matched index pairs into the reference and the estimate, in the order of the trajectory that
@@ -86,10 +86,10 @@ struct ErrorStats {
   double rmse = 0.0;      ///< sqrt(mean(e^2)) [unit of the errors]
   double mean = 0.0;
   double median = 0.0;
-  double std = 0.0;       ///< population standard deviation
+  double std = 0.0;  ///< population standard deviation
   double min = 0.0;
   double max = 0.0;
-  double sse = 0.0;       ///< sum of e^2 [unit^2]
+  double sse = 0.0;  ///< sum of e^2 [unit^2]
 };
 
 ErrorStats compute_error_stats(const std::vector<double>& errors);
@@ -129,7 +129,7 @@ struct RpeSettings {
 /// Fails with kInvalidArgument for delta <= 0 (or a fractional frame count) and with
 /// kInsufficientData when no pair results.
 Result<std::vector<std::pair<std::size_t, std::size_t>>> rpe_pairs(const std::vector<Isometry3>& T_world_est,
-                                                                     const RpeSettings& settings);
+                                                                   const RpeSettings& settings);
 
 struct RpeResult {
   std::vector<std::pair<std::size_t, std::size_t>> pairs;  ///< (i, j) into the associated poses
@@ -186,26 +186,26 @@ CorruptionResult count_corruptions(const std::vector<double>& stamps, const std:
 // within recovered_error_m; its frames from lost_within_s after its start on must be lost.
 
 struct IntegritySettings {
-  double on_map_error_m = 1.0;     ///< tracking_on_map farther than this is a broken promise [m]
-  double lost_error_m = 2.0;       ///< farther than this must be labelled lost ... [m]
-  double lost_within_s = 3.0;      ///< ... within this long [s]
-  double recovered_error_m = 0.3;  ///< an excursion ends when the estimate is back within this [m]
+  double on_map_error_m = 1.0;                           ///< tracking_on_map farther than this is a broken promise [m]
+  double lost_error_m = 2.0;                             ///< farther than this must be labelled lost ... [m]
+  double lost_within_s = 3.0;                            ///< ... within this long [s]
+  double recovered_error_m = 0.3;                        ///< an excursion ends when the estimate is back within this [m]
   std::vector<double> bucket_edges_m = {0.3, 1.0, 2.0};  ///< error buckets: [0, e0), [e0, e1), ..., [e_last, inf) [m]
 };
 
 struct IntegrityExcursion {
-  double start_s = 0.0;      ///< first pose beyond lost_error_m [s]
-  double lost_s = NAN;       ///< first pose labelled lost at or after the error passed on_map_error_m, in this stretch; NaN: never
-  double end_s = NAN;        ///< first pose back within recovered_error_m; NaN: never
+  double start_s = 0.0;  ///< first pose beyond lost_error_m [s]
+  double lost_s = NAN;   ///< first pose labelled lost at or after the error passed on_map_error_m, in this stretch; NaN: never
+  double end_s = NAN;    ///< first pose back within recovered_error_m; NaN: never
   double peak_error_m = 0.0;
 };
 
 struct IntegrityReport {
   std::vector<double> bucket_edges_m;
   std::map<std::string, std::vector<std::size_t>> counts;  ///< per status name: frames per error bucket
-  std::size_t on_map_violations = 0;   ///< frames tracking_on_map beyond on_map_error_m
-  std::size_t unflagged_frames = 0;    ///< frames of an excursion, lost_within_s after its start, not labelled lost
-  double time_beyond_s = 0.0;          ///< time spent beyond lost_error_m [s]
+  std::size_t on_map_violations = 0;                       ///< frames tracking_on_map beyond on_map_error_m
+  std::size_t unflagged_frames = 0;  ///< frames of an excursion, lost_within_s after its start, not labelled lost
+  double time_beyond_s = 0.0;        ///< time spent beyond lost_error_m [s]
   std::vector<IntegrityExcursion> excursions;
 };
 
@@ -227,17 +227,17 @@ struct EvalSettings {
 };
 
 struct EvalReport {
-  EvalSettings settings;                   ///< what produced this report
-  std::size_t ref_poses = 0;               ///< poses in the reference, before association
-  std::size_t est_poses = 0;               ///< poses in the estimate, before association
-  double ref_start_s = 0.0;                ///< first stamp of the reference [s]
+  EvalSettings settings;      ///< what produced this report
+  std::size_t ref_poses = 0;  ///< poses in the reference, before association
+  std::size_t est_poses = 0;  ///< poses in the estimate, before association
+  double ref_start_s = 0.0;   ///< first stamp of the reference [s]
   Association association;
-  std::vector<double> stamps;              ///< reference stamp of each associated pair [s]
-  std::vector<Isometry3> T_world_ref;      ///< associated reference poses
-  std::vector<Isometry3> T_world_est;      ///< associated estimated poses, aligned into the reference's world
-  SimilarityTransform alignment;           ///< identity for AlignMode::kNone
+  std::vector<double> stamps;          ///< reference stamp of each associated pair [s]
+  std::vector<Isometry3> T_world_ref;  ///< associated reference poses
+  std::vector<Isometry3> T_world_est;  ///< associated estimated poses, aligned into the reference's world
+  SimilarityTransform alignment;       ///< identity for AlignMode::kNone
   ApeResult ape;
-  Status rpe_status;                       ///< why `rpe` is empty when it is (skipped, too short for delta)
+  Status rpe_status;  ///< why `rpe` is empty when it is (skipped, too short for delta)
   RpeResult rpe;
   CorruptionResult corruption;
 };
@@ -274,13 +274,14 @@ struct ChallengeInterval {
 Result<std::vector<ChallengeInterval>> read_challenge_intervals(const std::string& path);
 
 struct PlotSettings {
-  std::string title;                          ///< first line of the figure's title; empty: "Trajectory evaluation"
-  std::string ref_label = "ground truth";     ///< legend entry of the reference
-  std::string est_label = "estimate";         ///< legend entry of the estimate
-  const PointCloud* map = nullptr;            ///< drawn top-down under the trajectories, in the reference's world; not owned, may be null
-  std::vector<ChallengeInterval> intervals;   ///< shaded on the error-over-time panel
-  std::vector<TrackingStatus> est_status;     ///< per associated pose (report.stamps): the estimate coloured by status; empty: one colour
-  int width_px = 1400;                        ///< figure width [px]; the height follows
+  std::string title;                       ///< first line of the figure's title; empty: "Trajectory evaluation"
+  std::string ref_label = "ground truth";  ///< legend entry of the reference
+  std::string est_label = "estimate";      ///< legend entry of the estimate
+  const PointCloud* map = nullptr;  ///< drawn top-down under the trajectories, in the reference's world; not owned, may be null
+  std::vector<ChallengeInterval> intervals;  ///< shaded on the error-over-time panel
+  std::vector<TrackingStatus>
+      est_status;       ///< per associated pose (report.stamps): the estimate coloured by status; empty: one colour
+  int width_px = 1400;  ///< figure width [px]; the height follows
 };
 
 /// Writes a figure of two panels: the trajectories seen from above (the plane of the two axes

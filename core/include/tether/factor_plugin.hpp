@@ -31,9 +31,9 @@ struct StateRef {
 
 /// Read-only view of one frame of the window.
 struct WindowFrame {
-  std::uint64_t index = 0;                         ///< source frame number
-  double stamp = 0.0;                              ///< [s]
-  Isometry3 T_world_imu = Isometry3::Identity();   ///< current estimate
+  std::uint64_t index = 0;                        ///< source frame number
+  double stamp = 0.0;                             ///< [s]
+  Isometry3 T_world_imu = Isometry3::Identity();  ///< current estimate
   Vector3 v_world = Vector3::Zero();
   Vector6 bias = Vector6::Zero();
 };
@@ -47,8 +47,7 @@ class FactorWindow {
   /// Adds a residual block over `states` (in the order of the cost function's parameter blocks).
   /// The window takes ownership of `cost` and `loss` (loss may be null) in every case. Returns
   /// false, and adds nothing, when a state is outside the window or the block sizes disagree.
-  virtual bool add_residual(ceres::CostFunction* cost, ceres::LossFunction* loss,
-                            const std::vector<StateRef>& states) = 0;
+  virtual bool add_residual(ceres::CostFunction* cost, ceres::LossFunction* loss, const std::vector<StateRef>& states) = 0;
 };
 
 /// Threading: every call comes from the pipeline thread.

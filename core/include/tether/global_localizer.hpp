@@ -20,9 +20,10 @@ struct GlobalSearchHint {
 
 /// One candidate pose, as found by the search (before core refines and verifies it).
 struct PoseHypothesis {
-  Isometry3 T_world_imu = Isometry3::Identity();  ///< x, y, (z), yaw found; roll/pitch as given by the gravity-aligned scan (identity)
-  double score = 0.0;                             ///< the module's own score, higher is better
-  double overlap = 0.0;                           ///< fraction of scan points that hit occupied map space [0, 1]
+  Isometry3 T_world_imu =
+      Isometry3::Identity();  ///< x, y, (z), yaw found; roll/pitch as given by the gravity-aligned scan (identity)
+  double score = 0.0;         ///< the module's own score, higher is better
+  double overlap = 0.0;       ///< fraction of scan points that hit occupied map space [0, 1]
 };
 
 /// Threading: called from the pipeline thread only; may use ModuleContext::num_threads internally.
@@ -37,8 +38,8 @@ class GlobalLocalizer : public Module {
   /// position (z up, roll and pitch already removed; yaw unknown). Fills `ranked` with at most
   /// `max_hypotheses` candidates, best first. Returns ok with no hypotheses when nothing
   /// matched; an error only for unusable input (an empty scan, no map).
-  virtual Status localize(const PointCloud& scan, const GlobalSearchHint& hint,
-                          std::size_t max_hypotheses, std::vector<PoseHypothesis>& ranked) = 0;
+  virtual Status localize(const PointCloud& scan, const GlobalSearchHint& hint, std::size_t max_hypotheses,
+                          std::vector<PoseHypothesis>& ranked) = 0;
 };
 
 }  // namespace tether

@@ -18,7 +18,7 @@ struct ModuleInfo {
   ModuleKind kind = ModuleKind::kSource;
   std::string version;
   std::string description;
-  std::string path;       ///< the library file
+  std::string path;  ///< the library file
   ParamTable params;
 };
 
@@ -72,8 +72,7 @@ class ModuleHost {
  private:
   // The object as returned by the library (a pointer to the kind's interface); its deleter calls
   // the library's destroy() and holds the library loaded.
-  Result<std::shared_ptr<void>> create_raw(ModuleKind kind, const std::string& name,
-                                             const std::string& path) const;
+  Result<std::shared_ptr<void>> create_raw(ModuleKind kind, const std::string& name, const std::string& path) const;
   Result<std::shared_ptr<LoadedLibrary>> open(const std::string& path) const;
 
   std::vector<std::string> search_path_;

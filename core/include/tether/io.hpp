@@ -29,9 +29,9 @@ Status write_pcd(const std::string& path, const PointCloud& cloud);
 /// How an IMU CSV is laid out.
 struct ImuCsvFormat {
   std::vector<int> columns = {0, 1, 2, 3, 4, 5, 6};  ///< columns of stamp ax ay az gx gy gz
-  double stamp_scale = 1.0;   ///< multiplies the stamp to seconds (1e-9 for nanoseconds)
-  double acc_scale = 1.0;     ///< multiplies the accelerometer to m/s^2 (9.80665 for g)
-  double gyro_scale = 1.0;    ///< multiplies the gyro to rad/s (pi/180 for deg/s)
+  double stamp_scale = 1.0;                          ///< multiplies the stamp to seconds (1e-9 for nanoseconds)
+  double acc_scale = 1.0;                            ///< multiplies the accelerometer to m/s^2 (9.80665 for g)
+  double gyro_scale = 1.0;                           ///< multiplies the gyro to rad/s (pi/180 for deg/s)
 };
 
 /// Reads an IMU file: comma- or whitespace-separated, lines starting with '#' and a non-numeric

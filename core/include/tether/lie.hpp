@@ -76,8 +76,7 @@ inline Eigen::Matrix3d so3_right_jacobian_inverse(const Eigen::Vector3d& phi) {
   const Eigen::Matrix3d W = skew(phi);
   if (theta < 1e-5) return Eigen::Matrix3d::Identity() + 0.5 * W + W * W / 12.0;
   const double t2 = theta * theta;
-  return Eigen::Matrix3d::Identity() + 0.5 * W +
-         (1.0 / t2 - (1.0 + std::cos(theta)) / (2.0 * theta * std::sin(theta))) * W * W;
+  return Eigen::Matrix3d::Identity() + 0.5 * W + (1.0 / t2 - (1.0 + std::cos(theta)) / (2.0 * theta * std::sin(theta))) * W * W;
 }
 
 /// Exp: se(3) -> SE(3) for xi = [omega; v].
@@ -102,8 +101,6 @@ inline Eigen::Matrix<double, 6, 1> se3_log(const Eigen::Isometry3d& T) {
 }
 
 /// Rotation angle of T [rad] and translation norm [m]: the usual registration error pair.
-inline double rotation_angle(const Eigen::Isometry3d& T) {
-  return so3_log(Eigen::Matrix3d(T.linear())).norm();
-}
+inline double rotation_angle(const Eigen::Isometry3d& T) { return so3_log(Eigen::Matrix3d(T.linear())).norm(); }
 
 }  // namespace tether

@@ -33,9 +33,9 @@ namespace tether {
 using MapLoader = std::function<Result<PointCloud>(const std::string& map_path)>;
 
 struct MapCacheOptions {
-  std::string cache_path;    ///< "" = next to the map (see above); else this exact file
-  bool read_cache = true;    ///< false: always rebuild (the cache is still written if write_cache)
-  bool write_cache = true;   ///< false: never write a cache file
+  std::string cache_path;   ///< "" = next to the map (see above); else this exact file
+  bool read_cache = true;   ///< false: always rebuild (the cache is still written if write_cache)
+  bool write_cache = true;  ///< false: never write a cache file
 };
 
 /// What load_or_build_map_target did.

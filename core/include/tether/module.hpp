@@ -66,12 +66,12 @@ enum tether_module_kind : std::uint32_t {
 
 /// The descriptor a module library exports. All strings are static and NUL-terminated.
 struct tether_module_descriptor {
-  std::uint32_t abi_version;   ///< TETHER_ABI_VERSION the module was built with
-  const char* cxx_abi;         ///< TETHER_CXX_ABI_TAG the module was built with
-  std::uint32_t kind;          ///< a tether_module_kind
-  const char* name;            ///< module name used in pipelines, e.g. "vgicp"
-  const char* version;         ///< the module's own version, e.g. "1.2.0"
-  const char* description;     ///< one line
+  std::uint32_t abi_version;  ///< TETHER_ABI_VERSION the module was built with
+  const char* cxx_abi;        ///< TETHER_CXX_ABI_TAG the module was built with
+  std::uint32_t kind;         ///< a tether_module_kind
+  const char* name;           ///< module name used in pipelines, e.g. "vgicp"
+  const char* version;        ///< the module's own version, e.g. "1.2.0"
+  const char* description;    ///< one line
   /// Writes the module's parameter table into `table` (a tether::ParamTable*). Returns 0 on
   /// success; otherwise writes a NUL-terminated reason into `error` (capacity `error_size`).
   int (*describe)(void* table, char* error, std::size_t error_size);
@@ -137,12 +137,30 @@ class FactorPlugin;
 /// The kind that goes with an interface type.
 template <typename Interface>
 struct KindOf;
-template <> struct KindOf<Source> { static constexpr ModuleKind value = ModuleKind::kSource; };
-template <> struct KindOf<Preprocessor> { static constexpr ModuleKind value = ModuleKind::kPreprocess; };
-template <> struct KindOf<RegistrationBackend> { static constexpr ModuleKind value = ModuleKind::kRegistration; };
-template <> struct KindOf<GlobalLocalizer> { static constexpr ModuleKind value = ModuleKind::kGlobal; };
-template <> struct KindOf<Sink> { static constexpr ModuleKind value = ModuleKind::kSink; };
-template <> struct KindOf<FactorPlugin> { static constexpr ModuleKind value = ModuleKind::kFactor; };
+template <>
+struct KindOf<Source> {
+  static constexpr ModuleKind value = ModuleKind::kSource;
+};
+template <>
+struct KindOf<Preprocessor> {
+  static constexpr ModuleKind value = ModuleKind::kPreprocess;
+};
+template <>
+struct KindOf<RegistrationBackend> {
+  static constexpr ModuleKind value = ModuleKind::kRegistration;
+};
+template <>
+struct KindOf<GlobalLocalizer> {
+  static constexpr ModuleKind value = ModuleKind::kGlobal;
+};
+template <>
+struct KindOf<Sink> {
+  static constexpr ModuleKind value = ModuleKind::kSink;
+};
+template <>
+struct KindOf<FactorPlugin> {
+  static constexpr ModuleKind value = ModuleKind::kFactor;
+};
 
 namespace detail {
 
@@ -193,17 +211,16 @@ void destroy_impl(void* object) noexcept {
 /// Defines the module entry point. `Interface` is one of the kind interfaces (tether::Source,
 /// tether::Preprocessor, ...); `Class` derives from it, is default-constructible and has
 /// `static tether::ParamTable parameters()`. Use once per shared library.
-#define TETHER_MODULE(Interface, Class, NAME, VERSION, DESCRIPTION)                                   \
-  extern "C" TETHER_EXPORT const tether_module_descriptor* tether_module_entry(void) {               \
-    static const tether_module_descriptor descriptor = {                                             \
-        TETHER_ABI_VERSION,                                                                          \
-        TETHER_CXX_ABI_TAG,                                                                          \
-        static_cast<std::uint32_t>(::tether::KindOf<Interface>::value),                              \
-        NAME,                                                                                        \
-        VERSION,                                                                                     \
-        DESCRIPTION,                                                                                 \
-        &::tether::detail::describe_impl<Class>,                                                     \
-        &::tether::detail::create_impl<Interface, Class>,                                            \
-        &::tether::detail::destroy_impl<Interface>};                                                 \
-    return &descriptor;                                                                              \
+#define TETHER_MODULE(Interface, Class, NAME, VERSION, DESCRIPTION)                                                     \
+  extern "C" TETHER_EXPORT const tether_module_descriptor* tether_module_entry(void) {                                  \
+    static const tether_module_descriptor descriptor = {TETHER_ABI_VERSION,                                             \
+                                                        TETHER_CXX_ABI_TAG,                                             \
+                                                        static_cast<std::uint32_t>(::tether::KindOf<Interface>::value), \
+                                                        NAME,                                                           \
+                                                        VERSION,                                                        \
+                                                        DESCRIPTION,                                                    \
+                                                        &::tether::detail::describe_impl<Class>,                        \
+                                                        &::tether::detail::create_impl<Interface, Class>,               \
+                                                        &::tether::detail::destroy_impl<Interface>};                    \
+    return &descriptor;                                                                                                 \
   }

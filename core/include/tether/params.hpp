@@ -28,16 +28,16 @@ const char* to_string(ParamType type);
 
 /// One declared parameter. Nested keys use dots: "imu.acc_noise" is `imu: { acc_noise: ... }`.
 struct ParamSpec {
-  std::string name;                    ///< key, dotted for nested maps
+  std::string name;  ///< key, dotted for nested maps
   ParamType type = ParamType::kDouble;
-  std::string default_value;           ///< YAML text of the default; empty when required or when there is none
-  std::string unit;                    ///< "m", "s", "rad", "deg", "Hz", "" when unitless
-  std::string doc;                     ///< one line
-  bool required = false;               ///< must be given (no default)
-  std::optional<double> min;           ///< inclusive lower bound for numbers (each element for lists)
-  std::optional<double> max;           ///< inclusive upper bound
-  std::vector<std::string> choices;    ///< for kEnum
-  int list_size = 0;                   ///< for kDoubleList: required length, 0 = any
+  std::string default_value;         ///< YAML text of the default; empty when required or when there is none
+  std::string unit;                  ///< "m", "s", "rad", "deg", "Hz", "" when unitless
+  std::string doc;                   ///< one line
+  bool required = false;             ///< must be given (no default)
+  std::optional<double> min;         ///< inclusive lower bound for numbers (each element for lists)
+  std::optional<double> max;         ///< inclusive upper bound
+  std::vector<std::string> choices;  ///< for kEnum
+  int list_size = 0;                 ///< for kDoubleList: required length, 0 = any
 };
 
 /// The parameter table of a module or of a core section. Built with a fluent API:
@@ -49,11 +49,28 @@ class ParamTable {
   class Ref {
    public:
     explicit Ref(ParamSpec& spec) : spec_(&spec) {}
-    Ref& range(double min, double max) { spec_->min = min; spec_->max = max; return *this; }
-    Ref& at_least(double min) { spec_->min = min; return *this; }
-    Ref& at_most(double max) { spec_->max = max; return *this; }
-    Ref& required() { spec_->required = true; spec_->default_value.clear(); return *this; }
-    Ref& size(int n) { spec_->list_size = n; return *this; }
+    Ref& range(double min, double max) {
+      spec_->min = min;
+      spec_->max = max;
+      return *this;
+    }
+    Ref& at_least(double min) {
+      spec_->min = min;
+      return *this;
+    }
+    Ref& at_most(double max) {
+      spec_->max = max;
+      return *this;
+    }
+    Ref& required() {
+      spec_->required = true;
+      spec_->default_value.clear();
+      return *this;
+    }
+    Ref& size(int n) {
+      spec_->list_size = n;
+      return *this;
+    }
 
    private:
     ParamSpec* spec_;
@@ -68,7 +85,8 @@ class ParamTable {
   /// An input file or folder; `fallback` may be empty (then the parameter is optional unless marked required).
   Ref add_input_path(const std::string& name, const std::string& fallback, const std::string& doc);
   Ref add_output_path(const std::string& name, const std::string& fallback, const std::string& doc);
-  Ref add_double_list(const std::string& name, const std::vector<double>& fallback, const std::string& unit, const std::string& doc);
+  Ref add_double_list(const std::string& name, const std::vector<double>& fallback, const std::string& unit,
+                      const std::string& doc);
   Ref add_string_list(const std::string& name, const std::vector<std::string>& fallback, const std::string& doc);
   Ref add_any(const std::string& name, const std::string& doc);
 
@@ -97,8 +115,7 @@ struct ValidationOptions {
 /// Checks `node` (a map) against `table` and appends every problem to `out`: unknown keys (with a
 /// did-you-mean), wrong types, values out of range or not among the choices, missing required
 /// keys, input paths that do not exist. Never throws.
-void validate(const Config& node, const ParamTable& table, const ValidationOptions& options,
-              std::vector<Diagnostic>& out);
+void validate(const Config& node, const ParamTable& table, const ValidationOptions& options, std::vector<Diagnostic>& out);
 
 /// A copy of `node` in which every parameter of `table` that is absent and has a default is set
 /// to it, so that modules can read all of their parameters with Config::get.

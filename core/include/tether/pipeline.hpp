@@ -19,12 +19,12 @@ namespace tether {
 
 /// A top-level section of a pipeline file and what it holds.
 struct PipelineSection {
-  std::string key;            ///< "source", "preprocess", ...
+  std::string key;  ///< "source", "preprocess", ...
   enum class Shape { kCoreParams, kModule, kModuleList } shape = Shape::kCoreParams;
   ModuleKind kind = ModuleKind::kSource;  ///< for kModule / kModuleList
   std::string module_key = "module";      ///< key that names the module ("plugin" for factors)
   bool required = false;
-  ParamTable params;                      ///< for kCoreParams
+  ParamTable params;  ///< for kCoreParams
   std::string doc;
 };
 
@@ -56,7 +56,7 @@ struct RunOptions {
   long max_frames = -1;                   ///< stop after this many scans (-1: all)
   bool plot = true;                       ///< with a reference: plot.png (map, truth, estimate by status, error over time)
   std::function<void(const RunProgress&)> on_progress;  ///< after each event that made frames ready
-  const std::atomic<bool>* stop = nullptr;               ///< set (by a signal handler) to end the run cleanly
+  const std::atomic<bool>* stop = nullptr;              ///< set (by a signal handler) to end the run cleanly
 };
 
 /// Percentiles of a per-frame time series [ms].
@@ -67,21 +67,21 @@ struct TimingStats {
 
 /// What a run did, also written to `summary.json` in the output folder.
 struct RunSummary {
-  std::size_t frames = 0;            ///< scans that went through the chain
-  std::size_t dropped_frames = 0;    ///< scans a stage refused
+  std::size_t frames = 0;          ///< scans that went through the chain
+  std::size_t dropped_frames = 0;  ///< scans a stage refused
   std::size_t imu_samples = 0;
   std::size_t reference_poses = 0;
   std::size_t aux_measurements = 0;
-  std::size_t points_in = 0;         ///< points read, all frames
-  std::size_t points_out = 0;        ///< points after preprocessing, all frames
-  double data_duration = 0.0;        ///< [s] from the first to the last event
-  double wall_time = 0.0;            ///< [s]
-  double real_time_factor = 0.0;     ///< data_duration / wall_time
+  std::size_t points_in = 0;      ///< points read, all frames
+  std::size_t points_out = 0;     ///< points after preprocessing, all frames
+  double data_duration = 0.0;     ///< [s] from the first to the last event
+  double wall_time = 0.0;         ///< [s]
+  double real_time_factor = 0.0;  ///< data_duration / wall_time
   TimingStats preprocess_ms;
   TimingStats optimize_ms;
   TimingStats total_ms;
   std::map<std::string, TimingStats> stage_ms;  ///< per preprocess instance
-  std::string estimator = "none";    ///< "tight", "odometry", "decoupled", or "none" (no registration / initial state)
+  std::string estimator = "none";               ///< "tight", "odometry", "decoupled", or "none" (no registration / initial state)
   std::string output_dir;
   std::map<std::string, std::size_t> status_counts;  ///< frames per tracking status
 
@@ -89,31 +89,31 @@ struct RunSummary {
   bool evaluated = false;
   std::size_t evaluated_poses = 0;
   double ate_rmse = 0.0, ate_mean = 0.0, ate_std = 0.0, ate_median = 0.0, ate_max = 0.0;  ///< [m]
-  double rotation_rmse_deg = 0.0;    ///< [deg]
-  std::size_t corruptions = 0;       ///< times the estimate left the reference by more than the threshold
-  double time_corrupted = 0.0;       ///< [s]
+  double rotation_rmse_deg = 0.0;                                                         ///< [deg]
+  std::size_t corruptions = 0;  ///< times the estimate left the reference by more than the threshold
+  double time_corrupted = 0.0;  ///< [s]
   std::size_t backend_evaluations = 0;
   std::size_t marginalized_frames = 0;
   // Global initialization (no init.pose): attempts, and the time it took.
   std::size_t init_attempts = 0;
   bool init_verified = false;
-  double init_stamp = 0.0;           ///< [s] data time of the frame tracking started from
-  double init_compute_ms = 0.0;      ///< gravity + search + refinement of every attempt, summed
+  double init_stamp = 0.0;       ///< [s] data time of the frame tracking started from
+  double init_compute_ms = 0.0;  ///< gravity + search + refinement of every attempt, summed
   double init_gravity_ms = 0.0, init_search_ms = 0.0, init_refine_ms = 0.0;  ///< of the attempt that verified
   // Re-localization after `lost` (init.relocalize).
   std::size_t relocalization_attempts = 0;
-  std::size_t relocalizations = 0;   ///< attempts that verified (the estimator restarted there)
+  std::size_t relocalizations = 0;  ///< attempts that verified (the estimator restarted there)
   struct Relocalization {
-    double stamp = 0.0;              ///< [s] the frame the estimator restarted from
+    double stamp = 0.0;                             ///< [s] the frame the estimator restarted from
     Isometry3 T_world_imu = Isometry3::Identity();  ///< the verified pose
-    double error_m = NAN;            ///< against the reference (NaN: no reference pose there)
+    double error_m = NAN;                           ///< against the reference (NaN: no reference pose there)
   };
   std::vector<Relocalization> relocalization_events;
   std::size_t wrong_relocalizations = 0;  ///< verified more than 1 m or 5 deg from the reference
   // Integrity against the reference: did the statuses tell the truth (eval.hpp)?
   bool integrity_evaluated = false;
   IntegrityReport integrity;
-  std::string plot_path;             ///< the evaluation plot, when written
+  std::string plot_path;  ///< the evaluation plot, when written
 
   std::string to_json() const;
 };

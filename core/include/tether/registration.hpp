@@ -56,19 +56,19 @@ class IncrementalTarget : public TargetModel {
 /// its exact derivative and hessian its Gauss-Newton approximation (symmetric, positive
 /// semi-definite).
 struct RegistrationTerms {
-  double cost = 0.0;                      ///< sum of per-point errors (unitless Mahalanobis)
-  Vector6 gradient = Vector6::Zero();     ///< d cost / d xi
-  Matrix6 hessian = Matrix6::Zero();      ///< Gauss-Newton approximation of d^2 cost / d xi^2
-  std::size_t inliers = 0;                ///< source points that found a correspondence
-  std::size_t num_points = 0;             ///< source points evaluated
+  double cost = 0.0;                   ///< sum of per-point errors (unitless Mahalanobis)
+  Vector6 gradient = Vector6::Zero();  ///< d cost / d xi
+  Matrix6 hessian = Matrix6::Zero();   ///< Gauss-Newton approximation of d^2 cost / d xi^2
+  std::size_t inliers = 0;             ///< source points that found a correspondence
+  std::size_t num_points = 0;          ///< source points evaluated
 };
 
 /// Settings for the standalone alignment.
 struct AlignSettings {
-  int max_iterations = 30;             ///< Levenberg-Marquardt iterations
-  double rotation_epsilon = 1e-4;      ///< [rad] stop when the update's rotation is below this...
-  double translation_epsilon = 1e-4;   ///< [m] ...and its translation below this
-  double initial_lambda = 1e-6;        ///< LM damping at the first iteration
+  int max_iterations = 30;            ///< Levenberg-Marquardt iterations
+  double rotation_epsilon = 1e-4;     ///< [rad] stop when the update's rotation is below this...
+  double translation_epsilon = 1e-4;  ///< [m] ...and its translation below this
+  double initial_lambda = 1e-6;       ///< LM damping at the first iteration
   /// Run the target's coarser levels first (a backend's `coarse_levels`), which widens the basin to
   /// about a metre and several degrees. Off when T_init is already good to a voxel (an IMU
   /// prediction), where they would only cost time.
@@ -78,9 +78,9 @@ struct AlignSettings {
 /// Outcome of align().
 struct AlignResult {
   Isometry3 T_target_source = Isometry3::Identity();
-  RegistrationTerms terms;             ///< at the final pose
+  RegistrationTerms terms;  ///< at the final pose
   int iterations = 0;
-  bool converged = false;              ///< the update fell below the epsilons
+  bool converged = false;  ///< the update fell below the epsilons
 };
 
 /// What is wrong with a cloud as a registration input, or ok: empty, a non-finite point, fewer
@@ -114,13 +114,13 @@ class RegistrationBackend : public Module {
   /// The registration error of `source` against `target` at `T_target_source`. Both models must
   /// come from this backend (kInvalidArgument otherwise). A pose with no overlap is not an
   /// error: it returns ok with inliers == 0 and zero terms.
-  virtual Status evaluate(const TargetModel& target, const SourceModel& source,
-                          const Isometry3& T_target_source, RegistrationTerms& terms) const = 0;
+  virtual Status evaluate(const TargetModel& target, const SourceModel& source, const Isometry3& T_target_source,
+                          RegistrationTerms& terms) const = 0;
 
   /// Aligns `source` to `target` from `T_init` by minimizing evaluate()'s cost. The default is
   /// Levenberg-Marquardt on SE(3) over evaluate(); backends may override with a faster one.
-  virtual Result<AlignResult> align(const TargetModel& target, const SourceModel& source,
-                                    const Isometry3& T_init, const AlignSettings& settings) const;
+  virtual Result<AlignResult> align(const TargetModel& target, const SourceModel& source, const Isometry3& T_init,
+                                    const AlignSettings& settings) const;
 
   /// Serializes a target built by build_target(cloud) for the map cache. Default: kUnsupported.
   virtual Status save_target(const TargetModel& target, std::ostream& out) const;

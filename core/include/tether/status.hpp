@@ -49,8 +49,8 @@ const char* to_string(Status::Code code);
 template <typename T>
 class Result {
  public:
-  Result(T value) : data_(std::move(value)) {}           // NOLINT(google-explicit-constructor)
-  Result(Status status) : data_(std::move(status)) {}    // NOLINT(google-explicit-constructor)
+  Result(T value) : data_(std::move(value)) {}         // NOLINT(google-explicit-constructor)
+  Result(Status status) : data_(std::move(status)) {}  // NOLINT(google-explicit-constructor)
 
   bool is_ok() const { return std::holds_alternative<T>(data_); }
   explicit operator bool() const { return is_ok(); }

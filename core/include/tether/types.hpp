@@ -56,29 +56,29 @@ using PointCloudConstPtr = std::shared_ptr<const PointCloud>;
 
 /// One IMU measurement in the IMU frame.
 struct ImuSample {
-  double stamp = 0.0;                         ///< [s]
-  Vector3 acc = Vector3::Zero();              ///< specific force [m/s^2] (about +9.81 on z when level and at rest)
-  Vector3 gyro = Vector3::Zero();             ///< angular rate [rad/s]
+  double stamp = 0.0;              ///< [s]
+  Vector3 acc = Vector3::Zero();   ///< specific force [m/s^2] (about +9.81 on z when level and at rest)
+  Vector3 gyro = Vector3::Zero();  ///< angular rate [rad/s]
 };
 
 /// A scan as emitted by a source: points in the lidar frame, with per-point time if the sensor has it.
 struct Scan {
-  std::uint64_t index = 0;   ///< frame number within the source, from 0
-  PointCloudPtr cloud;       ///< never null for an emitted scan; may be empty (a blackout)
+  std::uint64_t index = 0;  ///< frame number within the source, from 0
+  PointCloudPtr cloud;      ///< never null for an emitted scan; may be empty (a blackout)
 };
 
 /// A reference pose (ground truth or a reference trajectory) of the IMU frame in the world.
 struct ReferencePose {
-  double stamp = 0.0;                          ///< [s]
+  double stamp = 0.0;  ///< [s]
   Isometry3 T_world_imu = Isometry3::Identity();
 };
 
 /// A measurement for factor plugins (GNSS fix, wheel odometry, a user tag...).
 struct AuxMeasurement {
-  double stamp = 0.0;                   ///< [s]
-  std::string kind;                     ///< what it is, e.g. "position"; plugins pick the kinds they consume
-  Eigen::VectorXd value;                ///< the measurement, units defined by `kind`
-  Eigen::MatrixXd covariance;           ///< square, value.size() x value.size(); may be empty (unknown)
+  double stamp = 0.0;          ///< [s]
+  std::string kind;            ///< what it is, e.g. "position"; plugins pick the kinds they consume
+  Eigen::VectorXd value;       ///< the measurement, units defined by `kind`
+  Eigen::MatrixXd covariance;  ///< square, value.size() x value.size(); may be empty (unknown)
 };
 
 /// Everything a source can emit, in time order.
@@ -100,9 +100,9 @@ const char* to_string(TrackingStatus status);
 
 /// Per-frame timings [ms].
 struct FrameTimings {
-  double preprocess_ms = 0.0;   ///< the preprocess chain plus covariance estimation
-  double optimize_ms = 0.0;     ///< factor creation, optimization, marginalization
-  double total_ms = 0.0;        ///< everything for this frame
+  double preprocess_ms = 0.0;  ///< the preprocess chain plus covariance estimation
+  double optimize_ms = 0.0;    ///< factor creation, optimization, marginalization
+  double total_ms = 0.0;       ///< everything for this frame
   // The estimator's part, split (their sum is the estimator's share of preprocess + optimize).
   double model_ms = 0.0;        ///< registration source model (covariances)
   double prealign_ms = 0.0;     ///< pre-alignment of the newest frame
@@ -116,13 +116,13 @@ struct FrameOutput {
   std::uint64_t index = 0;                        ///< frame number from the source
   double stamp = 0.0;                             ///< [s]
   Isometry3 T_world_imu = Isometry3::Identity();  ///< pose of the IMU frame in the world (map) frame
-  Matrix6 covariance = Matrix6::Zero();           ///< pose covariance in the tangent space [rot; trans] (rad^2, m^2); zero if unknown
-  Vector3 v_world = Vector3::Zero();              ///< velocity of the IMU in the world [m/s]
-  Vector3 acc_bias = Vector3::Zero();             ///< [m/s^2]
-  Vector3 gyro_bias = Vector3::Zero();            ///< [rad/s]
+  Matrix6 covariance = Matrix6::Zero();  ///< pose covariance in the tangent space [rot; trans] (rad^2, m^2); zero if unknown
+  Vector3 v_world = Vector3::Zero();     ///< velocity of the IMU in the world [m/s]
+  Vector3 acc_bias = Vector3::Zero();    ///< [m/s^2]
+  Vector3 gyro_bias = Vector3::Zero();   ///< [rad/s]
   TrackingStatus status = TrackingStatus::kInitializing;
   FrameTimings timings;
-  std::size_t num_points = 0;                     ///< points used after preprocessing
+  std::size_t num_points = 0;  ///< points used after preprocessing
 };
 
 }  // namespace tether

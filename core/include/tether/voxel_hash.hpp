@@ -16,8 +16,8 @@ constexpr std::uint64_t kEmptyKey = ~std::uint64_t(0);
 
 /// Packs voxel coordinates into one key; false when they are out of range.
 inline bool pack_voxel(std::int64_t x, std::int64_t y, std::int64_t z, std::uint64_t& key) {
-  if (x < -kVoxelCoordLimit || x > kVoxelCoordLimit || y < -kVoxelCoordLimit || y > kVoxelCoordLimit ||
-      z < -kVoxelCoordLimit || z > kVoxelCoordLimit) {
+  if (x < -kVoxelCoordLimit || x > kVoxelCoordLimit || y < -kVoxelCoordLimit || y > kVoxelCoordLimit || z < -kVoxelCoordLimit ||
+      z > kVoxelCoordLimit) {
     return false;
   }
   const std::uint64_t mask = (std::uint64_t(1) << 21) - 1;

@@ -17,7 +17,8 @@ namespace fs = std::filesystem;
 namespace {
 
 Status io_error(const std::string& path, const std::string& what) {
-  return Status::error(Status::Code::kIoError, path + ": " + what + (errno != 0 ? std::string(" (") + std::strerror(errno) + ")" : ""));
+  return Status::error(Status::Code::kIoError,
+                       path + ": " + what + (errno != 0 ? std::string(" (") + std::strerror(errno) + ")" : ""));
 }
 
 Eigen::Quaterniond quaternion_of(const Isometry3& T) { return tum_quaternion(Eigen::Matrix3d(T.linear())); }
@@ -87,7 +88,8 @@ Status write_intervals_csv(const std::string& path, const std::vector<DatasetInt
   out << "# start_s,end_s,label\n";
   for (const DatasetInterval& i : intervals) {
     if (i.label.find_first_of(",\n\r") != std::string::npos) {
-      return Status::error(Status::Code::kInvalidArgument, path + ": interval label '" + i.label + "' contains a comma or newline");
+      return Status::error(Status::Code::kInvalidArgument,
+                           path + ": interval label '" + i.label + "' contains a comma or newline");
     }
     out << g17(i.start) << ',' << g17(i.end) << ',' << i.label << '\n';
   }

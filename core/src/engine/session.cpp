@@ -35,10 +35,11 @@ void log_hypotheses(const GlobalInitAttempt& a) {
   for (const VerifiedHypothesis& h : a.hypotheses) {
     const Vector3 p = h.T_world_imu.translation();
     const Matrix3 R = h.T_world_imu.linear();
-    spdlog::debug("  hypothesis x {:.2f} y {:.2f} z {:.2f} m, yaw {:.1f} deg: score {:.3f}, {:.1f}% inliers, "
-                  "{:.1f}% on the surface, cost {:.3f} per inlier",
-                  p.x(), p.y(), p.z(), std::atan2(R(1, 0), R(0, 0)) * 180.0 / M_PI, h.score, 100.0 * h.inlier_fraction,
-                  100.0 * h.surface_fraction, h.cost_per_inlier);
+    spdlog::debug(
+        "  hypothesis x {:.2f} y {:.2f} z {:.2f} m, yaw {:.1f} deg: score {:.3f}, {:.1f}% inliers, "
+        "{:.1f}% on the surface, cost {:.3f} per inlier",
+        p.x(), p.y(), p.z(), std::atan2(R(1, 0), R(0, 0)) * 180.0 / M_PI, h.score, 100.0 * h.inlier_fraction,
+        100.0 * h.surface_fraction, h.cost_per_inlier);
   }
 }
 
@@ -63,11 +64,13 @@ class LocalizationSession::Impl {
       case SessionSetup::Start::kNone: break;
     }
     if (setup.relocalize && setup.localizer && setup.map) {
-      relocalizer = std::make_unique<GlobalInitializer>(setup.relocalize_settings, *setup.registration, setup.map, *setup.localizer);
+      relocalizer =
+          std::make_unique<GlobalInitializer>(setup.relocalize_settings, *setup.registration, setup.map, *setup.localizer);
       if (setup.map_points) relocalizer->set_map_points(*setup.map_points);
     }
     // Deskewing: scans wait for the IMU to cover their sweep, then get a motion prediction.
-    deskewing = std::any_of(setup.preprocess.begin(), setup.preprocess.end(), [](const auto& stage) { return stage.second->uses_motion(); });
+    deskewing = std::any_of(setup.preprocess.begin(), setup.preprocess.end(),
+                            [](const auto& stage) { return stage.second->uses_motion(); });
     if (deskewing) spdlog::info("deskewing: each scan with per-point times waits for the IMU to cover its sweep");
     // The deskew module extrapolates (and warns) past the prediction itself; the prediction stays
     // close to its samples, which cover every sweep the session hands out.
@@ -197,19 +200,22 @@ class LocalizationSession::Impl {
     const Vector3 p = state->T_world_imu.translation();
     const Matrix3 R = state->T_world_imu.linear();  // ZYX Euler angles for the log
     const double deg = 180.0 / M_PI;
-    spdlog::info("global initialization at {:.2f} s (attempt {}): x {:.2f} y {:.2f} z {:.2f} m, roll {:.2f} pitch {:.2f} "
-                 "yaw {:.2f} deg, {:.0f}% inliers; gravity {:.0f} ms, search {:.0f} ms, refinement {:.0f} ms",
-                 a.stamp, global_init->attempts(), p.x(), p.y(), p.z(), std::atan2(R(2, 1), R(2, 2)) * deg,
-                 std::asin(std::clamp(-R(2, 0), -1.0, 1.0)) * deg, std::atan2(R(1, 0), R(0, 0)) * deg,
-                 100.0 * a.hypotheses.front().inlier_fraction, a.gravity_ms, a.search_ms, a.refine_ms);
+    spdlog::info(
+        "global initialization at {:.2f} s (attempt {}): x {:.2f} y {:.2f} z {:.2f} m, roll {:.2f} pitch {:.2f} "
+        "yaw {:.2f} deg, {:.0f}% inliers; gravity {:.0f} ms, search {:.0f} ms, refinement {:.0f} ms",
+        a.stamp, global_init->attempts(), p.x(), p.y(), p.z(), std::atan2(R(2, 1), R(2, 2)) * deg,
+        std::asin(std::clamp(-R(2, 0), -1.0, 1.0)) * deg, std::atan2(R(1, 0), R(0, 0)) * deg,
+        100.0 * a.hypotheses.front().inlier_fraction, a.gravity_ms, a.search_ms, a.refine_ms);
     const Vector3 b0 = a.window_bias.acc, b1 = a.bias.acc;
-    spdlog::info("  the map's gravity direction is {:.2f} deg from the window's; accelerometer bias [{:.3f} {:.3f} {:.3f}] "
-                 "-> [{:.3f} {:.3f} {:.3f}] m/s^2",
-                 a.map_gravity_deg, b0.x(), b0.y(), b0.z(), b1.x(), b1.y(), b1.z());
+    spdlog::info(
+        "  the map's gravity direction is {:.2f} deg from the window's; accelerometer bias [{:.3f} {:.3f} {:.3f}] "
+        "-> [{:.3f} {:.3f} {:.3f}] m/s^2",
+        a.map_gravity_deg, b0.x(), b0.y(), b0.z(), b1.x(), b1.y(), b1.z());
     if (a.map_gravity_deg > 3.0) {
-      spdlog::warn("the map's gravity direction is {:.1f} deg from the IMU's: is the map's z axis up? (the global "
-                   "localizers and the start assume a gravity-aligned map)",
-                   a.map_gravity_deg);
+      spdlog::warn(
+          "the map's gravity direction is {:.1f} deg from the IMU's: is the map's z axis up? (the global "
+          "localizers and the start assume a gravity-aligned map)",
+          a.map_gravity_deg);
     }
     estimator->set_initial_state(*state);
   }
@@ -327,15 +333,14 @@ class LocalizationSession::Impl {
     requested.reset();
     stats.relocalizations.push_back(SessionStats::Relocalization{lost.stamp, *found});
     const Vector3 moved = found->translation() - lost.T_world_imu.translation();
-    spdlog::info("re-localized at {:.2f} s (attempt {}): moved {:.2f} m (x {:+.2f} y {:+.2f} z {:+.2f}), {:.0f}% inliers; "
-                 "search {:.0f} ms, refinement {:.0f} ms",
-                 lost.stamp, stats.relocalization_attempts, moved.norm(), moved.x(), moved.y(), moved.z(),
-                 100.0 * a.hypotheses.front().inlier_fraction, a.search_ms, a.refine_ms);
+    spdlog::info(
+        "re-localized at {:.2f} s (attempt {}): moved {:.2f} m (x {:+.2f} y {:+.2f} z {:+.2f}), {:.0f}% inliers; "
+        "search {:.0f} ms, refinement {:.0f} ms",
+        lost.stamp, stats.relocalization_attempts, moved.norm(), moved.x(), moved.y(), moved.z(),
+        100.0 * a.hypotheses.front().inlier_fraction, a.search_ms, a.refine_ms);
   }
 
-  static const char* status_word(const FrameOutput& frame) {
-    return frame.status == TrackingStatus::kLost ? "lost" : "asked";
-  }
+  static const char* status_word(const FrameOutput& frame) { return frame.status == TrackingStatus::kLost ? "lost" : "asked"; }
 
   static constexpr std::size_t kMaxAwaitingScans = 3;
 

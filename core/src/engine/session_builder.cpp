@@ -104,8 +104,9 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
   }
   if (relocalize && !pipeline.has("global")) {
     if (relocalize_asked) {
-      return Status::error(Status::Code::kInvalidArgument, init_node["relocalize"].location().to_string() +
-                                                               ": init.relocalize needs a `global:` localizer (bbs2d, bbs4d, ...)");
+      return Status::error(
+          Status::Code::kInvalidArgument,
+          init_node["relocalize"].location().to_string() + ": init.relocalize needs a `global:` localizer (bbs2d, bbs4d, ...)");
     }
     spdlog::info("re-localization: off (no `global:` localizer): a lost estimate stays lost");
     relocalize = false;
@@ -119,7 +120,8 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
   }
   if (footprint_wanted) {
     const auto t_footprint = Clock::now();
-    setup.footprint = std::make_shared<const MapFootprint>(MapFootprint::build(*setup.map_points, est_node.get<double>("footprint_cell")));
+    setup.footprint =
+        std::make_shared<const MapFootprint>(MapFootprint::build(*setup.map_points, est_node.get<double>("footprint_cell")));
     spdlog::info("map footprint: {} cells of {:.1f} m ({:.0f} ms); off the map there for {:.1f} s: lost", setup.footprint->size(),
                  setup.footprint->cell(), ms_since(t_footprint), settings.lost_after);
   }
@@ -150,7 +152,8 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
   if (relocalize && setup.localizer) {
     setup.relocalize = true;
     setup.relocalize_settings = g;
-    if (init_node.get<double>("relocalize_span") > 0.0) setup.relocalize_settings.scan_span = init_node.get<double>("relocalize_span");
+    if (init_node.get<double>("relocalize_span") > 0.0)
+      setup.relocalize_settings.scan_span = init_node.get<double>("relocalize_span");
     setup.relocalize_radius = init_node.get<double>("relocalize_radius");
     spdlog::info("re-localization: when tracking is lost, '{}' searches {}", setup.localizer_name,
                  setup.relocalize_radius > 0.0 ? fmt::format("{:.0f} m around the estimate", setup.relocalize_radius)
@@ -172,14 +175,16 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
       g.hint.position = Vector3(hint[0], hint[1], 0.0);
       g.hint.radius = hint[2];
     } else if (!hint.empty()) {
-      return Status::error(Status::Code::kInvalidArgument, init_node["hint"].location().to_string() + ": expected [x, y, radius]");
+      return Status::error(Status::Code::kInvalidArgument,
+                           init_node["hint"].location().to_string() + ": expected [x, y, radius]");
     }
     setup.start = SessionSetup::Start::kGlobal;
     spdlog::info("no initial pose: gravity estimation over {:.1f} s, then global localization with '{}'", g.gravity.window,
                  setup.localizer_name);
   } else {
-    spdlog::warn("no initial pose: set init.pose, init.from_reference, or a `global:` localizer (and a map); "
-                 "frames are reported as initializing");
+    spdlog::warn(
+        "no initial pose: set init.pose, init.from_reference, or a `global:` localizer (and a map); "
+        "frames are reported as initializing");
   }
   return setup;
 }

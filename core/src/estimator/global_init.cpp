@@ -76,8 +76,8 @@ std::optional<InitialState> GlobalInitializer::add_frame(const PointCloud& cloud
 }
 
 std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std::vector<PosedCloud>& frames,
-                                                                     const Isometry3& T_W_last, const GlobalSearchHint& hint,
-                                                                     std::chrono::steady_clock::time_point t_search) {
+                                                                       const Isometry3& T_W_last, const GlobalSearchHint& hint,
+                                                                       std::chrono::steady_clock::time_point t_search) {
   // The frames merged in W, and the same points in the last IMU frame for the refinement.
   PointCloud scan_W, scan_last;
   for (const PosedCloud& frame : frames) {
@@ -130,7 +130,9 @@ std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std
     VerifiedHypothesis v;
     v.T_world_imu = refined->T_target_source;
     v.score = h.score;
-    v.inlier_fraction = refined->terms.num_points ? static_cast<double>(refined->terms.inliers) / static_cast<double>(refined->terms.num_points) : 0.0;
+    v.inlier_fraction = refined->terms.num_points
+                            ? static_cast<double>(refined->terms.inliers) / static_cast<double>(refined->terms.num_points)
+                            : 0.0;
     v.cost_per_inlier = refined->terms.inliers ? refined->terms.cost / static_cast<double>(refined->terms.inliers) : 0.0;
     if (surface_.size() > 0) v.surface_fraction = surface_fraction(scan_last.points, v.T_world_imu);
     last_.hypotheses.push_back(v);
@@ -215,7 +217,8 @@ std::optional<InitialState> GlobalInitializer::attempt(double stamp) {
   std::vector<PosedCloud> posed;
   for (const ReferencePose& pose : gravity->trajectory) {
     if (pose.stamp < gravity->stamp - settings_.scan_span - 1e-6) continue;
-    const auto it = std::find_if(clouds_.begin(), clouds_.end(), [&](const PointCloudConstPtr& c) { return std::abs(c->stamp - pose.stamp) < 1e-6; });
+    const auto it = std::find_if(clouds_.begin(), clouds_.end(),
+                                 [&](const PointCloudConstPtr& c) { return std::abs(c->stamp - pose.stamp) < 1e-6; });
     if (it != clouds_.end()) posed.push_back(PosedCloud{*it, pose.T_world_imu});
   }
   const std::optional<VerifiedHypothesis> verified = search_and_verify(posed, gravity->T_world_imu, settings_.hint, t1);

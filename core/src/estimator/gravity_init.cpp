@@ -11,11 +11,11 @@
 #include <cstdio>
 #include <deque>
 #include <string>
-#include <utility>
 #include <tether/estimator/gravity_init.hpp>
 #include <tether/estimator/imu_factor.hpp>
 #include <tether/estimator/se3_manifold.hpp>
 #include <tether/lie.hpp>
+#include <utility>
 
 namespace tether {
 
@@ -23,9 +23,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double ms_since(Clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - start).count();
-}
+double ms_since(Clock::time_point start) { return std::chrono::duration<double, std::milli>(Clock::now() - start).count(); }
 
 std::string format_message(const char* format, double a, double b = 0.0, double c = 0.0) {
   char buffer[256];
@@ -162,11 +160,10 @@ Result<double> detect_accelerometer_scale(const std::vector<ImuSample>& samples,
   const double mean = sum / static_cast<double>(samples.size());
   if (std::abs(mean / gravity - 1.0) <= tolerance) return 1.0;
   if (std::abs(mean - 1.0) <= tolerance) return gravity;
-  return Status::error(
-      Status::Code::kInvalidArgument,
-      format_message("accelerometer units: the mean |acc| is %.4g, which fits neither m/s^2 (about %.4g) nor g "
-                     "(about 1); set the scale explicitly",
-                     mean, gravity));
+  return Status::error(Status::Code::kInvalidArgument,
+                       format_message("accelerometer units: the mean |acc| is %.4g, which fits neither m/s^2 (about %.4g) nor g "
+                                      "(about 1); set the scale explicitly",
+                                      mean, gravity));
 }
 
 Matrix3 rotation_aligning(const Vector3& mu_in, const Vector3& g_in) {
@@ -217,9 +214,7 @@ struct GravityInitializer::Impl {
     ++restarts;
   }
 
-  bool imu_covers(double t0, double t1) const {
-    return !imu.empty() && imu.front().stamp <= t0 && imu.back().stamp >= t1;
-  }
+  bool imu_covers(double t0, double t1) const { return !imu.empty() && imu.front().stamp <= t0 && imu.back().stamp >= t1; }
 
   // Registers frames waiting for IMU, in order; `force` also those the IMU does not reach yet.
   Status process_pending(bool force) {
@@ -297,8 +292,7 @@ struct GravityInitializer::Impl {
       const Isometry3 step = previous->T_odom_imu.inverse() * last->T_odom_imu;
       dR = so3_exp(Vector3(so3_log(Matrix3(step.linear())) * (dt / dt_prev))).toRotationMatrix();
     }
-    if (imu_covers(last->stamp, frame.stamp))
-      dR = GyroPath(imu, last->stamp, frame.stamp).at(frame.stamp).toRotationMatrix();
+    if (imu_covers(last->stamp, frame.stamp)) dR = GyroPath(imu, last->stamp, frame.stamp).at(frame.stamp).toRotationMatrix();
     Isometry3 T = last->T_odom_imu;
     T.linear() = last->T_odom_imu.linear() * dR;
     T.translation() += v_world * dt;
@@ -314,8 +308,7 @@ struct GravityInitializer::Impl {
       auto aligned = backend.align(*target, *source, T, settings.align);
       if (!aligned) return restart_from(frame, "registration: " + aligned.status().message(), true);
       const RegistrationTerms& terms = aligned->terms;
-      const double inliers =
-          terms.num_points ? static_cast<double>(terms.inliers) / static_cast<double>(terms.num_points) : 0.0;
+      const double inliers = terms.num_points ? static_cast<double>(terms.inliers) / static_cast<double>(terms.num_points) : 0.0;
       if (inliers < settings.min_inlier_fraction) {
         return restart_from(frame,
                             format_message("registration kept %.0f%% inliers (minimum %.0f%%)", 100.0 * inliers,
@@ -353,9 +346,8 @@ struct GravityInitializer::Impl {
     const double stamp = frame.stamp;
     Frame kept = std::move(frame);
     restart();
-    const Status status =
-        Status::error(Status::Code::kDegenerate,
-                      format_message("gravity init: frame at t = %.6f s: ", stamp) + reason + "; the window restarts");
+    const Status status = Status::error(Status::Code::kDegenerate, format_message("gravity init: frame at t = %.6f s: ", stamp) +
+                                                                       reason + "; the window restarts");
     if (retry) {
       kept.registered = false;
       frames.push_back(std::move(kept));
@@ -390,14 +382,14 @@ struct GravityInitializer::Impl {
     const double span = frames.back().stamp - frames.front().stamp;
     const int min_frames = std::max(2, settings.min_frames);
     if (static_cast<int>(frames.size()) < min_frames || span < settings.window - slack()) {
-      return format_message("gravity init: %.0f frames over %.3f s, the window needs %.3f s",
-                            static_cast<double>(frames.size()), span, settings.window) +
+      return format_message("gravity init: %.0f frames over %.3f s, the window needs %.3f s", static_cast<double>(frames.size()),
+                            span, settings.window) +
              format_message(" and %.0f frames", min_frames);
     }
     if (imu.empty()) return "gravity init: no IMU samples";
     if (imu.back().stamp < frames.back().stamp) {
-      return format_message("gravity init: the IMU ends at t = %.6f s, before the last frame at t = %.6f s",
-                            imu.back().stamp, frames.back().stamp);
+      return format_message("gravity init: the IMU ends at t = %.6f s, before the last frame at t = %.6f s", imu.back().stamp,
+                            frames.back().stamp);
     }
     return "";
   }
@@ -444,10 +436,9 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate(const std::pair<Vec
     if (!status) return Status::error(status.code(), "gravity init: " + status.message());
     max_gap = std::max(max_gap, preintegrations[k].longest_gap());
     if (preintegrations[k].longest_gap() > settings.max_imu_gap) {
-      return Status::error(
-          Status::Code::kInsufficientData,
-          format_message("gravity init: an IMU gap of %.3f s between the frames at t = %.6f and %.6f s",
-                         preintegrations[k].longest_gap(), frames[k].stamp, frames[k + 1].stamp));
+      return Status::error(Status::Code::kInsufficientData,
+                           format_message("gravity init: an IMU gap of %.3f s between the frames at t = %.6f and %.6f s",
+                                          preintegrations[k].longest_gap(), frames[k].stamp, frames[k + 1].stamp));
     }
   }
 
@@ -514,17 +505,17 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate(const std::pair<Vec
                                  new BiasPrior{1.0 / settings.acc_bias_sigma, 1.0 / settings.gyro_bias_sigma}),
                              nullptr, bias.data());
     if (given != nullptr) {
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<UpDirectionPrior, 3, 7>(
-                                   new UpDirectionPrior{-given->first, 1.0 / given->second}),
-                               nullptr, poses.back().data());
+      problem.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<UpDirectionPrior, 3, 7>(new UpDirectionPrior{-given->first, 1.0 / given->second}),
+          nullptr, poses.back().data());
     }
     for (std::size_t k = 0; k + 1 < n; ++k) {
       const Isometry3 T_meas = frames[k].T_odom_imu.inverse() * frames[k + 1].T_odom_imu;
-      rp_blocks.push_back(problem.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<RelativePoseError, 6, 7, 7>(
-              new RelativePoseError{Eigen::Quaterniond(T_meas.linear()).conjugate(), T_meas.translation(),
-                                    1.0 / settings.relative_rotation_sigma, 1.0 / settings.relative_translation_sigma}),
-          nullptr, poses[k].data(), poses[k + 1].data()));
+      rp_blocks.push_back(
+          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RelativePoseError, 6, 7, 7>(new RelativePoseError{
+                                       Eigen::Quaterniond(T_meas.linear()).conjugate(), T_meas.translation(),
+                                       1.0 / settings.relative_rotation_sigma, 1.0 / settings.relative_translation_sigma}),
+                                   nullptr, poses[k].data(), poses[k + 1].data()));
       imu_blocks.push_back(problem.AddResidualBlock(new ImuFactor(preintegrations[k]), nullptr, poses[k].data(),
                                                     velocities[k].data(), bias.data(), poses[k + 1].data(),
                                                     velocities[k + 1].data()));
@@ -560,11 +551,10 @@ Result<GravityInitResult> GravityInitializer::Impl::estimate(const std::pair<Vec
   result.imu_residual_rms = std::sqrt(imu_sq / (9.0 * pairs));
   result.relative_pose_residual_rms = std::sqrt(rp_sq / (6.0 * pairs));
   if (result.relative_pose_residual_rms > settings.max_relative_pose_rms) {
-    return Status::error(
-        Status::Code::kDegenerate,
-        format_message("gravity init: the odometry and the IMU disagree (relative-pose residual RMS %.2f, "
-                       "maximum %.2f): the registration may have slipped",
-                       result.relative_pose_residual_rms, settings.max_relative_pose_rms));
+    return Status::error(Status::Code::kDegenerate,
+                         format_message("gravity init: the odometry and the IMU disagree (relative-pose residual RMS %.2f, "
+                                        "maximum %.2f): the registration may have slipped",
+                                        result.relative_pose_residual_rms, settings.max_relative_pose_rms));
   }
 
   // The output frame: gravity-aligned, at the last frame's position, yaw 0 there.
@@ -621,8 +611,8 @@ Status GravityInitializer::add_frame(const PointCloud& cloud) {
     m.restart();
     return Status::error(
         Status::Code::kInsufficientData,
-        format_message("gravity init: frame at t = %.6f s has %.0f points (minimum %.0f); the window restarts",
-                       cloud.stamp, static_cast<double>(cloud.size()), static_cast<double>(m.settings.min_points)));
+        format_message("gravity init: frame at t = %.6f s has %.0f points (minimum %.0f); the window restarts", cloud.stamp,
+                       static_cast<double>(cloud.size()), static_cast<double>(m.settings.min_points)));
   }
   Impl::Frame frame;
   frame.stamp = cloud.stamp;

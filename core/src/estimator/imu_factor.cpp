@@ -51,8 +51,7 @@ ImuBiasRandomWalkFactor::ImuBiasRandomWalkFactor(const ImuNoiseSettings& noise, 
   sqrt_information_.tail<3>().setConstant(1.0 / (noise.gyro_bias_random_walk * sqrt_dt));
 }
 
-bool ImuBiasRandomWalkFactor::Evaluate(double const* const* parameters, double* residuals,
-                                       double** jacobians) const {
+bool ImuBiasRandomWalkFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const Eigen::Map<const Vector6> b_i(parameters[0]);
   const Eigen::Map<const Vector6> b_j(parameters[1]);
   Eigen::Map<Vector6> r(residuals);

@@ -62,8 +62,8 @@ void ImuMotionPrediction::clear() {
   generation_ = next_generation.fetch_add(1);
 }
 
-Status ImuMotionPrediction::reset(const ImuSample* samples, std::size_t count, double state_stamp,
-                                  const NavState& state, const ImuBias& bias, double begin, double end) {
+Status ImuMotionPrediction::reset(const ImuSample* samples, std::size_t count, double state_stamp, const NavState& state,
+                                  const ImuBias& bias, double begin, double end) {
   clear();
   if (!std::isfinite(state_stamp) || !state.T_world_imu.matrix().allFinite() || !state.v_world.allFinite() ||
       !bias.acc.allFinite() || !bias.gyro.allFinite()) {
@@ -74,8 +74,8 @@ Status ImuMotionPrediction::reset(const ImuSample* samples, std::size_t count, d
   return status;
 }
 
-Status ImuMotionPrediction::reset_gyro_only(const ImuSample* samples, std::size_t count, const Vector3& gyro_bias,
-                                            double begin, double end) {
+Status ImuMotionPrediction::reset_gyro_only(const ImuSample* samples, std::size_t count, const Vector3& gyro_bias, double begin,
+                                            double end) {
   clear();
   if (!gyro_bias.allFinite()) return Status::error(Status::Code::kInvalidArgument, "imu motion: gyro bias is not finite");
   ImuBias bias;
@@ -83,8 +83,8 @@ Status ImuMotionPrediction::reset_gyro_only(const ImuSample* samples, std::size_
   return build(samples, count, 0.0, nullptr, bias, begin, end);
 }
 
-Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, double anchor_stamp,
-                                  const NavState* anchor, const ImuBias& bias, double begin, double end) {
+Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, double anchor_stamp, const NavState* anchor,
+                                  const ImuBias& bias, double begin, double end) {
   if (count == 0) return Status::error(Status::Code::kInsufficientData, "imu motion: no IMU sample");
   if (std::isnan(begin) || std::isnan(end) || begin > end) {
     return Status::error(Status::Code::kInvalidArgument, "imu motion: the span [begin, end] is empty or NaN");
@@ -97,10 +97,10 @@ Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, d
   if (Status s = validate(samples, lo == 0 ? 0 : lo - 1, std::min(hi + 1, count - 1)); !s.is_ok()) return s;
   if (anchor && (anchor_stamp < samples[0].stamp - settings_.max_extrapolation ||
                  anchor_stamp > samples[count - 1].stamp + settings_.max_extrapolation)) {
-    return Status::error(Status::Code::kInsufficientData,
-                         "imu motion: the state stamp " + std::to_string(anchor_stamp) +
-                             " is outside the IMU samples [" + std::to_string(samples[0].stamp) + ", " +
-                             std::to_string(samples[count - 1].stamp) + "] beyond the allowed extrapolation");
+    return Status::error(Status::Code::kInsufficientData, "imu motion: the state stamp " + std::to_string(anchor_stamp) +
+                                                              " is outside the IMU samples [" + std::to_string(samples[0].stamp) +
+                                                              ", " + std::to_string(samples[count - 1].stamp) +
+                                                              "] beyond the allowed extrapolation");
   }
   covered_begin_ = lo == 0 ? samples[0].stamp - settings_.max_extrapolation : midpoint(samples, lo);
   covered_end_ = hi + 1 == count ? samples[count - 1].stamp + settings_.max_extrapolation : midpoint(samples, hi + 1);
@@ -112,8 +112,8 @@ Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, d
   nodes_.reserve(hi - lo + 2);
   held.reserve(hi - lo + 2);
   auto add_node = [&](double stamp, std::size_t k) {
-    nodes_.push_back(Node{stamp, Eigen::Quaterniond::Identity(), Vector3::Zero(), Vector3::Zero(), Vector3::Zero(),
-                          Vector3::Zero(), 0});
+    nodes_.push_back(
+        Node{stamp, Eigen::Quaterniond::Identity(), Vector3::Zero(), Vector3::Zero(), Vector3::Zero(), Vector3::Zero(), 0});
     held.push_back(k);
   };
   bool anchor_placed = false;
@@ -139,10 +139,10 @@ Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, d
     const std::size_t k = held[n];
     const double start = n == 0 ? std::min(nodes_[n].stamp, covered_begin_) : nodes_[n].stamp;
     const double stop = n + 1 < nodes_.size() ? nodes_[n + 1].stamp : covered_end_;
-    const bool gap_after = k + 1 < count && samples[k + 1].stamp - samples[k].stamp > settings_.max_sample_gap &&
-                           stop > samples[k].stamp;
-    const bool gap_before = k > 0 && samples[k].stamp - samples[k - 1].stamp > settings_.max_sample_gap &&
-                            start < samples[k].stamp;
+    const bool gap_after =
+        k + 1 < count && samples[k + 1].stamp - samples[k].stamp > settings_.max_sample_gap && stop > samples[k].stamp;
+    const bool gap_before =
+        k > 0 && samples[k].stamp - samples[k - 1].stamp > settings_.max_sample_gap && start < samples[k].stamp;
     if (gap_after || gap_before) ++gaps;
   }
   total_gaps_ = gaps;
@@ -154,10 +154,9 @@ Status ImuMotionPrediction::build(const ImuSample* samples, std::size_t count, d
     Node& node = nodes_[n];
     const ImuSample& s = samples[held[n]];
     node.omega = s.gyro - bias.gyro;
-    const double dt =
-        n + 1 < nodes_.size() ? nodes_[n + 1].stamp - node.stamp : std::max(0.0, covered_end_ - node.stamp);
-    node.a_anchor = anchor ? Vector3(g + node.q * (so3_exp(Vector3(node.omega * (0.5 * dt))) * (s.acc - bias.acc)))
-                           : Vector3::Zero();
+    const double dt = n + 1 < nodes_.size() ? nodes_[n + 1].stamp - node.stamp : std::max(0.0, covered_end_ - node.stamp);
+    node.a_anchor =
+        anchor ? Vector3(g + node.q * (so3_exp(Vector3(node.omega * (0.5 * dt))) * (s.acc - bias.acc))) : Vector3::Zero();
   };
 
   Node& a = nodes_[anchor_node_];
@@ -199,9 +198,7 @@ double ImuMotionPrediction::covered_begin() const { return nodes_.empty() ? kUnb
 double ImuMotionPrediction::covered_end() const { return nodes_.empty() ? -kUnbounded : covered_end_; }
 
 // The query helpers are `inline` so that the compiler may inline them despite -fPIC.
-inline bool ImuMotionPrediction::covered(double t) const {
-  return !nodes_.empty() && t >= covered_begin_ && t <= covered_end_;
-}
+inline bool ImuMotionPrediction::covered(double t) const { return !nodes_.empty() && t >= covered_begin_ && t <= covered_end_; }
 
 inline std::size_t ImuMotionPrediction::interval_of(double t) const {
   // IMU stamps are nearly uniform: guess from the mean node spacing, then walk a few nodes.

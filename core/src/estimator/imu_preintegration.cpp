@@ -69,8 +69,8 @@ void ImuPreintegration::step(const Measurement& m) {
   step_rotations(w * dt, rot);
   const Matrix3& E = rot.E;
   const Matrix3& E_half = rot.E_half;
-  const Matrix3 R = delta_R_;          // Delta R at the start of the step
-  const Matrix3 R_mid = R * E_half;    // ... and at its middle, where the acceleration is rotated
+  const Matrix3 R = delta_R_;        // Delta R at the start of the step
+  const Matrix3 R_mid = R * E_half;  // ... and at its middle, where the acceleration is rotated
   const Matrix3 R_mid_a = R_mid * skew(a);
 
   // Covariance of [phi; v; p] (Forster Sec. V-A, with the mid-step rotation):
@@ -151,9 +151,8 @@ void ImuPreintegration::step(const Measurement& m) {
 
 Status ImuPreintegration::integrate(const ImuSample* samples, std::size_t count, double t_i, double t_j) {
   if (!std::isfinite(t_i) || !std::isfinite(t_j) || t_j < t_i) {
-    return Status::error(Status::Code::kInvalidArgument,
-                         "imu preintegration: interval [" + std::to_string(t_i) + ", " + std::to_string(t_j) +
-                             "] is not a finite, non-decreasing interval");
+    return Status::error(Status::Code::kInvalidArgument, "imu preintegration: interval [" + std::to_string(t_i) + ", " +
+                                                             std::to_string(t_j) + "] is not a finite, non-decreasing interval");
   }
   if (count == 0) {
     return Status::error(Status::Code::kInsufficientData, "imu preintegration: no IMU sample");
@@ -167,13 +166,11 @@ Status ImuPreintegration::integrate(const ImuSample* samples, std::size_t count,
   for (std::size_t k = lo; k <= hi; ++k) {
     const ImuSample& s = samples[k];
     if (!std::isfinite(s.stamp) || !finite(s.acc) || !finite(s.gyro)) {
-      return Status::error(Status::Code::kInvalidArgument,
-                           "imu preintegration: sample " + std::to_string(k) + " is not finite");
+      return Status::error(Status::Code::kInvalidArgument, "imu preintegration: sample " + std::to_string(k) + " is not finite");
     }
     if (k > lo && !(s.stamp > samples[k - 1].stamp)) {
-      return Status::error(Status::Code::kInvalidArgument,
-                           "imu preintegration: sample " + std::to_string(k) + " stamp " +
-                               std::to_string(s.stamp) + " does not increase");
+      return Status::error(Status::Code::kInvalidArgument, "imu preintegration: sample " + std::to_string(k) + " stamp " +
+                                                               std::to_string(s.stamp) + " does not increase");
     }
   }
   // Stretches without a sample, the ends of [t_i, t_j] included.

@@ -83,7 +83,8 @@ Isometry3 RegistrationFactor::relative_pose(double const* const* parameters) con
 Vector6 RegistrationFactor::update_locked(const Isometry3& T_target_source, bool allow_backend) const {
   if (has_linearization_) {
     const Vector6 xi = se3_log(linearization_.T_target_source.inverse() * T_target_source);
-    const bool close = xi.head<3>().norm() < settings_.relinearize_rotation && xi.tail<3>().norm() < settings_.relinearize_translation;
+    const bool close =
+        xi.head<3>().norm() < settings_.relinearize_rotation && xi.tail<3>().norm() < settings_.relinearize_translation;
     if (close || !allow_backend) return xi;
   }
   RegistrationTerms terms;

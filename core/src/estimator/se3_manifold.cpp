@@ -9,9 +9,7 @@ namespace {
 using RowMatrixX7 = Eigen::Matrix<double, Eigen::Dynamic, 7, Eigen::RowMajor>;
 using RowMatrixX6 = Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>;
 
-Eigen::Quaterniond quaternion_of(const double* x) {
-  return Eigen::Map<const Eigen::Quaterniond>(x + 3).normalized();
-}
+Eigen::Quaterniond quaternion_of(const double* x) { return Eigen::Map<const Eigen::Quaterniond>(x + 3).normalized(); }
 
 // d (q * [w/2; 1]) / d w: the quaternion columns of PlusJacobian without the 1/2.
 Eigen::Matrix<double, 4, 3> quaternion_plus_block(const Eigen::Quaterniond& q) {

@@ -81,10 +81,11 @@ struct Estimator::Impl : public FactorWindow {
   bool has_initial = false;
   InitialState initial;
   std::shared_ptr<const MapFootprint> footprint;
-  double off_map_since = std::numeric_limits<double>::quiet_NaN();  ///< [s] stamp of the first frame of the current off-map stretch inside the footprint
-  std::optional<Matrix6> newest_covariance;  ///< of the newest pose after its solve (null: unknown)
-  bool lost = false;                         ///< latched: only a restart (re-localization) clears it
-  double covariance_ms = 0.0;                ///< of the newest frame
+  double off_map_since = std::numeric_limits<double>::quiet_NaN();  ///< [s] stamp of the first frame of the current off-map
+                                                                    ///< stretch inside the footprint
+  std::optional<Matrix6> newest_covariance;                         ///< of the newest pose after its solve (null: unknown)
+  bool lost = false;                                                ///< latched: only a restart (re-localization) clears it
+  double covariance_ms = 0.0;                                       ///< of the newest frame
   // What the newest frame's registration factors kept, in its tangent [omega; v]: the map factor,
   // and the scan-to-scan factors.
   Matrix6 map_information = Matrix6::Zero();
@@ -187,7 +188,8 @@ struct Estimator::Impl : public FactorWindow {
       if (frame_target(*target_frame) == nullptr) return nullptr;
       target = target_frame->target;
     }
-    auto cost = std::make_shared<RegistrationFactor>(backend, target, source_frame.source, type == FactorType::kMap, settings.registration);
+    auto cost = std::make_shared<RegistrationFactor>(backend, target, source_frame.source, type == FactorType::kMap,
+                                                     settings.registration);
     Factor f;
     f.type = type;
     f.registration = cost;
@@ -201,8 +203,8 @@ struct Estimator::Impl : public FactorWindow {
 
   // What pre-alignment found for the newest frame.
   struct Prealignment {
-    bool to_map = false;     ///< aligned to the map (else to the previous frame, or not at all)
-    RegistrationTerms terms; ///< the map terms at the aligned pose, when to_map
+    bool to_map = false;      ///< aligned to the map (else to the previous frame, or not at all)
+    RegistrationTerms terms;  ///< the map terms at the aligned pose, when to_map
   };
 
   // Registers the newest frame alone, from its IMU prediction, to the map, or to the previous
@@ -226,7 +228,8 @@ struct Estimator::Impl : public FactorWindow {
     if (map) {
       auto result = backend.align(*map, *f.source, predicted, align_settings);
       if (result && result->terms.num_points > 0 &&
-          static_cast<double>(result->terms.inliers) >= settings.off_map_inlier_fraction * static_cast<double>(result->terms.num_points) &&
+          static_cast<double>(result->terms.inliers) >=
+              settings.off_map_inlier_fraction * static_cast<double>(result->terms.num_points) &&
           plausible(result->T_target_source)) {
         pose_to_block(result->T_target_source, f.pose);
         out.to_map = true;
@@ -262,7 +265,8 @@ struct Estimator::Impl : public FactorWindow {
       // for seconds (a sensor carried away while turning at 3 rad/s came back 9 rad off and the
       // estimate then fell away at 1 m/s^2): the frame gets the hold priors instead.
       ++stats.imu_gaps;
-      spdlog::warn("frames {} -> {}: IMU gap of {:.2f} s; the pose is held", prev.index, next.index, preintegration.longest_gap());
+      spdlog::warn("frames {} -> {}: IMU gap of {:.2f} s; the pose is held", prev.index, next.index,
+                   preintegration.longest_gap());
       return false;
     }
     const NavState predicted = preintegration.predict(NavState{prev.T(), prev.v()}, ImuBias::from_vector(b));
@@ -313,11 +317,15 @@ struct Estimator::Impl : public FactorWindow {
 
   void add_initial_priors(Frame& f) {
     Eigen::VectorXd pose_sigma(6);
-    pose_sigma << Eigen::Vector3d::Constant(settings.init_rotation_sigma), Eigen::Vector3d::Constant(settings.init_position_sigma);
+    pose_sigma << Eigen::Vector3d::Constant(settings.init_rotation_sigma),
+        Eigen::Vector3d::Constant(settings.init_position_sigma);
     Eigen::VectorXd bias_sigma(6);
-    bias_sigma << Eigen::Vector3d::Constant(settings.init_acc_bias_sigma), Eigen::Vector3d::Constant(settings.init_gyro_bias_sigma);
+    bias_sigma << Eigen::Vector3d::Constant(settings.init_acc_bias_sigma),
+        Eigen::Vector3d::Constant(settings.init_gyro_bias_sigma);
     const std::pair<BlockRef, Eigen::VectorXd> priors[] = {
-        {pose_ref(f), pose_sigma}, {vel_ref(f), Eigen::VectorXd::Constant(3, settings.init_velocity_sigma)}, {bias_ref(f), bias_sigma}};
+        {pose_ref(f), pose_sigma},
+        {vel_ref(f), Eigen::VectorXd::Constant(3, settings.init_velocity_sigma)},
+        {bias_ref(f), bias_sigma}};
     for (const auto& [block, sigma] : priors) {
       Factor p;
       p.type = FactorType::kPrior;
@@ -496,7 +504,8 @@ struct Estimator::Impl : public FactorWindow {
       (f.type == FactorType::kMap ? map_information : registration_information) += used;
       if (f.type == FactorType::kMap) {
         has_map_factor = true;
-        map_inliers = lin.terms.num_points ? static_cast<double>(lin.terms.inliers) / static_cast<double>(lin.terms.num_points) : 0.0;
+        map_inliers =
+            lin.terms.num_points ? static_cast<double>(lin.terms.inliers) / static_cast<double>(lin.terms.num_points) : 0.0;
       }
     }
     // Rotation and translation separately: their units differ.
@@ -504,7 +513,8 @@ struct Estimator::Impl : public FactorWindow {
       const Eigen::SelfAdjointEigenSolver<Matrix3> e(0.5 * (M + M.transpose()));
       return e.eigenvalues()(2) > 0.0 ? e.eigenvalues()(0) / e.eigenvalues()(2) : 0.0;
     };
-    const bool degenerate = std::min(ratio(H.topLeftCorner<3, 3>()), ratio(H.bottomRightCorner<3, 3>())) < settings.degenerate_ratio;
+    const bool degenerate =
+        std::min(ratio(H.topLeftCorner<3, 3>()), ratio(H.bottomRightCorner<3, 3>())) < settings.degenerate_ratio;
     if (degenerate) return TrackingStatus::kDegraded;
     if (!has_map_factor || map_inliers < settings.off_map_inlier_fraction) return TrackingStatus::kTrackingOffMap;
     return TrackingStatus::kTrackingOnMap;
@@ -547,7 +557,8 @@ struct Estimator::Impl : public FactorWindow {
     const double dt = previous ? newest.stamp - previous->stamp : 0.0;
     if (last_gap > 0.0) allowance_gap += settings.integrity_speed * last_gap;
     if (!pins_horizontal(map_information + registration_information, newest)) allowance_dead_reckoning += dt;
-    if (previous) allowance_odometry += settings.integrity_drift * (newest.T().translation() - previous->T().translation()).norm();
+    if (previous)
+      allowance_odometry += settings.integrity_drift * (newest.T().translation() - previous->T().translation()).norm();
     return 0.5 * settings.integrity_acceleration * allowance_dead_reckoning * allowance_dead_reckoning + allowance_odometry +
            allowance_gap;
   }
@@ -559,9 +570,10 @@ struct Estimator::Impl : public FactorWindow {
     const double extra = allowance(newest, previous, map_pins);
     const double sigma = std::hypot(position_sigma(), extra);
     if (settings.lost_sigma > 0.0 && sigma > settings.lost_sigma) {
-      spdlog::info("frame {} ({:.2f} s): position uncertainty {:.2f} m (window {:.2f} m, unmodelled {:.2f} m) > estimator.lost_sigma "
-                   "{:.2f} m: lost",
-                   newest.index, newest.stamp, sigma, position_sigma(), extra, settings.lost_sigma);
+      spdlog::info(
+          "frame {} ({:.2f} s): position uncertainty {:.2f} m (window {:.2f} m, unmodelled {:.2f} m) > estimator.lost_sigma "
+          "{:.2f} m: lost",
+          newest.index, newest.stamp, sigma, position_sigma(), extra, settings.lost_sigma);
       lost = true;
       return TrackingStatus::kLost;
     }
@@ -590,9 +602,9 @@ struct Estimator::Impl : public FactorWindow {
     }
     if (!frames.empty() && cloud.stamp <= frames.back()->stamp) {
       ++stats.rejected_frames;
-      return Status::error(Status::Code::kInvalidArgument, "frame " + std::to_string(index) + ": stamp " + std::to_string(cloud.stamp) +
-                                                               " is not after the previous frame's " +
-                                                               std::to_string(frames.back()->stamp) + "; refused");
+      return Status::error(Status::Code::kInvalidArgument,
+                           "frame " + std::to_string(index) + ": stamp " + std::to_string(cloud.stamp) +
+                               " is not after the previous frame's " + std::to_string(frames.back()->stamp) + "; refused");
     }
     if (frames.empty() && !has_initial) {
       out.status = TrackingStatus::kInitializing;
@@ -672,7 +684,9 @@ struct Estimator::Impl : public FactorWindow {
     ++stats.frames;
 
     const auto t1 = Clock::now();
-    const auto ms = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+    const auto ms = [](Clock::time_point a, Clock::time_point b) {
+      return std::chrono::duration<double, std::milli>(b - a).count();
+    };
     out.timings.preprocess_ms = ms(t0, t_model);
     out.timings.optimize_ms = ms(t_model, t1);
     out.timings.total_ms = ms(t0, t1);
@@ -685,7 +699,8 @@ struct Estimator::Impl : public FactorWindow {
   }
 };
 
-Estimator::Estimator(const EstimatorSettings& settings, const RegistrationBackend& backend, std::shared_ptr<const TargetModel> map)
+Estimator::Estimator(const EstimatorSettings& settings, const RegistrationBackend& backend,
+                     std::shared_ptr<const TargetModel> map)
     : impl_(std::make_unique<Impl>(settings, backend, std::move(map))) {}
 Estimator::~Estimator() = default;
 

@@ -70,8 +70,10 @@ bool pose_is_finite(const Isometry3& T) { return T.matrix().topRows<3>().allFini
 Status check_trajectory(const std::vector<ReferencePose>& poses, const char* name) {
   if (poses.empty()) return invalid(std::string("the ") + name + " trajectory is empty");
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    if (!std::isfinite(poses[i].stamp)) return invalid(std::string(name) + " pose " + std::to_string(i) + ": the stamp is not finite");
-    if (!pose_is_finite(poses[i].T_world_imu)) return invalid(std::string(name) + " pose " + std::to_string(i) + ": the pose is not finite");
+    if (!std::isfinite(poses[i].stamp))
+      return invalid(std::string(name) + " pose " + std::to_string(i) + ": the stamp is not finite");
+    if (!pose_is_finite(poses[i].T_world_imu))
+      return invalid(std::string(name) + " pose " + std::to_string(i) + ": the pose is not finite");
     if (i > 0 && poses[i].stamp < poses[i - 1].stamp) {
       return invalid(std::string("the stamps of the ") + name + " decrease at pose " + std::to_string(i) + " (" +
                      format_number(poses[i].stamp) + " s after " + format_number(poses[i - 1].stamp) + " s)");
@@ -94,7 +96,8 @@ Result<Association> associate(const std::vector<double>& ref_stamps, const std::
   for (double t : est_stamps) {
     if (!std::isfinite(t)) return invalid("associate: an estimated stamp is not finite");
   }
-  if (!(settings.max_diff_s >= 0.0)) return invalid("associate: max_diff_s must be >= 0, got " + format_number(settings.max_diff_s));
+  if (!(settings.max_diff_s >= 0.0))
+    return invalid("associate: max_diff_s must be >= 0, got " + format_number(settings.max_diff_s));
 
   // As evo does: walk the shorter list, search the longer one; the offset goes onto the longer
   // one's stamps (negated when that is the reference).
@@ -135,10 +138,14 @@ const char* to_string(AlignMode mode) {
 }
 
 bool parse_align_mode(const std::string& text, AlignMode* mode) {
-  if (text == "none") *mode = AlignMode::kNone;
-  else if (text == "se3") *mode = AlignMode::kSe3;
-  else if (text == "sim3") *mode = AlignMode::kSim3;
-  else return false;
+  if (text == "none")
+    *mode = AlignMode::kNone;
+  else if (text == "se3")
+    *mode = AlignMode::kSe3;
+  else if (text == "sim3")
+    *mode = AlignMode::kSim3;
+  else
+    return false;
   return true;
 }
 
@@ -241,14 +248,17 @@ const char* to_string(DeltaUnit unit) {
 }
 
 bool parse_delta_unit(const std::string& text, DeltaUnit* unit) {
-  if (text == "m" || text == "metres" || text == "meters") *unit = DeltaUnit::kMetres;
-  else if (text == "f" || text == "frames") *unit = DeltaUnit::kFrames;
-  else return false;
+  if (text == "m" || text == "metres" || text == "meters")
+    *unit = DeltaUnit::kMetres;
+  else if (text == "f" || text == "frames")
+    *unit = DeltaUnit::kFrames;
+  else
+    return false;
   return true;
 }
 
 Result<std::vector<std::pair<std::size_t, std::size_t>>> rpe_pairs(const std::vector<Isometry3>& T_world_est,
-                                                                     const RpeSettings& settings) {
+                                                                   const RpeSettings& settings) {
   if (!(settings.delta > 0.0) || !std::isfinite(settings.delta)) {
     return invalid("rpe: delta must be > 0, got " + format_number(settings.delta));
   }
@@ -273,9 +283,9 @@ Result<std::vector<std::pair<std::size_t, std::size_t>>> rpe_pairs(const std::ve
   std::vector<std::pair<std::size_t, std::size_t>> pairs;
   for (std::size_t k = 1; k < ids.size(); ++k) pairs.emplace_back(ids[k - 1], ids[k]);
   if (pairs.empty()) {
-    return Status::error(Status::Code::kInsufficientData,
-                         "rpe: delta " + format_number(settings.delta) + " " + to_string(settings.unit) +
-                             " gives no pose pair on the estimate (" + std::to_string(T_world_est.size()) + " poses)");
+    return Status::error(Status::Code::kInsufficientData, "rpe: delta " + format_number(settings.delta) + " " +
+                                                              to_string(settings.unit) + " gives no pose pair on the estimate (" +
+                                                              std::to_string(T_world_est.size()) + " poses)");
   }
   return pairs;
 }
@@ -283,8 +293,8 @@ Result<std::vector<std::pair<std::size_t, std::size_t>>> rpe_pairs(const std::ve
 Result<RpeResult> compute_rpe(const std::vector<Isometry3>& T_world_ref, const std::vector<Isometry3>& T_world_est,
                               const RpeSettings& settings) {
   if (T_world_ref.size() != T_world_est.size()) {
-    return invalid("rpe: " + std::to_string(T_world_ref.size()) + " reference poses but " +
-                   std::to_string(T_world_est.size()) + " estimated poses");
+    return invalid("rpe: " + std::to_string(T_world_ref.size()) + " reference poses but " + std::to_string(T_world_est.size()) +
+                   " estimated poses");
   }
   auto pairs = rpe_pairs(T_world_est, settings);
   if (!pairs) return pairs.status();
@@ -314,7 +324,7 @@ CorruptionResult count_corruptions(const std::vector<double>& stamps, const std:
   if (n == 0) return result;
   result.duration_s = stamps[n - 1] - stamps[0];
   bool corrupted = false;
-  bool returning = false;   // corrupted, and back within the threshold since return_s
+  bool returning = false;  // corrupted, and back within the threshold since return_s
   double return_s = 0.0;
   CorruptionEpisode episode;
   auto close_episode = [&](double end_s, bool recovered) {

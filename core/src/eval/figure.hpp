@@ -22,9 +22,9 @@ struct Color {
 struct Polyline {
   std::vector<Eigen::Vector2d> points;  ///< [px]
   Color color;
-  double width = 1.0;   ///< [px]
-  double dash = 0.0;    ///< dash length [px]; 0 draws a solid line
-  double gap = 0.0;     ///< gap between dashes [px]
+  double width = 1.0;  ///< [px]
+  double dash = 0.0;   ///< dash length [px]; 0 draws a solid line
+  double gap = 0.0;    ///< gap between dashes [px]
 };
 
 struct Rect {
@@ -45,12 +45,12 @@ enum class Anchor { kStart, kMiddle, kEnd };
 /// capital height above the baseline).
 struct Text {
   double x = 0.0, y = 0.0;
-  std::string text;        ///< UTF-8
-  double size = 15.0;      ///< font size (em) [px]
+  std::string text;    ///< UTF-8
+  double size = 15.0;  ///< font size (em) [px]
   bool bold = false;
   Color color;
   Anchor anchor = Anchor::kStart;
-  bool vertical = false;   ///< rotated to read bottom to top
+  bool vertical = false;  ///< rotated to read bottom to top
 };
 
 /// An RGBA image stretched over a rectangle (nearest neighbour).
@@ -65,7 +65,7 @@ using Item = std::variant<Polyline, Rect, Circle, Text, Image>;
 struct Figure {
   int width = 800, height = 600;  ///< [px]
   Color background{1.0, 1.0, 1.0, 1.0};
-  std::vector<Item> items;        ///< painted in order
+  std::vector<Item> items;  ///< painted in order
 };
 
 /// Width of a line of text as write_figure draws it [px].

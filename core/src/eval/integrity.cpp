@@ -64,7 +64,8 @@ std::string format_integrity_json(const IntegrityReport& report, int indent) {
   j["time_beyond_s"] = report.time_beyond_s;
   j["excursions"] = nlohmann::json::array();
   for (const IntegrityExcursion& x : report.excursions) {
-    j["excursions"].push_back({{"start_s", x.start_s}, {"lost_s", number(x.lost_s)}, {"end_s", number(x.end_s)}, {"peak_error_m", x.peak_error_m}});
+    j["excursions"].push_back(
+        {{"start_s", x.start_s}, {"lost_s", number(x.lost_s)}, {"end_s", number(x.end_s)}, {"peak_error_m", x.peak_error_m}});
   }
   return j.dump(indent);
 }

@@ -81,7 +81,7 @@ std::vector<double> ticks(double lo, double hi, double step) {
 
 // Data coordinates to pixels in a plot rectangle (y up in data, down on the page).
 struct Frame {
-  double x0 = 0, y0 = 0, w = 1, h = 1;           ///< plot area [px]
+  double x0 = 0, y0 = 0, w = 1, h = 1;            ///< plot area [px]
   double lo_x = 0, hi_x = 1, lo_y = 0, hi_y = 1;  ///< data range
   double px(double x) const { return x0 + (x - lo_x) / (hi_x - lo_x) * w; }
   double py(double y) const { return y0 + h - (y - lo_y) / (hi_y - lo_y) * h; }
@@ -333,8 +333,8 @@ void add_top_view(Figure& fig, const EvalReport& report, const PlotSettings& set
 
   std::vector<LegendEntry> entries = {{LegendEntry::kDashed, kReference, settings.ref_label}};
   if (by_status) {
-    for (TrackingStatus status : {TrackingStatus::kTrackingOnMap, TrackingStatus::kTrackingOffMap, TrackingStatus::kDegraded,
-                                  TrackingStatus::kLost}) {
+    for (TrackingStatus status :
+         {TrackingStatus::kTrackingOnMap, TrackingStatus::kTrackingOffMap, TrackingStatus::kDegraded, TrackingStatus::kLost}) {
       if (std::find(settings.est_status.begin(), settings.est_status.end(), status) != settings.est_status.end()) {
         entries.push_back({LegendEntry::kLine, status_color(status), settings.est_label + ": " + to_string(status)});
       }
@@ -343,7 +343,8 @@ void add_top_view(Figure& fig, const EvalReport& report, const PlotSettings& set
     entries.push_back({LegendEntry::kLine, kEstimate, settings.est_label});
   }
   if (report.corruption.count > 0) {
-    entries.push_back({LegendEntry::kLine, kCorrupted, "corrupted (> " + printf_string("%g", report.settings.corruption.threshold_m) + " m)"});
+    entries.push_back(
+        {LegendEntry::kLine, kCorrupted, "corrupted (> " + printf_string("%g", report.settings.corruption.threshold_m) + " m)"});
   }
   if (settings.map && !settings.map->empty()) entries.push_back({LegendEntry::kPatch, Color{kMap.r, kMap.g, kMap.b, 0.5}, "map"});
   entries.push_back({LegendEntry::kDot, kStart, "start"});
@@ -360,7 +361,8 @@ void add_top_view(Figure& fig, const EvalReport& report, const PlotSettings& set
     for (const auto* points : {&ref, &est}) {
       for (const Eigen::Vector2d& p : *points) {
         const double x = f.px(p.x()), y = f.py(p.y());
-        if (x >= corners[c].x() && x <= corners[c].x() + layout.w && y >= corners[c].y() && y <= corners[c].y() + layout.h) ++hidden;
+        if (x >= corners[c].x() && x <= corners[c].x() + layout.w && y >= corners[c].y() && y <= corners[c].y() + layout.h)
+          ++hidden;
       }
     }
     if (hidden < best_hidden) {
@@ -386,7 +388,8 @@ void add_error_over_time(Figure& fig, const EvalReport& report, const PlotSettin
   std::vector<LegendEntry> entries = {
       {LegendEntry::kLine, kEstimate, std::string("APE translation (align ") + to_string(report.settings.align) + ")"},
       {LegendEntry::kDashed, kCorrupted, "corruption threshold " + printf_string("%g", threshold) + " m"}};
-  if (report.corruption.count > 0) entries.push_back({LegendEntry::kPatch, Color{kCorrupted.r, kCorrupted.g, kCorrupted.b, 0.18}, "corrupted"});
+  if (report.corruption.count > 0)
+    entries.push_back({LegendEntry::kPatch, Color{kCorrupted.r, kCorrupted.g, kCorrupted.b, 0.18}, "corrupted"});
   std::map<std::string, Color> label_colors;
   for (const ChallengeInterval& interval : settings.intervals) {
     const std::string label = interval.label.empty() ? "challenge" : interval.label;

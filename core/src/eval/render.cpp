@@ -100,7 +100,9 @@ struct Painter {
     cairo_text_extents_t extents, capital;
     cairo_text_extents(cr, utf8.c_str(), &extents);
     cairo_text_extents(cr, "H", &capital);
-    const double dx = text.anchor == Anchor::kStart ? 0.0 : text.anchor == Anchor::kMiddle ? -0.5 * extents.x_advance : -extents.x_advance;
+    const double dx = text.anchor == Anchor::kStart    ? 0.0
+                      : text.anchor == Anchor::kMiddle ? -0.5 * extents.x_advance
+                                                       : -extents.x_advance;
     cairo_translate(cr, text.x, text.y);
     if (text.vertical) cairo_rotate(cr, -0.5 * M_PI);
     cairo_move_to(cr, dx, -0.5 * capital.y_bearing);  // y_bearing is minus the capital's height
@@ -143,11 +145,10 @@ struct Painter {
 
 Status check(cairo_status_t status, const std::string& path) {
   if (status == CAIRO_STATUS_SUCCESS) return Status::ok();
-  const Status::Code code = status == CAIRO_STATUS_WRITE_ERROR || status == CAIRO_STATUS_FILE_NOT_FOUND
-                                ? Status::Code::kIoError
-                                : Status::Code::kInternal;
-  return Status::error(code, path + ": " + (code == Status::Code::kIoError ? "cannot write: " : "") +
-                                 cairo_status_to_string(status));
+  const Status::Code code = status == CAIRO_STATUS_WRITE_ERROR || status == CAIRO_STATUS_FILE_NOT_FOUND ? Status::Code::kIoError
+                                                                                                        : Status::Code::kInternal;
+  return Status::error(code,
+                       path + ": " + (code == Status::Code::kIoError ? "cannot write: " : "") + cairo_status_to_string(status));
 }
 
 // Paints into `surface`; the status of the first drawing error, if any.

@@ -21,15 +21,16 @@ std::string printf_string(const char* format, ...) {
 }
 
 std::string stats_row(const char* name, const ErrorStats& s) {
-  return printf_string("  %-17s %12.6f %12.6f %12.6f %12.6f %12.6f %12.6f %7zu\n", name, s.rmse, s.mean, s.median, s.std,
-                       s.min, s.max, s.count);
+  return printf_string("  %-17s %12.6f %12.6f %12.6f %12.6f %12.6f %12.6f %7zu\n", name, s.rmse, s.mean, s.median, s.std, s.min,
+                       s.max, s.count);
 }
 
-constexpr const char* kStatsHeader = "                            rmse         mean       median          std          min          max   count\n";
+constexpr const char* kStatsHeader =
+    "                            rmse         mean       median          std          min          max   count\n";
 
 nlohmann::json stats_json(const ErrorStats& s) {
-  return {{"count", s.count}, {"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median}, {"std", s.std},
-          {"min", s.min},     {"max", s.max},   {"sse", s.sse}};
+  return {{"count", s.count}, {"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median},
+          {"std", s.std},     {"min", s.min},   {"max", s.max},   {"sse", s.sse}};
 }
 
 double rotation_deg(const Matrix3& R) { return so3_log(R).norm() * 180.0 / 3.14159265358979323846; }
@@ -120,7 +121,8 @@ std::string format_eval_json(const EvalReport& report, int indent) {
   const CorruptionResult& c = report.corruption;
   nlohmann::json episodes = nlohmann::json::array();
   for (const CorruptionEpisode& e : c.episodes) {
-    episodes.push_back({{"start_s", e.start_s}, {"end_s", e.end_s}, {"peak_error_m", e.peak_error_m}, {"recovered", e.recovered}});
+    episodes.push_back(
+        {{"start_s", e.start_s}, {"end_s", e.end_s}, {"peak_error_m", e.peak_error_m}, {"recovered", e.recovered}});
   }
   j["corruption"] = {{"threshold_m", settings.corruption.threshold_m},
                      {"recovery_s", settings.corruption.recovery_s},

@@ -206,42 +206,41 @@ struct Pyramid {
 /// What to search.
 template <int D>
 struct SearchSpace {
-  Index<D> lo{}, hi{};               ///< translation window [cells], inclusive
-  bool has_circle = false;           ///< also require |t_xy - center| <= radius
+  Index<D> lo{}, hi{};                                  ///< translation window [cells], inclusive
+  bool has_circle = false;                              ///< also require |t_xy - center| <= radius
   double center_x = 0.0, center_y = 0.0, radius = 0.0;  ///< [cells]
-  std::vector<double> yaws;          ///< [rad]
+  std::vector<double> yaws;                             ///< [rad]
   /// Per yaw: the finest-level cell of each scan point for translation 0 (same length per yaw).
   std::vector<std::vector<Index<D>>> points;
 };
 
 struct SearchSettings {
-  double min_score = 0.0;           ///< leaves at or below this score are never kept (fraction of the maximum)
-  double relative_score = 0.0;      ///< ...nor those at or below this fraction of the best score found
-  std::size_t max_hypotheses = 1;   ///< distinct hypotheses to keep
-  double nms_distance = 0.0;        ///< [cells] hypotheses closer than this in translation...
-  double nms_yaw = 0.0;             ///< [rad] ...and in yaw suppress each other
+  double min_score = 0.0;          ///< leaves at or below this score are never kept (fraction of the maximum)
+  double relative_score = 0.0;     ///< ...nor those at or below this fraction of the best score found
+  std::size_t max_hypotheses = 1;  ///< distinct hypotheses to keep
+  double nms_distance = 0.0;       ///< [cells] hypotheses closer than this in translation...
+  double nms_yaw = 0.0;            ///< [rad] ...and in yaw suppress each other
 };
 
 template <int D>
 struct Leaf {
-  std::size_t yaw = 0;   ///< index into SearchSpace::yaws
-  Index<D> t{};          ///< translation [cells]
-  double score = 0.0;    ///< mean score grid value over the scan points, in [0, 1]
+  std::size_t yaw = 0;  ///< index into SearchSpace::yaws
+  Index<D> t{};         ///< translation [cells]
+  double score = 0.0;   ///< mean score grid value over the scan points, in [0, 1]
 };
 
 struct SearchStats {
-  std::size_t roots = 0;          ///< root nodes bounded
-  std::size_t nodes = 0;          ///< inner nodes bounded
-  std::size_t leaves = 0;         ///< poses scored exactly
-  std::size_t reads = 0;          ///< grid values read by all the bounds (the search's cost)
+  std::size_t roots = 0;   ///< root nodes bounded
+  std::size_t nodes = 0;   ///< inner nodes bounded
+  std::size_t leaves = 0;  ///< poses scored exactly
+  std::size_t reads = 0;   ///< grid values read by all the bounds (the search's cost)
 };
 
 /// The search of one scan against one pyramid. Not thread-safe; one object per search.
 template <int D>
 class BranchAndBound {
  public:
-  BranchAndBound(const Pyramid<D>& pyramid, const SearchSpace<D>& space, const SearchSettings& settings,
-                 int num_threads = 1)
+  BranchAndBound(const Pyramid<D>& pyramid, const SearchSpace<D>& space, const SearchSettings& settings, int num_threads = 1)
       : pyramid_(pyramid),
         space_(space),
         settings_(settings),
@@ -307,8 +306,7 @@ class BranchAndBound {
     // on from the nodes set aside, with the floor at that threshold (then it is complete) or,
     // when nothing was kept, lower. No node is bounded twice.
     const double rel = settings_.relative_score;
-    floor_ = rel > 0.0 && !frontier.empty() ? std::max(settings_.min_score, rel * frontier.front().bound)
-                                            : settings_.min_score;
+    floor_ = rel > 0.0 && !frontier.empty() ? std::max(settings_.min_score, rel * frontier.front().bound) : settings_.min_score;
     while (true) {
       implied_.store(compute_threshold(), std::memory_order_relaxed);
       threshold_.store(std::max(floor_, implied_.load(std::memory_order_relaxed)), std::memory_order_relaxed);
@@ -357,7 +355,7 @@ class BranchAndBound {
  private:
   struct Node {
     std::size_t yaw;
-    Index<D> t;   ///< first translation of the block [cells], a multiple of 2^level
+    Index<D> t;  ///< first translation of the block [cells], a multiple of 2^level
     int level;
     double bound;
   };
@@ -561,13 +559,12 @@ class BranchAndBound {
       for (const Leaf<D>& k : kept_) {
         if (suppresses(k, leaf) && k.score >= leaf.score) return;
       }
-      kept_.erase(std::remove_if(kept_.begin(), kept_.end(), [&](const Leaf<D>& k) { return suppresses(k, leaf); }),
-                  kept_.end());
+      kept_.erase(std::remove_if(kept_.begin(), kept_.end(), [&](const Leaf<D>& k) { return suppresses(k, leaf); }), kept_.end());
     }
     kept_.push_back(leaf);
     if (kept_.size() > settings_.max_hypotheses) {
-      auto worst = std::min_element(kept_.begin(), kept_.end(),
-                                    [](const Leaf<D>& l, const Leaf<D>& r) { return l.score < r.score; });
+      auto worst =
+          std::min_element(kept_.begin(), kept_.end(), [](const Leaf<D>& l, const Leaf<D>& r) { return l.score < r.score; });
       kept_.erase(worst);
     }
     // A new best raises the relative threshold: drop what fell below it.
@@ -585,9 +582,9 @@ class BranchAndBound {
   std::size_t levels_;
   std::size_t num_points_ = 0;
   double scale_ = 0.0;
-  std::vector<LevelPoints> cache_;                  ///< by yaw * levels_ + level
+  std::vector<LevelPoints> cache_;                ///< by yaw * levels_ + level
   std::unique_ptr<std::once_flag[]> cache_once_;  ///< one per cache_ entry
-  std::mutex mutex_;                                ///< guards kept_
+  std::mutex mutex_;                              ///< guards kept_
   std::vector<Leaf<D>> kept_;
   /// A pass's guess of the final threshold: nodes and leaves at or below it wait for the next
   /// pass. The threshold rises only as good leaves are found, and a search from min_score

@@ -25,12 +25,12 @@ namespace tether::global {
 class GroundField {
  public:
   struct Settings {
-    double cell = 1.0;         ///< [m] cell edge
-    int window = 4;            ///< cells: the min filter reaches this far on each side
-    bool plane_fallback = false;  ///< scans: fit a plane and use it where the data look like no ground
+    double cell = 1.0;             ///< [m] cell edge
+    int window = 4;                ///< cells: the min filter reaches this far on each side
+    bool plane_fallback = false;   ///< scans: fit a plane and use it where the data look like no ground
     double plane_tolerance = 0.8;  ///< [m] heights this far above the plane are not ground (generous: a ground
                                    ///< estimated too high only drops points, one too low lets ground in)
-    double step = 0.4;         ///< [m] a cell whose lowest point is this far above its neighbourhood's has no ground
+    double step = 0.4;             ///< [m] a cell whose lowest point is this far above its neighbourhood's has no ground
   };
 
   GroundField() = default;

@@ -111,9 +111,10 @@ struct DriverSettings {
   double relative_score = 0.0;  ///< hypotheses other than the best score above this fraction of it
   double nms_distance = 2.0;    ///< [m]
   double nms_yaw = 0.35;        ///< [rad]
-  double overlap_distance = 0.0;  ///< [m] a point overlaps the map within this distance of an occupied cell (0: one cell diagonal)
-  double sigma = 0.25;          ///< [m] of the score kernel
-  int num_threads = 1;          ///< threads of the branch-and-bound
+  double overlap_distance =
+      0.0;              ///< [m] a point overlaps the map within this distance of an occupied cell (0: one cell diagonal)
+  double sigma = 0.25;  ///< [m] of the score kernel
+  int num_threads = 1;  ///< threads of the branch-and-bound
 };
 
 /// The search parameters bbs2d and bbs4d share, in the units the user writes (degrees).
@@ -172,9 +173,9 @@ inline double auto_yaw_step(const std::vector<Eigen::Vector3d>& points, double r
 /// Searches the pose of `points` (gravity-aligned, at the sensor) in `window` [cells] of `pyramid`.
 /// The z of the hypotheses is 0 for D = 2 (the caller sets it).
 template <int D>
-std::vector<PoseHypothesis> search(const bnb::Pyramid<D>& pyramid, const std::vector<Eigen::Vector3d>& points,
-                                   Index<D> lo, Index<D> hi, const GlobalSearchHint& hint, std::size_t max_hypotheses,
-                                   const DriverSettings& s, bnb::SearchStats* stats = nullptr) {
+std::vector<PoseHypothesis> search(const bnb::Pyramid<D>& pyramid, const std::vector<Eigen::Vector3d>& points, Index<D> lo,
+                                   Index<D> hi, const GlobalSearchHint& hint, std::size_t max_hypotheses, const DriverSettings& s,
+                                   bnb::SearchStats* stats = nullptr) {
   const double inv = 1.0 / s.resolution;
   bnb::SearchSpace<D> space;
   space.lo = lo;
@@ -211,7 +212,8 @@ std::vector<PoseHypothesis> search(const bnb::Pyramid<D>& pyramid, const std::ve
 
   const bnb::Grid<D>& base = pyramid.levels.front();
   // Default: the point's cell touches an occupied cell (diagonals included).
-  const double overlap_distance = s.overlap_distance > 0.0 ? s.overlap_distance : s.resolution * std::sqrt(static_cast<double>(D));
+  const double overlap_distance =
+      s.overlap_distance > 0.0 ? s.overlap_distance : s.resolution * std::sqrt(static_cast<double>(D));
   const std::uint8_t overlap_value = std::max<std::uint8_t>(1, kernel_value(overlap_distance, s.sigma));
   std::vector<PoseHypothesis> out;
   for (const bnb::Leaf<D>& leaf : leaves) {

@@ -84,8 +84,7 @@ Status save_pyramid(const std::string& file, const std::string& key, const bnb::
 /// Reads the pyramid stored under `key` in `file`: kNotFound when there is no file, another error
 /// (with the reason) when it is stale, truncated or corrupt.
 template <int D>
-Status load_pyramid(const std::string& file, const std::string& key, bnb::Pyramid<D>& pyramid,
-                    std::string* extra = nullptr) {
+Status load_pyramid(const std::string& file, const std::string& key, bnb::Pyramid<D>& pyramid, std::string* extra = nullptr) {
   auto read = read_cache_file(file, detail::kCacheMagic, key);
   if (!read) return read.status();
   const std::string& payload = *read;

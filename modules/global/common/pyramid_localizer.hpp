@@ -41,7 +41,8 @@ struct GridSettings {
   /// search's parameters, with these values as defaults.
   void declare(ParamTable& t, const GridWords& words) const {
     t.add_double("resolution", resolution, "m", words.resolution).range(0.02, 5.0);
-    t.add_double("sigma", sigma, "m", "standard deviation of the score kernel around occupied " + words.cell + "s").range(0.01, 5.0);
+    t.add_double("sigma", sigma, "m", "standard deviation of the score kernel around occupied " + words.cell + "s")
+        .range(0.01, 5.0);
     t.add_int("depth", depth, "", "pyramid levels above the grid: root blocks of 2^depth " + words.cell + "s")
         .range(1, words.max_depth);
     t.add_int("max_points", max_points, "", "scan " + words.cell + "s used by the search (regular stride)").range(10, 100000);

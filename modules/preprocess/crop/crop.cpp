@@ -8,9 +8,9 @@ namespace {
 
 /// Parameters of preprocess/crop.
 struct CropSettings {
-  double min_range = 0.0;       ///< [m] drop points closer than this (the robot itself)
-  double max_range = 1000.0;    ///< [m] drop points farther than this
-  std::string box = "none";     ///< none | keep_inside | remove_inside
+  double min_range = 0.0;                            ///< [m] drop points closer than this (the robot itself)
+  double max_range = 1000.0;                         ///< [m] drop points farther than this
+  std::string box = "none";                          ///< none | keep_inside | remove_inside
   std::vector<double> box_min = {-1.0, -1.0, -1.0};  ///< [m] box corner, IMU frame
   std::vector<double> box_max = {1.0, 1.0, 1.0};     ///< [m] box corner, IMU frame
 };
@@ -39,8 +39,8 @@ class Crop : public Preprocessor {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
     if (s_.max_range <= s_.min_range) {
-      return Status::error(Status::Code::kInvalidArgument, params["max_range"].location().to_string() +
-                                                               ": must be larger than min_range");
+      return Status::error(Status::Code::kInvalidArgument,
+                           params["max_range"].location().to_string() + ": must be larger than min_range");
     }
     for (int k = 0; k < 3; ++k) {
       if (s_.box_max[k] <= s_.box_min[k]) {

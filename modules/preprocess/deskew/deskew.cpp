@@ -42,12 +42,12 @@ namespace {
 
 /// Parameters of preprocess/deskew.
 struct DeskewSettings {
-  std::string reference = "start";  ///< start | end | offset: the time the points are moved to
-  double offset = 0.0;              ///< [s] reference = incoming stamp + offset (reference: offset)
-  double max_extrapolation = 0.02;  ///< [s] points this far outside the prediction's span continue its end motion
-  std::string before_init = "gyro"; ///< gyro | skip: without a state estimate, deskew rotation only or pass through
-  double time_step = 1e-4;          ///< [s] pose table step; 0 = query the prediction for every point
-  int num_threads = 1;              ///< threads for the per-point loop
+  std::string reference = "start";   ///< start | end | offset: the time the points are moved to
+  double offset = 0.0;               ///< [s] reference = incoming stamp + offset (reference: offset)
+  double max_extrapolation = 0.02;   ///< [s] points this far outside the prediction's span continue its end motion
+  std::string before_init = "gyro";  ///< gyro | skip: without a state estimate, deskew rotation only or pass through
+  double time_step = 1e-4;           ///< [s] pose table step; 0 = query the prediction for every point
+  int num_threads = 1;               ///< threads for the per-point loop
 };
 
 // Maximum number of table steps: bounds the work for a sweep with absurd times.
@@ -71,8 +71,7 @@ class Deskew : public Preprocessor {
     ParamTable t;
     t.add_enum("reference", d.reference, {"start", "end", "offset"},
                "time the points are moved to: earliest point, latest point, or stamp + offset");
-    t.add_double("offset", d.offset, "s", "reference time relative to the incoming stamp (reference: offset)")
-        .range(-1.0, 1.0);
+    t.add_double("offset", d.offset, "s", "reference time relative to the incoming stamp (reference: offset)").range(-1.0, 1.0);
     t.add_double("max_extrapolation", d.max_extrapolation, "s",
                  "points this far outside the motion prediction continue its end motion (warned); farther refuses the frame")
         .range(0.0, 1.0);
@@ -98,8 +97,8 @@ class Deskew : public Preprocessor {
                                                                ": must be start, end or offset, got '" + s_.reference + "'");
     }
     if (s_.before_init != "gyro" && s_.before_init != "skip") {
-      return Status::error(Status::Code::kInvalidArgument, params["before_init"].location().to_string() +
-                                                               ": must be gyro or skip, got '" + s_.before_init + "'");
+      return Status::error(Status::Code::kInvalidArgument,
+                           params["before_init"].location().to_string() + ": must be gyro or skip, got '" + s_.before_init + "'");
     }
     s_.num_threads = std::max(1, context.num_threads);
     name_ = context.instance_name.empty() ? "deskew" : context.instance_name;
@@ -168,9 +167,9 @@ class Deskew : public Preprocessor {
         if (covered(t)) anchor = t;
       }
       if (std::isnan(anchor)) {
-        return Status::error(Status::Code::kInsufficientData,
-                             name_ + ": frame at stamp " + seconds(stamp) + ": the motion prediction covers none of the sweep [" +
-                                 seconds(stamp + lo) + ", " + seconds(stamp + hi) + "] s");
+        return Status::error(Status::Code::kInsufficientData, name_ + ": frame at stamp " + seconds(stamp) +
+                                                                  ": the motion prediction covers none of the sweep [" +
+                                                                  seconds(stamp + lo) + ", " + seconds(stamp + hi) + "] s");
       }
       if (!lo_ok) cb = bisect(covered, lo, anchor);
       if (!hi_ok) ce = bisect(covered, hi, anchor);
@@ -181,18 +180,19 @@ class Deskew : public Preprocessor {
                            name_ + ": frame at stamp " + seconds(stamp) + ": the motion prediction covers [" +
                                seconds(stamp + cb) + ", " + seconds(stamp + ce) + "] s of the sweep [" + seconds(stamp + lo) +
                                ", " + seconds(stamp + hi) + "] s: " + seconds(before, 4) + " s uncovered before and " +
-                               seconds(after, 4) + " s after, more than max_extrapolation " +
-                               seconds(s_.max_extrapolation, 4) + " s");
+                               seconds(after, 4) + " s after, more than max_extrapolation " + seconds(s_.max_extrapolation, 4) +
+                               " s");
     }
     if (before > 0.0 || after > 0.0) {
       ++extrapolated_frames_;
       if (extrapolated_frames_ == 1) {
-        spdlog::warn("{}: frame at stamp {}: the motion prediction does not cover {} s before and {} s after its span; "
-                     "those points continue its end motion (warned once; later frames at debug level)",
-                     name_, seconds(stamp), seconds(before, 4), seconds(after, 4));
+        spdlog::warn(
+            "{}: frame at stamp {}: the motion prediction does not cover {} s before and {} s after its span; "
+            "those points continue its end motion (warned once; later frames at debug level)",
+            name_, seconds(stamp), seconds(before, 4), seconds(after, 4));
       } else {
-        spdlog::debug("{}: frame at stamp {}: extrapolated {} s before, {} s after ({} frames so far)", name_,
-                      seconds(stamp), seconds(before, 4), seconds(after, 4), extrapolated_frames_);
+        spdlog::debug("{}: frame at stamp {}: extrapolated {} s before, {} s after ({} frames so far)", name_, seconds(stamp),
+                      seconds(before, 4), seconds(after, 4), extrapolated_frames_);
       }
     }
 
@@ -212,9 +212,9 @@ class Deskew : public Preprocessor {
       const double t = k == steps ? b : table_.node_time(k);
       Isometry3 T_ref_t;
       if (!motion->relative_pose(stamp + ref_c, stamp + t, T_ref_t)) {
-        return Status::error(Status::Code::kInsufficientData,
-                             name_ + ": frame at stamp " + seconds(stamp) + ": the motion prediction has a gap at " +
-                                 seconds(stamp + t) + " s inside the sweep");
+        return Status::error(Status::Code::kInsufficientData, name_ + ": frame at stamp " + seconds(stamp) +
+                                                                  ": the motion prediction has a gap at " + seconds(stamp + t) +
+                                                                  " s inside the sweep");
       }
       if (rotation_only) T_ref_t.translation().setZero();
       table_.set(k, T_ref_t);
@@ -238,8 +238,8 @@ class Deskew : public Preprocessor {
     } else {
 #pragma omp parallel num_threads(threads) reduction(+ : failed)
       {
-        const std::size_t chunk = (n + static_cast<std::size_t>(omp_get_num_threads()) - 1) /
-                                  static_cast<std::size_t>(omp_get_num_threads());
+        const std::size_t chunk =
+            (n + static_cast<std::size_t>(omp_get_num_threads()) - 1) / static_cast<std::size_t>(omp_get_num_threads());
         const std::size_t begin = std::min(n, chunk * static_cast<std::size_t>(omp_get_thread_num()));
         const std::size_t end = std::min(n, begin + chunk);
         failed += exact ? move_points<true>(cloud, begin, end, *motion, correction, span)
@@ -247,14 +247,15 @@ class Deskew : public Preprocessor {
       }
     }
     if (failed > 0) {
-      return Status::error(Status::Code::kInsufficientData, name_ + ": frame at stamp " + seconds(stamp) + ": the motion prediction failed for " +
-                                                                std::to_string(failed) + " points inside its span");
+      return Status::error(Status::Code::kInsufficientData, name_ + ": frame at stamp " + seconds(stamp) +
+                                                                ": the motion prediction failed for " + std::to_string(failed) +
+                                                                " points inside its span");
     }
     if (non_finite > 0) {
       remove_non_finite_times(cloud);
       if (!warned_nan_) {
-        spdlog::warn("{}: frame at stamp {}: {} points without a finite time removed (warned once)", name_,
-                     seconds(stamp), non_finite);
+        spdlog::warn("{}: frame at stamp {}: {} points without a finite time removed (warned once)", name_, seconds(stamp),
+                     non_finite);
       }
       warned_nan_ = true;
     }
@@ -265,10 +266,10 @@ class Deskew : public Preprocessor {
  private:
   // The frame's times, relative to the incoming stamp except `stamp` itself.
   struct Span {
-    double stamp;       ///< [s] incoming stamp
-    double ref;         ///< reference
-    double ref_c;       ///< the covered time the prediction is asked relative to
-    double cb, ce;      ///< covered part
+    double stamp;   ///< [s] incoming stamp
+    double ref;     ///< reference
+    double ref_c;   ///< the covered time the prediction is asked relative to
+    double cb, ce;  ///< covered part
     bool rotation_only;
   };
 

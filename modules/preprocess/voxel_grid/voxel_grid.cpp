@@ -13,8 +13,8 @@ namespace {
 
 /// Parameters of preprocess/voxel_grid.
 struct VoxelGridSettings {
-  double leaf = 0.25;          ///< [m] voxel edge length
-  int min_points = 1;          ///< voxels with fewer points are dropped
+  double leaf = 0.25;  ///< [m] voxel edge length
+  int min_points = 1;  ///< voxels with fewer points are dropped
 };
 
 // Voxel coordinates are packed 21 bits per axis: +-2^20 voxels around the origin.
@@ -75,8 +75,8 @@ class VoxelGrid : public Preprocessor {
         return Status::error(Status::Code::kInvalidArgument, "a point lies beyond the voxel grid's range (" +
                                                                  std::to_string(kCoordBias * s_.leaf) + " m from the origin)");
       }
-      const std::uint64_t key = (static_cast<std::uint64_t>(cx) << 42) | (static_cast<std::uint64_t>(cy) << 21) |
-                                static_cast<std::uint64_t>(cz);
+      const std::uint64_t key =
+          (static_cast<std::uint64_t>(cx) << 42) | (static_cast<std::uint64_t>(cy) << 21) | static_cast<std::uint64_t>(cz);
       std::size_t slot = hash(key) & mask;
       while (table_[slot].key != kEmpty && table_[slot].key != key) slot = (slot + 1) & mask;
       if (table_[slot].key == kEmpty) {
@@ -135,4 +135,5 @@ class VoxelGrid : public Preprocessor {
 }  // namespace
 }  // namespace tether
 
-TETHER_MODULE(tether::Preprocessor, tether::VoxelGrid, "voxel_grid", "0.1.0", "replaces the points of each voxel by their centroid")
+TETHER_MODULE(tether::Preprocessor, tether::VoxelGrid, "voxel_grid", "0.1.0",
+              "replaces the points of each voxel by their centroid")

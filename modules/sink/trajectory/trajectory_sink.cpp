@@ -54,7 +54,8 @@ class TrajectorySink : public Sink {
     std::error_code ec;
     if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
     fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd_ < 0) return Status::error(Status::Code::kIoError, path.string() + ": cannot open for writing: " + std::strerror(errno));
+    if (fd_ < 0)
+      return Status::error(Status::Code::kIoError, path.string() + ": cannot open for writing: " + std::strerror(errno));
     path_ = path.string();
     return Status::ok();
   }
@@ -70,7 +71,8 @@ class TrajectorySink : public Sink {
       if (n < 0) return Status::error(Status::Code::kIoError, path_ + ": write failed: " + std::strerror(errno));
       done += static_cast<std::size_t>(n);
     }
-    if (s_.fsync && ::fsync(fd_) != 0) return Status::error(Status::Code::kIoError, path_ + ": fsync failed: " + std::strerror(errno));
+    if (s_.fsync && ::fsync(fd_) != 0)
+      return Status::error(Status::Code::kIoError, path_ + ": fsync failed: " + std::strerror(errno));
     return Status::ok();
   }
 
@@ -92,4 +94,5 @@ class TrajectorySink : public Sink {
 }  // namespace
 }  // namespace tether
 
-TETHER_MODULE(tether::Sink, tether::TrajectorySink, "trajectory", "0.1.0", "writes the trajectory as TUM or KITTI, durable per frame")
+TETHER_MODULE(tether::Sink, tether::TrajectorySink, "trajectory", "0.1.0",
+              "writes the trajectory as TUM or KITTI, durable per frame")

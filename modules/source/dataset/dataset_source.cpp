@@ -18,26 +18,24 @@ namespace {
 
 /// Parameters of source/dataset (see parameters() for the docs).
 struct DatasetSettings {
-  std::string path;                         ///< dataset folder
-  std::string scans = "scans";              ///< subfolder, or a glob like "frame_*.pcd"
-  std::string stamps;                       ///< stamps file; "" = <scans folder>/stamps.txt if present
-  double first_stamp = 0.0;                 ///< [s] stamp of the first scan when there is no stamps file
-  double scan_period = 0.1;                 ///< [s] between scans when there is no stamps file
+  std::string path;             ///< dataset folder
+  std::string scans = "scans";  ///< subfolder, or a glob like "frame_*.pcd"
+  std::string stamps;           ///< stamps file; "" = <scans folder>/stamps.txt if present
+  double first_stamp = 0.0;     ///< [s] stamp of the first scan when there is no stamps file
+  double scan_period = 0.1;     ///< [s] between scans when there is no stamps file
   std::string imu = "imu.csv";
   std::vector<int> imu_columns = {0, 1, 2, 3, 4, 5, 6};
   std::string imu_stamp_unit = "s";
   std::string acc_unit = "m/s2";
   std::string gyro_unit = "rad/s";
   std::string groundtruth = "groundtruth.tum";
-  std::string point_time = "auto";          ///< relative | absolute | auto
+  std::string point_time = "auto";  ///< relative | absolute | auto
 };
 
 // Order of simultaneous events: IMU first, then the scan, then its reference pose.
 enum EventRank { kImuRank = 0, kScanRank = 1, kReferenceRank = 2 };
 
-bool glob_match(const std::string& pattern, const std::string& name) {
-  return ::fnmatch(pattern.c_str(), name.c_str(), 0) == 0;
-}
+bool glob_match(const std::string& pattern, const std::string& name) { return ::fnmatch(pattern.c_str(), name.c_str(), 0) == 0; }
 
 bool is_cloud_file(const fs::path& p) {
   const std::string ext = p.extension().string();
@@ -58,12 +56,16 @@ class DatasetSource : public Source {
     const DatasetSettings d;
     ParamTable t;
     t.add_input_path("path", "", "the dataset folder").required();
-    t.add_string("scans", d.scans, "scan files: a subfolder of `path`, or a glob in it such as \"frame_*.pcd\" (.pcd, .ply, .bin)");
-    t.add_string("stamps", d.stamps, "file with one scan stamp [s] per line; default <scans>/stamps.txt, else numeric file names");
+    t.add_string("scans", d.scans,
+                 "scan files: a subfolder of `path`, or a glob in it such as \"frame_*.pcd\" (.pcd, .ply, .bin)");
+    t.add_string("stamps", d.stamps,
+                 "file with one scan stamp [s] per line; default <scans>/stamps.txt, else numeric file names");
     t.add_double("first_stamp", d.first_stamp, "s", "stamp of the first scan when the stamps come from scan_period");
     t.add_double("scan_period", d.scan_period, "s", "time between scans when there are no stamps").range(1e-4, 100.0);
     t.add_string("imu", d.imu, "IMU file in `path` (\"\" for none)");
-    t.add_double_list("imu_columns", {0, 1, 2, 3, 4, 5, 6}, "", "columns of stamp ax ay az gx gy gz in the IMU file").size(7).at_least(0);
+    t.add_double_list("imu_columns", {0, 1, 2, 3, 4, 5, 6}, "", "columns of stamp ax ay az gx gy gz in the IMU file")
+        .size(7)
+        .at_least(0);
     t.add_enum("imu_stamp_unit", d.imu_stamp_unit, {"s", "ms", "us", "ns"}, "unit of the IMU stamps");
     t.add_enum("acc_unit", d.acc_unit, {"m/s2", "g"}, "unit of the accelerometer columns");
     t.add_enum("gyro_unit", d.gyro_unit, {"rad/s", "deg/s"}, "unit of the gyro columns");
@@ -108,8 +110,8 @@ class DatasetSource : public Source {
     info_.duration = last - first;
     const fs::path map = fs::path(s_.path) / "map.pcd";
     if (fs::exists(map, ec)) info_.map_path = map.string();
-    info_.description = "dataset " + s_.path + " (" + std::to_string(scan_files_.size()) + " scans, " + std::to_string(imu_.size()) +
-                        " IMU samples" + (reference_.empty() ? "" : ", ground truth") + ")";
+    info_.description = "dataset " + s_.path + " (" + std::to_string(scan_files_.size()) + " scans, " +
+                        std::to_string(imu_.size()) + " IMU samples" + (reference_.empty() ? "" : ", ground truth") + ")";
     return Status::ok();
   }
 
@@ -129,8 +131,14 @@ class DatasetSource : public Source {
     // The smallest (stamp, rank) goes first.
     int rank = kImuRank;
     double best = t_imu;
-    if (t_scan < best) { best = t_scan; rank = kScanRank; }
-    if (t_ref < best) { best = t_ref; rank = kReferenceRank; }
+    if (t_scan < best) {
+      best = t_scan;
+      rank = kScanRank;
+    }
+    if (t_ref < best) {
+      best = t_ref;
+      rank = kReferenceRank;
+    }
 
     if (rank == kImuRank) {
       event = imu_[next_imu_++];
@@ -168,7 +176,8 @@ class DatasetSource : public Source {
     }
     if (ec) return Status::error(Status::Code::kIoError, folder.string() + ": cannot list: " + ec.message());
     if (scan_files_.empty()) {
-      return Status::error(Status::Code::kNotFound, folder.string() + ": no scan files (.pcd, .ply, .bin) matching '" + pattern + "'");
+      return Status::error(Status::Code::kNotFound,
+                           folder.string() + ": no scan files (.pcd, .ply, .bin) matching '" + pattern + "'");
     }
     std::sort(scan_files_.begin(), scan_files_.end());
     return Status::ok();
@@ -187,7 +196,8 @@ class DatasetSource : public Source {
         char* end = nullptr;
         const double v = std::strtod(line.c_str(), &end);
         if (end == line.c_str() || !std::isfinite(v)) {
-          return Status::error(Status::Code::kParseError, stamps + ":" + std::to_string(line_no) + ": not a stamp: '" + line + "'");
+          return Status::error(Status::Code::kParseError,
+                               stamps + ":" + std::to_string(line_no) + ": not a stamp: '" + line + "'");
         }
         if (!scan_stamps_.empty() && v <= scan_stamps_.back()) {
           return Status::error(Status::Code::kParseError, stamps + ":" + std::to_string(line_no) + ": stamp does not increase");
@@ -221,7 +231,10 @@ class DatasetSource : public Source {
     }
     ImuCsvFormat format;
     format.columns = s_.imu_columns;
-    format.stamp_scale = s_.imu_stamp_unit == "ns" ? 1e-9 : s_.imu_stamp_unit == "us" ? 1e-6 : s_.imu_stamp_unit == "ms" ? 1e-3 : 1.0;
+    format.stamp_scale = s_.imu_stamp_unit == "ns"   ? 1e-9
+                         : s_.imu_stamp_unit == "us" ? 1e-6
+                         : s_.imu_stamp_unit == "ms" ? 1e-3
+                                                     : 1.0;
     format.acc_scale = s_.acc_unit == "g" ? 9.80665 : 1.0;
     format.gyro_scale = s_.gyro_unit == "deg/s" ? M_PI / 180.0 : 1.0;
     auto imu = read_imu_csv(path, format);
@@ -311,4 +324,5 @@ class DatasetSource : public Source {
 }  // namespace
 }  // namespace tether
 
-TETHER_MODULE(tether::Source, tether::DatasetSource, "dataset", "0.1.0", "replays a dataset folder: scans, imu.csv, groundtruth.tum, map.pcd")
+TETHER_MODULE(tether::Source, tether::DatasetSource, "dataset", "0.1.0",
+              "replays a dataset folder: scans, imu.csv, groundtruth.tum, map.pcd")

@@ -36,7 +36,8 @@ double number(const Config& node, const std::string& key, double fallback, doubl
   if (!node.has(key)) return fallback;
   const double v = node.get<double>(key);
   if (!std::isfinite(v) || v < lo || v > hi) {
-    throw ConfigError(node[key].location(), "must be in [" + format_number(lo) + ", " + format_number(hi) + "], got " + node[key].scalar());
+    throw ConfigError(node[key].location(),
+                      "must be in [" + format_number(lo) + ", " + format_number(hi) + "], got " + node[key].scalar());
   }
   return v;
 }
@@ -45,7 +46,8 @@ int integer(const Config& node, const std::string& key, int fallback, int lo, in
   if (!node.has(key)) return fallback;
   const int v = node.get<int>(key);
   if (v < lo || v > hi) {
-    throw ConfigError(node[key].location(), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + node[key].scalar());
+    throw ConfigError(node[key].location(),
+                      "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + node[key].scalar());
   }
   return v;
 }
@@ -53,7 +55,8 @@ int integer(const Config& node, const std::string& key, int fallback, int lo, in
 std::vector<double> numbers(const Config& node, std::size_t size_min, std::size_t size_max) {
   const std::vector<double> v = node.as<std::vector<double>>();
   if (v.size() < size_min || v.size() > size_max) {
-    const std::string expected = size_min == size_max ? std::to_string(size_min) : std::to_string(size_min) + " to " + std::to_string(size_max);
+    const std::string expected =
+        size_min == size_max ? std::to_string(size_min) : std::to_string(size_min) + " to " + std::to_string(size_max);
     throw ConfigError(node.location(), "expected " + expected + " numbers, got " + std::to_string(v.size()));
   }
   for (std::size_t i = 0; i < v.size(); ++i) {
@@ -119,7 +122,8 @@ void parse_world(const Config& node, WorldSettings& w) {
     std::string reason = "unknown world '" + type + "' (indoor, campus or map:PATH)";
     throw ConfigError(where.location(), reason);
   }
-  if (type == "map" && w.path.empty()) throw ConfigError(node.location(), "a map world needs a point cloud: path: FILE or type: map:FILE");
+  if (type == "map" && w.path.empty())
+    throw ConfigError(node.location(), "a map world needs a point cloud: path: FILE or type: map:FILE");
   w.type = type;
 }
 
@@ -356,7 +360,8 @@ Scenario parse_scenario(const Config& root) {
     for (std::size_t i = 0; i < s.challenges.size(); ++i) {
       const std::string& type = s.challenges[i].type;
       if (type == "quick_motion" || type == "shaking") {
-        throw ConfigError(root["challenges"][i]["type"].location(), type + " overlays the waypoint route; a recorded trajectory is played as it is");
+        throw ConfigError(root["challenges"][i]["type"].location(),
+                          type + " overlays the waypoint route; a recorded trajectory is played as it is");
       }
     }
   }

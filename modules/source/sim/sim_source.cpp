@@ -10,10 +10,10 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
-#include <cmath>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -25,9 +25,7 @@ namespace fs = std::filesystem;
 namespace {
 
 // Where `scenario: NAME` is looked up when NAME is not a file.
-std::vector<fs::path> scenario_dirs() {
-  return {fs::path(TETHER_SIM_SCENARIO_DIR), fs::path(TETHER_SIM_INSTALL_SCENARIO_DIR)};
-}
+std::vector<fs::path> scenario_dirs() { return {fs::path(TETHER_SIM_SCENARIO_DIR), fs::path(TETHER_SIM_INSTALL_SCENARIO_DIR)}; }
 
 // A YAML single-quoted scalar.
 std::string yaml_quoted(const std::string& text) {
@@ -47,7 +45,9 @@ class SimSource : public Source {
         .required();
     t.add_int("seed", -1, "", "overrides the scenario's seed (-1: keep it)").at_least(-1);
     t.add_string_list("set", {}, "overrides of scenario keys, 'key.path=value' each");
-    t.add_double("duration", 0.0, "s", "length of the data (0: the scenario's); shorter cuts the route, longer stands still at its end").at_least(0.0);
+    t.add_double("duration", 0.0, "s",
+                 "length of the data (0: the scenario's); shorter cuts the route, longer stands still at its end")
+        .at_least(0.0);
     t.add_double("position_fix_rate", 0.0, "Hz",
                  "emit noisy ground-truth positions of the IMU as aux measurements of kind 'position' "
                  "(value [x y z sigma], like a GNSS fix; 0: none), at scan stamps")
@@ -83,7 +83,8 @@ class SimSource : public Source {
       pending_fix_.reset();
       return Status::ok();
     }
-    if (t_imu == kNone && t_scan == kNone && t_ref == kNone) return Status::error(Status::Code::kEndOfStream, "end of simulation");
+    if (t_imu == kNone && t_scan == kNone && t_ref == kNone)
+      return Status::error(Status::Code::kEndOfStream, "end of simulation");
     if (t_imu <= t_scan && t_imu <= t_ref) {
       event = sim_->imu_sample(imu_index_, *imu_);
       ++imu_index_;
@@ -140,7 +141,8 @@ class SimSource : public Source {
       if (found.empty()) {
         std::string where;
         for (const fs::path& p : tried) where += (where.empty() ? "" : ", ") + p.string();
-        return Status::error(Status::Code::kNotFound, spec.location().to_string() + ": no scenario '" + name + "' (tried " + where + ")");
+        return Status::error(Status::Code::kNotFound,
+                             spec.location().to_string() + ": no scenario '" + name + "' (tried " + where + ")");
       }
       scenario_node = Config::load_file(found.string());
     } else {
@@ -150,7 +152,8 @@ class SimSource : public Source {
     for (const std::string& set : params.get_or<std::vector<std::string>>("set", {})) {
       const auto parsed = parse_assignment(set);
       if (!parsed) {
-        return Status::error(Status::Code::kInvalidArgument, params["set"].location().to_string() + ": '" + set + "': expected key.path=value");
+        return Status::error(Status::Code::kInvalidArgument,
+                             params["set"].location().to_string() + ": '" + set + "': expected key.path=value");
       }
       scenario_node.set(parsed->first, parsed->second, "<set " + parsed->first + ">");
     }
@@ -190,7 +193,8 @@ class SimSource : public Source {
     if (!status) return status;
     {
       std::ofstream out(cache / "scenario.yaml", std::ios::trunc);
-      out << "# written by the tether simulator: the scenario as run, with its seed and overrides\n" << scenario_node.dump() << "\n";
+      out << "# written by the tether simulator: the scenario as run, with its seed and overrides\n"
+          << scenario_node.dump() << "\n";
       if (!out) return Status::error(Status::Code::kIoError, (cache / "scenario.yaml").string() + ": write failed");
     }
     status = write_intervals_csv((cache / "intervals.csv").string(), sim_->intervals());

@@ -50,7 +50,10 @@ ImuSample ImuGenerator::next(double t_rel, double stamp) {
 }
 
 Simulator::Simulator(Scenario scenario, std::unique_ptr<World> world, int num_threads)
-    : scenario_(std::move(scenario)), world_(std::move(world)), sensor_(scenario_.sensor), num_threads_(std::max(1, num_threads)) {}
+    : scenario_(std::move(scenario)),
+      world_(std::move(world)),
+      sensor_(scenario_.sensor),
+      num_threads_(std::max(1, num_threads)) {}
 
 Result<std::unique_ptr<Simulator>> Simulator::create(const Scenario& scenario, int num_threads) {
   std::unique_ptr<World> world;
@@ -108,8 +111,8 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const Scenario& scenario, i
     const double first = static_cast<double>(sim->imu_offsets_.front()) * 1e-9;
     const double last = static_cast<double>(sim->imu_offsets_.back()) * 1e-9;
     if (first > 0.05 || last < static_cast<double>(end_ns) * 1e-9 - 0.05) {
-      spdlog::warn("sim: {}: the recorded IMU covers {:.2f} to {:.2f} s of the scenario's 0 to {:.2f} s", scenario.imu.file, first,
-                   last, static_cast<double>(end_ns) * 1e-9);
+      spdlog::warn("sim: {}: the recorded IMU covers {:.2f} to {:.2f} s of the scenario's 0 to {:.2f} s", scenario.imu.file,
+                   first, last, static_cast<double>(end_ns) * 1e-9);
     }
   }
   // Route samples for the map's defects, over the whole route even when the run is cut short.

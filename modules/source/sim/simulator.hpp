@@ -51,7 +51,7 @@ class Simulator {
   const SplineTrajectory& trajectory() const { return trajectory_; }
   const SensorModel& sensor() const { return sensor_; }
 
-  double duration() const { return duration_; }          ///< [s] of data: num_scans() frame periods
+  double duration() const { return duration_; }  ///< [s] of data: num_scans() frame periods
   /// Frames on the sensor's clock, dark ones included (see scan_emitted()).
   std::size_t num_scans() const { return num_scans_; }
   /// Frames that are emitted: all but those inside a blackout that darkens the IMU too.
@@ -92,15 +92,15 @@ class Simulator {
   int num_threads_ = 1;
   double duration_ = 0.0;
   std::size_t num_scans_ = 0, num_emitted_scans_ = 0;
-  std::vector<std::int64_t> imu_offsets_;     ///< [ns] of every emitted IMU sample
-  std::vector<std::size_t> recorded_index_;   ///< per emitted sample, its index in scenario.imu.recorded
+  std::vector<std::int64_t> imu_offsets_;    ///< [ns] of every emitted IMU sample
+  std::vector<std::size_t> recorded_index_;  ///< per emitted sample, its index in scenario.imu.recorded
   /// [start, end) [s] of the blackouts that darken the whole rig.
   std::vector<std::pair<double, double>> dark_;
   bool dark(double t) const;
   /// The whole route every metre or so, where the map's defects go: the same for a run cut short,
   /// so that the map of a scenario does not depend on how much of it is run.
   std::vector<Vector3> defect_route_;
-  RayPattern fixed_pattern_;       ///< for sensors whose pattern is the same in every frame
+  RayPattern fixed_pattern_;  ///< for sensors whose pattern is the same in every frame
   bool pattern_fixed_ = false;
 };
 

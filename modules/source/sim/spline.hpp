@@ -14,10 +14,10 @@ namespace tether::sim {
 /// Kinematics of the IMU frame at one instant.
 struct Kinematics {
   Eigen::Quaterniond q_world_imu = Eigen::Quaterniond::Identity();
-  Vector3 p_world = Vector3::Zero();       ///< [m]
-  Vector3 v_world = Vector3::Zero();       ///< [m/s]
-  Vector3 a_world = Vector3::Zero();       ///< [m/s^2], without gravity
-  Vector3 omega_imu = Vector3::Zero();     ///< body angular rate [rad/s], IMU frame
+  Vector3 p_world = Vector3::Zero();    ///< [m]
+  Vector3 v_world = Vector3::Zero();    ///< [m/s]
+  Vector3 a_world = Vector3::Zero();    ///< [m/s^2], without gravity
+  Vector3 omega_imu = Vector3::Zero();  ///< body angular rate [rad/s], IMU frame
 };
 
 /// Uniform cubic B-spline on SE(3) (split R^3 x SO(3)). Control point k belongs to time

@@ -117,8 +117,10 @@ std::vector<RouteSample> simulate_route(const Scenario& s, double dt, double& ro
     // Waiting: come to rest and keep turning towards the held heading.
     const long wait = std::lround(wp.wait / dt);
     for (long i = 0; i < wait; ++i) {
-      if (wp.yaw) turn_towards(*wp.yaw, wp.turn_rate.value_or(tr.turn_rate));
-      else turn_towards(yaw, tr.turn_rate);
+      if (wp.yaw)
+        turn_towards(*wp.yaw, wp.turn_rate.value_or(tr.turn_rate));
+      else
+        turn_towards(yaw, tr.turn_rate);
       accelerate(Eigen::Vector2d::Zero(), accel);
       t += dt;
       record();
@@ -206,7 +208,8 @@ SplineTrajectory recorded_trajectory(const Scenario& s, double& route_duration) 
       const double tilt = std::acos(std::clamp(f.normalized().z(), -1.0, 1.0)) * 180.0 / M_PI;
       spdlog::info("sim: the recorded IMU's mean specific force is {:.2f} deg off the trajectory file's +z{}", tilt,
                    r.level ? "; levelled" : "");
-      if (!r.level && tilt > 2.0) spdlog::warn("sim: {}: the trajectory's frame is not level; set trajectory.level: true", r.file);
+      if (!r.level && tilt > 2.0)
+        spdlog::warn("sim: {}: the trajectory's frame is not level; set trajectory.level: true", r.file);
       if (r.level) R_level = Eigen::Quaterniond::FromTwoVectors(f, Vector3::UnitZ()).toRotationMatrix();
     }
   }

@@ -16,9 +16,9 @@ namespace tether::sim {
 
 /// The first surface a ray meets.
 struct Hit {
-  double range = 0.0;              ///< [m] along the (unit) ray direction
+  double range = 0.0;                 ///< [m] along the (unit) ray direction
   Vector3 normal = Vector3::UnitZ();  ///< surface normal, world frame, facing the ray origin
-  float reflectivity = 0.5f;       ///< [0, 1]
+  float reflectivity = 0.5f;          ///< [0, 1]
 };
 
 /// One analytic solid.
@@ -26,11 +26,12 @@ struct Primitive {
   enum class Type : std::uint8_t { kBox, kCylinder, kEllipsoid };
   Type type = Type::kBox;
   Vector3 center = Vector3::Zero();  ///< [m] world frame
-  Vector3 half = Vector3::Ones();    ///< [m] box half extents in its own frame; cylinder (radius, radius, half height); ellipsoid radii
-  double yaw = 0.0;                  ///< [rad] rotation of a box about z
-  float reflectivity = 0.5f;         ///< [0, 1]
-  std::uint32_t object = 0;          ///< primitives of one object (a tree: trunk and crown) share it; 0 = none
-  bool structural = false;           ///< walls and buildings: never removed as a map defect
+  Vector3 half =
+      Vector3::Ones();        ///< [m] box half extents in its own frame; cylinder (radius, radius, half height); ellipsoid radii
+  double yaw = 0.0;           ///< [rad] rotation of a box about z
+  float reflectivity = 0.5f;  ///< [0, 1]
+  std::uint32_t object = 0;   ///< primitives of one object (a tree: trunk and crown) share it; 0 = none
+  bool structural = false;    ///< walls and buildings: never removed as a map defect
 };
 
 /// Axis-aligned rectangle in the xy plane.
@@ -69,11 +70,11 @@ class World {
 class AnalyticWorld : public World {
  public:
   struct Settings {
-    Rect bounds;                 ///< [m] extent of the ground (and the ceiling)
-    double cell = 2.0;           ///< [m] grid cell of the acceleration structure and the height field
-    bool has_ground = true;      ///< false for a world of loose objects (map defects)
+    Rect bounds;             ///< [m] extent of the ground (and the ceiling)
+    double cell = 2.0;       ///< [m] grid cell of the acceleration structure and the height field
+    bool has_ground = true;  ///< false for a world of loose objects (map defects)
     bool has_ceiling = false;
-    double ceiling_z = 3.0;      ///< [m]
+    double ceiling_z = 3.0;  ///< [m]
     float ground_reflectivity = 0.35f;
     float ceiling_reflectivity = 0.7f;
     std::string name = "analytic";
@@ -112,8 +113,7 @@ class AnalyticWorld : public World {
 };
 
 /// Ray/solid intersection of one primitive: smallest t > 0 below `best`; updates best and hit.
-bool intersect(const Primitive& prim, double cos_yaw, double sin_yaw, const Vector3& o, const Vector3& d, double& best,
-               Hit& hit);
+bool intersect(const Primitive& prim, double cos_yaw, double sin_yaw, const Vector3& o, const Vector3& d, double& best, Hit& hit);
 
 /// Indoor floor (~40 x 25 m): rooms with doors, a hall with furniture-sized boxes, a 30 m
 /// featureless corridor, a 3 m ceiling.

@@ -27,8 +27,8 @@ class OctoMapWorld : public World {
  public:
   OctoMapWorld(std::string path, const PointCloud& cloud, double resolution, double ground_z)
       : path_(std::move(path)), tree_(resolution), resolution_(resolution), ground_z_(ground_z) {
-    bounds_ = Rect{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
-                   std::numeric_limits<double>::lowest(), std::numeric_limits<double>::lowest()};
+    bounds_ = Rect{std::numeric_limits<double>::max(), std::numeric_limits<double>::max(), std::numeric_limits<double>::lowest(),
+                   std::numeric_limits<double>::lowest()};
     for (const Eigen::Vector3f& p : cloud.points) {
       tree_.updateNode(octomap::point3d(p.x(), p.y(), p.z()), true, true);
       bounds_.min_x = std::min(bounds_.min_x, static_cast<double>(p.x()));

@@ -21,9 +21,11 @@ int main(int argc, char** argv) {
     const char* label;
     double begin, end;
   };
-  std::printf("| interval | frames | points | raw [m] | IMU full state [m] | gyro only [m] | true trajectory [m] |\n|---|---|---|---|---|---|---|\n");
-  for (const Interval& i : {Interval{"C_shaking", 185.0, 193.0}, Interval{"A_quick_motion", 62.0, 92.0},
-                            Interval{"still (idle start)", 0.5, 4.5}}) {
+  std::printf(
+      "| interval | frames | points | raw [m] | IMU full state [m] | gyro only [m] | true trajectory [m] "
+      "|\n|---|---|---|---|---|---|---|\n");
+  for (const Interval& i :
+       {Interval{"C_shaking", 185.0, 193.0}, Interval{"A_quick_motion", 62.0, 92.0}, Interval{"still (idle start)", 0.5, 4.5}}) {
     const test::DistortionFigures f = sim.measure(i.begin, i.end, 1, *deskew, *gyro);
     std::printf("| %s | %zu | %zu | %.4f | %.4f | %.4f | %.4f |\n", i.label, f.frames, f.points, f.raw, f.imu, f.gyro, f.truth);
   }

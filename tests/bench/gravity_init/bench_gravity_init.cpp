@@ -51,8 +51,8 @@ const Window& window(const std::string& name, double start) {
   const sim::Simulator& sim = **created;
   const bool indoor = spec.world.type == "indoor";
   w.backend = make_module<RegistrationBackend>("vgicp", indoor ? "resolution: 0.3" : "resolution: 1.0");
-  auto crop = make_module<Preprocessor>(
-      "crop", indoor ? "{min_range: 0.3, max_range: 6.0}" : "{min_range: 1.0, max_range: 40.0}");
+  auto crop =
+      make_module<Preprocessor>("crop", indoor ? "{min_range: 0.3, max_range: 6.0}" : "{min_range: 1.0, max_range: 40.0}");
   auto voxel = make_module<Preprocessor>("voxel_grid", indoor ? "leaf: 0.08" : "leaf: 0.25");
   if (!w.backend || !crop || !voxel) return w;
   w.settings.imu.acc_noise = spec.imu.acc_noise;

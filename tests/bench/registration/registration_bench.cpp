@@ -16,9 +16,9 @@
 #include <pcl/registration/gicp.h>
 #include <pcl/registration/ndt.h>
 
+#include <unistd.h>
 #include <cstdio>
 #include <cstdlib>
-#include <unistd.h>
 #include <map>
 #include <memory>
 #include <string>
@@ -184,12 +184,13 @@ void print_table() {
     if (std::fscanf(f, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = -1;
     std::fclose(f);
   }
-  std::printf("\nRegistration benchmark (wall ms per call; align from identity, KITTI 5 -> 0 from the constant-velocity\n"
-              "guess; 0.25 m voxel-grid inputs; vgicp coarse-to-fine 1.0 then 0.25 m, set VGICP_YAML to change it;\n"
-              "load average %.1f on %ld cores while it ran; 'cpu' = CPU ms of the calling thread)\n",
-              load[0], sysconf(_SC_NPROCESSORS_ONLN));
-  std::printf("%-16s %-9s %3s %7s %7s %9s %9s %9s %9s %9s %12s %10s %10s %5s\n", "data", "method", "thr", "source",
-              "target", "cov", "target", "align", "align cpu", "total", "eval/10k/thr", "err [mm]", "err [deg]", "iter");
+  std::printf(
+      "\nRegistration benchmark (wall ms per call; align from identity, KITTI 5 -> 0 from the constant-velocity\n"
+      "guess; 0.25 m voxel-grid inputs; vgicp coarse-to-fine 1.0 then 0.25 m, set VGICP_YAML to change it;\n"
+      "load average %.1f on %ld cores while it ran; 'cpu' = CPU ms of the calling thread)\n",
+      load[0], sysconf(_SC_NPROCESSORS_ONLN));
+  std::printf("%-16s %-9s %3s %7s %7s %9s %9s %9s %9s %9s %12s %10s %10s %5s\n", "data", "method", "thr", "source", "target",
+              "cov", "target", "align", "align cpu", "total", "eval/10k/thr", "err [mm]", "err [deg]", "iter");
   for (const Row& row : g_rows) {
     const std::string prefix = row.data + "/" + row.method + "/t" + std::to_string(row.threads);
     const double cov = time_of(prefix + "/covariances");
@@ -205,20 +206,23 @@ void print_table() {
       static char buffers[10][16];
       static int next = 0;
       char* b = buffers[next++ % 10];
-      if (v < 0) std::snprintf(b, 16, "%s", "-");
-      else std::snprintf(b, 16, "%.2f", v);
+      if (v < 0)
+        std::snprintf(b, 16, "%s", "-");
+      else
+        std::snprintf(b, 16, "%.2f", v);
       return b;
     };
     const double eval_norm = eval < 0 ? -1.0 : eval * row.threads * 1e4 / static_cast<double>(row.source_points);
-    std::printf("%-16s %-9s %3d %7zu %7zu %9s %9s %9s %9s %9s %12s %10.1f %10.3f %5s\n", row.data.c_str(),
-                row.method.c_str(), row.threads, row.source_points, row.target_points, cell(cov), cell(target),
-                cell(align), cell(align_cpu), cell(total), cell(eval_norm), row.error_mm, row.error_deg,
+    std::printf("%-16s %-9s %3d %7zu %7zu %9s %9s %9s %9s %9s %12s %10.1f %10.3f %5s\n", row.data.c_str(), row.method.c_str(),
+                row.threads, row.source_points, row.target_points, cell(cov), cell(target), cell(align), cell(align_cpu),
+                cell(total), cell(eval_norm), row.error_mm, row.error_deg,
                 row.iterations > 0 ? std::to_string(row.iterations).c_str() : "-");
   }
-  std::printf("\nPCL GICP: covariances and kd-trees are built inside align (total = align). PCL NDT: align\n"
-              "includes the grid build (target column alone). PCL 1.13 GICP and NDT are single-threaded.\n"
-              "KITTI errors are against reference rows that do not describe these scans (~0.17 m a frame; see\n"
-              "load_kitti_pair in tests/registration/conformance/test_scenes.cpp).\n");
+  std::printf(
+      "\nPCL GICP: covariances and kd-trees are built inside align (total = align). PCL NDT: align\n"
+      "includes the grid build (target column alone). PCL 1.13 GICP and NDT are single-threaded.\n"
+      "KITTI errors are against reference rows that do not describe these scans (~0.17 m a frame; see\n"
+      "load_kitti_pair in tests/registration/conformance/test_scenes.cpp).\n");
 }
 
 }  // namespace
@@ -245,7 +249,10 @@ int main(int argc, char** argv) {
       // 0.34 deg stopping at 0.5 m), the same on KITTI. 1.0 m first keeps KITTI 1 -> 0's basin
       // (0.5 then 0.25 m lands 0.7 m off from identity); a 0.5 m middle level adds nothing but
       // target build time.
-      register_tether(pair, "vgicp", std::getenv("VGICP_YAML") ? std::getenv("VGICP_YAML") : "{resolution: 0.25, k_neighbors: 10, coarse_levels: 1, coarse_factor: 4.0}", threads);
+      register_tether(pair, "vgicp",
+                      std::getenv("VGICP_YAML") ? std::getenv("VGICP_YAML")
+                                                : "{resolution: 0.25, k_neighbors: 10, coarse_levels: 1, coarse_factor: 4.0}",
+                      threads);
       register_tether(pair, "ndt", "{resolution: 1.0}", threads);
     }
     register_pcl(pair);

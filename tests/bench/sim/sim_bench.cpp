@@ -124,12 +124,18 @@ void BM_GenerateAndWrite(benchmark::State& state, std::string name) {
 const bool registered = [] {
   for (const char* name : kScenarios) {
     benchmark::RegisterBenchmark((std::string("setup/") + name).c_str(), BM_Setup, std::string(name))
-        ->Unit(benchmark::kMillisecond)->Iterations(2)->UseRealTime();
+        ->Unit(benchmark::kMillisecond)
+        ->Iterations(2)
+        ->UseRealTime();
     benchmark::RegisterBenchmark((std::string("generate/") + name).c_str(), BM_Generate, std::string(name))
-        ->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+        ->Unit(benchmark::kMillisecond)
+        ->MinTime(3.0)
+        ->UseRealTime();
   }
   benchmark::RegisterBenchmark("generate_and_write/outdoor_01", BM_GenerateAndWrite, std::string("outdoor_01"))
-      ->Unit(benchmark::kMillisecond)->MinTime(3.0)->UseRealTime();
+      ->Unit(benchmark::kMillisecond)
+      ->MinTime(3.0)
+      ->UseRealTime();
   return true;
 }();
 

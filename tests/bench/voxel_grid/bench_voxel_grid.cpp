@@ -21,7 +21,8 @@ const tether::PointCloud& cloud(const std::string& name) {
   static std::map<std::string, tether::PointCloud> cache;
   auto it = cache.find(name);
   if (it == cache.end()) {
-    const std::string path = name == "ouster" ? kData + "/sequences/ouster_os1_128/frame_0.pcd" : kData + "/registration/kitti00/000000.bin";
+    const std::string path =
+        name == "ouster" ? kData + "/sequences/ouster_os1_128/frame_0.pcd" : kData + "/registration/kitti00/000000.bin";
     auto read = tether::read_point_cloud(path);
     if (!read) {
       std::cerr << read.status().message() << "\n";

@@ -37,7 +37,8 @@ class MapCentroid : public tether::GlobalLocalizer {
                           std::vector<tether::PoseHypothesis>& ranked) override {
     ranked.clear();
     if (!has_map_) return tether::Status::error(tether::Status::Code::kInvalidArgument, "map_centroid: no map");
-    if (scan.empty()) return tether::Status::error(tether::Status::Code::kInsufficientData, "map_centroid: the scan has no points");
+    if (scan.empty())
+      return tether::Status::error(tether::Status::Code::kInsufficientData, "map_centroid: the scan has no points");
     if (max_hypotheses == 0) return tether::Status::ok();
     tether::PoseHypothesis h;
     h.T_world_imu.linear() = Eigen::AngleAxisd(yaw_, Eigen::Vector3d::UnitZ()).toRotationMatrix();

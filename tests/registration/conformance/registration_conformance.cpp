@@ -9,15 +9,15 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <map>
 #include <mutex>
-#include <thread>
-#include <cctype>
 #include <sstream>
+#include <thread>
 
 namespace tether::testing {
 
@@ -65,7 +65,8 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 
 // Frames 0-5 and the rows of the KITTI pairs, in the shared data folder (not redistributable).
-#define kKittiFrames "registration/kitti00/000000.bin", "registration/kitti00/000005.bin", "registration/kitti00/poses_camera0.txt"
+#define kKittiFrames \
+  "registration/kitti00/000000.bin", "registration/kitti00/000005.bin", "registration/kitti00/poses_camera0.txt"
 
 // Data is loaded once per process; every backend sees the same downsampled clouds.
 const RegistrationPair& pair_named(const std::string& name) {
@@ -149,11 +150,12 @@ void check_pair_from(const RegistrationBackend& backend, const std::string& name
   const Isometry3 init = T_init != nullptr ? *T_init : Isometry3::Identity();
   const AlignOutcome outcome = align_pair(backend, models, pair, init);
   ASSERT_TRUE(outcome.ok);
-  std::printf("[ result   ] %s from %s: %.1f mm / %.3f deg in %d iterations (%zu source, %zu target points; "
-              "residual %.3f %.3f %.3f m)\n",
-              name.c_str(), T_init ? "the given guess" : "identity", outcome.translation_error * 1e3,
-              outcome.rotation_error / kDeg, outcome.iterations, pair.source.size(), pair.target.size(),
-              outcome.translation_residual.x(), outcome.translation_residual.y(), outcome.translation_residual.z());
+  std::printf(
+      "[ result   ] %s from %s: %.1f mm / %.3f deg in %d iterations (%zu source, %zu target points; "
+      "residual %.3f %.3f %.3f m)\n",
+      name.c_str(), T_init ? "the given guess" : "identity", outcome.translation_error * 1e3, outcome.rotation_error / kDeg,
+      outcome.iterations, pair.source.size(), pair.target.size(), outcome.translation_residual.x(),
+      outcome.translation_residual.y(), outcome.translation_residual.z());
   ::testing::Test::RecordProperty(name + "_error_mm", std::to_string(outcome.translation_error * 1e3));
   ::testing::Test::RecordProperty(name + "_error_deg", std::to_string(outcome.rotation_error / kDeg));
   EXPECT_LT(outcome.rotation_error, pair.max_rotation_error);
@@ -343,7 +345,6 @@ TEST_P(RegistrationConformance, HessianIsSymmetricPositiveSemiDefinite) {
     // The Gauss-Newton step is a descent direction of the cost.
     const Vector6 step = terms.hessian.ldlt().solve(-terms.gradient);
     EXPECT_LT(terms.gradient.dot(step), 0.0);
-
   }
 }
 
@@ -365,9 +366,20 @@ TEST_P(RegistrationConformance, CorridorHessianIsDegenerateAlongTheAxis) {
   Eigen::SelfAdjointEigenSolver<Matrix6> solver(terms.hessian);
   const Eigen::Matrix<double, 6, 1> values = solver.eigenvalues();
   const Vector6 weakest = solver.eigenvectors().col(0);
-  std::printf("[ result   ] corridor Hessian eigenvalues: %s; weakest direction %s\n",
-              [&] { std::ostringstream s; s << values.transpose(); return s.str(); }().c_str(),
-              [&] { std::ostringstream s; s << weakest.transpose(); return s.str(); }().c_str());
+  std::printf(
+      "[ result   ] corridor Hessian eigenvalues: %s; weakest direction %s\n",
+      [&] {
+        std::ostringstream s;
+        s << values.transpose();
+        return s.str();
+      }()
+          .c_str(),
+      [&] {
+        std::ostringstream s;
+        s << weakest.transpose();
+        return s.str();
+      }()
+          .c_str());
   // The weakest direction is translation along the corridor (x) ...
   EXPECT_GT(std::abs(weakest[3]), 0.95);
   // ... and it is far weaker than translation across the corridor or vertically.
@@ -381,7 +393,8 @@ TEST_P(RegistrationConformance, ThinWallsKeepTheirFaces) {
   // a 0.1-0.3 m wall (the partition here and the outer walls). A scan sees one face only; from
   // the true pose it must stay there, not be drawn toward the middle of the wall.
   // The floor on a voxel boundary and inside a voxel with the slab's underside.
-  for (const auto& [thickness, floor_z] : {std::pair{0.1, 0.0}, std::pair{0.2, 0.0}, std::pair{0.1, 0.37}, std::pair{0.2, 0.37}}) {
+  for (const auto& [thickness, floor_z] :
+       {std::pair{0.1, 0.0}, std::pair{0.2, 0.0}, std::pair{0.1, 0.37}, std::pair{0.2, 0.37}}) {
     const double x0 = 0.43;  // the partition's first face, inside the voxel [0, 1) of a 1 m grid
     const std::vector<Box> rooms = make_partitioned_rooms(thickness, x0, floor_z);
     const PointCloud map = sample_box_surfaces(rooms, 0.07, 0.004, 7);
@@ -395,9 +408,9 @@ TEST_P(RegistrationConformance, ThinWallsKeepTheirFaces) {
     for (const View& view : {View{"west", {x0 - 2.4, 0.9, floor_z + 1.4}, 25.0},
                              View{"east", {x0 + thickness + 2.6, -0.7, floor_z + 1.1}, -140.0}}) {
       Isometry3 T_map_sensor = Isometry3::Identity();
-      T_map_sensor.linear() = (Eigen::AngleAxisd(view.yaw * kDeg, Eigen::Vector3d::UnitZ()) *
-                               Eigen::AngleAxisd(2.0 * kDeg, Eigen::Vector3d::UnitX()))
-                                  .toRotationMatrix();
+      T_map_sensor.linear() =
+          (Eigen::AngleAxisd(view.yaw * kDeg, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(2.0 * kDeg, Eigen::Vector3d::UnitX()))
+              .toRotationMatrix();
       T_map_sensor.translation() = view.position;
       const PointCloud scan = downsample(ray_cast(rooms, T_map_sensor, 32, 900, 0.01, 11), 0.1);
       auto source = backend_->build_source(scan);
@@ -408,9 +421,11 @@ TEST_P(RegistrationConformance, ThinWallsKeepTheirFaces) {
       ASSERT_TRUE(aligned.is_ok()) << aligned.status().to_string();
       const Isometry3 error = T_map_sensor.inverse() * aligned->T_target_source;
       const Vector3 residual = T_map_sensor.linear() * error.translation();  // map frame
-      std::printf("[ result   ] %.1f m wall, floor at %.2f m, %s side: %.1f mm (x %.1f y %.1f z %.1f) / %.3f deg (%zu scan, %zu map points)\n",
-                  thickness, floor_z, view.side, error.translation().norm() * 1e3, residual.x() * 1e3, residual.y() * 1e3,
-                  residual.z() * 1e3, rotation_angle(error) / kDeg, scan.size(), map.size());
+      std::printf(
+          "[ result   ] %.1f m wall, floor at %.2f m, %s side: %.1f mm (x %.1f y %.1f z %.1f) / %.3f deg (%zu scan, %zu map "
+          "points)\n",
+          thickness, floor_z, view.side, error.translation().norm() * 1e3, residual.x() * 1e3, residual.y() * 1e3,
+          residual.z() * 1e3, rotation_angle(error) / kDeg, scan.size(), map.size());
       EXPECT_LT(error.translation().norm(), 0.01) << thickness << " m wall, " << view.side << " side";
       EXPECT_LT(rotation_angle(error), 0.1 * kDeg) << thickness << " m wall, " << view.side << " side";
     }

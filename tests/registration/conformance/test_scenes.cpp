@@ -209,14 +209,14 @@ std::vector<Box> make_partitioned_rooms(double thickness, double x0, double floo
   const double height = 3.0;
   const double outer = 0.3;
   std::vector<Box> boxes = {
-      {{xmin - outer, ymin - outer, -0.2}, {xmax + outer, ymax + outer, 0.0}},                // floor slab
-      {{xmin - outer, ymin - outer, height}, {xmax + outer, ymax + outer, height + 0.2}},     // ceiling slab
-      {{xmin - outer, ymin - outer, 0.0}, {xmin, ymax + outer, height}},                     // outer walls
+      {{xmin - outer, ymin - outer, -0.2}, {xmax + outer, ymax + outer, 0.0}},             // floor slab
+      {{xmin - outer, ymin - outer, height}, {xmax + outer, ymax + outer, height + 0.2}},  // ceiling slab
+      {{xmin - outer, ymin - outer, 0.0}, {xmin, ymax + outer, height}},                   // outer walls
       {{xmax, ymin - outer, 0.0}, {xmax + outer, ymax + outer, height}},
       {{xmin, ymin - outer, 0.0}, {xmax, ymin, height}},
       {{xmin, ymax, 0.0}, {xmax, ymax + outer, height}},
-      {{x0, ymin, 0.0}, {x0 + thickness, ymax, height}},                                    // the partition
-      {{xmin, -1.3, 0.0}, {xmin + 0.6, -0.4, 1.1}},                                         // a cabinet per room
+      {{x0, ymin, 0.0}, {x0 + thickness, ymax, height}},  // the partition
+      {{xmin, -1.3, 0.0}, {xmin + 0.6, -0.4, 1.1}},       // a cabinet per room
       {{xmax - 0.8, 1.7, 0.0}, {xmax, 2.3, 0.9}},
   };
   for (Box& b : boxes) {
@@ -308,9 +308,7 @@ PointCloud ray_cast(const std::vector<Box>& boxes, const Isometry3& T_world_sens
 
 double rotation_error(const Isometry3& T_a, const Isometry3& T_b) { return rotation_angle(T_a.inverse() * T_b); }
 
-double translation_error(const Isometry3& T_a, const Isometry3& T_b) {
-  return (T_a.inverse() * T_b).translation().norm();
-}
+double translation_error(const Isometry3& T_a, const Isometry3& T_b) { return (T_a.inverse() * T_b).translation().norm(); }
 
 Isometry3 random_perturbation(std::mt19937& rng, double max_angle, double max_translation) {
   std::normal_distribution<double> gauss(0.0, 1.0);

@@ -18,9 +18,9 @@ PointCloud downsample(const PointCloud& cloud, double leaf);
 
 /// Two scans to register and the reference T_target_source.
 struct RegistrationPair {
-  std::string name;              ///< e.g. "small_gicp_pair", "kitti00_1_to_0"
-  PointCloud source;             ///< downsampled
-  PointCloud target;             ///< downsampled
+  std::string name;   ///< e.g. "small_gicp_pair", "kitti00_1_to_0"
+  PointCloud source;  ///< downsampled
+  PointCloud target;  ///< downsampled
   Isometry3 T_target_source = Isometry3::Identity();
   double max_rotation_error = 0.0;     ///< [rad] tolerance of the issue for this pair
   double max_translation_error = 0.0;  ///< [m]

@@ -51,7 +51,7 @@ struct SessionSetup {
   /// The map model the global localizer refines against (also in odometry with a global start).
   std::shared_ptr<const TargetModel> map;
   std::string map_path;                           ///< the prior map's file, when there is one
-  std::shared_ptr<const PointCloud> map_points;  ///< the map's points, when the footprint or a localizer needs them
+  std::shared_ptr<const PointCloud> map_points;   ///< the map's points, when the footprint or a localizer needs them
   std::shared_ptr<const MapFootprint> footprint;  ///< for lost detection, or null
   std::shared_ptr<GlobalLocalizer> localizer;     ///< for the global start and re-localization, or null
   std::string localizer_name;                     ///< its module name, for messages
@@ -65,8 +65,8 @@ struct SessionSetup {
     kGlobal,         ///< gravity estimation, then global localization (`global`)
   };
   Start start = Start::kNone;
-  InitialState initial;           ///< kPose: the state; every start: its velocity
-  GlobalInitSettings global;      ///< kGlobal
+  InitialState initial;       ///< kPose: the state; every start: its velocity
+  GlobalInitSettings global;  ///< kGlobal
   /// Re-localization when tracking is lost (needs a localizer and an estimator map).
   bool relocalize = false;
   GlobalInitSettings relocalize_settings;
@@ -82,7 +82,7 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
 /// A frame that became ready: what sinks get, and what a recorder needs to time it.
 struct SessionFrame {
   FrameOutput output;
-  PointCloudConstPtr cloud;                          ///< after preprocessing, in the IMU frame
+  PointCloudConstPtr cloud;                              ///< after preprocessing, in the IMU frame
   std::vector<std::pair<std::string, double>> stage_ms;  ///< per preprocessing stage and estimator step [ms]
 };
 
@@ -101,7 +101,7 @@ struct SessionStats {
   // Re-localization.
   std::size_t relocalization_attempts = 0;
   struct Relocalization {
-    double stamp = 0.0;                              ///< [s] the frame the estimator restarted from
+    double stamp = 0.0;                             ///< [s] the frame the estimator restarted from
     Isometry3 T_world_imu = Isometry3::Identity();  ///< the verified pose
   };
   std::vector<Relocalization> relocalizations;
@@ -111,11 +111,11 @@ struct SessionStats {
 /// Where the session stands.
 struct SessionStatus {
   TrackingStatus tracking = TrackingStatus::kInitializing;  ///< of the last frame
-  bool initialized = false;       ///< the estimator has an initial state
-  std::size_t scans_waiting = 0;  ///< for the IMU to cover their sweep, or for their reference pose
-  double last_stamp = 0.0;        ///< [s] of the last frame
-  std::size_t frames = 0;         ///< scans that became frames so far
-  std::size_t dropped_frames = 0; ///< scans a stage or the estimator refused so far
+  bool initialized = false;                                 ///< the estimator has an initial state
+  std::size_t scans_waiting = 0;                            ///< for the IMU to cover their sweep, or for their reference pose
+  double last_stamp = 0.0;                                  ///< [s] of the last frame
+  std::size_t frames = 0;                                   ///< scans that became frames so far
+  std::size_t dropped_frames = 0;                           ///< scans a stage or the estimator refused so far
 };
 
 class LocalizationSession {
@@ -144,8 +144,8 @@ class LocalizationSession {
   /// no estimator map).
   Status request_relocalization(const GlobalSearchHint& hint = GlobalSearchHint{});
 
-  SessionStatus status() const;  ///< cheap: fine to ask after every event
-  SessionStats stats() const;    ///< the full counters (copies the re-localization events)
+  SessionStatus status() const;                         ///< cheap: fine to ask after every event
+  SessionStats stats() const;                           ///< the full counters (copies the re-localization events)
   const EstimatorSettings* estimator_settings() const;  ///< null without an estimator
 
  private:

@@ -39,11 +39,11 @@ namespace tether {
 
 /// Settings of the estimator (the pipeline's `estimator:` section).
 struct EstimatorSettings {
-  std::string mode = "tight";              ///< tight | odometry | decoupled
-  double window = 5.0;                     ///< [s] frames older than this are marginalized
-  int scan_to_scan = 3;                    ///< N_pre: scan-to-scan factors from the newest frame
-  ImuNoiseSettings imu;                    ///< IMU noise densities and bias random walks
-  double gravity = kStandardGravity;       ///< [m/s^2] magnitude, along -z of the world
+  std::string mode = "tight";         ///< tight | odometry | decoupled
+  double window = 5.0;                ///< [s] frames older than this are marginalized
+  int scan_to_scan = 3;               ///< N_pre: scan-to-scan factors from the newest frame
+  ImuNoiseSettings imu;               ///< IMU noise densities and bias random walks
+  double gravity = kStandardGravity;  ///< [m/s^2] magnitude, along -z of the world
   /// Weight and relinearization of registration factors. The weight is 0.3, not 1: a registration
   /// Hessian counts thousands of points as independent, while their errors (voxel discretization,
   /// the map's own) are not, so at full weight a scan outvotes the accelerometer on tilt; where the
@@ -51,7 +51,7 @@ struct EstimatorSettings {
   /// integrates into 0.006 m/s^2 along it (indoor_hard, 40-60 s: 1.2-1.6 m at 1.0, within 0.09 m at 0.3;
   /// indoor_easy and outdoor_02 unchanged).
   RegistrationFactorSettings registration{0.3};
-  int max_iterations = 6;                  ///< Levenberg-Marquardt iterations per solve
+  int max_iterations = 6;  ///< Levenberg-Marquardt iterations per solve
   // Registration factors are linearized between solves: before each solve every factor whose
   // relative pose moved beyond the relinearization thresholds is re-evaluated, then the solver
   // sees fixed quadratic models (Gauss-Newton on the registration cost, exact IMU factors). A
@@ -65,31 +65,31 @@ struct EstimatorSettings {
   // does not overlap. The window then starts at the optimum of the newest frame's strongest
   // factor, and its factors are linearized there once instead of once per solver step.
   bool prealign = true;
-  int prealign_iterations = 10;            ///< align() iterations
-  double prealign_max_rotation = 0.1;      ///< [rad] a larger correction of the prediction is not trusted
-  double prealign_max_translation = 0.5;   ///< [m] ... nor a larger shift
-  double max_solver_time = 0.1;            ///< [s] per frame
+  int prealign_iterations = 10;           ///< align() iterations
+  double prealign_max_rotation = 0.1;     ///< [rad] a larger correction of the prediction is not trusted
+  double prealign_max_translation = 0.5;  ///< [m] ... nor a larger shift
+  double max_solver_time = 0.1;           ///< [s] per frame
   int num_threads = 2;
-  int min_points = 50;                     ///< fewer points after preprocessing: no registration factors
-  double off_map_inlier_fraction = 0.3;    ///< map inliers / points below this: tracking off map
-  double lost_after = 3.0;                 ///< [s] off the map this long inside the map's footprint: lost (0: never)
+  int min_points = 50;                   ///< fewer points after preprocessing: no registration factors
+  double off_map_inlier_fraction = 0.3;  ///< map inliers / points below this: tracking off map
+  double lost_after = 3.0;               ///< [s] off the map this long inside the map's footprint: lost (0: never)
   // Integrity, from the marginal covariance of the newest pose (FrameOutput::covariance).
-  double on_map_sigma = 0.3;               ///< [m] a larger position standard deviation is not `tracking_on_map` (degraded)
-  double lost_sigma = 0.7;                 ///< [m] a larger one is lost (0: never)
+  double on_map_sigma = 0.3;  ///< [m] a larger position standard deviation is not `tracking_on_map` (degraded)
+  double lost_sigma = 0.7;    ///< [m] a larger one is lost (0: never)
   // ... with an allowance for what the window does not model, grown while the map does not pin
   // both horizontal directions of the position (sliding_window.cpp, allowance()).
-  double integrity_acceleration = 0.004;   ///< [m/s^2] unmodelled acceleration error where no registration constrains a direction
-  double integrity_drift = 0.02;           ///< odometry drift per distance travelled off the map [m/m]
-  double integrity_speed = 2.0;            ///< [m/s] how fast the sensor may have moved during an IMU gap
-  double integrity_ratio = 0.01;           ///< weakest / strongest horizontal information below this: a direction is unconstrained
-  double degenerate_ratio = 1e-3;          ///< smallest / largest Hessian eigenvalue below this: degraded
-  double max_imu_gap = 1.0;                ///< [s] longer IMU gaps: no IMU factor, the pose held loosely (and lost, see integrity_speed)
+  double integrity_acceleration = 0.004;  ///< [m/s^2] unmodelled acceleration error where no registration constrains a direction
+  double integrity_drift = 0.02;          ///< odometry drift per distance travelled off the map [m/m]
+  double integrity_speed = 2.0;           ///< [m/s] how fast the sensor may have moved during an IMU gap
+  double integrity_ratio = 0.01;          ///< weakest / strongest horizontal information below this: a direction is unconstrained
+  double degenerate_ratio = 1e-3;         ///< smallest / largest Hessian eigenvalue below this: degraded
+  double max_imu_gap = 1.0;  ///< [s] longer IMU gaps: no IMU factor, the pose held loosely (and lost, see integrity_speed)
   // Prior on the initial state (when it is given, e.g. init.pose).
-  double init_rotation_sigma = 0.01;       ///< [rad]
-  double init_position_sigma = 0.05;       ///< [m]
-  double init_velocity_sigma = 0.5;        ///< [m/s]
-  double init_acc_bias_sigma = 0.2;        ///< [m/s^2]
-  double init_gyro_bias_sigma = 0.02;      ///< [rad/s]
+  double init_rotation_sigma = 0.01;   ///< [rad]
+  double init_position_sigma = 0.05;   ///< [m]
+  double init_velocity_sigma = 0.5;    ///< [m/s]
+  double init_acc_bias_sigma = 0.2;    ///< [m/s^2]
+  double init_gyro_bias_sigma = 0.02;  ///< [rad/s]
 };
 
 /// A full state, for initialization.

@@ -45,19 +45,19 @@ namespace tether {
 /// Settings of the global initialization (the pipeline's `init:` section).
 struct GlobalInitSettings {
   GravityInitSettings gravity;
-  double scan_span = 1.0;             ///< [s] the window's last frames merged into the scan that is searched
+  double scan_span = 1.0;               ///< [s] the window's last frames merged into the scan that is searched
   std::size_t max_scan_points = 50000;  ///< that scan thinned to at most this many points (regular stride)
-  std::size_t max_hypotheses = 8;     ///< asked of the localizer
-  double min_inlier_fraction = 0.6;   ///< refined inliers / points below this: rejected
-  double min_margin = 0.1;            ///< ... and this much above the best distinct pose (surface fraction)
-  double surface_distance = 0.0;      ///< [m] voxel edge of the surface test; 0: margin on the inlier fraction
-  double distinct_distance = 1.0;     ///< [m] hypotheses farther apart than this are distinct places...
-  double distinct_yaw = 0.17;         ///< [rad] ... or turned more than this
-  double retry_interval = 1.0;        ///< [s] between attempts while nothing verifies
-  double map_gravity_sigma = 0.002;   ///< [rad] the verified pose's gravity direction (from the map) held this tightly
-                                      ///< when the window's batch is solved again for velocity and biases; 0: keep the window's
-  AlignSettings refine;               ///< registration of each hypothesis against the map
-  GlobalSearchHint hint;              ///< optional: where to look
+  std::size_t max_hypotheses = 8;       ///< asked of the localizer
+  double min_inlier_fraction = 0.6;     ///< refined inliers / points below this: rejected
+  double min_margin = 0.1;              ///< ... and this much above the best distinct pose (surface fraction)
+  double surface_distance = 0.0;        ///< [m] voxel edge of the surface test; 0: margin on the inlier fraction
+  double distinct_distance = 1.0;       ///< [m] hypotheses farther apart than this are distinct places...
+  double distinct_yaw = 0.17;           ///< [rad] ... or turned more than this
+  double retry_interval = 1.0;          ///< [s] between attempts while nothing verifies
+  double map_gravity_sigma = 0.002;     ///< [rad] the verified pose's gravity direction (from the map) held this tightly
+                                        ///< when the window's batch is solved again for velocity and biases; 0: keep the window's
+  AlignSettings refine;                 ///< registration of each hypothesis against the map
+  GlobalSearchHint hint;                ///< optional: where to look
 };
 
 /// A preprocessed frame (IMU frame) and its pose.
@@ -69,17 +69,17 @@ struct PosedCloud {
 /// One refined hypothesis, for the report.
 struct VerifiedHypothesis {
   Isometry3 T_world_imu = Isometry3::Identity();  ///< refined pose of the last frame
-  double score = 0.0;                              ///< the localizer's score
-  double inlier_fraction = 0.0;                    ///< after refinement
-  double cost_per_inlier = 0.0;                    ///< the refined registration cost over its inliers
-  double surface_fraction = -1.0;                  ///< points on the map's surface; -1 without the map's points
+  double score = 0.0;                             ///< the localizer's score
+  double inlier_fraction = 0.0;                   ///< after refinement
+  double cost_per_inlier = 0.0;                   ///< the refined registration cost over its inliers
+  double surface_fraction = -1.0;                 ///< points on the map's surface; -1 without the map's points
 };
 
 /// What the last attempt did.
 struct GlobalInitAttempt {
-  double stamp = 0.0;                              ///< [s] of the last frame of the window
-  Status status;                                   ///< ok when it verified
-  std::vector<VerifiedHypothesis> hypotheses;      ///< refined, best first
+  double stamp = 0.0;                          ///< [s] of the last frame of the window
+  Status status;                               ///< ok when it verified
+  std::vector<VerifiedHypothesis> hypotheses;  ///< refined, best first
   double gravity_ms = 0.0, search_ms = 0.0, refine_ms = 0.0;
   double map_gravity_deg = -1.0;  ///< [deg] between the window's gravity direction and the verified pose's; -1: not compared
   ImuBias window_bias;            ///< the window's biases, before the map's gravity direction

@@ -67,26 +67,28 @@ Matrix3 rotation_aligning(const Vector3& mu, const Vector3& g_w = Vector3::UnitZ
 
 /// Settings of the gravity initializer (a part of the pipeline's `init:` section).
 struct GravityInitSettings {
-  double window = 2.0;                    ///< [s] span of frames used by the batch problem
-  int min_frames = 5;                     ///< fewer frames in the window: not ready
-  int min_points = 100;                   ///< fewer points in a frame: the odometry restarts after it
-  double min_inlier_fraction = 0.3;       ///< registration inliers / points below this: the odometry restarts
-  double max_imu_gap = 0.05;              ///< [s] a longer stretch without IMU samples in the window fails estimate()
-  double acc_scale = 0.0;                 ///< multiply raw accelerometer values by this; 0 = detect (1 or gravity)
-  double gravity = kStandardGravity;      ///< [m/s^2] magnitude, along -z of the world
-  ImuNoiseSettings imu;                   ///< noise densities for the IMU factors (random walks unused)
-  int target_frames = 20;                 ///< registered frames kept in the odometry's target
-  bool deskew = true;                     ///< undo the motion within a frame when the cloud has per-point times
-  AlignSettings align;                    ///< registration against the odometry target
+  double window = 2.0;                       ///< [s] span of frames used by the batch problem
+  int min_frames = 5;                        ///< fewer frames in the window: not ready
+  int min_points = 100;                      ///< fewer points in a frame: the odometry restarts after it
+  double min_inlier_fraction = 0.3;          ///< registration inliers / points below this: the odometry restarts
+  double max_imu_gap = 0.05;                 ///< [s] a longer stretch without IMU samples in the window fails estimate()
+  double acc_scale = 0.0;                    ///< multiply raw accelerometer values by this; 0 = detect (1 or gravity)
+  double gravity = kStandardGravity;         ///< [m/s^2] magnitude, along -z of the world
+  ImuNoiseSettings imu;                      ///< noise densities for the IMU factors (random walks unused)
+  int target_frames = 20;                    ///< registered frames kept in the odometry's target
+  bool deskew = true;                        ///< undo the motion within a frame when the cloud has per-point times
+  AlignSettings align;                       ///< registration against the odometry target
   double relative_rotation_sigma = 0.003;    ///< [rad] relative-pose factor, rotation (odometry noise per frame pair)
   double relative_translation_sigma = 0.01;  ///< [m] relative-pose factor, translation
-  double gauge_sigma = 1e-3;              ///< [m, rad] the strong prior on position and yaw of the first frame
-  double acc_bias_sigma = 0.2;            ///< [m/s^2] zero-mean prior on the accelerometer bias
-  double gyro_bias_sigma = 0.02;          ///< [rad/s] zero-mean prior on the gyro bias
-  double max_relative_pose_rms = 0.6;     ///< whitened RMS of the relative-pose residuals above this: the odometry and the IMU disagree, estimate() fails
-  double degenerate_ratio = 1e-3;         ///< smallest / largest eigenvalue of a registration Hessian block below this: the frame counts as degenerate
-  int max_iterations = 50;                ///< Levenberg-Marquardt iterations per solve (two solves)
-  int num_threads = 2;                    ///< Ceres threads
+  double gauge_sigma = 1e-3;                 ///< [m, rad] the strong prior on position and yaw of the first frame
+  double acc_bias_sigma = 0.2;               ///< [m/s^2] zero-mean prior on the accelerometer bias
+  double gyro_bias_sigma = 0.02;             ///< [rad/s] zero-mean prior on the gyro bias
+  double max_relative_pose_rms =
+      0.6;  ///< whitened RMS of the relative-pose residuals above this: the odometry and the IMU disagree, estimate() fails
+  double degenerate_ratio =
+      1e-3;  ///< smallest / largest eigenvalue of a registration Hessian block below this: the frame counts as degenerate
+  int max_iterations = 50;  ///< Levenberg-Marquardt iterations per solve (two solves)
+  int num_threads = 2;      ///< Ceres threads
 };
 
 /// What estimate() found: the state of the last frame in the gravity-aligned frame W (header comment).
@@ -100,15 +102,15 @@ struct GravityInitResult {
   std::vector<ReferencePose> trajectory;          ///< every window frame's T_world_imu in W, oldest first (last = T_world_imu)
   std::vector<ReferencePose> odometry;            ///< the LiDAR-only odometry of the same frames (T_odom_imu, arbitrary frame)
   // Diagnostics.
-  std::size_t frames = 0;                         ///< frames in the batch problem
-  int iterations = 0;                             ///< Levenberg-Marquardt iterations, both solves
-  double gravity_correction_deg = 0.0;            ///< [deg] between Eq. (11)'s guess and the estimate (motion's effect)
-  double imu_residual_rms = 0.0;                  ///< whitened RMS of the IMU residuals (about 1 when consistent)
-  double relative_pose_residual_rms = 0.0;        ///< whitened RMS of the relative-pose residuals
-  double max_imu_gap = 0.0;                       ///< [s] longest stretch without an IMU sample in the window
-  std::size_t degenerate_frames = 0;              ///< window frames whose registration was degenerate (a corridor): velocity along it is weak
-  double odometry_ms = 0.0;                       ///< [ms] registration of the window's frames, summed
-  double optimization_ms = 0.0;                   ///< [ms] the batch problem
+  std::size_t frames = 0;                   ///< frames in the batch problem
+  int iterations = 0;                       ///< Levenberg-Marquardt iterations, both solves
+  double gravity_correction_deg = 0.0;      ///< [deg] between Eq. (11)'s guess and the estimate (motion's effect)
+  double imu_residual_rms = 0.0;            ///< whitened RMS of the IMU residuals (about 1 when consistent)
+  double relative_pose_residual_rms = 0.0;  ///< whitened RMS of the relative-pose residuals
+  double max_imu_gap = 0.0;                 ///< [s] longest stretch without an IMU sample in the window
+  std::size_t degenerate_frames = 0;  ///< window frames whose registration was degenerate (a corridor): velocity along it is weak
+  double odometry_ms = 0.0;           ///< [ms] registration of the window's frames, summed
+  double optimization_ms = 0.0;       ///< [ms] the batch problem
 };
 
 class GravityInitializer {
@@ -156,9 +158,9 @@ class GravityInitializer {
   /// Forgets frames and IMU samples.
   void reset();
 
-  std::size_t num_frames() const;             ///< frames in the window (registered or waiting for IMU)
-  std::size_t skipped_imu() const;            ///< samples refused by add_imu
-  std::size_t odometry_restarts() const;      ///< how often add_frame restarted the odometry
+  std::size_t num_frames() const;         ///< frames in the window (registered or waiting for IMU)
+  std::size_t skipped_imu() const;        ///< samples refused by add_imu
+  std::size_t odometry_restarts() const;  ///< how often add_frame restarted the odometry
   const GravityInitSettings& settings() const;
 
  private:

@@ -38,8 +38,8 @@ namespace tether {
 
 /// Settings of the motion prediction.
 struct ImuMotionSettings {
-  double max_extrapolation = 0.05;   ///< [s] a query may lie this far before the first / after the last table sample
-  double max_sample_gap = 0.1;       ///< [s] a hold longer than this is an IMU gap: queries across it fail
+  double max_extrapolation = 0.05;  ///< [s] a query may lie this far before the first / after the last table sample
+  double max_sample_gap = 0.1;      ///< [s] a hold longer than this is an IMU gap: queries across it fail
   Vector3 gravity_world = Vector3(0.0, 0.0, -kStandardGravity);  ///< [m/s^2]
 };
 
@@ -59,10 +59,10 @@ class ImuMotionPrediction final : public MotionPrediction {
   /// Errors: kInvalidArgument (unsorted or non-finite samples, begin > end), kInsufficientData
   /// (no sample, or the state stamp is farther than max_extrapolation outside the samples).
   /// On error the prediction is empty: every query returns false.
-  Status reset(const ImuSample* samples, std::size_t count, double state_stamp, const NavState& state,
-               const ImuBias& bias, double begin = -kUnbounded, double end = kUnbounded);
-  Status reset(const std::vector<ImuSample>& samples, double state_stamp, const NavState& state,
-               const ImuBias& bias, double begin = -kUnbounded, double end = kUnbounded) {
+  Status reset(const ImuSample* samples, std::size_t count, double state_stamp, const NavState& state, const ImuBias& bias,
+               double begin = -kUnbounded, double end = kUnbounded);
+  Status reset(const std::vector<ImuSample>& samples, double state_stamp, const NavState& state, const ImuBias& bias,
+               double begin = -kUnbounded, double end = kUnbounded) {
     return reset(samples.data(), samples.size(), state_stamp, state, bias, begin, end);
   }
 
@@ -92,18 +92,18 @@ class ImuMotionPrediction final : public MotionPrediction {
 
  private:
   struct Node {
-    double stamp;            ///< [s]
-    Eigen::Quaterniond q;    ///< anchor <- imu (world in full-state mode)
-    Vector3 p;               ///< [m] in the anchor frame
-    Vector3 v;               ///< [m/s] in the anchor frame
-    Vector3 omega;           ///< bias-corrected rate held from this node [rad/s], IMU frame
-    Vector3 a_anchor;        ///< acceleration held from this node (gravity included) [m/s^2], anchor frame
-    std::uint32_t gaps;      ///< IMU gaps among the intervals before this node
+    double stamp;          ///< [s]
+    Eigen::Quaterniond q;  ///< anchor <- imu (world in full-state mode)
+    Vector3 p;             ///< [m] in the anchor frame
+    Vector3 v;             ///< [m/s] in the anchor frame
+    Vector3 omega;         ///< bias-corrected rate held from this node [rad/s], IMU frame
+    Vector3 a_anchor;      ///< acceleration held from this node (gravity included) [m/s^2], anchor frame
+    std::uint32_t gaps;    ///< IMU gaps among the intervals before this node
   };
 
   // anchor == nullptr: gyro-only, the anchor is the first node.
-  Status build(const ImuSample* samples, std::size_t count, double anchor_stamp, const NavState* anchor,
-               const ImuBias& bias, double begin, double end);
+  Status build(const ImuSample* samples, std::size_t count, double anchor_stamp, const NavState* anchor, const ImuBias& bias,
+               double begin, double end);
   std::size_t interval_of(double t) const;
   bool covered(double t) const;
   void pose_from_node(const Node& n, double t, Eigen::Quaterniond& q, Vector3& p) const;
@@ -112,11 +112,11 @@ class ImuMotionPrediction final : public MotionPrediction {
   ImuMotionSettings settings_;
   bool has_state_ = false;
   std::vector<Node> nodes_;
-  std::vector<double> stamps_;     ///< nodes_[i].stamp, for the binary search
-  double covered_begin_ = 0.0;      ///< [s]
-  double covered_end_ = 0.0;        ///< [s]
-  std::uint32_t total_gaps_ = 0;    ///< gap pieces, the last node's included
-  double inverse_spacing_ = 0.0;    ///< nodes per second, for the first guess of a search [1/s]
+  std::vector<double> stamps_;    ///< nodes_[i].stamp, for the binary search
+  double covered_begin_ = 0.0;    ///< [s]
+  double covered_end_ = 0.0;      ///< [s]
+  std::uint32_t total_gaps_ = 0;  ///< gap pieces, the last node's included
+  double inverse_spacing_ = 0.0;  ///< nodes per second, for the first guess of a search [1/s]
   std::size_t anchor_node_ = 0;
   std::uint64_t generation_ = 0;  ///< unique per reset, keys the per-thread reference cache
 };

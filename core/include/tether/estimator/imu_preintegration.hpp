@@ -53,8 +53,8 @@ struct ImuNoiseSettings {
 
 /// Settings of a preintegration.
 struct ImuPreintegrationSettings {
-  ImuNoiseSettings noise;                                           ///< white noise densities (bias walks unused here)
-  Vector3 gravity_world = Vector3(0.0, 0.0, -kStandardGravity);     ///< gravity in the world frame [m/s^2]
+  ImuNoiseSettings noise;                                        ///< white noise densities (bias walks unused here)
+  Vector3 gravity_world = Vector3(0.0, 0.0, -kStandardGravity);  ///< gravity in the world frame [m/s^2]
 };
 
 /// Accelerometer and gyro biases (subtracted from the measurements).
@@ -117,10 +117,10 @@ class ImuPreintegration {
   void reintegrate(const ImuBias& bias_hat);
 
   // The preintegrated measurement at bias_hat.
-  double delta_t() const { return delta_t_; }                 ///< [s] t_j - t_i
-  const Matrix3& delta_R() const { return delta_R_; }         ///< R_i^T R_j
-  const Vector3& delta_v() const { return delta_v_; }         ///< [m/s] in the IMU frame at i
-  const Vector3& delta_p() const { return delta_p_; }         ///< [m] in the IMU frame at i
+  double delta_t() const { return delta_t_; }          ///< [s] t_j - t_i
+  const Matrix3& delta_R() const { return delta_R_; }  ///< R_i^T R_j
+  const Vector3& delta_v() const { return delta_v_; }  ///< [m/s] in the IMU frame at i
+  const Vector3& delta_p() const { return delta_p_; }  ///< [m] in the IMU frame at i
   const ImuBias& bias_hat() const { return bias_hat_; }
   /// Covariance of [delta_phi; delta_v; delta_p] from the white noise [rad^2, (m/s)^2, m^2],
   /// linearized at bias_hat; bias uncertainty is not in it (that is the random-walk factor's).
@@ -194,7 +194,8 @@ inline std::size_t held_sample_index(const ImuSample* samples, std::size_t count
 }
 
 /// The nearest-sample hold of `samples` over [t_i, t_j]: calls `step(sample, dt)` for every held
-/// piece, in time order (what integrate() steps through; tests integrate the same pieces). Returns false (and calls nothing) when `count` is 0 or t_j < t_i. Stamps must increase.
+/// piece, in time order (what integrate() steps through; tests integrate the same pieces). Returns false (and calls nothing) when
+/// `count` is 0 or t_j < t_i. Stamps must increase.
 template <typename StepFn>
 bool for_each_held_interval(const ImuSample* samples, std::size_t count, double t_i, double t_j, StepFn&& step) {
   if (count == 0 || !(t_j >= t_i)) return false;

@@ -24,7 +24,7 @@ enum class BlockKind { kPose, kVector };
 /// One parameter block of a factor.
 struct BlockRef {
   double* data = nullptr;
-  int size = 0;                  ///< ambient size (7 for poses)
+  int size = 0;  ///< ambient size (7 for poses)
   BlockKind kind = BlockKind::kVector;
   int tangent_size() const { return kind == BlockKind::kPose ? 6 : size; }
 };
@@ -47,8 +47,8 @@ class LinearPriorFactor final : public ceres::CostFunction {
   const std::vector<BlockRef>& blocks() const { return blocks_; }
 
  private:
-  std::vector<BlockRef> blocks_;               ///< data pointers identify the blocks; sizes and kinds
-  std::vector<std::vector<double>> x_lin_;     ///< linearization points, per block
+  std::vector<BlockRef> blocks_;            ///< data pointers identify the blocks; sizes and kinds
+  std::vector<std::vector<double>> x_lin_;  ///< linearization points, per block
   Eigen::MatrixXd A_;
   Eigen::VectorXd b_;
 };

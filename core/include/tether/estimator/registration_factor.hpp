@@ -40,23 +40,23 @@ namespace tether {
 
 /// How a registration factor linearizes.
 struct RegistrationFactorSettings {
-  double weight = 1.0;                    ///< w: scales the registration cost against the IMU
-  double relinearize_rotation = 0.002;    ///< [rad] re-evaluate the backend beyond this rotation change
-  double relinearize_translation = 0.005; ///< [m] ... or this translation change
-  double eigen_floor = 3e-3;              ///< directions with eigenvalue < floor * max are left out
+  double weight = 1.0;                     ///< w: scales the registration cost against the IMU
+  double relinearize_rotation = 0.002;     ///< [rad] re-evaluate the backend beyond this rotation change
+  double relinearize_translation = 0.005;  ///< [m] ... or this translation change
+  double eigen_floor = 3e-3;               ///< directions with eigenvalue < floor * max are left out
 };
 
 /// The linear model at one relative pose.
 struct RegistrationLinearization {
   Isometry3 T_target_source = Isometry3::Identity();
-  RegistrationTerms terms;                                   ///< as the backend returned them
+  RegistrationTerms terms;                                              ///< as the backend returned them
   Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();  ///< rows for the kept directions, zeros elsewhere
   Vector6 b = Vector6::Zero();
-  double b_rest = 0.0;                    ///< the zero-Jacobian residual
-  Vector6 eigenvalues = Vector6::Zero();  ///< of S H S (rotations in metres), ascending
+  double b_rest = 0.0;                         ///< the zero-Jacobian residual
+  Vector6 eigenvalues = Vector6::Zero();       ///< of S H S (rotations in metres), ascending
   Matrix6 eigenvectors = Matrix6::Identity();  ///< of S H S
-  double length_scale = 1.0;              ///< L [m]: S = diag(1/L, 1/L, 1/L, 1, 1, 1)
-  int rank = 0;                           ///< kept directions
+  double length_scale = 1.0;                   ///< L [m]: S = diag(1/L, 1/L, 1/L, 1, 1, 1)
+  int rank = 0;                                ///< kept directions
 };
 
 class RegistrationFactor final : public ceres::CostFunction {

@@ -36,7 +36,8 @@ class Bbs2d final : public GlobalLocalizer {
   static ParamTable parameters() {
     const Bbs2dSettings d;
     ParamTable t;
-    d.grid.declare(t, GridWords{"cell of the 2D occupancy grid", "cell", "x, y", "fewer scan slice cells than this: no hypotheses", 12});
+    d.grid.declare(
+        t, GridWords{"cell of the 2D occupancy grid", "cell", "x, y", "fewer scan slice cells than this: no hypotheses", 12});
     t.add_int("sliding_levels", d.sliding_levels, "",
               "the lowest pyramid levels kept at full resolution (bounds as wide as a node, one read per scan "
               "cell); the levels above are block levels (twice as wide, one read per block)")
@@ -131,7 +132,8 @@ class Bbs2d final : public GlobalLocalizer {
       }
       sensor_height = s.sensor_z;
     }
-    const std::vector<Eigen::Vector3d> points = downsample<2>(slice, s.grid.resolution, static_cast<std::size_t>(s.grid.max_points));
+    const std::vector<Eigen::Vector3d> points =
+        downsample<2>(slice, s.grid.resolution, static_cast<std::size_t>(s.grid.max_points));
     if (points.size() < static_cast<std::size_t>(s.grid.min_points)) {
       spdlog::debug("bbs2d: {} scan cells in the slice (< {}): no hypotheses", points.size(), s.grid.min_points);
       return Status::ok();
@@ -143,8 +145,8 @@ class Bbs2d final : public GlobalLocalizer {
     const Index<2> last{base.min[0] + base.size[0] - 1, base.min[1] + base.size[1] - 1};
     bnb::SearchStats stats;
     ranked = search<2>(pyramid_, points, first, last, hint, max_hypotheses, d, &stats);
-    spdlog::debug("bbs2d: {} scan cells, {} roots, {} nodes, {} leaves, {} grid reads, {} hypotheses", points.size(),
-                  stats.roots, stats.nodes, stats.leaves, stats.reads, ranked.size());
+    spdlog::debug("bbs2d: {} scan cells, {} roots, {} nodes, {} leaves, {} grid reads, {} hypotheses", points.size(), stats.roots,
+                  stats.nodes, stats.leaves, stats.reads, ranked.size());
     for (PoseHypothesis& h : ranked) {
       const Vector3 t = h.T_world_imu.translation();
       if (s.slice_from_ground) {
@@ -164,9 +166,9 @@ class Bbs2d final : public GlobalLocalizer {
     std::ostringstream k;
     k.precision(17);
     k << "bbs2d/3 resolution=" << s.grid.resolution << " sigma=" << s.grid.sigma << " depth=" << s.grid.depth
-      << " sliding=" << s.sliding_levels
-      << " reference=" << (s.slice_from_ground ? "ground" : "world") << " slice=" << s.slice_min << "," << s.slice_max
-      << " ground=" << s.grid.ground_cell << "," << s.grid.ground_window << " points=" << map.size() << " hash=" << hex16(hash_points(map));
+      << " sliding=" << s.sliding_levels << " reference=" << (s.slice_from_ground ? "ground" : "world")
+      << " slice=" << s.slice_min << "," << s.slice_max << " ground=" << s.grid.ground_cell << "," << s.grid.ground_window
+      << " points=" << map.size() << " hash=" << hex16(hash_points(map));
     return k.str();
   }
 
@@ -188,7 +190,8 @@ class Bbs2d final : public GlobalLocalizer {
     }
     std::sort(occupied.begin(), occupied.end());
     occupied.erase(std::unique(occupied.begin(), occupied.end()), occupied.end());
-    pyramid_ = bnb::Pyramid<2>::build(make_score_grid<2>(occupied, s.grid.resolution, s.grid.sigma), s.grid.depth, s.sliding_levels);
+    pyramid_ =
+        bnb::Pyramid<2>::build(make_score_grid<2>(occupied, s.grid.resolution, s.grid.sigma), s.grid.depth, s.sliding_levels);
     return Status::ok();
   }
 

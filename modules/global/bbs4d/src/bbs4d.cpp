@@ -21,9 +21,9 @@ namespace {
 struct Bbs4dSettings {
   /// Voxels of 0.2 m, root blocks of 2^5 voxels, 2000 scan voxels, 30 structure voxels at least.
   GridSettings grid{0.2, 0.2, 5, 2000, 30, 1.0, 4, SearchParams{0.0, 0.75, 0.1, 1.0, 20.0}};
-  double structure_height = 0.3; ///< [m] voxels this far above the scan's ground count as structure
+  double structure_height = 0.3;     ///< [m] voxels this far above the scan's ground count as structure
   double max_floor_fraction = 0.25;  ///< floor voxels are thinned to at most this fraction of those searched
-  std::vector<double> z_window;  ///< [m] world z range of the IMU searched; empty = the map's height range
+  std::vector<double> z_window;      ///< [m] world z range of the IMU searched; empty = the map's height range
 };
 
 class Bbs4d final : public GlobalLocalizer {
@@ -77,11 +77,13 @@ class Bbs4d final : public GlobalLocalizer {
       std::sort(cells.begin(), cells.end());
       cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
       occupied = cells.size();
-      pyramid_ = bnb::Pyramid<3>::build(make_score_grid<3>(cells, settings_.grid.resolution, settings_.grid.sigma), settings_.grid.depth);
+      pyramid_ = bnb::Pyramid<3>::build(make_score_grid<3>(cells, settings_.grid.resolution, settings_.grid.sigma),
+                                        settings_.grid.depth);
       return Status::ok();
     };
-    auto loaded = load_or_build_pyramid<3>("bbs4d", cache_path, cache_key(map), pyramid_, build, [] { return std::string(); },
-                                           [](const std::string& extra) { return extra.empty(); });
+    auto loaded = load_or_build_pyramid<3>(
+        "bbs4d", cache_path, cache_key(map), pyramid_, build, [] { return std::string(); },
+        [](const std::string& extra) { return extra.empty(); });
     if (!loaded) return loaded.status();
     ready_ = true;
     if (*loaded) return Status::ok();
@@ -104,7 +106,8 @@ class Bbs4d final : public GlobalLocalizer {
     for (const Eigen::Vector3f& p : scan.points) {
       if (p.allFinite()) finite.push_back(p.cast<double>());
     }
-    const std::vector<Eigen::Vector3d> points = downsample<3>(finite, s.grid.resolution, static_cast<std::size_t>(s.grid.max_points));
+    const std::vector<Eigen::Vector3d> points =
+        downsample<3>(finite, s.grid.resolution, static_cast<std::size_t>(s.grid.max_points));
     // A scan of the floor alone matches the floor anywhere: require structure above it.
     std::vector<Eigen::Vector3f> as_float;
     as_float.reserve(points.size());
@@ -120,8 +123,8 @@ class Bbs4d final : public GlobalLocalizer {
       return Status::ok();
     }
     // The floor fits everywhere: keep enough of it to fix z, not so much that it drowns the walls.
-    const std::size_t max_floor = static_cast<std::size_t>(
-        s.max_floor_fraction / std::max(1e-6, 1.0 - s.max_floor_fraction) * static_cast<double>(structure.size()));
+    const std::size_t max_floor = static_cast<std::size_t>(s.max_floor_fraction / std::max(1e-6, 1.0 - s.max_floor_fraction) *
+                                                           static_cast<double>(structure.size()));
     std::vector<Eigen::Vector3d> used = structure;
     const std::size_t keep = std::min(floor.size(), max_floor);
     for (std::size_t i = 0; i < keep; ++i) used.push_back(floor[i * floor.size() / keep]);
@@ -145,8 +148,8 @@ class Bbs4d final : public GlobalLocalizer {
   std::string cache_key(const PointCloud& map) const {
     std::ostringstream k;
     k.precision(17);
-    k << "bbs4d/1 resolution=" << settings_.grid.resolution << " sigma=" << settings_.grid.sigma << " depth=" << settings_.grid.depth
-      << " points=" << map.size() << " hash=" << hex16(hash_points(map));
+    k << "bbs4d/1 resolution=" << settings_.grid.resolution << " sigma=" << settings_.grid.sigma
+      << " depth=" << settings_.grid.depth << " points=" << map.size() << " hash=" << hex16(hash_points(map));
     return k.str();
   }
 

@@ -23,15 +23,15 @@ namespace tether::ndt {
 
 /// Parameters of the backend, as read from the pipeline's `registration:` section.
 struct Settings {
-  double resolution = 1.0;        ///< [m] cell edge of the target grid
-  double outlier_ratio = 0.55;    ///< expected fraction of source points without a matching cell
-  int min_points_per_cell = 6;    ///< cells with fewer points get no distribution
-  double eigenvalue_ratio = 0.001; ///< cell covariance eigenvalues are raised to this times the largest
-  int neighbor_cells = 1;         ///< cells scored per source point: 1, 7 or 27
-  int coarse_levels = 0;          ///< extra coarser grids that align() runs first (coarse to fine)
-  double coarse_factor = 2.0;     ///< resolution ratio between consecutive levels
-  double split_gap = 0.05;        ///< [m] parallel surfaces further apart get a distribution each; 0: off
-  int num_threads = 1;            ///< threads for the reductions
+  double resolution = 1.0;          ///< [m] cell edge of the target grid
+  double outlier_ratio = 0.55;      ///< expected fraction of source points without a matching cell
+  int min_points_per_cell = 6;      ///< cells with fewer points get no distribution
+  double eigenvalue_ratio = 0.001;  ///< cell covariance eigenvalues are raised to this times the largest
+  int neighbor_cells = 1;           ///< cells scored per source point: 1, 7 or 27
+  int coarse_levels = 0;            ///< extra coarser grids that align() runs first (coarse to fine)
+  double coarse_factor = 2.0;       ///< resolution ratio between consecutive levels
+  double split_gap = 0.05;          ///< [m] parallel surfaces further apart get a distribution each; 0: off
+  int num_threads = 1;              ///< threads for the reductions
 };
 
 namespace {
@@ -122,7 +122,6 @@ inline void accumulate_cell(const NdtLevel& level, std::int32_t c, const Eigen::
   accumulate_p2d(R, t, x, level.means[best], level.inv_covs[best], k, acc);
 }
 
-
 Status invalid(const Config& node, const std::string& reason) {
   return Status::error(Status::Code::kInvalidArgument, node.location().to_string() + ": " + reason);
 }
@@ -139,15 +138,17 @@ class NdtBackend final : public RegistrationBackend {
         .range(0.0, 0.99);
     table.add_int("min_points_per_cell", s.min_points_per_cell, "", "cells with fewer points get no distribution")
         .range(3, 10000);
-    table.add_double("eigenvalue_ratio", s.eigenvalue_ratio, "",
-                     "cell covariance eigenvalues are raised to this fraction of the largest")
+    table
+        .add_double("eigenvalue_ratio", s.eigenvalue_ratio, "",
+                    "cell covariance eigenvalues are raised to this fraction of the largest")
         .range(1e-5, 1.0);
     table.add_int("neighbor_cells", s.neighbor_cells, "", "cells scored per source point: 1, 7 or 27").range(1, 27);
     table.add_int("coarse_levels", s.coarse_levels, "", "coarser grids that align() runs first (coarse to fine)").range(0, 4);
     table.add_double("coarse_factor", s.coarse_factor, "", "resolution ratio between consecutive levels").range(1.5, 8.0);
-    table.add_double("split_gap", s.split_gap, "m",
-                     "parallel surfaces in one cell further apart than this (both faces of a thin wall) keep a distribution "
-                     "each; 0 merges them")
+    table
+        .add_double("split_gap", s.split_gap, "m",
+                    "parallel surfaces in one cell further apart than this (both faces of a thin wall) keep a distribution "
+                    "each; 0 merges them")
         .range(0.0, 10.0);
     return table;
   }
@@ -193,7 +194,8 @@ class NdtBackend final : public RegistrationBackend {
   }
 
   Result<std::shared_ptr<const TargetModel>> build_target(const PointCloud& cloud) const override {
-    Status status = check_registration_cloud(cloud.points, static_cast<std::size_t>(settings_.min_points_per_cell), "ndt: target");
+    Status status =
+        check_registration_cloud(cloud.points, static_cast<std::size_t>(settings_.min_points_per_cell), "ndt: target");
     if (!status) return status;
     NdtSource points;
     points.points.resize(cloud.points.size());
@@ -248,7 +250,8 @@ class NdtBackend final : public RegistrationBackend {
     if (levels.empty() || frame == nullptr) {
       return Status::error(Status::Code::kInvalidArgument, "ndt: evaluate() needs a target and a source built by ndt");
     }
-    if (!T_target_source.matrix().allFinite()) return Status::error(Status::Code::kInvalidArgument, "ndt: T_target_source is not finite");
+    if (!T_target_source.matrix().allFinite())
+      return Status::error(Status::Code::kInvalidArgument, "ndt: T_target_source is not finite");
     terms = evaluate_level(*levels.back(), *frame, T_target_source);
     return Status::ok();
   }
@@ -278,10 +281,12 @@ class NdtBackend final : public RegistrationBackend {
 
   Status save_target(const TargetModel& target, std::ostream& out) const override {
     const auto* one_shot = dynamic_cast<const NdtTarget*>(&target);
-    if (one_shot == nullptr) return Status::error(Status::Code::kInvalidArgument, "ndt: save_target() takes a target from build_target()");
+    if (one_shot == nullptr)
+      return Status::error(Status::Code::kInvalidArgument, "ndt: save_target() takes a target from build_target()");
     write_model_header(out, kMagic, target_fingerprint());
     write_pod(out, static_cast<std::uint64_t>(one_shot->levels.size()));
-    for (const NdtLevel& level : one_shot->levels) write_voxel_level(out, level.resolution, level.keys, level.first, level.means, level.inv_covs);
+    for (const NdtLevel& level : one_shot->levels)
+      write_voxel_level(out, level.resolution, level.keys, level.first, level.means, level.inv_covs);
     if (!out) return Status::error(Status::Code::kIoError, "ndt: writing the target failed");
     return Status::ok();
   }
@@ -304,7 +309,8 @@ class NdtBackend final : public RegistrationBackend {
       level.means = std::move(stored.means);
       level.inv_covs = std::move(stored.matrices);
       level.index.rebuild(level.keys);
-      if (level.index.size() != level.keys.size()) return Status::error(Status::Code::kParseError, "ndt: duplicate cells in the target");
+      if (level.index.size() != level.keys.size())
+        return Status::error(Status::Code::kParseError, "ndt: duplicate cells in the target");
       target->levels.push_back(std::move(level));
     }
     return std::shared_ptr<const TargetModel>(std::move(target));
@@ -418,7 +424,7 @@ class NdtBackend final : public RegistrationBackend {
         lambda = std::max(lambda * 0.1, 1e-12);
         rejections = 0;
       } else if (++rejections >= 10 || (delta.head<3>().norm() < 10.0 * settings.rotation_epsilon &&
-                                         delta.tail<3>().norm() < 10.0 * settings.translation_epsilon)) {
+                                        delta.tail<3>().norm() < 10.0 * settings.translation_epsilon)) {
         // No damped step lowers the cost, or a step this small fails only on the error's
         // voxel-boundary jumps: a minimum as far as the quadratic model can tell.
         result.converged = true;

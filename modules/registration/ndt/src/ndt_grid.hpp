@@ -18,13 +18,13 @@ namespace tether::ndt {
 
 /// One resolution of an NDT grid, ready for lookups.
 struct NdtLevel {
-  double resolution = 1.0;                  ///< [m] cell edge
-  double inv_resolution = 1.0;              ///< [1/m]
-  VoxelIndex index;                         ///< cell key -> cell slot
-  std::vector<std::uint64_t> keys;          ///< per cell slot
-  std::vector<std::uint32_t> first;         ///< per cell slot + 1: its distributions are [first[c], first[c + 1])
-  std::vector<Eigen::Vector3d> means;       ///< [m] per distribution
-  std::vector<Eigen::Matrix3d> inv_covs;    ///< [1/m^2] per distribution, regularized
+  double resolution = 1.0;                ///< [m] cell edge
+  double inv_resolution = 1.0;            ///< [1/m]
+  VoxelIndex index;                       ///< cell key -> cell slot
+  std::vector<std::uint64_t> keys;        ///< per cell slot
+  std::vector<std::uint32_t> first;       ///< per cell slot + 1: its distributions are [first[c], first[c + 1])
+  std::vector<Eigen::Vector3d> means;     ///< [m] per distribution
+  std::vector<Eigen::Matrix3d> inv_covs;  ///< [1/m^2] per distribution, regularized
 
   std::size_t size() const { return keys.size(); }
 
@@ -49,12 +49,12 @@ inline bool regularized_inverse(const Eigen::Matrix3d& C, double eigenvalue_rati
 /// Running point statistics per cell. Sums are taken relative to the cell's first point, so
 /// that large map coordinates do not eat the covariance's precision.
 struct CellAccumulator {
-  double resolution = 1.0;                  ///< [m]
+  double resolution = 1.0;  ///< [m]
   VoxelIndex index;
   std::vector<std::uint64_t> keys;
-  std::vector<Eigen::Vector3d> origins;     ///< first point of each cell
-  std::vector<Eigen::Vector3d> sums;        ///< sum of (p - origin)
-  std::vector<Eigen::Matrix3d> sum_squares; ///< sum of (p - origin)(p - origin)^T
+  std::vector<Eigen::Vector3d> origins;      ///< first point of each cell
+  std::vector<Eigen::Vector3d> sums;         ///< sum of (p - origin)
+  std::vector<Eigen::Matrix3d> sum_squares;  ///< sum of (p - origin)(p - origin)^T
   std::vector<std::uint32_t> counts;
   std::vector<std::uint64_t> last_touched;  ///< insertion counter when a point last arrived
 
@@ -185,8 +185,8 @@ inline void sub_cell_normals(const std::vector<Eigen::Vector3d>& points, double 
 
 /// `merged` (one distribution per cell, from `points`) with every cell that holds parallel
 /// surfaces split into one distribution per surface; the other cells are kept as they are.
-inline NdtLevel split_surface_layers(const NdtLevel& merged, const std::vector<Eigen::Vector3d>& points,
-                                     double eigenvalue_ratio, const SurfaceLayerSettings& settings) {
+inline NdtLevel split_surface_layers(const NdtLevel& merged, const std::vector<Eigen::Vector3d>& points, double eigenvalue_ratio,
+                                     const SurfaceLayerSettings& settings) {
   const std::size_t num_cells = merged.size();
   const VoxelMembers grouped = voxel_members(points, merged.index, num_cells, merged.inv_resolution);
   const std::vector<std::uint32_t>& start = grouped.start;

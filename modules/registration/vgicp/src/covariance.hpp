@@ -25,8 +25,7 @@ enum class Regularization {
 /// unit scale: a plane stays a plane, a line or a single point becomes a plane of some
 /// orientation rather than a singular matrix.
 template <typename Scalar>
-Eigen::Matrix<Scalar, 3, 3> regularize_covariance(const Eigen::Matrix<Scalar, 3, 3>& C, Regularization method,
-                                                  Scalar epsilon) {
+Eigen::Matrix<Scalar, 3, 3> regularize_covariance(const Eigen::Matrix<Scalar, 3, 3>& C, Regularization method, Scalar epsilon) {
   using Matrix3 = Eigen::Matrix<Scalar, 3, 3>;
   using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
   Eigen::SelfAdjointEigenSolver<Matrix3> solver;
@@ -34,25 +33,21 @@ Eigen::Matrix<Scalar, 3, 3> regularize_covariance(const Eigen::Matrix<Scalar, 3,
   Vector3 values = solver.eigenvalues();  // ascending
   const Matrix3 U = solver.eigenvectors();
   switch (method) {
-    case Regularization::kPlane:
-      values = Vector3(epsilon, Scalar(1), Scalar(1));
-      break;
+    case Regularization::kPlane: values = Vector3(epsilon, Scalar(1), Scalar(1)); break;
     case Regularization::kNormalizedMinEig: {
       const Scalar largest = values[2] > Scalar(0) ? values[2] : Scalar(1);
       values = (values / largest).cwiseMax(epsilon);
       break;
     }
-    case Regularization::kMinEig:
-      values = values.cwiseMax(epsilon);
-      break;
+    case Regularization::kMinEig: values = values.cwiseMax(epsilon); break;
   }
   return U * values.asDiagonal() * U.transpose();
 }
 
 /// Covariance of each point from its k nearest neighbours (itself included), regularized.
 /// Parallel over points with up to `num_threads` threads.
-inline std::vector<Eigen::Matrix3d> estimate_covariances(const std::vector<Eigen::Vector3f>& points, int k,
-                                                         Regularization method, double epsilon, int num_threads) {
+inline std::vector<Eigen::Matrix3d> estimate_covariances(const std::vector<Eigen::Vector3f>& points, int k, Regularization method,
+                                                         double epsilon, int num_threads) {
   const KdTree<float> tree(points, 12, num_threads);
   std::vector<Eigen::Matrix3d> covariances(points.size());
   const long n = static_cast<long>(points.size());

@@ -12,13 +12,13 @@
 #include <Eigen/Cholesky>
 
 #include <algorithm>
-#include <cmath>
 #include <atomic>
+#include <cmath>
 #include <cstring>
 #include <functional>
-#include <mutex>
 #include <istream>
 #include <limits>
+#include <mutex>
 #include <ostream>
 #include <sstream>
 
@@ -190,7 +190,6 @@ const VoxelLevel* finest_level(const TargetModel& target) {
 // Binary target format: magic, format version, fingerprint, levels.
 constexpr char kMagic[8] = {'T', 'V', 'G', 'I', 'C', 'P', 'T', '2'};
 
-
 }  // namespace
 
 class VgicpBackend final : public RegistrationBackend {
@@ -203,19 +202,22 @@ class VgicpBackend final : public RegistrationBackend {
         .range(3, 64);
     table.add_enum("regularization", to_string(s.regularization), {"plane", "normalized_min_eig", "min_eig"},
                    "covariance conditioning: plane = eigenvalues (eps, 1, 1) as in GICP");
-    table.add_double("regularization_epsilon", s.regularization_epsilon, "",
-                     "smallest eigenvalue after regularization (m^2 for min_eig, relative otherwise)")
+    table
+        .add_double("regularization_epsilon", s.regularization_epsilon, "",
+                    "smallest eigenvalue after regularization (m^2 for min_eig, relative otherwise)")
         .range(1e-6, 1.0);
     table.add_int("neighbor_voxels", s.neighbor_voxels, "", "voxels looked up per source point: 1, 7 or 27").range(1, 27);
-    table.add_int("coarse_levels", s.coarse_levels, "",
-                  "coarser target levels that align() runs first (coarse to fine) unless told the start is a prediction; "
-                  "0: a basin of about a voxel")
+    table
+        .add_int("coarse_levels", s.coarse_levels, "",
+                 "coarser target levels that align() runs first (coarse to fine) unless told the start is a prediction; "
+                 "0: a basin of about a voxel")
         .range(0, 4);
     table.add_double("coarse_factor", s.coarse_factor, "", "resolution ratio between consecutive levels").range(1.5, 8.0);
     table.add_int("min_points_per_voxel", s.min_points_per_voxel, "", "voxels with fewer points are dropped").range(1, 1000);
-    table.add_double("split_gap", s.split_gap, "m",
-                     "parallel surfaces in one voxel further apart than this (both faces of a thin wall) keep a Gaussian each; "
-                     "0 averages them")
+    table
+        .add_double("split_gap", s.split_gap, "m",
+                    "parallel surfaces in one voxel further apart than this (both faces of a thin wall) keep a Gaussian each; "
+                    "0 averages them")
         .range(0.0, 10.0);
     return table;
   }
@@ -291,9 +293,8 @@ class VgicpBackend final : public RegistrationBackend {
     for (std::size_t i = 0; i < frame->means.size(); ++i) accumulator.add(frame->means[i], frame->covs[i], 0);
     target->fine = accumulator.finalize(static_cast<std::uint32_t>(settings_.min_points_per_voxel));
     if (target->fine.size() == 0) {
-      return Status::error(Status::Code::kInsufficientData,
-                           "vgicp: no voxel has min_points_per_voxel = " + std::to_string(settings_.min_points_per_voxel) +
-                               " points");
+      return Status::error(Status::Code::kInsufficientData, "vgicp: no voxel has min_points_per_voxel = " +
+                                                                std::to_string(settings_.min_points_per_voxel) + " points");
     }
     if (target->split_surfaces) {
       SurfaceLayerSettings layers;
@@ -367,7 +368,8 @@ class VgicpBackend final : public RegistrationBackend {
     std::vector<const VoxelLevel*> levels{&one_shot->fine};
     for (const VoxelLevel& level : one_shot->coarse_levels(settings_)) levels.push_back(&level);
     write_pod(out, static_cast<std::uint64_t>(levels.size()));
-    for (const VoxelLevel* level : levels) write_voxel_level(out, level->resolution, level->keys, level->first, level->means, level->covs);
+    for (const VoxelLevel* level : levels)
+      write_voxel_level(out, level->resolution, level->keys, level->first, level->means, level->covs);
     if (!out) return Status::error(Status::Code::kIoError, "vgicp: writing the target failed");
     return Status::ok();
   }
@@ -494,7 +496,8 @@ class VgicpBackend final : public RegistrationBackend {
                              AlignResult& result) const {
     RegistrationTerms current = evaluate_level(level, frame, result.T_target_source);
     if (current.inliers == 0) {
-      return Status::error(Status::Code::kInsufficientData, "vgicp: no correspondences between source and target at the initial pose");
+      return Status::error(Status::Code::kInsufficientData,
+                           "vgicp: no correspondences between source and target at the initial pose");
     }
     result.terms = current;
     result.converged = false;
@@ -520,7 +523,7 @@ class VgicpBackend final : public RegistrationBackend {
         lambda = std::max(lambda * 0.1, 1e-12);
         rejections = 0;
       } else if (++rejections >= 10 || (delta.head<3>().norm() < 10.0 * settings.rotation_epsilon &&
-                                         delta.tail<3>().norm() < 10.0 * settings.translation_epsilon)) {
+                                        delta.tail<3>().norm() < 10.0 * settings.translation_epsilon)) {
         // No damped step lowers the cost, or a step this small fails only on the error's
         // voxel-boundary jumps: a minimum as far as the quadratic model can tell.
         result.converged = true;

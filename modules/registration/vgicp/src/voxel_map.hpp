@@ -17,13 +17,13 @@ namespace tether::vgicp {
 
 /// One resolution of a Gaussian voxel map, ready for lookups.
 struct VoxelLevel {
-  double resolution = 1.0;                ///< [m] voxel edge
-  double inv_resolution = 1.0;            ///< [1/m]
-  VoxelIndex index;                       ///< voxel key -> voxel slot
-  std::vector<std::uint64_t> keys;        ///< per voxel slot
-  std::vector<std::uint32_t> first;       ///< per voxel slot + 1: its Gaussians are [first[v], first[v + 1])
-  std::vector<Eigen::Vector3d> means;     ///< [m] per Gaussian, target frame
-  std::vector<Eigen::Matrix3d> covs;      ///< [m^2] per Gaussian
+  double resolution = 1.0;             ///< [m] voxel edge
+  double inv_resolution = 1.0;         ///< [1/m]
+  VoxelIndex index;                    ///< voxel key -> voxel slot
+  std::vector<std::uint64_t> keys;     ///< per voxel slot
+  std::vector<std::uint32_t> first;    ///< per voxel slot + 1: its Gaussians are [first[v], first[v + 1])
+  std::vector<Eigen::Vector3d> means;  ///< [m] per Gaussian, target frame
+  std::vector<Eigen::Matrix3d> covs;   ///< [m^2] per Gaussian
   /// [1/m^2] per Gaussian of a voxel with several (identity elsewhere): picks the surface a point
   /// belongs to with one product instead of a fused inverse per candidate.
   std::vector<Eigen::Matrix3d> selectors;
@@ -51,7 +51,7 @@ struct VoxelLevel {
 
 /// Running sums of the Gaussians that fell into each voxel.
 struct VoxelAccumulator {
-  double resolution = 1.0;                ///< [m]
+  double resolution = 1.0;  ///< [m]
   VoxelIndex index;
   std::vector<std::uint64_t> keys;
   std::vector<Eigen::Vector3d> sum_means;
