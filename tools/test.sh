@@ -21,6 +21,7 @@ if [ "${1:-}" = "--sanitize" ]; then
     -DTETHER_BUILD_BENCHMARKS=OFF "-DTETHER_WERROR=${TETHER_WERROR:-OFF}")
   export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:${ASAN_OPTIONS:-}"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
+  export LSAN_OPTIONS="suppressions=$PWD/tools/sanitizers/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
 fi
 
 cmake -S . -B "$dir" "${options[@]}"
