@@ -22,7 +22,6 @@
 
 #include <cmath>
 #include <deque>
-#include <limits>
 
 namespace tether {
 namespace {
@@ -109,16 +108,7 @@ class PositionPrior : public FactorPlugin {
     if (n == 0) return;
     const double newest = window.frame(n - 1).stamp;
     for (auto it = pending_.begin(); it != pending_.end();) {
-      // Nearest frame in time (the window is ordered by stamp).
-      std::size_t best = n;
-      double best_offset = std::numeric_limits<double>::infinity();
-      for (std::size_t i = 0; i < n; ++i) {
-        const double offset = std::abs(window.frame(i).stamp - it->stamp);
-        if (offset < best_offset) {
-          best_offset = offset;
-          best = i;
-        }
-      }
+      const auto [best, best_offset] = nearest_frame(window, it->stamp);
       if (best < n && best_offset <= max_offset_) {
         auto* cost =
             new ceres::AutoDiffCostFunction<PositionResidual, 3, 7>(new PositionResidual(it->position, it->sigma, lever_));

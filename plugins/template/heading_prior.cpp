@@ -20,7 +20,6 @@
 
 #include <cmath>
 #include <deque>
-#include <limits>
 
 namespace {
 
@@ -80,15 +79,7 @@ class HeadingPrior : public tether::FactorPlugin {
     if (n == 0) return;
     const double newest = window.frame(n - 1).stamp;
     for (auto it = pending_.begin(); it != pending_.end();) {
-      std::size_t best = n;
-      double best_offset = std::numeric_limits<double>::infinity();
-      for (std::size_t i = 0; i < n; ++i) {
-        const double offset = std::abs(window.frame(i).stamp - it->stamp);
-        if (offset < best_offset) {
-          best_offset = offset;
-          best = i;
-        }
-      }
+      const auto [best, best_offset] = tether::nearest_frame(window, it->stamp);
       if (best < n && best_offset <= max_offset_) {
         auto* cost = new ceres::AutoDiffCostFunction<HeadingResidual, 1, 7>(new HeadingResidual(it->yaw, it->sigma));
         ceres::LossFunction* loss = huber_ > 0.0 ? new ceres::HuberLoss(huber_) : nullptr;

@@ -6,7 +6,10 @@
 #include <tether/module.hpp>
 #include <tether/types.hpp>
 
+#include <cmath>
 #include <cstddef>
+#include <limits>
+#include <utility>
 #include <vector>
 
 namespace ceres {
@@ -49,6 +52,17 @@ class FactorWindow {
   /// false, and adds nothing, when a state is outside the window or the block sizes disagree.
   virtual bool add_residual(ceres::CostFunction* cost, ceres::LossFunction* loss, const std::vector<StateRef>& states) = 0;
 };
+
+/// The frame of `window` nearest in time to `stamp` [s] and how far it is from it [s];
+/// {num_frames(), infinity} for an empty window. Ties go to the older frame.
+inline std::pair<std::size_t, double> nearest_frame(const FactorWindow& window, double stamp) {
+  std::pair<std::size_t, double> best{window.num_frames(), std::numeric_limits<double>::infinity()};
+  for (std::size_t i = 0; i < window.num_frames(); ++i) {
+    const double offset = std::abs(window.frame(i).stamp - stamp);
+    if (offset < best.second) best = {i, offset};
+  }
+  return best;
+}
 
 /// Threading: every call comes from the pipeline thread.
 class FactorPlugin : public Module {
