@@ -35,14 +35,8 @@ function(tether_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
-  # On a fresh build (no measured costs yet) the long integration tests start first, so that a
-  # minutes-long one does not run alone at the end of `ctest -j2`.
-  set(cost 0)
-  if(kinds STREQUAL "integration")
-    set(cost 1000)
-  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_LIST ${name}_TESTS
-    PROPERTIES TIMEOUT ${ARG_TIMEOUT} COST ${cost})
+    PROPERTIES TIMEOUT ${ARG_TIMEOUT})
   # The labels go on after discovery: a list value does not survive gtest_discover_tests'
   # PROPERTIES (it would set LABELS to the first label and take the next one for a property).
   set(label_script "${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake")

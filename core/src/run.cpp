@@ -282,7 +282,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     context.num_threads = run.get<int>("threads");
     const long max_frames = options.max_frames >= 0 ? options.max_frames : run.get<long>("max_frames");
 
-    auto source = detail::make_module<Source>(host, pipeline["source"], ModuleKind::kSource, "module", context);
+    auto source = detail::make_module<Source>(host, pipeline["source"], "module", context);
     if (!source) return source.status();
     const SourceInfo info = (*source)->info();
     spdlog::info("source: {}", info.description.empty() ? pipeline["source"]["module"].scalar() : info.description);
@@ -291,7 +291,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     std::vector<std::pair<std::string, std::shared_ptr<Sink>>> sinks;
     const Config sink_nodes = pipeline["sinks"];
     for (std::size_t i = 0; i < sink_nodes.size(); ++i) {
-      auto sink = detail::make_module<Sink>(host, sink_nodes[i], ModuleKind::kSink, "module", context);
+      auto sink = detail::make_module<Sink>(host, sink_nodes[i], "module", context);
       if (!sink) return sink.status();
       sinks.emplace_back(detail::instance_name(sink_nodes[i], "module"), std::move(*sink));
     }

@@ -20,20 +20,12 @@ namespace tether::test {
 /// preprocess/deskew created and configured the way the pipeline does; null on failure (the
 /// status goes to `status`).
 inline std::shared_ptr<Preprocessor> make_deskew(const std::string& yaml, int num_threads = 1, Status* status = nullptr) {
-  ModuleHost host;
-  auto info = host.find(ModuleKind::kPreprocess, "deskew");
-  auto object = host.create<Preprocessor>("deskew");
-  if (!info || !object) {
-    if (status) *status = info ? object.status() : info.status();
-    return nullptr;
-  }
   ModuleContext context;
-  context.instance_name = "deskew";
   context.num_threads = num_threads;
-  const Status s =
-      (*object)->configure(with_defaults(Config::parse(yaml.empty() ? "{}" : yaml, "test.yaml"), info->params), context);
-  if (status) *status = s;
-  return s ? *object : nullptr;
+  auto object =
+      ModuleHost().create_configured<Preprocessor>("deskew", Config::parse(yaml.empty() ? "{}" : yaml, "test.yaml"), context);
+  if (status) *status = object ? Status::ok() : object.status();
+  return object ? *object : nullptr;
 }
 
 /// T_world_imu(t) for absolute t [s].

@@ -17,18 +17,10 @@ namespace tether::test {
 template <typename Interface>
 Result<std::shared_ptr<Interface>> make_configured(const std::string& name, const Config& node, const std::string& output_dir,
                                                    int num_threads) {
-  ModuleHost host;
-  auto info = host.find(KindOf<Interface>::value, name);
-  if (!info) return info.status();
-  auto object = host.create<Interface>(name);
-  if (!object) return object.status();
   ModuleContext context;
-  context.instance_name = name;
   context.output_dir = output_dir;
   context.num_threads = num_threads;
-  const Status status = (*object)->configure(with_defaults(node, info->params), context);
-  if (!status) return status;
-  return object;
+  return ModuleHost().create_configured<Interface>(name, node, context);
 }
 
 /// The same from a YAML text, on one thread.

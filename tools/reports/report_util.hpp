@@ -4,7 +4,6 @@
 
 #include <tether/config.hpp>
 #include <tether/host.hpp>
-#include <tether/params.hpp>
 #include <tether/status.hpp>
 
 #include <CLI/CLI.hpp>
@@ -32,19 +31,14 @@ inline void parse_arguments(CLI::App& app, int argc, char** argv) {
   }
 }
 
-/// Module `name` of `Interface`, found by the module host and configured from `node` with the
-/// defaults of its parameter table filled in; exits with the host's or the module's message.
+/// Module `name` of `Interface`, created and configured as a pipeline stage
+/// (ModuleHost::create_configured); exits with the host's or the module's message.
 template <typename Interface>
 std::shared_ptr<Interface> configured_module(const std::string& name, const Config& node, int num_threads = 1) {
-  ModuleHost host;
-  auto info = host.find(KindOf<Interface>::value, name);
-  if (!info) fail(info.status().to_string(), 2);
-  auto object = host.create<Interface>(name);
-  if (!object) fail(object.status().to_string(), 2);
   ModuleContext context;
-  context.instance_name = name;
   context.num_threads = num_threads;
-  if (const Status s = (*object)->configure(with_defaults(node, info->params), context); !s) fail(s.to_string(), 2);
+  auto object = ModuleHost().create_configured<Interface>(name, node, context);
+  if (!object) fail(object.status().to_string(), 2);
   return *object;
 }
 

@@ -6,6 +6,7 @@
 #include <tether/params.hpp>
 #include <tether/status.hpp>
 
+#include <exception>
 #include <memory>
 #include <string>
 #include <vector>
@@ -67,6 +68,31 @@ class ModuleHost {
     auto object = create_raw(KindOf<Interface>::value, "", path);
     if (!object) return object.status();
     return std::shared_ptr<Interface>(*object, static_cast<Interface*>(object->get()));
+  }
+
+  /// Creates module `name` of `Interface` and configures it the way a pipeline configures a
+  /// stage: `params` with the defaults of the module's parameter table filled in, and `context`
+  /// (an empty instance name becomes `name`). An exception from configure() is an error too;
+  /// configuration errors start with "<kind> '<instance name>': ".
+  template <typename Interface>
+  Result<std::shared_ptr<Interface>> create_configured(const std::string& name, const Config& params,
+                                                       ModuleContext context = {}) const {
+    auto info = find(KindOf<Interface>::value, name);
+    if (!info) return info.status();
+    auto object = create_from_file<Interface>(info->path);
+    if (!object) return object.status();
+    if (context.instance_name.empty()) context.instance_name = name;
+    Status status;
+    try {
+      status = (*object)->configure(with_defaults(params, info->params), context);
+    } catch (const std::exception& e) {
+      status = Status::error(Status::Code::kInvalidArgument, e.what());
+    }
+    if (!status) {
+      return Status::error(status.code(), std::string(to_string(KindOf<Interface>::value)) + " '" + context.instance_name +
+                                              "': " + status.message());
+    }
+    return object;
   }
 
  private:

@@ -28,18 +28,18 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
   SessionSetup setup;
   const Config preprocess = pipeline["preprocess"];
   for (std::size_t i = 0; i < preprocess.size(); ++i) {
-    auto stage = make_module<Preprocessor>(host, preprocess[i], ModuleKind::kPreprocess, "module", context);
+    auto stage = make_module<Preprocessor>(host, preprocess[i], "module", context);
     if (!stage) return stage.status();
     setup.preprocess.emplace_back(detail::instance_name(preprocess[i], "module"), std::move(*stage));
   }
   if (pipeline.has("registration")) {
-    auto backend = make_module<RegistrationBackend>(host, pipeline["registration"], ModuleKind::kRegistration, "module", context);
+    auto backend = make_module<RegistrationBackend>(host, pipeline["registration"], "module", context);
     if (!backend) return backend.status();
     setup.registration = std::move(*backend);
   }
   const Config factor_nodes = pipeline["factors"];
   for (std::size_t i = 0; i < factor_nodes.size(); ++i) {
-    auto plugin = make_module<FactorPlugin>(host, factor_nodes[i], ModuleKind::kFactor, "plugin", context);
+    auto plugin = make_module<FactorPlugin>(host, factor_nodes[i], "plugin", context);
     if (!plugin) return plugin.status();
     setup.plugins.emplace_back(detail::instance_name(factor_nodes[i], "plugin"), std::move(*plugin));
   }
@@ -126,7 +126,7 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
                  setup.footprint->cell(), ms_since(t_footprint), settings.lost_after);
   }
   if ((global_start || relocalize) && map) {
-    auto made = make_module<GlobalLocalizer>(host, pipeline["global"], ModuleKind::kGlobal, "module", context);
+    auto made = make_module<GlobalLocalizer>(host, pipeline["global"], "module", context);
     if (!made) return made.status();
     setup.localizer = std::move(*made);
     setup.localizer_name = pipeline["global"]["module"].scalar();

@@ -65,7 +65,7 @@ namespace {
 constexpr double kDeg = M_PI / 180.0;
 
 // Frames 0-5 and the rows of the KITTI pairs, in the shared data folder (not redistributable).
-#define kKittiFrames \
+#define KITTI_FRAMES \
   "registration/kitti00/000000.bin", "registration/kitti00/000005.bin", "registration/kitti00/poses_camera0.txt"
 
 // Data is loaded once per process; every backend sees the same downsampled clouds.
@@ -169,12 +169,12 @@ void check_pair_from(const RegistrationBackend& backend, const std::string& name
 TEST_P(RegistrationConformance, SmallGicpPairFromIdentity) { check_pair_from(*backend_, "small_gicp_pair", nullptr); }
 
 TEST_P(RegistrationConformance, Kitti1To0FromIdentity) {
-  TETHER_SKIP_WITHOUT_SHARED_DATA(kKittiFrames);
+  TETHER_SKIP_WITHOUT_SHARED_DATA(KITTI_FRAMES);
   check_pair_from(*backend_, "kitti00_1_to_0", nullptr);
 }
 
 TEST_P(RegistrationConformance, Kitti5To0FromConstantVelocityGuess) {
-  TETHER_SKIP_WITHOUT_SHARED_DATA(kKittiFrames);
+  TETHER_SKIP_WITHOUT_SHARED_DATA(KITTI_FRAMES);
   // Frame 5 is 4.3 m ahead: start from the motion of frame 1 extrapolated (what odometry
   // would predict), which is still ~0.1 m and ~0.1 deg off per frame.
   auto T_0_1 = kitti_T_velo0_velo(1);
@@ -185,7 +185,7 @@ TEST_P(RegistrationConformance, Kitti5To0FromConstantVelocityGuess) {
 }
 
 TEST_P(RegistrationConformance, Kitti5To0AgreesWithChainedPairs) {
-  TETHER_SKIP_WITHOUT_SHARED_DATA(kKittiFrames);
+  TETHER_SKIP_WITHOUT_SHARED_DATA(KITTI_FRAMES);
   // The reference rows do not describe these scans to better than ~0.17 m per frame (see
   // load_kitti_pair), so the accuracy that the data can show is checked against the scans
   // themselves: the direct 5 -> 0 registration and the chain of the five consecutive ones
@@ -238,7 +238,7 @@ TEST_P(RegistrationConformance, ConvergesFromRandomInitialErrors) {
 #else
   const int trials_per_pair = 20;
 #endif
-  const bool kitti = testing::missing_shared_data({kKittiFrames}).empty();
+  const bool kitti = testing::missing_shared_data({KITTI_FRAMES}).empty();
   for (const std::string name : {"small_gicp_pair", "kitti00_1_to_0", "kitti00_5_to_0"}) {
     if (!kitti && name != "small_gicp_pair") continue;
     const RegistrationPair& pair = pair_named(name);
@@ -277,7 +277,7 @@ TEST_P(RegistrationConformance, ConvergesFromRandomInitialErrors) {
     EXPECT_GE(rate, GetParam().min_success_rate) << name;
 #endif
   }
-  if (!kitti) GTEST_SKIP() << "small_gicp_pair passed; the KITTI pairs " << testing::missing_shared_data({kKittiFrames});
+  if (!kitti) GTEST_SKIP() << "small_gicp_pair passed; the KITTI pairs " << testing::missing_shared_data({KITTI_FRAMES});
 }
 
 // --- derivatives ------------------------------------------------------------------------------
@@ -586,7 +586,7 @@ TEST_P(RegistrationConformance, NoOverlapIsOkWithZeroTerms) {
 // --- incremental targets, serialization, threads ------------------------------------------------
 
 TEST_P(RegistrationConformance, IncrementalOdometryOnKitti) {
-  TETHER_SKIP_WITHOUT_SHARED_DATA(kKittiFrames);
+  TETHER_SKIP_WITHOUT_SHARED_DATA(KITTI_FRAMES);
   // Frame-to-local-map odometry over KITTI 00 frames 0-5 against the ground truth.
   auto map = backend_->create_incremental_target();
   ASSERT_TRUE(map.is_ok()) << map.status().to_string();
