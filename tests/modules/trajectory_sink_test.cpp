@@ -7,6 +7,10 @@
 #include <sys/wait.h>
 
 #include <csignal>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 
 namespace tether {
 namespace {
@@ -50,6 +54,36 @@ TEST(TrajectorySink, WritesKitti) {
   ASSERT_TRUE(poses);
   ASSERT_EQ(poses->size(), 5u);
   EXPECT_TRUE(poses->at(2).T_world_imu.isApprox(frame(3).T_world_imu, 1e-7));
+}
+
+TEST(TrajectorySink, WritesStatesAsCsv) {
+  TempDir dir;
+  auto sink = make_configured<Sink>("trajectory", "path: states.csv\nformat: states\n", dir.path());
+  ASSERT_TRUE(sink) << sink.status().message();
+  FrameOutput f = frame(3);
+  f.status = TrackingStatus::kLost;
+  f.v_world = Vector3(0.7, -0.2, 0.01);
+  f.acc_bias = Vector3(0.03, -0.04, 0.05);
+  f.gyro_bias = Vector3(1.5e-3, -2e-3, 1e-3);
+  ASSERT_TRUE((*sink)->write(f));
+  ASSERT_TRUE((*sink)->finish());
+  std::ifstream in(dir.file("states.csv"));
+  std::string header, line;
+  ASSERT_TRUE(std::getline(in, header));
+  ASSERT_TRUE(std::getline(in, line));
+  EXPECT_EQ(header.rfind("stamp,status,x,y,z,qx,qy,qz,qw,vx,vy,vz,acc_bias_x", 0), 0u) << header;
+  std::vector<std::string> cells;
+  std::stringstream row(line);
+  for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
+  ASSERT_EQ(cells.size(), 18u) << line;
+  EXPECT_EQ(cells[1], "lost");
+  EXPECT_NEAR(std::stod(cells[0]), 100.3, 1e-9);
+  EXPECT_NEAR(std::stod(cells[2]), 3.0, 1e-6);
+  EXPECT_NEAR(std::stod(cells[9]), 0.7, 1e-6);
+  EXPECT_NEAR(std::stod(cells[13]), -0.04, 1e-9);
+  EXPECT_NEAR(std::stod(cells[15]), 1.5e-3, 1e-12);
+  const Eigen::Quaterniond q(std::stod(cells[8]), std::stod(cells[5]), std::stod(cells[6]), std::stod(cells[7]));
+  EXPECT_TRUE(q.toRotationMatrix().isApprox(f.T_world_imu.linear(), 1e-8));
 }
 
 TEST(TrajectorySink, NothingWrittenIsLostWhenTheProcessIsKilled) {

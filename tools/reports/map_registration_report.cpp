@@ -4,17 +4,21 @@
 // estimator's accuracy.
 //
 //   tether-map-registration-report SCENARIO.yaml PIPELINE.yaml [--begin S] [--end S] [--stride N]
-//                                  [--shift M] [--rotation] [--profile-x]
+//                                  [--shift M] [--rotation] [--profile-x] [--spectrum]
 //
 // The scan goes through the pipeline's preprocess chain and registration backend, so the figures
 // are those the estimator's scan-to-map factor sees. --rotation also prints each frame's
 // world-frame rotation error of the alignment from the truth [mrad]; --profile-x the cost along
-// world x through the true pose (+-0.32 m in 0.04 m steps).
+// world x through the true pose (+-0.32 m in 0.04 m steps); --spectrum the eigen spectrum the
+// estimator's scan-to-map factor sees at the true pose (S H S, rotations in metres, ascending,
+// relative to the largest, each direction's dominant world axis), with the directions the
+// factor's eigen floor leaves out marked.
 #include "report_util.hpp"
 #include "scenario.hpp"
 #include "simulator.hpp"
 
 #include <tether/config.hpp>
+#include <tether/estimator/registration_factor.hpp>
 #include <tether/lie.hpp>
 #include <tether/preprocessor.hpp>
 #include <tether/registration.hpp>
@@ -31,8 +35,34 @@
 
 namespace {
 
+// The scaled eigen spectrum of the scan-to-map factor at T, each direction named by its largest
+// world-frame component (r: rotation about, t: translation along), '-' where the floor drops it.
+void print_spectrum(double t, const tether::TargetModel& target, const tether::SourceModel& source,
+                    const tether::RegistrationBackend& backend, const tether::Isometry3& T) {
+  using namespace tether;
+  RegistrationTerms terms;
+  if (!backend.evaluate(target, source, T, terms)) return;
+  const RegistrationFactorSettings settings;
+  const RegistrationLinearization lin = RegistrationFactor::linearize(T, terms, settings);
+  const double max = lin.eigenvalues(5);
+  std::printf("%6.1f spectrum (floor %.0e, L %.2f m):", t, settings.eigen_floor, lin.length_scale);
+  const Matrix3 R = T.linear();
+  for (int k = 0; k < 6; ++k) {
+    Vector6 v = lin.eigenvectors.col(k);
+    Vector6 w;  // in world axes (tangent [omega; v] of the source frame)
+    w.head<3>() = R * v.head<3>();
+    w.tail<3>() = R * v.tail<3>();
+    Eigen::Index i = 0;
+    w.cwiseAbs().maxCoeff(&i);
+    const char* names[] = {"rx", "ry", "rz", "tx", "ty", "tz"};
+    const bool kept = max > 0.0 && lin.eigenvalues(k) >= settings.eigen_floor * max;
+    std::printf(" %s%.2e %s(%.2f)", kept ? "" : "-", max > 0.0 ? lin.eigenvalues(k) / max : 0.0, names[i], w(i));
+  }
+  std::printf("\n");
+}
+
 int report(const std::string& scenario_path, const std::string& pipeline_path, double begin, double end, int stride, double shift,
-           bool print_rotation, bool profile_x) {
+           bool print_rotation, bool profile_x, bool spectrum) {
   using namespace tether;
   using reports::fail;
   const sim::Scenario scenario = sim::parse_scenario(Config::load_file(scenario_path));
@@ -99,6 +129,7 @@ int report(const std::string& scenario_path, const std::string& pipeline_path, d
                     (T.linear() * e.gradient.tail<3>()).x());
       }
     }
+    if (spectrum) print_spectrum(t, **target, **source, *backend, T_true);
     const Vector3 d0 = run(Vector3::Zero());
     const Vector3 dx = run(Vector3(shift, 0.0, 0.0));
     const Vector3 dy = run(Vector3(0.0, shift, 0.0));
@@ -135,7 +166,7 @@ int main(int argc, char** argv) {
   std::string scenario_path, pipeline_path;
   double begin = 0.0, end = 1e9, shift = 0.15;
   int stride = 10;
-  bool print_rotation = false, profile_x = false;
+  bool print_rotation = false, profile_x = false, spectrum = false;
   app.add_option("scenario", scenario_path, "Scenario YAML (config/scenarios/...)")->required()->check(CLI::ExistingFile);
   app.add_option("pipeline", pipeline_path, "Pipeline YAML whose preprocess chain and registration are used")
       ->required()
@@ -146,10 +177,11 @@ int main(int argc, char** argv) {
   app.add_option("--shift", shift, "[m] initial offset along world x and y")->capture_default_str();
   app.add_flag("--rotation", print_rotation, "print the world-frame rotation error of each alignment");
   app.add_flag("--profile-x", profile_x, "print the cost along world x through the true pose");
+  app.add_flag("--spectrum", spectrum, "print the scan-to-map factor's eigen spectrum at the true pose");
   tether::reports::parse_arguments(app, argc, argv);
 
   try {
-    return report(scenario_path, pipeline_path, begin, end, stride, shift, print_rotation, profile_x);
+    return report(scenario_path, pipeline_path, begin, end, stride, shift, print_rotation, profile_x, spectrum);
   } catch (const tether::ConfigError& e) {  // a malformed file, a key of the wrong type
     fail(e.what(), 2);
   }

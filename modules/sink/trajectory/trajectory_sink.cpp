@@ -1,4 +1,5 @@
-// sink/trajectory: writes T_world_imu per frame as TUM or KITTI lines.
+// sink/trajectory: writes T_world_imu per frame as TUM or KITTI lines, or the whole state
+// (pose, velocity, biases, status) as CSV.
 //
 // Every line goes to the kernel with write(2) as soon as it is formatted, so a SIGINT, SIGTERM,
 // SIGKILL or crash of the process loses nothing already written (fsync: true also survives a
@@ -10,6 +11,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 
@@ -19,7 +21,7 @@ namespace {
 /// Parameters of sink/trajectory.
 struct TrajectorySettings {
   std::string path = "trajectory.tum";  ///< relative paths go into the run's output folder
-  std::string format = "tum";           ///< tum | kitti
+  std::string format = "tum";           ///< tum | kitti | states
   bool include_initializing = false;    ///< also write frames before the first pose
   bool fsync = false;                   ///< fsync(2) after every line
 };
@@ -30,7 +32,8 @@ class TrajectorySink : public Sink {
     const TrajectorySettings d;
     ParamTable t;
     t.add_output_path("path", d.path, "output file; relative paths go into the run's output folder (--out)");
-    t.add_enum("format", d.format, {"tum", "kitti"}, "TUM: stamp x y z qx qy qz qw; KITTI: 3x4 matrix rows");
+    t.add_enum("format", d.format, {"tum", "kitti", "states"},
+               "TUM: stamp x y z qx qy qz qw; KITTI: 3x4 matrix rows; states: CSV of pose, velocity, biases and status");
     t.add_bool("include_initializing", d.include_initializing, "also write frames that have no pose yet");
     t.add_bool("fsync", d.fsync, "fsync after every line (survives power loss; slower)");
     return t;
@@ -57,12 +60,43 @@ class TrajectorySink : public Sink {
     if (fd_ < 0)
       return Status::error(Status::Code::kIoError, path.string() + ": cannot open for writing: " + std::strerror(errno));
     path_ = path.string();
+    if (s_.format == "states") return write_line(kStatesHeader);
     return Status::ok();
   }
 
   Status write(const FrameOutput& frame) override {
     if (frame.status == TrackingStatus::kInitializing && !s_.include_initializing) return Status::ok();
-    std::string line = s_.format == "kitti" ? format_kitti(frame.T_world_imu) : format_tum(frame.stamp, frame.T_world_imu);
+    if (s_.format == "states") return write_line(format_state(frame));
+    return write_line(s_.format == "kitti" ? format_kitti(frame.T_world_imu) : format_tum(frame.stamp, frame.T_world_imu));
+  }
+
+  Status finish() override {
+    if (fd_ >= 0 && ::close(fd_) != 0) {
+      fd_ = -1;
+      return Status::error(Status::Code::kIoError, path_ + ": close failed: " + std::strerror(errno));
+    }
+    fd_ = -1;
+    return Status::ok();
+  }
+
+ private:
+  static constexpr const char* kStatesHeader =
+      "stamp,status,x,y,z,qx,qy,qz,qw,vx,vy,vz,acc_bias_x,acc_bias_y,acc_bias_z,gyro_bias_x,gyro_bias_y,gyro_bias_z";
+
+  static std::string format_state(const FrameOutput& frame) {
+    const Eigen::Quaterniond q(frame.T_world_imu.linear());
+    const Vector3 p = frame.T_world_imu.translation();
+    char buffer[512];
+    std::snprintf(buffer, sizeof(buffer),
+                  "%.9f,%s,%.6f,%.6f,%.6f,%.9f,%.9f,%.9f,%.9f,%.6f,%.6f,%.6f,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g", frame.stamp,
+                  to_string(frame.status), p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), frame.v_world.x(), frame.v_world.y(),
+                  frame.v_world.z(), frame.acc_bias.x(), frame.acc_bias.y(), frame.acc_bias.z(), frame.gyro_bias.x(),
+                  frame.gyro_bias.y(), frame.gyro_bias.z());
+    return buffer;
+  }
+
+  /// Writes `line` and a newline with write(2), retried on EINTR; fsync(2) after it when asked.
+  Status write_line(std::string line) {
     line.push_back('\n');
     std::size_t done = 0;
     while (done < line.size()) {
@@ -76,16 +110,6 @@ class TrajectorySink : public Sink {
     return Status::ok();
   }
 
-  Status finish() override {
-    if (fd_ >= 0 && ::close(fd_) != 0) {
-      fd_ = -1;
-      return Status::error(Status::Code::kIoError, path_ + ": close failed: " + std::strerror(errno));
-    }
-    fd_ = -1;
-    return Status::ok();
-  }
-
- private:
   TrajectorySettings s_;
   std::string path_;
   int fd_ = -1;
@@ -95,4 +119,4 @@ class TrajectorySink : public Sink {
 }  // namespace tether
 
 TETHER_MODULE(tether::Sink, tether::TrajectorySink, "trajectory", "0.1.0",
-              "writes the trajectory as TUM or KITTI, durable per frame")
+              "writes the trajectory as TUM, KITTI or a CSV of states, durable per frame")
