@@ -14,7 +14,9 @@ PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev libpcl-dev libceres-dev liboctomap-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libcairo2-dev fonts-dejavu-core
+  librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  python3-rosbag python3-sensor-msgs python3-nav-msgs
 )
 
 install_missing() {

@@ -1,0 +1,475 @@
+// source/rosbag: replays a ROS 1 bag (format 2.0: uncompressed, bz2 or lz4 chunks) without a ROS
+// installation, through Debian's rosbag_storage and the message headers of sensor_msgs,
+// nav_msgs and geometry_msgs.
+//
+//  - points: sensor_msgs/PointCloud2, x y z (float32 or float64), intensity (or reflectivity),
+//    ring, and the per-point time of the common drivers, turned into seconds relative to the
+//    header stamp: `t` (Ouster, uint32 ns), `time` (Velodyne, float32 s), `offset_time` (Livox,
+//    uint32 ns), `timestamp` (Hesai and Livox, float64 s, absolute). A field whose values are
+//    absolute (epoch-like) is made relative to the header stamp.
+//  - IMU: sensor_msgs/Imu; the accelerometer in m/s^2 or, as some drivers publish, in g.
+//  - reference (optional): nav_msgs/Odometry or geometry_msgs/PoseStamped, read as the IMU's pose
+//    in the world.
+// Every event carries its message's header stamp. A bag is ordered by receive time, so a small
+// reorder buffer (`reorder_window` seconds of header time) puts the events in stamp order; what comes
+// later than that is dropped and counted.
+#include <tether/io.hpp>
+#include <tether/log.hpp>
+#include <tether/source.hpp>
+
+#include <geometry_msgs/PoseStamped.h>
+#include <nav_msgs/Odometry.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/Imu.h>
+#include <sensor_msgs/PointCloud2.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <map>
+#include <memory>
+#include <queue>
+#include <string>
+#include <vector>
+
+namespace tether {
+namespace {
+
+/// Parameters of source/rosbag (see parameters() for the docs).
+struct RosbagSettings {
+  std::string path;
+  std::string points_topic;         ///< "" = the bag's only sensor_msgs/PointCloud2 topic
+  std::string imu_topic;            ///< "" = the bag's only sensor_msgs/Imu topic; "none" = no IMU
+  std::string reference_topic;      ///< "" = none
+  double start = 0.0;               ///< [s] after the bag's first message
+  double duration = 0.0;            ///< [s]; 0 = to the end
+  std::string point_time = "auto";  ///< auto | none | a field name
+  std::string acc_unit = "auto";    ///< auto | m/s2 | g
+  double reorder_window = 0.5;      ///< [s] of header time
+};
+
+constexpr const char* kPointCloud2 = "sensor_msgs/PointCloud2";
+constexpr const char* kImu = "sensor_msgs/Imu";
+constexpr const char* kOdometry = "nav_msgs/Odometry";
+constexpr const char* kPoseStamped = "geometry_msgs/PoseStamped";
+
+// Order of simultaneous events, as in every source: IMU first, then the scan, then its reference.
+enum EventRank { kImuRank = 0, kScanRank = 1, kReferenceRank = 2 };
+
+/// One field of a PointCloud2, read as double whatever its type.
+struct FieldReader {
+  std::uint32_t offset = 0;
+  std::uint8_t datatype = 0;
+  bool present = false;
+
+  static std::size_t size_of(std::uint8_t type) {
+    switch (type) {
+      case sensor_msgs::PointField::INT8:
+      case sensor_msgs::PointField::UINT8: return 1;
+      case sensor_msgs::PointField::INT16:
+      case sensor_msgs::PointField::UINT16: return 2;
+      case sensor_msgs::PointField::INT32:
+      case sensor_msgs::PointField::UINT32:
+      case sensor_msgs::PointField::FLOAT32: return 4;
+      case sensor_msgs::PointField::FLOAT64: return 8;
+      default: return 0;
+    }
+  }
+
+  template <typename T>
+  static T load(const std::uint8_t* p) {
+    T v;
+    std::memcpy(&v, p, sizeof(T));
+    return v;
+  }
+
+  double read(const std::uint8_t* point) const {
+    const std::uint8_t* p = point + offset;
+    switch (datatype) {
+      case sensor_msgs::PointField::INT8: return load<std::int8_t>(p);
+      case sensor_msgs::PointField::UINT8: return load<std::uint8_t>(p);
+      case sensor_msgs::PointField::INT16: return load<std::int16_t>(p);
+      case sensor_msgs::PointField::UINT16: return load<std::uint16_t>(p);
+      case sensor_msgs::PointField::INT32: return load<std::int32_t>(p);
+      case sensor_msgs::PointField::UINT32: return load<std::uint32_t>(p);
+      case sensor_msgs::PointField::FLOAT32: return load<float>(p);
+      case sensor_msgs::PointField::FLOAT64: return load<double>(p);
+      default: return std::numeric_limits<double>::quiet_NaN();
+    }
+  }
+};
+
+/// The per-point time conventions of the common drivers: the field and its unit.
+struct TimeConvention {
+  const char* field;
+  double to_seconds;  ///< multiplies the raw value (for integer nanoseconds: 1e-9)
+};
+constexpr TimeConvention kTimeConventions[] = {
+    {"t", 1e-9},            // Ouster (ouster-ros): uint32 ns since the header stamp
+    {"time", 1.0},          // Velodyne (velodyne_pointcloud), Robosense: float32 s relative
+    {"offset_time", 1e-9},  // Livox (livox_ros_driver2): uint32 ns since the header stamp
+    {"timestamp", 1.0},     // Hesai, Livox: float64 s, absolute
+    {"time_offset", 1.0},
+};
+
+double stamp_seconds(const ros::Time& t) { return static_cast<double>(t.sec) + 1e-9 * static_cast<double>(t.nsec); }
+
+Isometry3 pose_of(const geometry_msgs::Pose& p) {
+  Isometry3 T = Isometry3::Identity();
+  T.translation() = Vector3(p.position.x, p.position.y, p.position.z);
+  Eigen::Quaterniond q(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z);
+  T.linear() = q.normalized().toRotationMatrix();
+  return T;
+}
+
+class RosbagSource : public Source {
+ public:
+  static ParamTable parameters() {
+    const RosbagSettings d;
+    ParamTable t;
+    t.add_input_path("path", "", "ROS 1 bag (.bag, format 2.0; uncompressed, bz2 or lz4 chunks)").required();
+    t.add_string("points_topic", d.points_topic, "sensor_msgs/PointCloud2 topic (\"\": the bag's only one)");
+    t.add_string("imu_topic", d.imu_topic, "sensor_msgs/Imu topic (\"\": the bag's only one; none: no IMU)");
+    t.add_string("reference_topic", d.reference_topic,
+                 "optional nav_msgs/Odometry or geometry_msgs/PoseStamped topic: the IMU's reference pose in the world");
+    t.add_double("start", d.start, "s", "skip this much after the bag's first message").at_least(0.0);
+    t.add_double("duration", d.duration, "s", "read this much from `start` (0: to the end)").at_least(0.0);
+    t.add_string("point_time", d.point_time,
+                 "per-point time field: auto (t, time, offset_time, timestamp, time_offset), none, or a field name");
+    t.add_enum("acc_unit", d.acc_unit, {"auto", "m/s2", "g"},
+               "accelerometer unit; auto: g when the first samples' magnitude is about 1");
+    t.add_double("reorder_window", d.reorder_window, "s", "how far header stamps may run out of order between topics")
+        .range(0.0, 60.0);
+    return t;
+  }
+
+  Status configure(const Config& params, const ModuleContext&) override {
+    try {
+      s_.path = params.resolve_path(params.get<std::string>("path"));
+      s_.points_topic = params.get_or<std::string>("points_topic", "");
+      s_.imu_topic = params.get_or<std::string>("imu_topic", "");
+      s_.reference_topic = params.get_or<std::string>("reference_topic", "");
+      s_.start = params.get<double>("start");
+      s_.duration = params.get<double>("duration");
+      s_.point_time = params.get<std::string>("point_time");
+      s_.acc_unit = params.get<std::string>("acc_unit");
+      s_.reorder_window = params.get<double>("reorder_window");
+    } catch (const ConfigError& e) {
+      return Status::error(Status::Code::kInvalidArgument, e.what());
+    }
+    try {
+      bag_.open(s_.path, rosbag::bagmode::Read);
+    } catch (const rosbag::BagException& e) {
+      return Status::error(Status::Code::kIoError, s_.path + ": cannot read as a ROS 1 bag: " + e.what());
+    }
+    try {
+      return select_topics();
+    } catch (const rosbag::BagException& e) {
+      return Status::error(Status::Code::kIoError, s_.path + ": " + e.what());
+    }
+  }
+
+  SourceInfo info() const override { return info_; }
+
+  Status next(Event& event) override {
+    try {
+      if (Status s = fill(); !s) return s;
+    } catch (const rosbag::BagException& e) {
+      return Status::error(Status::Code::kIoError, s_.path + ": " + e.what());
+    } catch (const ros::Exception& e) {  // a message that does not deserialize as its type
+      return Status::error(Status::Code::kIoError, s_.path + ": " + e.what());
+    }
+    while (!pending_.empty()) {
+      Pending top = pending_.top();
+      pending_.pop();
+      if (top.stamp < last_stamp_) {  // later than the reorder window allowed
+        ++late_;
+        continue;
+      }
+      last_stamp_ = top.stamp;
+      if (auto* scan = std::get_if<Scan>(&top.event)) scan->index = scans_emitted_++;
+      event = std::move(top.event);
+      return Status::ok();
+    }
+    if (late_ > 0) {
+      spdlog::warn("{}: dropped {} messages whose header stamps came more than reorder_window {:.2f} s late", s_.path, late_,
+                   s_.reorder_window);
+    }
+    if (dropped_points_ > 0) spdlog::warn("{}: dropped {} points with non-finite coordinates in all", s_.path, dropped_points_);
+    return Status::error(Status::Code::kEndOfStream, "end of bag");
+  }
+
+ private:
+  struct Pending {
+    double stamp;
+    int rank;
+    std::uint64_t sequence;
+    Event event;
+    bool operator>(const Pending& o) const {
+      if (stamp != o.stamp) return stamp > o.stamp;
+      if (rank != o.rank) return rank > o.rank;
+      return sequence > o.sequence;
+    }
+  };
+
+  // The topic of `type` to read: the configured one (checked), or the bag's only one of that type.
+  Status pick_topic(const std::map<std::string, std::string>& topics, const std::vector<std::string>& types,
+                    const std::string& key, std::string& topic, bool required) {
+    std::string listing;
+    std::vector<std::string> matching;
+    for (const auto& [name, type] : topics) {
+      listing += "\n  " + name + " (" + type + ")";
+      if (std::find(types.begin(), types.end(), type) != types.end()) matching.push_back(name);
+    }
+    std::string wanted = types.front();
+    for (std::size_t i = 1; i < types.size(); ++i) wanted += " or " + types[i];
+    if (!topic.empty()) {
+      const auto it = topics.find(topic);
+      if (it == topics.end())
+        return Status::error(Status::Code::kNotFound,
+                             s_.path + ": " + key + " '" + topic + "' is not in the bag; its topics:" + listing);
+      if (std::find(types.begin(), types.end(), it->second) == types.end())
+        return Status::error(Status::Code::kInvalidArgument,
+                             s_.path + ": " + key + " '" + topic + "' is " + it->second + ", not " + wanted);
+      return Status::ok();
+    }
+    if (matching.size() == 1) {
+      topic = matching.front();
+      return Status::ok();
+    }
+    if (matching.empty()) {
+      if (!required) return Status::ok();
+      return Status::error(Status::Code::kNotFound, s_.path + ": no " + wanted + " topic in the bag; its topics:" + listing);
+    }
+    std::string names;
+    for (const std::string& m : matching) names += "\n  " + m;
+    return Status::error(Status::Code::kInvalidArgument, s_.path + ": " + std::to_string(matching.size()) + " " + wanted +
+                                                             " topics; set `" + key + "` to one of them:" + names);
+  }
+
+  Status select_topics() {
+    // rosbag::View's default range starts at ros::TIME_MIN, one nanosecond after zero: a bag of
+    // simulated time whose first messages are stamped 0 would lose them.
+    const ros::Time zero(0, 0);
+    rosbag::View all(bag_, zero, ros::TIME_MAX);
+    std::map<std::string, std::string> topics;
+    for (const rosbag::ConnectionInfo* c : all.getConnections()) topics[c->topic] = c->datatype;
+    if (all.size() == 0) return Status::error(Status::Code::kInsufficientData, s_.path + ": the bag holds no messages");
+    if (Status s = pick_topic(topics, {kPointCloud2}, "points_topic", s_.points_topic, true); !s) return s;
+    if (s_.imu_topic == "none") {
+      s_.imu_topic.clear();
+    } else if (Status s = pick_topic(topics, {kImu}, "imu_topic", s_.imu_topic, false); !s) {
+      return s;
+    }
+    if (!s_.reference_topic.empty()) {
+      if (Status s = pick_topic(topics, {kOdometry, kPoseStamped}, "reference_topic", s_.reference_topic, true); !s) return s;
+    }
+    const ros::Time begin = all.getBeginTime() + ros::Duration(s_.start);
+    const ros::Time bag_end = all.getEndTime();
+    if (begin > bag_end)
+      return Status::error(Status::Code::kInvalidArgument, s_.path + ": start " + std::to_string(s_.start) +
+                                                               " s is after the bag's end (" +
+                                                               std::to_string((bag_end - all.getBeginTime()).toSec()) + " s)");
+    const ros::Time end = s_.duration > 0.0 ? std::min(bag_end, begin + ros::Duration(s_.duration)) : bag_end;
+    std::vector<std::string> wanted = {s_.points_topic};
+    if (!s_.imu_topic.empty()) wanted.push_back(s_.imu_topic);
+    if (!s_.reference_topic.empty()) wanted.push_back(s_.reference_topic);
+    view_ = std::make_unique<rosbag::View>(bag_, rosbag::TopicQuery(wanted), begin, end);
+    it_ = view_->begin();
+    if (Status s = decide_acc_scale(begin, end); !s) return s;
+
+    rosbag::View scans(bag_, rosbag::TopicQuery(s_.points_topic), begin, end);
+    info_.num_scans = scans.size();
+    info_.duration = (end - begin).toSec();
+    info_.description = "rosbag " + s_.path + " (" + std::to_string(scans.size()) + " scans on " + s_.points_topic +
+                        (s_.imu_topic.empty() ? ", no IMU" : ", IMU on " + s_.imu_topic) +
+                        (s_.reference_topic.empty() ? "" : ", reference on " + s_.reference_topic) + ")";
+    if (s_.imu_topic.empty()) spdlog::warn("{}: no sensor_msgs/Imu topic: scans only", s_.path);
+    return Status::ok();
+  }
+
+  // Drivers that publish the accelerometer in g (Livox among them) read about 1 at rest.
+  Status decide_acc_scale(const ros::Time& begin, const ros::Time& end) {
+    acc_scale_ = s_.acc_unit == "g" ? kGravity : 1.0;
+    if (s_.acc_unit != "auto" || s_.imu_topic.empty()) return Status::ok();
+    rosbag::View imu(bag_, rosbag::TopicQuery(s_.imu_topic), begin, end);
+    std::vector<double> norms;
+    for (const rosbag::MessageInstance& m : imu) {
+      const auto msg = m.instantiate<sensor_msgs::Imu>();
+      if (!msg) continue;
+      const auto& a = msg->linear_acceleration;
+      norms.push_back(std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z));
+      if (norms.size() >= 200) break;
+    }
+    if (norms.empty()) return Status::ok();
+    std::nth_element(norms.begin(), norms.begin() + static_cast<std::ptrdiff_t>(norms.size() / 2), norms.end());
+    const double median = norms[norms.size() / 2];
+    if (median > 0.5 && median < 2.0) {
+      acc_scale_ = kGravity;
+      spdlog::info("{}: {} reads {:.2f} at rest: accelerometer taken in g (acc_unit: m/s2 to override)", s_.path, s_.imu_topic,
+                   median);
+    }
+    return Status::ok();
+  }
+
+  // Reads bag messages until the earliest pending event cannot be overtaken any more: a message
+  // stamped reorder_window later than it has been read (header stamps, not the bag's receive
+  // times, which may be on another clock).
+  Status fill() {
+    while (it_ != view_->end()) {
+      if (!pending_.empty() && newest_stamp_ - pending_.top().stamp > s_.reorder_window) break;
+      const rosbag::MessageInstance& m = *it_;
+      ++message_index_;
+      if (Status s = convert(m); !s) return s;
+      ++it_;
+    }
+    return Status::ok();
+  }
+
+  void push(double stamp, int rank, Event event) {
+    newest_stamp_ = std::max(newest_stamp_, stamp);
+    pending_.push(Pending{stamp, rank, sequence_++, std::move(event)});
+  }
+
+  Status convert(const rosbag::MessageInstance& m) {
+    const std::string& topic = m.getTopic();
+    const std::string where = s_.path + ": " + topic + " message " + std::to_string(message_index_);
+    if (topic == s_.points_topic) {
+      const auto msg = m.instantiate<sensor_msgs::PointCloud2>();
+      if (!msg) return Status::error(Status::Code::kIoError, where + ": not a " + std::string(kPointCloud2));
+      auto cloud = std::make_shared<PointCloud>();
+      if (Status s = to_cloud(*msg, *cloud, where); !s) return s;
+      Scan scan;
+      scan.cloud = cloud;
+      push(cloud->stamp, kScanRank, std::move(scan));
+    } else if (topic == s_.imu_topic) {
+      const auto msg = m.instantiate<sensor_msgs::Imu>();
+      if (!msg) return Status::error(Status::Code::kIoError, where + ": not a " + std::string(kImu));
+      ImuSample sample;
+      sample.stamp = stamp_seconds(msg->header.stamp);
+      sample.acc = acc_scale_ * Vector3(msg->linear_acceleration.x, msg->linear_acceleration.y, msg->linear_acceleration.z);
+      sample.gyro = Vector3(msg->angular_velocity.x, msg->angular_velocity.y, msg->angular_velocity.z);
+      if (!sample.acc.allFinite() || !sample.gyro.allFinite() || !std::isfinite(sample.stamp))
+        return Status::error(Status::Code::kInvalidArgument, where + ": non-finite IMU sample");
+      push(sample.stamp, kImuRank, sample);
+    } else if (topic == s_.reference_topic) {
+      ReferencePose ref;
+      if (m.getDataType() == kOdometry) {
+        const auto msg = m.instantiate<nav_msgs::Odometry>();
+        if (!msg) return Status::error(Status::Code::kIoError, where + ": not a " + std::string(kOdometry));
+        ref.stamp = stamp_seconds(msg->header.stamp);
+        ref.T_world_imu = pose_of(msg->pose.pose);
+      } else {
+        const auto msg = m.instantiate<geometry_msgs::PoseStamped>();
+        if (!msg) return Status::error(Status::Code::kIoError, where + ": not a " + std::string(kPoseStamped));
+        ref.stamp = stamp_seconds(msg->header.stamp);
+        ref.T_world_imu = pose_of(msg->pose);
+      }
+      if (!ref.T_world_imu.matrix().allFinite())
+        return Status::error(Status::Code::kInvalidArgument, where + ": non-finite pose");
+      push(ref.stamp, kReferenceRank, ref);
+    }
+    return Status::ok();
+  }
+
+  Status to_cloud(const sensor_msgs::PointCloud2& msg, PointCloud& cloud, const std::string& where) {
+    cloud.stamp = stamp_seconds(msg.header.stamp);
+    if (msg.is_bigendian) return Status::error(Status::Code::kUnsupported, where + ": big-endian PointCloud2 is not supported");
+    const std::size_t n = static_cast<std::size_t>(msg.width) * msg.height;
+    if (n == 0) return Status::ok();  // an empty scan (a blackout) is still a scan
+    if (msg.point_step == 0 || msg.row_step < static_cast<std::uint64_t>(msg.width) * msg.point_step ||
+        msg.data.size() < static_cast<std::size_t>(msg.row_step) * msg.height)
+      return Status::error(Status::Code::kInvalidArgument, where + ": PointCloud2 of " + std::to_string(msg.width) + " x " +
+                                                               std::to_string(msg.height) + " points, point_step " +
+                                                               std::to_string(msg.point_step) + ", row_step " +
+                                                               std::to_string(msg.row_step) + " does not fit its " +
+                                                               std::to_string(msg.data.size()) + " bytes of data");
+    const auto field = [&](const std::string& name) {
+      FieldReader r;
+      for (const sensor_msgs::PointField& f : msg.fields) {
+        if (f.name != name) continue;
+        const std::size_t size = FieldReader::size_of(f.datatype);
+        if (size == 0 || f.offset + size > msg.point_step) return r;  // unusable: treated as absent
+        r.offset = f.offset;
+        r.datatype = f.datatype;
+        r.present = true;
+      }
+      return r;
+    };
+    const FieldReader x = field("x"), y = field("y"), z = field("z");
+    if (!x.present || !y.present || !z.present)
+      return Status::error(Status::Code::kInvalidArgument, where + ": PointCloud2 without x, y and z fields");
+    FieldReader intensity = field("intensity");
+    if (!intensity.present) intensity = field("reflectivity");
+    const FieldReader ring = field("ring");
+    FieldReader time;
+    double to_seconds = 1.0;
+    if (s_.point_time == "auto") {
+      for (const TimeConvention& c : kTimeConventions) {
+        time = field(c.field);
+        if (!time.present) continue;
+        const bool integer =
+            time.datatype != sensor_msgs::PointField::FLOAT32 && time.datatype != sensor_msgs::PointField::FLOAT64;
+        to_seconds = integer ? c.to_seconds : 1.0;
+        break;
+      }
+    } else if (s_.point_time != "none") {
+      time = field(s_.point_time);
+      if (!time.present)
+        return Status::error(Status::Code::kInvalidArgument, where + ": no usable point_time field '" + s_.point_time + "'");
+      const bool integer = time.datatype != sensor_msgs::PointField::FLOAT32 && time.datatype != sensor_msgs::PointField::FLOAT64;
+      to_seconds = integer ? 1e-9 : 1.0;  // integers are nanoseconds, floats seconds
+    }
+    cloud.points.reserve(n);
+    if (intensity.present) cloud.intensities.reserve(n);
+    if (ring.present) cloud.rings.reserve(n);
+    if (time.present) cloud.times.reserve(n);
+    // Absolute times (epoch seconds) are made relative to the header stamp.
+    const double time_origin = [&] {
+      if (!time.present) return 0.0;
+      const double first = time.read(msg.data.data()) * to_seconds;
+      return std::abs(first) > 1e6 ? cloud.stamp : 0.0;
+    }();
+    for (std::uint32_t row = 0; row < msg.height; ++row) {
+      const std::uint8_t* base = msg.data.data() + static_cast<std::size_t>(row) * msg.row_step;
+      for (std::uint32_t col = 0; col < msg.width; ++col) {
+        const std::uint8_t* p = base + static_cast<std::size_t>(col) * msg.point_step;
+        const Eigen::Vector3f v(static_cast<float>(x.read(p)), static_cast<float>(y.read(p)), static_cast<float>(z.read(p)));
+        if (!v.allFinite()) {
+          ++dropped_points_;
+          continue;
+        }
+        cloud.points.push_back(v);
+        if (intensity.present) cloud.intensities.push_back(static_cast<float>(intensity.read(p)));
+        if (ring.present) cloud.rings.push_back(static_cast<std::uint16_t>(ring.read(p)));
+        if (time.present) cloud.times.push_back(static_cast<float>(time.read(p) * to_seconds - time_origin));
+      }
+    }
+    return Status::ok();
+  }
+
+  static constexpr double kGravity = 9.80665;
+
+  RosbagSettings s_;
+  SourceInfo info_;
+  rosbag::Bag bag_;
+  std::unique_ptr<rosbag::View> view_;
+  rosbag::View::iterator it_;
+  std::priority_queue<Pending, std::vector<Pending>, std::greater<Pending>> pending_;
+  double acc_scale_ = 1.0;
+  double newest_stamp_ = -std::numeric_limits<double>::infinity();  ///< of everything read
+  double last_stamp_ = -std::numeric_limits<double>::infinity();
+  std::uint64_t sequence_ = 0;
+  std::uint64_t scans_emitted_ = 0;
+  std::size_t message_index_ = 0;
+  std::size_t late_ = 0;
+  std::size_t dropped_points_ = 0;
+};
+
+}  // namespace
+}  // namespace tether
+
+TETHER_MODULE(tether::Source, tether::RosbagSource, "rosbag", "0.1.0",
+              "replays a ROS 1 bag: PointCloud2, Imu and an optional Odometry/PoseStamped reference")

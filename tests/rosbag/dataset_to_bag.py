@@ -1,0 +1,138 @@
+#!/usr/bin/python3
+"""Writes a tether dataset folder (as `tether sim --out` writes it) as a ROS 1 bag, with ROS's own
+Python rosbag (Debian's python3-rosbag): an independent writer for source/rosbag's tests.
+
+  dataset_to_bag.py DATASET OUT.bag [--compression none|bz2|lz4] [--time ouster|velodyne|none]
+                    [--receive-delay S] [--stamp-offset S] [--extra-points-topic]
+
+Topics: /points (sensor_msgs/PointCloud2: x y z float32, plus the per-point time as the Ouster
+driver writes it, `t` uint32 ns, or as the Velodyne driver does, `time` float32 s), /imu
+(sensor_msgs/Imu), /reference (nav_msgs/Odometry from groundtruth.tum). Scans are recorded
+--receive-delay seconds after their header stamp, as a driver publishes them after the sweep.
+Every stamp is shifted by --stamp-offset (ROS 1's C++ rosbag refuses messages recorded at time 0,
+which simulated data starts at).
+"""
+import argparse
+import os
+import struct
+
+import rosbag
+import rospy
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import Imu, PointCloud2, PointField
+
+
+def read_pcd(path):
+    with open(path, 'rb') as f:
+        header = {}
+        while True:
+            line = f.readline().decode('ascii').strip()
+            if not line or line.startswith('#'):
+                continue
+            key, _, value = line.partition(' ')
+            header[key] = value.split()
+            if key == 'DATA':
+                break
+        assert header['DATA'] == ['binary'], path
+        fields = header['FIELDS']
+        assert all(t == 'F' for t in header['TYPE']) and all(s == '4' for s in header['SIZE']), path
+        n = int(header['POINTS'][0])
+        data = f.read(4 * len(fields) * n)
+        values = struct.unpack('<%df' % (len(fields) * n), data)
+        return fields, [values[i * len(fields):(i + 1) * len(fields)] for i in range(n)]
+
+
+OFFSET = 0.0
+
+
+def stamp(t):
+    ns = int(round((t + OFFSET) * 1e9))
+    return rospy.Time(secs=ns // 1000000000, nsecs=ns % 1000000000)
+
+
+def cloud_message(t, fields, points, convention):
+    msg = PointCloud2()
+    msg.header.stamp = stamp(t)
+    msg.header.frame_id = 'lidar'
+    ix, iy, iz = fields.index('x'), fields.index('y'), fields.index('z')
+    it = fields.index('t') if 't' in fields else None
+    msg.fields = [PointField('x', 0, PointField.FLOAT32, 1), PointField('y', 4, PointField.FLOAT32, 1),
+                  PointField('z', 8, PointField.FLOAT32, 1)]
+    if convention == 'ouster':
+        msg.fields.append(PointField('t', 12, PointField.UINT32, 1))
+        fmt = '<fffI'
+    elif convention == 'velodyne':
+        msg.fields.append(PointField('time', 12, PointField.FLOAT32, 1))
+        fmt = '<ffff'
+    else:
+        fmt = '<fff'
+    step = struct.calcsize(fmt)
+    out = bytearray()
+    for p in points:
+        rel = p[it] if it is not None else 0.0
+        if convention == 'ouster':
+            out += struct.pack(fmt, p[ix], p[iy], p[iz], int(round(rel * 1e9)))
+        elif convention == 'velodyne':
+            out += struct.pack(fmt, p[ix], p[iy], p[iz], rel)
+        else:
+            out += struct.pack(fmt, p[ix], p[iy], p[iz])
+    msg.height = 1
+    msg.width = len(points)
+    msg.point_step = step
+    msg.row_step = step * len(points)
+    msg.is_bigendian = False
+    msg.is_dense = True
+    msg.data = bytes(out)
+    return msg
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('dataset')
+    parser.add_argument('out')
+    parser.add_argument('--compression', default='none', choices=['none', 'bz2', 'lz4'])
+    parser.add_argument('--time', default='ouster', choices=['ouster', 'velodyne', 'none'])
+    parser.add_argument('--receive-delay', type=float, default=0.05)
+    parser.add_argument('--stamp-offset', type=float, default=1000.0)
+    parser.add_argument('--extra-points-topic', action='store_true', help='a second PointCloud2 topic')
+    args = parser.parse_args()
+    global OFFSET
+    OFFSET = args.stamp_offset
+
+    scans = os.path.join(args.dataset, 'scans')
+    stamps = [float(l) for l in open(os.path.join(scans, 'stamps.txt')) if l.strip() and not l.startswith('#')]
+    files = sorted(f for f in os.listdir(scans) if f.endswith('.pcd'))
+    assert len(files) == len(stamps), 'stamps.txt and the scans disagree'
+    with rosbag.Bag(args.out, 'w', compression=args.compression) as bag:
+        for line in open(os.path.join(args.dataset, 'imu.csv')):
+            if not line.strip() or line.startswith('#'):
+                continue
+            v = [float(x) for x in line.split(',')]
+            msg = Imu()
+            msg.header.stamp = stamp(v[0])
+            msg.header.frame_id = 'imu'
+            msg.linear_acceleration.x, msg.linear_acceleration.y, msg.linear_acceleration.z = v[1:4]
+            msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = v[4:7]
+            bag.write('/imu', msg, msg.header.stamp)
+        for t, name in zip(stamps, files):
+            fields, points = read_pcd(os.path.join(scans, name))
+            msg = cloud_message(t, fields, points, args.time)
+            bag.write('/points', msg, stamp(t + args.receive_delay))
+            if args.extra_points_topic:
+                bag.write('/points_front', msg, stamp(t + args.receive_delay))
+        for line in open(os.path.join(args.dataset, 'groundtruth.tum')):
+            if not line.strip() or line.startswith('#'):
+                continue
+            v = [float(x) for x in line.split()]
+            msg = Odometry()
+            msg.header.stamp = stamp(v[0])
+            msg.header.frame_id = 'map'
+            msg.child_frame_id = 'imu'
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            p.x, p.y, p.z = v[1:4]
+            q.x, q.y, q.z, q.w = v[4:8]
+            bag.write('/reference', msg, msg.header.stamp)
+
+
+if __name__ == '__main__':
+    main()
