@@ -65,6 +65,7 @@ TEST(TrajectorySink, WritesStatesAsCsv) {
   f.v_world = Vector3(0.7, -0.2, 0.01);
   f.acc_bias = Vector3(0.03, -0.04, 0.05);
   f.gyro_bias = Vector3(1.5e-3, -2e-3, 1e-3);
+  f.covariance.diagonal() << 1e-6, 4e-6, 9e-6, 0.01, 0.04, 0.09;
   ASSERT_TRUE((*sink)->write(f));
   ASSERT_TRUE((*sink)->finish());
   std::ifstream in(dir.file("states.csv"));
@@ -75,13 +76,15 @@ TEST(TrajectorySink, WritesStatesAsCsv) {
   std::vector<std::string> cells;
   std::stringstream row(line);
   for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
-  ASSERT_EQ(cells.size(), 18u) << line;
+  ASSERT_EQ(cells.size(), 24u) << line;
   EXPECT_EQ(cells[1], "lost");
   EXPECT_NEAR(std::stod(cells[0]), 100.3, 1e-9);
   EXPECT_NEAR(std::stod(cells[2]), 3.0, 1e-6);
   EXPECT_NEAR(std::stod(cells[9]), 0.7, 1e-6);
   EXPECT_NEAR(std::stod(cells[13]), -0.04, 1e-9);
   EXPECT_NEAR(std::stod(cells[15]), 1.5e-3, 1e-12);
+  EXPECT_NEAR(std::stod(cells[19]), 2e-3, 1e-9);  // sigma_ry
+  EXPECT_NEAR(std::stod(cells[23]), 0.3, 1e-6);   // sigma_z
   const Eigen::Quaterniond q(std::stod(cells[8]), std::stod(cells[5]), std::stod(cells[6]), std::stod(cells[7]));
   EXPECT_TRUE(q.toRotationMatrix().isApprox(f.T_world_imu.linear(), 1e-8));
 }

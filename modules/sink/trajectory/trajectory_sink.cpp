@@ -81,17 +81,22 @@ class TrajectorySink : public Sink {
 
  private:
   static constexpr const char* kStatesHeader =
-      "stamp,status,x,y,z,qx,qy,qz,qw,vx,vy,vz,acc_bias_x,acc_bias_y,acc_bias_z,gyro_bias_x,gyro_bias_y,gyro_bias_z";
+      "stamp,status,x,y,z,qx,qy,qz,qw,vx,vy,vz,acc_bias_x,acc_bias_y,acc_bias_z,gyro_bias_x,gyro_bias_y,gyro_bias_z,"
+      "sigma_rx,sigma_ry,sigma_rz,sigma_x,sigma_y,sigma_z";
 
   static std::string format_state(const FrameOutput& frame) {
     const Eigen::Quaterniond q(frame.T_world_imu.linear());
     const Vector3 p = frame.T_world_imu.translation();
-    char buffer[512];
-    std::snprintf(buffer, sizeof(buffer),
-                  "%.9f,%s,%.6f,%.6f,%.6f,%.9f,%.9f,%.9f,%.9f,%.6f,%.6f,%.6f,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g", frame.stamp,
-                  to_string(frame.status), p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), frame.v_world.x(), frame.v_world.y(),
-                  frame.v_world.z(), frame.acc_bias.x(), frame.acc_bias.y(), frame.acc_bias.z(), frame.gyro_bias.x(),
-                  frame.gyro_bias.y(), frame.gyro_bias.z());
+    // Standard deviations of the pose in its tangent [rotation; translation] (rad, m); 0: unknown.
+    const Vector6 sigma = frame.covariance.diagonal().cwiseMax(0.0).cwiseSqrt();
+    char buffer[768];
+    int n = std::snprintf(buffer, sizeof(buffer),
+                          "%.9f,%s,%.6f,%.6f,%.6f,%.9f,%.9f,%.9f,%.9f,%.6f,%.6f,%.6f,%.7g,%.7g,%.7g,%.7g,%.7g,%.7g", frame.stamp,
+                          to_string(frame.status), p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w(), frame.v_world.x(),
+                          frame.v_world.y(), frame.v_world.z(), frame.acc_bias.x(), frame.acc_bias.y(), frame.acc_bias.z(),
+                          frame.gyro_bias.x(), frame.gyro_bias.y(), frame.gyro_bias.z());
+    for (int k = 0; k < 6 && n > 0 && n < static_cast<int>(sizeof(buffer)); ++k)
+      n += std::snprintf(buffer + n, sizeof(buffer) - static_cast<std::size_t>(n), ",%.4g", sigma(k));
     return buffer;
   }
 
