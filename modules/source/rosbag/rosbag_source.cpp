@@ -15,6 +15,7 @@
 // later than that is dropped and counted.
 #include <tether/io.hpp>
 #include <tether/log.hpp>
+#include <tether/point_fields.hpp>
 #include <tether/source.hpp>
 
 #include <geometry_msgs/PoseStamped.h>
@@ -57,62 +58,6 @@ constexpr const char* kPoseStamped = "geometry_msgs/PoseStamped";
 
 // Order of simultaneous events, as in every source: IMU first, then the scan, then its reference.
 enum EventRank { kImuRank = 0, kScanRank = 1, kReferenceRank = 2 };
-
-/// One field of a PointCloud2, read as double whatever its type.
-struct FieldReader {
-  std::uint32_t offset = 0;
-  std::uint8_t datatype = 0;
-  bool present = false;
-
-  static std::size_t size_of(std::uint8_t type) {
-    switch (type) {
-      case sensor_msgs::PointField::INT8:
-      case sensor_msgs::PointField::UINT8: return 1;
-      case sensor_msgs::PointField::INT16:
-      case sensor_msgs::PointField::UINT16: return 2;
-      case sensor_msgs::PointField::INT32:
-      case sensor_msgs::PointField::UINT32:
-      case sensor_msgs::PointField::FLOAT32: return 4;
-      case sensor_msgs::PointField::FLOAT64: return 8;
-      default: return 0;
-    }
-  }
-
-  template <typename T>
-  static T load(const std::uint8_t* p) {
-    T v;
-    std::memcpy(&v, p, sizeof(T));
-    return v;
-  }
-
-  double read(const std::uint8_t* point) const {
-    const std::uint8_t* p = point + offset;
-    switch (datatype) {
-      case sensor_msgs::PointField::INT8: return load<std::int8_t>(p);
-      case sensor_msgs::PointField::UINT8: return load<std::uint8_t>(p);
-      case sensor_msgs::PointField::INT16: return load<std::int16_t>(p);
-      case sensor_msgs::PointField::UINT16: return load<std::uint16_t>(p);
-      case sensor_msgs::PointField::INT32: return load<std::int32_t>(p);
-      case sensor_msgs::PointField::UINT32: return load<std::uint32_t>(p);
-      case sensor_msgs::PointField::FLOAT32: return load<float>(p);
-      case sensor_msgs::PointField::FLOAT64: return load<double>(p);
-      default: return std::numeric_limits<double>::quiet_NaN();
-    }
-  }
-};
-
-/// The per-point time conventions of the common drivers: the field and its unit.
-struct TimeConvention {
-  const char* field;
-  double to_seconds;  ///< multiplies the raw value (for integer nanoseconds: 1e-9)
-};
-constexpr TimeConvention kTimeConventions[] = {
-    {"t", 1e-9},            // Ouster (ouster-ros): uint32 ns since the header stamp
-    {"time", 1.0},          // Velodyne (velodyne_pointcloud), Robosense: float32 s relative
-    {"offset_time", 1e-9},  // Livox (livox_ros_driver2): uint32 ns since the header stamp
-    {"timestamp", 1.0},     // Hesai, Livox: float64 s, absolute
-    {"time_offset", 1.0},
-};
 
 double stamp_seconds(const ros::Time& t) { return static_cast<double>(t.sec) + 1e-9 * static_cast<double>(t.nsec); }
 
@@ -375,79 +320,19 @@ class RosbagSource : public Source {
   }
 
   Status to_cloud(const sensor_msgs::PointCloud2& msg, PointCloud& cloud, const std::string& where) {
-    cloud.stamp = stamp_seconds(msg.header.stamp);
-    if (msg.is_bigendian) return Status::error(Status::Code::kUnsupported, where + ": big-endian PointCloud2 is not supported");
-    const std::size_t n = static_cast<std::size_t>(msg.width) * msg.height;
-    if (n == 0) return Status::ok();  // an empty scan (a blackout) is still a scan
-    if (msg.point_step == 0 || msg.row_step < static_cast<std::uint64_t>(msg.width) * msg.point_step ||
-        msg.data.size() < static_cast<std::size_t>(msg.row_step) * msg.height)
-      return Status::error(Status::Code::kInvalidArgument, where + ": PointCloud2 of " + std::to_string(msg.width) + " x " +
-                                                               std::to_string(msg.height) + " points, point_step " +
-                                                               std::to_string(msg.point_step) + ", row_step " +
-                                                               std::to_string(msg.row_step) + " does not fit its " +
-                                                               std::to_string(msg.data.size()) + " bytes of data");
-    const auto field = [&](const std::string& name) {
-      FieldReader r;
-      for (const sensor_msgs::PointField& f : msg.fields) {
-        if (f.name != name) continue;
-        const std::size_t size = FieldReader::size_of(f.datatype);
-        if (size == 0 || f.offset + size > msg.point_step) return r;  // unusable: treated as absent
-        r.offset = f.offset;
-        r.datatype = f.datatype;
-        r.present = true;
-      }
-      return r;
-    };
-    const FieldReader x = field("x"), y = field("y"), z = field("z");
-    if (!x.present || !y.present || !z.present)
-      return Status::error(Status::Code::kInvalidArgument, where + ": PointCloud2 without x, y and z fields");
-    FieldReader intensity = field("intensity");
-    if (!intensity.present) intensity = field("reflectivity");
-    const FieldReader ring = field("ring");
-    FieldReader time;
-    double to_seconds = 1.0;
-    if (s_.point_time == "auto") {
-      for (const TimeConvention& c : kTimeConventions) {
-        time = field(c.field);
-        if (!time.present) continue;
-        const bool integer =
-            time.datatype != sensor_msgs::PointField::FLOAT32 && time.datatype != sensor_msgs::PointField::FLOAT64;
-        to_seconds = integer ? c.to_seconds : 1.0;
-        break;
-      }
-    } else if (s_.point_time != "none") {
-      time = field(s_.point_time);
-      if (!time.present)
-        return Status::error(Status::Code::kInvalidArgument, where + ": no usable point_time field '" + s_.point_time + "'");
-      const bool integer = time.datatype != sensor_msgs::PointField::FLOAT32 && time.datatype != sensor_msgs::PointField::FLOAT64;
-      to_seconds = integer ? 1e-9 : 1.0;  // integers are nanoseconds, floats seconds
-    }
-    cloud.points.reserve(n);
-    if (intensity.present) cloud.intensities.reserve(n);
-    if (ring.present) cloud.rings.reserve(n);
-    if (time.present) cloud.times.reserve(n);
-    // Absolute times (epoch seconds) are made relative to the header stamp.
-    const double time_origin = [&] {
-      if (!time.present) return 0.0;
-      const double first = time.read(msg.data.data()) * to_seconds;
-      return std::abs(first) > 1e6 ? cloud.stamp : 0.0;
-    }();
-    for (std::uint32_t row = 0; row < msg.height; ++row) {
-      const std::uint8_t* base = msg.data.data() + static_cast<std::size_t>(row) * msg.row_step;
-      for (std::uint32_t col = 0; col < msg.width; ++col) {
-        const std::uint8_t* p = base + static_cast<std::size_t>(col) * msg.point_step;
-        const Eigen::Vector3f v(static_cast<float>(x.read(p)), static_cast<float>(y.read(p)), static_cast<float>(z.read(p)));
-        if (!v.allFinite()) {
-          ++dropped_points_;
-          continue;
-        }
-        cloud.points.push_back(v);
-        if (intensity.present) cloud.intensities.push_back(static_cast<float>(intensity.read(p)));
-        if (ring.present) cloud.rings.push_back(static_cast<std::uint16_t>(ring.read(p)));
-        if (time.present) cloud.times.push_back(static_cast<float>(time.read(p) * to_seconds - time_origin));
-      }
-    }
-    return Status::ok();
+    PackedCloud packed;
+    packed.stamp = stamp_seconds(msg.header.stamp);
+    packed.height = msg.height;
+    packed.width = msg.width;
+    packed.point_step = msg.point_step;
+    packed.row_step = msg.row_step;
+    packed.is_bigendian = msg.is_bigendian;
+    for (const sensor_msgs::PointField& f : msg.fields) packed.fields.push_back({f.name, f.offset, f.datatype, f.count});
+    packed.data = msg.data.data();
+    packed.data_size = msg.data.size();
+    PointTimeOptions time;
+    time.field = s_.point_time;
+    return decode_packed_cloud(packed, time, where, cloud, dropped_points_);
   }
 
   static constexpr double kGravity = 9.80665;

@@ -1,0 +1,53 @@
+// Decoding a packed point record layout (ROS's sensor_msgs/PointCloud2, in ROS 1 and ROS 2 alike)
+// into a PointCloud: x y z, intensity, ring and the per-point time of the common drivers. One
+// implementation for every source that reads such clouds (bags, live middleware).
+#pragma once
+
+#include <tether/status.hpp>
+#include <tether/types.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace tether {
+
+/// One field of a packed point record, as sensor_msgs/PointField describes it.
+struct PointFieldSpec {
+  /// The datatype codes of sensor_msgs/PointField.
+  enum Type : std::uint8_t { kInt8 = 1, kUint8, kInt16, kUint16, kInt32, kUint32, kFloat32, kFloat64 };
+  std::string name;
+  std::uint32_t offset = 0;  ///< [bytes] from the start of the point
+  std::uint8_t datatype = 0;
+  std::uint32_t count = 1;
+};
+
+/// A packed cloud's layout and bytes (sensor_msgs/PointCloud2 without its header).
+struct PackedCloud {
+  double stamp = 0.0;  ///< [s] the header stamp
+  std::uint32_t height = 0, width = 0;
+  std::uint32_t point_step = 0, row_step = 0;
+  bool is_bigendian = false;
+  std::vector<PointFieldSpec> fields;
+  const std::uint8_t* data = nullptr;
+  std::size_t data_size = 0;
+};
+
+/// How the per-point time is found.
+struct PointTimeOptions {
+  /// "auto": the drivers' names in order: t (Ouster, uint32 ns), time (Velodyne, float32 s),
+  /// offset_time (Livox, uint32 ns), timestamp (Hesai, Livox: float64 s), time_offset; "none"; or
+  /// a field name (integers read as nanoseconds, floats as seconds).
+  std::string field = "auto";
+};
+
+/// Fills `cloud` (stamp, points, and intensities, rings and times when the layout has them) from
+/// `packed`. Times become seconds relative to the stamp; times that are absolute (epoch seconds)
+/// are made relative. Points with non-finite coordinates are skipped and added to `dropped`.
+/// Errors (a layout that does not fit its bytes, no x y z, big-endian data) say what is wrong and
+/// start with `where`.
+Status decode_packed_cloud(const PackedCloud& packed, const PointTimeOptions& options, const std::string& where,
+                           PointCloud& cloud, std::size_t& dropped);
+
+}  // namespace tether
