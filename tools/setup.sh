@@ -14,9 +14,9 @@ PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev libpcl-dev libceres-dev liboctomap-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libcairo2-dev fonts-dejavu-core
-  librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev
+  librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libsqlite3-dev libzstd-dev liblz4-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3-rosbag python3-sensor-msgs python3-nav-msgs
+  python3-rosbag python3-sensor-msgs python3-nav-msgs nodejs
 )
 
 install_missing() {
@@ -37,8 +37,23 @@ install_missing() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
 }
 
+# The test-only JavaScript tools (independent ROS 2 bag writers: tests/rosbag2/package.json),
+# from the npm registry. Debian's nodejs comes without npm (nodesource's has it built in).
+install_npm_tools() {
+  if ! command -v npm > /dev/null; then
+    local sudo=""
+    if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends npm
+  fi
+  if [ ! -d tests/rosbag2/node_modules ]; then
+    echo "setup: npm ci in tests/rosbag2"
+    npm ci --prefix tests/rosbag2 --no-audit --no-fund --silent
+  fi
+}
+
 mode="${1:-}"
 install_missing
+install_npm_tools
 [ "$mode" = "--deps" ] && exit 0
 
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release

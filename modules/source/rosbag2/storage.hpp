@@ -1,0 +1,37 @@
+// The two storage formats of ROS 2 bags, read without ROS 2: SQLite 3 (.db3, rosbag2's default up
+// to Humble) and MCAP (.mcap, the default from Iron; chunked or not, zstd or lz4 chunks, with or
+// without a summary section).
+#pragma once
+
+#include <tether/status.hpp>
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace tether::ros2 {
+
+/// One serialized message.
+struct RawMessage {
+  std::string topic;
+  std::uint64_t log_time_ns = 0;   ///< when it was recorded
+  std::vector<std::uint8_t> data;  ///< CDR
+};
+
+class StorageReader {
+ public:
+  virtual ~StorageReader() = default;
+  /// topic -> type ("sensor_msgs/msg/PointCloud2").
+  virtual const std::map<std::string, std::string>& topics() const = 0;
+  /// Only these topics are returned from now on.
+  virtual void select(const std::vector<std::string>& topics) = 0;
+  /// The next message in the file's order; kEndOfStream at the end.
+  virtual Status next(RawMessage& message) = 0;
+};
+
+/// Opens `path` (.db3 or .mcap, by content).
+Result<std::unique_ptr<StorageReader>> open_storage(const std::string& path);
+
+}  // namespace tether::ros2

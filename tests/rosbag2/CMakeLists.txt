@@ -1,0 +1,13 @@
+# source/rosbag2 against ROS 2 bags written by Foxglove's MCAP writer and ROS 2 CDR serializer
+# (npm, tests/rosbag2/package.json; tools/setup.sh installs them) and Python's sqlite3.
+if(NOT TETHER_HAVE_ROSBAG2)
+  return()
+endif()
+find_program(NODE node)
+if(NOT NODE OR NOT EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/node_modules/@mcap/core")
+  message(STATUS "rosbag2_source_test: skipped (needs node and `npm ci --prefix tests/rosbag2`; tools/setup.sh --deps)")
+  return()
+endif()
+tether_add_test(rosbag2_source_test SOURCES rosbag2_source_test.cpp LABELS unit)
+target_compile_definitions(rosbag2_source_test PRIVATE TETHER_NODE="${NODE}")
+add_dependencies(rosbag2_source_test tether_source_rosbag2 tether_source_dataset tether_source_sim tether_cli)

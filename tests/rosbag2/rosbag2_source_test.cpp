@@ -1,0 +1,165 @@
+// source/rosbag2 on ROS 2 bags that other people's code wrote from a simulated dataset folder (a
+// spinning LiDAR): MCAP by Foxglove's @mcap/core (chunks uncompressed, zstd and lz4; no chunks; no
+// summary; cut short), SQLite 3 by Python's sqlite3, CDR by @foxglove/rosmsg2-serialization. The
+// same events as the folder, and clear errors.
+#include "modules/module_fixture.hpp"
+
+#include <tether/source.hpp>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace tether {
+namespace {
+
+using test::make_configured;
+namespace fs = std::filesystem;
+
+constexpr double kOffset = 1000.0;  // write_rosbag2.js shifts every stamp by this
+
+fs::path work_dir() { return fs::temp_directory_path() / ("tether_rosbag2_test_" + std::to_string(::getpid())); }
+int run(const std::string& cmd) { return std::system((cmd + " > /dev/null 2>&1").c_str()); }
+
+class Rosbag2Source : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fs::create_directories(work_dir());
+    const std::string tether = std::string(TETHER_BINARY_DIR) + "/bin/tether";
+    ASSERT_EQ(run(tether + " sim outdoor_01 --duration 2.0 --threads 1 --no-progress --out " + dataset()), 0);
+    const std::string writer =
+        std::string(TETHER_NODE) + " " + TETHER_SOURCE_DIR + "/tests/rosbag2/write_rosbag2.js " + dataset();
+    for (const std::string c : {"none", "zstd", "lz4"})
+      ASSERT_EQ(run(writer + " " + bag(c + ".mcap") + " --format mcap --compression " + c), 0) << c;
+    ASSERT_EQ(run(writer + " " + bag("flat.mcap") + " --format mcap --no-chunks"), 0);
+    ASSERT_EQ(run(writer + " " + bag("nosummary.mcap") + " --format mcap --compression zstd --no-summary"), 0);
+    ASSERT_EQ(run(writer + " " + bag("dump.jsonl") + " --format dump"), 0);
+    ASSERT_EQ(run(std::string("python3 ") + TETHER_SOURCE_DIR + "/tests/rosbag2/make_db3.py " + bag("dump.jsonl") + " " +
+                  bag("sqlite")),
+              0);
+  }
+  static void TearDownTestSuite() { fs::remove_all(work_dir()); }
+
+  static std::string dataset() { return (work_dir() / "dataset").string(); }
+  static std::string bag(const std::string& name) { return (work_dir() / name).string(); }
+
+  static std::vector<Event> events(const std::string& module, const std::string& yaml, Status* end = nullptr) {
+    auto source = make_configured<Source>(module, yaml);
+    EXPECT_TRUE(source) << source.status().message();
+    std::vector<Event> out;
+    if (!source) return out;
+    for (;;) {
+      Event e;
+      const Status s = (*source)->next(e);
+      if (!s) {
+        if (end) {
+          *end = s;
+        } else {
+          EXPECT_EQ(s.code(), Status::Code::kEndOfStream) << s.message();
+        }
+        break;
+      }
+      out.push_back(std::move(e));
+    }
+    return out;
+  }
+
+  // `b` is `a` shifted by kOffset, event for event (or its first b.size() events when a prefix).
+  static void expect_same(const std::vector<Event>& a, const std::vector<Event>& b, bool prefix = false) {
+    if (!prefix) {
+      ASSERT_EQ(a.size(), b.size());
+    }
+    ASSERT_LE(b.size(), a.size());
+    for (std::size_t i = 0; i < b.size(); ++i) {
+      ASSERT_EQ(a[i].index(), b[i].index()) << "event " << i;
+      ASSERT_NEAR(stamp_of(a[i]) + kOffset, stamp_of(b[i]), 1e-9) << "event " << i;
+      if (const auto* sa = std::get_if<Scan>(&a[i])) {
+        const auto& sb = std::get<Scan>(b[i]);
+        EXPECT_EQ(sa->index, sb.index);
+        ASSERT_EQ(sa->cloud->size(), sb.cloud->size()) << "scan " << sa->index;
+        ASSERT_TRUE(sb.cloud->has_times());
+        for (std::size_t k = 0; k < sa->cloud->size(); ++k) {
+          ASSERT_EQ(sa->cloud->points[k], sb.cloud->points[k]) << "scan " << sa->index << " point " << k;
+          ASSERT_NEAR(sa->cloud->times[k], sb.cloud->times[k], 1e-9);
+        }
+      } else if (const auto* ia = std::get_if<ImuSample>(&a[i])) {
+        EXPECT_EQ(ia->acc, std::get<ImuSample>(b[i]).acc);
+        EXPECT_EQ(ia->gyro, std::get<ImuSample>(b[i]).gyro);
+      } else if (const auto* ra = std::get_if<ReferencePose>(&a[i])) {
+        EXPECT_TRUE(ra->T_world_imu.isApprox(std::get<ReferencePose>(b[i]).T_world_imu, 1e-12));
+      }
+    }
+  }
+};
+
+TEST_F(Rosbag2Source, SameEventsAsTheDatasetFolderInEveryStorage) {
+  const std::vector<Event> folder = events("dataset", "path: " + dataset() + "\n");
+  ASSERT_GT(folder.size(), 300u);
+  for (const std::string b : {"none.mcap", "zstd.mcap", "lz4.mcap", "flat.mcap", "nosummary.mcap", "sqlite"}) {
+    SCOPED_TRACE(b);
+    expect_same(folder, events("rosbag2", "path: " + bag(b) + "\nreference_topic: /reference\n"));
+  }
+  // One .db3 file, not its folder: the same.
+  expect_same(folder, events("rosbag2", "path: " + bag("sqlite/sqlite_0.db3") + "\nreference_topic: /reference\n"));
+}
+
+TEST_F(Rosbag2Source, AFileCutShortGivesWhatItHolds) {
+  const std::vector<Event> folder = events("dataset", "path: " + dataset() + "\n");
+  for (const std::string b : {"flat.mcap", "zstd.mcap"}) {  // a recording that was never closed
+    SCOPED_TRACE(b);
+    const std::string cut = bag("cut_" + b);
+    fs::copy_file(bag(b), cut, fs::copy_options::overwrite_existing);
+    fs::resize_file(cut, fs::file_size(cut) * 2 / 3);
+    std::vector<Event> read = events("rosbag2", "path: " + cut + "\nreference_topic: /reference\n");
+    EXPECT_GT(read.size(), folder.size() / 4);
+    // Scans are recorded after their stamp: near the cut one may be missing while the IMU
+    // samples stamped after it are there. Everything up to 0.2 s before the last is complete.
+    ASSERT_FALSE(read.empty());
+    const double horizon = stamp_of(read.back()) - 0.2;
+    read.erase(std::find_if(read.begin(), read.end(), [&](const Event& e) { return stamp_of(e) > horizon; }), read.end());
+    expect_same(folder, read, /*prefix=*/true);
+  }
+}
+
+TEST_F(Rosbag2Source, StartAndDuration) {
+  const std::vector<Event> cut = events("rosbag2", "path: " + bag("zstd.mcap") + "\nstart: 0.5\nduration: 1.0\n");
+  ASSERT_FALSE(cut.empty());
+  std::size_t scans = 0;
+  for (const Event& e : cut) {
+    EXPECT_GE(stamp_of(e), kOffset + 0.5 - 0.1);  // scans are recorded 0.05 s after their stamp
+    EXPECT_LE(stamp_of(e), kOffset + 1.5 + 1e-9);
+    scans += std::holds_alternative<Scan>(e);
+  }
+  EXPECT_NEAR(static_cast<double>(scans), 10.0, 1.0);
+}
+
+TEST_F(Rosbag2Source, ClearErrors) {
+  auto missing = make_configured<Source>("rosbag2", "path: " + bag("zstd.mcap") + "\npoints_topic: /velodyne_points\n");
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.status().message().find(
+                "points_topic '/velodyne_points' is not in the bag; its topics:\n  /imu (sensor_msgs/msg/Imu)"),
+            std::string::npos)
+      << missing.status().message();
+  auto wrong = make_configured<Source>("rosbag2", "path: " + bag("sqlite") + "\nreference_topic: /points\n");
+  ASSERT_FALSE(wrong);
+  EXPECT_NE(wrong.status().message().find("'/points' is sensor_msgs/msg/PointCloud2, not nav_msgs/msg/Odometry"),
+            std::string::npos)
+      << wrong.status().message();
+  const std::string not_a_bag = dataset() + "/imu.csv";
+  auto garbage = make_configured<Source>("rosbag2", "path: " + not_a_bag + "\n");
+  ASSERT_FALSE(garbage);
+  EXPECT_NE(garbage.status().message().find(not_a_bag + ": neither an MCAP file nor an SQLite 3 database"), std::string::npos)
+      << garbage.status().message();
+  auto empty = make_configured<Source>("rosbag2", "path: " + dataset() + "/scans\n");
+  ASSERT_FALSE(empty);
+  EXPECT_NE(empty.status().message().find("no metadata.yaml and no .db3 or .mcap file"), std::string::npos)
+      << empty.status().message();
+}
+
+}  // namespace
+}  // namespace tether
