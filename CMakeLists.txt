@@ -10,6 +10,18 @@ option(TETHER_WERROR "Treat compiler warnings as errors (CI)" OFF)
 option(TETHER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(TETHER_BUILD_TESTS "Build the tests" ON)
 option(TETHER_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(TETHER_CCACHE "Compile through ccache when it is installed" ON)
+
+# A clean clone rebuilds everything, and PCL, Ceres and Eigen make that about ten minutes on two
+# cores: with ccache, what did not change since the last build on this machine is not compiled
+# again (tools/test.sh sets CCACHE_BASEDIR so that clones in other folders share the cache).
+if(TETHER_CCACHE)
+  find_program(TETHER_CCACHE_PROGRAM ccache)
+  if(TETHER_CCACHE_PROGRAM)
+    set(CMAKE_C_COMPILER_LAUNCHER "${TETHER_CCACHE_PROGRAM}")
+    set(CMAKE_CXX_COMPILER_LAUNCHER "${TETHER_CCACHE_PROGRAM}")
+  endif()
+endif()
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -11,7 +11,7 @@ cd "$(dirname "$0")/.."
 
 # The one list of build and test dependencies.
 PACKAGES=(
-  build-essential cmake pkg-config
+  build-essential cmake pkg-config ccache
   libeigen3-dev libpcl-dev libceres-dev liboctomap-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libcairo2-dev fonts-dejavu-core
   librosbag-storage-dev libsensor-msgs-dev libnav-msgs-dev libsqlite3-dev libzstd-dev liblz4-dev

@@ -11,6 +11,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/setup.sh --deps
 
+# ccache (CMakeLists.txt: TETHER_CCACHE): paths relative to the clone, and the working folder out
+# of the hash, so that a clone anywhere hits what an earlier one compiled.
+export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
+
 dir=build
 options=(-DCMAKE_BUILD_TYPE=Release "-DTETHER_WERROR=${TETHER_WERROR:-OFF}")
 if [ "${1:-}" = "--sanitize" ]; then
