@@ -40,14 +40,15 @@ install_missing() {
 # The test-only JavaScript tools (independent ROS 2 bag writers: tests/rosbag2/package.json),
 # from the npm registry. Debian's nodejs comes without npm (nodesource's has it built in).
 install_npm_tools() {
-  if ! command -v npm > /dev/null; then
+  if ! command -v npm > /dev/null && ! dpkg-query -W -f='${Status}' npm 2>/dev/null | grep -q "install ok installed"; then
     local sudo=""
     if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
     DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends npm
   fi
   if [ ! -d tests/rosbag2/node_modules ]; then
     echo "setup: npm ci in tests/rosbag2"
-    npm ci --prefix tests/rosbag2 --no-audit --no-fund --silent
+    npm ci --prefix tests/rosbag2 --no-audit --no-fund --silent ||
+      echo "setup: npm ci failed (no npm registry?): rosbag2_source_test will be skipped"
   fi
 }
 
