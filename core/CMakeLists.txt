@@ -31,7 +31,9 @@ target_link_libraries(tether_core
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json PkgConfig::CAIRO ${CMAKE_DL_LIBS} Threads::Threads)
 
 file(RELATIVE_PATH module_dir_from_bin "/prefix/${CMAKE_INSTALL_BINDIR}" "/prefix/${TETHER_MODULE_INSTALL_DIR}")
-target_compile_definitions(tether_core PRIVATE
+# On the one file that needs them: a build folder's path in every file's flags would make each
+# clone's build miss the compiler cache (CMakeLists.txt: TETHER_CCACHE).
+set_property(SOURCE src/host.cpp APPEND PROPERTY COMPILE_DEFINITIONS
   TETHER_MODULE_DIR_FROM_BIN="${module_dir_from_bin}"
   TETHER_INSTALL_MODULE_DIR="${CMAKE_INSTALL_PREFIX}/${TETHER_MODULE_INSTALL_DIR}"
   TETHER_BUILD_MODULE_DIR="${TETHER_MODULE_BUILD_DIR}")

@@ -16,6 +16,7 @@
 #include <tether/io.hpp>
 #include <tether/log.hpp>
 #include <tether/point_fields.hpp>
+#include <tether/recorded_topics.hpp>
 #include <tether/source.hpp>
 
 #include <geometry_msgs/PoseStamped.h>
@@ -55,9 +56,6 @@ constexpr const char* kPointCloud2 = "sensor_msgs/PointCloud2";
 constexpr const char* kImu = "sensor_msgs/Imu";
 constexpr const char* kOdometry = "nav_msgs/Odometry";
 constexpr const char* kPoseStamped = "geometry_msgs/PoseStamped";
-
-// Order of simultaneous events, as in every source: IMU first, then the scan, then its reference.
-enum EventRank { kImuRank = 0, kScanRank = 1, kReferenceRank = 2 };
 
 double stamp_seconds(const ros::Time& t) { return static_cast<double>(t.sec) + 1e-9 * static_cast<double>(t.nsec); }
 
@@ -101,6 +99,7 @@ class RosbagSource : public Source {
       s_.point_time = params.get<std::string>("point_time");
       s_.acc_unit = params.get<std::string>("acc_unit");
       s_.reorder_window = params.get<double>("reorder_window");
+      events_ = StampOrderedEvents(s_.reorder_window);
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
@@ -126,74 +125,16 @@ class RosbagSource : public Source {
     } catch (const ros::Exception& e) {  // a message that does not deserialize as its type
       return Status::error(Status::Code::kIoError, s_.path + ": " + e.what());
     }
-    while (!pending_.empty()) {
-      Pending top = pending_.top();
-      pending_.pop();
-      if (top.stamp < last_stamp_) {  // later than the reorder window allowed
-        ++late_;
-        continue;
-      }
-      last_stamp_ = top.stamp;
-      if (auto* scan = std::get_if<Scan>(&top.event)) scan->index = scans_emitted_++;
-      event = std::move(top.event);
-      return Status::ok();
-    }
-    if (late_ > 0) {
-      spdlog::warn("{}: dropped {} messages whose header stamps came more than reorder_window {:.2f} s late", s_.path, late_,
-                   s_.reorder_window);
+    if (events_.pop(event)) return Status::ok();
+    if (events_.late() > 0) {
+      spdlog::warn("{}: dropped {} messages whose header stamps came more than reorder_window {:.2f} s late", s_.path,
+                   events_.late(), s_.reorder_window);
     }
     if (dropped_points_ > 0) spdlog::warn("{}: dropped {} points with non-finite coordinates in all", s_.path, dropped_points_);
     return Status::error(Status::Code::kEndOfStream, "end of bag");
   }
 
  private:
-  struct Pending {
-    double stamp;
-    int rank;
-    std::uint64_t sequence;
-    Event event;
-    bool operator>(const Pending& o) const {
-      if (stamp != o.stamp) return stamp > o.stamp;
-      if (rank != o.rank) return rank > o.rank;
-      return sequence > o.sequence;
-    }
-  };
-
-  // The topic of `type` to read: the configured one (checked), or the bag's only one of that type.
-  Status pick_topic(const std::map<std::string, std::string>& topics, const std::vector<std::string>& types,
-                    const std::string& key, std::string& topic, bool required) {
-    std::string listing;
-    std::vector<std::string> matching;
-    for (const auto& [name, type] : topics) {
-      listing += "\n  " + name + " (" + type + ")";
-      if (std::find(types.begin(), types.end(), type) != types.end()) matching.push_back(name);
-    }
-    std::string wanted = types.front();
-    for (std::size_t i = 1; i < types.size(); ++i) wanted += " or " + types[i];
-    if (!topic.empty()) {
-      const auto it = topics.find(topic);
-      if (it == topics.end())
-        return Status::error(Status::Code::kNotFound,
-                             s_.path + ": " + key + " '" + topic + "' is not in the bag; its topics:" + listing);
-      if (std::find(types.begin(), types.end(), it->second) == types.end())
-        return Status::error(Status::Code::kInvalidArgument,
-                             s_.path + ": " + key + " '" + topic + "' is " + it->second + ", not " + wanted);
-      return Status::ok();
-    }
-    if (matching.size() == 1) {
-      topic = matching.front();
-      return Status::ok();
-    }
-    if (matching.empty()) {
-      if (!required) return Status::ok();
-      return Status::error(Status::Code::kNotFound, s_.path + ": no " + wanted + " topic in the bag; its topics:" + listing);
-    }
-    std::string names;
-    for (const std::string& m : matching) names += "\n  " + m;
-    return Status::error(Status::Code::kInvalidArgument, s_.path + ": " + std::to_string(matching.size()) + " " + wanted +
-                                                             " topics; set `" + key + "` to one of them:" + names);
-  }
-
   Status select_topics() {
     // rosbag::View's default range starts at ros::TIME_MIN, one nanosecond after zero: a bag of
     // simulated time whose first messages are stamped 0 would lose them.
@@ -202,14 +143,15 @@ class RosbagSource : public Source {
     std::map<std::string, std::string> topics;
     for (const rosbag::ConnectionInfo* c : all.getConnections()) topics[c->topic] = c->datatype;
     if (all.size() == 0) return Status::error(Status::Code::kInsufficientData, s_.path + ": the bag holds no messages");
-    if (Status s = pick_topic(topics, {kPointCloud2}, "points_topic", s_.points_topic, true); !s) return s;
+    if (Status s = choose_topic(topics, {kPointCloud2}, "points_topic", s_.path, s_.points_topic, true); !s) return s;
     if (s_.imu_topic == "none") {
       s_.imu_topic.clear();
-    } else if (Status s = pick_topic(topics, {kImu}, "imu_topic", s_.imu_topic, false); !s) {
+    } else if (Status s = choose_topic(topics, {kImu}, "imu_topic", s_.path, s_.imu_topic, false); !s) {
       return s;
     }
     if (!s_.reference_topic.empty()) {
-      if (Status s = pick_topic(topics, {kOdometry, kPoseStamped}, "reference_topic", s_.reference_topic, true); !s) return s;
+      if (Status s = choose_topic(topics, {kOdometry, kPoseStamped}, "reference_topic", s_.path, s_.reference_topic, true); !s)
+        return s;
     }
     const ros::Time begin = all.getBeginTime() + ros::Duration(s_.start);
     const ros::Time bag_end = all.getEndTime();
@@ -264,18 +206,13 @@ class RosbagSource : public Source {
   // times, which may be on another clock).
   Status fill() {
     while (it_ != view_->end()) {
-      if (!pending_.empty() && newest_stamp_ - pending_.top().stamp > s_.reorder_window) break;
+      if (events_.ready()) break;
       const rosbag::MessageInstance& m = *it_;
       ++message_index_;
       if (Status s = convert(m); !s) return s;
       ++it_;
     }
     return Status::ok();
-  }
-
-  void push(double stamp, int rank, Event event) {
-    newest_stamp_ = std::max(newest_stamp_, stamp);
-    pending_.push(Pending{stamp, rank, sequence_++, std::move(event)});
   }
 
   Status convert(const rosbag::MessageInstance& m) {
@@ -288,7 +225,7 @@ class RosbagSource : public Source {
       if (Status s = to_cloud(*msg, *cloud, where); !s) return s;
       Scan scan;
       scan.cloud = cloud;
-      push(cloud->stamp, kScanRank, std::move(scan));
+      events_.push(std::move(scan));
     } else if (topic == s_.imu_topic) {
       const auto msg = m.instantiate<sensor_msgs::Imu>();
       if (!msg) return Status::error(Status::Code::kIoError, where + ": not a " + std::string(kImu));
@@ -298,7 +235,7 @@ class RosbagSource : public Source {
       sample.gyro = Vector3(msg->angular_velocity.x, msg->angular_velocity.y, msg->angular_velocity.z);
       if (!sample.acc.allFinite() || !sample.gyro.allFinite() || !std::isfinite(sample.stamp))
         return Status::error(Status::Code::kInvalidArgument, where + ": non-finite IMU sample");
-      push(sample.stamp, kImuRank, sample);
+      events_.push(sample);
     } else if (topic == s_.reference_topic) {
       ReferencePose ref;
       if (m.getDataType() == kOdometry) {
@@ -314,7 +251,7 @@ class RosbagSource : public Source {
       }
       if (!ref.T_world_imu.matrix().allFinite())
         return Status::error(Status::Code::kInvalidArgument, where + ": non-finite pose");
-      push(ref.stamp, kReferenceRank, ref);
+      events_.push(ref);
     }
     return Status::ok();
   }
@@ -338,18 +275,13 @@ class RosbagSource : public Source {
   static constexpr double kGravity = 9.80665;
 
   RosbagSettings s_;
+  StampOrderedEvents events_{0.5};
   SourceInfo info_;
   rosbag::Bag bag_;
   std::unique_ptr<rosbag::View> view_;
   rosbag::View::iterator it_;
-  std::priority_queue<Pending, std::vector<Pending>, std::greater<Pending>> pending_;
   double acc_scale_ = 1.0;
-  double newest_stamp_ = -std::numeric_limits<double>::infinity();  ///< of everything read
-  double last_stamp_ = -std::numeric_limits<double>::infinity();
-  std::uint64_t sequence_ = 0;
-  std::uint64_t scans_emitted_ = 0;
   std::size_t message_index_ = 0;
-  std::size_t late_ = 0;
   std::size_t dropped_points_ = 0;
 };
 

@@ -13,6 +13,7 @@
 #include <tether/config.hpp>
 #include <tether/log.hpp>
 #include <tether/point_fields.hpp>
+#include <tether/recorded_topics.hpp>
 #include <tether/source.hpp>
 
 #include <algorithm>
@@ -33,8 +34,6 @@ constexpr const char* kImu = "sensor_msgs/msg/Imu";
 constexpr const char* kOdometry = "nav_msgs/msg/Odometry";
 constexpr const char* kPoseStamped = "geometry_msgs/msg/PoseStamped";
 constexpr double kGravity = 9.80665;
-
-enum EventRank { kImuRank = 0, kScanRank = 1, kReferenceRank = 2 };
 
 struct Rosbag2Settings {
   std::string path;
@@ -96,6 +95,7 @@ class Rosbag2Source : public Source {
       s_.point_time = params.get<std::string>("point_time");
       s_.acc_unit = params.get<std::string>("acc_unit");
       s_.reorder_window = params.get<double>("reorder_window");
+      events_ = StampOrderedEvents(s_.reorder_window);
       if (Status s = list_files(); !s) return s;
     } catch (const ConfigError& e) {  // metadata.yaml
       return Status::error(Status::Code::kParseError, e.what());
@@ -109,38 +109,15 @@ class Rosbag2Source : public Source {
 
   Status next(Event& event) override {
     if (Status s = fill(); !s) return s;
-    while (!pending_.empty()) {
-      Pending top = pending_.top();
-      pending_.pop();
-      if (top.stamp < last_stamp_) {
-        ++late_;
-        continue;
-      }
-      last_stamp_ = top.stamp;
-      if (auto* scan = std::get_if<Scan>(&top.event)) scan->index = scans_emitted_++;
-      event = std::move(top.event);
-      return Status::ok();
-    }
-    if (late_ > 0)
-      spdlog::warn("{}: dropped {} messages whose header stamps came more than reorder_window {:.2f} s late", s_.path, late_,
-                   s_.reorder_window);
+    if (events_.pop(event)) return Status::ok();
+    if (events_.late() > 0)
+      spdlog::warn("{}: dropped {} messages whose header stamps came more than reorder_window {:.2f} s late", s_.path,
+                   events_.late(), s_.reorder_window);
     if (dropped_points_ > 0) spdlog::warn("{}: dropped {} points with non-finite coordinates in all", s_.path, dropped_points_);
     return Status::error(Status::Code::kEndOfStream, "end of bag");
   }
 
  private:
-  struct Pending {
-    double stamp;
-    int rank;
-    std::uint64_t sequence;
-    Event event;
-    bool operator>(const Pending& o) const {
-      if (stamp != o.stamp) return stamp > o.stamp;
-      if (rank != o.rank) return rank > o.rank;
-      return sequence > o.sequence;
-    }
-  };
-
   // The storage files: a folder's metadata.yaml lists them (split bags), else the one file.
   Status list_files() {
     std::error_code ec;
@@ -177,47 +154,17 @@ class Rosbag2Source : public Source {
     return Status::ok();
   }
 
-  Status pick(const std::vector<std::string>& types, const std::string& key, std::string& topic, bool required) {
-    const auto& topics = storage_->topics();
-    std::string listing, wanted = types.front();
-    for (std::size_t i = 1; i < types.size(); ++i) wanted += " or " + types[i];
-    std::vector<std::string> matching;
-    for (const auto& [name, type] : topics) {
-      listing += "\n  " + name + " (" + type + ")";
-      if (std::find(types.begin(), types.end(), type) != types.end()) matching.push_back(name);
-    }
-    if (!topic.empty()) {
-      const auto it = topics.find(topic);
-      if (it == topics.end())
-        return Status::error(Status::Code::kNotFound,
-                             s_.path + ": " + key + " '" + topic + "' is not in the bag; its topics:" + listing);
-      if (std::find(types.begin(), types.end(), it->second) == types.end())
-        return Status::error(Status::Code::kInvalidArgument,
-                             s_.path + ": " + key + " '" + topic + "' is " + it->second + ", not " + wanted);
-      return Status::ok();
-    }
-    if (matching.size() == 1) {
-      topic = matching.front();
-      return Status::ok();
-    }
-    if (matching.empty())
-      return required
-                 ? Status::error(Status::Code::kNotFound, s_.path + ": no " + wanted + " topic in the bag; its topics:" + listing)
-                 : Status::ok();
-    std::string names;
-    for (const std::string& m : matching) names += "\n  " + m;
-    return Status::error(Status::Code::kInvalidArgument, s_.path + ": " + std::to_string(matching.size()) + " " + wanted +
-                                                             " topics; set `" + key + "` to one of them:" + names);
-  }
-
   Status select_topics() {
-    if (Status s = pick({kPointCloud2}, "points_topic", s_.points_topic, true); !s) return s;
+    if (Status s = choose_topic(storage_->topics(), {kPointCloud2}, "points_topic", s_.path, s_.points_topic, true); !s) return s;
     if (s_.imu_topic == "none")
       s_.imu_topic.clear();
-    else if (Status s = pick({kImu}, "imu_topic", s_.imu_topic, false); !s)
+    else if (Status s = choose_topic(storage_->topics(), {kImu}, "imu_topic", s_.path, s_.imu_topic, false); !s)
       return s;
     if (!s_.reference_topic.empty()) {
-      if (Status s = pick({kOdometry, kPoseStamped}, "reference_topic", s_.reference_topic, true); !s) return s;
+      if (Status s =
+              choose_topic(storage_->topics(), {kOdometry, kPoseStamped}, "reference_topic", s_.path, s_.reference_topic, true);
+          !s)
+        return s;
     }
     wanted_ = {s_.points_topic};
     if (!s_.imu_topic.empty()) wanted_.push_back(s_.imu_topic);
@@ -234,7 +181,7 @@ class Rosbag2Source : public Source {
   // Reads until the earliest pending event cannot be overtaken any more.
   Status fill() {
     while (!exhausted_) {
-      if (!pending_.empty() && newest_stamp_ - pending_.top().stamp > s_.reorder_window) break;
+      if (events_.ready()) break;
       ros2::RawMessage m;
       const Status s = storage_->next(m);
       if (s.code() == Status::Code::kEndOfStream) {
@@ -262,11 +209,6 @@ class Rosbag2Source : public Source {
       }
     }
     return Status::ok();
-  }
-
-  void push(double stamp, int rank, Event event) {
-    newest_stamp_ = std::max(newest_stamp_, stamp);
-    pending_.push(Pending{stamp, rank, sequence_++, std::move(event)});
   }
 
   Status convert(const ros2::RawMessage& m) {
@@ -298,7 +240,7 @@ class Rosbag2Source : public Source {
       if (Status s = decode_packed_cloud(packed, time, where, *cloud, dropped_points_); !s) return s;
       Scan scan;
       scan.cloud = cloud;
-      push(cloud->stamp, kScanRank, std::move(scan));
+      events_.push(std::move(scan));
     } else if (m.topic == s_.imu_topic) {
       ImuSample sample;
       sample.stamp = header_stamp(r);
@@ -310,14 +252,14 @@ class Rosbag2Source : public Source {
         return Status::error(Status::Code::kParseError, where + ": non-finite IMU sample");
       if (s_.acc_unit == "auto" && !acc_decided_) decide_acc_unit(sample.acc.norm());
       sample.acc *= acc_scale_;
-      push(sample.stamp, kImuRank, sample);
+      events_.push(sample);
     } else if (m.topic == s_.reference_topic) {
       ReferencePose ref;
       ref.stamp = header_stamp(r);
       if (storage_->topics().at(m.topic) == kOdometry) r.string();  // child_frame_id
       ref.T_world_imu = read_pose(r);
       if (!ref.T_world_imu.matrix().allFinite()) return Status::error(Status::Code::kParseError, where + ": non-finite pose");
-      push(ref.stamp, kReferenceRank, ref);
+      events_.push(ref);
     }
     return Status::ok();
   }
@@ -332,20 +274,17 @@ class Rosbag2Source : public Source {
   }
 
   Rosbag2Settings s_;
+  StampOrderedEvents events_{0.5};
   SourceInfo info_;
   std::vector<std::string> files_;
   std::size_t file_ = 0;
   std::unique_ptr<ros2::StorageReader> storage_;
   std::vector<std::string> wanted_;
-  std::priority_queue<Pending, std::vector<Pending>, std::greater<Pending>> pending_;
   bool exhausted_ = false;
   bool acc_decided_ = false;
   double acc_scale_ = 1.0;
   double first_time_ = std::numeric_limits<double>::quiet_NaN();
-  double newest_stamp_ = -std::numeric_limits<double>::infinity();
-  double last_stamp_ = -std::numeric_limits<double>::infinity();
-  std::uint64_t sequence_ = 0, scans_emitted_ = 0;
-  std::size_t message_index_ = 0, late_ = 0, dropped_points_ = 0;
+  std::size_t message_index_ = 0, dropped_points_ = 0;
 };
 
 }  // namespace

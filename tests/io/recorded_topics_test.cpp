@@ -1,0 +1,100 @@
+// choose_topic and StampOrderedEvents: what the bag sources (and live ones) rely on.
+#include <tether/recorded_topics.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+namespace tether {
+namespace {
+
+ImuSample imu(double t) {
+  ImuSample s;
+  s.stamp = t;
+  return s;
+}
+
+Scan scan(double t) {
+  Scan s;
+  s.cloud = std::make_shared<PointCloud>();
+  s.cloud->stamp = t;
+  return s;
+}
+
+TEST(StampOrderedEvents, ScansPublishedAfterTheirSweepComeOutInStampOrder) {
+  StampOrderedEvents events(0.5);
+  // Receive order of a driver that publishes each 0.1 s sweep 0.1 s after its stamp.
+  std::vector<double> out;
+  std::vector<std::size_t> kinds;
+  const auto drain = [&](bool at_end) {
+    Event e;
+    while (events.ready(at_end) && events.pop(e)) {
+      out.push_back(stamp_of(e));
+      kinds.push_back(e.index());
+      if (const auto* s = std::get_if<Scan>(&e)) {
+        EXPECT_EQ(s->index, static_cast<std::uint64_t>(std::round(stamp_of(e) * 10)));
+      }
+    }
+  };
+  for (int k = 0; k <= 30; ++k) {
+    events.push(imu(0.05 * k));
+    if (k % 2 == 0 && k >= 2) events.push(scan(0.05 * (k - 2)));
+    drain(false);
+  }
+  drain(true);
+  ASSERT_EQ(out.size(), 31u + 15u);
+  for (std::size_t i = 1; i < out.size(); ++i) {
+    EXPECT_LE(out[i - 1], out[i]) << i;
+    if (out[i - 1] == out[i]) {
+      EXPECT_LT(kinds[i - 1], kinds[i]) << "IMU before the scan at " << out[i];
+    }
+  }
+  EXPECT_EQ(events.late(), 0u);
+}
+
+TEST(StampOrderedEvents, WhatComesLaterThanTheWindowIsDroppedAndCounted) {
+  StampOrderedEvents events(0.2);
+  Event e;
+  for (int k = 0; k < 10; ++k) events.push(imu(0.1 * k));
+  int out = 0;
+  while (events.ready() && events.pop(e)) ++out;
+  EXPECT_EQ(out, 7);        // 0.0 .. 0.6; 0.7 .. 0.9 may still be overtaken
+  events.push(scan(0.15));  // after 0.6 went out: too late
+  events.push(imu(1.0));
+  out = 0;
+  while (events.pop(e)) ++out;
+  EXPECT_EQ(events.late(), 1u);
+  EXPECT_EQ(out, 4);  // 0.7, 0.8, 0.9 and 1.0
+}
+
+TEST(ChooseTopic, TheOnlyOneOfItsTypeOrAClearError) {
+  const std::map<std::string, std::string> topics = {
+      {"/imu", "sensor_msgs/Imu"}, {"/points", "sensor_msgs/PointCloud2"}, {"/front", "sensor_msgs/PointCloud2"}};
+  std::string topic;
+  Status s = choose_topic(topics, {"sensor_msgs/Imu"}, "imu_topic", "run.bag", topic, false);
+  EXPECT_TRUE(s);
+  EXPECT_EQ(topic, "/imu");
+  topic.clear();
+  s = choose_topic(topics, {"sensor_msgs/PointCloud2"}, "points_topic", "run.bag", topic, true);
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.message(), "run.bag: 2 sensor_msgs/PointCloud2 topics; set `points_topic` to one of them:\n  /front\n  /points");
+  topic = "/front";
+  EXPECT_TRUE(choose_topic(topics, {"sensor_msgs/PointCloud2"}, "points_topic", "run.bag", topic, true));
+  topic.clear();
+  EXPECT_TRUE(choose_topic(topics, {"nav_msgs/Odometry"}, "reference_topic", "run.bag", topic, false));
+  EXPECT_TRUE(topic.empty());
+  s = choose_topic(topics, {"nav_msgs/Odometry"}, "reference_topic", "run.bag", topic, true);
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.message().find("no nav_msgs/Odometry topic in the bag; its topics:\n  /front (sensor_msgs/PointCloud2)"),
+            std::string::npos)
+      << s.message();
+  topic = "/imu";
+  s = choose_topic(topics, {"nav_msgs/Odometry", "geometry_msgs/PoseStamped"}, "reference_topic", "run.bag", topic, true);
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.message(),
+            "run.bag: reference_topic '/imu' is sensor_msgs/Imu, not nav_msgs/Odometry or geometry_msgs/PoseStamped");
+}
+
+}  // namespace
+}  // namespace tether
