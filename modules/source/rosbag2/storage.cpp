@@ -259,7 +259,10 @@ class McapReader final : public StorageReader {
     const std::string compression = c.string();
     const std::uint64_t compressed = c.read<std::uint64_t>();
     if (!c.ok || compressed > c.size - c.at) return malformed("a chunk header is cut short");
-    if (uncompressed > (std::uint64_t{1} << 34)) return malformed("a chunk claims " + std::to_string(uncompressed) + " bytes");
+    // Writers make chunks of a few MiB (rosbag2: 4 MiB by default); a claim of more than 1 GiB is a
+    // corrupt header, not something to allocate.
+    if (uncompressed > (std::uint64_t{1} << 30))
+      return malformed("a chunk claims " + std::to_string(uncompressed) + " bytes uncompressed");
     const std::uint8_t* src = c.p + c.at;
     chunk_.resize(static_cast<std::size_t>(uncompressed));
     chunk_at_ = 0;

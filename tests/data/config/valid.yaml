@@ -1,6 +1,6 @@
 source:
   module: dataset
-  path: ../../../../shared/data/sequences/ouster_os1_128
+  path: ../ouster_os1_128_small    # a subsampled copy of ../shared/data/sequences/ouster_os1_128
   scans: "frame_*.pcd"
   imu_columns: [1, 3, 4, 5, 6, 7, 8]
   imu_stamp_unit: ns
