@@ -28,11 +28,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
-#include <limits>
 #include <map>
 #include <memory>
-#include <queue>
 #include <string>
 #include <vector>
 

@@ -20,7 +20,6 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
-#include <queue>
 
 namespace fs = std::filesystem;
 
