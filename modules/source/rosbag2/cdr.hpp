@@ -57,7 +57,6 @@ class CdrReader {
     for (std::size_t i = 0; i < n; ++i) f64();
   }
 
-
  private:
   void need(std::size_t n) const {
     if (n > size_ - offset_)
