@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 #include <utility>
 
 namespace tether {
@@ -147,6 +148,59 @@ const std::uint8_t* point_at(const PackedCloud& packed, std::uint32_t row, std::
   return packed.data + static_cast<std::size_t>(row) * packed.row_step + static_cast<std::size_t>(col) * packed.point_step;
 }
 
+template <typename T>
+struct TypeTag {
+  using type = T;
+};
+
+/// fn(TypeTag<T>{}) with T the C++ type of a PointField datatype: code that runs over every point
+/// looks at the datatype once, not once per value.
+template <typename Fn>
+void with_type(std::uint8_t datatype, Fn&& fn) {
+  switch (datatype) {
+    case PointFieldSpec::kInt8: return fn(TypeTag<std::int8_t>{});
+    case PointFieldSpec::kUint8: return fn(TypeTag<std::uint8_t>{});
+    case PointFieldSpec::kInt16: return fn(TypeTag<std::int16_t>{});
+    case PointFieldSpec::kUint16: return fn(TypeTag<std::uint16_t>{});
+    case PointFieldSpec::kInt32: return fn(TypeTag<std::int32_t>{});
+    case PointFieldSpec::kUint32: return fn(TypeTag<std::uint32_t>{});
+    case PointFieldSpec::kFloat32: return fn(TypeTag<float>{});
+    case PointFieldSpec::kFloat64: return fn(TypeTag<double>{});
+    default: return;  // find() refuses other datatypes
+  }
+}
+
+/// fn(i, p) for every point i, in row-major order, at its bytes p.
+template <typename Fn>
+void for_each_point(const PackedCloud& packed, Fn&& fn) {
+  std::size_t i = 0;
+  for (std::uint32_t row = 0; row < packed.height; ++row) {
+    const std::uint8_t* p = packed.data + static_cast<std::size_t>(row) * packed.row_step;
+    for (std::uint32_t col = 0; col < packed.width; ++col, p += packed.point_step) fn(i++, p);
+  }
+}
+
+/// fn(i, value) for the field `r` of every point i, the value of the field's own type.
+template <typename Fn>
+void for_each_value(const PackedCloud& packed, const Reader& r, Fn&& fn) {
+  with_type(r.datatype, [&](auto tag) {
+    using T = typename decltype(tag)::type;
+    const std::uint32_t offset = r.offset;
+    for_each_point(packed, [&](std::size_t i, const std::uint8_t* p) { fn(i, load<T>(p + offset)); });
+  });
+}
+
+/// A value as float; a double beyond float's range becomes NaN (narrowing it is undefined), as
+/// does any NaN: the point is then dropped.
+template <typename T>
+float to_float(T v) {
+  if constexpr (std::is_same_v<T, double>) {
+    return fits_float(v) ? static_cast<float>(v) : std::numeric_limits<float>::quiet_NaN();
+  } else {
+    return static_cast<float>(v);
+  }
+}
+
 }  // namespace
 
 Status decode_packed_cloud(const PackedCloud& packed, const PointTimeOptions& options, const std::string& where,
@@ -188,34 +242,80 @@ Status decode_packed_cloud(const PackedCloud& packed, const PointTimeOptions& op
   if (time.present && !scale.absolute && options.stamp_at == "end") {
     // The stamp is the sweep's end: the latest point is at 0, the others before it.
     double latest = -std::numeric_limits<double>::infinity();
-    for (std::uint32_t row = 0; row < packed.height; ++row)
-      for (std::uint32_t col = 0; col < packed.width; ++col)
-        latest = std::max(latest, time(point_at(packed, row, col)) * to_seconds);
+    for_each_value(packed, time, [&](std::size_t, auto v) { latest = std::max(latest, static_cast<double>(v) * to_seconds); });
     if (std::isfinite(latest)) origin = latest;
   }
 
-  cloud.points.reserve(n);
-  if (intensity.present) cloud.intensities.reserve(n);
-  if (ring.present) cloud.rings.reserve(n);
-  if (time.present) cloud.times.reserve(n);
-  for (std::uint32_t row = 0; row < packed.height; ++row) {
-    const std::uint8_t* base = packed.data + static_cast<std::size_t>(row) * packed.row_step;
-    for (std::uint32_t col = 0; col < packed.width; ++col) {
-      const std::uint8_t* p = base + static_cast<std::size_t>(col) * packed.point_step;
-      const double px = x(p), py = y(p), pz = z(p);
-      const double pi = intensity.present ? intensity(p) : 0.0;
-      const double pr = ring.present ? ring(p) : 0.0;
-      const double pt = time.present ? time(p) * to_seconds - origin : 0.0;
-      if (!fits_float(px) || !fits_float(py) || !fits_float(pz) || !fits_float(pi) || !fits_float(pt) ||
-          !(pr >= 0.0 && pr <= 65535.0)) {
-        ++dropped;
-        continue;
-      }
-      cloud.points.emplace_back(static_cast<float>(px), static_cast<float>(py), static_cast<float>(pz));
-      if (intensity.present) cloud.intensities.push_back(static_cast<float>(pi));
-      if (ring.present) cloud.rings.push_back(static_cast<std::uint16_t>(pr));
-      if (time.present) cloud.times.push_back(static_cast<float>(pt));
+  // Column by column, each in a loop of its own source type: the type is looked at once per
+  // column, not once per value. A point found invalid gets a NaN x, and the points so marked are
+  // taken out at the end.
+  cloud.points.resize(n);
+  if (intensity.present) cloud.intensities.resize(n);
+  if (ring.present) cloud.rings.resize(n);
+  if (time.present) cloud.times.resize(n);
+  Eigen::Vector3f* const points = cloud.points.data();
+  float* const intensities = cloud.intensities.data();
+  std::uint16_t* const rings = cloud.rings.data();
+  float* const times = cloud.times.data();
+  bool any_invalid = false;
+  const auto invalidate = [&](std::size_t i) {
+    points[i].x() = std::numeric_limits<float>::quiet_NaN();
+    any_invalid = true;
+  };
+  if (x.datatype == y.datatype && y.datatype == z.datatype) {  // every driver's layout: one pass
+    with_type(x.datatype, [&](auto tag) {
+      using T = typename decltype(tag)::type;
+      const std::uint32_t ox = x.offset, oy = y.offset, oz = z.offset;
+      for_each_point(packed, [&](std::size_t i, const std::uint8_t* p) {
+        const float fx = to_float(load<T>(p + ox)), fy = to_float(load<T>(p + oy)), fz = to_float(load<T>(p + oz));
+        points[i] = Eigen::Vector3f(fx, fy, fz);
+        if (!(std::isfinite(fx) && std::isfinite(fy) && std::isfinite(fz))) invalidate(i);
+      });
+    });
+  } else {
+    for (int axis = 0; axis < 3; ++axis) {
+      for_each_value(packed, axis == 0 ? x : axis == 1 ? y : z, [&](std::size_t i, auto v) { points[i][axis] = to_float(v); });
     }
+    for (std::size_t i = 0; i < n; ++i)
+      if (!points[i].allFinite()) invalidate(i);
+  }
+  if (intensity.present) {
+    for_each_value(packed, intensity, [&](std::size_t i, auto v) {
+      intensities[i] = to_float(v);
+      if (!std::isfinite(intensities[i])) invalidate(i);
+    });
+  }
+  if (ring.present) {
+    for_each_value(packed, ring, [&](std::size_t i, auto v) {
+      const double r = static_cast<double>(v);
+      const bool fits = r >= 0.0 && r <= 65535.0;
+      rings[i] = fits ? static_cast<std::uint16_t>(r) : 0;
+      if (!fits) invalidate(i);
+    });
+  }
+  if (time.present) {
+    for_each_value(packed, time, [&](std::size_t i, auto v) {
+      const double t = static_cast<double>(v) * to_seconds - origin;
+      const bool fits = fits_float(t);
+      times[i] = fits ? static_cast<float>(t) : 0.0f;
+      if (!fits) invalidate(i);
+    });
+  }
+  if (any_invalid) {  // take out the points marked invalid, keeping the others' order
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (std::isnan(points[i].x())) continue;
+      points[kept] = points[i];
+      if (intensity.present) intensities[kept] = intensities[i];
+      if (ring.present) rings[kept] = rings[i];
+      if (time.present) times[kept] = times[i];
+      ++kept;
+    }
+    dropped += n - kept;
+    cloud.points.resize(kept);
+    if (intensity.present) cloud.intensities.resize(kept);
+    if (ring.present) cloud.rings.resize(kept);
+    if (time.present) cloud.times.resize(kept);
   }
   return Status::ok();
 }

@@ -10,12 +10,15 @@
 #include "common/test_data.hpp"
 
 #include <tether/host.hpp>
+#include <tether/point_fields.hpp>
 #include <tether/recorded_topics.hpp>
 #include <tether/source.hpp>
 
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <string>
 
@@ -112,6 +115,47 @@ void BM_OusterPcap(benchmark::State& state) {
   read_all(state, "ouster", "pcap: " + pcap + "\n", pcap);
 }
 
+/// decode_packed_cloud alone, on one scan in the ROS Ouster driver's layout (128 x 1024 points of
+/// 48 bytes: x y z intensity float32, t uint32 ns, reflectivity ring ambient uint16, range uint32),
+/// a tenth of the points without a return (NaN, as organized clouds mark them).
+void BM_DecodeOusterLayout(benchmark::State& state) {
+  PackedCloud packed;
+  packed.height = 128;
+  packed.width = 1024;
+  packed.point_step = 48;
+  packed.row_step = packed.width * packed.point_step;
+  using F = PointFieldSpec;
+  packed.fields = {{"x", 0, F::kFloat32, 1},         {"y", 4, F::kFloat32, 1},      {"z", 8, F::kFloat32, 1},
+                   {"intensity", 16, F::kFloat32, 1}, {"t", 20, F::kUint32, 1},      {"reflectivity", 24, F::kUint16, 1},
+                   {"ring", 26, F::kUint16, 1},      {"ambient", 28, F::kUint16, 1}, {"range", 32, F::kUint32, 1}};
+  std::vector<std::uint8_t> bytes(std::size_t{packed.row_step} * packed.height);
+  for (std::uint32_t row = 0; row < packed.height; ++row) {
+    for (std::uint32_t col = 0; col < packed.width; ++col) {
+      std::uint8_t* p = bytes.data() + std::size_t{row} * packed.row_step + std::size_t{col} * packed.point_step;
+      const bool none = (row * 7 + col) % 10 == 0;
+      const float xyz[3] = {none ? NAN : 0.01f * col, none ? NAN : 0.02f * row, none ? NAN : 1.0f};
+      const float intensity = 0.5f * row;
+      const std::uint32_t t = col * 97656u;
+      const std::uint16_t ring = static_cast<std::uint16_t>(row);
+      std::memcpy(p, xyz, 12);
+      std::memcpy(p + 16, &intensity, 4);
+      std::memcpy(p + 20, &t, 4);
+      std::memcpy(p + 26, &ring, 2);
+    }
+  }
+  packed.data = bytes.data();
+  packed.data_size = bytes.size();
+  std::size_t dropped = 0;
+  for (auto _ : state) {
+    PointCloud cloud;
+    if (Status s = decode_packed_cloud(packed, {}, "bench", cloud, dropped); !s) return state.SkipWithError(s.message().c_str());
+    benchmark::DoNotOptimize(cloud.points.data());
+  }
+  state.counters["Mpoints/s"] =
+      benchmark::Counter(1e-6 * packed.width * packed.height, benchmark::Counter::kIsIterationInvariantRate);
+}
+
+BENCHMARK(BM_DecodeOusterLayout)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_DatasetFolder)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RosbagUncompressed)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RosbagLz4)->Unit(benchmark::kMillisecond)->UseRealTime();
