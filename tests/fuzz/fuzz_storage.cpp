@@ -20,6 +20,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const auto& [topic, type] : storage.topics()) topics.push_back(topic);
   storage.select(topics);
   tether::ros2::RawMessage m;
-  while (storage.next(m)) tether::fuzz::decode_ros2(m.type, m.data.data(), m.data.size());
+  while (storage.next(m)) tether::fuzz::decode_ros2(m.type, m.data, m.size);
   return 0;
 }

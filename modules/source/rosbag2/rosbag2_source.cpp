@@ -236,7 +236,7 @@ class Rosbag2Source : public Source {
     const std::string& expected = storage_->topics().at(m.topic);
     if (m.type != expected)  // a topic recorded with several types
       return Status::error(Status::Code::kParseError, where + " is a " + m.type + ", not a " + expected);
-    CdrReader r(m.data.data(), m.data.size());
+    CdrReader r(m.data, m.size);
     if (m.topic == s_.points_topic) {
       PackedCloud packed;
       ros2::read_point_cloud(r, packed);
@@ -330,14 +330,14 @@ class Rosbag2Source : public Source {
       const auto type = topics.find(m.topic);
       if (type == topics.end() || m.type != type->second) continue;
       try {
-        CdrReader r(m.data.data(), m.data.size());
+        CdrReader r(m.data, m.size);
         if (m.topic == points && !first_cloud) {
           first_cloud = m.log_time_ns;
           r.i32();
           r.u32();
           start.lidar_frame = r.string();
         } else if (m.topic == imu) {
-          CdrReader frame(m.data.data(), m.data.size());
+          CdrReader frame(m.data, m.size);
           frame.i32();
           frame.u32();
           if (start.imu_frame.empty()) start.imu_frame = frame.string();
@@ -406,7 +406,7 @@ class Rosbag2Source : public Source {
         st.last = st.last ? std::max(*st.last, t) : t;
         ++st.count;
         try {
-          CdrReader r(m.data.data(), m.data.size());
+          CdrReader r(m.data, m.size);
           if (m.type != st.type) {
             st.details.push_back("message " + std::to_string(st.count) + " is a " + m.type);
           } else if (st.type == kPointCloud2 && st.details.empty()) {

@@ -1,6 +1,7 @@
 #include "storage.hpp"
 
 #include <tether/log.hpp>
+#include <tether/recording_file.hpp>
 
 #include <lz4frame.h>
 #include <sqlite3.h>
@@ -83,7 +84,8 @@ class SqliteReader final : public StorageReader {
       message.log_time_ns = static_cast<std::uint64_t>(timestamp);
       const auto* blob = static_cast<const std::uint8_t*>(sqlite3_column_blob(statement_, 2));
       const int size = sqlite3_column_bytes(statement_, 2);
-      message.data.assign(blob, blob + std::max(size, 0));
+      message.data = blob;  // valid until the next step
+      message.size = static_cast<std::size_t>(std::max(size, 0));
       return Status::ok();
     }
   }
@@ -160,13 +162,12 @@ class McapReader final : public StorageReader {
  public:
   Status open(const std::string& path) {
     path_ = path;
-    in_.open(path, std::ios::binary);
-    if (!in_) return Status::error(Status::Code::kIoError, path + ": cannot open");
-    in_.seekg(0, std::ios::end);
-    file_size_ = static_cast<std::uint64_t>(in_.tellg());
-    unsigned char magic[8];
-    in_.seekg(0);
-    if (!in_.read(reinterpret_cast<char*>(magic), 8) || std::memcmp(magic, kMagic, 8) != 0)
+    auto opened = RecordingFile::open(path);
+    if (!opened) return opened.status();
+    file_ = std::move(*opened);
+    file_size_ = file_.size();
+    std::uint8_t magic[8];
+    if (file_size_ < 8 || !file_.read(0, 8, magic) || std::memcmp(magic, kMagic, 8) != 0)
       return Status::error(Status::Code::kParseError, path + ": not an MCAP file (bad magic at byte 0)");
     data_end_ = file_size_;
     if (Status s = read_summary(); !s) return s;
@@ -174,8 +175,7 @@ class McapReader final : public StorageReader {
       if (Status s = scan_channels(); !s) return s;
     }
     for (const auto& [id, channel] : channels_) topics_.emplace(channel.topic, channel.type);  // the first channel's type
-    in_.clear();
-    in_.seekg(8);
+    at_ = 8;
     return Status::ok();
   }
 
@@ -185,14 +185,14 @@ class McapReader final : public StorageReader {
 
   Status next(RawMessage& message) override {
     for (;;) {
-      if (chunk_at_ < chunk_.size()) {  // inside a decompressed chunk
-        Cursor c{chunk_.data() + chunk_at_, chunk_.size() - chunk_at_};
+      if (chunk_at_ < chunk_size_) {  // inside a chunk
+        Cursor c{chunk_ + chunk_at_, chunk_size_ - chunk_at_};
         const std::uint8_t op = c.read<std::uint8_t>();
         const std::uint64_t length = c.read<std::uint64_t>();
         if (!c.ok || length > c.size - c.at)
           return malformed(chunk_start_, "a record at byte " + std::to_string(chunk_at_) + " of the uncompressed chunk claims " +
                                              std::to_string(length) + " bytes, past the chunk's end (" +
-                                             std::to_string(chunk_.size()) + ")");
+                                             std::to_string(chunk_size_) + ")");
         Cursor record{c.p + c.at, static_cast<std::size_t>(length)};
         chunk_at_ += c.at + length;
         bool is_message = false;
@@ -205,10 +205,10 @@ class McapReader final : public StorageReader {
       if (Status s = read_record(op, length, data_end_, /*in_summary=*/false); !s) return s;
       if (op == kFooter || op == kDataEnd) return Status::error(Status::Code::kEndOfStream, "end of bag");
       if (op == kChunk) {
-        if (Status s = decompress(buffer_); !s) return s;
+        if (Status s = open_chunk(record_); !s) return s;
         continue;
       }
-      Cursor record{buffer_.data(), buffer_.size()};
+      Cursor record = record_;
       bool is_message = false;
       if (Status s = handle(op, record, record_at_, message, is_message); !s) return s;
       if (is_message) return Status::ok();
@@ -224,20 +224,20 @@ class McapReader final : public StorageReader {
     return Status::error(Status::Code::kParseError, path_ + ": malformed MCAP at byte " + std::to_string(at) + ": " + what);
   }
 
-  // Reads the record at the stream's position into buffer_ (record_at_: where it starts). `end` is
-  // where its section ends. A record that runs past the end of a file that has no footer is where
+  // Takes the record at at_ into record_ (record_at_: where it starts) and moves at_ past it. `end`
+  // is where its section ends. A record that runs past the end of a file that has no footer is where
   // a recording that was not closed stops: the end of the stream, with a warning. Anywhere else it
   // is a length that lies.
   Status read_record(std::uint8_t& op, std::uint64_t& length, std::uint64_t end, bool in_summary) {
-    record_at_ = static_cast<std::uint64_t>(in_.tellg());
-    unsigned char head[kRecordHead];
-    if (!in_ || record_at_ >= end) return Status::error(Status::Code::kEndOfStream, "end of bag");
-    if (!in_.read(reinterpret_cast<char*>(head), kRecordHead) || end - record_at_ < kRecordHead) {
-      in_.clear();
+    record_at_ = at_;
+    if (record_at_ >= end) return Status::error(Status::Code::kEndOfStream, "end of bag");
+    if (end - record_at_ < kRecordHead) {
       if (in_summary || have_footer_)
         return malformed(record_at_, "the section ends at byte " + std::to_string(end) + ", inside a record's opcode and length");
       return Status::error(Status::Code::kEndOfStream, "end of bag");  // a file cut short ends where it ends
     }
+    std::uint8_t head[kRecordHead];
+    if (Status s = file_.read(record_at_, kRecordHead, head); !s) return s;
     op = head[0];
     std::memcpy(&length, head + 1, 8);
     const std::uint64_t at = record_at_ + kRecordHead;
@@ -251,9 +251,9 @@ class McapReader final : public StorageReader {
       }
       return Status::error(Status::Code::kEndOfStream, "end of bag");
     }
-    buffer_.resize(static_cast<std::size_t>(length));
-    if (length > 0 && !in_.read(reinterpret_cast<char*>(buffer_.data()), static_cast<std::streamsize>(length)))
-      return Status::error(Status::Code::kIoError, path_ + ": cannot read the record at byte " + std::to_string(record_at_));
+    if (Status s = file_.read(at, static_cast<std::size_t>(length), buffer_); !s) return s;
+    record_ = Cursor{buffer_.data(), buffer_.size()};
+    at_ = at + length;
     return Status::ok();
   }
 
@@ -292,16 +292,17 @@ class McapReader final : public StorageReader {
       message.topic = it->second.topic;
       message.type = it->second.type;
       message.log_time_ns = log_time;
-      message.data.assign(record.p + record.at, record.p + record.size);
+      message.data = record.p + record.at;
+      message.size = record.size - record.at;
       is_message = true;
     }
     return Status::ok();
   }
 
-  // buffer_ holds the chunk record at record_at_: its records go to chunk_.
-  Status decompress(const std::vector<std::uint8_t>& content) {
+  // `c`: the chunk record at record_at_, in buffer_. Its records are read from chunk_ on: in place
+  // when it is not compressed, else from decompressed_.
+  Status open_chunk(Cursor c) {
     chunk_start_ = record_at_;
-    Cursor c{content.data(), content.size()};
     c.read<std::uint64_t>();  // message start time
     c.read<std::uint64_t>();  // message end time
     const std::uint64_t uncompressed = c.read<std::uint64_t>();
@@ -315,18 +316,20 @@ class McapReader final : public StorageReader {
       return malformed(chunk_start_, "a chunk claims " + std::to_string(uncompressed) + " bytes uncompressed");
     const std::uint8_t* src = c.p + c.at;
     const std::string sizes = std::to_string(compressed) + " bytes to " + std::to_string(uncompressed);
-    chunk_.clear();
+    chunk_size_ = 0;
     chunk_at_ = 0;
     if (compression.empty()) {
       if (compressed != uncompressed) return malformed(chunk_start_, "an uncompressed chunk of " + sizes);
-      chunk_.assign(src, src + compressed);
+      chunk_ = src;
     } else if (compression == "zstd") {
       // The frames' own sizes bound what they can hold: a lying header is caught before allocating.
       const unsigned long long bound = ZSTD_decompressBound(src, compressed);
       if (bound == ZSTD_CONTENTSIZE_ERROR) return malformed(chunk_start_, "a zstd chunk that is not zstd frames");
       if (bound < uncompressed) return malformed(chunk_start_, "a zstd chunk of " + sizes + ", more than its frames hold");
-      chunk_.resize(static_cast<std::size_t>(uncompressed));
-      const std::size_t n = ZSTD_decompress(chunk_.data(), chunk_.size(), src, compressed);
+      chunk_ = decompressed_.reset(static_cast<std::size_t>(uncompressed));
+      if (!zstd_) zstd_.reset(ZSTD_createDCtx());  // one context for every chunk: a new one per chunk is pages to fault in
+      if (!zstd_) return malformed(chunk_start_, "no zstd context (out of memory)");
+      const std::size_t n = ZSTD_decompressDCtx(zstd_.get(), decompressed_.data(), decompressed_.size(), src, compressed);
       if (ZSTD_isError(n) || n != uncompressed)
         return malformed(chunk_start_,
                          std::string("a zstd chunk does not decompress: ") +
@@ -336,14 +339,15 @@ class McapReader final : public StorageReader {
       // An LZ4 block expands at most about 255 times.
       if (uncompressed > 256 * compressed + 4096)
         return malformed(chunk_start_, "an lz4 chunk of " + sizes + ", more than lz4 expands to");
-      chunk_.resize(static_cast<std::size_t>(uncompressed));
+      chunk_ = decompressed_.reset(static_cast<std::size_t>(uncompressed));
       if (Status s = lz4_frame(src, static_cast<std::size_t>(compressed)); !s) return s;
     } else {
       return Status::error(Status::Code::kUnsupported, path_ + ": the chunk at byte " + std::to_string(chunk_start_) +
                                                            " is compressed with '" + compression + "' (zstd and lz4 are read)");
     }
-    if (kCheckCrc && crc != 0 && crc32(chunk_.data(), chunk_.size()) != crc)  // 0: not computed
+    if (kCheckCrc && crc != 0 && crc32(chunk_, static_cast<std::size_t>(uncompressed)) != crc)  // 0: not computed
       return malformed(chunk_start_, "a chunk whose records do not match its CRC");
+    chunk_size_ = static_cast<std::size_t>(uncompressed);  // only a chunk that checks out is read
     return Status::ok();
   }
 
@@ -353,8 +357,8 @@ class McapReader final : public StorageReader {
     std::size_t done_out = 0, done_in = 0;
     std::size_t rc = 1;
     while (rc != 0 && done_in < compressed) {
-      std::size_t out = chunk_.size() - done_out, in = compressed - done_in;
-      rc = LZ4F_decompress(dctx, chunk_.data() + done_out, &out, src + done_in, &in, nullptr);
+      std::size_t out = decompressed_.size() - done_out, in = compressed - done_in;
+      rc = LZ4F_decompress(dctx, decompressed_.data() + done_out, &out, src + done_in, &in, nullptr);
       if (LZ4F_isError(rc)) break;
       done_out += out;
       done_in += in;
@@ -363,9 +367,9 @@ class McapReader final : public StorageReader {
     LZ4F_freeDecompressionContext(dctx);
     if (LZ4F_isError(rc))
       return malformed(chunk_start_, std::string("an lz4 chunk does not decompress: ") + LZ4F_getErrorName(rc));
-    if (rc != 0 || done_out != chunk_.size())
+    if (rc != 0 || done_out != decompressed_.size())
       return malformed(chunk_start_, "an lz4 chunk does not decompress: it holds " + std::to_string(done_out) + " bytes of the " +
-                                         std::to_string(chunk_.size()) + " it claims");
+                                         std::to_string(decompressed_.size()) + " it claims");
     return Status::ok();
   }
 
@@ -375,11 +379,9 @@ class McapReader final : public StorageReader {
   Status read_summary() {
     if (file_size_ < 8 + kFooterRecord + 8) return Status::ok();  // cut short: no footer
     const std::uint64_t footer_at = file_size_ - 8 - kFooterRecord;
-    in_.seekg(static_cast<std::streamoff>(footer_at));
-    unsigned char footer[kFooterRecord + 8];
-    if (!in_.read(reinterpret_cast<char*>(footer), sizeof(footer)) || footer[0] != kFooter ||
-        std::memcmp(footer + kFooterRecord, kMagic, 8) != 0) {
-      in_.clear();
+    std::uint8_t footer[kFooterRecord + 8];
+    if (Status s = file_.read(footer_at, sizeof(footer), footer); !s) return s;
+    if (footer[0] != kFooter || std::memcmp(footer + kFooterRecord, kMagic, 8) != 0) {
       return Status::ok();  // no footer (a recording that was not closed): scan instead
     }
     std::uint64_t footer_length = 0, summary_start = 0;
@@ -394,12 +396,12 @@ class McapReader final : public StorageReader {
       return malformed(footer_at, "the footer puts the summary section at byte " + std::to_string(summary_start) +
                                       ", outside the data before the footer (bytes 8 to " + std::to_string(footer_at) + ")");
     data_end_ = summary_start;
-    in_.seekg(static_cast<std::streamoff>(summary_start));
-    while (static_cast<std::uint64_t>(in_.tellg()) < footer_at) {
+    at_ = summary_start;
+    while (at_ < footer_at) {
       std::uint8_t op = 0;
       std::uint64_t length = 0;
       if (Status s = read_record(op, length, footer_at, /*in_summary=*/true); !s) return s;
-      Cursor record{buffer_.data(), buffer_.size()};
+      Cursor record = record_;
       RawMessage unused;
       bool is_message = false;
       if (op == kSchema || op == kChannel) {
@@ -411,8 +413,7 @@ class McapReader final : public StorageReader {
   }
 
   Status scan_channels() {
-    in_.clear();
-    in_.seekg(8);
+    at_ = 8;
     const std::vector<std::string> none;
     selected_ = none;
     RawMessage unused;
@@ -421,22 +422,30 @@ class McapReader final : public StorageReader {
       if (s.code() == Status::Code::kEndOfStream) break;
       if (!s) return s;
     }
-    chunk_.clear();
+    chunk_size_ = 0;
     chunk_at_ = 0;
     return Status::ok();
   }
 
   std::string path_;
-  std::ifstream in_;
+  RecordingFile file_;
   std::uint64_t file_size_ = 0;
+  std::uint64_t at_ = 0;           ///< where the next record starts
   std::uint64_t data_end_ = 0;     ///< where the data section ends (the summary, the footer or the file's end)
   std::uint64_t record_at_ = 0;    ///< the byte offset of the last record read from the file
   std::uint64_t chunk_start_ = 0;  ///< the byte offset of the chunk being read
   bool have_footer_ = false;
   bool have_summary_ = false;
   bool warned_truncated_ = false;
-  std::vector<std::uint8_t> buffer_, chunk_;
-  std::size_t chunk_at_ = 0;
+  ByteBuffer buffer_;                    ///< the last record read from the file
+  Cursor record_{nullptr, 0};            ///< its content
+  const std::uint8_t* chunk_ = nullptr;  ///< the records of the chunk being read: in buffer_ or in decompressed_
+  std::size_t chunk_size_ = 0, chunk_at_ = 0;
+  ByteBuffer decompressed_;
+  struct FreeZstd {
+    void operator()(ZSTD_DCtx* c) const { ZSTD_freeDCtx(c); }
+  };
+  std::unique_ptr<ZSTD_DCtx, FreeZstd> zstd_;
   std::map<std::uint16_t, std::string> schemas_;
   std::map<std::uint16_t, Channel> channels_;
   std::map<std::string, std::string> topics_;

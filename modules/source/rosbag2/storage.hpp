@@ -5,6 +5,7 @@
 
 #include <tether/status.hpp>
 
+#include <cstddef>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -13,12 +14,14 @@
 
 namespace tether::ros2 {
 
-/// One serialized message.
+/// One serialized message. Its bytes are not copied: they lie in the reader's buffer (the record
+/// read, or the chunk decompressed) or SQLite's row, valid until the reader's next call.
 struct RawMessage {
   std::string topic;
-  std::string type;                ///< its channel's or topic's type: a topic may carry several
-  std::uint64_t log_time_ns = 0;   ///< when it was recorded
-  std::vector<std::uint8_t> data;  ///< CDR
+  std::string type;               ///< its channel's or topic's type: a topic may carry several
+  std::uint64_t log_time_ns = 0;  ///< when it was recorded
+  const std::uint8_t* data = nullptr;  ///< CDR
+  std::size_t size = 0;
 };
 
 class StorageReader {
