@@ -367,4 +367,78 @@ std::vector<std::string> describe_packed_cloud(const PackedCloud& packed, const 
   return lines;
 }
 
+std::optional<PointLayout> point_layout_named(const std::string& name) {
+  if (name == "compact") return PointLayout::kCompact;
+  if (name == "ouster") return PointLayout::kOuster;
+  if (name == "velodyne") return PointLayout::kVelodyne;
+  return std::nullopt;
+}
+
+PackedCloud packed_layout(const PointCloud& cloud, PointLayout layout) {
+  using F = PointFieldSpec;
+  PackedCloud packed;
+  packed.stamp = cloud.stamp;
+  packed.height = 1;
+  packed.width = static_cast<std::uint32_t>(cloud.size());
+  packed.fields = {{"x", 0, F::kFloat32, 1}, {"y", 4, F::kFloat32, 1}, {"z", 8, F::kFloat32, 1}};
+  if (layout == PointLayout::kOuster) {
+    packed.fields.insert(packed.fields.end(), {{"intensity", 16, F::kFloat32, 1},
+                                               {"t", 20, F::kUint32, 1},
+                                               {"reflectivity", 24, F::kUint16, 1},
+                                               {"ring", 26, F::kUint16, 1},
+                                               {"ambient", 28, F::kUint16, 1},
+                                               {"range", 32, F::kUint32, 1}});
+    packed.point_step = 48;
+  } else if (layout == PointLayout::kVelodyne) {
+    packed.fields.insert(packed.fields.end(),
+                         {{"intensity", 16, F::kFloat32, 1}, {"ring", 20, F::kUint16, 1}, {"time", 24, F::kFloat32, 1}});
+    packed.point_step = 32;
+  } else {
+    std::uint32_t step = 12;
+    if (cloud.has_times()) packed.fields.push_back({"time", (step += 4) - 4, F::kFloat32, 1});
+    if (cloud.has_intensities()) packed.fields.push_back({"intensity", (step += 4) - 4, F::kFloat32, 1});
+    if (cloud.has_rings()) packed.fields.push_back({"ring", (step += 2) - 2, F::kUint16, 1});
+    packed.point_step = (step + 3u) & ~3u;
+  }
+  packed.row_step = packed.point_step * packed.width;
+  return packed;
+}
+
+Status pack_points(const PointCloud& cloud, PointLayout layout, const PackedCloud& packed, std::uint8_t* out,
+                   const std::string& where) {
+  std::memset(out, 0, packed.row_step);  // padding and the channels the cloud lacks
+  const auto offset_of = [&](const char* name) {
+    for (const PointFieldSpec& f : packed.fields)
+      if (f.name == name) return static_cast<std::int64_t>(f.offset);
+    return std::int64_t{-1};
+  };
+  const std::int64_t time_at = offset_of(layout == PointLayout::kOuster ? "t" : "time");
+  const std::int64_t intensity_at = offset_of("intensity"), ring_at = offset_of("ring"), range_at = offset_of("range");
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    std::uint8_t* p = out + i * packed.point_step;
+    std::memcpy(p, cloud.points[i].data(), 12);
+    if (cloud.has_intensities() && intensity_at >= 0) std::memcpy(p + intensity_at, &cloud.intensities[i], 4);
+    if (cloud.has_rings() && ring_at >= 0) std::memcpy(p + ring_at, &cloud.rings[i], 2);
+    if (cloud.has_times() && time_at >= 0) {
+      if (layout != PointLayout::kOuster) {
+        std::memcpy(p + time_at, &cloud.times[i], 4);
+      } else {
+        const double ns = std::round(1e9 * static_cast<double>(cloud.times[i]));
+        if (!(ns >= 0.0 && ns <= 4294967295.0))
+          return Status::error(Status::Code::kInvalidArgument,
+                               where + ": point " + std::to_string(i) + " is " + std::to_string(cloud.times[i]) +
+                                   " s from the stamp: the Ouster layout's t (uint32 ns) holds 0 to 4.29 s after it");
+        const auto t = static_cast<std::uint32_t>(ns);
+        std::memcpy(p + time_at, &t, 4);
+      }
+    }
+    if (range_at >= 0) {
+      const double r = std::round(1e3 * cloud.points[i].cast<double>().norm());
+      const std::uint32_t mm = r >= 0.0 && r <= 4294967295.0 ? static_cast<std::uint32_t>(r) : 0;  // 0: no return
+      std::memcpy(p + range_at, &mm, 4);
+    }
+  }
+  return Status::ok();
+}
+
 }  // namespace tether

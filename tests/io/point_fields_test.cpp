@@ -205,5 +205,61 @@ TEST(DecodePackedCloud, LivoxFloat64AbsoluteNanoseconds) {
       << lines[1];
 }
 
+/// What a recorder writes, decode_packed_cloud reads back: in the compact layout exactly, in the
+/// drivers' layouts with the times they can hold (Ouster: whole nanoseconds) and the ranges in mm.
+TEST(PackPoints, EveryLayoutReadsBackAsTheCloud) {
+  PointCloud cloud;
+  cloud.stamp = 12.5;
+  for (int i = 0; i < 100; ++i) {
+    cloud.points.emplace_back(0.37f * i - 10.0f, 5.0f - 0.11f * i, 0.013f * i);
+    cloud.times.push_back(0.000987654f * static_cast<float>(i));
+    cloud.intensities.push_back(0.5f * static_cast<float>(i));
+    cloud.rings.push_back(static_cast<std::uint16_t>(i % 128));
+  }
+  for (const char* name : {"compact", "ouster", "velodyne"}) {
+    SCOPED_TRACE(name);
+    const PointLayout layout = *point_layout_named(name);
+    PackedCloud packed = packed_layout(cloud, layout);
+    EXPECT_EQ(packed.width, 100u);
+    EXPECT_EQ(packed.point_step, layout == PointLayout::kOuster ? 48u : layout == PointLayout::kVelodyne ? 32u : 24u);
+    std::vector<std::uint8_t> bytes(packed.row_step);
+    ASSERT_TRUE(pack_points(cloud, layout, packed, bytes.data(), "test"));
+    packed.data = bytes.data();
+    packed.data_size = bytes.size();
+    PointCloud back;
+    std::size_t dropped = 0;
+    ASSERT_TRUE(decode_packed_cloud(packed, {}, "test", back, dropped));
+    EXPECT_EQ(dropped, 0u);
+    ASSERT_EQ(back.size(), cloud.size());
+    EXPECT_EQ(back.stamp, cloud.stamp);
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      EXPECT_EQ(back.points[i], cloud.points[i]) << i;
+      EXPECT_EQ(back.intensities[i], cloud.intensities[i]) << i;
+      EXPECT_EQ(back.rings[i], cloud.rings[i]) << i;
+      if (layout == PointLayout::kOuster)
+        EXPECT_NEAR(back.times[i], cloud.times[i], 1e-9) << i;
+      else
+        EXPECT_EQ(back.times[i], cloud.times[i]) << i;
+    }
+    if (layout == PointLayout::kOuster) {
+      std::uint32_t mm = 0;
+      std::memcpy(&mm, bytes.data() + 48 * 99 + 32, 4);
+      EXPECT_EQ(mm, static_cast<std::uint32_t>(std::lround(1e3 * cloud.points[99].cast<double>().norm())));
+    }
+  }
+  EXPECT_FALSE(point_layout_named("livox"));
+}
+
+TEST(PackPoints, TheOusterLayoutCannotHoldAPointBeforeTheStamp) {
+  PointCloud cloud;
+  cloud.points = {Eigen::Vector3f(1, 2, 3), Eigen::Vector3f(4, 5, 6)};
+  cloud.times = {0.0f, -0.01f};
+  const PackedCloud packed = packed_layout(cloud, PointLayout::kOuster);
+  std::vector<std::uint8_t> bytes(packed.row_step);
+  const Status s = pack_points(cloud, PointLayout::kOuster, packed, bytes.data(), "bag.bag");
+  EXPECT_EQ(s.code(), Status::Code::kInvalidArgument);
+  EXPECT_NE(s.message().find("bag.bag: point 1 is -0.010000 s from the stamp"), std::string::npos) << s.message();
+}
+
 }  // namespace
 }  // namespace tether

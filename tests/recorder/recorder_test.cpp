@@ -243,6 +243,59 @@ TEST_F(Recorders, InspectSeesTheExtrinsic) {
   }
 }
 
+// `point_layout: ouster | velodyne`: the drivers' points, read back by the sources as the folder's
+// scans (the Ouster layout's t in whole nanoseconds), and described by inspect as those drivers'.
+TEST_F(Recorders, TheDriversPointLayoutsReadBackAsTheScans) {
+  const std::vector<Event> folder = folder_events();
+  std::vector<const PointCloud*> scans;
+  for (const Event& e : folder)
+    if (const auto* scan = std::get_if<Scan>(&e)) scans.push_back(scan->cloud.get());
+  ASSERT_GE(scans.size(), 5u);
+  const struct {
+    const char* format;
+    const char* module;
+    const char* file;
+    const char* layout;
+    const char* time_line;
+  } cases[] = {{"bag", "rosbag", "outdoor_01.bag", "ouster", "per-point time: t, uint32 nanoseconds relative to the header stamp"},
+               {"mcap", "rosbag2", "outdoor_01.mcap", "velodyne", "per-point time: time, float32 seconds relative"}};
+  for (const auto& c : cases) {
+    SCOPED_TRACE(std::string(c.format) + " " + c.layout);
+    const fs::path dir = work_dir() / (std::string(c.format) + "_" + c.layout);
+    ASSERT_EQ(run(kTether + " sim outdoor_01 --duration 0.5 --threads 1 --no-progress --format " + c.format +
+                  " --record-set point_layout=" + c.layout + " --out " + dir.string()),
+              0);
+    const std::string path = (dir / c.file).string();
+    const auto read = events(c.module, "path: " + path + "\n");
+    ASSERT_TRUE(read) << read.status().message();
+    std::size_t k = 0;
+    for (const Event& e : *read) {
+      const auto* scan = std::get_if<Scan>(&e);
+      if (scan == nullptr) continue;
+      ASSERT_LT(k, scans.size());
+      const PointCloud& want = *scans[k++];
+      const PointCloud& got = *scan->cloud;
+      ASSERT_EQ(got.size(), want.size());
+      EXPECT_EQ(got.stamp, want.stamp);
+      ASSERT_TRUE(want.has_times());
+      // The drivers' layouts always have these fields: zeros for a channel the scan lacks.
+      ASSERT_TRUE(got.has_times() && got.has_rings() && got.has_intensities());
+      for (std::size_t i = 0; i < want.size(); ++i) {
+        ASSERT_EQ(got.points[i], want.points[i]) << i;
+        ASSERT_EQ(got.rings[i], want.has_rings() ? want.rings[i] : 0) << i;
+        ASSERT_EQ(got.intensities[i], want.has_intensities() ? want.intensities[i] : 0.0f) << i;
+        ASSERT_NEAR(got.times[i], want.times[i], 1e-9) << i;
+      }
+    }
+    EXPECT_GE(k, 5u);
+    const testing::CommandResult inspect = testing::run_command(kTether + " inspect " + path);
+    EXPECT_NE(inspect.out.find(c.time_line), std::string::npos) << inspect.out;
+    EXPECT_NE(inspect.out.find(std::string(" x 1 points of ") + (std::string(c.layout) == "ouster" ? "48" : "32") + " bytes"),
+              std::string::npos)
+        << inspect.out;
+  }
+}
+
 TEST_F(Recorders, ABadRecorderSettingIsAClearError) {
   const std::string sim =
       kTether + " sim outdoor_01 --duration 0.5 --threads 1 --no-progress --out " + (work_dir() / "bad").string();

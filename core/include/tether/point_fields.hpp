@@ -8,6 +8,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,31 @@ struct PointTimeOptions {
 /// no x y z, big-endian data), say what is wrong and start with `where`.
 Status decode_packed_cloud(const PackedCloud& packed, const PointTimeOptions& options, const std::string& where,
                            PointCloud& cloud, std::size_t& dropped);
+
+/// The point layouts that recorders write.
+///  - compact: x y z float32, then `time` float32 (seconds from the stamp), `intensity` float32
+///    and `ring` uint16, each when the cloud has it, padded to 4 bytes: tether's clouds exactly.
+///  - ouster: the ROS Ouster driver's 48-byte point: x y z float32 at 0, 4, 8, intensity float32
+///    at 16, t uint32 (nanoseconds from the stamp) at 20, reflectivity uint16 at 24 (0), ring
+///    uint16 at 26, ambient uint16 at 28 (0), range uint32 (mm) at 32. Times are rounded to the
+///    nanosecond.
+///  - velodyne: the ROS Velodyne driver's 32-byte point: x y z float32, intensity float32 at 16,
+///    ring uint16 at 20, time float32 (seconds from the stamp) at 24.
+/// A channel that the cloud lacks is written as zeros in the drivers' layouts.
+enum class PointLayout { kCompact, kOuster, kVelodyne };
+
+/// "compact", "ouster", "velodyne"; nullopt for another name.
+std::optional<PointLayout> point_layout_named(const std::string& name);
+
+/// The fields, point_step and row_step that `layout` gives `cloud`: one row of cloud.size()
+/// points, little-endian, no data yet.
+PackedCloud packed_layout(const PointCloud& cloud, PointLayout layout);
+
+/// Writes the points of `cloud` to `out` (packed.row_step bytes) as packed_layout() laid them out.
+/// The Ouster layout's unsigned `t` cannot hold a point before the stamp: kInvalidArgument, saying
+/// so, starting with `where`.
+Status pack_points(const PointCloud& cloud, PointLayout layout, const PackedCloud& packed, std::uint8_t* out,
+                   const std::string& where);
 
 /// What `tether inspect` says about a layout, one line each: the fields with their types, and the
 /// per-point time: which field, its unit, absolute or relative, and the span it covers in this

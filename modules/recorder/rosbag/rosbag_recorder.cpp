@@ -1,8 +1,9 @@
 // recorder/rosbag: writes an event stream as a ROS 1 bag (format 2.0, uncompressed, bz2 or lz4
 // chunks) through Debian's rosbag_storage, in the layout source/rosbag reads back:
-//  - scans: sensor_msgs/PointCloud2, one row, x y z float32, then `time` float32 (seconds from the
-//    header stamp, the Velodyne driver's convention: it carries tether's per-point times without
-//    rounding), `intensity` float32 and `ring` uint16 when the scan has them;
+//  - scans: sensor_msgs/PointCloud2, one row, in `point_layout`: compact (x y z float32, then
+//    `time` float32 seconds from the header stamp, `intensity` float32 and `ring` uint16 when the
+//    scan has them: tether's clouds without rounding), or the ROS Ouster or Velodyne driver's
+//    point (see tether/point_fields.hpp);
 //  - IMU: sensor_msgs/Imu, no orientation (its covariance[0] is -1, as REP 145 asks);
 //  - reference poses: nav_msgs/Odometry, the IMU frame's pose in the world frame;
 //  - the extrinsic: tf2_msgs/TFMessage on /tf_static, imu_frame -> lidar_frame, at the first stamp.
@@ -11,6 +12,7 @@
 // are); rotations are written as tum_quaternion writes them, so that they come back bit for bit.
 #include <tether/dataset_writer.hpp>
 #include <tether/log.hpp>
+#include <tether/point_fields.hpp>
 #include <tether/recorder.hpp>
 
 #include <nav_msgs/Odometry.h>
@@ -37,6 +39,7 @@ struct RosbagRecorderSettings {
   std::string lidar_frame = "lidar";
   std::string imu_frame = "imu";
   std::string world_frame = "map";
+  std::string point_layout = "compact";
 };
 
 class RosbagRecorder : public Recorder {
@@ -53,6 +56,8 @@ class RosbagRecorder : public Recorder {
     t.add_string("lidar_frame", d.lidar_frame, "frame_id of the scans");
     t.add_string("imu_frame", d.imu_frame, "frame_id of the IMU samples, child_frame_id of the reference");
     t.add_string("world_frame", d.world_frame, "frame_id of the reference poses");
+    t.add_enum("point_layout", d.point_layout, {"compact", "ouster", "velodyne"},
+               "the scans' point fields: compact (tether's, exact), or the ROS Ouster or Velodyne driver's");
     return t;
   }
 
@@ -67,6 +72,8 @@ class RosbagRecorder : public Recorder {
       s_.lidar_frame = params.get<std::string>("lidar_frame");
       s_.imu_frame = params.get<std::string>("imu_frame");
       s_.world_frame = params.get<std::string>("world_frame");
+      s_.point_layout = params.get<std::string>("point_layout");
+      layout_ = *point_layout_named(s_.point_layout);
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
@@ -105,7 +112,9 @@ class RosbagRecorder : public Recorder {
         wrote_extrinsic_ = true;
       }
       if (const auto* scan = std::get_if<Scan>(&event)) {
-        bag_.write(s_.points_topic, record_time, cloud_message(*scan->cloud, time));
+        sensor_msgs::PointCloud2 msg;
+        if (Status s = cloud_message(*scan->cloud, time, msg); !s) return s;
+        bag_.write(s_.points_topic, record_time, msg);
         ++counts_.scans;
         counts_.points += scan->cloud->size();
       } else if (const auto* imu = std::get_if<ImuSample>(&event)) {
@@ -149,44 +158,26 @@ class RosbagRecorder : public Recorder {
     return ros::Time(static_cast<std::uint32_t>(whole), static_cast<std::uint32_t>(nsec));
   }
 
-  sensor_msgs::PointCloud2 cloud_message(const PointCloud& cloud, const ros::Time& time) const {
-    sensor_msgs::PointCloud2 msg;
+  Status cloud_message(const PointCloud& cloud, const ros::Time& time, sensor_msgs::PointCloud2& msg) const {
+    const PackedCloud packed = packed_layout(cloud, layout_);
     msg.header.stamp = time;
     msg.header.frame_id = s_.lidar_frame;
-    msg.height = 1;
-    msg.width = static_cast<std::uint32_t>(cloud.size());
-    std::uint32_t offset = 0;
-    auto add = [&](const char* name, std::uint8_t type, std::uint32_t size) {
+    msg.height = packed.height;
+    msg.width = packed.width;
+    for (const PointFieldSpec& spec : packed.fields) {
       sensor_msgs::PointField f;
-      f.name = name;
-      f.offset = offset;
-      f.datatype = type;
-      f.count = 1;
+      f.name = spec.name;
+      f.offset = spec.offset;
+      f.datatype = spec.datatype;
+      f.count = spec.count;
       msg.fields.push_back(f);
-      offset += size;
-    };
-    add("x", sensor_msgs::PointField::FLOAT32, 4);
-    add("y", sensor_msgs::PointField::FLOAT32, 4);
-    add("z", sensor_msgs::PointField::FLOAT32, 4);
-    const std::uint32_t time_offset = offset;
-    if (cloud.has_times()) add("time", sensor_msgs::PointField::FLOAT32, 4);
-    const std::uint32_t intensity_offset = offset;
-    if (cloud.has_intensities()) add("intensity", sensor_msgs::PointField::FLOAT32, 4);
-    const std::uint32_t ring_offset = offset;
-    if (cloud.has_rings()) add("ring", sensor_msgs::PointField::UINT16, 2);
-    msg.point_step = (offset + 3u) & ~3u;
-    msg.row_step = msg.point_step * msg.width;
+    }
+    msg.point_step = packed.point_step;
+    msg.row_step = packed.row_step;
     msg.is_bigendian = false;
     msg.is_dense = true;
-    msg.data.assign(static_cast<std::size_t>(msg.row_step), 0);
-    for (std::size_t i = 0; i < cloud.size(); ++i) {
-      std::uint8_t* p = msg.data.data() + i * msg.point_step;
-      std::memcpy(p, cloud.points[i].data(), 12);
-      if (cloud.has_times()) std::memcpy(p + time_offset, &cloud.times[i], 4);
-      if (cloud.has_intensities()) std::memcpy(p + intensity_offset, &cloud.intensities[i], 4);
-      if (cloud.has_rings()) std::memcpy(p + ring_offset, &cloud.rings[i], 2);
-    }
-    return msg;
+    msg.data.resize(static_cast<std::size_t>(msg.row_step));
+    return pack_points(cloud, layout_, packed, msg.data.data(), s_.path + ": the scan stamped " + std::to_string(cloud.stamp));
   }
 
   sensor_msgs::Imu imu_message(const ImuSample& sample, const ros::Time& time) const {
@@ -241,6 +232,7 @@ class RosbagRecorder : public Recorder {
   }
 
   RosbagRecorderSettings s_;
+  PointLayout layout_ = PointLayout::kCompact;
   RecordingMetadata metadata_;
   rosbag::Bag bag_;
   bool open_ = false;

@@ -1,13 +1,14 @@
 // recorder/rosbag2: writes an event stream as a ROS 2 bag in MCAP storage (one .mcap file, the
 // rosbag2 default since Iron), without ROS 2: CDR messages as rmw serializes them, with their
 // ros2msg schemas, so that Foxglove, `ros2 bag` and source/rosbag2 all read it. The layout is
-// recorder/rosbag's: PointCloud2 scans with a float32 `time` field (seconds from the header stamp),
-// Imu samples without orientation, Odometry reference poses, and the extrinsic as a TFMessage on
+// recorder/rosbag's: PointCloud2 scans in `point_layout` (compact: a float32 `time` field in
+// seconds from the header stamp; or the ROS Ouster or Velodyne driver's point), Imu samples without orientation, Odometry reference poses, and the extrinsic as a TFMessage on
 // /tf_static (imu_frame -> lidar_frame). Stamps have whole nanoseconds.
 #include "mcap_writer.hpp"
 
 #include <tether/dataset_writer.hpp>
 #include <tether/log.hpp>
+#include <tether/point_fields.hpp>
 #include <tether/recorder.hpp>
 
 #include <cmath>
@@ -103,8 +104,6 @@ const std::string kLatchedQos =
     "  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n"
     "    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false";
 
-enum PointFieldType : std::uint8_t { kUint16 = 4, kFloat32 = 7 };
-
 struct Rosbag2RecorderSettings {
   std::string path;
   std::string compression = "zstd";
@@ -116,6 +115,7 @@ struct Rosbag2RecorderSettings {
   std::string lidar_frame = "lidar";
   std::string imu_frame = "imu";
   std::string world_frame = "map";
+  std::string point_layout = "compact";
 };
 
 class Rosbag2Recorder : public Recorder {
@@ -133,6 +133,8 @@ class Rosbag2Recorder : public Recorder {
     t.add_string("lidar_frame", d.lidar_frame, "frame_id of the scans");
     t.add_string("imu_frame", d.imu_frame, "frame_id of the IMU samples, child_frame_id of the reference");
     t.add_string("world_frame", d.world_frame, "frame_id of the reference poses");
+    t.add_enum("point_layout", d.point_layout, {"compact", "ouster", "velodyne"},
+               "the scans' point fields: compact (tether's, exact), or the ROS Ouster or Velodyne driver's");
     return t;
   }
 
@@ -148,6 +150,8 @@ class Rosbag2Recorder : public Recorder {
       s_.lidar_frame = params.get<std::string>("lidar_frame");
       s_.imu_frame = params.get<std::string>("imu_frame");
       s_.world_frame = params.get<std::string>("world_frame");
+      s_.point_layout = params.get<std::string>("point_layout");
+      layout_ = *point_layout_named(s_.point_layout);
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
@@ -198,7 +202,9 @@ class Rosbag2Recorder : public Recorder {
     if (const auto* scan = std::get_if<Scan>(&event)) {
       ++counts_.scans;
       counts_.points += scan->cloud->size();
-      return writer_.write(points_, time_ns, cloud_message(*scan->cloud, sec, nanosec));
+      std::vector<std::uint8_t> message;
+      if (Status s = cloud_message(*scan->cloud, sec, nanosec, message); !s) return s;
+      return writer_.write(points_, time_ns, message);
     }
     if (const auto* imu = std::get_if<ImuSample>(&event)) {
       ++counts_.imu;
@@ -223,39 +229,21 @@ class Rosbag2Recorder : public Recorder {
   RecordingCounts counts() const override { return counts_; }
 
  private:
-  std::vector<std::uint8_t> cloud_message(const PointCloud& cloud, std::int32_t sec, std::uint32_t nanosec) const {
-    struct Field {
-      const char* name;
-      std::uint32_t offset;
-      std::uint8_t type;
-    };
-    std::vector<Field> fields = {{"x", 0, kFloat32}, {"y", 4, kFloat32}, {"z", 8, kFloat32}};
-    std::uint32_t step = 12;
-    const std::uint32_t time_at = step;
-    if (cloud.has_times()) fields.push_back({"time", (step += 4) - 4, kFloat32});
-    const std::uint32_t intensity_at = step;
-    if (cloud.has_intensities()) fields.push_back({"intensity", (step += 4) - 4, kFloat32});
-    const std::uint32_t ring_at = step;
-    if (cloud.has_rings()) fields.push_back({"ring", (step += 2) - 2, kUint16});
-    step = (step + 3u) & ~3u;
-    const auto width = static_cast<std::uint32_t>(cloud.size());
-
+  Status cloud_message(const PointCloud& cloud, std::int32_t sec, std::uint32_t nanosec, std::vector<std::uint8_t>& message) const {
+    const PackedCloud packed = packed_layout(cloud, layout_);
     CdrWriter w;
     w.header(sec, nanosec, s_.lidar_frame);
-    w.put<std::uint32_t>(1).put<std::uint32_t>(width);
-    w.put<std::uint32_t>(static_cast<std::uint32_t>(fields.size()));
-    for (const Field& f : fields) w.string(f.name).put<std::uint32_t>(f.offset).put<std::uint8_t>(f.type).put<std::uint32_t>(1);
-    w.put<std::uint8_t>(0).put<std::uint32_t>(step).put<std::uint32_t>(step * width);
-    std::uint8_t* data = w.bytes(static_cast<std::size_t>(step) * width);
-    for (std::size_t i = 0; i < cloud.size(); ++i) {
-      std::uint8_t* p = data + i * step;
-      std::memcpy(p, cloud.points[i].data(), 12);
-      if (cloud.has_times()) std::memcpy(p + time_at, &cloud.times[i], 4);
-      if (cloud.has_intensities()) std::memcpy(p + intensity_at, &cloud.intensities[i], 4);
-      if (cloud.has_rings()) std::memcpy(p + ring_at, &cloud.rings[i], 2);
-    }
+    w.put<std::uint32_t>(packed.height).put<std::uint32_t>(packed.width);
+    w.put<std::uint32_t>(static_cast<std::uint32_t>(packed.fields.size()));
+    for (const PointFieldSpec& f : packed.fields)
+      w.string(f.name).put<std::uint32_t>(f.offset).put<std::uint8_t>(f.datatype).put<std::uint32_t>(f.count);
+    w.put<std::uint8_t>(0).put<std::uint32_t>(packed.point_step).put<std::uint32_t>(packed.row_step);
+    std::uint8_t* data = w.bytes(static_cast<std::size_t>(packed.row_step) * packed.height);
+    if (Status s = pack_points(cloud, layout_, packed, data, s_.path + ": the scan stamped " + std::to_string(cloud.stamp)); !s)
+      return s;
     w.put<std::uint8_t>(1);  // is_dense
-    return w.take();
+    message = w.take();
+    return Status::ok();
   }
 
   std::vector<std::uint8_t> imu_message(const ImuSample& s, std::int32_t sec, std::uint32_t nanosec) const {
@@ -297,6 +285,7 @@ class Rosbag2Recorder : public Recorder {
   }
 
   Rosbag2RecorderSettings s_;
+  PointLayout layout_ = PointLayout::kCompact;
   RecordingMetadata metadata_;
   mcap::Writer writer_;
   std::uint16_t points_ = 0, imu_ = 0, reference_ = 0, tf_static_ = 0;
