@@ -1,5 +1,6 @@
 // Point cloud files: PCD (ascii, binary, binary_compressed), PLY (ascii, binary) and KITTI .bin.
 #include <tether/io.hpp>
+#include <tether/recording_file.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -7,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 
 namespace tether {
 
@@ -25,15 +27,18 @@ std::string lower(std::string s) {
   return s;
 }
 
-Result<std::string> read_all(const std::string& path) {
+/// The whole file, in a buffer of this thread's that the next call reuses: a dataset's scans are
+/// read one after the other, and new memory for each (growing as it is read) cost more than the
+/// parsing (a scan of 95k points: 6.7 ms a scan before, with two thirds in page faults and copies).
+Result<std::string_view> read_all(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return Status::error(Status::Code::kNotFound, path + ": no such file");
   if (std::filesystem::is_directory(path, ec)) return Status::error(Status::Code::kIoError, path + ": is a folder, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::error(Status::Code::kIoError, path + ": cannot open for reading");
-  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) return Status::error(Status::Code::kIoError, path + ": read error");
-  return data;
+  auto file = RecordingFile::open(path);
+  if (!file) return Status::error(Status::Code::kIoError, path + ": cannot open for reading");
+  thread_local ByteBuffer buffer;
+  if (Status s = file->read(0, static_cast<std::size_t>(file->size()), buffer); !s) return s;
+  return std::string_view(reinterpret_cast<const char*>(buffer.data()), buffer.size());
 }
 
 // Scalar types that appear in point cloud files.
@@ -195,7 +200,7 @@ bool lzf_decompress(const unsigned char* in, std::size_t in_size, unsigned char*
 Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
   auto data = read_all(path);
   if (!data) return data.status();
-  const std::string& bytes = *data;
+  const std::string_view bytes = *data;
   if (bytes.empty()) return parse_error(path, "empty file");
 
   std::vector<Field> fields;
@@ -207,7 +212,7 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
   int line_no = 0;
   while (pos < bytes.size()) {
     const std::size_t end = bytes.find('\n', pos);
-    std::string line = bytes.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
+    std::string line(bytes.substr(pos, end == std::string::npos ? std::string::npos : end - pos));
     pos = end == std::string::npos ? bytes.size() : end + 1;
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -386,7 +391,7 @@ bool parse_ply_type(const std::string& word, Scalar& s) {
 Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
   auto data = read_all(path);
   if (!data) return data.status();
-  const std::string& bytes = *data;
+  const std::string_view bytes = *data;
   if (bytes.empty()) return parse_error(path, "empty file");
   if (bytes.compare(0, 3, "ply") != 0) return parse_error(path, 1, "not a PLY file (no 'ply' magic)");
 
@@ -398,7 +403,7 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
   int line_no = 0;
   while (pos < bytes.size()) {
     const std::size_t end = bytes.find('\n', pos);
-    std::string line = bytes.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
+    std::string line(bytes.substr(pos, end == std::string::npos ? std::string::npos : end - pos));
     pos = end == std::string::npos ? bytes.size() : end + 1;
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -488,7 +493,7 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
 Result<PointCloud> read_kitti_bin(const std::string& path, CloudReadReport* report) {
   auto data = read_all(path);
   if (!data) return data.status();
-  const std::string& bytes = *data;
+  const std::string_view bytes = *data;
   if (bytes.empty()) return parse_error(path, "empty file");
   if (bytes.size() % 16 != 0) {
     return parse_error(path, "size " + std::to_string(bytes.size()) + " is not a multiple of 16 bytes (float32 x y z intensity)");
