@@ -1,8 +1,10 @@
 // source/rosbag2 on ROS 2 bags that other people's code wrote from a simulated dataset folder (a
 // spinning LiDAR): MCAP by Foxglove's @mcap/core (chunks uncompressed, zstd and lz4; no chunks; no
 // summary; cut short), SQLite 3 by Python's sqlite3, CDR by @foxglove/rosmsg2-serialization. The
-// same events as the folder, and clear errors.
+// same events as the folder, and clear errors. Then real data in every storage: the Ouster frames
+// of tests/data in every driver's layout, and KITTI scans with a real IMU (../shared/data).
 #include "common/run_command.hpp"
+#include "common/test_data.hpp"
 #include "modules/module_fixture.hpp"
 
 #include <tether/dataset_writer.hpp>
@@ -14,6 +16,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -220,14 +223,32 @@ TEST_F(Rosbag2Source, ARobotsFramesGiveTheExtrinsicAndTheReference) {
 // Real data in every driver's layout, as source/rosbag's test: the OS1-128 frames and IMU of
 // tests/data written as a dataset folder, then by Foxglove's MCAP writer and CDR serializer as MCAP
 // files whose clouds carry the time as Ouster, Velodyne, Livox, Hesai and RoboSense write it.
-TEST(Rosbag2RealData, OusterFramesInEveryDriversLayout) {
-  constexpr double kEpoch = 1700000000.0;
-  const fs::path dir = work_dir() / "real";
+/// Writes the dataset folder `folder` as a ROS 2 bag with Foxglove's libraries: `storage` is
+/// "mcap-zstd", "mcap-lz4", "mcap-none" or "db3" (their CDR dumped, then Python's sqlite3); the
+/// clouds in the layout of `convention`, every stamp shifted by `offset`. Returns what to read.
+std::string write_ros2_bag(const fs::path& folder, const fs::path& out, const std::string& storage,
+                           const std::string& convention, double offset) {
+  const std::string writer = std::string(TETHER_NODE) + " " + TETHER_SOURCE_DIR + "/tests/rosbag2/write_rosbag2.js " +
+                             folder.string() + " ";
+  const std::string options = " --time " + convention + " --stamp-offset " + std::to_string(offset);
+  if (storage == "db3") {
+    const std::string dump = out.string() + ".jsonl";
+    EXPECT_EQ(run(writer + dump + " --format dump" + options), 0);
+    EXPECT_EQ(run(std::string("python3 ") + TETHER_SOURCE_DIR + "/tests/rosbag2/make_db3.py " + dump + " " + out.string()), 0);
+    return out.string();
+  }
+  const std::string mcap = out.string() + ".mcap";
+  EXPECT_EQ(run(writer + mcap + " --format mcap --compression " + storage.substr(5) + options), 0);
+  return mcap;
+}
+
+/// Writes the events of a real recording (read through source/dataset) as a folder, and checks
+/// that each ROS 2 bag written from it gives them back: the same points, IMU samples and stamps
+/// (shifted by `offset`), and per-point times within what each driver's field holds.
+void expect_real_recording_survives(const std::string& name, const std::string& folder_yaml,
+                                    const std::vector<std::pair<std::string, std::string>>& bags, double offset) {
+  const fs::path dir = work_dir() / name;
   fs::create_directories(dir);
-  const std::string folder_yaml = "path: " + std::string(TETHER_TEST_DATA_DIR) +
-                                  "/ouster_os1_128_small\nscans: 'frame_*.pcd'\nfirst_stamp: 991.58736452\n"
-                                  "imu_columns: [1, 3, 4, 5, 6, 7, 8]\nimu_stamp_unit: ns\nacc_unit: g\ngyro_unit: deg/s\n"
-                                  "groundtruth: ''\n";
   auto real = make_configured<Source>("dataset", folder_yaml);
   ASSERT_TRUE(real) << real.status().message();
   DatasetWriter writer;
@@ -239,21 +260,17 @@ TEST(Rosbag2RealData, OusterFramesInEveryDriversLayout) {
   }
   ASSERT_TRUE(writer.close());
   ASSERT_GT(expected.size(), 30u);
-  for (const std::string convention : {"ouster", "velodyne", "livox", "livox_offset", "hesai", "robosense"}) {
-    SCOPED_TRACE(convention);
-    const std::string mcap = (dir / (convention + ".mcap")).string();
-    ASSERT_EQ(
-        run(std::string(TETHER_NODE) + " " + TETHER_SOURCE_DIR + "/tests/rosbag2/write_rosbag2.js " + (dir / "folder").string() +
-            " " + mcap + " --format mcap --compression zstd --time " + convention + " --stamp-offset " + std::to_string(kEpoch)),
-        0);
-    auto source = make_configured<Source>("rosbag2", "path: " + mcap + "\n");
+  for (const auto& [storage, convention] : bags) {
+    SCOPED_TRACE(storage + ", " + convention + " layout");
+    const std::string path = write_ros2_bag(dir / "folder", dir / (storage + "_" + convention), storage, convention, offset);
+    auto source = make_configured<Source>("rosbag2", "path: " + path + "\n");
     ASSERT_TRUE(source) << source.status().message();
     std::vector<Event> got;
     for (Event e; (*source)->next(e);) got.push_back(e);
     ASSERT_EQ(got.size(), expected.size());
     for (std::size_t i = 0; i < got.size(); ++i) {
       ASSERT_EQ(got[i].index(), expected[i].index()) << "event " << i;
-      EXPECT_NEAR(stamp_of(got[i]), stamp_of(expected[i]) + kEpoch, 1e-6) << "event " << i;
+      EXPECT_NEAR(stamp_of(got[i]), stamp_of(expected[i]) + offset, 1e-6) << "event " << i;
       if (const auto* imu = std::get_if<ImuSample>(&expected[i])) {
         EXPECT_EQ(std::get<ImuSample>(got[i]).acc, imu->acc);
         EXPECT_EQ(std::get<ImuSample>(got[i]).gyro, imu->gyro);
@@ -261,10 +278,10 @@ TEST(Rosbag2RealData, OusterFramesInEveryDriversLayout) {
         const PointCloud& want = *scan->cloud;
         const PointCloud& have = *std::get<Scan>(got[i]).cloud;
         ASSERT_EQ(have.points, want.points);
-        ASSERT_TRUE(have.has_times());
+        ASSERT_EQ(have.has_times(), want.has_times());
         // uint32 ns round to half a nanosecond; float64 epoch seconds hold ~2e-7 s, and Livox's float64
         // epoch nanoseconds ~256 ns.
-        for (std::size_t k = 0; k < want.size(); ++k) ASSERT_NEAR(have.times[k], want.times[k], 1e-6) << "point " << k;
+        for (std::size_t k = 0; k < want.times.size(); ++k) ASSERT_NEAR(have.times[k], want.times[k], 1e-6) << "point " << k;
         if (convention != "ouster" && convention != "velodyne") {
           EXPECT_EQ(have.intensities, want.intensities);
         }
@@ -275,6 +292,48 @@ TEST(Rosbag2RealData, OusterFramesInEveryDriversLayout) {
     }
   }
   fs::remove_all(dir);
+}
+
+// The three real OS1-128 frames (every 10th point) and their real IMU, in every driver's layout:
+// each layout as MCAP (zstd) and .db3, and the Ouster one in every MCAP compression.
+TEST(Rosbag2RealData, OusterFramesInEveryDriversLayoutAndStorage) {
+  const std::string folder_yaml = "path: " + std::string(TETHER_TEST_DATA_DIR) +
+                                  "/ouster_os1_128_small\nscans: 'frame_*.pcd'\nfirst_stamp: 991.58736452\n"
+                                  "imu_columns: [1, 3, 4, 5, 6, 7, 8]\nimu_stamp_unit: ns\nacc_unit: g\ngyro_unit: deg/s\n"
+                                  "groundtruth: ''\n";
+  std::vector<std::pair<std::string, std::string>> bags = {{"mcap-lz4", "ouster"}, {"mcap-none", "ouster"}};
+  for (const std::string convention : {"ouster", "velodyne", "livox", "livox_offset", "hesai", "robosense"}) {
+    bags.emplace_back("mcap-zstd", convention);
+    bags.emplace_back("db3", convention);
+  }
+  expect_real_recording_survives("ouster", folder_yaml, bags, 1700000000.0);
+}
+
+// Real KITTI scans (.bin: x y z and reflectance, no per-point time, as a depth camera's clouds)
+// with the first second of a real IMU recording, in every storage.
+TEST(Rosbag2RealData, KittiScansWithARealImuInEveryStorage) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA("registration/kitti00/000005.bin", "imu/real_imu_with_trajectory/imu.txt");
+  const fs::path input = work_dir() / "kitti_input";
+  fs::create_directories(input / "scans");
+  for (int i = 0; i <= 5; ++i) {
+    const std::string name = "00000" + std::to_string(i) + ".bin";
+    fs::copy_file(testing::shared_data("registration/kitti00/" + name), input / "scans" / name,
+                  fs::copy_options::overwrite_existing);
+  }
+  std::ifstream imu_in(testing::shared_data("imu/real_imu_with_trajectory/imu.txt"));
+  std::ofstream imu_out(input / "imu.csv");
+  std::string first_stamp;
+  std::string line;
+  for (int k = 0; k < 100 && std::getline(imu_in, line); ++k) {  // 1 s at 100 Hz, as comma separated values
+    std::replace(line.begin(), line.end(), ' ', ',');
+    if (k == 0) first_stamp = line.substr(0, line.find(','));
+    imu_out << line << "\n";
+  }
+  imu_out.close();
+  const std::string folder_yaml = "path: " + input.string() + "\nfirst_stamp: " + first_stamp + "\ngroundtruth: ''\n";
+  expect_real_recording_survives("kitti", folder_yaml,
+                                 {{"mcap-zstd", "none"}, {"mcap-lz4", "none"}, {"mcap-none", "none"}, {"db3", "none"}}, 0.0);
+  fs::remove_all(input);
 }
 
 }  // namespace

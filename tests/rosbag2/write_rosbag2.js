@@ -7,7 +7,7 @@
 //   write_rosbag2.js DATASET OUT --format dump     (JSON lines for make_db3.py)
 //   ... [--max-points N] [--break point_step|row_step|no_xyz|foreign|imu_nan|backwards|cut_cdr]
 //
-// --time livox|livox_offset|hesai|robosense|velodyne writes the clouds in that driver's layout (as
+// --time livox|livox_offset|hesai|robosense|velodyne|none writes the clouds in that driver's layout (as
 // tests/rosbag/dataset_to_bag.py); --stamp-offset S shifts every stamp by S (default 1000).
 // --robot-frames adds a robot's frames: /tf_static (base_link -> imu, base_link -> lidar), and the
 // reference as /tf (map -> base_link) and as Odometry poses of base_link.
@@ -94,6 +94,7 @@ function readPcd(file) {
 // The drivers' layouts after x y z float32 (as tests/rosbag/dataset_to_bag.py): [name, datatype, size];
 // intensity and ring only when the scans have them. Datatypes: 2 uint8, 4 uint16, 6 uint32, 7 float32, 8 float64.
 const LAYOUTS = {
+  none: [["intensity", 7, 4]],  // a depth camera's: no per-point time
   velodyne: [["time", 7, 4]],
   livox: [["intensity", 7, 4], ["tag", 2, 1], ["line", 2, 1], ["timestamp", 8, 8]],
   livox_offset: [["intensity", 7, 4], ["offset_time", 6, 4]],
