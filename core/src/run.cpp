@@ -99,7 +99,10 @@ std::string RunSummary::to_json() const {
     }
     j["relocalization"]["events"] = events;
   }
-  if (integrity_evaluated) j["integrity"] = nlohmann::json::parse(format_integrity_json(integrity));
+  if (integrity_evaluated) {
+    j["integrity"] = nlohmann::json::parse(format_integrity_json(integrity));
+    j["consistency"] = nlohmann::json::parse(format_consistency_json(consistency));
+  }
   return j.dump(2);
 }
 
@@ -145,6 +148,7 @@ class RunRecorder {
     if (output.status != TrackingStatus::kInitializing) {
       estimate_.push_back(ReferencePose{output.stamp, output.T_world_imu});
       estimate_status_.push_back(output.status);
+      estimate_covariance_.push_back(output.covariance);
     }
   }
 
@@ -220,6 +224,14 @@ class RunRecorder {
     for (std::size_t k : report->association.est_indices) statuses.push_back(estimate_status_[k]);
     summary.integrity = evaluate_integrity(report->stamps, report->ape.translation_m, statuses);
     summary.integrity_evaluated = true;
+    std::vector<Isometry3> ref_poses, est_poses;
+    std::vector<Matrix6> covariances;
+    for (std::size_t i = 0; i < report->association.size(); ++i) {
+      ref_poses.push_back(reference_[report->association.ref_indices[i]].T_world_imu);
+      est_poses.push_back(estimate_[report->association.est_indices[i]].T_world_imu);
+      covariances.push_back(estimate_covariance_[report->association.est_indices[i]]);
+    }
+    summary.consistency = evaluate_consistency(ref_poses, est_poses, covariances, statuses);
     for (RunSummary::Relocalization& r : summary.relocalization_events) {
       const auto near =
           std::min_element(reference_.begin(), reference_.end(), [&](const ReferencePose& a, const ReferencePose& b) {
@@ -264,6 +276,7 @@ class RunRecorder {
   std::map<std::string, std::vector<double>> stage_times_;
   std::vector<ReferencePose> reference_, estimate_;
   std::vector<TrackingStatus> estimate_status_;  ///< of each estimated pose
+  std::vector<Matrix6> estimate_covariance_;     ///< of each estimated pose (FrameOutput::covariance)
   double first_stamp_ = 0.0, last_stamp_ = 0.0;
   bool any_event_ = false;
 };

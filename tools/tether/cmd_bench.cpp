@@ -50,6 +50,19 @@ struct Cell {
   double time_beyond = 0.0;
   std::size_t reloc_attempts = 0, relocalizations = 0, wrong_relocalizations = 0;
   std::map<std::string, std::vector<std::size_t>> status_buckets;
+  // Consistency (eval.hpp), pooled over seeds: poses, NEES summed, poses inside the 99 % bound.
+  struct Nees {
+    std::size_t poses = 0;
+    double sum = 0.0, inside = 0.0;
+    void add(const ConsistencyGroup& g) {
+      if (g.poses == 0) return;
+      poses += g.poses;
+      sum += g.mean_nees * static_cast<double>(g.poses);
+      inside += g.inside_99 * static_cast<double>(g.poses);
+    }
+    double mean() const { return poses ? sum / static_cast<double>(poses) : NAN; }
+    double share() const { return poses ? inside / static_cast<double>(poses) : NAN; }
+  } nees_on_map, nees_off_map;
 
   void add(const RunSummary& s) {
     ++runs;
@@ -66,6 +79,8 @@ struct Cell {
         if (!std::isnan(x.lost_s) && x.lost_s - x.start_s <= 3.0) ++lost_in_time;
         if (!std::isnan(x.end_s)) ++recovered;
       }
+      nees_on_map.add(s.consistency.on_map);
+      nees_off_map.add(s.consistency.off_map);
       for (const auto& [status, counts] : r.counts) {
         auto& row = status_buckets[status];
         row.resize(counts.size(), 0);
@@ -213,6 +228,17 @@ int bench_main(const BenchOptions& o) {
     std::snprintf(b, sizeof(b), "%zu / %zu, %zu wrong", c.relocalizations, c.reloc_attempts, c.wrong_relocalizations);
     return std::string(b);
   });
+  print_table(o, cells, "Consistency: mean NEES (goal 6) and share inside its 99 % bound, on map; off map",
+              [](const Cell& c) {
+                if (c.runs == 0) return std::string("-");
+                const auto one = [](const Cell::Nees& n) {
+                  if (n.poses == 0) return std::string("-");
+                  char b[48];
+                  std::snprintf(b, sizeof(b), "%.1f, %.0f %%", n.mean(), 100.0 * n.share());
+                  return std::string(b);
+                };
+                return one(c.nees_on_map) + "; " + one(c.nees_off_map);
+              });
   // Status x error bucket, per scenario and mode, pooled over seeds.
   std::printf(
       "\nStatus x error (frames, pooled over seeds)\n\n| scenario | mode | status | < 0.3 m | 0.3-1 m | 1-2 m | > 2 m "
@@ -250,7 +276,11 @@ int bench_main(const BenchOptions& o) {
             {"time_beyond_s", c.time_beyond},
             {"status_buckets", c.status_buckets}}},
           {"relocalization",
-           {{"attempts", c.reloc_attempts}, {"verified", c.relocalizations}, {"wrong", c.wrong_relocalizations}}}};
+           {{"attempts", c.reloc_attempts}, {"verified", c.relocalizations}, {"wrong", c.wrong_relocalizations}}},
+          {"consistency",
+           {{"on_map", {{"poses", c.nees_on_map.poses}, {"mean_nees", c.nees_on_map.mean()}, {"inside_99", c.nees_on_map.share()}}},
+            {"off_map",
+             {{"poses", c.nees_off_map.poses}, {"mean_nees", c.nees_off_map.mean()}, {"inside_99", c.nees_off_map.share()}}}}}};
     }
   }
   std::error_code ec;

@@ -216,6 +216,36 @@ IntegrityReport evaluate_integrity(const std::vector<double>& stamps, const std:
 std::string format_integrity_json(const IntegrityReport& report, int indent = 2);
 
 // ---------------------------------------------------------------------------------------------
+// Consistency: do the estimate's covariances describe its errors?
+//
+// Per pose, the error in the covariance's own tangent (FrameOutput::covariance: right perturbation
+// [omega; v], T_ref = T_est * Exp(xi)) and its NEES, xi^T P^-1 xi. For a consistent estimator of a
+// 6-DoF pose the NEES follows chi-square with 6 degrees of freedom: mean 6, and 99 % of poses
+// below 16.81. A covariance 100 times too small gives a mean about 100 times too large.
+
+struct ConsistencyGroup {
+  std::size_t poses = 0;     ///< with a usable covariance (positive definite)
+  double mean_nees = NAN;    ///< goal: 6 (a consistent estimator)
+  double median_nees = NAN;  ///< chi-square(6)'s median is 5.35
+  double inside_99 = NAN;    ///< share of poses with NEES <= 16.81, chi-square(6)'s 99 % bound
+};
+
+struct ConsistencyReport {
+  ConsistencyGroup on_map;   ///< poses labelled tracking_on_map
+  ConsistencyGroup off_map;  ///< tracking_off_map or degraded (odometry on the IMU and scan to scan)
+  std::size_t without_covariance = 0;  ///< tracking poses whose covariance is zero or not positive definite
+};
+
+/// chi-square(6)'s 99 % quantile.
+constexpr double kNees99 = 16.811893829770931;
+
+/// One entry per associated pose in each vector. Poses initializing or lost are left out (their
+/// covariance promises nothing).
+ConsistencyReport evaluate_consistency(const std::vector<Isometry3>& T_world_ref, const std::vector<Isometry3>& T_world_est,
+                                       const std::vector<Matrix6>& covariances, const std::vector<TrackingStatus>& statuses);
+std::string format_consistency_json(const ConsistencyReport& report, int indent = 2);
+
+// ---------------------------------------------------------------------------------------------
 // The whole evaluation
 
 struct EvalSettings {

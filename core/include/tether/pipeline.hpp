@@ -113,6 +113,7 @@ struct RunSummary {
   // Integrity against the reference: did the statuses tell the truth (eval.hpp)?
   bool integrity_evaluated = false;
   IntegrityReport integrity;
+  ConsistencyReport consistency;  ///< the covariances against the errors (evaluated with the integrity)
   std::string plot_path;  ///< the evaluation plot, when written
 
   std::string to_json() const;
