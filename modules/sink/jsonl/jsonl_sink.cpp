@@ -1,0 +1,176 @@
+// sink/jsonl: one JSON object per frame, on one line, to a file, to stdout, or as one UDP datagram
+// per frame: for whatever is not ROS (a web dashboard, a logger, another process on the robot).
+//
+//   {"index": 41, "stamp": 4.1, "status": "tracking_on_map",
+//    "position": [x, y, z], "orientation": [qx, qy, qz, qw],        T_world_imu: metres, Hamilton xyzw
+//    "covariance": [36 numbers],                                    row-major 6x6, see below; null: unknown
+//    "velocity": [vx, vy, vz], "acc_bias": [...], "gyro_bias": [...],   world frame m/s; m/s^2; rad/s
+//    "points": 1510, "frame_ms": 21.4}                              points after preprocessing; compute time
+//
+// The covariance is the pose's in its tangent [omega; v] acting on the right (T_true = T * Exp(xi),
+// rad^2 and m^2: rotation first, then translation in the IMU frame), as the window computes it.
+// Numbers are written in the shortest form that reads back to the same double. A file line goes
+// to the kernel with write(2) as soon as it is made, as sink/trajectory does.
+#include <tether/log.hpp>
+#include <tether/sink.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <fcntl.h>
+#include <netdb.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <string>
+
+namespace tether {
+namespace {
+
+struct JsonlSettings {
+  std::string path = "frames.jsonl";  ///< "-": stdout; relative paths go into the run's output folder
+  std::string udp;                    ///< host:port: one datagram per frame instead of a file
+  bool include_initializing = false;
+};
+
+class JsonlSink : public Sink {
+ public:
+  static ParamTable parameters() {
+    const JsonlSettings d;
+    ParamTable t;
+    t.add_output_path("path", d.path, "output file (\"-\": stdout); relative paths go into the run's output folder");
+    t.add_string("udp", d.udp, "host:port to send each frame to as one UDP datagram, instead of the file (\"\": none)");
+    t.add_bool("include_initializing", d.include_initializing, "also write frames that have no pose yet");
+    return t;
+  }
+
+  ~JsonlSink() override { close_all(); }
+
+  Status configure(const Config& params, const ModuleContext& context) override {
+    try {
+      s_.path = params.get<std::string>("path");
+      s_.udp = params.get_or<std::string>("udp", "");
+      s_.include_initializing = params.get<bool>("include_initializing");
+    } catch (const ConfigError& e) {
+      return Status::error(Status::Code::kInvalidArgument, e.what());
+    }
+    if (!s_.udp.empty()) return open_udp();
+    if (s_.path == "-") {
+      fd_ = ::dup(STDOUT_FILENO);
+      where_ = "stdout";
+      return fd_ >= 0 ? Status::ok() : Status::error(Status::Code::kIoError, std::string("stdout: ") + std::strerror(errno));
+    }
+    std::filesystem::path path(s_.path);
+    if (path.is_relative() && !context.output_dir.empty()) path = std::filesystem::path(context.output_dir) / path;
+    std::error_code ec;
+    if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
+    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd_ < 0)
+      return Status::error(Status::Code::kIoError, path.string() + ": cannot open for writing: " + std::strerror(errno));
+    where_ = path.string();
+    return Status::ok();
+  }
+
+  Status write(const FrameOutput& frame) override {
+    if (frame.status == TrackingStatus::kInitializing && !s_.include_initializing) return Status::ok();
+    std::string line = to_json(frame).dump();
+    if (socket_ >= 0) {
+      // A datagram that is lost or refused (nobody listening yet) is the network's business: a
+      // robot's localization does not stop for its dashboard. The first failure is logged.
+      if (::send(socket_, line.data(), line.size(), 0) < 0 && errno != ECONNREFUSED && !warned_) {
+        warned_ = true;
+        spdlog::warn("{}: send failed: {} (frames keep being sent; this is not logged again)", where_, std::strerror(errno));
+      }
+      return Status::ok();
+    }
+    line.push_back('\n');
+    for (std::size_t done = 0; done < line.size();) {
+      const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0) return Status::error(Status::Code::kIoError, where_ + ": write failed: " + std::strerror(errno));
+      done += static_cast<std::size_t>(n);
+    }
+    return Status::ok();
+  }
+
+  Status finish() override {
+    const bool failed = fd_ >= 0 && ::close(fd_) != 0;
+    fd_ = -1;
+    close_all();
+    if (failed) return Status::error(Status::Code::kIoError, where_ + ": close failed: " + std::strerror(errno));
+    return Status::ok();
+  }
+
+  static nlohmann::json to_json(const FrameOutput& frame) {
+    const auto vec = [](const Vector3& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
+    const Eigen::Quaterniond q(frame.T_world_imu.linear());
+    nlohmann::json j;
+    j["index"] = frame.index;
+    j["stamp"] = frame.stamp;
+    j["status"] = to_string(frame.status);
+    j["position"] = vec(frame.T_world_imu.translation());
+    j["orientation"] = {q.x(), q.y(), q.z(), q.w()};
+    if (frame.covariance.isZero(0.0)) {
+      j["covariance"] = nullptr;
+    } else {
+      nlohmann::json c = nlohmann::json::array();
+      for (int r = 0; r < 6; ++r)
+        for (int k = 0; k < 6; ++k) c.push_back(frame.covariance(r, k));
+      j["covariance"] = c;
+    }
+    j["velocity"] = vec(frame.v_world);
+    j["acc_bias"] = vec(frame.acc_bias);
+    j["gyro_bias"] = vec(frame.gyro_bias);
+    j["points"] = frame.num_points;
+    j["frame_ms"] = frame.timings.total_ms;
+    return j;
+  }
+
+ private:
+  Status open_udp() {
+    const std::size_t colon = s_.udp.rfind(':');
+    if (colon == std::string::npos || colon == 0 || colon + 1 == s_.udp.size())
+      return Status::error(Status::Code::kInvalidArgument, "udp: '" + s_.udp + "' is not host:port (127.0.0.1:9870, say)");
+    const std::string host = s_.udp.substr(0, colon), port = s_.udp.substr(colon + 1);
+    addrinfo hints{};
+    hints.ai_family = AF_UNSPEC;
+    hints.ai_socktype = SOCK_DGRAM;
+    addrinfo* found = nullptr;
+    if (const int rc = ::getaddrinfo(host.c_str(), port.c_str(), &hints, &found); rc != 0)
+      return Status::error(Status::Code::kInvalidArgument, "udp: " + s_.udp + ": " + ::gai_strerror(rc));
+    Status status = Status::error(Status::Code::kIoError, "udp: " + s_.udp + ": no address to send to");
+    for (addrinfo* a = found; a != nullptr; a = a->ai_next) {
+      const int fd = ::socket(a->ai_family, a->ai_socktype | SOCK_CLOEXEC, a->ai_protocol);
+      if (fd < 0) continue;
+      if (::connect(fd, a->ai_addr, a->ai_addrlen) == 0) {  // a UDP connect only fixes where datagrams go
+        socket_ = fd;
+        status = Status::ok();
+        break;
+      }
+      status = Status::error(Status::Code::kIoError, "udp: " + s_.udp + ": " + std::strerror(errno));
+      ::close(fd);
+    }
+    ::freeaddrinfo(found);
+    where_ = "udp " + s_.udp;
+    return status;
+  }
+
+  void close_all() {
+    if (fd_ >= 0) ::close(fd_);
+    if (socket_ >= 0) ::close(socket_);
+    fd_ = socket_ = -1;
+  }
+
+  JsonlSettings s_;
+  std::string where_;
+  int fd_ = -1, socket_ = -1;
+  bool warned_ = false;
+};
+
+}  // namespace
+}  // namespace tether
+
+TETHER_MODULE(tether::Sink, tether::JsonlSink, "jsonl", "0.1.0",
+              "writes one JSON object per frame (pose, covariance, velocity, biases, status) to a file, stdout or UDP")
