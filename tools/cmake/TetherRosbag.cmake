@@ -29,3 +29,18 @@ else()
   set(TETHER_ROSBAG_FOUND ON)
   list(APPEND TETHER_ROSBAG_LIBRARIES Boost::filesystem)
 endif()
+
+# What source/rosbag's own reader needs (bag_reader.cpp: no rosbag_storage, no roscpp): the chunk
+# decompressors, liblz4-dev (rosbag's roslz4 writes LZ4 frames, which liblz4 reads) and libbz2-dev.
+# Sets TETHER_ROS1_READER_FOUND, TETHER_ROS1_READER_INCLUDE_DIRS and TETHER_ROS1_READER_LIBRARIES.
+find_path(ROS1_READER_INCLUDE_LZ4 lz4frame.h)
+find_path(ROS1_READER_INCLUDE_BZ2 bzlib.h)
+find_library(ROS1_READER_LIB_LZ4 lz4)
+set(TETHER_ROS1_READER_INCLUDE_DIRS ${ROS1_READER_INCLUDE_LZ4} ${ROS1_READER_INCLUDE_BZ2})
+list(REMOVE_DUPLICATES TETHER_ROS1_READER_INCLUDE_DIRS)
+set(TETHER_ROS1_READER_LIBRARIES ${ROS1_READER_LIB_LZ4} ${ROSBAG_LIB_bz2})
+if("${TETHER_ROS1_READER_INCLUDE_DIRS};${TETHER_ROS1_READER_LIBRARIES}" MATCHES "NOTFOUND")
+  set(TETHER_ROS1_READER_FOUND OFF)
+else()
+  set(TETHER_ROS1_READER_FOUND ON)
+endif()

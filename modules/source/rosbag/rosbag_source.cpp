@@ -1,6 +1,5 @@
 // source/rosbag: replays a ROS 1 bag (format 2.0: uncompressed, bz2 or lz4 chunks) without a ROS
-// installation, through Debian's rosbag_storage and the message headers of sensor_msgs,
-// nav_msgs and geometry_msgs.
+// installation: bag_reader.hpp reads the file, ros1_messages.hpp the messages.
 //
 //  - points: sensor_msgs/PointCloud2, x y z (float32 or float64), intensity (or reflectivity),
 //    ring, and the per-point time of the common drivers, turned into seconds relative to the
@@ -12,11 +11,13 @@
 //    in the world.
 //  - the extrinsic: when /tf_static (tf2_msgs/TFMessage) connects the IMU's frame_id to the
 //    clouds', SourceInfo::T_imu_lidar is that transform (a pipeline's `extrinsics` still wins).
-// rosbag_storage trusts every length and offset in the file: bag_check.hpp checks each record first.
+// Messages are read in record time order, as rosbag::View gives them; a cloud's bytes are decoded
+// where they lie in the reader's chunk buffer, never copied.
 // Every event carries its message's header stamp. A bag is ordered by receive time, so a small
 // reorder buffer (`reorder_window` seconds of header time) puts the events in stamp order; what comes
 // later than that is dropped and counted.
-#include "bag_check.hpp"
+#include "bag_reader.hpp"
+#include "ros1_messages.hpp"
 
 #include <tether/io.hpp>
 #include <tether/log.hpp>
@@ -24,16 +25,9 @@
 #include <tether/recorded_topics.hpp>
 #include <tether/source.hpp>
 
-#include <geometry_msgs/PoseStamped.h>
-#include <nav_msgs/Odometry.h>
-#include <rosbag/bag.h>
-#include <rosbag/view.h>
-#include <sensor_msgs/Imu.h>
-#include <sensor_msgs/PointCloud2.h>
-#include <tf2_msgs/TFMessage.h>
-
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -58,21 +52,27 @@ struct RosbagSettings {
   double reorder_window = 0.5;                 ///< [s] of header time
 };
 
-constexpr const char* kPointCloud2 = "sensor_msgs/PointCloud2";
-constexpr const char* kImu = "sensor_msgs/Imu";
-constexpr const char* kOdometry = "nav_msgs/Odometry";
-constexpr const char* kPoseStamped = "geometry_msgs/PoseStamped";
-constexpr const char* kTfMessage = "tf2_msgs/TFMessage";
+constexpr const char* kPointCloud2 = ros1::kPointCloud2.name;
+constexpr const char* kImu = ros1::kImu.name;
+constexpr const char* kOdometry = ros1::kOdometry.name;
+constexpr const char* kPoseStamped = ros1::kPoseStamped.name;
+constexpr const char* kTfMessage = ros1::kTfMessage.name;
 
-double stamp_seconds(const ros::Time& t) { return static_cast<double>(t.sec) + 1e-9 * static_cast<double>(t.nsec); }
+constexpr std::uint64_t kNsPerSecond = 1000000000u;
 
-Isometry3 pose_of(const geometry_msgs::Pose& p) {
-  Isometry3 T = Isometry3::Identity();
-  T.translation() = Vector3(p.position.x, p.position.y, p.position.z);
-  Eigen::Quaterniond q(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z);
-  T.linear() = q.normalized().toRotationMatrix();
-  return T;
+/// A record time [ns] in seconds, as ros::Time::toSec computes it.
+double seconds(std::uint64_t ns) {
+  return ros1::stamp_seconds(static_cast<std::uint32_t>(ns / kNsPerSecond), static_cast<std::uint32_t>(ns % kNsPerSecond));
 }
+
+/// [ns] of a duration [s] >= 0, rounded as ros::Duration(double) does; saturates past any bag's times.
+std::uint64_t duration_ns(double s) {
+  if (!(s < 4294967296.0)) return std::numeric_limits<std::uint64_t>::max() / 2;  // beyond ros::Time's uint32 seconds
+  const double whole = std::floor(s);
+  return static_cast<std::uint64_t>(whole) * kNsPerSecond + static_cast<std::uint64_t>(std::llround((s - whole) * 1e9));
+}
+
+bool is_a(const ros1::Connection& c, const ros1::MessageType& type) { return ros1::is_a(c.type, c.md5sum, type); }
 
 class RosbagSource : public Source {
  public:
@@ -121,15 +121,11 @@ class RosbagSource : public Source {
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
-    if (Status s = check_.open(s_.path); !s) return s;
     try {
-      bag_.open(s_.path, rosbag::bagmode::Read);
-    } catch (const rosbag::BagException& e) {
-      return Status::error(Status::Code::kIoError, s_.path + ": cannot read as a ROS 1 bag: " + e.what());
-    }
-    try {
+      if (Status s = bag_.open(s_.path); !s) return s;
+      warn_left_out(bag_);
       return select_topics();
-    } catch (const std::exception& e) {  // rosbag::BagException, and what bag_check.cpp did not foresee
+    } catch (const std::exception& e) {  // what the reader did not foresee (std::bad_alloc and the like)
       return Status::error(Status::Code::kIoError, s_.path + ": " + e.what());
     }
   }
@@ -140,9 +136,7 @@ class RosbagSource : public Source {
     if (!file_starts_with(path, "#ROSBAG V")) return Status::error(Status::Code::kUnsupported, path + ": not a ROS 1 bag");
     try {
       return describe_bag(path, summary);
-    } catch (const rosbag::BagException& e) {
-      return Status::error(Status::Code::kIoError, path + ": " + e.what());
-    } catch (const ros::Exception& e) {
+    } catch (const std::exception& e) {
       return Status::error(Status::Code::kIoError, path + ": " + e.what());
     }
   }
@@ -150,11 +144,7 @@ class RosbagSource : public Source {
   Status next(Event& event) override {
     try {
       if (Status s = fill(); !s) return s;
-    } catch (const rosbag::BagException& e) {
-      return Status::error(Status::Code::kIoError, s_.path + ": " + e.what());
-    } catch (const ros::Exception& e) {  // a message that does not deserialize as its type
-      return Status::error(Status::Code::kIoError, s_.path + ": message " + std::to_string(message_index_) + ": " + e.what());
-    } catch (const std::exception& e) {  // what bag_check.cpp did not foresee (std::bad_alloc and the like)
+    } catch (const std::exception& e) {  // what the reader did not foresee (std::bad_alloc and the like)
       return Status::error(Status::Code::kIoError, s_.path + ": message " + std::to_string(message_index_) + ": " + e.what());
     }
     if (events_.pop(event)) return Status::ok();
@@ -170,49 +160,73 @@ class RosbagSource : public Source {
   }
 
  private:
-  static Status describe_bag(const std::string& path, RecordingSummary& summary) {
-    ros1::BagCheck check;  // what rosbag_storage will read is checked first, as in configure()
-    if (Status s = check.open(path); !s) return s;
-    rosbag::Bag bag;
-    bag.open(path, rosbag::bagmode::Read);
-    summary.bytes = file_size(path);
-    const ros::Time zero(0, 0);
-    rosbag::View all(bag, zero, ros::TIME_MAX);
+  /// rosbag_storage said so, once per message, on the console.
+  static void warn_left_out(const ros1::BagReader& bag) {
+    if (bag.left_out_at_zero() > 0)
+      spdlog::warn("{}: {} messages recorded at time 0 (before ros::TIME_MIN) left out, as rosbag leaves them out", bag.path(),
+                   bag.left_out_at_zero());
+  }
+
+  /// The topics that have messages, each with its first (`first`) or last connection's type: a
+  /// topic recorded with several types has that one, and messages of another type on it are an
+  /// error when read.
+  static std::map<std::string, std::string> topic_types(const ros1::BagReader& bag, bool first) {
     std::map<std::string, std::string> topics;
-    for (const rosbag::ConnectionInfo* c : all.getConnections()) topics[c->topic] = c->datatype;
-    summary.format = "ROS 1 bag v" + std::to_string(bag.getMajorVersion()) + "." + std::to_string(bag.getMinorVersion());
+    for (const ros1::Connection& c : bag.connections()) {
+      if (c.count == 0) continue;
+      if (first) {
+        topics.emplace(c.topic, c.type);
+      } else {
+        topics[c.topic] = c.type;
+      }
+    }
+    return topics;
+  }
+
+  static Status describe_bag(const std::string& path, RecordingSummary& summary) {
+    ros1::BagReader bag;
+    if (Status s = bag.open(path); !s) return s;
+    summary.bytes = file_size(path);
+    const std::map<std::string, std::string> topics = topic_types(bag, false);
+    summary.format = "ROS 1 bag v2.0";
     std::vector<std::string> clouds, imus, references;
     for (const auto& [topic, type] : topics) {
-      rosbag::View view(bag, rosbag::TopicQuery(topic), zero, ros::TIME_MAX);
       StreamSummary stream;
       stream.name = topic;
       stream.type = type;
-      stream.count = view.size();
+      std::uint64_t first = std::numeric_limits<std::uint64_t>::max(), last = 0;
+      for (const ros1::Connection& c : bag.connections()) {
+        if (c.topic != topic || c.count == 0) continue;
+        stream.count += c.count;
+        first = std::min(first, c.first_ns);
+        last = std::max(last, c.last_ns);
+      }
       if (stream.count > 0) {
-        stream.first = stamp_seconds(view.getBeginTime());
-        stream.last = stamp_seconds(view.getEndTime());
+        stream.first = seconds(first);
+        stream.last = seconds(last);
       }
       if (type == kPointCloud2) {
         clouds.push_back(topic);
-        for (const rosbag::MessageInstance& m : view) {
-          if (Status s = check.check_message(m.getTime().sec, m.getTime().nsec); !s) return s;
-          boost::shared_ptr<sensor_msgs::PointCloud2> msg;
+        ros1::BagReader::Query query = bag.query({topic});
+        ros1::MessageView m;
+        if (Status s = bag.next(query, m); !s && s.code() != Status::Code::kEndOfStream) {
+          return s;
+        } else if (s && is_a(*m.connection, ros1::kPointCloud2)) {
+          PackedCloud packed;
+          std::string frame;
           try {
-            msg = m.instantiate<sensor_msgs::PointCloud2>();
-          } catch (const ros::Exception& e) {
+            ros1::MessageReader r(m.data, m.size);
+            ros1::read_point_cloud(r, packed, &frame);
+          } catch (const ros1::MessageError& e) {
             return Status::error(Status::Code::kParseError, path + ": " + topic + " message 1: " + e.what());
           }
-          if (msg) {
-            stream.details = describe_packed_cloud(packed_of(*msg), {});
-            stream.details.push_back("header stamp " + std::to_string(stamp_seconds(msg->header.stamp)) + " s, frame '" +
-                                     msg->header.frame_id + "'");
-          }
-          break;
+          stream.details = describe_packed_cloud(packed, {});
+          stream.details.push_back("header stamp " + std::to_string(packed.stamp) + " s, frame '" + frame + "'");
         }
       } else if (type == kImu) {
         imus.push_back(topic);
         std::vector<double> norms;
-        if (Status s = first_acc_norms(bag, check, topic, zero, ros::TIME_MAX, norms); !s) return s;
+        if (Status s = first_acc_norms(bag, topic, 0, std::numeric_limits<std::uint64_t>::max(), norms); !s) return s;
         if (accelerometer_scale(std::move(norms)) != 1.0)
           stream.details.push_back("the accelerometer reads about 1 at its start: in g (acc_unit: auto takes it so)");
       } else if (type == kOdometry || type == kPoseStamped) {
@@ -221,9 +235,9 @@ class RosbagSource : public Source {
       summary.streams.push_back(std::move(stream));
     }
     summary.notes = recording_notes(clouds, imus, references);
-    if (topics.count("/tf_static") && topics.at("/tf_static") == "tf2_msgs/TFMessage") {
+    if (topics.count("/tf_static") && topics.at("/tf_static") == kTfMessage) {
       StaticTransforms tf;
-      if (Status s = static_transforms(bag, check, "/tf_static", tf); !s) return s;
+      if (Status s = static_transforms(bag, "/tf_static", tf); !s) return s;
       for (const std::string& line : tf.describe()) summary.notes.push_back("static transform " + line);
     }
     std::string yaml = "source:\n  module: rosbag\n  path: " + path + "\n";
@@ -235,15 +249,8 @@ class RosbagSource : public Source {
   }
 
   Status select_topics() {
-    // rosbag::View's default range starts at ros::TIME_MIN, one nanosecond after zero: a bag of
-    // simulated time whose first messages are stamped 0 would lose them.
-    const ros::Time zero(0, 0);
-    rosbag::View all(bag_, zero, ros::TIME_MAX);
-    std::map<std::string, std::string> topics;
-    // A topic recorded with several types has its first connection's; messages of another type on
-    // it are an error when read.
-    for (const rosbag::ConnectionInfo* c : all.getConnections()) topics.emplace(c->topic, c->datatype);
-    if (all.size() == 0) return Status::error(Status::Code::kInsufficientData, s_.path + ": the bag holds no messages");
+    const std::map<std::string, std::string> topics = topic_types(bag_, true);
+    if (bag_.message_count() == 0) return Status::error(Status::Code::kInsufficientData, s_.path + ": the bag holds no messages");
     if (Status s = choose_topic(topics, {kPointCloud2}, "points_topic", s_.path, s_.points_topic, true); !s) return s;
     if (s_.imu_topic == "none") {
       s_.imu_topic.clear();
@@ -261,63 +268,61 @@ class RosbagSource : public Source {
                                  " is a tf2_msgs/TFMessage: reference_frame must name the child frame whose pose it is "
                                  "(base_link, say)");
     }
-    const ros::Time begin = all.getBeginTime() + ros::Duration(s_.start);
-    const ros::Time bag_end = all.getEndTime();
+    const std::uint64_t begin = bag_.first_ns() + duration_ns(s_.start);
+    const std::uint64_t bag_end = bag_.last_ns();
     if (begin > bag_end)
       return Status::error(Status::Code::kInvalidArgument, s_.path + ": start " + std::to_string(s_.start) +
                                                                " s is after the bag's end (" +
-                                                               std::to_string((bag_end - all.getBeginTime()).toSec()) + " s)");
-    const ros::Time end = s_.duration > 0.0 ? std::min(bag_end, begin + ros::Duration(s_.duration)) : bag_end;
+                                                               std::to_string(seconds(bag_end - bag_.first_ns())) + " s)");
+    const std::uint64_t end = s_.duration > 0.0 ? std::min(bag_end, begin + duration_ns(s_.duration)) : bag_end;
     std::vector<std::string> wanted = {s_.points_topic};
     if (!s_.imu_topic.empty()) wanted.push_back(s_.imu_topic);
     if (!s_.reference_topic.empty()) wanted.push_back(s_.reference_topic);
-    view_ = std::make_unique<rosbag::View>(bag_, rosbag::TopicQuery(wanted), begin, end);
-    it_ = view_->begin();
+    query_ = bag_.query(wanted, begin, end);
     if (Status s = decide_acc_scale(begin, end); !s) return s;
 
     if (Status s = read_extrinsic(topics); !s) return s;
-    rosbag::View scans(bag_, rosbag::TopicQuery(s_.points_topic), begin, end);
-    info_.num_scans = scans.size();
-    info_.duration = (end - begin).toSec();
-    info_.description = "rosbag " + s_.path + " (" + std::to_string(scans.size()) + " scans on " + s_.points_topic +
+    const std::size_t scans = bag_.query({s_.points_topic}, begin, end).size();
+    info_.num_scans = scans;
+    info_.duration = seconds(end - begin);
+    info_.description = "rosbag " + s_.path + " (" + std::to_string(scans) + " scans on " + s_.points_topic +
                         (s_.imu_topic.empty() ? ", no IMU" : ", IMU on " + s_.imu_topic) +
                         (s_.reference_topic.empty() ? "" : ", reference on " + s_.reference_topic) + ")";
     if (s_.imu_topic.empty()) spdlog::warn("{}: no sensor_msgs/Imu topic: scans only", s_.path);
     return Status::ok();
   }
 
-  static Status static_transforms(const rosbag::Bag& bag, ros1::BagCheck& check, const std::string& topic, StaticTransforms& tf) {
-    rosbag::View view(bag, rosbag::TopicQuery(topic), ros::Time(0, 0), ros::TIME_MAX);
-    for (const rosbag::MessageInstance& m : view) {
-      if (Status s = check.check_message(m.getTime().sec, m.getTime().nsec); !s) return s;
-      boost::shared_ptr<tf2_msgs::TFMessage> msg;
+  static Status static_transforms(ros1::BagReader& bag, const std::string& topic, StaticTransforms& tf) {
+    ros1::BagReader::Query query = bag.query({topic});
+    for (ros1::MessageView m;;) {
+      if (Status s = bag.next(query, m); !s) return s.code() == Status::Code::kEndOfStream ? Status::ok() : s;
+      if (!is_a(*m.connection, ros1::kTfMessage)) continue;  // no transforms from it
+      std::vector<ros1::StampedTransform> transforms;
       try {
-        msg = m.instantiate<tf2_msgs::TFMessage>();
-      } catch (const ros::Exception&) {  // not a TFMessage: no transforms from it
+        ros1::MessageReader r(m.data, m.size);
+        transforms = ros1::read_transforms(r);
+      } catch (const ros1::MessageError&) {  // not a TFMessage after all: no transforms from it
+        continue;
       }
-      if (!msg) continue;
-      for (const geometry_msgs::TransformStamped& t : msg->transforms) {
-        Isometry3 T = Isometry3::Identity();
-        T.translation() = Vector3(t.transform.translation.x, t.transform.translation.y, t.transform.translation.z);
-        const auto& q = t.transform.rotation;
-        T.linear() = Eigen::Quaterniond(q.w, q.x, q.y, q.z).normalized().toRotationMatrix();
-        if (T.matrix().allFinite()) tf.add(t.header.frame_id, t.child_frame_id, T);
+      for (const ros1::StampedTransform& t : transforms) {
+        if (t.T_parent_child.matrix().allFinite()) tf.add(t.parent, t.child, t.T_parent_child);
       }
     }
-    return Status::ok();
   }
 
-  /// The frame_id of the topic's first message ("" when it has none that reads as `Message`).
-  template <typename Message>
-  static Status first_frame(const rosbag::Bag& bag, ros1::BagCheck& check, const std::string& topic, std::string& frame) {
-    rosbag::View view(bag, rosbag::TopicQuery(topic), ros::Time(0, 0), ros::TIME_MAX);
-    for (const rosbag::MessageInstance& m : view) {
-      if (Status s = check.check_message(m.getTime().sec, m.getTime().nsec); !s) return s;
-      try {
-        if (const auto msg = m.instantiate<Message>()) frame = msg->header.frame_id;
-      } catch (const ros::Exception&) {  // an error once convert() reaches it
-      }
-      break;
+  /// The frame_id of the topic's first message ("" when it does not read as a `type`).
+  template <typename Read>
+  static Status first_frame(ros1::BagReader& bag, const std::string& topic, const ros1::MessageType& type, Read read,
+                            std::string& frame) {
+    ros1::BagReader::Query query = bag.query({topic});
+    ros1::MessageView m;
+    if (Status s = bag.next(query, m); !s) return s.code() == Status::Code::kEndOfStream ? Status::ok() : s;
+    if (!is_a(*m.connection, type)) return Status::ok();
+    try {
+      ros1::MessageReader r(m.data, m.size);
+      read(r, frame);
+    } catch (const ros1::MessageError&) {  // an error once convert() reaches it
+      frame.clear();
     }
     return Status::ok();
   }
@@ -330,9 +335,14 @@ class RosbagSource : public Source {
     StaticTransforms& tf = static_tf_;
     std::string lidar;
     std::string& imu = imu_frame_;
-    if (Status s = static_transforms(bag_, check_, s_.tf_static_topic, tf); !s) return s;
-    if (Status s = first_frame<sensor_msgs::PointCloud2>(bag_, check_, s_.points_topic, lidar); !s) return s;
-    if (Status s = first_frame<sensor_msgs::Imu>(bag_, check_, s_.imu_topic, imu); !s) return s;
+    if (Status s = static_transforms(bag_, s_.tf_static_topic, tf); !s) return s;
+    const auto cloud_frame = [](ros1::MessageReader& r, std::string& frame) {
+      PackedCloud packed;
+      ros1::read_point_cloud(r, packed, &frame);
+    };
+    const auto imu_frame = [](ros1::MessageReader& r, std::string& frame) { ros1::read_imu(r, &frame); };
+    if (Status s = first_frame(bag_, s_.points_topic, ros1::kPointCloud2, cloud_frame, lidar); !s) return s;
+    if (Status s = first_frame(bag_, s_.imu_topic, ros1::kImu, imu_frame, imu); !s) return s;
     if (const auto T = tf.lookup(imu, lidar); T && !lidar.empty() && !imu.empty()) {
       info_.T_imu_lidar = *T;
       spdlog::info("{}: extrinsic {} -> {} from {}", s_.path, imu, lidar, s_.tf_static_topic);
@@ -343,11 +353,11 @@ class RosbagSource : public Source {
   }
 
   // Drivers that publish the accelerometer in g (Livox among them) read about 1 at rest.
-  Status decide_acc_scale(const ros::Time& begin, const ros::Time& end) {
+  Status decide_acc_scale(std::uint64_t begin, std::uint64_t end) {
     acc_scale_ = s_.acc_unit == "g" ? kStandardGravity : 1.0;
     if (s_.acc_unit != "auto" || s_.imu_topic.empty()) return Status::ok();
     std::vector<double> norms;
-    if (Status s = first_acc_norms(bag_, check_, s_.imu_topic, begin, end, norms); !s) return s;
+    if (Status s = first_acc_norms(bag_, s_.imu_topic, begin, end, norms); !s) return s;
     acc_scale_ = accelerometer_scale(std::move(norms));
     if (acc_scale_ != 1.0)
       spdlog::info("{}: {} reads about 1 at its start: accelerometer taken in g (acc_unit: m/s2 to override)", s_.path,
@@ -355,21 +365,22 @@ class RosbagSource : public Source {
     return Status::ok();
   }
 
-  static Status first_acc_norms(const rosbag::Bag& bag, ros1::BagCheck& check, const std::string& topic, const ros::Time& begin,
-                                const ros::Time& end, std::vector<double>& norms) {
-    rosbag::View imu(bag, rosbag::TopicQuery(topic), begin, end);
-    for (const rosbag::MessageInstance& m : imu) {
-      if (Status s = check.check_message(m.getTime().sec, m.getTime().nsec); !s) return s;
-      boost::shared_ptr<sensor_msgs::Imu> msg;
+  static Status first_acc_norms(ros1::BagReader& bag, const std::string& topic, std::uint64_t begin, std::uint64_t end,
+                                std::vector<double>& norms) {
+    ros1::BagReader::Query query = bag.query({topic}, begin, end);
+    for (ros1::MessageView m; norms.size() < kAccelerometerUnitSamples;) {
+      if (Status s = bag.next(query, m); !s) return s.code() == Status::Code::kEndOfStream ? Status::ok() : s;
+      if (!is_a(*m.connection, ros1::kImu)) continue;  // not an Imu: an error once convert() reaches it
+      ImuSample sample;
       try {
-        msg = m.instantiate<sensor_msgs::Imu>();
-      } catch (const ros::Exception&) {  // not an Imu after all: an error once convert() reaches it
+        ros1::MessageReader r(m.data, m.size);
+        sample = ros1::read_imu(r);
+      } catch (const ros1::MessageError&) {
+        continue;
       }
-      if (!msg) continue;
-      const auto& a = msg->linear_acceleration;
-      const double norm = std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z);
+      const Vector3& a = sample.acc;
+      const double norm = std::sqrt(a.x() * a.x() + a.y() * a.y() + a.z() * a.z());
       if (std::isfinite(norm)) norms.push_back(norm);  // a NaN would break nth_element's ordering
-      if (norms.size() >= kAccelerometerUnitSamples) break;
     }
     return Status::ok();
   }
@@ -378,72 +389,65 @@ class RosbagSource : public Source {
   // stamped reorder_window later than it has been read (header stamps, not the bag's receive
   // times, which may be on another clock).
   Status fill() {
-    while (it_ != view_->end()) {
-      if (events_.ready()) break;
-      const rosbag::MessageInstance& m = *it_;
+    while (!events_.ready()) {
+      ros1::MessageView m;
+      if (Status s = bag_.next(query_, m); !s) return s.code() == Status::Code::kEndOfStream ? Status::ok() : s;
       ++message_index_;
       try {
         if (Status s = convert(m); !s) return s;
-      } catch (const ros::Exception& e) {  // bytes that are not what their connection says
-        return Status::error(Status::Code::kParseError, s_.path + ": " + m.getTopic() + " message " +
+      } catch (const ros1::MessageError& e) {  // bytes that are not what their connection says
+        return Status::error(Status::Code::kParseError, s_.path + ": " + m.connection->topic + " message " +
                                                             std::to_string(message_index_) + " does not deserialize as a " +
-                                                            m.getDataType() + ": " + e.what());
+                                                            m.connection->type + ": " + e.what());
       }
-      ++it_;
     }
     return Status::ok();
   }
 
-  Status convert(const rosbag::MessageInstance& m) {
-    const std::string& topic = m.getTopic();
+  Status convert(const ros1::MessageView& m) {
+    const ros1::Connection& c = *m.connection;
+    const std::string& topic = c.topic;
     const std::string where = s_.path + ": " + topic + " message " + std::to_string(message_index_);
-    if (Status s = check_.check_message(m.getTime().sec, m.getTime().nsec); !s) return s;
-    const std::string not_a = where + " is a " + m.getDataType() + ", not a ";  // a topic recorded with several types
+    const std::string not_a = where + " is a " + c.type + ", not a ";  // a topic recorded with several types
+    ros1::MessageReader r(m.data, m.size);
     if (topic == s_.points_topic) {
-      const auto msg = m.instantiate<sensor_msgs::PointCloud2>();
-      if (!msg) return Status::error(Status::Code::kParseError, not_a + kPointCloud2);
+      if (!is_a(c, ros1::kPointCloud2)) return Status::error(Status::Code::kParseError, not_a + kPointCloud2);
+      ros1::read_point_cloud(r, packed_);
       auto cloud = std::make_shared<PointCloud>();
-      if (Status s = to_cloud(*msg, *cloud, where); !s) return s;
+      PointTimeOptions time;
+      time.field = s_.point_time;
+      time.stamp_at = s_.stamp_at;
+      if (Status s = decode_packed_cloud(packed_, time, where, *cloud, dropped_points_); !s) return s;
       Scan scan;
       scan.cloud = cloud;
       if (!events_.push(std::move(scan))) warn_late(where, cloud->stamp);
     } else if (topic == s_.imu_topic) {
-      const auto msg = m.instantiate<sensor_msgs::Imu>();
-      if (!msg) return Status::error(Status::Code::kParseError, not_a + kImu);
-      ImuSample sample;
-      sample.stamp = stamp_seconds(msg->header.stamp);
-      sample.acc = acc_scale_ * Vector3(msg->linear_acceleration.x, msg->linear_acceleration.y, msg->linear_acceleration.z);
-      sample.gyro = Vector3(msg->angular_velocity.x, msg->angular_velocity.y, msg->angular_velocity.z);
+      if (!is_a(c, ros1::kImu)) return Status::error(Status::Code::kParseError, not_a + kImu);
+      ImuSample sample = ros1::read_imu(r);
+      sample.acc *= acc_scale_;
       if (!sample.acc.allFinite() || !sample.gyro.allFinite()) {  // one bad sample: a driver's glitch
         if (dropped_imu_++ == 0) spdlog::warn("{}: non-finite IMU sample dropped (and any more, counted)", where);
         return Status::ok();
       }
       if (!events_.push(sample)) warn_late(where, sample.stamp);
     } else if (topic == s_.reference_topic) {
-      ReferencePose ref;
-      if (m.getDataType() == kTfMessage) {
-        const auto msg = m.instantiate<tf2_msgs::TFMessage>();
-        if (!msg) return Status::error(Status::Code::kParseError, not_a + kTfMessage);
-        for (const geometry_msgs::TransformStamped& t : msg->transforms) {
-          if (t.child_frame_id != s_.reference_frame) continue;
+      if (c.type == kTfMessage) {
+        if (!is_a(c, ros1::kTfMessage)) return Status::error(Status::Code::kParseError, not_a + kTfMessage);
+        for (const ros1::StampedTransform& t : ros1::read_transforms(r)) {
+          if (t.child != s_.reference_frame) continue;
           ReferencePose pose;
-          pose.stamp = stamp_seconds(t.header.stamp);
-          pose.T_world_imu = transform_of(t.transform) * child_to_imu(t.child_frame_id);
+          pose.stamp = t.stamp;
+          pose.T_world_imu = t.T_parent_child * child_to_imu(t.child);
           if (Status s = push_reference(pose, where); !s) return s;
         }
         return Status::ok();
       }
-      if (m.getDataType() == kOdometry) {
-        const auto msg = m.instantiate<nav_msgs::Odometry>();
-        if (!msg) return Status::error(Status::Code::kParseError, not_a + kOdometry);
-        ref.stamp = stamp_seconds(msg->header.stamp);
-        ref.T_world_imu = pose_of(msg->pose.pose) * child_to_imu(msg->child_frame_id);
-      } else {
-        const auto msg = m.instantiate<geometry_msgs::PoseStamped>();
-        if (!msg) return Status::error(Status::Code::kParseError, not_a + kPoseStamped);
-        ref.stamp = stamp_seconds(msg->header.stamp);
-        ref.T_world_imu = pose_of(msg->pose);
-      }
+      const bool odometry = c.type == kOdometry;
+      if (!is_a(c, odometry ? ros1::kOdometry : ros1::kPoseStamped))
+        return Status::error(Status::Code::kParseError, not_a + (odometry ? kOdometry : kPoseStamped));
+      std::string child;
+      ReferencePose ref = ros1::read_reference(r, odometry, &child);
+      if (odometry) ref.T_world_imu = ref.T_world_imu * child_to_imu(child);
       return push_reference(ref, where);
     }
     return Status::ok();
@@ -458,13 +462,6 @@ class RosbagSource : public Source {
     return Status::ok();
   }
 
-  static Isometry3 transform_of(const geometry_msgs::Transform& t) {
-    Isometry3 T = Isometry3::Identity();
-    T.translation() = Vector3(t.translation.x, t.translation.y, t.translation.z);
-    T.linear() = Eigen::Quaterniond(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z).normalized().toRotationMatrix();
-    return T;
-  }
-
   Isometry3 child_to_imu(const std::string& child) {
     return tether::child_to_imu(static_tf_, child, imu_frame_, s_.path, s_.tf_static_topic, warned_reference_frame_);
   }
@@ -477,37 +474,15 @@ class RosbagSource : public Source {
           where, stamp, s_.reorder_window);
   }
 
-  static PackedCloud packed_of(const sensor_msgs::PointCloud2& msg) {
-    PackedCloud packed;
-    packed.stamp = stamp_seconds(msg.header.stamp);
-    packed.height = msg.height;
-    packed.width = msg.width;
-    packed.point_step = msg.point_step;
-    packed.row_step = msg.row_step;
-    packed.is_bigendian = msg.is_bigendian;
-    for (const sensor_msgs::PointField& f : msg.fields) packed.fields.push_back({f.name, f.offset, f.datatype, f.count});
-    packed.data = msg.data.data();
-    packed.data_size = msg.data.size();
-    return packed;
-  }
-
-  Status to_cloud(const sensor_msgs::PointCloud2& msg, PointCloud& cloud, const std::string& where) {
-    PointTimeOptions time;
-    time.field = s_.point_time;
-    time.stamp_at = s_.stamp_at;
-    return decode_packed_cloud(packed_of(msg), time, where, cloud, dropped_points_);
-  }
-
   RosbagSettings s_;
   StampOrderedEvents events_{0.5};
   SourceInfo info_;
-  rosbag::Bag bag_;
-  std::unique_ptr<rosbag::View> view_;
-  rosbag::View::iterator it_;
+  ros1::BagReader bag_;
+  ros1::BagReader::Query query_;  ///< the messages next() reads
+  PackedCloud packed_;            ///< the cloud being decoded (its fields keep their capacity)
   double acc_scale_ = 1.0;
   std::size_t message_index_ = 0;
   std::size_t dropped_points_ = 0, dropped_imu_ = 0, dropped_poses_ = 0;
-  ros1::BagCheck check_;
   StaticTransforms static_tf_;  ///< the bag's /tf_static
   std::string imu_frame_;       ///< the IMU samples' frame_id
   bool warned_reference_frame_ = false;
