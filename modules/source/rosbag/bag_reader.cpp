@@ -9,8 +9,10 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <map>
+#include <new>
 #include <set>
 #include <string_view>
 
@@ -154,10 +156,25 @@ struct BagReader::Record {
   std::uint32_t data_size = 0;
 };
 
+// Chunks take MiBs: in 2 MiB pages, where the kernel gives them (transparent huge pages on
+// request), a new buffer costs a fault per 2 MiB, not per 4 KiB. Faults measured 20 to 35 us a
+// page on the 2-core VM: 32 MiB of new 4 KiB pages took longer than decompressing them.
+namespace {
+
+constexpr std::size_t kBufferPage = 2u << 20;
+
+std::size_t in_pages(std::size_t n) { return (n + kBufferPage - 1) / kBufferPage * kBufferPage; }
+
+}  // namespace
+
+void BagReader::Buffer::Free::operator()(std::uint8_t* p) const { std::free(p); }
+
 void BagReader::Buffer::grow(std::size_t n, std::size_t keep) {
   if (n <= capacity) return;
-  const std::size_t grown = std::max(n, capacity + capacity / 2);
-  std::unique_ptr<std::uint8_t[]> more(new std::uint8_t[grown]);  // not value-initialized: no zero-filling
+  const std::size_t grown = in_pages(std::max(n, capacity + capacity / 2));
+  std::unique_ptr<std::uint8_t, Free> more(static_cast<std::uint8_t*>(std::aligned_alloc(kBufferPage, grown)));
+  if (!more) throw std::bad_alloc();
+  ::madvise(more.get(), grown, MADV_HUGEPAGE);  // a hint: without huge pages, 4 KiB ones
   if (keep > 0) std::memcpy(more.get(), bytes.get(), keep);
   bytes = std::move(more);
   capacity = grown;
@@ -433,41 +450,69 @@ Status BagReader::next(Query& q, MessageView& message) {
   if (q.next_ == q.end_) return Status::error(Status::Code::kEndOfStream, path_ + ": no more messages");
   const Entry& e = entries_[q.next_++];
   if (Status s = load_chunk(e.chunk); !s) return s;
+  const Loaded& loaded = cache_[current_];
   message.connection = &connections_[e.connection];
   message.time_ns = e.time_ns;
-  message.data = chunk_ + located_[e.slot].data_at;
-  message.size = located_[e.slot].size;
+  message.data = loaded.bytes.bytes.get() + loaded.located[e.slot].data_at;
+  message.size = loaded.located[e.slot].size;
   return Status::ok();
 }
 
 Status BagReader::load_chunk(std::uint32_t chunk) {
-  if (loaded_ == chunk) return Status::ok();
-  loaded_ = kNone;
-  if (Status s = decompress(chunks_[chunk]); !s) return s;
-  if (Status s = check_records(chunks_[chunk]); !s) return s;
-  loaded_ = chunk;
+  ++clock_;
+  if (!cache_.empty() && cache_[current_].chunk == chunk) {
+    cache_[current_].used = clock_;
+    return Status::ok();
+  }
+  for (std::size_t i = 0; i < cache_.size(); ++i) {
+    if (cache_[i].chunk != chunk) continue;
+    current_ = i;
+    cache_[i].used = clock_;
+    return Status::ok();
+  }
+  // The least recently read out until this one fits; the last one out lends its buffer.
+  const std::size_t need = in_pages(chunks_[chunk].uncompressed);
+  while (!cache_.empty() && cached_bytes_ + need > kCacheBytes) {
+    const auto oldest =
+        std::min_element(cache_.begin(), cache_.end(), [](const Loaded& x, const Loaded& y) { return x.used < y.used; });
+    cached_bytes_ -= in_pages(oldest->size);
+    spare_ = std::move(oldest->bytes);
+    cache_.erase(oldest);
+  }
+  Loaded loaded;
+  loaded.bytes = std::move(spare_);
+  Status s = decompress(chunks_[chunk], loaded);
+  if (s) s = check_records(chunks_[chunk], loaded);
+  if (!s) {
+    spare_ = std::move(loaded.bytes);
+    return s;
+  }
+  loaded.chunk = chunk;
+  loaded.used = clock_;
+  cached_bytes_ += in_pages(loaded.size);
+  cache_.push_back(std::move(loaded));
+  current_ = cache_.size() - 1;
   return Status::ok();
 }
 
-Status BagReader::decompress(const Chunk& chunk) {
+Status BagReader::decompress(const Chunk& chunk, Loaded& into) {
   const std::string sizes = std::to_string(chunk.compressed) + " bytes to " + std::to_string(chunk.uncompressed);
   const bool none = chunk.compression == "none";  // open() checked that its two sizes agree
-  Buffer& read = none ? buffer_ : compressed_;
+  Buffer& read = none ? into.bytes : compressed_;
   read.grow(std::max<std::size_t>(chunk.compressed, 1), 0);
   if (!read_at(fd_, chunk.data_at, read.bytes.get(), chunk.compressed))
     return Status::error(Status::Code::kIoError, path_ + ": cannot read the chunk at byte " + std::to_string(chunk.at));
   if (none) {
-    chunk_ = buffer_.bytes.get();
-    chunk_size_ = chunk.compressed;
+    into.size = chunk.compressed;
     return Status::ok();
   }
   const std::uint8_t* src = compressed_.bytes.get();
   std::size_t size = 0;
   if (chunk.compression == "bz2") {
     std::string why;
-    const auto grow = [this](std::size_t n, std::size_t keep) {
-      buffer_.grow(n, keep);
-      return buffer_.bytes.get();
+    const auto grow = [&into](std::size_t n, std::size_t keep) {
+      into.bytes.grow(n, keep);
+      return into.bytes.bytes.get();
     };
     if (!bz2_decompress(src, chunk.compressed, chunk.uncompressed, grow, size, why))
       return malformed(chunk.at, "a bz2 chunk (" + sizes + ") does not decompress: " + why);
@@ -475,7 +520,7 @@ Status BagReader::decompress(const Chunk& chunk) {
     if (!lz4_) lz4_ = std::make_unique<Lz4>();
     if (lz4_->dctx == nullptr) return malformed(chunk.at, "an lz4 chunk (" + sizes + ") does not decompress: no lz4 context");
     const std::size_t room = std::size_t{chunk.uncompressed} + kLz4MaxBlock;
-    buffer_.grow(room, 0);
+    into.bytes.grow(room, 0);
     // A frame with a content checksum (roslz4 always writes one: FLG bit 2) is checked here, after
     // decoding, faster than liblz4 checks it.
     const bool content_checksum = chunk.compressed >= 5 && (src[4] & 0x04) != 0;
@@ -485,7 +530,7 @@ Status BagReader::decompress(const Chunk& chunk) {
     std::size_t done_in = 0, rc = 0;
     for (;;) {
       std::size_t out = room - size, in = chunk.compressed - done_in;
-      rc = LZ4F_decompress(lz4_->dctx, buffer_.bytes.get() + size, &out, src + done_in, &in, &options);
+      rc = LZ4F_decompress(lz4_->dctx, into.bytes.bytes.get() + size, &out, src + done_in, &in, &options);
       done_in += in;
       size += out;
       if (LZ4F_isError(rc) || rc == 0 || (in == 0 && out == 0)) break;  // an error, the frame's end, or no progress
@@ -497,14 +542,13 @@ Status BagReader::decompress(const Chunk& chunk) {
     if (rc != 0)
       return malformed(chunk.at, "an lz4 chunk (" + sizes + ") does not decompress: " +
                                      (size == room ? "more than the chunk claims" : "the lz4 data ends before its frame does"));
-    if (kCheckLz4Checksum && content_checksum && xxh32(buffer_.bytes.get(), size) != load<std::uint32_t>(src + done_in - 4))
+    if (kCheckLz4Checksum && content_checksum && xxh32(into.bytes.bytes.get(), size) != load<std::uint32_t>(src + done_in - 4))
       return malformed(chunk.at, "an lz4 chunk (" + sizes + ") does not decompress: its content checksum does not match");
   }
   if (size != chunk.uncompressed)
     return malformed(chunk.at, "a " + chunk.compression + " chunk claims " + std::to_string(chunk.uncompressed) +
                                    " bytes uncompressed and holds " + std::to_string(size));
-  chunk_ = buffer_.bytes.get();
-  chunk_size_ = chunk.uncompressed;
+  into.size = chunk.uncompressed;
   return Status::ok();
 }
 
@@ -512,17 +556,18 @@ Status BagReader::decompress(const Chunk& chunk) {
 // offset, records of <u32 header length><header><u32 data length>, skipping message definition
 // and connection records (by their header alone), up to a message data record whose data is in
 // the chunk.
-Status BagReader::check_records(const Chunk& chunk) {
-  const std::uint64_t size = chunk_size_;
+Status BagReader::check_records(const Chunk& chunk, Loaded& into) const {
+  const std::uint8_t* const bytes = into.bytes.bytes.get();
+  const std::uint64_t size = into.size;
   const std::string in_chunk = " of the chunk (uncompressed)";
-  located_.resize(chunk.offsets.size());
+  into.located.resize(chunk.offsets.size());
   for (std::size_t slot = 0; slot < chunk.offsets.size(); ++slot) {
     std::uint64_t at = chunk.offsets[slot];
     for (;;) {
       if (at > size || size - at < 8)
         return malformed(chunk.at, "the index points at byte " + std::to_string(at) + in_chunk + ", which holds " +
                                        std::to_string(size) + " bytes");
-      const std::uint32_t header_size = load<std::uint32_t>(chunk_ + at);
+      const std::uint32_t header_size = load<std::uint32_t>(bytes + at);
       if (header_size > size - at - 8)
         return malformed(chunk.at, "the record at byte " + std::to_string(at) + in_chunk + " claims a header of " +
                                        std::to_string(header_size) + " bytes, past the chunk's end (" + std::to_string(size) +
@@ -532,7 +577,7 @@ Status BagReader::check_records(const Chunk& chunk) {
       std::uint8_t op = 0;
       std::uint32_t id = 0;
       std::string why;
-      const bool parsed = parse_fields(chunk_ + at + 4, header_size, why, [&](std::string_view name, std::string_view value) {
+      const bool parsed = parse_fields(bytes + at + 4, header_size, why, [&](std::string_view name, std::string_view value) {
         if (name == "op") {
           has_op = value.size() == 1;
           if (has_op) op = static_cast<std::uint8_t>(value[0]);
@@ -542,7 +587,7 @@ Status BagReader::check_records(const Chunk& chunk) {
         }
       });
       if (!parsed) return malformed(chunk.at, "the record at byte " + std::to_string(at) + in_chunk + ": " + why);
-      const std::uint32_t data_size = load<std::uint32_t>(chunk_ + at + 4 + header_size);
+      const std::uint32_t data_size = load<std::uint32_t>(bytes + at + 4 + header_size);
       const std::uint64_t data_at = at + 8 + header_size;
       if (!has_op) return malformed(chunk.at, "the record at byte " + std::to_string(at) + in_chunk + " has no op");
       if (op == kMessageDefinition || op == kConnection) {  // rosbag steps over their header only
@@ -558,7 +603,7 @@ Status BagReader::check_records(const Chunk& chunk) {
       if (std::none_of(connections_.begin(), connections_.end(), [&](const Connection& c) { return c.id == id; }))
         return malformed(chunk.at, "the message at byte " + std::to_string(at) + in_chunk + " is on connection " +
                                        std::to_string(id) + ", which no connection record defines");
-      located_[slot] = {static_cast<std::uint32_t>(data_at), data_size};
+      into.located[slot] = {static_cast<std::uint32_t>(data_at), data_size};
       break;
     }
   }

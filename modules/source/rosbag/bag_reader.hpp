@@ -2,8 +2,9 @@
 // parses and checks, with an error that names the file and the byte offset, every record a read
 // will rely on: the version line, the file header, the index section (connection and chunk info
 // records), and each chunk's header and the index records after it. A chunk is read (and
-// decompressed) once, when a query first reaches it, into a buffer that keeps its capacity; then
-// every record its index points at is checked before any of its messages is handed out.
+// decompressed) when a query reaches it, into buffers that keep their capacity, and kept while the
+// last 64 MiB read hold it; every record its index points at is checked before any of its messages
+// is handed out.
 // The structure is read through a mapping of the file, the chunks with pread into those buffers:
 // on a fresh mapping every page costs a fault, about 0.9 ms per MB on the 2-core VM against 0.25
 // for pread's copy, and a source reads each page of a chunk once (lz4 bench bag: 291 ms a read
@@ -21,6 +22,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace tether::ros1 {
@@ -103,17 +105,37 @@ class BagReader {
   };
   /// A buffer that keeps its capacity from chunk to chunk and is not zero-filled when it grows.
   struct Buffer {
-    std::unique_ptr<std::uint8_t[]> bytes;
+    struct Free {
+      void operator()(std::uint8_t* p) const;
+    };
+    std::unique_ptr<std::uint8_t, Free> bytes;
     std::size_t capacity = 0;
+    Buffer() = default;
+    Buffer(Buffer&& o) noexcept : bytes(std::move(o.bytes)), capacity(std::exchange(o.capacity, 0)) {}
+    Buffer& operator=(Buffer&& o) noexcept {
+      bytes = std::move(o.bytes);
+      capacity = std::exchange(o.capacity, 0);
+      return *this;
+    }
     /// At least `n` bytes, the first `keep` of them kept.
     void grow(std::size_t n, std::size_t keep);
   };
 
+  static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   struct Record;
   Status read_record(std::uint64_t at, Record& record) const;
+  /// A chunk read and decompressed, with where its messages are.
+  struct Loaded {
+    std::uint32_t chunk = kNone;
+    Buffer bytes;                  ///< the chunk, uncompressed
+    std::uint32_t size = 0;        ///< of the chunk, uncompressed
+    std::vector<Located> located;  ///< by slot
+    std::uint64_t used = 0;        ///< when it was last read (for the cache's eviction)
+  };
+
   Status load_chunk(std::uint32_t chunk);
-  Status decompress(const Chunk& chunk);
-  Status check_records(const Chunk& chunk);
+  Status decompress(const Chunk& chunk, Loaded& into);
+  Status check_records(const Chunk& chunk, Loaded& into) const;
   Status malformed(std::uint64_t at, const std::string& what) const;
 
   std::string path_;
@@ -125,13 +147,16 @@ class BagReader {
   std::vector<Entry> entries_;  ///< sorted by (time, chunk, offset)
   std::size_t left_out_at_zero_ = 0;
 
-  static constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
-  std::uint32_t loaded_ = kNone;         ///< the chunk whose records located_ holds
-  const std::uint8_t* chunk_ = nullptr;  ///< its uncompressed bytes (in buffer_)
-  std::uint32_t chunk_size_ = 0;
-  std::vector<Located> located_;  ///< by slot
-  Buffer buffer_;                 ///< the chunk, uncompressed
-  Buffer compressed_;             ///< a compressed chunk as read
+  // The last chunks read, up to kCacheBytes of them (in 2 MiB pages): a bag whose writer wrote
+  // topic after topic (scripts do) has chunks of one topic each, which a read in time order goes
+  // back and forth between; and configure's look-ahead reads the first chunks again after it.
+  static constexpr std::size_t kCacheBytes = 64u << 20;
+  std::vector<Loaded> cache_;
+  std::size_t current_ = 0;  ///< index in cache_ of the chunk read last
+  std::size_t cached_bytes_ = 0;
+  std::uint64_t clock_ = 0;
+  Buffer spare_;       ///< an evicted chunk's buffer, for the next one
+  Buffer compressed_;  ///< a compressed chunk as read
   struct Lz4;
   std::unique_ptr<Lz4> lz4_;  ///< the lz4 decoder, made for the first lz4 chunk
 };
