@@ -3,6 +3,7 @@
 // of the file changed here. Broken data ends the stream with an error that names the file, the
 // byte offset or the message, and the topic; recoverable oddities (a NaN IMU sample, a message
 // stamped too far back) are dropped, warned about once and counted (tether/source.hpp).
+#include "common/run_command.hpp"
 #include "modules/module_fixture.hpp"
 
 #include <tether/source.hpp>
@@ -66,6 +67,8 @@ Outcome read_all(const std::string& yaml) {
   return out;
 }
 
+constexpr std::size_t kVersionLine = 13;  // "#ROSBAG V2.0\n"
+
 /// One record of a ROS 1 bag: <u32 header length><header fields><u32 data length><data>.
 struct Record {
   std::size_t at = 0, header_size = 0, data_at = 0, data_size = 0;
@@ -104,6 +107,28 @@ const Record& first_of(const std::vector<Record>& records, char op) {
 }
 
 void put_u32(std::string& bytes, std::size_t at, std::uint32_t v) { std::memcpy(&bytes[at], &v, 4); }
+std::uint32_t get_u32(const std::string& bytes, std::size_t at) {
+  std::uint32_t v = 0;
+  std::memcpy(&v, bytes.data() + at, 4);
+  return v;
+}
+
+/// The first message on `topic` in an uncompressed bag (its connection from the index section's
+/// connection records, its record from the chunks).
+Record first_message(const std::string& bytes, const std::string& topic) {
+  const std::vector<Record> top = records(bytes, kVersionLine, bytes.size());
+  std::string conn;
+  for (const Record& r : top) {
+    if (r.fields.at("op") == "\x07" && r.fields.at("topic") == topic) conn = r.fields.at("conn");
+  }
+  for (const Record& chunk : top) {
+    if (chunk.fields.at("op") != "\x05") continue;
+    for (const Record& r : records(bytes, chunk.data_at, chunk.data_at + chunk.data_size)) {
+      if (r.fields.at("op") == "\x02" && r.fields.at("conn") == conn) return r;
+    }
+  }
+  throw std::runtime_error("no message on " + topic);
+}
 
 class RosbagBadInput : public ::testing::Test {
  protected:
@@ -118,11 +143,17 @@ class RosbagBadInput : public ::testing::Test {
 
   /// A bag of `compression` chunks, with `broken` (dataset_to_bag.py --break) if not empty.
   static std::string bag(const std::string& compression, const std::string& broken = "") {
-    const std::string path = (work_dir() / (compression + (broken.empty() ? "" : "_" + broken) + ".bag")).string();
+    return written(compression + (broken.empty() ? "" : "_" + broken),
+                   "--compression " + compression + (broken.empty() ? "" : " --break " + broken));
+  }
+
+  /// The bag `name`, written by dataset_to_bag.py with `options`.
+  static std::string written(const std::string& name, const std::string& options) {
+    const std::string path = (work_dir() / (name + ".bag")).string();
     if (!fs::exists(path)) {
       const std::string writer = std::string("/usr/bin/python3 ") + TETHER_SOURCE_DIR + "/tests/rosbag/dataset_to_bag.py " +
-                                 dataset() + " " + path + " --max-points 200 --compression " + compression;
-      EXPECT_EQ(run(writer + (broken.empty() ? "" : " --break " + broken)), 0) << broken;
+                                 dataset() + " " + path + " --max-points 200 ";
+      EXPECT_EQ(run(writer + options), 0) << options;
     }
     return path;
   }
@@ -142,8 +173,6 @@ class RosbagBadInput : public ::testing::Test {
     return n;
   }
 };
-
-constexpr std::size_t kVersionLine = 13;  // "#ROSBAG V2.0\n"
 
 void expect_error(const Outcome& out, const std::string& expected) {
   EXPECT_NE(out.end.code(), Status::Code::kOk);
@@ -268,6 +297,101 @@ TEST_F(RosbagBadInput, AMessageStampedTooFarBackIsDroppedWarnedAndCounted) {
   EXPECT_NE(out.log.find("more than reorder_window 0.50 s before what was already emitted: dropped"), std::string::npos)
       << out.log;
   EXPECT_NE(out.log.find("dropped 1 messages whose header stamps came more than reorder_window"), std::string::npos) << out.log;
+}
+
+// The reader's own checks, where roscpp's deserializer and rosbag_storage's lz4 stream did them.
+
+TEST_F(RosbagBadInput, APointCloudWhoseDataClaimsMoreThanItsRecordIsAnError) {
+  const std::string lying = changed(bag("none"), "cloud_data.bag", [](std::string& b) {
+    const Record m = first_message(b, "/points");
+    // seq, stamp, frame_id, height, width, then the fields: name, offset, datatype, count.
+    std::size_t at = m.data_at + 12;
+    at += 4 + get_u32(b, at) + 8;
+    const std::uint32_t fields = get_u32(b, at);
+    at += 4;
+    for (std::uint32_t i = 0; i < fields; ++i) at += 4 + get_u32(b, at) + 9;
+    at += 9;  // is_bigendian, point_step, row_step: then the data's length
+    put_u32(b, at, static_cast<std::uint32_t>(m.data_size));
+  });
+  expect_error_matching(
+      read_all("path: " + lying + "\n"),
+      regex_escaped(lying) +
+          R"(: /points message \d+ does not deserialize as a sensor_msgs/PointCloud2: Buffer Overrun: \d+ bytes)"
+          R"( needed at byte \d+ of \d+$)");
+}
+
+TEST_F(RosbagBadInput, AnImuMessageCutShortIsAnError) {
+  const std::string cut = changed(bag("none"), "imu_cut.bag", [](std::string& b) {
+    const Record m = first_message(b, "/imu");
+    put_u32(b, m.at + 4 + m.header_size, 100);  // of its 331: seq, stamp and frame_id 'imu' take 19
+  });
+  expect_error_matching(read_all("path: " + cut + "\n"),
+                        regex_escaped(cut) + R"(: /imu message \d+ does not deserialize as a sensor_msgs/Imu: Buffer Overrun: )"
+                                             R"(104 bytes needed at byte 19 of 100$)");
+}
+
+TEST_F(RosbagBadInput, AnImuOfAnotherDefinitionIsAnError) {
+  // The md5sum of each /imu connection record (in the chunk and in the index) changed.
+  const std::string md5 = "6a62c6daae103f4ff57a132d6f95cec2";  // sensor_msgs/Imu's
+  const std::string other = changed(bag("none"), "imu_md5.bag", [&](std::string& b) {
+    for (std::size_t at = b.find("md5sum=" + md5); at != std::string::npos; at = b.find("md5sum=" + md5, at)) b[at + 7] = '0';
+  });
+  expect_error(
+      read_all("path: " + other + "\n"),
+      other + ": /imu message 1 is a sensor_msgs/Imu of another definition (md5sum 0" + md5.substr(1) + ", not " + md5 + ")");
+}
+
+TEST_F(RosbagBadInput, ChunksThatDoNotHoldWhatTheyClaimAreErrors) {
+  for (const std::string c : {"bz2", "lz4"}) {
+    SCOPED_TRACE(c);
+    std::size_t chunk_at = 0;
+    std::uint32_t claimed = 0;
+    const std::string fewer = changed(bag(c), "fewer_" + c + ".bag", [&](std::string& b) {
+      const Record chunk = first_of(records(b, kVersionLine, b.size()), '\x05');
+      chunk_at = chunk.at;
+      const std::size_t size_at = b.find("size=", chunk.at + 4) + 5;
+      claimed = get_u32(b, size_at) - 1000;
+      put_u32(b, size_at, claimed);
+    });
+    const std::string prefix = fewer + ": malformed ROS 1 bag at byte " + std::to_string(chunk_at) + ": ";
+    const Outcome out = read_all("path: " + fewer + "\n");
+    if (c == "bz2") {
+      expect_error(out, prefix + "a bz2 chunk (");
+      EXPECT_NE(out.end.message().find(" bytes to " + std::to_string(claimed) +
+                                       ") does not decompress: it holds more than the chunk claims"),
+                std::string::npos)
+          << out.end.message();
+    } else {
+      expect_error(out, prefix + "an lz4 chunk claims " + std::to_string(claimed) + " bytes uncompressed and holds " +
+                            std::to_string(claimed + 1000));
+    }
+  }
+  // An lz4 frame whose content checksum (its last 4 bytes) does not match what it decodes to.
+  std::size_t chunk_at = 0;
+  const std::string checksum = changed(bag("lz4"), "checksum_lz4.bag", [&](std::string& b) {
+    const Record chunk = first_of(records(b, kVersionLine, b.size()), '\x05');
+    chunk_at = chunk.at;
+    b[chunk.data_at + chunk.data_size - 1] ^= 0x01;
+  });
+  const Outcome out = read_all("path: " + checksum + "\n");
+  expect_error(out, checksum + ": malformed ROS 1 bag at byte " + std::to_string(chunk_at) + ": an lz4 chunk (");
+  EXPECT_NE(out.end.message().find(") does not decompress: its content checksum does not match"), std::string::npos)
+      << out.end.message();
+}
+
+TEST_F(RosbagBadInput, MessagesRecordedAtTimeZeroAreLeftOutAsRosbagLeavesThem) {
+  // Without --stamp-offset the first IMU sample and the first reference pose are recorded at 0,
+  // before ros::TIME_MIN; the first scan, recorded 0.05 s after its stamp, is not.
+  const std::string zero = written("zero", "--stamp-offset 0");
+  const Outcome out = read_all("path: " + zero + "\n");
+  EXPECT_EQ(out.end.code(), Status::Code::kEndOfStream) << out.end.message();
+  EXPECT_EQ(out.events + 1, valid_events());
+  EXPECT_NE(out.log.find(zero + ": 2 messages recorded at time 0 (before ros::TIME_MIN) left out, as rosbag leaves them out"),
+            std::string::npos)
+      << out.log;
+  const testing::CommandResult inspect = testing::run_command(std::string(TETHER_BINARY_DIR) + "/bin/tether inspect " + zero);
+  EXPECT_NE(inspect.out.find("2 messages recorded at time 0 (before ros::TIME_MIN) are left out"), std::string::npos)
+      << inspect.out;
 }
 
 }  // namespace

@@ -546,8 +546,8 @@ Status BagReader::decompress(const Chunk& chunk, Loaded& into) {
       return malformed(chunk.at, "an lz4 chunk (" + sizes + ") does not decompress: its content checksum does not match");
   }
   if (size != chunk.uncompressed)
-    return malformed(chunk.at, "a " + chunk.compression + " chunk claims " + std::to_string(chunk.uncompressed) +
-                                   " bytes uncompressed and holds " + std::to_string(size));
+    return malformed(chunk.at, (chunk.compression == "lz4" ? "an " : "a ") + chunk.compression + " chunk claims " +
+                                   std::to_string(chunk.uncompressed) + " bytes uncompressed and holds " + std::to_string(size));
   into.size = chunk.uncompressed;
   return Status::ok();
 }

@@ -235,6 +235,9 @@ class RosbagSource : public Source {
       summary.streams.push_back(std::move(stream));
     }
     summary.notes = recording_notes(clouds, imus, references);
+    if (bag.left_out_at_zero() > 0)
+      summary.notes.push_back(std::to_string(bag.left_out_at_zero()) +
+                              " messages recorded at time 0 (before ros::TIME_MIN) are left out, as rosbag leaves them out");
     if (topics.count("/tf_static") && topics.at("/tf_static") == kTfMessage) {
       StaticTransforms tf;
       if (Status s = static_transforms(bag, "/tf_static", tf); !s) return s;
@@ -408,10 +411,16 @@ class RosbagSource : public Source {
     const ros1::Connection& c = *m.connection;
     const std::string& topic = c.topic;
     const std::string where = s_.path + ": " + topic + " message " + std::to_string(message_index_);
-    const std::string not_a = where + " is a " + c.type + ", not a ";  // a topic recorded with several types
+    // A topic recorded with several types, or a message definition that changed.
+    const auto not_a = [&](const ros1::MessageType& type) {
+      if (c.type == type.name)
+        return Status::error(Status::Code::kParseError, where + " is a " + c.type + " of another definition (md5sum " + c.md5sum +
+                                                            ", not " + type.md5sum + ")");
+      return Status::error(Status::Code::kParseError, where + " is a " + c.type + ", not a " + type.name);
+    };
     ros1::MessageReader r(m.data, m.size);
     if (topic == s_.points_topic) {
-      if (!is_a(c, ros1::kPointCloud2)) return Status::error(Status::Code::kParseError, not_a + kPointCloud2);
+      if (!is_a(c, ros1::kPointCloud2)) return not_a(ros1::kPointCloud2);
       ros1::read_point_cloud(r, packed_);
       auto cloud = std::make_shared<PointCloud>();
       PointTimeOptions time;
@@ -422,7 +431,7 @@ class RosbagSource : public Source {
       scan.cloud = cloud;
       if (!events_.push(std::move(scan))) warn_late(where, cloud->stamp);
     } else if (topic == s_.imu_topic) {
-      if (!is_a(c, ros1::kImu)) return Status::error(Status::Code::kParseError, not_a + kImu);
+      if (!is_a(c, ros1::kImu)) return not_a(ros1::kImu);
       ImuSample sample = ros1::read_imu(r);
       sample.acc *= acc_scale_;
       if (!sample.acc.allFinite() || !sample.gyro.allFinite()) {  // one bad sample: a driver's glitch
@@ -432,7 +441,7 @@ class RosbagSource : public Source {
       if (!events_.push(sample)) warn_late(where, sample.stamp);
     } else if (topic == s_.reference_topic) {
       if (c.type == kTfMessage) {
-        if (!is_a(c, ros1::kTfMessage)) return Status::error(Status::Code::kParseError, not_a + kTfMessage);
+        if (!is_a(c, ros1::kTfMessage)) return not_a(ros1::kTfMessage);
         for (const ros1::StampedTransform& t : ros1::read_transforms(r)) {
           if (t.child != s_.reference_frame) continue;
           ReferencePose pose;
@@ -444,7 +453,7 @@ class RosbagSource : public Source {
       }
       const bool odometry = c.type == kOdometry;
       if (!is_a(c, odometry ? ros1::kOdometry : ros1::kPoseStamped))
-        return Status::error(Status::Code::kParseError, not_a + (odometry ? kOdometry : kPoseStamped));
+        return not_a(odometry ? ros1::kOdometry : ros1::kPoseStamped);
       std::string child;
       ReferencePose ref = ros1::read_reference(r, odometry, &child);
       if (odometry) ref.T_world_imu = ref.T_world_imu * child_to_imu(child);
