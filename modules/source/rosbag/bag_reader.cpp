@@ -90,20 +90,6 @@ std::string text_field(const Fields& fields, std::string_view name) {
   return it == fields.end() ? "" : it->second;
 }
 
-}  // namespace
-
-// roslz4, which rosbag writes lz4 chunks with, writes the LZ4 frame format (independent blocks, a
-// content checksum): liblz4's frame decoder reads it straight into the chunk buffer, where
-// roslz4_buffToBuffDecompress goes through a block buffer of its own and a slower checksum.
-struct BagReader::Lz4 {
-  LZ4F_dctx* dctx = nullptr;
-  Lz4() {
-    if (LZ4F_isError(LZ4F_createDecompressionContext(&dctx, LZ4F_VERSION))) dctx = nullptr;
-  }
-  ~Lz4() { LZ4F_freeDecompressionContext(dctx); }
-  Lz4(const Lz4&) = delete;
-  Lz4& operator=(const Lz4&) = delete;
-};
 // The largest LZ4 frame block (4 MiB): with this much room past the chunk's claim, every block is
 // decoded in place, none through the decoder's own buffer.
 constexpr std::size_t kLz4MaxBlock = 4u << 20;
@@ -113,13 +99,19 @@ constexpr bool kCheckLz4Checksum = false;  // a fuzzer cannot forge checksums: w
 constexpr bool kCheckLz4Checksum = true;
 #endif
 
-namespace {
+// Chunks take MiBs: in 2 MiB pages, where the kernel gives them (transparent huge pages on
+// request), a new buffer costs a fault per 2 MiB, not per 4 KiB. Faults measured 20 to 35 us a
+// page on the 2-core VM: 32 MiB of new 4 KiB pages took longer than decompressing them.
+constexpr std::size_t kBufferPage = 2u << 20;
+
+std::size_t in_pages(std::size_t n) { return (n + kBufferPage - 1) / kBufferPage * kBufferPage; }
 
 std::uint32_t rotl(std::uint32_t x, int r) { return (x << r) | (x >> (32 - r)); }
 
 /// XXH32 as the xxHash specification (doc/xxhash_spec.md) defines it: the LZ4 frame's content
-/// checksum, with seed 0. Debian's liblz4 checks it at about 1.5 GB/s, a third of its decoding
-/// time on a lidar bag; this loop of four independent lanes runs at about 7 GB/s.
+/// checksum, with seed 0. Debian's liblz4 checks it at about 1.5 GB/s, two thirds of its frame
+/// decoder's time on the bench's lidar bag (115 ms, 42 without the check); these four independent
+/// lanes run at about 7 GB/s (15 ms).
 std::uint32_t xxh32(const std::uint8_t* p, std::size_t n) {
   constexpr std::uint32_t k1 = 0x9E3779B1u, k2 = 0x85EBCA77u, k3 = 0xC2B2AE3Du, k4 = 0x27D4EB2Fu, k5 = 0x165667B1u;
   const std::uint8_t* const end = p + n;
@@ -146,41 +138,6 @@ std::uint32_t xxh32(const std::uint8_t* p, std::size_t n) {
   h ^= h >> 16;
   return h;
 }
-
-}  // namespace
-
-struct BagReader::Record {
-  std::uint64_t at = 0;  ///< where the record starts
-  Fields fields;
-  std::uint64_t data_at = 0;
-  std::uint32_t data_size = 0;
-};
-
-// Chunks take MiBs: in 2 MiB pages, where the kernel gives them (transparent huge pages on
-// request), a new buffer costs a fault per 2 MiB, not per 4 KiB. Faults measured 20 to 35 us a
-// page on the 2-core VM: 32 MiB of new 4 KiB pages took longer than decompressing them.
-namespace {
-
-constexpr std::size_t kBufferPage = 2u << 20;
-
-std::size_t in_pages(std::size_t n) { return (n + kBufferPage - 1) / kBufferPage * kBufferPage; }
-
-}  // namespace
-
-void BagReader::Buffer::Free::operator()(std::uint8_t* p) const { std::free(p); }
-
-void BagReader::Buffer::grow(std::size_t n, std::size_t keep) {
-  if (n <= capacity) return;
-  const std::size_t grown = in_pages(std::max(n, capacity + capacity / 2));
-  std::unique_ptr<std::uint8_t, Free> more(static_cast<std::uint8_t*>(std::aligned_alloc(kBufferPage, grown)));
-  if (!more) throw std::bad_alloc();
-  ::madvise(more.get(), grown, MADV_HUGEPAGE);  // a hint: without huge pages, 4 KiB ones
-  if (keep > 0) std::memcpy(more.get(), bytes.get(), keep);
-  bytes = std::move(more);
-  capacity = grown;
-}
-
-namespace {
 
 /// BZ2 decompression into `out` that grows it as the stream produces (not trusting the chunk's
 /// claim), stopping one byte past `limit`. `grow(n, keep)` gives a buffer of at least n bytes
@@ -217,17 +174,6 @@ bool bz2_decompress(const std::uint8_t* in, std::size_t in_size, std::size_t lim
   return false;
 }
 
-}  // namespace
-
-BagReader::BagReader() = default;
-
-BagReader::~BagReader() {
-  if (file_ != nullptr) ::munmap(const_cast<std::uint8_t*>(file_), file_size_);
-  if (fd_ >= 0) ::close(fd_);
-}
-
-namespace {
-
 /// `n` bytes at `at` of the file, through the page cache.
 bool read_at(int fd, std::uint64_t at, std::uint8_t* to, std::size_t n) {
   while (n > 0) {
@@ -242,6 +188,46 @@ bool read_at(int fd, std::uint64_t at, std::uint8_t* to, std::size_t n) {
 }
 
 }  // namespace
+
+// roslz4, which rosbag writes lz4 chunks with, writes the LZ4 frame format (independent blocks, a
+// content checksum): liblz4's frame decoder reads it straight into the chunk buffer, where
+// roslz4_buffToBuffDecompress goes through a block buffer of its own and a slower checksum.
+struct BagReader::Lz4 {
+  LZ4F_dctx* dctx = nullptr;
+  Lz4() {
+    if (LZ4F_isError(LZ4F_createDecompressionContext(&dctx, LZ4F_VERSION))) dctx = nullptr;
+  }
+  ~Lz4() { LZ4F_freeDecompressionContext(dctx); }
+  Lz4(const Lz4&) = delete;
+  Lz4& operator=(const Lz4&) = delete;
+};
+
+struct BagReader::Record {
+  std::uint64_t at = 0;  ///< where the record starts
+  Fields fields;
+  std::uint64_t data_at = 0;
+  std::uint32_t data_size = 0;
+};
+
+void BagReader::Buffer::Free::operator()(std::uint8_t* p) const { std::free(p); }
+
+void BagReader::Buffer::grow(std::size_t n, std::size_t keep) {
+  if (n <= capacity) return;
+  const std::size_t grown = in_pages(std::max(n, capacity + capacity / 2));
+  std::unique_ptr<std::uint8_t, Free> more(static_cast<std::uint8_t*>(std::aligned_alloc(kBufferPage, grown)));
+  if (!more) throw std::bad_alloc();
+  ::madvise(more.get(), grown, MADV_HUGEPAGE);  // a hint: without huge pages, 4 KiB ones
+  if (keep > 0) std::memcpy(more.get(), bytes.get(), keep);
+  bytes = std::move(more);
+  capacity = grown;
+}
+
+BagReader::BagReader() = default;
+
+BagReader::~BagReader() {
+  if (file_ != nullptr) ::munmap(const_cast<std::uint8_t*>(file_), file_size_);
+  if (fd_ >= 0) ::close(fd_);
+}
 
 Status BagReader::malformed(std::uint64_t at, const std::string& what) const {
   return Status::error(Status::Code::kParseError, path_ + ": malformed ROS 1 bag at byte " + std::to_string(at) + ": " + what);
