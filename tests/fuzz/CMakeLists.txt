@@ -5,7 +5,7 @@
 #   fuzz_mcap   the MCAP reader (source/rosbag2 storage.cpp), then the messages it gives
 #   fuzz_db3    the SQLite 3 reader, the same on a fuzzed .db3 file
 #   fuzz_cdr    CDR decoding of PointCloud2, Imu, Odometry and PoseStamped (messages.hpp)
-#   fuzz_ros1   a ROS 1 bag as source/rosbag reads it: bag_check.cpp, then rosbag_storage
+#   fuzz_ros1   a ROS 1 bag as source/rosbag reads it: bag_reader.cpp, then ros1_messages.hpp
 #   fuzz_cloud  decode_packed_cloud (the SDK's PointCloud2 fields)
 #   fuzz_ouster an Ouster capture as source/ouster reads it: pcap records, then the packets
 if(NOT TETHER_FUZZ)
@@ -52,9 +52,9 @@ endif()
 tether_add_fuzzer(fuzz_cdr SOURCES fuzz_cdr.cpp INCLUDES "${rosbag2_dir}")
 tether_add_fuzzer(fuzz_cloud SOURCES fuzz_cloud.cpp)
 include(TetherRosbag)
-if(TETHER_ROSBAG_FOUND)
-  tether_add_fuzzer(fuzz_ros1 SOURCES fuzz_ros1.cpp "${rosbag_dir}/bag_check.cpp" INCLUDES "${rosbag_dir}"
-    SYSTEM_INCLUDES ${TETHER_ROSBAG_INCLUDE_DIRS} LIBRARIES ${TETHER_ROSBAG_LIBRARIES})
+if(TETHER_ROS1_READER_FOUND)
+  tether_add_fuzzer(fuzz_ros1 SOURCES fuzz_ros1.cpp "${rosbag_dir}/bag_reader.cpp" INCLUDES "${rosbag_dir}"
+    SYSTEM_INCLUDES ${TETHER_ROS1_READER_INCLUDE_DIRS} LIBRARIES ${TETHER_ROS1_READER_LIBRARIES})
 endif()
 # The Ouster capture reader: pcap/pcapng records, IP reassembly, and the packets' decoding and
 # batching into frames, with the OS1-128 metadata of tests/data (the JSON is parsed once).
