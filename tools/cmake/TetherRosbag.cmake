@@ -1,5 +1,6 @@
 # Debian's ROS 1 bag libraries (librosbag-storage-dev) and message headers (libsensor-msgs-dev,
-# libnav-msgs-dev), for the modules that read and write ROS 1 bags. Their pkg-config files are
+# libnav-msgs-dev), for recorder/rosbag, which writes ROS 1 bags through them (source/rosbag reads
+# them with its own reader: TETHER_ROS1_READER_* below). Their pkg-config files are
 # broken on Debian 12 (an escaped prefix and a missing pluginlib.pc), so they are found directly.
 # rosbag/bag.h includes pluginlib (for its encryptor plugins), whose Debian package installs its
 # headers, and those of what it includes, one folder deeper.
