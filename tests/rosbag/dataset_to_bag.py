@@ -5,13 +5,15 @@ Python rosbag (Debian's python3-rosbag): an independent writer for source/rosbag
   dataset_to_bag.py DATASET OUT.bag [--compression none|bz2|lz4]
                     [--time ouster|velodyne|livox|livox_offset|hesai|robosense|none]
                     [--receive-delay S] [--stamp-offset S] [--extra-points-topic] [--max-points N]
+                    [--pose-stamped]
                     [--break point_step|row_step|no_xyz|foreign|garbled|imu_nan|backwards]
 
 Topics: /points (sensor_msgs/PointCloud2: x y z float32, plus the per-point time as the Ouster
 driver writes it, `t` uint32 ns, or as the Velodyne driver does, `time` float32 s; Livox's
 `timestamp` float64 absolute ns or `offset_time` uint32 ns, Hesai's and RoboSense's `timestamp`
 float64 absolute s, each with the intensity and ring of the scans where the driver has them), /imu
-(sensor_msgs/Imu), /reference (nav_msgs/Odometry from groundtruth.tum). Scans are recorded
+(sensor_msgs/Imu), /reference (nav_msgs/Odometry from groundtruth.tum, or with --pose-stamped
+geometry_msgs/PoseStamped). Scans are recorded
 --receive-delay seconds after their header stamp, as a driver publishes them after the sweep.
 Every stamp is shifted by --stamp-offset (ROS 1's C++ rosbag refuses messages recorded at time 0,
 which simulated data starts at). --max-points keeps every k-th point of a scan (small fuzz seeds).
@@ -30,7 +32,7 @@ import struct
 
 import rosbag
 import rospy
-from geometry_msgs.msg import TransformStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 from sensor_msgs.msg import Imu, PointCloud2, PointField
@@ -197,6 +199,7 @@ def main():
     parser.add_argument('--stamp-offset', type=float, default=1000.0)
     parser.add_argument('--extra-points-topic', action='store_true', help='a second PointCloud2 topic')
     parser.add_argument('--max-points', type=int, default=0, help='at most this many points a scan (0: all)')
+    parser.add_argument('--pose-stamped', action='store_true', help='the reference as geometry_msgs/PoseStamped')
     parser.add_argument('--robot-frames', action='store_true',
                         help='a robot\'s frames: /tf_static base_link -> imu and base_link -> lidar, the reference as /tf '
                              'map -> base_link and /reference with child base_link')
@@ -272,6 +275,8 @@ def main():
             else:
                 p.x, p.y, p.z = v[1:4]
                 q.x, q.y, q.z, q.w = v[4:8]
+            if args.pose_stamped:
+                msg = PoseStamped(header=msg.header, pose=msg.pose.pose)
             bag.write('/reference', msg, msg.header.stamp)
 
 

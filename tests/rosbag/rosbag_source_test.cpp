@@ -40,6 +40,7 @@ class RosbagSource : public ::testing::Test {
     ASSERT_EQ(run(writer + " " + bag("velodyne") + " --time velodyne"), 0);
     ASSERT_EQ(run(writer + " " + bag("two") + " --extra-points-topic"), 0);
     ASSERT_EQ(run(writer + " " + bag("robot") + " --robot-frames"), 0);
+    ASSERT_EQ(run(writer + " " + bag("pose") + " --pose-stamped --compression lz4"), 0);
   }
   static void TearDownTestSuite() { fs::remove_all(work_dir()); }
 
@@ -103,6 +104,11 @@ TEST_F(RosbagSource, SameEventsAsTheDatasetFolderInEveryCompression) {
     SCOPED_TRACE(c);
     expect_same(folder, events("rosbag", "path: " + bag(c) + "\nreference_topic: /reference\n"));
   }
+}
+
+TEST_F(RosbagSource, APoseStampedReferenceIsReadAsAnOdometryOne) {
+  const std::vector<Event> folder = events("dataset", "path: " + dataset() + "\n");
+  expect_same(folder, events("rosbag", "path: " + bag("pose") + "\nreference_topic: /reference\n"));
 }
 
 TEST_F(RosbagSource, VelodyneTimeFieldAndNoReference) {
