@@ -1,5 +1,6 @@
 # Debian's ROS 1 bag libraries (librosbag-storage-dev) and message headers (libsensor-msgs-dev,
-# libnav-msgs-dev), for the modules that read and write ROS 1 bags. Their pkg-config files are
+# libnav-msgs-dev), for recorder/rosbag, which writes ROS 1 bags through them (source/rosbag reads
+# them with its own reader: TETHER_ROS1_READER_* below). Their pkg-config files are
 # broken on Debian 12 (an escaped prefix and a missing pluginlib.pc), so they are found directly.
 # rosbag/bag.h includes pluginlib (for its encryptor plugins), whose Debian package installs its
 # headers, and those of what it includes, one folder deeper.
@@ -28,4 +29,19 @@ if("${TETHER_ROSBAG_INCLUDE_DIRS}" MATCHES "NOTFOUND" OR "${TETHER_ROSBAG_LIBRAR
 else()
   set(TETHER_ROSBAG_FOUND ON)
   list(APPEND TETHER_ROSBAG_LIBRARIES Boost::filesystem)
+endif()
+
+# What source/rosbag's own reader needs (bag_reader.cpp: no rosbag_storage, no roscpp): the chunk
+# decompressors, liblz4-dev (rosbag's roslz4 writes LZ4 frames, which liblz4 reads) and libbz2-dev.
+# Sets TETHER_ROS1_READER_FOUND, TETHER_ROS1_READER_INCLUDE_DIRS and TETHER_ROS1_READER_LIBRARIES.
+find_path(ROS1_READER_INCLUDE_LZ4 lz4frame.h)
+find_path(ROS1_READER_INCLUDE_BZ2 bzlib.h)
+find_library(ROS1_READER_LIB_LZ4 lz4)
+set(TETHER_ROS1_READER_INCLUDE_DIRS ${ROS1_READER_INCLUDE_LZ4} ${ROS1_READER_INCLUDE_BZ2})
+list(REMOVE_DUPLICATES TETHER_ROS1_READER_INCLUDE_DIRS)
+set(TETHER_ROS1_READER_LIBRARIES ${ROS1_READER_LIB_LZ4} ${ROSBAG_LIB_bz2})
+if("${TETHER_ROS1_READER_INCLUDE_DIRS};${TETHER_ROS1_READER_LIBRARIES}" MATCHES "NOTFOUND")
+  set(TETHER_ROS1_READER_FOUND OFF)
+else()
+  set(TETHER_ROS1_READER_FOUND ON)
 endif()
