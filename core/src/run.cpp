@@ -293,6 +293,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     context.base_dir = pipeline.base_dir();
     context.output_dir = options.output_dir;
     context.num_threads = run.get<int>("threads");
+    context.stop = options.stop;
     const long max_frames = options.max_frames >= 0 ? options.max_frames : run.get<long>("max_frames");
 
     auto source = detail::make_module<Source>(host, pipeline["source"], "module", context);

@@ -29,6 +29,7 @@
 #include <tether/params.hpp>
 #include <tether/status.hpp>
 
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -36,7 +37,7 @@
 #include <string>
 
 /// Bumped whenever an interface class or the descriptor changes in a way that breaks modules.
-#define TETHER_ABI_VERSION 2u
+#define TETHER_ABI_VERSION 3u
 
 #if defined(__GLIBCXX__)
 #if _GLIBCXX_USE_CXX11_ABI
@@ -112,6 +113,10 @@ struct ModuleContext {
   std::string base_dir;       ///< folder of the pipeline file; relative paths resolve against it
   std::string output_dir;     ///< the run's output folder (`tether run --out`), "" for `tether check`
   int num_threads = 1;        ///< threads the module may use for its own parallel work
+  /// Set when the run is asked to stop (Ctrl-C, SIGTERM); null when nothing can stop it. A source
+  /// that waits for live data checks it while it waits and ends its stream (kEndOfStream) within
+  /// about 0.1 s of it being set. Valid for the module's lifetime.
+  const std::atomic<bool>* stop = nullptr;
 };
 
 /// Base of every module object. Lifecycle: created by the host, configured exactly once, then
