@@ -1,0 +1,271 @@
+// sink/ros1: the localization on a ROS 1 master (Debian's roscpp), for a robot's other nodes:
+//  - nav_msgs/Odometry (`odometry_topic`) and geometry_msgs/PoseWithCovarianceStamped
+//    (`pose_topic`): the base frame's pose in the map frame, with the window's covariance;
+//  - TF: map -> base_frame, or, with `odom_frame` set, map -> odom composed with the robot's own
+//    odom -> base_frame at the frame's stamp (REP 105), so that odometry keeps the robot's TF tree
+//    smooth while tether corrects its drift;
+//  - diagnostic_msgs/DiagnosticArray on /diagnostics: the tracking status as a level (OK on the
+//    map; WARN off the map, degraded or initializing; ERROR lost) with the position sigma, the
+//    points used and the frame's compute time.
+// Frames: tether estimates the IMU's pose; `base_in_imu` ([x y z qx qy qz qw], the base frame's
+// pose in the IMU frame) gives the base frame's. Covariance: ROS's order (x y z, then rotations
+// about x y z), both in the map frame's axes: the window's covariance of the IMU pose (right
+// perturbation [omega; v] in the IMU frame) moved to the base frame and rotated into the map's.
+#include <tether/lie.hpp>
+#include <tether/log.hpp>
+#include <tether/sink.hpp>
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <geometry_msgs/TransformStamped.h>
+#include <nav_msgs/Odometry.h>
+#include <ros/ros.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_broadcaster.h>
+#include <tf2_ros/transform_listener.h>
+
+#include <cmath>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+namespace tether {
+namespace {
+
+struct Ros1SinkSettings {
+  std::string node_name = "tether";
+  std::string odometry_topic = "/tether/odometry";
+  std::string pose_topic = "/tether/pose";
+  std::string map_frame = "map";
+  std::string base_frame = "base_link";
+  std::string odom_frame;  ///< "": TF map -> base_frame
+  bool publish_tf = true;
+  bool diagnostics = true;
+  std::vector<double> base_in_imu = {0, 0, 0, 0, 0, 0, 1};
+};
+
+Status init_ros(const std::string& node_name) {
+  static std::mutex mutex;
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (!ros::isInitialized()) {
+    int argc = 0;
+    ros::init(argc, nullptr, node_name, ros::init_options::NoSigintHandler | ros::init_options::NoRosout);
+  }
+  if (!ros::master::check())
+    return Status::error(Status::Code::kIoError,
+                         "no ROS master at " + ros::master::getURI() + " (start roscore, or set ROS_MASTER_URI)");
+  return Status::ok();
+}
+
+ros::Time ros_time(double stamp) {
+  ros::Time t;
+  t.fromSec(stamp);
+  return t;
+}
+
+/// The adjoint of T for tangents [omega; v]: Exp(Ad(T) xi) = T Exp(xi) T^-1.
+Matrix6 adjoint(const Isometry3& T) {
+  Matrix6 A = Matrix6::Zero();
+  A.topLeftCorner<3, 3>() = T.linear();
+  A.bottomRightCorner<3, 3>() = T.linear();
+  A.bottomLeftCorner<3, 3>() = skew(Vector3(T.translation())) * T.linear();
+  return A;
+}
+
+class Ros1Sink : public Sink {
+ public:
+  static ParamTable parameters() {
+    const Ros1SinkSettings d;
+    ParamTable t;
+    t.add_string("node_name", d.node_name, "the ROS node's name (the first ROS 1 module of a run names it)");
+    t.add_string("odometry_topic", d.odometry_topic, "nav_msgs/Odometry topic (\"\": none)");
+    t.add_string("pose_topic", d.pose_topic, "geometry_msgs/PoseWithCovarianceStamped topic (\"\": none)");
+    t.add_string("map_frame", d.map_frame, "the map's frame_id");
+    t.add_string("base_frame", d.base_frame, "the robot's frame_id whose pose is published");
+    t.add_string("odom_frame", d.odom_frame, "with the robot's odom -> base_frame in TF: publish map -> odom (\"\": map -> base)");
+    t.add_bool("publish_tf", d.publish_tf, "broadcast the transform on /tf");
+    t.add_bool("diagnostics", d.diagnostics, "publish the status on /diagnostics");
+    t.add_double_list("base_in_imu", d.base_in_imu, "", "the base frame's pose in the IMU frame: [x y z qx qy qz qw]").size(7);
+    return t;
+  }
+
+  Status configure(const Config& params, const ModuleContext&) override {
+    try {
+      s_.node_name = params.get<std::string>("node_name");
+      s_.odometry_topic = params.get_or<std::string>("odometry_topic", "");
+      s_.pose_topic = params.get_or<std::string>("pose_topic", "");
+      s_.map_frame = params.get<std::string>("map_frame");
+      s_.base_frame = params.get<std::string>("base_frame");
+      s_.odom_frame = params.get_or<std::string>("odom_frame", "");
+      s_.publish_tf = params.get<bool>("publish_tf");
+      s_.diagnostics = params.get<bool>("diagnostics");
+      s_.base_in_imu = params.get<std::vector<double>>("base_in_imu");
+    } catch (const ConfigError& e) {
+      return Status::error(Status::Code::kInvalidArgument, e.what());
+    }
+    const std::vector<double>& b = s_.base_in_imu;
+    const Eigen::Quaterniond q(b[6], b[3], b[4], b[5]);
+    if (!(std::abs(q.norm() - 1.0) < 1e-3))
+      return Status::error(Status::Code::kInvalidArgument, "base_in_imu: the quaternion [qx qy qz qw] must have unit norm");
+    T_imu_base_.linear() = q.normalized().toRotationMatrix();
+    T_imu_base_.translation() = Vector3(b[0], b[1], b[2]);
+    if (Status s = init_ros(s_.node_name); !s) return s;
+    nh_ = std::make_unique<ros::NodeHandle>();
+    if (!s_.odometry_topic.empty()) odometry_ = nh_->advertise<nav_msgs::Odometry>(s_.odometry_topic, 10);
+    if (!s_.pose_topic.empty()) pose_ = nh_->advertise<geometry_msgs::PoseWithCovarianceStamped>(s_.pose_topic, 10);
+    if (s_.diagnostics) diagnostics_ = nh_->advertise<diagnostic_msgs::DiagnosticArray>("/diagnostics", 10);
+    if (s_.publish_tf) broadcaster_ = std::make_unique<tf2_ros::TransformBroadcaster>();
+    if (s_.publish_tf && !s_.odom_frame.empty()) {
+      tf_buffer_ = std::make_unique<tf2_ros::Buffer>();
+      tf_listener_ = std::make_unique<tf2_ros::TransformListener>(*tf_buffer_, *nh_);
+    }
+    return Status::ok();
+  }
+
+  Status write(const FrameOutput& frame) override {
+    if (frame.status == TrackingStatus::kInitializing) {
+      publish_diagnostics(frame);
+      return Status::ok();
+    }
+    const Isometry3 T_map_base = frame.T_world_imu * T_imu_base_;
+    const ros::Time stamp = ros_time(frame.stamp);
+    geometry_msgs::PoseWithCovariance pose;
+    to_pose(T_map_base, pose.pose);
+    const Matrix6 C = ros_covariance(frame, T_map_base);
+    for (int r = 0; r < 6; ++r)
+      for (int c = 0; c < 6; ++c) pose.covariance[static_cast<std::size_t>(6 * r + c)] = C(r, c);
+    if (odometry_) {
+      nav_msgs::Odometry m;
+      m.header.stamp = stamp;
+      m.header.frame_id = s_.map_frame;
+      m.child_frame_id = s_.base_frame;
+      m.pose = pose;
+      // The twist is the child's: the IMU's velocity in the map, rotated into the base frame (the
+      // lever arm's share is left out: it needs the angular rate, which the frame does not carry).
+      const Vector3 v = T_map_base.linear().transpose() * frame.v_world;
+      m.twist.twist.linear.x = v.x();
+      m.twist.twist.linear.y = v.y();
+      m.twist.twist.linear.z = v.z();
+      m.twist.covariance[0] = -1.0;  // unknown
+      odometry_.publish(m);
+    }
+    if (pose_) {
+      geometry_msgs::PoseWithCovarianceStamped m;
+      m.header.stamp = stamp;
+      m.header.frame_id = s_.map_frame;
+      m.pose = pose;
+      pose_.publish(m);
+    }
+    if (broadcaster_) publish_tf(T_map_base, stamp);
+    publish_diagnostics(frame);
+    return Status::ok();
+  }
+
+ private:
+  static void to_pose(const Isometry3& T, geometry_msgs::Pose& p) {
+    const Eigen::Quaterniond q(T.linear());
+    p.position.x = T.translation().x();
+    p.position.y = T.translation().y();
+    p.position.z = T.translation().z();
+    p.orientation.x = q.x();
+    p.orientation.y = q.y();
+    p.orientation.z = q.z();
+    p.orientation.w = q.w();
+  }
+
+  // [omega; v] of the IMU pose (right, IMU frame) -> of the base pose (right, base frame) -> small
+  // rotations and translations in the map's axes, reordered as ROS wants them: [position; rotation].
+  Matrix6 ros_covariance(const FrameOutput& frame, const Isometry3& T_map_base) const {
+    const Matrix6 to_base = adjoint(T_imu_base_.inverse());
+    Matrix6 to_map = Matrix6::Zero();
+    to_map.topLeftCorner<3, 3>() = T_map_base.linear();
+    to_map.bottomRightCorner<3, 3>() = T_map_base.linear();
+    const Matrix6 J = to_map * to_base;
+    const Matrix6 C = J * frame.covariance * J.transpose();
+    Matrix6 out;
+    out.topLeftCorner<3, 3>() = C.bottomRightCorner<3, 3>();
+    out.bottomRightCorner<3, 3>() = C.topLeftCorner<3, 3>();
+    out.topRightCorner<3, 3>() = C.bottomLeftCorner<3, 3>();
+    out.bottomLeftCorner<3, 3>() = C.topRightCorner<3, 3>();
+    return out;
+  }
+
+  void publish_tf(const Isometry3& T_map_base, const ros::Time& stamp) {
+    geometry_msgs::TransformStamped t;
+    t.header.stamp = stamp;
+    t.header.frame_id = s_.map_frame;
+    Isometry3 T = T_map_base;
+    t.child_frame_id = s_.base_frame;
+    if (!s_.odom_frame.empty()) {
+      geometry_msgs::TransformStamped odom_base;
+      try {
+        odom_base = tf_buffer_->lookupTransform(s_.odom_frame, s_.base_frame, stamp, ros::Duration(0.05));
+      } catch (const tf2::TransformException& e) {
+        if (!warned_tf_) spdlog::warn("sink/ros1: no {} -> {} in TF ({}): map -> {} not published", s_.odom_frame,
+                                      s_.base_frame, e.what(), s_.odom_frame);
+        warned_tf_ = true;
+        return;
+      }
+      const auto& r = odom_base.transform.rotation;
+      const auto& p = odom_base.transform.translation;
+      Isometry3 T_odom_base = Isometry3::Identity();
+      T_odom_base.linear() = Eigen::Quaterniond(r.w, r.x, r.y, r.z).normalized().toRotationMatrix();
+      T_odom_base.translation() = Vector3(p.x, p.y, p.z);
+      T = T_map_base * T_odom_base.inverse();
+      t.child_frame_id = s_.odom_frame;
+    }
+    const Eigen::Quaterniond q(T.linear());
+    t.transform.translation.x = T.translation().x();
+    t.transform.translation.y = T.translation().y();
+    t.transform.translation.z = T.translation().z();
+    t.transform.rotation.x = q.x();
+    t.transform.rotation.y = q.y();
+    t.transform.rotation.z = q.z();
+    t.transform.rotation.w = q.w();
+    broadcaster_->sendTransform(t);
+  }
+
+  void publish_diagnostics(const FrameOutput& frame) {
+    if (!diagnostics_) return;
+    diagnostic_msgs::DiagnosticArray array;
+    array.header.stamp = ros_time(frame.stamp);
+    diagnostic_msgs::DiagnosticStatus status;
+    status.name = "tether: localization";
+    status.hardware_id = s_.node_name;
+    switch (frame.status) {
+      case TrackingStatus::kTrackingOnMap: status.level = diagnostic_msgs::DiagnosticStatus::OK; break;
+      case TrackingStatus::kLost: status.level = diagnostic_msgs::DiagnosticStatus::ERROR; break;
+      default: status.level = diagnostic_msgs::DiagnosticStatus::WARN; break;
+    }
+    status.message = to_string(frame.status);
+    const auto value = [&](const std::string& key, const std::string& v) {
+      diagnostic_msgs::KeyValue kv;
+      kv.key = key;
+      kv.value = v;
+      status.values.push_back(kv);
+    };
+    value("status", to_string(frame.status));
+    const double sigma = std::sqrt(std::max(0.0, frame.covariance.bottomRightCorner<3, 3>().trace()));
+    value("position_sigma_m", frame.covariance.isZero(0.0) ? "unknown" : std::to_string(sigma));
+    value("points", std::to_string(frame.num_points));
+    value("frame_ms", std::to_string(frame.timings.total_ms));
+    array.status.push_back(status);
+    diagnostics_.publish(array);
+  }
+
+  Ros1SinkSettings s_;
+  Isometry3 T_imu_base_ = Isometry3::Identity();
+  std::unique_ptr<ros::NodeHandle> nh_;
+  ros::Publisher odometry_, pose_, diagnostics_;
+  std::unique_ptr<tf2_ros::TransformBroadcaster> broadcaster_;
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  bool warned_tf_ = false;
+};
+
+}  // namespace
+}  // namespace tether
+
+TETHER_MODULE(tether::Sink, tether::Ros1Sink, "ros1", "0.1.0",
+              "publishes poses with covariance, TF and diagnostics on a ROS 1 master")

@@ -1,0 +1,383 @@
+// source/ros1: live scans and IMU samples from a ROS 1 master (Debian's roscpp), for a robot: the
+// daemon runs `tether run` on a pipeline whose source is this module.
+//
+//  - points: sensor_msgs/PointCloud2, decoded by the SDK's decode_packed_cloud (the drivers'
+//    per-point time fields, `point_time`, `stamp_at`), as the bag sources do;
+//  - IMU: sensor_msgs/Imu, the accelerometer in m/s^2 or g (`acc_unit`; auto: the first samples
+//    tell);
+//  - callbacks run on a spinner thread of their own and queue the events; next() hands them to the
+//    pipeline in stamp order: an event is released once the other stream has caught up with it
+//    (or `reorder_window` later, when that stream is silent).
+//  - Falling behind: when more than `max_pending_scans` scans wait for the pipeline, the oldest is
+//    dropped (never an IMU sample), counted and warned about; a message stamped before what was
+//    already handed on is dropped and counted (a bag replayed from its start again, a driver
+//    restarted with an older clock).
+//  - The end: the run's stop (Ctrl-C, SIGTERM: ModuleContext::stop), the master shutting the node
+//    down, or `end_after_idle` seconds without a message once data has come (for replays).
+// The node is `node_name` (ros::init once per process, without ROS's own SIGINT handler: the run
+// owns the signals). ROS_MASTER_URI and ROS_IP/ROS_HOSTNAME come from the environment.
+#include <tether/log.hpp>
+#include <tether/point_fields.hpp>
+#include <tether/recorded_topics.hpp>
+#include <tether/source.hpp>
+
+#include <ros/callback_queue.h>
+#include <ros/ros.h>
+#include <sensor_msgs/Imu.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tether {
+namespace {
+
+struct Ros1SourceSettings {
+  std::string node_name = "tether";
+  std::string points_topic = "/points";
+  std::string imu_topic = "/imu";  ///< "none": scans only
+  int points_queue = 4;            ///< roscpp's subscriber queues (messages)
+  int imu_queue = 400;
+  std::string point_time = "auto";
+  std::string stamp_at = "auto";
+  std::string acc_unit = "auto";
+  double reorder_window = 0.05;  ///< [s] of header time
+  int max_pending_scans = 3;
+  double end_after_idle = 0.0;  ///< [s]; 0: never
+  std::string tf_static_topic = "/tf_static";
+  double extrinsic_wait = 10.0;  ///< [s] configure() waits for the extrinsic from tf_static_topic; 0: no wait
+};
+
+// A live stream holds everything back until the accelerometer's unit is known: fewer samples
+// than a recording's look-ahead takes (a tenth of a second at 200 Hz), the median of which tells
+// 1 g from 9.8 m/s^2 all the same.
+constexpr std::size_t kLiveUnitSamples = 20;
+
+double seconds(const ros::Time& t) { return static_cast<double>(t.sec) + 1e-9 * static_cast<double>(t.nsec); }
+
+/// ros::init once per process, whichever ROS 1 module is configured first.
+Status init_ros(const std::string& node_name) {
+  static std::mutex mutex;
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (!ros::isInitialized()) {
+    int argc = 0;
+    ros::init(argc, nullptr, node_name, ros::init_options::NoSigintHandler | ros::init_options::NoRosout);
+  }
+  if (!ros::master::check())
+    return Status::error(Status::Code::kIoError,
+                         "no ROS master at " + ros::master::getURI() + " (start roscore, or set ROS_MASTER_URI)");
+  return Status::ok();
+}
+
+class Ros1Source : public Source {
+ public:
+  static ParamTable parameters() {
+    const Ros1SourceSettings d;
+    ParamTable t;
+    t.add_string("node_name", d.node_name, "the ROS node's name (the first ROS 1 module of a run names it)");
+    t.add_string("points_topic", d.points_topic, "sensor_msgs/PointCloud2 topic");
+    t.add_string("imu_topic", d.imu_topic, "sensor_msgs/Imu topic (none: scans only)");
+    t.add_int("points_queue", d.points_queue, "", "roscpp subscriber queue of the clouds").range(1, 1000);
+    t.add_int("imu_queue", d.imu_queue, "", "roscpp subscriber queue of the IMU samples").range(1, 100000);
+    t.add_string("point_time", d.point_time,
+                 "per-point time field: auto (t, time, offset_time, timestamp, time_offset), none, or a field name");
+    t.add_enum("stamp_at", d.stamp_at, {"auto", "start", "end"},
+               "what a cloud's header stamp marks when its time field is relative: the sweep's start (auto) or end");
+    t.add_enum("acc_unit", d.acc_unit, {"auto", "m/s2", "g"}, "accelerometer unit; auto: g when the first samples read about 1");
+    t.add_double("reorder_window", d.reorder_window, "s", "how long an event waits for the other stream to catch up")
+        .range(0.0, 10.0);
+    t.add_int("max_pending_scans", d.max_pending_scans, "", "scans waiting for the estimator beyond which the oldest is dropped")
+        .range(1, 1000);
+    t.add_double("end_after_idle", d.end_after_idle, "s", "end the stream after this long without a message (0: never)")
+        .at_least(0.0);
+    t.add_string("tf_static_topic", d.tf_static_topic,
+                 "tf2_msgs/TFMessage topic (latched) whose transforms give the IMU-to-lidar extrinsic (\"\": none)");
+    t.add_double("extrinsic_wait", d.extrinsic_wait, "s",
+                 "how long the start waits for the first cloud, IMU sample and static transforms that connect their frames "
+                 "(0: no wait; the pipeline's extrinsics, else identity)")
+        .range(0.0, 600.0);
+    return t;
+  }
+
+  ~Ros1Source() override {
+    if (spinner_) spinner_->stop();
+    points_sub_.shutdown();
+    imu_sub_.shutdown();
+    tf_sub_.shutdown();
+  }
+
+  Status configure(const Config& params, const ModuleContext& context) override {
+    try {
+      s_.node_name = params.get<std::string>("node_name");
+      s_.points_topic = params.get<std::string>("points_topic");
+      s_.imu_topic = params.get<std::string>("imu_topic");
+      s_.points_queue = params.get<int>("points_queue");
+      s_.imu_queue = params.get<int>("imu_queue");
+      s_.point_time = params.get<std::string>("point_time");
+      s_.stamp_at = params.get<std::string>("stamp_at");
+      s_.acc_unit = params.get<std::string>("acc_unit");
+      s_.reorder_window = params.get<double>("reorder_window");
+      s_.max_pending_scans = params.get<int>("max_pending_scans");
+      s_.end_after_idle = params.get<double>("end_after_idle");
+      s_.tf_static_topic = params.get_or<std::string>("tf_static_topic", "");
+      s_.extrinsic_wait = params.get<double>("extrinsic_wait");
+    } catch (const ConfigError& e) {
+      return Status::error(Status::Code::kInvalidArgument, e.what());
+    }
+    stop_ = context.stop;
+    if (Status s = init_ros(s_.node_name); !s) return s;
+    nh_ = std::make_unique<ros::NodeHandle>();
+    ros::SubscribeOptions points;
+    points.init<sensor_msgs::PointCloud2>(s_.points_topic, static_cast<std::uint32_t>(s_.points_queue),
+                                          [this](const sensor_msgs::PointCloud2ConstPtr& m) { on_cloud(*m); });
+    points.callback_queue = &queue_;
+    points.transport_hints = ros::TransportHints().tcpNoDelay();
+    points_sub_ = nh_->subscribe(points);
+    if (s_.imu_topic != "none") {
+      ros::SubscribeOptions imu;
+      imu.init<sensor_msgs::Imu>(s_.imu_topic, static_cast<std::uint32_t>(s_.imu_queue),
+                                 [this](const sensor_msgs::ImuConstPtr& m) { on_imu(*m); });
+      imu.callback_queue = &queue_;
+      imu.transport_hints = ros::TransportHints().tcpNoDelay();
+      imu_sub_ = nh_->subscribe(imu);
+    }
+    if (!s_.tf_static_topic.empty()) {
+      ros::SubscribeOptions tf;
+      tf.init<tf2_msgs::TFMessage>(s_.tf_static_topic, 100, [this](const tf2_msgs::TFMessageConstPtr& m) { on_tf(*m); });
+      tf.callback_queue = &queue_;
+      tf_sub_ = nh_->subscribe(tf);
+    }
+    acc_scale_ = s_.acc_unit == "g" ? kStandardGravity : 1.0;
+    info_.description = "ros1 " + ros::master::getURI() + " (scans on " + s_.points_topic +
+                        (s_.imu_topic == "none" ? ", no IMU" : ", IMU on " + s_.imu_topic) + ")";
+    spinner_ = std::make_unique<ros::AsyncSpinner>(1, &queue_);
+    spinner_->start();
+    wait_for_extrinsic();
+    return Status::ok();
+  }
+
+  SourceInfo info() const override { return info_; }
+
+  Status next(Event& event) override {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      if (pop_ready(event, /*flush=*/false)) return Status::ok();
+      const bool stopping = (stop_ != nullptr && stop_->load()) || !ros::ok();
+      const bool idle = s_.end_after_idle > 0.0 && have_data_ &&
+                        std::chrono::steady_clock::now() - last_message_ > std::chrono::duration<double>(s_.end_after_idle);
+      if (stopping || idle) {
+        if (pop_ready(event, /*flush=*/true)) return Status::ok();
+        report_end(stopping ? "the run was stopped" : "no message for end_after_idle");
+        return Status::error(Status::Code::kEndOfStream, "end of the live stream");
+      }
+      ready_.wait_for(lock, std::chrono::milliseconds(50));
+    }
+  }
+
+ private:
+  void on_cloud(const sensor_msgs::PointCloud2& m) {
+    PackedCloud packed;
+    packed.stamp = seconds(m.header.stamp);
+    packed.height = m.height;
+    packed.width = m.width;
+    packed.point_step = m.point_step;
+    packed.row_step = m.row_step;
+    packed.is_bigendian = m.is_bigendian;
+    for (const sensor_msgs::PointField& f : m.fields) packed.fields.push_back({f.name, f.offset, f.datatype, f.count});
+    packed.data = m.data.data();
+    packed.data_size = m.data.size();
+    PointTimeOptions time;
+    time.field = s_.point_time;
+    time.stamp_at = s_.stamp_at;
+    auto cloud = std::make_shared<PointCloud>();
+    std::size_t dropped_points = 0;
+    const Status s = decode_packed_cloud(packed, time, s_.points_topic, *cloud, dropped_points);
+    const std::lock_guard<std::mutex> lock(mutex_);
+    touch();
+    ++received_scans_;
+    if (lidar_frame_.empty()) lidar_frame_ = m.header.frame_id;
+    if (!s) {  // one broken message of a live stream: dropped, not the end of the run
+      if (bad_clouds_++ == 0) spdlog::warn("{} (dropped, as any more: counted)", s.message());
+      return;
+    }
+    dropped_points_ += dropped_points;
+    if (too_late(packed.stamp)) return;
+    // While the accelerometer's unit is being learnt (the first samples), nothing is handed on:
+    // the scans of that second wait, and are not "behind".
+    const bool learning = s_.imu_topic != "none" && s_.acc_unit == "auto" && !acc_decided_;
+    if (!learning && scans_.size() >= static_cast<std::size_t>(s_.max_pending_scans)) {
+      if (dropped_scans_++ == 0)
+        spdlog::warn("{}: the estimator is behind: the oldest waiting scan dropped (and any more, counted)", s_.points_topic);
+      scans_.pop_front();
+    }
+    Scan scan;
+    scan.cloud = std::move(cloud);
+    scans_.push_back(std::move(scan));
+    latest_ = std::max(latest_, packed.stamp);
+    ready_.notify_one();
+  }
+
+  void on_tf(const tf2_msgs::TFMessage& m) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    for (const geometry_msgs::TransformStamped& t : m.transforms) {
+      Isometry3 T = Isometry3::Identity();
+      const auto& r = t.transform.rotation;
+      T.linear() = Eigen::Quaterniond(r.w, r.x, r.y, r.z).normalized().toRotationMatrix();
+      T.translation() = Vector3(t.transform.translation.x, t.transform.translation.y, t.transform.translation.z);
+      if (T.matrix().allFinite()) tf_.add(t.header.frame_id, t.child_frame_id, T);
+    }
+    ready_.notify_one();
+  }
+
+  // The extrinsic a robot publishes: its static transforms from the IMU's frame to the clouds'.
+  // Waits (extrinsic_wait) for the first cloud and IMU sample, whose frame_ids name the frames,
+  // and for transforms that connect them; meanwhile the data queues.
+  void wait_for_extrinsic() {
+    if (s_.tf_static_topic.empty() || s_.imu_topic == "none" || s_.extrinsic_wait <= 0.0) return;
+    spdlog::info("{}: subscribed; waiting up to {:.1f} s for the first messages and the extrinsic on {}", info_.description,
+                 s_.extrinsic_wait, s_.tf_static_topic);
+    std::unique_lock<std::mutex> lock(mutex_);
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(s_.extrinsic_wait);
+    std::optional<Isometry3> T;
+    while (!(T = connected()) && std::chrono::steady_clock::now() < until && !(stop_ != nullptr && stop_->load()) &&
+           ros::ok())
+      ready_.wait_for(lock, std::chrono::milliseconds(50));
+    if (T) {
+      info_.T_imu_lidar = *T;
+      spdlog::info("{}: extrinsic {} -> {} from {}", info_.description, imu_frame_, lidar_frame_, s_.tf_static_topic);
+    } else {
+      spdlog::warn("{}: after {:.1f} s, {} has no transforms from the IMU's frame '{}' to the clouds' '{}': the pipeline's "
+                   "extrinsics are used (else identity)",
+                   info_.description, s_.extrinsic_wait, s_.tf_static_topic, imu_frame_, lidar_frame_);
+    }
+  }
+
+  std::optional<Isometry3> connected() const {
+    if (imu_frame_.empty() || lidar_frame_.empty()) return std::nullopt;
+    if (imu_frame_ == lidar_frame_) return Isometry3::Identity();
+    return tf_.lookup(imu_frame_, lidar_frame_);
+  }
+
+  void on_imu(const sensor_msgs::Imu& m) {
+    ImuSample sample;
+    sample.stamp = seconds(m.header.stamp);
+    sample.acc = Vector3(m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z);
+    sample.gyro = Vector3(m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z);
+    const std::lock_guard<std::mutex> lock(mutex_);
+    touch();
+    if (received_imu_++ == 0) imu_frame_ = m.header.frame_id;
+    if (!sample.acc.allFinite() || !sample.gyro.allFinite()) {
+      if (bad_imu_++ == 0) spdlog::warn("{}: non-finite IMU sample dropped (and any more, counted)", s_.imu_topic);
+      return;
+    }
+    if (too_late(sample.stamp)) return;
+    if (s_.acc_unit == "auto" && !acc_decided_) {  // the unit is decided before the first sample is handed on
+      norms_.push_back(sample.acc.norm());
+      if (norms_.size() >= kLiveUnitSamples) decide_acc_unit();
+    }
+    imu_.push_back(sample);
+    latest_ = std::max(latest_, sample.stamp);
+    ready_.notify_one();
+  }
+
+  void touch() {
+    last_message_ = std::chrono::steady_clock::now();
+    have_data_ = true;
+  }
+
+  bool too_late(double stamp) {
+    if (stamp >= emitted_) return false;
+    if (late_++ == 0)
+      spdlog::warn("{}: a message stamped {:.6f} s, before what was already handed on ({:.6f} s): dropped (and any more, "
+                   "counted)",
+                   info_.description, stamp, emitted_);
+    return true;
+  }
+
+  void decide_acc_unit() {
+    acc_scale_ = accelerometer_scale(norms_);
+    acc_decided_ = true;
+    if (acc_scale_ != 1.0)
+      spdlog::info("{}: reads about 1 at its start: accelerometer taken in g (acc_unit: m/s2 to override)", s_.imu_topic);
+  }
+
+  // The earliest queued event, when the other stream has caught up with it (or it has waited
+  // reorder_window), or whatever is left when flushing. Called with the mutex held.
+  bool pop_ready(Event& event, bool flush) {
+    const bool imu_stream = s_.imu_topic != "none";
+    if (imu_stream && s_.acc_unit == "auto" && !acc_decided_ && !flush) return false;  // still learning the unit
+    if (imu_stream && s_.acc_unit == "auto" && !acc_decided_) decide_acc_unit();
+    const bool have_scan = !scans_.empty(), have_imu = !imu_.empty();
+    if (!have_scan && !have_imu) return false;
+    const double scan_t = have_scan ? scans_.front().cloud->stamp : INFINITY;
+    const double imu_t = have_imu ? imu_.front().stamp : INFINITY;
+    const bool scan_first = scan_t < imu_t;  // at the same stamp the IMU sample goes first, as in the bag sources
+    const double t = scan_first ? scan_t : imu_t;
+    // The other stream has something later (it cannot overtake any more), or this waited long enough.
+    const bool caught_up = !imu_stream || (scan_first ? have_imu : have_scan) || latest_ - t >= s_.reorder_window;
+    if (!flush && !caught_up) return false;
+    if (scan_first) {
+      Scan scan = std::move(scans_.front());
+      scans_.pop_front();
+      scan.index = scans_out_++;
+      event = std::move(scan);
+    } else {
+      ImuSample sample = imu_.front();
+      imu_.pop_front();
+      sample.acc *= acc_scale_;
+      event = sample;
+    }
+    emitted_ = t;
+    return true;
+  }
+
+  void report_end(const std::string& why) {
+    if (reported_end_) return;
+    reported_end_ = true;
+    spdlog::info("{}: {}; received {} scans and {} IMU samples; dropped: {} scans (behind), {} late messages, {} broken "
+                 "clouds, {} non-finite IMU samples, {} points",
+                 info_.description, why, received_scans_, received_imu_, dropped_scans_, late_, bad_clouds_, bad_imu_,
+                 dropped_points_);
+  }
+
+  Ros1SourceSettings s_;
+  SourceInfo info_;
+  const std::atomic<bool>* stop_ = nullptr;
+  std::unique_ptr<ros::NodeHandle> nh_;
+  ros::CallbackQueue queue_;
+  std::unique_ptr<ros::AsyncSpinner> spinner_;
+  ros::Subscriber points_sub_, imu_sub_, tf_sub_;
+
+  std::mutex mutex_;  ///< guards everything below: the spinner thread fills, next() empties
+  std::condition_variable ready_;
+  std::deque<Scan> scans_;
+  std::deque<ImuSample> imu_;
+  double latest_ = -INFINITY;   ///< the latest stamp received
+  double emitted_ = -INFINITY;  ///< the stamp of the last event handed on
+  std::chrono::steady_clock::time_point last_message_;
+  bool have_data_ = false;
+  double acc_scale_ = 1.0;
+  bool acc_decided_ = false;
+  std::vector<double> norms_;
+  StaticTransforms tf_;
+  std::string lidar_frame_, imu_frame_;  ///< the first messages' frame_ids
+  std::uint64_t scans_out_ = 0;  ///< the index of the next scan handed on
+  std::size_t received_scans_ = 0, received_imu_ = 0;
+  std::size_t dropped_scans_ = 0, late_ = 0, bad_clouds_ = 0, bad_imu_ = 0, dropped_points_ = 0;
+  bool reported_end_ = false;
+};
+
+}  // namespace
+}  // namespace tether
+
+TETHER_MODULE(tether::Source, tether::Ros1Source, "ros1", "0.1.0",
+              "subscribes to live sensor_msgs/PointCloud2 and Imu on a ROS 1 master")

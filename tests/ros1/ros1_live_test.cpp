@@ -1,0 +1,278 @@
+// The ROS 1 daemon against real ROS: a real rosmaster on a free loopback port, a simulated bag
+// replayed by ROS's own rospy at its record times (tests/ros1/replay_bag.py), `tether run` with
+// source/ros1 and sink/ros1 as its own process, and rospy recording what it publishes
+// (tests/ros1/record_topics.py).
+//  - The live poses are the offline run's on the same bag; Odometry, the pose, TF and diagnostics
+//    are on their topics, with symmetric positive definite covariances.
+//  - The lidar silent for 2 s while the IMU goes on: tracking goes on after it.
+//  - SIGINT stops the daemon cleanly (exit 0, the summary written); no master is a clear error.
+#include "common/run_command.hpp"
+
+#include <tether/io.hpp>
+
+#include <Eigen/Eigenvalues>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace tether {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kTether = std::string(TETHER_BINARY_DIR) + "/bin/tether";
+const std::string kScripts = std::string(TETHER_SOURCE_DIR) + "/tests/ros1/";
+
+fs::path work_dir() { return fs::temp_directory_path() / ("tether_ros1_test_" + std::to_string(::getpid())); }
+
+int free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a));
+  socklen_t n = sizeof(a);
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+bool port_open(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  const bool ok = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0;
+  ::close(fd);
+  return ok;
+}
+
+/// A child process running `command` through the shell, in its own process group.
+struct Child {
+  pid_t pid = -1;
+  explicit Child(const std::string& command) {
+    pid = ::fork();
+    if (pid == 0) {
+      ::setpgid(0, 0);
+      ::execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+  }
+  /// The exit status, or -1 when it did not end within `seconds` (then it is killed).
+  int wait(double seconds) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+      int status = 0;
+      if (::waitpid(pid, &status, WNOHANG) == pid) {
+        pid = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    kill_all(SIGKILL);
+    return -1;
+  }
+  void kill_all(int signal) {
+    if (pid > 0) ::kill(-pid, signal);
+  }
+  ~Child() {
+    if (pid > 0) {
+      kill_all(SIGKILL);
+      ::waitpid(pid, nullptr, 0);
+    }
+  }
+};
+
+std::vector<nlohmann::json> read_lines(const fs::path& path) {
+  std::vector<nlohmann::json> out;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+class Ros1Live : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fs::create_directories(work_dir());
+    port_ = free_port();
+    master_uri_ = "http://127.0.0.1:" + std::to_string(port_);
+    ::setenv("ROS_MASTER_URI", master_uri_.c_str(), 1);
+    ::setenv("ROS_HOSTNAME", "127.0.0.1", 1);
+    master_ = new Child("exec rosmaster --core -p " + std::to_string(port_) + " > " + (work_dir() / "master.log").string() +
+                        " 2>&1");
+    for (int i = 0; i < 100 && !port_open(port_); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    ASSERT_TRUE(port_open(port_)) << "rosmaster did not start";
+    const std::string sim = kTether + " sim indoor_easy --duration 8 --no-progress --format bag --record-set compression=none";
+    ASSERT_EQ(testing::run_command(sim + " --out " + (work_dir() / "sim").string()).exit_code, 0);
+    // The first reference pose starts both runs (a live source has no reference).
+    const testing::CommandResult pose = testing::run_command(
+        "/usr/bin/python3 -c \"import rosbag; m = next(rosbag.Bag('" + bag() +
+            "').read_messages(topics=['/reference']))[1].pose.pose; p, q = m.position, m.orientation; "
+            "print('[%r, %r, %r, %r, %r, %r, %r]' % (p.x, p.y, p.z, q.x, q.y, q.z, q.w))\"",
+        false);
+    ASSERT_EQ(pose.exit_code, 0);
+    const std::string common = "preprocess:\n  - { module: deskew }\n  - { module: voxel_grid, leaf: 0.1 }\n"
+                               "registration: { module: vgicp, resolution: 0.5 }\n"
+                               "estimator: { mode: tight, window: 3.0 }\n"
+                               "map: { path: " + (work_dir() / "sim" / "map.pcd").string() + " }\n"
+                               "init: { pose: " + pose.out.substr(0, pose.out.find('\n')) + " }\n";
+    std::ofstream(work_dir() / "offline.yaml") << "source: { module: rosbag, path: " << bag() << " }\n"
+                                               << common << "sinks:\n  - { module: trajectory, path: trajectory.tum }\n";
+    std::ofstream(work_dir() / "live.yaml") << "source: { module: ros1, end_after_idle: 3.0 }\n"
+                                            << common
+                                            << "sinks:\n  - { module: trajectory, path: trajectory.tum }\n"
+                                               "  - { module: ros1 }\n";
+    const testing::CommandResult offline = testing::run_command(kTether + " run " + (work_dir() / "offline.yaml").string() +
+                                                                " --no-progress --out " + (work_dir() / "offline").string());
+    ASSERT_EQ(offline.exit_code, 0) << offline.out;
+  }
+  static void TearDownTestSuite() {
+    delete master_;
+    master_ = nullptr;
+    fs::remove_all(work_dir());
+  }
+
+  static std::string bag() { return (work_dir() / "sim" / "indoor_easy.bag").string(); }
+
+  /// Runs the daemon on live.yaml into `out` while the bag is replayed (`replay_options`), with
+  /// rospy recording its topics; returns the daemon's exit status.
+  static int live_run(const std::string& out, const std::string& replay_options, std::string* log = nullptr) {
+    const fs::path dir = work_dir() / out;
+    fs::create_directories(dir);
+    Child recorder("exec /usr/bin/python3 " + kScripts + "record_topics.py " + (dir / "topics.jsonl").string() +
+                   " --seconds 60 > " + (dir / "recorder.log").string() + " 2>&1");
+    Child daemon("exec " + kTether + " run " + (work_dir() / "live.yaml").string() + " --no-progress --out " + dir.string() +
+                 " > " + (dir / "daemon.log").string() + " 2>&1");
+    // Both subscribed before the first message: rospy says so, and the daemon's source logs that it
+    // has subscribed (then waits for the first messages and the extrinsic).
+    const auto contains = [](const fs::path& file, const std::string& text) {
+      std::ifstream in(file);
+      const std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      return all.find(text) != std::string::npos;
+    };
+    for (int i = 0; i < 300 && !(contains(dir / "recorder.log", "ready") && contains(dir / "daemon.log", "subscribed; waiting")); ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // the publishers' connections to the recorder
+    const testing::CommandResult replay = testing::run_command(
+        "/usr/bin/python3 " + kScripts + "replay_bag.py " + bag() + " --topics /points /imu /tf_static " + replay_options);
+    EXPECT_EQ(replay.exit_code, 0) << replay.out;
+    const int status = daemon.wait(30.0);
+    recorder.kill_all(SIGTERM);
+    recorder.wait(5.0);
+    if (log != nullptr) {
+      std::ifstream in(dir / "daemon.log");
+      log->assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    return status;
+  }
+
+  static int port_;
+  static std::string master_uri_;
+  static Child* master_;
+};
+
+int Ros1Live::port_ = 0;
+std::string Ros1Live::master_uri_;
+Child* Ros1Live::master_ = nullptr;
+
+TEST_F(Ros1Live, LivePosesAreTheOfflineRunsOnTheirTopics) {
+  std::string log;
+  ASSERT_EQ(live_run("live", "", &log), 0) << log;
+  EXPECT_NE(log.find("extrinsic imu -> lidar from /tf_static"), std::string::npos) << log;
+  EXPECT_NE(log.find("dropped: 0 scans (behind), 0 late messages"), std::string::npos) << log;
+  auto offline = read_tum((work_dir() / "offline" / "trajectory.tum").string());
+  auto live = read_tum((work_dir() / "live" / "trajectory.tum").string());
+  ASSERT_TRUE(offline && live);
+  ASSERT_EQ(live->size(), offline->size());
+  for (std::size_t i = 0; i < live->size(); ++i) {
+    EXPECT_NEAR(live->at(i).stamp, offline->at(i).stamp, 1e-9);
+    EXPECT_LT((live->at(i).T_world_imu.translation() - offline->at(i).T_world_imu.translation()).norm(), 0.01) << "pose " << i;
+  }
+  const std::vector<nlohmann::json> topics = read_lines(work_dir() / "live" / "topics.jsonl");
+  std::size_t odometry = 0, poses = 0, tf = 0, ok = 0;
+  for (const nlohmann::json& m : topics) {
+    if (m["topic"] == "odometry") {
+      ++odometry;
+      EXPECT_EQ(m["frame"], "map");
+      EXPECT_EQ(m["child"], "base_link");
+      Matrix6 C;
+      for (int r = 0; r < 6; ++r)
+        for (int c = 0; c < 6; ++c) C(r, c) = m["covariance"][6 * r + c];
+      EXPECT_LT((C - C.transpose()).norm(), 1e-9 * C.norm());
+      EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6>(C).eigenvalues().minCoeff(), 0.0);
+    } else if (m["topic"] == "pose") {
+      ++poses;
+    } else if (m["topic"] == "tf" && m["frame"] == "map" && m["child"] == "base_link") {
+      ++tf;
+    } else if (m["topic"] == "diagnostics" && m["name"] == "tether: localization") {
+      ok += m["level"] == 0 && m["message"] == "tracking_on_map";
+    }
+  }
+  // What rospy heard: every frame but the first few. The sink advertises once the source is
+  // configured, which is when the first messages came; frames published before rospy's connection
+  // to it is made are not for it, as ROS 1 goes (no latching).
+  EXPECT_GE(odometry + 5, live->size());
+  EXPECT_LE(odometry, live->size());
+  EXPECT_GE(poses + 5, live->size());
+  EXPECT_GE(tf, live->size() * 9 / 10);
+  EXPECT_GE(ok, live->size() * 9 / 10);
+}
+
+// The lidar driver silent for 2 s (restarted, say) while the IMU goes on.
+TEST_F(Ros1Live, TrackingGoesOnAfterTheLidarWasSilent) {
+  std::string log;
+  ASSERT_EQ(live_run("gap", "--skip-after 3.0 --resume-after 5.0 --skip-topics /points", &log), 0) << log;
+  auto live = read_tum((work_dir() / "gap" / "trajectory.tum").string());
+  auto offline = read_tum((work_dir() / "offline" / "trajectory.tum").string());
+  ASSERT_TRUE(live && offline);
+  std::size_t after = 0;
+  for (const ReferencePose& p : *live) {
+    if (p.stamp < 6.0) continue;
+    ++after;
+    const auto truth = std::min_element(offline->begin(), offline->end(), [&](const ReferencePose& a, const ReferencePose& b) {
+      return std::abs(a.stamp - p.stamp) < std::abs(b.stamp - p.stamp);
+    });
+    EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp;
+  }
+  EXPECT_GE(after, 15u) << log;
+}
+
+TEST_F(Ros1Live, SigintStopsTheDaemonCleanly) {
+  const fs::path dir = work_dir() / "sigint";
+  Child daemon("exec " + kTether + " run " + (work_dir() / "live.yaml").string() + " --no-progress --out " + dir.string() +
+               " > " + (work_dir() / "sigint.log").string() + " 2>&1");
+  std::this_thread::sleep_for(std::chrono::seconds(3));  // configured, waiting for data
+  const auto sent = std::chrono::steady_clock::now();
+  ::kill(daemon.pid, SIGINT);
+  EXPECT_EQ(daemon.wait(10.0), 0);
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count(), 2.0);
+  EXPECT_TRUE(fs::exists(dir / "summary.json"));
+}
+
+TEST_F(Ros1Live, NoMasterIsAClearError) {
+  const std::string uri = "http://127.0.0.1:" + std::to_string(free_port());
+  const testing::CommandResult r = testing::run_command("ROS_MASTER_URI=" + uri + " " + kTether + " run " +
+                                                        (work_dir() / "live.yaml").string() + " --no-progress --out " +
+                                                        (work_dir() / "nomaster").string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.out.find("no ROS master at " + uri + " (start roscore, or set ROS_MASTER_URI)"), std::string::npos) << r.out;
+}
+
+}  // namespace
+}  // namespace tether
