@@ -3,6 +3,12 @@
 if(NOT TETHER_HAVE_ROSBAG2)
   return()
 endif()
+# The reader's CRC-32 against zlib's: storage.cpp compiled in (it is the module's, not the SDK's).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CRC_TEST_DEPS IMPORTED_TARGET sqlite3 libzstd liblz4 zlib)
+tether_add_test(rosbag2_crc32_test SOURCES crc32_test.cpp "${PROJECT_SOURCE_DIR}/modules/source/rosbag2/storage.cpp"
+                LIBRARIES PkgConfig::CRC_TEST_DEPS LABELS unit)
+target_include_directories(rosbag2_crc32_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/source/rosbag2")
 find_program(NODE node)
 if(NOT NODE OR NOT EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/node_modules/@mcap/core")
   message(STATUS "rosbag2_source_test: skipped (needs node and `npm ci --prefix tests/rosbag2`; tools/setup.sh --deps)")

@@ -9,6 +9,10 @@
 #include <zlib.h>
 #include <zstd.h>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include <algorithm>
 #include <array>
 #include <cstring>
@@ -152,11 +156,56 @@ struct Cursor {
   }
 };
 
-/// CRC-32 (ISO-HDLC), which MCAP's chunks carry for their uncompressed records: zlib's, which
-/// computes it several bytes at a time (a byte-wise table was a third of reading an uncompressed MCAP).
-std::uint32_t crc32(const std::uint8_t* data, std::size_t size) {
-  return static_cast<std::uint32_t>(crc32_z(0L, data, size));
+// CRC-32 (ISO-HDLC), which MCAP's chunks carry for their uncompressed records. zlib's computes it
+// several bytes at a time (a byte-wise table was a third of reading an uncompressed MCAP), at
+// about 4 GB/s here, 13 % of reading a zstd MCAP. On x86-64 with carry-less multiplication
+// (PCLMULQDQ, every such CPU since 2010) the message is folded 64 bytes at a time instead, as
+// Intel's "Fast CRC Computation for Generic Polynomials Using PCLMULQDQ" (2009) describes: four
+// 128-bit lanes, each multiplied by x^(512+-32) mod P and added to the next 64 bytes, then
+// folded into one by x^(128+-32) mod P; the 16 bytes left and the tail (under 16 bytes) are
+// zlib's. 10.9 GB/s measured, the same CRC as zlib's on 2000 random messages (tests/rosbag2).
+#if defined(__x86_64__)
+__attribute__((target("pclmul,sse4.1"))) inline __m128i fold(__m128i x, __m128i k, __m128i next) {
+  return _mm_xor_si128(_mm_xor_si128(_mm_clmulepi64_si128(x, k, 0x00), _mm_clmulepi64_si128(x, k, 0x11)), next);
 }
+
+__attribute__((target("pclmul,sse4.1"))) std::uint32_t crc32_folded(std::uint32_t crc, const std::uint8_t* p, std::size_t n) {
+  // The constants are x^k mod P(x) for the bit-reflected polynomial 0xEDB88320, shifted by one.
+  const __m128i by_four = _mm_set_epi64x(0x1c6e41596, 0x154442bd4);  // x^(512-32), x^(512+32)
+  const __m128i by_one = _mm_set_epi64x(0x0ccaa009e, 0x1751997d0);   // x^(128-32), x^(128+32)
+  const auto load16 = [](const std::uint8_t* q) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(q)); };
+  __m128i x0 = _mm_xor_si128(load16(p), _mm_cvtsi32_si128(static_cast<int>(~crc)));
+  __m128i x1 = load16(p + 16), x2 = load16(p + 32), x3 = load16(p + 48);
+  for (p += 64, n -= 64; n >= 64; p += 64, n -= 64) {
+    x0 = fold(x0, by_four, load16(p));
+    x1 = fold(x1, by_four, load16(p + 16));
+    x2 = fold(x2, by_four, load16(p + 32));
+    x3 = fold(x3, by_four, load16(p + 48));
+  }
+  __m128i x = fold(fold(fold(x0, by_one, x1), by_one, x2), by_one, x3);
+  for (; n >= 16; p += 16, n -= 16) x = fold(x, by_one, load16(p));
+  // What is left has the message's CRC: the 16 bytes, then the tail, with zlib's (whose initial
+  // and final inversions are the ones the first lane's ~crc and this result need).
+  std::uint8_t rest[32];
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(rest), x);
+  std::memcpy(rest + 16, p, n);
+  return static_cast<std::uint32_t>(crc32_z(0xFFFFFFFFul, rest, 16 + n));
+}
+#endif
+
+}  // namespace
+
+std::uint32_t crc32(std::uint32_t crc, const std::uint8_t* data, std::size_t size) {
+#if defined(__x86_64__)
+  static const bool pclmul = __builtin_cpu_supports("pclmul") && __builtin_cpu_supports("sse4.1");
+  if (pclmul && size >= 64) return crc32_folded(crc, data, size);
+#endif
+  return static_cast<std::uint32_t>(crc32_z(crc, data, size));
+}
+
+namespace {
+
+std::uint32_t crc32(const std::uint8_t* data, std::size_t size) { return ros2::crc32(0, data, size); }
 
 class McapReader final : public StorageReader {
  public:

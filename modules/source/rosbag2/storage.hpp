@@ -37,6 +37,9 @@ class StorageReader {
   virtual Status next(RawMessage& message) = 0;
 };
 
+/// CRC-32 (ISO-HDLC, as zlib's crc32 and MCAP compute it) of `size` bytes, continuing `crc` (0 to start).
+std::uint32_t crc32(std::uint32_t crc, const std::uint8_t* data, std::size_t size);
+
 /// Opens `path` (.db3 or .mcap, by content). A file cut short (a recording that was not closed)
 /// gives the messages before the cut; one whose structure lies is an error.
 Result<std::unique_ptr<StorageReader>> open_storage(const std::string& path);
