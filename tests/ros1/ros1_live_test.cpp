@@ -4,7 +4,7 @@
 // (tests/ros1/record_topics.py).
 //  - The live poses are the offline run's on the same bag; Odometry, the pose, TF and diagnostics
 //    are on their topics, with symmetric positive definite covariances.
-//  - The lidar silent for 2 s while the IMU goes on: tracking goes on after it.
+//  - The lidar silent for 2 s while the IMU goes on, or both silent: tracking goes on after it.
 //  - SIGINT stops the daemon cleanly (exit 0, the summary written); no master is a clear error.
 #include "common/run_command.hpp"
 
@@ -251,6 +251,27 @@ TEST_F(Ros1Live, TrackingGoesOnAfterTheLidarWasSilent) {
     EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp;
   }
   EXPECT_GE(after, 15u) << log;
+}
+
+// Both streams silent for 2 s (the whole sensor stack restarted): the frames after it are deskewed
+// with their own gyro (the state cannot be carried across the gap) and tracking goes on.
+TEST_F(Ros1Live, TrackingResumesAfterTheImuWasSilentToo) {
+  std::string log;
+  ASSERT_EQ(live_run("imu_gap", "--skip-after 3.0 --resume-after 5.0", &log), 0) << log;
+  EXPECT_NE(log.find("IMU gap of 2.00 s"), std::string::npos) << log;
+  auto live = read_tum((work_dir() / "imu_gap" / "trajectory.tum").string());
+  auto offline = read_tum((work_dir() / "offline" / "trajectory.tum").string());
+  ASSERT_TRUE(live && offline);
+  std::size_t after = 0;
+  for (const ReferencePose& p : *live) {
+    if (p.stamp < 5.0) continue;
+    ++after;
+    const auto truth = std::min_element(offline->begin(), offline->end(), [&](const ReferencePose& a, const ReferencePose& b) {
+      return std::abs(a.stamp - p.stamp) < std::abs(b.stamp - p.stamp);
+    });
+    EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp;
+  }
+  EXPECT_GE(after, 25u) << log;
 }
 
 TEST_F(Ros1Live, SigintStopsTheDaemonCleanly) {

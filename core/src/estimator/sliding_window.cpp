@@ -736,6 +736,19 @@ Status Estimator::predict_motion(double begin, double end, ImuMotionPrediction& 
     return prediction.reset_gyro_only(impl.imu, impl.initial.bias.tail<3>(), begin, end);
   }
   const Frame& newest = *impl.frames.back();
+  // Across an IMU gap longer than max_imu_gap (a driver restarted, both streams silent) the state
+  // cannot be carried to the sweep: the sweep's own gyro deskews its rotation, as before the first
+  // frame, rather than the frame being dropped (and every one after it, the state never moving
+  // on). The window bridges the gap without an IMU factor.
+  double previous = newest.stamp, longest = 0.0;
+  for (const ImuSample& sample : impl.imu) {
+    if (sample.stamp <= newest.stamp) continue;
+    longest = std::max(longest, sample.stamp - previous);
+    previous = sample.stamp;
+    if (sample.stamp >= begin) break;
+  }
+  if (longest > impl.settings.max_imu_gap || previous < begin - impl.settings.max_imu_gap)
+    return prediction.reset_gyro_only(impl.imu, newest.b().tail<3>(), begin, end);
   return prediction.reset(impl.imu, newest.stamp, NavState{newest.T(), newest.v()}, ImuBias::from_vector(newest.b()), begin, end);
 }
 
