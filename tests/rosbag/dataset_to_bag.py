@@ -82,7 +82,7 @@ LAYOUTS = {
     'livox_offset': [('intensity', PointField.FLOAT32, 'f'), ('offset_time', PointField.UINT32, 'I')],
     'hesai': [('intensity', PointField.FLOAT32, 'f'), ('timestamp', PointField.FLOAT64, 'd'), ('ring', PointField.UINT16, 'H')],
     'robosense': [('intensity', PointField.FLOAT32, 'f'), ('ring', PointField.UINT16, 'H'), ('timestamp', PointField.FLOAT64, 'd')],
-    'none': [],
+    'none': [('intensity', PointField.FLOAT32, 'f')],  # a depth camera's: no per-point time
 }
 
 

@@ -1,6 +1,7 @@
 // source/rosbag on bags that ROS's own Python rosbag wrote from a simulated dataset folder (a
 // spinning LiDAR, so that every point has its own time): the same events as the folder, in every
 // chunk compression and per-point time convention, and clear errors for what a user gets wrong.
+#include "common/real_recordings.hpp"
 #include "common/run_command.hpp"
 #include "modules/module_fixture.hpp"
 
@@ -241,68 +242,36 @@ TEST_F(RosbagSource, ARobotsFramesGiveTheExtrinsicAndTheReference) {
       << unnamed.status().message();
 }
 
-// Real data in every driver's layout: the OS1-128 frames and IMU of tests/data (Ouster's own
-// decoding, 1 in 10 points, intensity and ring; the accelerometer in g), written as a dataset
-// folder and then, by ROS's Python rosbag, as bags whose clouds carry the time as Ouster, Velodyne,
-// Livox (absolute float64 ns, or uint32 offsets), Hesai and RoboSense (absolute float64 s) write it.
+/// Writes a dataset folder as a ROS 1 bag with ROS's Python rosbag: `storage` is the chunk
+/// compression (none, bz2, lz4).
+std::string write_ros1_bag(const fs::path& folder, const fs::path& out, const std::string& storage,
+                           const std::string& convention, double offset) {
+  const std::string bag = out.string() + ".bag";
+  EXPECT_EQ(run(std::string("/usr/bin/python3 ") + TETHER_SOURCE_DIR + "/tests/rosbag/dataset_to_bag.py " + folder.string() +
+                " " + bag + " --compression " + storage + " --time " + convention + " --stamp-offset " + std::to_string(offset)),
+            0);
+  return bag;
+}
+
+// Real data in every driver's layout: the OS1-128 frames and IMU of tests/data as bags whose clouds
+// carry the time as Ouster, Velodyne, Livox (absolute float64 ns, or uint32 offsets), Hesai and
+// RoboSense (absolute float64 s) write it, on an epoch-like clock; the Ouster layout in every
+// chunk compression.
 TEST(RosbagRealData, OusterFramesInEveryDriversLayout) {
-  constexpr double kEpoch = 1700000000.0;
-  const fs::path dir = work_dir() / "real";
-  fs::create_directories(dir);
-  const std::string folder_yaml = "path: " + std::string(TETHER_TEST_DATA_DIR) +
-                                  "/ouster_os1_128_small\nscans: 'frame_*.pcd'\nfirst_stamp: 991.58736452\n"
-                                  "imu_columns: [1, 3, 4, 5, 6, 7, 8]\nimu_stamp_unit: ns\nacc_unit: g\ngyro_unit: deg/s\n"
-                                  "groundtruth: ''\n";
-  auto real = make_configured<Source>("dataset", folder_yaml);
-  ASSERT_TRUE(real) << real.status().message();
-  DatasetWriter writer;
-  ASSERT_TRUE(writer.open((dir / "folder").string(), {}));
-  std::vector<Event> expected;
-  for (Event e; (*real)->next(e);) {
-    ASSERT_TRUE(writer.write(e));
-    expected.push_back(e);
-  }
-  ASSERT_TRUE(writer.close());
-  ASSERT_GT(expected.size(), 30u);
-  const std::string writer_script =
-      std::string("/usr/bin/python3 ") + TETHER_SOURCE_DIR + "/tests/rosbag/dataset_to_bag.py " + (dir / "folder").string();
-  for (const std::string convention : {"ouster", "velodyne", "livox", "livox_offset", "hesai", "robosense"}) {
-    SCOPED_TRACE(convention);
-    const std::string bag = (dir / (convention + ".bag")).string();
-    // An epoch-like clock, as drivers with absolute per-point times have.
-    ASSERT_EQ(run(writer_script + " " + bag + " --time " + convention + " --stamp-offset " + std::to_string(kEpoch)), 0);
-    auto source = make_configured<Source>("rosbag", "path: " + bag + "\n");
-    ASSERT_TRUE(source) << source.status().message();
-    std::vector<Event> got;
-    for (Event e; (*source)->next(e);) got.push_back(e);
-    ASSERT_EQ(got.size(), expected.size());
-    for (std::size_t i = 0; i < got.size(); ++i) {
-      ASSERT_EQ(got[i].index(), expected[i].index()) << "event " << i;
-      EXPECT_NEAR(stamp_of(got[i]), stamp_of(expected[i]) + kEpoch, 1e-6) << "event " << i;
-      if (const auto* imu = std::get_if<ImuSample>(&expected[i])) {
-        // The folder's imu.csv holds the samples in m/s^2 and rad/s as %.17g: exactly these.
-        EXPECT_EQ(std::get<ImuSample>(got[i]).acc, imu->acc);
-        EXPECT_EQ(std::get<ImuSample>(got[i]).gyro, imu->gyro);
-      } else if (const auto* scan = std::get_if<Scan>(&expected[i])) {
-        const PointCloud& want = *scan->cloud;
-        const PointCloud& have = *std::get<Scan>(got[i]).cloud;
-        ASSERT_EQ(have.points, want.points);
-        ASSERT_EQ(have.size(), want.size());
-        ASSERT_TRUE(have.has_times());
-        // uint32 ns round to half a nanosecond; float64 epoch seconds hold ~2e-7 s, and Livox's float64
-        // epoch nanoseconds ~256 ns.
-        for (std::size_t k = 0; k < want.size(); ++k) ASSERT_NEAR(have.times[k], want.times[k], 1e-6) << "point " << k;
-        const bool layout_with_intensity = convention != "ouster" && convention != "velodyne";
-        if (layout_with_intensity) {
-          EXPECT_EQ(have.intensities, want.intensities);
-        }
-        if (convention == "hesai" || convention == "robosense") {
-          EXPECT_EQ(have.rings, want.rings);
-        }
-      }
-    }
-  }
-  fs::remove_all(dir);
+  std::vector<std::pair<std::string, std::string>> bags = {{"bz2", "ouster"}, {"lz4", "ouster"}};
+  for (const std::string convention : {"ouster", "velodyne", "livox", "livox_offset", "hesai", "robosense"})
+    bags.emplace_back("none", convention);
+  testing::expect_real_recording_survives("rosbag", work_dir() / "real", testing::ouster_frames_yaml(), bags, 1700000000.0,
+                                          write_ros1_bag);
+}
+
+// Real KITTI scans (no per-point time: x y z and intensity, a depth camera's layout) with a real IMU, in every chunk
+// compression.
+TEST(RosbagRealData, KittiScansWithARealImuInEveryCompression) {
+  TETHER_SKIP_WITHOUT_SHARED_DATA(TETHER_KITTI_WITH_IMU_DATA);
+  const std::string yaml = testing::kitti_with_real_imu_yaml(work_dir() / "kitti_input");
+  testing::expect_real_recording_survives("rosbag", work_dir() / "kitti", yaml, {{"none", "none"}, {"bz2", "none"}, {"lz4", "none"}},
+                                          0.0, write_ros1_bag);
 }
 
 }  // namespace

@@ -3,8 +3,8 @@
 // summary; cut short), SQLite 3 by Python's sqlite3, CDR by @foxglove/rosmsg2-serialization. The
 // same events as the folder, and clear errors. Then real data in every storage: the Ouster frames
 // of tests/data in every driver's layout, and KITTI scans with a real IMU (../shared/data).
+#include "common/real_recordings.hpp"
 #include "common/run_command.hpp"
-#include "common/test_data.hpp"
 #include "modules/module_fixture.hpp"
 
 #include <tether/dataset_writer.hpp>
@@ -223,9 +223,8 @@ TEST_F(Rosbag2Source, ARobotsFramesGiveTheExtrinsicAndTheReference) {
 // Real data in every driver's layout, as source/rosbag's test: the OS1-128 frames and IMU of
 // tests/data written as a dataset folder, then by Foxglove's MCAP writer and CDR serializer as MCAP
 // files whose clouds carry the time as Ouster, Velodyne, Livox, Hesai and RoboSense write it.
-/// Writes the dataset folder `folder` as a ROS 2 bag with Foxglove's libraries: `storage` is
-/// "mcap-zstd", "mcap-lz4", "mcap-none" or "db3" (their CDR dumped, then Python's sqlite3); the
-/// clouds in the layout of `convention`, every stamp shifted by `offset`. Returns what to read.
+/// Writes a dataset folder as a ROS 2 bag with Foxglove's libraries: `storage` is "mcap-zstd",
+/// "mcap-lz4", "mcap-none" or "db3" (their CDR dumped, then Python's sqlite3).
 std::string write_ros2_bag(const fs::path& folder, const fs::path& out, const std::string& storage,
                            const std::string& convention, double offset) {
   const std::string writer = std::string(TETHER_NODE) + " " + TETHER_SOURCE_DIR + "/tests/rosbag2/write_rosbag2.js " +
@@ -242,98 +241,25 @@ std::string write_ros2_bag(const fs::path& folder, const fs::path& out, const st
   return mcap;
 }
 
-/// Writes the events of a real recording (read through source/dataset) as a folder, and checks
-/// that each ROS 2 bag written from it gives them back: the same points, IMU samples and stamps
-/// (shifted by `offset`), and per-point times within what each driver's field holds.
-void expect_real_recording_survives(const std::string& name, const std::string& folder_yaml,
-                                    const std::vector<std::pair<std::string, std::string>>& bags, double offset) {
-  const fs::path dir = work_dir() / name;
-  fs::create_directories(dir);
-  auto real = make_configured<Source>("dataset", folder_yaml);
-  ASSERT_TRUE(real) << real.status().message();
-  DatasetWriter writer;
-  ASSERT_TRUE(writer.open((dir / "folder").string(), {}));
-  std::vector<Event> expected;
-  for (Event e; (*real)->next(e);) {
-    ASSERT_TRUE(writer.write(e));
-    expected.push_back(e);
-  }
-  ASSERT_TRUE(writer.close());
-  ASSERT_GT(expected.size(), 30u);
-  for (const auto& [storage, convention] : bags) {
-    SCOPED_TRACE(storage + ", " + convention + " layout");
-    const std::string path = write_ros2_bag(dir / "folder", dir / (storage + "_" + convention), storage, convention, offset);
-    auto source = make_configured<Source>("rosbag2", "path: " + path + "\n");
-    ASSERT_TRUE(source) << source.status().message();
-    std::vector<Event> got;
-    for (Event e; (*source)->next(e);) got.push_back(e);
-    ASSERT_EQ(got.size(), expected.size());
-    for (std::size_t i = 0; i < got.size(); ++i) {
-      ASSERT_EQ(got[i].index(), expected[i].index()) << "event " << i;
-      EXPECT_NEAR(stamp_of(got[i]), stamp_of(expected[i]) + offset, 1e-6) << "event " << i;
-      if (const auto* imu = std::get_if<ImuSample>(&expected[i])) {
-        EXPECT_EQ(std::get<ImuSample>(got[i]).acc, imu->acc);
-        EXPECT_EQ(std::get<ImuSample>(got[i]).gyro, imu->gyro);
-      } else if (const auto* scan = std::get_if<Scan>(&expected[i])) {
-        const PointCloud& want = *scan->cloud;
-        const PointCloud& have = *std::get<Scan>(got[i]).cloud;
-        ASSERT_EQ(have.points, want.points);
-        ASSERT_EQ(have.has_times(), want.has_times());
-        // uint32 ns round to half a nanosecond; float64 epoch seconds hold ~2e-7 s, and Livox's float64
-        // epoch nanoseconds ~256 ns.
-        for (std::size_t k = 0; k < want.times.size(); ++k) ASSERT_NEAR(have.times[k], want.times[k], 1e-6) << "point " << k;
-        if (convention != "ouster" && convention != "velodyne") {
-          EXPECT_EQ(have.intensities, want.intensities);
-        }
-        if (convention == "hesai" || convention == "robosense") {
-          EXPECT_EQ(have.rings, want.rings);
-        }
-      }
-    }
-  }
-  fs::remove_all(dir);
-}
-
-// The three real OS1-128 frames (every 10th point) and their real IMU, in every driver's layout:
-// each layout as MCAP (zstd) and .db3, and the Ouster one in every MCAP compression.
+// The three real OS1-128 frames and their real IMU, in every driver's layout: each layout as MCAP
+// (zstd) and .db3, and the Ouster one in every MCAP compression.
 TEST(Rosbag2RealData, OusterFramesInEveryDriversLayoutAndStorage) {
-  const std::string folder_yaml = "path: " + std::string(TETHER_TEST_DATA_DIR) +
-                                  "/ouster_os1_128_small\nscans: 'frame_*.pcd'\nfirst_stamp: 991.58736452\n"
-                                  "imu_columns: [1, 3, 4, 5, 6, 7, 8]\nimu_stamp_unit: ns\nacc_unit: g\ngyro_unit: deg/s\n"
-                                  "groundtruth: ''\n";
   std::vector<std::pair<std::string, std::string>> bags = {{"mcap-lz4", "ouster"}, {"mcap-none", "ouster"}};
   for (const std::string convention : {"ouster", "velodyne", "livox", "livox_offset", "hesai", "robosense"}) {
     bags.emplace_back("mcap-zstd", convention);
     bags.emplace_back("db3", convention);
   }
-  expect_real_recording_survives("ouster", folder_yaml, bags, 1700000000.0);
+  testing::expect_real_recording_survives("rosbag2", work_dir() / "ouster", testing::ouster_frames_yaml(), bags,
+                                          1700000000.0, write_ros2_bag);
 }
 
-// Real KITTI scans (.bin: x y z and reflectance, no per-point time, as a depth camera's clouds)
-// with the first second of a real IMU recording, in every storage.
+// Real KITTI scans with a real IMU (a depth camera's layout: x y z and intensity) in every storage.
 TEST(Rosbag2RealData, KittiScansWithARealImuInEveryStorage) {
-  TETHER_SKIP_WITHOUT_SHARED_DATA("registration/kitti00/000005.bin", "imu/real_imu_with_trajectory/imu.txt");
-  const fs::path input = work_dir() / "kitti_input";
-  fs::create_directories(input / "scans");
-  for (int i = 0; i <= 5; ++i) {
-    const std::string name = "00000" + std::to_string(i) + ".bin";
-    fs::copy_file(testing::shared_data("registration/kitti00/" + name), input / "scans" / name,
-                  fs::copy_options::overwrite_existing);
-  }
-  std::ifstream imu_in(testing::shared_data("imu/real_imu_with_trajectory/imu.txt"));
-  std::ofstream imu_out(input / "imu.csv");
-  std::string first_stamp;
-  std::string line;
-  for (int k = 0; k < 100 && std::getline(imu_in, line); ++k) {  // 1 s at 100 Hz, as comma separated values
-    std::replace(line.begin(), line.end(), ' ', ',');
-    if (k == 0) first_stamp = line.substr(0, line.find(','));
-    imu_out << line << "\n";
-  }
-  imu_out.close();
-  const std::string folder_yaml = "path: " + input.string() + "\nfirst_stamp: " + first_stamp + "\ngroundtruth: ''\n";
-  expect_real_recording_survives("kitti", folder_yaml,
-                                 {{"mcap-zstd", "none"}, {"mcap-lz4", "none"}, {"mcap-none", "none"}, {"db3", "none"}}, 0.0);
-  fs::remove_all(input);
+  TETHER_SKIP_WITHOUT_SHARED_DATA(TETHER_KITTI_WITH_IMU_DATA);
+  const std::string yaml = testing::kitti_with_real_imu_yaml(work_dir() / "kitti_input");
+  testing::expect_real_recording_survives("rosbag2", work_dir() / "kitti", yaml,
+                                          {{"mcap-zstd", "none"}, {"mcap-lz4", "none"}, {"mcap-none", "none"}, {"db3", "none"}},
+                                          0.0, write_ros2_bag);
 }
 
 }  // namespace
