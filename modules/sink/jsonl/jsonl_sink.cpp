@@ -10,20 +10,19 @@
 // The covariance is the pose's in its tangent [omega; v] acting on the right (T_true = T * Exp(xi),
 // rad^2 and m^2: rotation first, then translation in the IMU frame), as the window computes it.
 // Numbers are written in the shortest form that reads back to the same double. A file line goes
-// to the kernel with write(2) as soon as it is made, as sink/trajectory does.
+// to the kernel as soon as it is made (tether/line_file.hpp), as sink/trajectory does.
+#include <tether/line_file.hpp>
 #include <tether/log.hpp>
 #include <tether/sink.hpp>
 
 #include <nlohmann/json.hpp>
 
-#include <fcntl.h>
 #include <netdb.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
-#include <filesystem>
 #include <string>
 
 namespace tether {
@@ -46,7 +45,9 @@ class JsonlSink : public Sink {
     return t;
   }
 
-  ~JsonlSink() override { close_all(); }
+  ~JsonlSink() override {
+    if (socket_ >= 0) ::close(socket_);
+  }
 
   Status configure(const Config& params, const ModuleContext& context) override {
     try {
@@ -57,19 +58,9 @@ class JsonlSink : public Sink {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
     if (!s_.udp.empty()) return open_udp();
-    if (s_.path == "-") {
-      fd_ = ::dup(STDOUT_FILENO);
-      where_ = "stdout";
-      return fd_ >= 0 ? Status::ok() : Status::error(Status::Code::kIoError, std::string("stdout: ") + std::strerror(errno));
-    }
-    std::filesystem::path path(s_.path);
-    if (path.is_relative() && !context.output_dir.empty()) path = std::filesystem::path(context.output_dir) / path;
-    std::error_code ec;
-    if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
-    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd_ < 0)
-      return Status::error(Status::Code::kIoError, path.string() + ": cannot open for writing: " + std::strerror(errno));
-    where_ = path.string();
+    auto file = LineFile::create(s_.path, context.output_dir);
+    if (!file) return file.status();
+    file_ = std::move(*file);
     return Status::ok();
   }
 
@@ -85,22 +76,13 @@ class JsonlSink : public Sink {
       }
       return Status::ok();
     }
-    line.push_back('\n');
-    for (std::size_t done = 0; done < line.size();) {
-      const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0) return Status::error(Status::Code::kIoError, where_ + ": write failed: " + std::strerror(errno));
-      done += static_cast<std::size_t>(n);
-    }
-    return Status::ok();
+    return file_.write_line(std::move(line));
   }
 
   Status finish() override {
-    const bool failed = fd_ >= 0 && ::close(fd_) != 0;
-    fd_ = -1;
-    close_all();
-    if (failed) return Status::error(Status::Code::kIoError, where_ + ": close failed: " + std::strerror(errno));
-    return Status::ok();
+    if (socket_ >= 0) ::close(socket_);
+    socket_ = -1;
+    return file_.close();
   }
 
   static nlohmann::json to_json(const FrameOutput& frame) {
@@ -157,15 +139,10 @@ class JsonlSink : public Sink {
     return status;
   }
 
-  void close_all() {
-    if (fd_ >= 0) ::close(fd_);
-    if (socket_ >= 0) ::close(socket_);
-    fd_ = socket_ = -1;
-  }
-
   JsonlSettings s_;
-  std::string where_;
-  int fd_ = -1, socket_ = -1;
+  LineFile file_;
+  std::string where_;  ///< "udp host:port"
+  int socket_ = -1;
   bool warned_ = false;
 };
 

@@ -1,19 +1,14 @@
 // sink/trajectory: writes T_world_imu per frame as TUM or KITTI lines, or the whole state
 // (pose, velocity, biases, status) as CSV.
 //
-// Every line goes to the kernel with write(2) as soon as it is formatted, so a SIGINT, SIGTERM,
-// SIGKILL or crash of the process loses nothing already written (fsync: true also survives a
-// power loss, at a cost per frame).
+// Every line goes to the kernel as soon as it is formatted (tether/line_file.hpp), so a SIGINT,
+// SIGTERM, SIGKILL or crash of the process loses nothing already written (fsync: true also
+// survives a power loss, at a cost per frame).
 #include <tether/io.hpp>
+#include <tether/line_file.hpp>
 #include <tether/sink.hpp>
 
-#include <fcntl.h>
-#include <unistd.h>
-
-#include <cerrno>
 #include <cstdio>
-#include <cstring>
-#include <filesystem>
 
 namespace tether {
 namespace {
@@ -39,10 +34,6 @@ class TrajectorySink : public Sink {
     return t;
   }
 
-  ~TrajectorySink() override {
-    if (fd_ >= 0) ::close(fd_);
-  }
-
   Status configure(const Config& params, const ModuleContext& context) override {
     try {
       s_.path = params.get<std::string>("path");
@@ -52,14 +43,9 @@ class TrajectorySink : public Sink {
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
-    std::filesystem::path path(s_.path);
-    if (path.is_relative() && !context.output_dir.empty()) path = std::filesystem::path(context.output_dir) / path;
-    std::error_code ec;
-    if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path(), ec);
-    fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd_ < 0)
-      return Status::error(Status::Code::kIoError, path.string() + ": cannot open for writing: " + std::strerror(errno));
-    path_ = path.string();
+    auto file = LineFile::create(s_.path, context.output_dir);
+    if (!file) return file.status();
+    file_ = std::move(*file);
     if (s_.format == "states") return write_line(kStatesHeader);
     return Status::ok();
   }
@@ -70,14 +56,7 @@ class TrajectorySink : public Sink {
     return write_line(s_.format == "kitti" ? format_kitti(frame.T_world_imu) : format_tum(frame.stamp, frame.T_world_imu));
   }
 
-  Status finish() override {
-    if (fd_ >= 0 && ::close(fd_) != 0) {
-      fd_ = -1;
-      return Status::error(Status::Code::kIoError, path_ + ": close failed: " + std::strerror(errno));
-    }
-    fd_ = -1;
-    return Status::ok();
-  }
+  Status finish() override { return file_.close(); }
 
  private:
   static constexpr const char* kStatesHeader =
@@ -100,24 +79,10 @@ class TrajectorySink : public Sink {
     return buffer;
   }
 
-  /// Writes `line` and a newline with write(2), retried on EINTR; fsync(2) after it when asked.
-  Status write_line(std::string line) {
-    line.push_back('\n');
-    std::size_t done = 0;
-    while (done < line.size()) {
-      const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0) return Status::error(Status::Code::kIoError, path_ + ": write failed: " + std::strerror(errno));
-      done += static_cast<std::size_t>(n);
-    }
-    if (s_.fsync && ::fsync(fd_) != 0)
-      return Status::error(Status::Code::kIoError, path_ + ": fsync failed: " + std::strerror(errno));
-    return Status::ok();
-  }
+  Status write_line(std::string line) { return file_.write_line(std::move(line), s_.fsync); }
 
   TrajectorySettings s_;
-  std::string path_;
-  int fd_ = -1;
+  LineFile file_;
 };
 
 }  // namespace
