@@ -5,6 +5,7 @@
 //  - The live poses are the offline run's on the same bag; Odometry, the pose, TF and diagnostics
 //    are on their topics, with symmetric positive definite covariances.
 //  - The lidar silent for 2 s while the IMU goes on, or both silent: tracking goes on after it.
+//  - Replayed faster than it can follow, the oldest scans are dropped and counted.
 //  - SIGINT stops the daemon cleanly (exit 0, the summary written); no master is a clear error.
 #include "common/run_command.hpp"
 
@@ -272,6 +273,33 @@ TEST_F(Ros1Live, TrackingResumesAfterTheImuWasSilentToo) {
     EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp;
   }
   EXPECT_GE(after, 25u) << log;
+}
+
+// Replayed 4 times faster than it was recorded, the estimator cannot keep up: the oldest waiting
+// scans are dropped and counted (never an IMU sample), the queue stays bounded, and what is
+// processed is still tracked on the map.
+TEST_F(Ros1Live, BehindTheSensorTheOldestScansAreDroppedAndCounted) {
+  std::string log;
+  ASSERT_EQ(live_run("fast", "--rate 4", &log), 0) << log;
+  const std::size_t at = log.find("dropped: ");
+  ASSERT_NE(at, std::string::npos) << log;
+  const long dropped = std::stol(log.substr(at + 9));
+  auto live = read_tum((work_dir() / "fast" / "trajectory.tum").string());
+  auto offline = read_tum((work_dir() / "offline" / "trajectory.tum").string());
+  ASSERT_TRUE(live && offline);
+  // Every scan is processed or counted: dropped behind the estimator, or lost before it in roscpp's
+  // subscriber queue (which the header's sequence numbers tell).
+  const std::size_t received_at = log.find("received ");
+  ASSERT_NE(received_at, std::string::npos) << log;
+  const long received = std::stol(log.substr(received_at + 9));
+  const std::size_t lost_at = log.find("IMU samples; ");
+  ASSERT_NE(lost_at, std::string::npos) << log;
+  const long lost = std::stol(log.substr(lost_at + 13));
+  EXPECT_GT(dropped, 0) << log;
+  EXPECT_EQ(received + lost, static_cast<long>(offline->size())) << log;
+  EXPECT_EQ(static_cast<long>(live->size()) + dropped, received) << log;
+  EXPECT_NE(log.find("scans and 1601 IMU samples"), std::string::npos) << log;  // no IMU sample lost or dropped
+  EXPECT_NE(log.find("tracking_on_map " + std::to_string(live->size())), std::string::npos) << log;
 }
 
 TEST_F(Ros1Live, SigintStopsTheDaemonCleanly) {

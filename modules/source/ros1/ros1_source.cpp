@@ -204,6 +204,10 @@ class Ros1Source : public Source {
     const std::lock_guard<std::mutex> lock(mutex_);
     touch();
     ++received_scans_;
+    // roscpp drops what overflows a subscriber's queue before any callback sees it; the header's
+    // sequence numbers tell how many (publishers number their messages).
+    if (received_scans_ > 1 && m.header.seq > last_seq_ + 1) lost_in_queue_ += m.header.seq - last_seq_ - 1;
+    last_seq_ = m.header.seq;
     if (lidar_frame_.empty()) lidar_frame_ = m.header.frame_id;
     if (!s) {  // one broken message of a live stream: dropped, not the end of the run
       if (bad_clouds_++ == 0) spdlog::warn("{} (dropped, as any more: counted)", s.message());
@@ -343,10 +347,10 @@ class Ros1Source : public Source {
   void report_end(const std::string& why) {
     if (reported_end_) return;
     reported_end_ = true;
-    spdlog::info("{}: {}; received {} scans and {} IMU samples; dropped: {} scans (behind), {} late messages, {} broken "
-                 "clouds, {} non-finite IMU samples, {} points",
-                 info_.description, why, received_scans_, received_imu_, dropped_scans_, late_, bad_clouds_, bad_imu_,
-                 dropped_points_);
+    spdlog::info("{}: {}; received {} scans and {} IMU samples; {} scans lost in the subscriber queue (header.seq gaps); "
+                 "dropped: {} scans (behind), {} late messages, {} broken clouds, {} non-finite IMU samples, {} points",
+                 info_.description, why, received_scans_, received_imu_, lost_in_queue_, dropped_scans_, late_, bad_clouds_,
+                 bad_imu_, dropped_points_);
   }
 
   Ros1SourceSettings s_;
@@ -371,7 +375,8 @@ class Ros1Source : public Source {
   StaticTransforms tf_;
   std::string lidar_frame_, imu_frame_;  ///< the first messages' frame_ids
   std::uint64_t scans_out_ = 0;  ///< the index of the next scan handed on
-  std::size_t received_scans_ = 0, received_imu_ = 0;
+  std::size_t received_scans_ = 0, received_imu_ = 0, lost_in_queue_ = 0;
+  std::uint32_t last_seq_ = 0;
   std::size_t dropped_scans_ = 0, late_ = 0, bad_clouds_ = 0, bad_imu_ = 0, dropped_points_ = 0;
   bool reported_end_ = false;
 };
