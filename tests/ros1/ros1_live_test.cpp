@@ -6,6 +6,7 @@
 //    are on their topics, with symmetric positive definite covariances.
 //  - The lidar silent for 2 s while the IMU goes on, or both silent: tracking goes on after it.
 //  - Replayed faster than it can follow, the oldest scans are dropped and counted.
+//  - An operator's pose on /initialpose restarts tracking there.
 //  - SIGINT stops the daemon cleanly (exit 0, the summary written); no master is a clear error.
 #include "common/run_command.hpp"
 
@@ -23,6 +24,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -135,10 +137,25 @@ class Ros1Live : public ::testing::Test {
                                "init: { pose: " + pose.out.substr(0, pose.out.find('\n')) + " }\n";
     std::ofstream(work_dir() / "offline.yaml") << "source: { module: rosbag, path: " << bag() << " }\n"
                                                << common << "sinks:\n  - { module: trajectory, path: trajectory.tum }\n";
-    std::ofstream(work_dir() / "live.yaml") << "source: { module: ros1, end_after_idle: 3.0 }\n"
+    // The tests that compare with the offline run must not drop a scan when the machine is busy
+    // (CTest runs other tests beside them): they let the scans wait. The default is what
+    // BehindTheSensor... tests, with live_default.yaml.
+    std::ofstream(work_dir() / "live.yaml") << "source: { module: ros1, end_after_idle: 3.0, max_pending_scans: 1000 }\n"
                                             << common
                                             << "sinks:\n  - { module: trajectory, path: trajectory.tum }\n"
                                                "  - { module: ros1 }\n";
+    std::ofstream(work_dir() / "live_default.yaml") << "source: { module: ros1, end_after_idle: 3.0 }\n"
+                                            << common
+                                            << "sinks:\n  - { module: trajectory, path: trajectory.tum }\n"
+                                               "  - { module: ros1 }\n";
+    // Started 2.5 m off, to be put right by an operator's pose (the sensor is at rest for 5 s).
+    first_pose_ = pose.out.substr(0, pose.out.find('\n'));
+    const double x = std::stod(first_pose_.substr(1));
+    std::string wrong = common;
+    const std::size_t at = wrong.find("init: { pose: [") + 15;
+    wrong.replace(at, wrong.find(',', at) - at, std::to_string(x + 2.5));
+    std::ofstream(work_dir() / "wrong.yaml") << "source: { module: ros1, end_after_idle: 3.0, max_pending_scans: 1000 }\n" << wrong
+                                             << "sinks:\n  - { module: trajectory, path: trajectory.tum }\n";
     const testing::CommandResult offline = testing::run_command(kTether + " run " + (work_dir() / "offline.yaml").string() +
                                                                 " --no-progress --out " + (work_dir() / "offline").string());
     ASSERT_EQ(offline.exit_code, 0) << offline.out;
@@ -153,12 +170,13 @@ class Ros1Live : public ::testing::Test {
 
   /// Runs the daemon on live.yaml into `out` while the bag is replayed (`replay_options`), with
   /// rospy recording its topics; returns the daemon's exit status.
-  static int live_run(const std::string& out, const std::string& replay_options, std::string* log = nullptr) {
+  static int live_run(const std::string& out, const std::string& replay_options, std::string* log = nullptr,
+                      const std::string& pipeline = "live.yaml") {
     const fs::path dir = work_dir() / out;
     fs::create_directories(dir);
     Child recorder("exec /usr/bin/python3 " + kScripts + "record_topics.py " + (dir / "topics.jsonl").string() +
                    " --seconds 60 > " + (dir / "recorder.log").string() + " 2>&1");
-    Child daemon("exec " + kTether + " run " + (work_dir() / "live.yaml").string() + " --no-progress --out " + dir.string() +
+    Child daemon("exec " + kTether + " run " + (work_dir() / pipeline).string() + " --no-progress --out " + dir.string() +
                  " > " + (dir / "daemon.log").string() + " 2>&1");
     // Both subscribed before the first message: rospy says so, and the daemon's source logs that it
     // has subscribed (then waits for the first messages and the extrinsic).
@@ -184,12 +202,12 @@ class Ros1Live : public ::testing::Test {
   }
 
   static int port_;
-  static std::string master_uri_;
+  static std::string master_uri_, first_pose_;
   static Child* master_;
 };
 
 int Ros1Live::port_ = 0;
-std::string Ros1Live::master_uri_;
+std::string Ros1Live::master_uri_, Ros1Live::first_pose_;
 Child* Ros1Live::master_ = nullptr;
 
 TEST_F(Ros1Live, LivePosesAreTheOfflineRunsOnTheirTopics) {
@@ -280,7 +298,7 @@ TEST_F(Ros1Live, TrackingResumesAfterTheImuWasSilentToo) {
 // processed is still tracked on the map.
 TEST_F(Ros1Live, BehindTheSensorTheOldestScansAreDroppedAndCounted) {
   std::string log;
-  ASSERT_EQ(live_run("fast", "--rate 4", &log), 0) << log;
+  ASSERT_EQ(live_run("fast", "--rate 4", &log, "live_default.yaml"), 0) << log;
   const std::size_t at = log.find("dropped: ");
   ASSERT_NE(at, std::string::npos) << log;
   const long dropped = std::stol(log.substr(at + 9));
@@ -300,6 +318,56 @@ TEST_F(Ros1Live, BehindTheSensorTheOldestScansAreDroppedAndCounted) {
   EXPECT_EQ(static_cast<long>(live->size()) + dropped, received) << log;
   EXPECT_NE(log.find("scans and 1601 IMU samples"), std::string::npos) << log;  // no IMU sample lost or dropped
   EXPECT_NE(log.find("tracking_on_map " + std::to_string(live->size())), std::string::npos) << log;
+}
+
+// Started 2.5 m off with no localizer, the daemon is put right by an operator's pose on
+// /initialpose (as RViz's 2D Pose Estimate sends it, here with rostopic): it restarts there and
+// tracks the rest of the run as the offline run does.
+TEST_F(Ros1Live, AnOperatorsPoseRestartsTrackingThere) {
+  const fs::path dir = work_dir() / "operator";
+  fs::create_directories(dir);
+  Child daemon("exec " + kTether + " run " + (work_dir() / "wrong.yaml").string() + " --no-progress --out " + dir.string() +
+               " > " + (dir / "daemon.log").string() + " 2>&1");
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  Child replay("exec /usr/bin/python3 " + kScripts + "replay_bag.py " + bag() + " --topics /points /imu /tf_static > " +
+               (dir / "replay.log").string() + " 2>&1");
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // tracking from the wrong pose by now
+  // x y z qx qy qz qw of the first reference pose (the IMU's: base_in_imu is identity).
+  std::vector<double> v;
+  for (std::size_t at = 1; at < first_pose_.size();) {
+    std::size_t used = 0;
+    v.push_back(std::stod(first_pose_.substr(at), &used));
+    at += used + 2;
+  }
+  ASSERT_EQ(v.size(), 7u) << first_pose_;
+  char message[512];
+  std::snprintf(message, sizeof(message),
+                "{header: {frame_id: map}, pose: {pose: {position: {x: %.9f, y: %.9f, z: %.9f}, orientation: {x: %.9f, y: %.9f, "
+                "z: %.9f, w: %.9f}}, covariance: [0.25,0,0,0,0,0, 0,0.25,0,0,0,0, 0,0,0,0,0,0, 0,0,0,0,0,0, 0,0,0,0,0,0, "
+                "0,0,0,0,0,0.07]}}",
+                v[0], v[1], v[2], v[3], v[4], v[5], v[6]);
+  const testing::CommandResult pub = testing::run_command(
+      "rostopic pub -1 /initialpose geometry_msgs/PoseWithCovarianceStamped \"" + std::string(message) + "\"");
+  EXPECT_EQ(pub.exit_code, 0) << pub.out;
+  EXPECT_EQ(replay.wait(30.0), 0);
+  EXPECT_EQ(daemon.wait(30.0), 0);
+  std::ifstream in(dir / "daemon.log");
+  const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("an operator's pose: the estimator starts again at x"), std::string::npos) << log;
+  auto live = read_tum((dir / "trajectory.tum").string());
+  auto offline = read_tum((work_dir() / "offline" / "trajectory.tum").string());
+  ASSERT_TRUE(live && offline);
+  EXPECT_GT((live->front().T_world_imu.translation() - offline->front().T_world_imu.translation()).norm(), 2.0);
+  std::size_t checked = 0;
+  for (const ReferencePose& p : *live) {
+    if (p.stamp < 6.0) continue;  // the operator's pose came at about 2 s
+    const auto truth = std::min_element(offline->begin(), offline->end(), [&](const ReferencePose& a, const ReferencePose& b) {
+      return std::abs(a.stamp - p.stamp) < std::abs(b.stamp - p.stamp);
+    });
+    EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp;
+    ++checked;
+  }
+  EXPECT_GE(checked, 15u) << log;
 }
 
 TEST_F(Ros1Live, SigintStopsTheDaemonCleanly) {

@@ -5,6 +5,7 @@
 #include <tether/log.hpp>
 
 #include <algorithm>
+#include <optional>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -98,10 +99,8 @@ class LocalizationSession::Impl {
     // A sensor in g: scaled to m/s^2 once the gravity estimate has told which it is.
     if (global_init && global_init->acc_scale() > 0.0 && global_init->acc_scale() != 1.0) imu.acc *= global_init->acc_scale();
     if (estimator) estimator->add_imu(imu);
-    if (relocalizer) {
-      recent_imu.push_back(imu);
-      while (recent_imu.front().stamp < imu.stamp - 2.0) recent_imu.pop_front();
-    }
+    recent_imu.push_back(imu);  // for a restarted estimator (re-localization, an operator's pose)
+    while (recent_imu.front().stamp < imu.stamp - 2.0) recent_imu.pop_front();
     last_imu_stamp = std::max(last_imu_stamp, imu.stamp);
     while (!awaiting_imu.empty() && awaiting_imu.front().span.second <= last_imu_stamp) {
       handle_scan(awaiting_imu.front().scan, awaiting_imu.front().span, ready);
@@ -246,6 +245,7 @@ class LocalizationSession::Impl {
     current.tracking = output.status;
     current.last_stamp = output.stamp;
     ready.push_back(SessionFrame{output, cloud_ptr, std::move(stage_ms)});
+    recent_output = output;
     if (relocalizer && estimator) track_for_relocalization(index, cloud_ptr, output);
   }
 
@@ -340,6 +340,53 @@ class LocalizationSession::Impl {
         100.0 * a.hypotheses.front().inlier_fraction, a.search_ms, a.refine_ms);
   }
 
+  void operator_pose(const AuxMeasurement& m) {
+    if (m.value.size() != 7 || !m.value.allFinite()) {
+      spdlog::warn("an operator's pose with {} values, not x y z qx qy qz qw: ignored", m.value.size());
+      return;
+    }
+    Isometry3 T = Isometry3::Identity();
+    T.translation() = m.value.head<3>();
+    T.linear() = Eigen::Quaterniond(m.value[6], m.value[3], m.value[4], m.value[5]).normalized().toRotationMatrix();
+    const double sigma_xy = m.covariance.rows() >= 2 && m.covariance.cols() >= 2
+                                ? std::sqrt(std::max({0.0, m.covariance(0, 0), m.covariance(1, 1)}))
+                                : 0.0;
+    GlobalSearchHint hint;
+    hint.has_position = true;
+    hint.position = Vector3(T.translation().x(), T.translation().y(), 0.0);
+    hint.radius = std::clamp(3.0 * sigma_xy, 2.0, 100.0);
+    if (!estimator) return;
+    if (global_init && !estimator->has_initial_state()) {
+      global_init->set_hint(hint);
+      spdlog::info("an operator's pose: the global start searches within {:.1f} m of x {:.2f} y {:.2f}", hint.radius,
+                   hint.position.x(), hint.position.y());
+      return;
+    }
+    if (relocalizer && estimator->has_initial_state()) {
+      requested = hint;
+      spdlog::info("an operator's pose: re-localizing within {:.1f} m of x {:.2f} y {:.2f}", hint.radius, hint.position.x(),
+                   hint.position.y());
+      return;
+    }
+    // No localizer to search with: the pose as given, at rest, the biases carried over.
+    InitialState state;
+    state.T_world_imu = T;
+    state.v_world = Vector3::Zero();
+    if (!estimator->has_initial_state()) {
+      estimator->set_initial_state(state);
+    } else {
+      const FrameOutput* last = recent_output ? &*recent_output : nullptr;
+      if (last) state.bias << last->acc_bias, last->gyro_bias;
+      std::unique_ptr<Estimator> fresh = make_estimator(false);
+      for (const ImuSample& sample : recent_imu) fresh->add_imu(sample);
+      fresh->set_initial_state(state);
+      estimator = std::move(fresh);
+      recent_frames.clear();
+    }
+    const Vector3 p = T.translation();
+    spdlog::info("an operator's pose: the estimator starts again at x {:.2f} y {:.2f} z {:.2f}", p.x(), p.y(), p.z());
+  }
+
   static const char* status_word(const FrameOutput& frame) { return frame.status == TrackingStatus::kLost ? "lost" : "asked"; }
 
   static constexpr std::size_t kMaxAwaitingScans = 3;
@@ -379,6 +426,7 @@ class LocalizationSession::Impl {
   std::optional<PendingScan> pending;  ///< waiting for its reference pose
   std::deque<RecentFrame> recent_frames;
   std::deque<ImuSample> recent_imu;
+  std::optional<FrameOutput> recent_output;  ///< the last frame's (an operator's restart carries its biases)
   double last_relocalization = -std::numeric_limits<double>::infinity();
   std::size_t failed_attempts = 0;  ///< in a row, while lost
   std::optional<Candidate> candidate;
@@ -409,6 +457,7 @@ std::vector<SessionFrame> LocalizationSession::add_reference(const ReferencePose
 }
 
 void LocalizationSession::add_aux(const AuxMeasurement& measurement) {
+  if (measurement.kind == kInitialPoseKind) return impl_->operator_pose(measurement);
   if (impl_->estimator) impl_->estimator->add_measurement(measurement);
 }
 

@@ -21,6 +21,7 @@
 #include <tether/recorded_topics.hpp>
 #include <tether/source.hpp>
 
+#include <geometry_msgs/PoseWithCovarianceStamped.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/Imu.h>
@@ -54,6 +55,8 @@ struct Ros1SourceSettings {
   int max_pending_scans = 3;
   double end_after_idle = 0.0;  ///< [s]; 0: never
   std::string tf_static_topic = "/tf_static";
+  std::string initial_pose_topic = "/initialpose";
+  std::vector<double> base_in_imu = {0, 0, 0, 0, 0, 0, 1};
   double extrinsic_wait = 10.0;  ///< [s] configure() waits for the extrinsic from tf_static_topic; 0: no wait
 };
 
@@ -101,6 +104,11 @@ class Ros1Source : public Source {
         .at_least(0.0);
     t.add_string("tf_static_topic", d.tf_static_topic,
                  "tf2_msgs/TFMessage topic (latched) whose transforms give the IMU-to-lidar extrinsic (\"\": none)");
+    t.add_string("initial_pose_topic", d.initial_pose_topic,
+                 "geometry_msgs/PoseWithCovarianceStamped of an operator's \"you are here\" (RViz's 2D Pose Estimate; \"\": none)");
+    t.add_double_list("base_in_imu", d.base_in_imu, "",
+                      "the frame whose pose initial_pose_topic gives, in the IMU frame: [x y z qx qy qz qw]")
+        .size(7);
     t.add_double("extrinsic_wait", d.extrinsic_wait, "s",
                  "how long the start waits for the first cloud, IMU sample and static transforms that connect their frames "
                  "(0: no wait; the pipeline's extrinsics, else identity)")
@@ -113,6 +121,7 @@ class Ros1Source : public Source {
     points_sub_.shutdown();
     imu_sub_.shutdown();
     tf_sub_.shutdown();
+    pose_sub_.shutdown();
   }
 
   Status configure(const Config& params, const ModuleContext& context) override {
@@ -130,6 +139,8 @@ class Ros1Source : public Source {
       s_.end_after_idle = params.get<double>("end_after_idle");
       s_.tf_static_topic = params.get_or<std::string>("tf_static_topic", "");
       s_.extrinsic_wait = params.get<double>("extrinsic_wait");
+      s_.initial_pose_topic = params.get_or<std::string>("initial_pose_topic", "");
+      s_.base_in_imu = params.get<std::vector<double>>("base_in_imu");
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
@@ -155,6 +166,16 @@ class Ros1Source : public Source {
       tf.init<tf2_msgs::TFMessage>(s_.tf_static_topic, 100, [this](const tf2_msgs::TFMessageConstPtr& m) { on_tf(*m); });
       tf.callback_queue = &queue_;
       tf_sub_ = nh_->subscribe(tf);
+    }
+    if (!s_.initial_pose_topic.empty()) {
+      const std::vector<double>& b = s_.base_in_imu;
+      T_imu_base_.linear() = Eigen::Quaterniond(b[6], b[3], b[4], b[5]).normalized().toRotationMatrix();
+      T_imu_base_.translation() = Vector3(b[0], b[1], b[2]);
+      ros::SubscribeOptions pose;
+      pose.init<geometry_msgs::PoseWithCovarianceStamped>(
+          s_.initial_pose_topic, 10, [this](const geometry_msgs::PoseWithCovarianceStampedConstPtr& m) { on_initial_pose(*m); });
+      pose.callback_queue = &queue_;
+      pose_sub_ = nh_->subscribe(pose);
     }
     acc_scale_ = s_.acc_unit == "g" ? kStandardGravity : 1.0;
     info_.description = "ros1 " + ros::master::getURI() + " (scans on " + s_.points_topic +
@@ -227,6 +248,28 @@ class Ros1Source : public Source {
     scan.cloud = std::move(cloud);
     scans_.push_back(std::move(scan));
     latest_ = std::max(latest_, packed.stamp);
+    ready_.notify_one();
+  }
+
+  // An operator's pose goes out as the next event, whatever its stamp says (RViz stamps it with its
+  // own clock, which need not be the sensors').
+  void on_initial_pose(const geometry_msgs::PoseWithCovarianceStamped& m) {
+    const auto& p = m.pose.pose;
+    Isometry3 T_world_base = Isometry3::Identity();
+    T_world_base.translation() = Vector3(p.position.x, p.position.y, p.position.z);
+    T_world_base.linear() =
+        Eigen::Quaterniond(p.orientation.w, p.orientation.x, p.orientation.y, p.orientation.z).normalized().toRotationMatrix();
+    const Isometry3 T = T_world_base * T_imu_base_.inverse();
+    const Eigen::Quaterniond q(T.linear());
+    AuxMeasurement pose;
+    pose.kind = "initial_pose";  // the session's own kind: tether/engine/session.hpp, kInitialPoseKind
+    pose.value.resize(7);
+    pose.value << T.translation(), q.x(), q.y(), q.z(), q.w();
+    pose.covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(m.pose.covariance.data());
+    const std::lock_guard<std::mutex> lock(mutex_);
+    operator_poses_.push_back(std::move(pose));
+    spdlog::info("{}: an operator's pose on {}: x {:.2f} y {:.2f}", info_.description, s_.initial_pose_topic,
+                 T.translation().x(), T.translation().y());
     ready_.notify_one();
   }
 
@@ -317,6 +360,13 @@ class Ros1Source : public Source {
   // The earliest queued event, when the other stream has caught up with it (or it has waited
   // reorder_window), or whatever is left when flushing. Called with the mutex held.
   bool pop_ready(Event& event, bool flush) {
+    if (!operator_poses_.empty()) {
+      AuxMeasurement pose = std::move(operator_poses_.front());
+      operator_poses_.pop_front();
+      pose.stamp = std::isfinite(emitted_) ? emitted_ : 0.0;  // in order with what was handed on
+      event = std::move(pose);
+      return true;
+    }
     const bool imu_stream = s_.imu_topic != "none";
     if (imu_stream && s_.acc_unit == "auto" && !acc_decided_ && !flush) return false;  // still learning the unit
     if (imu_stream && s_.acc_unit == "auto" && !acc_decided_) decide_acc_unit();
@@ -359,12 +409,14 @@ class Ros1Source : public Source {
   std::unique_ptr<ros::NodeHandle> nh_;
   ros::CallbackQueue queue_;
   std::unique_ptr<ros::AsyncSpinner> spinner_;
-  ros::Subscriber points_sub_, imu_sub_, tf_sub_;
+  ros::Subscriber points_sub_, imu_sub_, tf_sub_, pose_sub_;
+  Isometry3 T_imu_base_ = Isometry3::Identity();
 
   std::mutex mutex_;  ///< guards everything below: the spinner thread fills, next() empties
   std::condition_variable ready_;
   std::deque<Scan> scans_;
   std::deque<ImuSample> imu_;
+  std::deque<AuxMeasurement> operator_poses_;
   double latest_ = -INFINITY;   ///< the latest stamp received
   double emitted_ = -INFINITY;  ///< the stamp of the last event handed on
   std::chrono::steady_clock::time_point last_message_;

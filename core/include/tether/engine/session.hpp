@@ -35,6 +35,13 @@
 
 namespace tether {
 
+/// An operator's "you are here" (RViz's 2D Pose Estimate on /initialpose), as an AuxMeasurement:
+/// value [x y z qx qy qz qw], the IMU's pose in the world; covariance 6x6 in ROS's order (x y z,
+/// then rotations) or empty. With a `global:` localizer it is a search hint: the global start, or
+/// a re-localization, looks within 3 sigma of its x y (at least 2 m); without one the estimator
+/// restarts from the pose as given, at rest.
+inline constexpr const char* kInitialPoseKind = "initial_pose";
+
 class Config;
 
 /// Everything a session is made of. make_session_setup() fills it from a pipeline; a front end
@@ -133,7 +140,8 @@ class LocalizationSession {
   std::vector<SessionFrame> add_scan(Scan scan);
   /// A reference pose (ground truth, for Start::kFromReference; otherwise only counted).
   std::vector<SessionFrame> add_reference(const ReferencePose& pose);
-  /// An auxiliary measurement for the factor plugins.
+  /// An auxiliary measurement for the factor plugins; but one of kind kInitialPoseKind is the
+  /// session's own (see there).
   void add_aux(const AuxMeasurement& measurement);
   /// End of the stream: the scans still waiting become frames with what IMU there is.
   std::vector<SessionFrame> finish();

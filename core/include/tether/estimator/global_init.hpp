@@ -109,6 +109,9 @@ class GlobalInitializer {
   /// Returns the verified pose of the last frame in the map, or nothing (last_attempt() says why).
   std::optional<Isometry3> relocalize(const std::vector<PosedCloud>& frames, const GlobalSearchHint& hint);
 
+  /// Where the next attempts of the global start look (an operator's "you are here").
+  void set_hint(const GlobalSearchHint& hint) { settings_.hint = hint; }
+
   /// The accelerometer scale found (1 for m/s^2, g for a sensor in g), 0 before the first estimate.
   double acc_scale() const { return acc_scale_; }
   const GlobalInitAttempt& last_attempt() const { return last_; }
