@@ -144,9 +144,6 @@ bool layout_fits(const PackedCloud& packed) {
   return packed.data != nullptr && needed <= packed.data_size;
 }
 
-const std::uint8_t* point_at(const PackedCloud& packed, std::uint32_t row, std::uint32_t col) {
-  return packed.data + static_cast<std::size_t>(row) * packed.row_step + static_cast<std::size_t>(col) * packed.point_step;
-}
 
 template <typename T>
 struct TypeTag {
@@ -342,14 +339,12 @@ std::vector<std::string> describe_packed_cloud(const PackedCloud& packed, const 
   const bool integer = scale.to_seconds != 1.0;
   const double to_seconds = scale.to_seconds;
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (std::uint32_t row = 0; row < packed.height; ++row) {
-    for (std::uint32_t col = 0; col < packed.width; ++col) {
-      const double t = time(point_at(packed, row, col)) * to_seconds;
-      if (!std::isfinite(t)) continue;
-      lo = std::min(lo, t);
-      hi = std::max(hi, t);
-    }
-  }
+  for_each_value(packed, time, [&](std::size_t, auto v) {
+    const double t = static_cast<double>(v) * to_seconds;
+    if (!std::isfinite(t)) return;
+    lo = std::min(lo, t);
+    hi = std::max(hi, t);
+  });
   const bool absolute = scale.absolute;
   char text[256];
   if (absolute) {

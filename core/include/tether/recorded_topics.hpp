@@ -37,6 +37,13 @@ std::vector<std::string> recording_notes(const std::vector<std::string>& clouds,
 
 /// The static transforms of a recording (ROS's /tf_static): a tree of frames, looked up along any
 /// path between two of them (base_link -> imu and base_link -> os_sensor give imu -> os_sensor).
+/// One geometry_msgs/TransformStamped (ROS 1 and ROS 2 alike): T_parent_child at `stamp`.
+struct StampedTransform {
+  double stamp = 0.0;
+  std::string parent, child;
+  Isometry3 T_parent_child = Isometry3::Identity();
+};
+
 class StaticTransforms {
  public:
   /// T_parent_child: p_parent = T * p_child. A later transform between the same two frames replaces it.

@@ -178,13 +178,6 @@ inline ReferencePose read_reference(MessageReader& r, bool odometry, std::string
   return ref;
 }
 
-/// One geometry_msgs/TransformStamped: T_parent_child at `stamp`.
-struct StampedTransform {
-  double stamp = 0.0;
-  std::string parent, child;
-  Isometry3 T_parent_child = Isometry3::Identity();
-};
-
 /// tf2_msgs/TFMessage: its transforms (header, child_frame_id, translation, rotation x y z w).
 inline std::vector<StampedTransform> read_transforms(MessageReader& r) {
   std::vector<StampedTransform> out;

@@ -300,14 +300,14 @@ class RosbagSource : public Source {
     for (ros1::MessageView m;;) {
       if (Status s = bag.next(query, m); !s) return s.code() == Status::Code::kEndOfStream ? Status::ok() : s;
       if (!is_a(*m.connection, ros1::kTfMessage)) continue;  // no transforms from it
-      std::vector<ros1::StampedTransform> transforms;
+      std::vector<StampedTransform> transforms;
       try {
         ros1::MessageReader r(m.data, m.size);
         transforms = ros1::read_transforms(r);
       } catch (const ros1::MessageError&) {  // not a TFMessage after all: no transforms from it
         continue;
       }
-      for (const ros1::StampedTransform& t : transforms) {
+      for (const StampedTransform& t : transforms) {
         if (t.T_parent_child.matrix().allFinite()) tf.add(t.parent, t.child, t.T_parent_child);
       }
     }
@@ -442,7 +442,7 @@ class RosbagSource : public Source {
     } else if (topic == s_.reference_topic) {
       if (c.type == kTfMessage) {
         if (!is_a(c, ros1::kTfMessage)) return not_a(ros1::kTfMessage);
-        for (const ros1::StampedTransform& t : ros1::read_transforms(r)) {
+        for (const StampedTransform& t : ros1::read_transforms(r)) {
           if (t.child != s_.reference_frame) continue;
           ReferencePose pose;
           pose.stamp = t.stamp;

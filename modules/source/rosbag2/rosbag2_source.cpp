@@ -258,7 +258,7 @@ class Rosbag2Source : public Source {
       if (!events_.push(sample)) warn_late(where, sample.stamp);
     } else if (m.topic == s_.reference_topic) {
       if (m.type == kTfMessage) {
-        for (const ros2::StampedTransform& t : ros2::read_transforms(r)) {
+        for (const StampedTransform& t : ros2::read_transforms(r)) {
           if (t.child != s_.reference_frame) continue;
           ReferencePose ref;
           ref.stamp = t.stamp;
