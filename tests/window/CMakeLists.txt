@@ -1,7 +1,8 @@
 # The sliding window's parts: the registration factor (on the corridor of the registration
-# conformance suite and the small_gicp pair), marginalization, the estimator on a short scene.
+# conformance suite and the small_gicp pair), marginalization, the estimator on a short scene,
+# re-localization's evidence over attempts.
 tether_add_test(window_test
-  SOURCES registration_factor_test.cpp marginalization_test.cpp estimator_test.cpp
+  SOURCES registration_factor_test.cpp marginalization_test.cpp estimator_test.cpp place_tracks_test.cpp
     ${PROJECT_SOURCE_DIR}/tests/registration/conformance/test_scenes.cpp
   LABELS unit
   TIMEOUT 900)

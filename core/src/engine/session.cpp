@@ -1,15 +1,16 @@
 #include <tether/engine/session.hpp>
 
+#include <tether/engine/place_tracks.hpp>
 #include <tether/estimator/imu_motion.hpp>
 #include <tether/estimator/map_footprint.hpp>
 #include <tether/log.hpp>
 
 #include <algorithm>
-#include <optional>
 #include <chrono>
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <optional>
 
 namespace tether {
 
@@ -254,6 +255,7 @@ class LocalizationSession::Impl {
     // with those after: the merged scan starts again.
     if (!recent_frames.empty() && output.stamp - recent_frames.back().output.stamp > estimator->settings().max_imu_gap) {
       recent_frames.clear();
+      places.clear();
     }
     recent_frames.push_back(RecentFrame{cloud_ptr, output});
     const GlobalInitSettings& g = relocalizer->settings();
@@ -263,7 +265,10 @@ class LocalizationSession::Impl {
     // into unmapped rooms, and its fresh biases drifted 1.4 m there); a candidate waiting for
     // its confirmation is tried again at the next interval.
     const bool asked = requested.has_value();
-    if (output.status != TrackingStatus::kLost && !asked) failed_attempts = 0;
+    if (output.status != TrackingStatus::kLost && !asked) {
+      failed_attempts = 0;
+      places.clear();
+    }
     const double retry = g.retry_interval * (candidate || failed_attempts < 3 ? 1.0 : 2.0);
     const bool due = output.stamp - last_relocalization >= retry;
     if ((output.status == TrackingStatus::kLost && due) || (asked && (due || !candidate))) {
@@ -287,8 +292,24 @@ class LocalizationSession::Impl {
       hint.position = Vector3(lost.T_world_imu.translation().x(), lost.T_world_imu.translation().y(), 0.0);
       hint.radius = setup.relocalize_radius;
     }
-    const std::optional<Isometry3> found = relocalizer->relocalize(frames, hint);
+    // The places followed since the earlier attempts are refined again where the estimator's motion
+    // puts them; each attempt adds to their evidence.
+    const std::optional<Isometry3> found = relocalizer->relocalize(frames, hint, places.predictions(lost.T_world_imu));
     const GlobalInitAttempt& a = relocalizer->last_attempt();
+    std::vector<PlaceFit> fits;
+    for (const VerifiedHypothesis& h : a.hypotheses) {
+      if (h.inlier_fraction < relocalizer->settings().min_inlier_fraction) continue;
+      fits.push_back(PlaceFit{h.T_world_imu, h.surface_fraction >= 0.0 ? h.surface_fraction : h.inlier_fraction});
+    }
+    const std::optional<Isometry3> followed = places.update(std::move(fits), lost.T_world_imu);
+    spdlog::debug("  places followed: {}; the leader seen {} times, ahead of the next by {:.3f} in summed deficit", places.size(),
+                  places.leader_attempts(), places.lead());
+    if (followed) {
+      candidate.reset();
+      restart_at(index, cloud, lost, *followed,
+                 "ahead of every other place after " + std::to_string(places.last_accepted_attempts()) + " attempts");
+      return;
+    }
     // One verified place is not enough where rooms repeat: the same place must verify again at
     // the next attempt, where the estimator's own motion since then puts it (0.3 m, 3 deg).
     if (!found) {
@@ -313,11 +334,23 @@ class LocalizationSession::Impl {
                    status_word(lost), lost.stamp, stats.relocalization_attempts, p.x(), p.y());
       return;
     }
-    // A fresh estimator from the verified pose; velocity and biases carried over (the velocity
-    // turned with the correction), the last IMU samples replayed, this frame its first.
+    restart_at(index, cloud, lost, *found, "verified twice");
+  }
+
+  PlaceTrackSettings places_settings() const {
+    PlaceTrackSettings s;
+    s.min_margin = setup.relocalize_settings.min_margin;
+    return s;
+  }
+
+  // A fresh estimator from the verified pose `found` of the lost frame; velocity and biases carried
+  // over (the velocity turned with the correction), the last IMU samples replayed, this frame its first.
+  void restart_at(std::uint64_t index, const PointCloud& cloud, const FrameOutput& lost, const Isometry3& found,
+                  const std::string& why) {
+    const GlobalInitAttempt& a = relocalizer->last_attempt();
     InitialState fresh_state;
-    fresh_state.T_world_imu = *found;
-    fresh_state.v_world = found->linear() * lost.T_world_imu.linear().transpose() * lost.v_world;
+    fresh_state.T_world_imu = found;
+    fresh_state.v_world = found.linear() * lost.T_world_imu.linear().transpose() * lost.v_world;
     fresh_state.bias << lost.acc_bias, lost.gyro_bias;
     std::unique_ptr<Estimator> fresh = make_estimator(true);
     for (const ImuSample& sample : recent_imu) fresh->add_imu(sample);
@@ -329,15 +362,17 @@ class LocalizationSession::Impl {
     }
     estimator = std::move(fresh);
     recent_frames.clear();
+    places.clear();
     candidate.reset();
     requested.reset();
-    stats.relocalizations.push_back(SessionStats::Relocalization{lost.stamp, *found});
-    const Vector3 moved = found->translation() - lost.T_world_imu.translation();
+    stats.relocalizations.push_back(SessionStats::Relocalization{lost.stamp, found});
+    const Vector3 moved = found.translation() - lost.T_world_imu.translation();
+    const double inliers = a.hypotheses.empty() ? 0.0 : a.hypotheses.front().inlier_fraction;
     spdlog::info(
-        "re-localized at {:.2f} s (attempt {}): moved {:.2f} m (x {:+.2f} y {:+.2f} z {:+.2f}), {:.0f}% inliers; "
+        "re-localized at {:.2f} s (attempt {}, {}): moved {:.2f} m (x {:+.2f} y {:+.2f} z {:+.2f}), {:.0f}% inliers; "
         "search {:.0f} ms, refinement {:.0f} ms",
-        lost.stamp, stats.relocalization_attempts, moved.norm(), moved.x(), moved.y(), moved.z(),
-        100.0 * a.hypotheses.front().inlier_fraction, a.search_ms, a.refine_ms);
+        lost.stamp, stats.relocalization_attempts, why, moved.norm(), moved.x(), moved.y(), moved.z(), 100.0 * inliers,
+        a.search_ms, a.refine_ms);
   }
 
   void operator_pose(const AuxMeasurement& m) {
@@ -382,6 +417,7 @@ class LocalizationSession::Impl {
       fresh->set_initial_state(state);
       estimator = std::move(fresh);
       recent_frames.clear();
+      places.clear();
     }
     const Vector3 p = T.translation();
     spdlog::info("an operator's pose: the estimator starts again at x {:.2f} y {:.2f} z {:.2f}", p.x(), p.y(), p.z());
@@ -430,6 +466,7 @@ class LocalizationSession::Impl {
   double last_relocalization = -std::numeric_limits<double>::infinity();
   std::size_t failed_attempts = 0;  ///< in a row, while lost
   std::optional<Candidate> candidate;
+  PlaceTracks places{places_settings()};      ///< re-localization's evidence over attempts
   std::optional<GlobalSearchHint> requested;  ///< request_relocalization()
   SessionStats stats;
   SessionStatus current;

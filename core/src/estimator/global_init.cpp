@@ -77,7 +77,8 @@ std::optional<InitialState> GlobalInitializer::add_frame(const PointCloud& cloud
 
 std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std::vector<PosedCloud>& frames,
                                                                        const Isometry3& T_W_last, const GlobalSearchHint& hint,
-                                                                       std::chrono::steady_clock::time_point t_search) {
+                                                                       std::chrono::steady_clock::time_point t_search,
+                                                                       const std::vector<Isometry3>& starts) {
   // The frames merged in W, and the same points in the last IMU frame for the refinement.
   PointCloud scan_W, scan_last;
   for (const PosedCloud& frame : frames) {
@@ -123,13 +124,15 @@ std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std
     last_.status = Status::error(source.status().code(), "merged scan: " + source.status().message());
     return std::nullopt;
   }
-  for (const PoseHypothesis& h : ranked) {
-    const Isometry3 T_init = h.T_world_imu * T_W_last;  // T_map_W * T_world_imu(last)
+  std::vector<std::pair<Isometry3, double>> inits;  // the last frame's pose in the map; the localizer's score
+  for (const PoseHypothesis& h : ranked) inits.emplace_back(h.T_world_imu * T_W_last, h.score);  // T_map_W * T_W_last
+  for (const Isometry3& T : starts) inits.emplace_back(T, 0.0);
+  for (const auto& [T_init, score] : inits) {
     auto refined = backend_.align(*map_, **source, T_init, settings_.refine);
     if (!refined) continue;
     VerifiedHypothesis v;
     v.T_world_imu = refined->T_target_source;
-    v.score = h.score;
+    v.score = score;
     v.inlier_fraction = refined->terms.num_points
                             ? static_cast<double>(refined->terms.inliers) / static_cast<double>(refined->terms.num_points)
                             : 0.0;
@@ -173,7 +176,8 @@ std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std
   return best;
 }
 
-std::optional<Isometry3> GlobalInitializer::relocalize(const std::vector<PosedCloud>& frames, const GlobalSearchHint& hint) {
+std::optional<Isometry3> GlobalInitializer::relocalize(const std::vector<PosedCloud>& frames, const GlobalSearchHint& hint,
+                                                       const std::vector<Isometry3>& also_refine) {
   last_ = GlobalInitAttempt{};
   if (frames.empty() || !frames.back().cloud) {
     last_.status = Status::error(Status::Code::kInsufficientData, "no frames to relocalize with");
@@ -192,7 +196,8 @@ std::optional<Isometry3> GlobalInitializer::relocalize(const std::vector<PosedCl
   for (const PosedCloud& frame : frames) {
     if (frame.cloud) posed.push_back(PosedCloud{frame.cloud, T_W_map * frame.T_world_imu});
   }
-  const std::optional<VerifiedHypothesis> verified = search_and_verify(posed, T_W_map * T_map_last, hint, Clock::now());
+  const std::optional<VerifiedHypothesis> verified =
+      search_and_verify(posed, T_W_map * T_map_last, hint, Clock::now(), also_refine);
   if (!verified) return std::nullopt;
   last_.status = Status::ok();
   return verified->T_world_imu;

@@ -106,8 +106,12 @@ class GlobalInitializer {
   /// frames the estimator has posed (map frame; oldest first, the last is the one to place), near
   /// `hint` (none: the whole map). The estimator's roll and pitch stand in for the gravity window
   /// and its trajectory, locally right even when it has drifted off the map, for the odometry.
-  /// Returns the verified pose of the last frame in the map, or nothing (last_attempt() says why).
-  std::optional<Isometry3> relocalize(const std::vector<PosedCloud>& frames, const GlobalSearchHint& hint);
+  /// `also_refine`: poses of the last frame in the map refined and verified with the localizer's
+  /// hypotheses (places followed from earlier attempts, see engine/place_tracks.hpp).
+  /// Returns the verified pose of the last frame in the map, or nothing (last_attempt() says why;
+  /// its hypotheses are those refined, verified or not).
+  std::optional<Isometry3> relocalize(const std::vector<PosedCloud>& frames, const GlobalSearchHint& hint,
+                                      const std::vector<Isometry3>& also_refine = {});
 
   /// Where the next attempts of the global start look (an operator's "you are here").
   void set_hint(const GlobalSearchHint& hint) { settings_.hint = hint; }
@@ -122,9 +126,11 @@ class GlobalInitializer {
   std::optional<InitialState> attempt(double stamp);
   /// Search, refinement and verification of `frames` posed in a gravity-aligned frame W (the
   /// localizer's), the last of them at T_W_last. Fills last_ but its status when verified.
+  /// `starts`: more starts for the refinement, as poses of the last frame in the map.
   std::optional<VerifiedHypothesis> search_and_verify(const std::vector<PosedCloud>& frames, const Isometry3& T_W_last,
                                                       const GlobalSearchHint& hint,
-                                                      std::chrono::steady_clock::time_point t_search);
+                                                      std::chrono::steady_clock::time_point t_search,
+                                                      const std::vector<Isometry3>& starts = {});
   /// Share of `points` (last-frame coordinates) on the map's surface at pose T_world_imu.
   double surface_fraction(const std::vector<Eigen::Vector3f>& points, const Isometry3& T_world_imu) const;
 
