@@ -122,6 +122,12 @@ std::vector<PipelineSection> make_sections() {
     t.add_double("degenerate_ratio", d.degenerate_ratio, "",
                  "smallest / largest registration Hessian eigenvalue below this: degraded")
         .range(0.0, 1.0);
+    t.add_double("unmodelled_rotation_sigma", d.unmodelled_rotation_sigma, "rad",
+                 "added on each rotation axis of the reported pose covariance: registration error the window does not model")
+        .range(0.0, 1.0);
+    t.add_double("unmodelled_position_sigma", d.unmodelled_position_sigma, "m",
+                 "added on each position axis of the reported pose covariance: registration error the window does not model")
+        .range(0.0, 10.0);
     t.add_double("max_imu_gap", d.max_imu_gap, "s",
                  "longer IMU gaps get no IMU factor: the pose is held loosely (and lost: integrity_speed)")
         .range(0.0, 100.0);
@@ -158,6 +164,12 @@ std::vector<PipelineSection> make_sections() {
     t.add_double("min_margin", g.min_margin, "",
                  "global start: ... and this much more of it on the map's surface than the best distinct place")
         .range(0.0, 1.0);
+    t.add_double("min_pinned_ratio", g.min_pinned_ratio, "",
+                 "global start: ... and registration must pin its horizontal position, the weakest direction's information "
+                 "at least this share of the strongest's (a featureless corridor pins one)")
+        .range(0.0, 1.0);
+    t.add_double("pinned_span", g.pinned_span, "s", "global start: ... from the last this many seconds of frames")
+        .range(0.0, 60.0);
     t.add_double("surface_distance", g.surface_distance, "m",
                  "global start: a point is on the map's surface when a map point shares its voxel of this edge, or a "
                  "neighbouring one; the margin is then taken on that share (0: on the inlier fraction)")
@@ -390,6 +402,8 @@ EstimatorSettings estimator_settings(const Config& est, const Config& init, int 
   s.integrity_speed = est.get<double>("integrity_speed");
   s.integrity_ratio = est.get<double>("integrity_ratio");
   s.degenerate_ratio = est.get<double>("degenerate_ratio");
+  s.unmodelled_rotation_sigma = est.get<double>("unmodelled_rotation_sigma");
+  s.unmodelled_position_sigma = est.get<double>("unmodelled_position_sigma");
   s.max_imu_gap = est.get<double>("max_imu_gap");
   s.init_rotation_sigma = init.get<double>("rotation_sigma");
   s.init_position_sigma = init.get<double>("position_sigma");

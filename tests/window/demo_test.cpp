@@ -46,8 +46,10 @@ TEST(Demo, TheFirstMinuteIsTrackedAndItsStatusesAreTrue) {
 
 // indoor_kidnap: the sensor is carried 10.6 m into another room during a 3 s blackout of scans
 // and IMU (41.4-44.4 s). The first frame after it must be lost (the sensor may have gone
-// anywhere), no status may claim the map while metres off, and no wrong place may be accepted.
-TEST(Kidnapping, LostAtTheFirstFrameAfterTheBlackoutAndNoWrongPlace) {
+// anywhere), no status may claim the map while metres off, no wrong place may be accepted, and
+// re-localization must find the true room within 10 s, although rooms here repeat (the true
+// place leads its look-alikes by a few per cent at each attempt).
+TEST(Kidnapping, LostAtTheFirstFrameAfterTheBlackoutThenFoundWithin10s) {
   RunOptions options;
   options.output_dir = test::temp_dir("demo", "kidnap");
   options.plot = false;
@@ -59,9 +61,12 @@ TEST(Kidnapping, LostAtTheFirstFrameAfterTheBlackoutAndNoWrongPlace) {
   const IntegrityExcursion& x = summary->integrity.excursions.front();
   EXPECT_NEAR(x.start_s, 44.4, 0.15);
   EXPECT_LE(x.lost_s - x.start_s, 0.15) << "lost at the first frame after the blackout";
+  EXPECT_LE(x.end_s - 44.4, 10.0) << "back within 0.3 m of the truth (NaN: never)";
   EXPECT_EQ(summary->integrity.on_map_violations, 0u);
   EXPECT_EQ(summary->integrity.unflagged_frames, 0u);
+  EXPECT_GE(summary->relocalizations, 1u);
   EXPECT_EQ(summary->wrong_relocalizations, 0u);
+  EXPECT_LT(summary->ate_median, 0.05) << "tracked on the map outside the excursion";
   std::filesystem::remove_all(options.output_dir);
 }
 

@@ -1,6 +1,7 @@
 #include <tether/engine/place_tracks.hpp>
 
 #include <algorithm>
+#include <limits>
 
 namespace tether {
 
@@ -11,22 +12,14 @@ std::vector<Isometry3> PlaceTracks::predictions(const Isometry3& estimate) const
   return out;
 }
 
-void PlaceTracks::clear() {
-  places_.clear();
-  attempts_ = 0;
-}
-
-double PlaceTracks::lead() const {
-  return places_.size() < 2 ? std::numeric_limits<double>::infinity() : places_[1].deficit - places_[0].deficit;
-}
-
 std::optional<Isometry3> PlaceTracks::update(std::vector<PlaceFit> hypotheses, const Isometry3& estimate) {
-  ++attempts_;
   std::stable_sort(hypotheses.begin(), hypotheses.end(), [](const PlaceFit& a, const PlaceFit& b) { return a.fit > b.fit; });
-  const double best = hypotheses.empty() ? 0.0 : hypotheses.front().fit;
   const std::vector<Isometry3> predicted = predictions(estimate);
+  const bool had_leader = !places_.empty();
   std::vector<bool> matched(places_.size(), false);
   std::vector<Place> next;
+  std::vector<double> fits;  // of next's places
+  bool leader_pinned = false;
   for (const PlaceFit& h : hypotheses) {
     // The nearest prediction within the tolerance continues its place; a hypothesis near a place
     // already continued this attempt (or started by it) is the same place found twice.
@@ -47,29 +40,44 @@ std::optional<Isometry3> PlaceTracks::update(std::vector<PlaceFit> hypotheses, c
     for (const Place& p : next) {
       if ((p.found.translation() - h.T_world_imu.translation()).norm() <= settings_.match_distance) duplicate = true;
     }
-    const double deficit = best - h.fit;
     Place place;
     if (nearest < places_.size()) {
       matched[nearest] = true;
       place = places_[nearest];
-      place.deficit += deficit;
+      // It led the last attempt only if it was first then; a place that led earlier and was
+      // overtaken starts again.
+      if (!(had_leader && nearest == 0)) place.streak = 0, place.streak_margin = 0.0;
     } else if (duplicate) {
       continue;
     } else {
-      place.deficit = deficit * static_cast<double>(attempts_);  // as if it had trailed so from the first attempt
+      place.streak = 0;
+      place.streak_margin = 0.0;
     }
+    if (next.empty()) leader_pinned = h.pinned;
     place.found = h.T_world_imu;
     place.estimate = estimate;
-    ++place.seen;
     next.push_back(std::move(place));
+    fits.push_back(h.fit);
   }
-  // Places that did not refine where predicted are gone; the best few are followed.
-  std::stable_sort(next.begin(), next.end(), [](const Place& a, const Place& b) { return a.deficit < b.deficit; });
-  if (next.size() > settings_.max_places) next.resize(settings_.max_places);
+  if (next.size() > settings_.max_places) {
+    next.resize(settings_.max_places);
+    fits.resize(settings_.max_places);
+  }
   places_ = std::move(next);
-  if (places_.empty() || places_.front().seen < settings_.min_attempts || lead() < settings_.min_margin) return std::nullopt;
-  const Isometry3 accepted = places_.front().found;
-  last_accepted_attempts_ = attempts_;
+  if (places_.empty()) return std::nullopt;
+  // The leader of this attempt: its margin over the best other place.
+  Place& a = places_.front();
+  last_margin_ = fits.size() > 1 ? fits[0] - fits[1] : fits[0];
+  for (std::size_t i = 1; i < places_.size(); ++i) places_[i].streak = 0, places_[i].streak_margin = 0.0;
+  if (last_margin_ < settings_.min_step_margin) {
+    a.streak = 0;
+    a.streak_margin = 0.0;
+    return std::nullopt;
+  }
+  ++a.streak;
+  a.streak_margin += last_margin_;
+  if (a.streak < settings_.min_attempts || a.streak_margin < settings_.min_total_margin || !leader_pinned) return std::nullopt;
+  const Isometry3 accepted = a.found;
   clear();
   return accepted;
 }

@@ -39,9 +39,9 @@ void log_hypotheses(const GlobalInitAttempt& a) {
     const Matrix3 R = h.T_world_imu.linear();
     spdlog::debug(
         "  hypothesis x {:.2f} y {:.2f} z {:.2f} m, yaw {:.1f} deg: score {:.3f}, {:.1f}% inliers, "
-        "{:.1f}% on the surface, cost {:.3f} per inlier",
+        "{:.1f}% on the surface, cost {:.3f} per inlier, pinned {:.1e}",
         p.x(), p.y(), p.z(), std::atan2(R(1, 0), R(0, 0)) * 180.0 / M_PI, h.score, 100.0 * h.inlier_fraction,
-        100.0 * h.surface_fraction, h.cost_per_inlier);
+        100.0 * h.surface_fraction, h.cost_per_inlier, h.pinned_ratio);
   }
 }
 
@@ -293,21 +293,22 @@ class LocalizationSession::Impl {
       hint.radius = setup.relocalize_radius;
     }
     // The places followed since the earlier attempts are refined again where the estimator's motion
-    // puts them; each attempt adds to their evidence.
+    // puts them; the same place leading attempt after attempt is evidence too (place_tracks.hpp).
     const std::optional<Isometry3> found = relocalizer->relocalize(frames, hint, places.predictions(lost.T_world_imu));
     const GlobalInitAttempt& a = relocalizer->last_attempt();
     std::vector<PlaceFit> fits;
     for (const VerifiedHypothesis& h : a.hypotheses) {
       if (h.inlier_fraction < relocalizer->settings().min_inlier_fraction) continue;
-      fits.push_back(PlaceFit{h.T_world_imu, h.surface_fraction >= 0.0 ? h.surface_fraction : h.inlier_fraction});
+      fits.push_back(PlaceFit{h.T_world_imu, h.surface_fraction >= 0.0 ? h.surface_fraction : h.inlier_fraction,
+                              h.pinned_ratio >= relocalizer->settings().min_pinned_ratio});
     }
+    const int streak = places.leader_streak();
     const std::optional<Isometry3> followed = places.update(std::move(fits), lost.T_world_imu);
-    spdlog::debug("  places followed: {}; the leader seen {} times, ahead of the next by {:.3f} in summed deficit", places.size(),
-                  places.leader_attempts(), places.lead());
+    spdlog::debug("  places followed: {}; the leader's streak {}, ahead by {:.3f}", places.size(), places.leader_streak(),
+                  places.last_margin());
     if (followed) {
       candidate.reset();
-      restart_at(index, cloud, lost, *followed,
-                 "ahead of every other place after " + std::to_string(places.last_accepted_attempts()) + " attempts");
+      restart_at(index, cloud, lost, *followed, "the same place led " + std::to_string(streak + 1) + " attempts in a row");
       return;
     }
     // One verified place is not enough where rooms repeat: the same place must verify again at
@@ -335,12 +336,6 @@ class LocalizationSession::Impl {
       return;
     }
     restart_at(index, cloud, lost, *found, "verified twice");
-  }
-
-  PlaceTrackSettings places_settings() const {
-    PlaceTrackSettings s;
-    s.min_margin = setup.relocalize_settings.min_margin;
-    return s;
   }
 
   // A fresh estimator from the verified pose `found` of the lost frame; velocity and biases carried
@@ -466,7 +461,7 @@ class LocalizationSession::Impl {
   double last_relocalization = -std::numeric_limits<double>::infinity();
   std::size_t failed_attempts = 0;  ///< in a row, while lost
   std::optional<Candidate> candidate;
-  PlaceTracks places{places_settings()};      ///< re-localization's evidence over attempts
+  PlaceTracks places;      ///< re-localization's evidence over attempts
   std::optional<GlobalSearchHint> requested;  ///< request_relocalization()
   SessionStats stats;
   SessionStatus current;

@@ -146,6 +146,8 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
   g.max_hypotheses = static_cast<std::size_t>(init_node.get<int>("max_hypotheses"));
   g.min_inlier_fraction = init_node.get<double>("min_inlier_fraction");
   g.min_margin = init_node.get<double>("min_margin");
+  g.min_pinned_ratio = init_node.get<double>("min_pinned_ratio");
+  g.pinned_span = init_node.get<double>("pinned_span");
   g.surface_distance = init_node.get<double>("surface_distance");
   g.retry_interval = init_node.get<double>("retry_interval");
   g.map_gravity_sigma = init_node.get<double>("map_gravity_sigma");

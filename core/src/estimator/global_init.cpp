@@ -2,6 +2,8 @@
 #include <tether/lie.hpp>
 #include <tether/log.hpp>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -18,6 +20,15 @@ double ms_between(Clock::time_point a, Clock::time_point b) { return std::chrono
 double heading(const Isometry3& T) {
   const Vector3 x = T.linear().col(0);
   return std::atan2(x.y(), x.x());
+}
+
+// Weakest / strongest horizontal direction of a registration Hessian's position block (tangent
+// [omega; v], v in the IMU frame), seen in the world.
+double horizontal_ratio(const Matrix6& hessian, const Isometry3& T_world_imu) {
+  const Matrix3 R = T_world_imu.linear();
+  const Eigen::Matrix2d H = (R * hessian.bottomRightCorner<3, 3>() * R.transpose()).topLeftCorner<2, 2>();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> e(0.5 * (H + H.transpose()));
+  return e.eigenvalues()(1) > 0.0 ? std::max(0.0, e.eigenvalues()(0)) / e.eigenvalues()(1) : 0.0;
 }
 
 // Heading difference of two poses [rad].
@@ -79,14 +90,18 @@ std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std
                                                                        const Isometry3& T_W_last, const GlobalSearchHint& hint,
                                                                        std::chrono::steady_clock::time_point t_search,
                                                                        const std::vector<Isometry3>& starts) {
-  // The frames merged in W, and the same points in the last IMU frame for the refinement.
-  PointCloud scan_W, scan_last;
+  // The frames merged in W, and the same points in the last IMU frame for the refinement; the
+  // last pinned_span seconds of them apart, for the test of what pins the last frame.
+  PointCloud scan_W, scan_last, recent_last;
+  const double recent_from = frames.empty() ? 0.0 : frames.back().cloud->stamp - settings_.pinned_span;
   for (const PosedCloud& frame : frames) {
     const Eigen::Isometry3f T_W = frame.T_world_imu.cast<float>();
     const Eigen::Isometry3f T_last = (T_W_last.inverse() * frame.T_world_imu).cast<float>();
+    const bool recent = frame.cloud->stamp >= recent_from - 1e-6;
     for (const Eigen::Vector3f& p : frame.cloud->points) {
       scan_W.points.push_back(T_W * p);
       scan_last.points.push_back(T_last * p);
+      if (recent) recent_last.points.push_back(scan_last.points.back());
     }
   }
   if (scan_W.empty()) {
@@ -124,9 +139,23 @@ std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std
     last_.status = Status::error(source.status().code(), "merged scan: " + source.status().message());
     return std::nullopt;
   }
-  std::vector<std::pair<Isometry3, double>> inits;  // the last frame's pose in the map; the localizer's score
+  if (settings_.max_scan_points > 0 && recent_last.size() > settings_.max_scan_points) {
+    const std::size_t r = recent_last.size(), m = settings_.max_scan_points;
+    for (std::size_t i = 0; i < m; ++i) recent_last.points[i] = recent_last.points[i * r / m];
+    recent_last.points.resize(m);
+  }
+  auto recent = backend_.build_source(recent_last);  // without it (too few points), the merged scan's Hessian
+  std::vector<std::pair<Isometry3, double>> inits;   // the last frame's pose in the map; the localizer's score
   for (const PoseHypothesis& h : ranked) inits.emplace_back(h.T_world_imu * T_W_last, h.score);  // T_map_W * T_W_last
-  for (const Isometry3& T : starts) inits.emplace_back(T, 0.0);
+  const std::size_t searched_count = inits.size();
+  for (const Isometry3& T : starts) {  // a start near a searched hypothesis would refine to the same place
+    bool near = false;
+    for (std::size_t i = 0; i < searched_count && !near; ++i) {
+      near = (inits[i].first.translation() - T.translation()).norm() < settings_.distinct_distance &&
+             yaw_difference(inits[i].first, T) < settings_.distinct_yaw;
+    }
+    if (!near) inits.emplace_back(T, 0.0);
+  }
   for (const auto& [T_init, score] : inits) {
     auto refined = backend_.align(*map_, **source, T_init, settings_.refine);
     if (!refined) continue;
@@ -137,6 +166,9 @@ std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std
                             ? static_cast<double>(refined->terms.inliers) / static_cast<double>(refined->terms.num_points)
                             : 0.0;
     v.cost_per_inlier = refined->terms.inliers ? refined->terms.cost / static_cast<double>(refined->terms.inliers) : 0.0;
+    RegistrationTerms recent_terms;
+    const bool recent_ok = recent && backend_.evaluate(*map_, **recent, v.T_world_imu, recent_terms) && recent_terms.inliers > 0;
+    v.pinned_ratio = horizontal_ratio(recent_ok ? recent_terms.hessian : refined->terms.hessian, v.T_world_imu);
     if (surface_.size() > 0) v.surface_fraction = surface_fraction(scan_last.points, v.T_world_imu);
     last_.hypotheses.push_back(v);
   }
@@ -165,6 +197,14 @@ std::optional<VerifiedHypothesis> GlobalInitializer::search_and_verify(const std
     std::snprintf(buffer, sizeof(buffer), "the best hypothesis keeps %.0f%% of the scan on the map (at least %.0f%% needed)",
                   100.0 * best.inlier_fraction, 100.0 * settings_.min_inlier_fraction);
     last_.status = Status::error(Status::Code::kNotFound, buffer);
+    return std::nullopt;
+  }
+  if (best.pinned_ratio < settings_.min_pinned_ratio) {
+    std::snprintf(buffer, sizeof(buffer),
+                  "the best hypothesis is not pinned along the map (horizontal information %.1e of its strongest "
+                  "direction; %.0e needed): a corridor",
+                  best.pinned_ratio, settings_.min_pinned_ratio);
+    last_.status = Status::error(Status::Code::kDegenerate, buffer);
     return std::nullopt;
   }
   if (fit(best) - rival < settings_.min_margin) {

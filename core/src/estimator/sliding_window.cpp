@@ -673,7 +673,11 @@ struct Estimator::Impl : public FactorWindow {
     refresh_imu_factors();
     out.status = integrity(assess(f), f, prev_frame);
     out.T_world_imu = f.T();
-    if (newest_covariance) out.covariance = *newest_covariance;
+    if (newest_covariance) {
+      out.covariance = *newest_covariance;
+      out.covariance.diagonal().head<3>().array() += settings.unmodelled_rotation_sigma * settings.unmodelled_rotation_sigma;
+      out.covariance.diagonal().tail<3>().array() += settings.unmodelled_position_sigma * settings.unmodelled_position_sigma;
+    }
     out.v_world = f.v();
     out.acc_bias = f.b().head<3>();
     out.gyro_bias = f.b().tail<3>();

@@ -83,6 +83,14 @@ struct EstimatorSettings {
   double integrity_speed = 2.0;           ///< [m/s] how fast the sensor may have moved during an IMU gap
   double integrity_ratio = 0.01;          ///< weakest / strongest horizontal information below this: a direction is unconstrained
   double degenerate_ratio = 1e-3;         ///< smallest / largest Hessian eigenvalue below this: degraded
+  // The reported covariance (FrameOutput::covariance) adds, on every axis, the error the window
+  // does not model: registration's own bias (the map model's, and points taken as independent
+  // where their errors are not), which its covariance takes for noise that averages out. Measured
+  // on the simulated suite: without it the newest pose's rotation was 2-3 sigma off (mean NEES
+  // 21 indoors, 30 outdoors); with 0.5 mrad and 5 mm, 4-6, the 99 % bound holding 95-97 %.
+  // Integrity (on_map_sigma, lost_sigma) uses the window's covariance without it.
+  double unmodelled_rotation_sigma = 0.0005;  ///< [rad]
+  double unmodelled_position_sigma = 0.005;   ///< [m]
   double max_imu_gap = 1.0;  ///< [s] longer IMU gaps: no IMU factor, the pose held loosely (and lost, see integrity_speed)
   // Prior on the initial state (when it is given, e.g. init.pose).
   double init_rotation_sigma = 0.01;   ///< [rad]

@@ -5,7 +5,8 @@
 // and verified. The best verified one starts tracking.
 //
 // Verification: a refined hypothesis must keep `min_inlier_fraction` of the merged scan's points
-// on the map (registration inliers), and beat the best hypothesis with a distinct pose (farther
+// on the map (registration inliers), be pinned in both horizontal directions by the registration
+// (`min_pinned_ratio`: along a featureless corridor every place fits), and beat the best hypothesis with a distinct pose (farther
 // than distinct_distance or distinct_yaw) by `min_margin` in the fraction of points on the map's
 // surface (a map point in the point's voxel of edge `surface_distance` or a neighbouring one),
 // or with surface_distance 0 (the default) or without the map's points in the inlier fraction
@@ -53,6 +54,10 @@ struct GlobalInitSettings {
   double surface_distance = 0.0;        ///< [m] voxel edge of the surface test; 0: margin on the inlier fraction
   double distinct_distance = 1.0;       ///< [m] hypotheses farther apart than this are distinct places...
   double distinct_yaw = 0.17;           ///< [rad] ... or turned more than this
+  double min_pinned_ratio = 0.01;       ///< the refined pose's horizontal position information from the last
+                                        ///< pinned_span seconds of frames, weakest / strongest direction, at least this:
+                                        ///< a place along a featureless corridor is never verified
+  double pinned_span = 2.0;             ///< [s] (earlier frames pin the merged scan, not where its odometry has drifted since)
   double retry_interval = 1.0;          ///< [s] between attempts while nothing verifies
   double map_gravity_sigma = 0.002;     ///< [rad] the verified pose's gravity direction (from the map) held this tightly
                                         ///< when the window's batch is solved again for velocity and biases; 0: keep the window's
@@ -73,6 +78,8 @@ struct VerifiedHypothesis {
   double inlier_fraction = 0.0;                   ///< after refinement
   double cost_per_inlier = 0.0;                   ///< the refined registration cost over its inliers
   double surface_fraction = -1.0;                 ///< points on the map's surface; -1 without the map's points
+  double pinned_ratio = 0.0;  ///< weakest / strongest horizontal direction of the refined position's information
+                              ///< (from the last pinned_span seconds of frames)
 };
 
 /// What the last attempt did.
