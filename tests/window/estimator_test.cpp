@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <Eigen/Eigenvalues>
 
 #include <filesystem>
 #include <limits>
@@ -89,6 +90,37 @@ TEST_F(StaticScene, StaysPutAndMarginalizes) {
   const EstimatorStats stats = estimator_->stats();
   EXPECT_GT(stats.marginalized, 15u);
   EXPECT_LE(stats.window_frames, 12u);  // 1 s at 10 Hz, bounded
+}
+
+// The reported covariance is the window's plus the unmodelled floor on every axis; the window's
+// own (integrity's) is no larger than it, and without the floor the two agree.
+TEST_F(StaticScene, TheReportedCovarianceCarriesTheUnmodelledFloor) {
+  Result<FrameOutput> out = Status::ok();
+  for (int i = 0; i < 10; ++i) out = frame(0.1 * i);
+  ASSERT_TRUE(out) << out.status().message();
+  const EstimatorSettings d;
+  const Vector6 diag = out->covariance.diagonal();
+  for (int k = 0; k < 3; ++k) EXPECT_GE(diag(k), d.unmodelled_rotation_sigma * d.unmodelled_rotation_sigma) << k;
+  for (int k = 3; k < 6; ++k) EXPECT_GE(diag(k), d.unmodelled_position_sigma * d.unmodelled_position_sigma) << k;
+  EXPECT_TRUE(out->covariance.isApprox(out->covariance.transpose()));
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Matrix6>(out->covariance).eigenvalues().minCoeff(), 0.0);
+
+  EstimatorSettings bare;
+  bare.window = 1.0;
+  bare.unmodelled_rotation_sigma = 0.0;
+  bare.unmodelled_position_sigma = 0.0;
+  auto map = backend_->build_target(room(1, 40000));
+  ASSERT_TRUE(map);
+  estimator_ = std::make_unique<Estimator>(bare, *backend_, *map);
+  estimator_->set_initial_state(InitialState{});
+  imu_t_ = 0.0;
+  for (int i = 0; i < 10; ++i) out = frame(0.1 * i);
+  ASSERT_TRUE(out);
+  const Vector6 window = out->covariance.diagonal();
+  for (int k = 0; k < 6; ++k) {
+    const double floor = k < 3 ? d.unmodelled_rotation_sigma : d.unmodelled_position_sigma;
+    EXPECT_NEAR(diag(k), window(k) + floor * floor, 1e-3 * diag(k)) << k;
+  }
 }
 
 TEST_F(StaticScene, BadInputIsHandled) {
@@ -175,6 +207,13 @@ init: { from_reference: true }
   EXPECT_LT(summary->ate_rmse, 0.15);
   EXPECT_EQ(summary->corruptions, 0u);
   EXPECT_GT(summary->marginalized_frames, 50u);
+  // The covariances are not overconfident (against the truth): a consistent 6-DoF estimate has a
+  // mean NEES of 6 and 99 % of poses inside chi-square's 99 % bound. (Without the unmodelled
+  // floor the shipped indoor_easy had a mean of 21.) The shipped demo is held to the 0.5x-2x band.
+  const ConsistencyGroup& c = summary->consistency.on_map;
+  EXPECT_GT(c.poses, 100u);
+  EXPECT_LT(c.mean_nees, 12.0);
+  EXPECT_GT(c.inside_99, 0.9);
   std::filesystem::remove_all(out);
 }
 

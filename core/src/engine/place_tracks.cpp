@@ -21,24 +21,26 @@ std::optional<Isometry3> PlaceTracks::update(std::vector<PlaceFit> hypotheses, c
   std::vector<double> fits;  // of next's places
   bool leader_pinned = false;
   for (const PlaceFit& h : hypotheses) {
-    // The nearest prediction within the tolerance continues its place; a hypothesis near a place
-    // already continued this attempt (or started by it) is the same place found twice.
+    // A hypothesis near a place this attempt already has (continued or new) is that place found
+    // again; otherwise the nearest prediction within the tolerance continues its place.
+    bool duplicate = false;
+    for (const Place& p : next) {
+      const Isometry3 E = p.found.inverse() * h.T_world_imu;
+      duplicate = duplicate || (E.translation().norm() <= settings_.match_distance &&
+                                Eigen::AngleAxisd(E.linear()).angle() <= settings_.match_angle);
+    }
+    if (duplicate) continue;
     std::size_t nearest = places_.size();
     double nearest_distance = std::numeric_limits<double>::infinity();
-    bool duplicate = false;
     for (std::size_t i = 0; i < places_.size(); ++i) {
+      if (matched[i]) continue;
       const Isometry3 E = predicted[i].inverse() * h.T_world_imu;
       const double d = E.translation().norm();
       if (d > settings_.match_distance || Eigen::AngleAxisd(E.linear()).angle() > settings_.match_angle) continue;
-      if (matched[i]) {
-        duplicate = true;
-      } else if (d < nearest_distance) {
+      if (d < nearest_distance) {
         nearest = i;
         nearest_distance = d;
       }
-    }
-    for (const Place& p : next) {
-      if ((p.found.translation() - h.T_world_imu.translation()).norm() <= settings_.match_distance) duplicate = true;
     }
     Place place;
     if (nearest < places_.size()) {
@@ -47,11 +49,6 @@ std::optional<Isometry3> PlaceTracks::update(std::vector<PlaceFit> hypotheses, c
       // It led the last attempt only if it was first then; a place that led earlier and was
       // overtaken starts again.
       if (!(had_leader && nearest == 0)) place.streak = 0, place.streak_margin = 0.0;
-    } else if (duplicate) {
-      continue;
-    } else {
-      place.streak = 0;
-      place.streak_margin = 0.0;
     }
     if (next.empty()) leader_pinned = h.pinned;
     place.found = h.T_world_imu;
