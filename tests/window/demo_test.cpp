@@ -40,6 +40,13 @@ TEST(Demo, TheFirstMinuteIsTrackedAndItsStatusesAreTrue) {
   ASSERT_TRUE(summary->integrity_evaluated);
   EXPECT_EQ(summary->integrity.on_map_violations, 0u);
   EXPECT_EQ(summary->integrity.unflagged_frames, 0u);
+  // The covariances describe the errors: mean NEES within 0.5x-2x of 6 (a consistent 6-DoF
+  // estimate), at least 90 % of poses inside chi-square's 99 % bound.
+  const ConsistencyGroup& c = summary->consistency.on_map;
+  EXPECT_GT(c.poses, 400u);
+  EXPECT_GT(c.mean_nees, 3.0);
+  EXPECT_LT(c.mean_nees, 12.0);
+  EXPECT_GT(c.inside_99, 0.9);
   EXPECT_TRUE(std::filesystem::exists(summary->plot_path)) << summary->plot_path;
   std::filesystem::remove_all(options.output_dir);
 }

@@ -89,9 +89,9 @@ TEST(PlaceTracks, APlaceThatDoesNotHoldWhereItsMotionPutsItIsDropped) {
   EXPECT_FALSE(tracks.update({PlaceFit{moved, 0.84}}, w.estimate_at(2)));
   EXPECT_EQ(tracks.size(), 1u);
   EXPECT_EQ(tracks.leader_streak(), 1);
-  // ... and turned 20 deg from it likewise.
+  // ... and turned 30 deg from it likewise.
   Isometry3 turned = moved * w.estimate_at(2).inverse() * w.estimate_at(3);
-  turned.linear() = turned.linear() * Eigen::AngleAxisd(20.0 * M_PI / 180.0, Vector3::UnitZ()).toRotationMatrix();
+  turned.linear() = turned.linear() * Eigen::AngleAxisd(30.0 * M_PI / 180.0, Vector3::UnitZ()).toRotationMatrix();
   EXPECT_FALSE(tracks.update({PlaceFit{turned, 0.84}}, w.estimate_at(3)));
   EXPECT_EQ(tracks.leader_streak(), 1);
 }

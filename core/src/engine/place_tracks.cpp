@@ -26,8 +26,8 @@ std::optional<Isometry3> PlaceTracks::update(std::vector<PlaceFit> hypotheses, c
     bool duplicate = false;
     for (const Place& p : next) {
       const Isometry3 E = p.found.inverse() * h.T_world_imu;
-      duplicate = duplicate || (E.translation().norm() <= settings_.match_distance &&
-                                Eigen::AngleAxisd(E.linear()).angle() <= settings_.match_angle);
+      duplicate = duplicate || (E.translation().norm() <= settings_.same_distance &&
+                                Eigen::AngleAxisd(E.linear()).angle() <= settings_.same_angle);
     }
     if (duplicate) continue;
     std::size_t nearest = places_.size();

@@ -32,8 +32,11 @@ struct PlaceTrackSettings {
   int min_attempts = 3;            ///< attempts in a row the leader must lead...
   double min_step_margin = 0.01;   ///< ... each by this much over the best other place (share of the scan on the surface)
   double min_total_margin = 0.05;  ///< ... and by this much summed over the streak
-  double match_distance = 1.0;     ///< [m] a refined place this close to a prediction continues it...
-  double match_angle = 0.17;       ///< [rad] ... when also turned less than this (10 deg)
+  double match_distance = 1.5;     ///< [m] a refined place this close to a prediction continues it...
+  double match_angle = 0.35;       ///< [rad] ... when also turned less than this (20 deg: the lost estimator's
+                                   ///< own motion, pulled by the map where it is not, turned 6-12 deg off in 2 s)
+  double same_distance = 1.0;      ///< [m] two hypotheses of one attempt this close are one place...
+  double same_angle = 0.17;        ///< [rad] ... when also turned less than this (the global start's distinct places)
   std::size_t max_places = 8;      ///< the best this many of an attempt are followed
 };
 
