@@ -17,46 +17,19 @@
 #include <limits>
 #include <optional>
 
+#include "integrity.hpp"
+#include "window_frame.hpp"
+#include "window_problem.hpp"
+
 namespace tether {
 
-namespace {
+using window::bias_ref;
+using window::Factor;
+using window::FactorType;
+using window::Frame;
+using window::pose_ref;
+using window::vel_ref;
 
-struct Frame {
-  std::uint64_t index = 0;
-  double stamp = 0.0;
-  double pose[7] = {0, 0, 0, 0, 0, 0, 1};
-  double vel[3] = {0, 0, 0};
-  double bias[6] = {0, 0, 0, 0, 0, 0};
-  std::shared_ptr<const SourceModel> source;  ///< null: no usable points (blackout)
-  std::shared_ptr<const TargetModel> target;  ///< built from `source` when a later frame needs it
-  std::size_t num_points = 0;
-
-  Isometry3 T() const { return pose_from_block(pose); }
-  Vector3 v() const { return Vector3(vel[0], vel[1], vel[2]); }
-  Vector6 b() const { return Eigen::Map<const Vector6>(bias); }
-};
-
-enum class FactorType { kPrior, kImu, kBias, kMap, kScan, kPlugin };
-
-struct Factor {
-  FactorRecord record;
-  FactorType type = FactorType::kPrior;
-  std::shared_ptr<RegistrationFactor> registration;  ///< for kMap / kScan
-  std::shared_ptr<ImuFactor> imu;                    ///< for kImu
-  Frame* source_frame = nullptr;                     ///< the newest frame the factor was made for
-};
-
-BlockRef pose_ref(Frame& f) { return BlockRef{f.pose, 7, BlockKind::kPose}; }
-BlockRef vel_ref(Frame& f) { return BlockRef{f.vel, 3, BlockKind::kVector}; }
-BlockRef bias_ref(Frame& f) { return BlockRef{f.bias, 6, BlockKind::kVector}; }
-
-// A diagonal prior 0.5 |(x [-] x0) / sigma|^2 on one block.
-std::shared_ptr<LinearPriorFactor> diagonal_prior(const BlockRef& block, const Eigen::VectorXd& sigma) {
-  const Eigen::MatrixXd A = sigma.cwiseInverse().asDiagonal();
-  return std::make_shared<LinearPriorFactor>(std::vector<BlockRef>{block}, A, Eigen::VectorXd::Zero(sigma.size()));
-}
-
-}  // namespace
 
 struct Estimator::Impl : public FactorWindow {
   Impl(const EstimatorSettings& s, const RegistrationBackend& b, std::shared_ptr<const TargetModel> m)
@@ -80,22 +53,11 @@ struct Estimator::Impl : public FactorWindow {
 
   bool has_initial = false;
   InitialState initial;
-  std::shared_ptr<const MapFootprint> footprint;
-  double off_map_since = std::numeric_limits<double>::quiet_NaN();  ///< [s] stamp of the first frame of the current off-map
-                                                                    ///< stretch inside the footprint
-  std::optional<Matrix6> newest_covariance;                         ///< of the newest pose after its solve (null: unknown)
-  bool lost = false;                                                ///< latched: only a restart (re-localization) clears it
-  double covariance_ms = 0.0;                                       ///< of the newest frame
-  // What the newest frame's registration factors kept, in its tangent [omega; v]: the map factor,
-  // and the scan-to-scan factors.
-  Matrix6 map_information = Matrix6::Zero();
-  Matrix6 registration_information = Matrix6::Zero();
-  // The integrity allowance [m]: error that the window's covariance does not model, accumulated
-  // since the map last pinned both horizontal directions (see integrity()).
-  double allowance_dead_reckoning = 0.0;  ///< [s] time no registration constrained a horizontal direction
-  double allowance_odometry = 0.0;        ///< [m] distance travelled without the map pinning the position
-  double allowance_gap = 0.0;             ///< [m] how far the sensor may have gone during sensing gaps
-  double last_gap = 0.0;                  ///< [s] the newest frame interval without IMU (0: none)
+  std::optional<Matrix6> newest_covariance;  ///< of the newest pose after its solve (null: unknown)
+  double covariance_ms = 0.0;                ///< of the newest frame
+  RegistrationInformation information;       ///< what the newest frame's registration factors kept
+  IntegrityMonitor integrity{settings};      ///< lost is latched there: only a restart (a new estimator) clears it
+  double last_gap = 0.0;                     ///< [s] the newest frame interval without IMU (0: none)
   EstimatorStats stats;
   std::size_t evaluations_of_removed = 0;
   double last_imu_warning = -1e300;
@@ -284,57 +246,6 @@ struct Estimator::Impl : public FactorWindow {
     return true;
   }
 
-  void add_bias_factor(Frame& prev, Frame& next) {
-    const double dt = std::max(next.stamp - prev.stamp, 1e-3);
-    Factor f;
-    f.type = FactorType::kBias;
-    f.record.cost = std::make_shared<ImuBiasRandomWalkFactor>(settings.imu, dt);
-    f.record.blocks = {bias_ref(prev), bias_ref(next)};
-    factors.push_back(std::move(f));
-  }
-
-  // Without an IMU factor the new frame's pose and velocity would float: tie them loosely to the
-  // previous frame (constant velocity), so the graph stays well posed through an IMU outage.
-  void add_hold_priors(Frame& prev, Frame& next) {
-    Isometry3 T = prev.T();
-    T.translation() += prev.v() * (next.stamp - prev.stamp);
-    pose_to_block(T, next.pose);
-    std::copy(prev.vel, prev.vel + 3, next.vel);
-    std::copy(prev.bias, prev.bias + 6, next.bias);
-    Eigen::VectorXd pose_sigma(6);
-    pose_sigma << 0.5, 0.5, 0.5, 2.0, 2.0, 2.0;
-    Factor p;
-    p.type = FactorType::kPrior;
-    p.record.cost = diagonal_prior(pose_ref(next), pose_sigma);
-    p.record.blocks = {pose_ref(next)};
-    factors.push_back(std::move(p));
-    Factor v;
-    v.type = FactorType::kPrior;
-    v.record.cost = diagonal_prior(vel_ref(next), Eigen::VectorXd::Constant(3, 2.0));
-    v.record.blocks = {vel_ref(next)};
-    factors.push_back(std::move(v));
-  }
-
-  void add_initial_priors(Frame& f) {
-    Eigen::VectorXd pose_sigma(6);
-    pose_sigma << Eigen::Vector3d::Constant(settings.init_rotation_sigma),
-        Eigen::Vector3d::Constant(settings.init_position_sigma);
-    Eigen::VectorXd bias_sigma(6);
-    bias_sigma << Eigen::Vector3d::Constant(settings.init_acc_bias_sigma),
-        Eigen::Vector3d::Constant(settings.init_gyro_bias_sigma);
-    const std::pair<BlockRef, Eigen::VectorXd> priors[] = {
-        {pose_ref(f), pose_sigma},
-        {vel_ref(f), Eigen::VectorXd::Constant(3, settings.init_velocity_sigma)},
-        {bias_ref(f), bias_sigma}};
-    for (const auto& [block, sigma] : priors) {
-      Factor p;
-      p.type = FactorType::kPrior;
-      p.record.cost = diagonal_prior(block, sigma);
-      p.record.blocks = {block};
-      factors.push_back(std::move(p));
-    }
-  }
-
   // Re-integrates IMU factors whose bias estimate drifted from the linearization bias.
   void refresh_imu_factors() {
     for (Factor& f : factors) {
@@ -382,70 +293,27 @@ struct Estimator::Impl : public FactorWindow {
     }
   }
 
-  // The window as a Ceres problem; the window keeps ownership of every cost, loss and manifold.
-  static ceres::Problem::Options problem_options() {
-    ceres::Problem::Options options;
-    options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    return options;
-  }
-  void fill(ceres::Problem& problem) {
+  WindowProblem problem() {
+    WindowProblem p;
+    p.states.reserve(3 * frames.size());
     for (auto& f : frames) {
-      problem.AddParameterBlock(f->pose, 7, &manifold);
-      problem.AddParameterBlock(f->vel, 3);
-      problem.AddParameterBlock(f->bias, 6);
+      p.states.push_back(pose_ref(*f));
+      p.states.push_back(vel_ref(*f));
+      p.states.push_back(bias_ref(*f));
     }
-    for (Factor& f : factors) {
-      std::vector<double*> blocks;
-      for (const BlockRef& b : f.record.blocks) blocks.push_back(b.data);
-      problem.AddResidualBlock(f.record.cost.get(), f.record.loss.get(), blocks);
-    }
-  }
-
-  // The marginal covariance of the newest pose in its tangent [omega; v] (rad^2, m^2): what the
-  // whole window (IMU, registration, plugins and the marginalization prior) knows of it, at the
-  // linearization the last solve used. Null when the window's Jacobian is rank deficient.
-  std::optional<Matrix6> newest_pose_covariance() {
-    ceres::Problem problem(problem_options());
-    fill(problem);
-    ceres::Covariance::Options options;
-    options.algorithm_type = ceres::SPARSE_QR;
-    options.num_threads = settings.num_threads;
-    ceres::Covariance covariance(options);
-    double* pose = frames.back()->pose;
-    const std::vector<std::pair<const double*, const double*>> blocks = {{pose, pose}};
-    if (!covariance.Compute(blocks, &problem)) return std::nullopt;
-    Eigen::Matrix<double, 6, 6, Eigen::RowMajor> C;
-    if (!covariance.GetCovarianceBlockInTangentSpace(pose, pose, C.data())) return std::nullopt;
-    if (!C.allFinite()) return std::nullopt;
-    return Matrix6(0.5 * (C + C.transpose()));
+    p.factors = records();
+    p.manifold = &manifold;
+    return p;
   }
 
   void update_covariance() {
     const auto t0 = std::chrono::steady_clock::now();
-    newest_covariance = newest_pose_covariance();
+    newest_covariance = window_pose_covariance(problem(), frames.back()->pose, settings.num_threads);
     covariance_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    spdlog::debug("frame {}: position sigma {:.3f} m ({:.1f} ms)", frames.back()->index, position_sigma(), covariance_ms);
+    spdlog::debug("frame {}: position sigma {:.3f} m ({:.1f} ms)", frames.back()->index, IntegrityMonitor::position_sigma(newest_covariance), covariance_ms);
   }
 
-  void solve() {
-    ceres::Problem problem(problem_options());
-    fill(problem);
-    ceres::Solver::Options options;
-    options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-    options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    options.max_num_iterations = settings.max_iterations;
-    options.max_solver_time_in_seconds = settings.max_solver_time;
-    options.num_threads = settings.num_threads;
-    options.logging_type = ceres::SILENT;
-    options.minimizer_progress_to_stdout = false;
-    ceres::Solver::Summary summary;
-    ceres::Solve(options, &problem, &summary);
-    if (summary.termination_type == ceres::FAILURE) spdlog::warn("optimization failed: {}", summary.message);
-    spdlog::debug("solve: {} iterations ({} successful), cost {:.6g} -> {:.6g}, {}", summary.iterations.size(),
-                  summary.num_successful_steps, summary.initial_cost, summary.final_cost, summary.message);
-  }
+  void solve() { solve_window(problem(), WindowSolveSettings{settings.max_iterations, settings.max_solver_time, settings.num_threads}); }
 
   void marginalize_old_frames() {
     const double window = settings.mode == "decoupled" ? 0.0 : settings.window;
@@ -490,8 +358,7 @@ struct Estimator::Impl : public FactorWindow {
 
   // Status of the newest frame from its registration factors.
   TrackingStatus assess(const Frame& newest) {
-    map_information.setZero();
-    registration_information.setZero();
+    information = RegistrationInformation{};
     if (!newest.source) return TrackingStatus::kDegraded;
     Matrix6 H = Matrix6::Zero();
     double map_inliers = 0.0;
@@ -501,7 +368,7 @@ struct Estimator::Impl : public FactorWindow {
       const RegistrationLinearization lin = f.registration->last_linearization();
       H += lin.terms.hessian;
       const Matrix6 used = lin.A.transpose() * lin.A;  // what the factor keeps, in the source's tangent
-      (f.type == FactorType::kMap ? map_information : registration_information) += used;
+      (f.type == FactorType::kMap ? information.map : information.scans) += used;
       if (f.type == FactorType::kMap) {
         has_map_factor = true;
         map_inliers =
@@ -518,76 +385,6 @@ struct Estimator::Impl : public FactorWindow {
     if (degenerate) return TrackingStatus::kDegraded;
     if (!has_map_factor || map_inliers < settings.off_map_inlier_fraction) return TrackingStatus::kTrackingOffMap;
     return TrackingStatus::kTrackingOnMap;
-  }
-
-  // The newest position's largest standard deviation [m] (infinite when unknown).
-  double position_sigma() const {
-    if (!newest_covariance) return std::numeric_limits<double>::infinity();
-    const Eigen::SelfAdjointEigenSolver<Matrix3> e(newest_covariance->bottomRightCorner<3, 3>());
-    return std::sqrt(std::max(0.0, e.eigenvalues()(2)));
-  }
-
-  // Integrity: a status is a promise about the pose's error. With a map, the frame is lost (and
-  // stays lost until a restart) when the window's own uncertainty of its position passes
-  // lost_sigma, or when it has been off the map for lost_after seconds inside the map's
-  // footprint, where the sensor should see the map (the estimate has left it, not the sensor).
-  // It is on the map only while that uncertainty stays within on_map_sigma: the map factor fits
-  // along a corridor wherever the estimate slides, so its inliers alone cannot say it.
-  // Whether `information` (a tangent [omega; v] information of the newest frame) constrains both
-  // horizontal directions of its position in the world.
-  bool pins_horizontal(const Matrix6& information, const Frame& newest) const {
-    const Matrix3 R = newest.T().linear();
-    const Eigen::Matrix2d I = (R * information.bottomRightCorner<3, 3>() * R.transpose()).topLeftCorner<2, 2>();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> e(0.5 * (I + I.transpose()));
-    return e.eigenvalues()(1) > 0.0 && e.eigenvalues()(0) >= settings.integrity_ratio * e.eigenvalues()(1);
-  }
-
-  // The window's covariance assumes its models are right; the allowance is the error they do not
-  // model, grown since the map last pinned both horizontal directions of the position:
-  //  - where no registration factor constrains a horizontal direction (a corridor's axis, a wall
-  //    faced), only the IMU carries it, and a small tilt or bias error integrates twice:
-  //    0.5 a t^2 with a = integrity_acceleration;
-  //  - off the map with scan-to-scan registration, odometry drift: integrity_drift of the distance;
-  //  - a gap in the IMU (and scans): the sensor may have been carried integrity_speed x gap away.
-  double allowance(const Frame& newest, const Frame* previous, bool map_pins) {
-    if (map_pins) {
-      allowance_dead_reckoning = allowance_odometry = allowance_gap = 0.0;
-      return 0.0;
-    }
-    const double dt = previous ? newest.stamp - previous->stamp : 0.0;
-    if (last_gap > 0.0) allowance_gap += settings.integrity_speed * last_gap;
-    if (!pins_horizontal(map_information + registration_information, newest)) allowance_dead_reckoning += dt;
-    if (previous)
-      allowance_odometry += settings.integrity_drift * (newest.T().translation() - previous->T().translation()).norm();
-    return 0.5 * settings.integrity_acceleration * allowance_dead_reckoning * allowance_dead_reckoning + allowance_odometry +
-           allowance_gap;
-  }
-
-  TrackingStatus integrity(TrackingStatus status, const Frame& newest, const Frame* previous) {
-    if (!map) return status;
-    if (lost) return TrackingStatus::kLost;
-    const bool map_pins = status == TrackingStatus::kTrackingOnMap && pins_horizontal(map_information, newest);
-    const double extra = allowance(newest, previous, map_pins);
-    const double sigma = std::hypot(position_sigma(), extra);
-    if (settings.lost_sigma > 0.0 && sigma > settings.lost_sigma) {
-      spdlog::info(
-          "frame {} ({:.2f} s): position uncertainty {:.2f} m (window {:.2f} m, unmodelled {:.2f} m) > estimator.lost_sigma "
-          "{:.2f} m: lost",
-          newest.index, newest.stamp, sigma, position_sigma(), extra, settings.lost_sigma);
-      lost = true;
-      return TrackingStatus::kLost;
-    }
-    if (status == TrackingStatus::kTrackingOnMap && !(sigma <= settings.on_map_sigma)) status = TrackingStatus::kDegraded;
-    if (!footprint || !(settings.lost_after > 0.0) || status == TrackingStatus::kDegraded) return status;
-    const Vector3 p = newest.T().translation();
-    if (status != TrackingStatus::kTrackingOffMap || !footprint->contains(p.x(), p.y())) {
-      off_map_since = std::numeric_limits<double>::quiet_NaN();
-      return status;
-    }
-    if (std::isnan(off_map_since)) off_map_since = newest.stamp;
-    if (newest.stamp - off_map_since < settings.lost_after) return status;
-    lost = true;
-    return TrackingStatus::kLost;
   }
 
   Result<FrameOutput> add_frame(std::uint64_t index, const PointCloud& cloud) {
@@ -632,16 +429,16 @@ struct Estimator::Impl : public FactorWindow {
       for (int k = 0; k < 3; ++k) f.vel[k] = initial.v_world(k);
       for (int k = 0; k < 6; ++k) f.bias[k] = initial.bias(k);
       frames.push_back(std::move(frame));
-      add_initial_priors(f);
+      for (window::Factor& p : window::initial_priors(settings, f)) factors.push_back(std::move(p));
     } else {
       Frame& prev = *frames.back();
       frames.push_back(std::move(frame));
       last_gap = 0.0;
       if (!add_imu_factor(prev, f)) {
-        add_hold_priors(prev, f);
+        for (window::Factor& p : window::hold_priors(prev, f)) factors.push_back(std::move(p));
         last_gap = f.stamp - prev.stamp;
       }
-      add_bias_factor(prev, f);
+      factors.push_back(window::bias_random_walk_factor(settings.imu, prev, f));
     }
     const Prealignment prealigned = prev_frame ? prealign(f, prev_frame->source ? prev_frame : nullptr) : Prealignment{};
     const auto t_prealign = Clock::now();
@@ -671,7 +468,14 @@ struct Estimator::Impl : public FactorWindow {
 
     optimize();
     refresh_imu_factors();
-    out.status = integrity(assess(f), f, prev_frame);
+    out.status = assess(f);
+    if (map) {
+      const IntegrityFrame newest{f.index, f.stamp, f.T()};
+      const std::optional<IntegrityFrame> previous =
+          prev_frame ? std::optional<IntegrityFrame>(IntegrityFrame{prev_frame->index, prev_frame->stamp, prev_frame->T()})
+                     : std::nullopt;
+      out.status = integrity.check(out.status, newest, previous ? &*previous : nullptr, information, newest_covariance, last_gap);
+    }
     out.T_world_imu = f.T();
     if (newest_covariance) {
       out.covariance = *newest_covariance;
@@ -727,7 +531,9 @@ void Estimator::add_measurement(const AuxMeasurement& measurement) {
 void Estimator::add_plugin(std::shared_ptr<FactorPlugin> plugin, std::string name) {
   impl_->plugins.emplace_back(std::move(name), std::move(plugin));
 }
-void Estimator::set_map_footprint(std::shared_ptr<const MapFootprint> footprint) { impl_->footprint = std::move(footprint); }
+void Estimator::set_map_footprint(std::shared_ptr<const MapFootprint> footprint) {
+  impl_->integrity.set_map_footprint(std::move(footprint));
+}
 Result<FrameOutput> Estimator::add_frame(std::uint64_t index, const PointCloud& cloud) { return impl_->add_frame(index, cloud); }
 
 Status Estimator::predict_motion(double begin, double end, ImuMotionPrediction& prediction) const {
