@@ -8,3 +8,15 @@ project(tether_factor_template LANGUAGES C CXX)
 find_package(tether REQUIRED)
 
 tether_add_module(factor heading_prior SOURCES heading_prior.cpp)
+
+# Its tests, on tether::testing (installed with tether, with GoogleTest): `ctest --test-dir build`.
+find_package(GTest QUIET)
+if(GTest_FOUND AND TARGET tether::testing)
+  enable_testing()
+  add_executable(heading_prior_test heading_prior_test.cpp)
+  target_link_libraries(heading_prior_test PRIVATE tether::testing GTest::gtest GTest::gtest_main)
+  add_dependencies(heading_prior_test tether_factor_heading_prior)
+  add_test(NAME heading_prior_test COMMAND heading_prior_test)
+  set_tests_properties(heading_prior_test PROPERTIES
+    ENVIRONMENT "TETHER_MODULE_PATH=${CMAKE_CURRENT_BINARY_DIR}:${TETHER_INSTALLED_MODULE_DIR}")
+endif()

@@ -38,4 +38,9 @@ done
 TETHER_MODULE_PATH="$work/modules_template:$work/plugins_template" "$tether" modules > "$work/templates.txt"
 grep -q "preprocess/intensity_filter 0.1.0" "$work/templates.txt" || { cat "$work/templates.txt"; exit 1; }
 grep -q "factor/heading_prior 0.1.0" "$work/templates.txt" || { cat "$work/templates.txt"; exit 1; }
+# The template plugin's own tests, on the installed tether::testing (and GoogleTest).
+test -x "$work/plugins_template/heading_prior_test" ||
+  { echo "plugins/template: heading_prior_test was not built (tether::testing or GTest not found)"; cat "$work/plugins_template.log"; exit 1; }
+ctest --test-dir "$work/plugins_template" --output-on-failure > "$work/template_tests.log" 2>&1 ||
+  { cat "$work/template_tests.log"; exit 1; }
 echo "install test: ok"

@@ -6,6 +6,8 @@
 #include <tether/lie.hpp>
 #include <tether/pipeline.hpp>
 #include <tether/source.hpp>
+#include <tether/testing/fake_window.hpp>
+#include <tether/testing/jacobian_check.hpp>
 
 #include <ceres/cost_function.h>
 #include <ceres/loss_function.h>
@@ -33,31 +35,8 @@ std::shared_ptr<FactorPlugin> make_plugin(const std::string& yaml) {
   return *plugin;
 }
 
-// A window of frames with given stamps and poses; records what the plugin adds.
-class FakeWindow : public FactorWindow {
- public:
-  struct Added {
-    std::unique_ptr<ceres::CostFunction> cost;
-    std::unique_ptr<ceres::LossFunction> loss;
-    std::vector<StateRef> states;
-  };
-  std::vector<WindowFrame> frames;
-  std::vector<Added> added;
-
-  std::size_t num_frames() const override { return frames.size(); }
-  WindowFrame frame(std::size_t i) const override { return frames.at(i); }
-  bool add_residual(ceres::CostFunction* cost, ceres::LossFunction* loss, const std::vector<StateRef>& states) override {
-    added.push_back(Added{std::unique_ptr<ceres::CostFunction>(cost), std::unique_ptr<ceres::LossFunction>(loss), states});
-    return true;
-  }
-};
-
-WindowFrame frame_at(double stamp, const Isometry3& T) {
-  WindowFrame f;
-  f.stamp = stamp;
-  f.T_world_imu = T;
-  return f;
-}
+using testing::FakeWindow;
+WindowFrame frame_at(double stamp, const Isometry3& T) { return testing::window_frame(stamp, T); }
 
 AuxMeasurement fix(double stamp, std::initializer_list<double> values) {
   AuxMeasurement m;
@@ -100,6 +79,9 @@ TEST(PositionPrior, ResidualIsTheScaledAntennaErrorOnTheNearestFrame) {
   EXPECT_NEAR(jacobian[0 * 7 + 0], 10.0, 1e-9);
   EXPECT_NEAR(jacobian[1 * 7 + 1], 10.0, 1e-9);
   EXPECT_NEAR(jacobian[2 * 7 + 2], 10.0, 1e-9);
+  // The whole Jacobian, rotation columns too (the lever arm turns with the pose), on the manifold.
+  const testing::JacobianReport check = testing::check_jacobians(*window.added[0].cost, {{pose, StateBlock::kPose}});
+  EXPECT_TRUE(check.ok(1e-6)) << check;
 }
 
 TEST(PositionPrior, WaitsForItsFrameAndDropsWhatMatchesNone) {
