@@ -43,4 +43,13 @@ test -x "$work/plugins_template/heading_prior_test" ||
   { echo "plugins/template: heading_prior_test was not built (tether::testing or GTest not found)"; cat "$work/plugins_template.log"; exit 1; }
 ctest --test-dir "$work/plugins_template" --output-on-failure > "$work/template_tests.log" 2>&1 ||
   { cat "$work/template_tests.log"; exit 1; }
+# The installed registration conformance suite, built out of tree and run on the installed ndt
+# (the small real pair and the synthetic tests; the KITTI pairs need the shared data).
+cmake -S "$source_dir/tests/install/external_backend_test" -B "$work/backend_test" -DCMAKE_PREFIX_PATH="$work/prefix" \
+  -DCMAKE_BUILD_TYPE=Release > "$work/backend_test.log" 2>&1 || { cat "$work/backend_test.log"; exit 1; }
+cmake --build "$work/backend_test" -j2 > "$work/backend_test_build.log" 2>&1 || { cat "$work/backend_test_build.log"; exit 1; }
+"$work/backend_test/conformance_test" --gtest_brief=1 \
+  --gtest_filter='*SmallGicpPair*:*Gradient*:*Hessian*:*Rejects*:*SavedTargets*:*ThinWalls*' > "$work/backend_test_run.log" 2>&1 ||
+  { cat "$work/backend_test_run.log"; exit 1; }
+grep -q "PASSED.* [1-9][0-9]* tests" "$work/backend_test_run.log" || { cat "$work/backend_test_run.log"; exit 1; }
 echo "install test: ok"

@@ -23,3 +23,12 @@ tether_add_test(registration_internals_test
   LIBRARIES OpenMP::OpenMP_CXX
   LABELS unit)
 target_include_directories(registration_internals_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src")
+
+# Installed for backends built elsewhere: tether_add_registration_conformance() (TetherTesting.cmake).
+set(testing_share "${CMAKE_INSTALL_DATADIR}/tether/testing")
+install(FILES conformance/registration_conformance.hpp conformance/registration_conformance.cpp
+  conformance/test_scenes.hpp conformance/test_scenes.cpp
+  DESTINATION "${testing_share}/registration/conformance")
+install(FILES "${PROJECT_SOURCE_DIR}/tests/common/test_data.hpp" DESTINATION "${testing_share}/common")
+install(DIRECTORY "${PROJECT_SOURCE_DIR}/tests/data/small_gicp_pair" DESTINATION "${testing_share}/data")
+install(FILES "${PROJECT_SOURCE_DIR}/tools/cmake/TetherTesting.cmake" DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tether)

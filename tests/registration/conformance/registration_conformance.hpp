@@ -6,11 +6,13 @@
 // A backend built anywhere instantiates it by module name and YAML parameters:
 //
 //   #include "registration_conformance.hpp"
+//   namespace tether::testing {
 //   INSTANTIATE_TEST_SUITE_P(Mine, RegistrationConformance,
-//       ::testing::Values(tether::testing::BackendUnderTest{"my_backend", "{resolution: 1.0}"}),
-//       tether::testing::backend_test_name);
+//       ::testing::Values(BackendUnderTest{"my_backend", "{resolution: 1.0}"}), backend_test_name);
+//   }
 //
-// and compiles registration_conformance.cpp and test_scenes.cpp into its test executable (the
+// and compiles registration_conformance.cpp and test_scenes.cpp into its test executable (against
+// an installed tether: tether_add_registration_conformance(<target>), TetherTesting.cmake; the
 // module is found by the module host's default search path or $TETHER_MODULE_PATH; the data by
 // TETHER_SHARED_DATA_DIR, at build time or in the environment).
 #pragma once
