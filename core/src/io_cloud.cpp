@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string_view>
 
@@ -20,6 +21,14 @@ Status parse_error(const std::string& path, const std::string& reason) {
 
 Status parse_error(const std::string& path, int line, const std::string& reason) {
   return Status::error(Status::Code::kParseError, path + ":" + std::to_string(line) + ": " + reason);
+}
+
+// A count of a header (PCD WIDTH, HEIGHT, POINTS; PLY element sizes): digits only. std::stoul
+// and stream extraction accept "-5" and wrap it to 2^64 - 5.
+std::optional<std::size_t> parse_count(const std::string& text) {
+  if (text.empty() || text.size() > 18 || !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; }))
+    return std::nullopt;
+  return static_cast<std::size_t>(std::stoull(text));
 }
 
 std::string lower(std::string s) {
@@ -232,14 +241,12 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
         types = values;
       } else if (key == "COUNT") {
         counts = values;
-      } else if (key == "WIDTH") {
-        width = std::stoul(values.at(0));
-      } else if (key == "HEIGHT") {
-        height = std::stoul(values.at(0));
+      } else if (key == "WIDTH" || key == "HEIGHT" || key == "POINTS") {
+        const std::optional<std::size_t> n = values.size() == 1 ? parse_count(values[0]) : std::nullopt;
+        if (!n) return parse_error(path, line_no, key + " must be one non-negative integer: '" + line + "'");
+        (key == "WIDTH" ? width : key == "HEIGHT" ? height : points) = *n;
+        has_points = has_points || key == "POINTS";
       } else if (key == "VIEWPOINT") {
-      } else if (key == "POINTS") {
-        points = std::stoul(values.at(0));
-        has_points = true;
       } else if (key == "DATA") {
         encoding = values.at(0);
         break;
@@ -257,6 +264,10 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
   }
   if (!counts.empty() && counts.size() != fields.size()) return parse_error(path, "PCD header: COUNT has the wrong length");
   if (!has_points) points = width * height;
+  if (points != width * height) {
+    return parse_error(path, "PCD header: WIDTH x HEIGHT (" + std::to_string(width) + " x " + std::to_string(height) + " = " +
+                                 std::to_string(width * height) + ") disagrees with POINTS " + std::to_string(points));
+  }
 
   std::size_t record = 0;
   for (std::size_t f = 0; f < fields.size(); ++f) {
@@ -417,9 +428,12 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
     if (key == "format") {
       in >> format;
     } else if (key == "element") {
-      std::string name;
-      std::size_t count = 0;
-      in >> name >> count;
+      std::string name, count_text, rest;
+      in >> name >> count_text;
+      const std::optional<std::size_t> parsed = parse_count(count_text);
+      if (name.empty() || !parsed || (in >> rest))
+        return parse_error(path, line_no, "element '" + name + "': the count must be one non-negative integer: '" + line + "'");
+      const std::size_t count = *parsed;
       if (name == "vertex") {
         if (seen_vertex) return parse_error(path, line_no, "two vertex elements");
         in_vertex = seen_vertex = true;

@@ -109,6 +109,7 @@ Result<std::vector<ImuSample>> read_imu_csv(const std::string& path, const ImuCs
     previous_line = line_no;
   }
   if (in.bad()) return Status::error(Status::Code::kIoError, path + ": read error");
+  if (samples.empty()) return Status::error(Status::Code::kParseError, path + ": no IMU samples (only comments, a header or blank lines)");
   return samples;
 }
 
@@ -118,7 +119,7 @@ Result<std::vector<ReferencePose>> read_tum(const std::string& path) {
   std::vector<ReferencePose> poses;
   std::vector<double> v;
   std::string line, bad;
-  int line_no = 0;
+  int line_no = 0, previous_line = 0;
   while (std::getline(in, line)) {
     ++line_no;
     if (is_comment_or_blank(line)) continue;
@@ -129,12 +130,19 @@ Result<std::vector<ReferencePose>> read_tum(const std::string& path) {
     if (!std::isfinite(q.norm()) || std::abs(q.norm() - 1.0) > 1e-3) {
       return line_error(path, line_no, "the quaternion is not unit length (norm " + format_double(q.norm()) + ")");
     }
+    if (!poses.empty() && !(v[0] > poses.back().stamp)) {
+      return line_error(path, line_no,
+                        "stamp " + format_double(v[0]) + " does not increase (line " + std::to_string(previous_line) + " has " +
+                            format_double(poses.back().stamp) + ")");
+    }
     ReferencePose pose;
     pose.stamp = v[0];
     pose.T_world_imu.linear() = q.normalized().toRotationMatrix();
     pose.T_world_imu.translation() = Vector3(v[1], v[2], v[3]);
     poses.push_back(pose);
+    previous_line = line_no;
   }
+  if (poses.empty()) return Status::error(Status::Code::kParseError, path + ": no poses (only comments or blank lines)");
   return poses;
 }
 

@@ -1,14 +1,18 @@
 // tether inspect PATH: what a recording holds (streams, types, counts, rates, time span, point
 // fields and their time convention) and the `source:` block that reads it. Every source module
 // on the search path is asked in turn (Source::inspect); the first that knows the format answers.
+// A single point cloud (.pcd, .ply, KITTI .bin), trajectory (.tum, .kitti) or IMU file (.csv) is
+// read with tether's own readers: its size, fields and span, or the reader's error.
 #include "commands.hpp"
 
 #include <tether/host.hpp>
+#include <tether/io.hpp>
 #include <tether/source.hpp>
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -104,11 +108,89 @@ void print_json(const std::string& module, const std::string& path, const Record
   std::cout << out.dump(2) << "\n";
 }
 
+std::string extension_of(const std::string& path) {
+  std::string e = fs::path(path).extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return e;
+}
+
+// A file that tether's own readers read (not a recording): -1 when `path` is none of them.
+int inspect_file(const std::string& path, bool json) {
+  const std::string e = extension_of(path);
+  nlohmann::json out = {{"path", path}};
+  if (e == ".pcd" || e == ".ply" || e == ".bin") {
+    CloudReadReport report;
+    Result<PointCloud> cloud = read_point_cloud(path, &report);
+    if (!cloud) {
+      std::cerr << "tether inspect: " << cloud.status().message() << "\n";
+      return kExitInvalid;
+    }
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(0.0f), hi = lo;
+    if (!cloud->empty()) {
+      lo = hi = cloud->points.front();
+      for (const Eigen::Vector3f& p : cloud->points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+    }
+    out["kind"] = "point cloud";
+    out["points"] = cloud->size();
+    out["fields"] = report.fields;
+    out["dropped_non_finite"] = report.dropped_non_finite;
+    out["min"] = {lo.x(), lo.y(), lo.z()};
+    out["max"] = {hi.x(), hi.y(), hi.z()};
+    if (json) {
+      std::cout << out.dump(2) << "\n";
+    } else {
+      std::string fields;
+      for (const std::string& f : report.fields) fields += (fields.empty() ? "" : " ") + f;
+      std::printf("%s\n  point cloud: %zu points (fields %s), %zu non-finite dropped\n  x %.3f .. %.3f, y %.3f .. %.3f, z %.3f .. %.3f m\n",
+                  path.c_str(), cloud->size(), fields.c_str(), report.dropped_non_finite, lo.x(), hi.x(), lo.y(), hi.y(),
+                  lo.z(), hi.z());
+    }
+    return kExitOk;
+  }
+  if (e == ".tum" || e == ".csv") {
+    std::size_t count = 0;
+    double first = 0.0, last = 0.0;
+    if (e == ".tum") {
+      Result<std::vector<ReferencePose>> poses = read_tum(path);
+      if (!poses) {
+        std::cerr << "tether inspect: " << poses.status().message() << "\n";
+        return kExitInvalid;
+      }
+      count = poses->size();
+      if (count) first = poses->front().stamp, last = poses->back().stamp;
+      out["kind"] = "trajectory (TUM)";
+    } else {
+      Result<std::vector<ImuSample>> imu = read_imu_csv(path);
+      if (!imu) {
+        std::cerr << "tether inspect: " << imu.status().message() << "\n";
+        return kExitInvalid;
+      }
+      count = imu->size();
+      if (count) first = imu->front().stamp, last = imu->back().stamp;
+      out["kind"] = "IMU (CSV)";
+    }
+    out["count"] = count;
+    out["first"] = first;
+    out["last"] = last;
+    if (json) {
+      std::cout << out.dump(2) << "\n";
+    } else {
+      std::printf("%s\n  %s: %zu entries, stamps %.9f .. %.9f (%.3f s)\n", path.c_str(), out["kind"].get<std::string>().c_str(),
+                  count, first, last, last - first);
+    }
+    return kExitOk;
+  }
+  return -1;
+}
+
 int inspect_main(const InspectOptions& options) {
   std::error_code ec;
   if (!fs::exists(options.path, ec)) {
     std::cerr << "tether inspect: " << options.path << ": no such file or folder\n";
     return kExitInvalid;
+  }
+  if (fs::is_regular_file(options.path, ec)) {
+    if (const int status = inspect_file(options.path, options.json); status >= 0) return status;
   }
   ModuleHost host;
   std::vector<ModuleInfo> modules = host.discover();
@@ -144,7 +226,9 @@ int inspect_main(const InspectOptions& options) {
 void add_inspect_command(CLI::App& app, std::function<int()>& body) {
   auto options = std::make_shared<InspectOptions>();
   CLI::App* sub = app.add_subcommand(
-      "inspect", "Describe a recording (ROS 1 or 2 bag, MCAP, dataset folder...) and print the source block that reads it");
+      "inspect",
+      "Describe a recording (ROS 1 or 2 bag, MCAP, dataset folder...) and print the source block that reads it, or a point "
+      "cloud, trajectory or IMU file");
   sub->add_option("path", options->path, "a file or folder")->required();
   sub->add_flag("--json", options->json, "print JSON instead of text");
   sub->callback([options, &body] { body = [options] { return inspect_main(*options); }; });

@@ -36,10 +36,11 @@ struct ImuCsvFormat {
 
 /// Reads an IMU file: comma- or whitespace-separated, lines starting with '#' and a non-numeric
 /// header line are skipped. Stamps must strictly increase; a malformed line or a stamp that does
-/// not increase is an error naming the file and line.
+/// not increase is an error naming the file and line; so is a file without samples.
 Result<std::vector<ImuSample>> read_imu_csv(const std::string& path, const ImuCsvFormat& format = {});
 
-/// Reads a TUM trajectory (stamp x y z qx qy qz qw per line, '#' comments).
+/// Reads a TUM trajectory (stamp x y z qx qy qz qw per line, '#' comments). Stamps must strictly
+/// increase and the quaternion be of unit length; an empty file is an error.
 Result<std::vector<ReferencePose>> read_tum(const std::string& path);
 /// Reads a KITTI trajectory (12 numbers per line: the top 3x4 of the pose matrix); stamps are
 /// the line numbers unless `stamps` (one per pose) is given.
