@@ -52,6 +52,7 @@ const char* to_string(TrackingStatus status) {
     case TrackingStatus::kTrackingOffMap: return "tracking_off_map";
     case TrackingStatus::kDegraded: return "degraded";
     case TrackingStatus::kLost: return "lost";
+    case TrackingStatus::kNoScans: return "no_scans";
   }
   return "unknown";
 }

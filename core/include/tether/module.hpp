@@ -37,7 +37,8 @@
 #include <string>
 
 /// Bumped whenever an interface class or the descriptor changes in a way that breaks modules.
-#define TETHER_ABI_VERSION 3u
+/// 4: TrackingStatus gained kNoScans (a sink built before it would not know the value it is given).
+#define TETHER_ABI_VERSION 4u
 
 #if defined(__GLIBCXX__)
 #if _GLIBCXX_USE_CXX11_ABI

@@ -99,6 +99,7 @@ enum class TrackingStatus {
   kTrackingOffMap,    ///< no overlap with the map: range-inertial odometry
   kDegraded,          ///< degenerate geometry or missing points; IMU bridges the gap
   kLost,              ///< the estimate is not trustworthy: off the map where the map has been mapped (estimator.lost_after)
+  kNoScans,           ///< no scan for live.scan_timeout seconds of IMU time: the pose is the last frame's, not a new estimate
 };
 
 const char* to_string(TrackingStatus status);

@@ -7,6 +7,8 @@
 //    "velocity": [vx, vy, vz], "acc_bias": [...], "gyro_bias": [...],   world frame m/s; m/s^2; rad/s
 //    "points": 1510, "frame_ms": 21.4}                              points after preprocessing; compute time
 //
+// A no_scans line (the lidar silent for live.scan_timeout) carries the last frame's state and
+// "points": 0: a report, not a new estimate.
 // The covariance is the pose's in its tangent [omega; v] acting on the right (T_true = T * Exp(xi),
 // rad^2 and m^2: rotation first, then translation in the IMU frame), as the window computes it.
 // Numbers are written in the shortest form that reads back to the same double. A file line goes

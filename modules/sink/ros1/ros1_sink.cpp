@@ -5,8 +5,9 @@
 //    odom -> base_frame at the frame's stamp (REP 105), so that odometry keeps the robot's TF tree
 //    smooth while tether corrects its drift;
 //  - diagnostic_msgs/DiagnosticArray on /diagnostics: the tracking status as a level (OK on the
-//    map; WARN off the map, degraded or initializing; ERROR lost) with the position sigma, the
-//    points used and the frame's compute time.
+//    map; WARN off the map, degraded or initializing; ERROR lost or no_scans) with the position
+//    sigma, the points used and the frame's compute time. A no_scans frame (the lidar silent,
+//    the last frame's pose) publishes only the diagnostics: no stale pose, no TF.
 // Frames: tether estimates the IMU's pose; `base_in_imu` ([x y z qx qy qz qw], the base frame's
 // pose in the IMU frame) gives the base frame's. Covariance: ROS's order (x y z, then rotations
 // about x y z), both in the map frame's axes: the window's covariance of the IMU pose (right
@@ -124,7 +125,7 @@ class Ros1Sink : public Sink {
   }
 
   Status write(const FrameOutput& frame) override {
-    if (frame.status == TrackingStatus::kInitializing) {
+    if (frame.status == TrackingStatus::kInitializing || frame.status == TrackingStatus::kNoScans) {
       publish_diagnostics(frame);
       return Status::ok();
     }
@@ -235,7 +236,8 @@ class Ros1Sink : public Sink {
     status.hardware_id = s_.node_name;
     switch (frame.status) {
       case TrackingStatus::kTrackingOnMap: status.level = diagnostic_msgs::DiagnosticStatus::OK; break;
-      case TrackingStatus::kLost: status.level = diagnostic_msgs::DiagnosticStatus::ERROR; break;
+      case TrackingStatus::kLost:
+      case TrackingStatus::kNoScans: status.level = diagnostic_msgs::DiagnosticStatus::ERROR; break;
       default: status.level = diagnostic_msgs::DiagnosticStatus::WARN; break;
     }
     status.message = to_string(frame.status);

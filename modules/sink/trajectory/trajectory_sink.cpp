@@ -1,5 +1,6 @@
 // sink/trajectory: writes T_world_imu per frame as TUM or KITTI lines, or the whole state
-// (pose, velocity, biases, status) as CSV.
+// (pose, velocity, biases, status) as CSV. A no_scans report (the lidar silent) is not a pose:
+// only the CSV of states has a line for it (the last frame's state, status no_scans).
 //
 // Every line goes to the kernel as soon as it is formatted (tether/line_file.hpp), so a SIGINT,
 // SIGTERM, SIGKILL or crash of the process loses nothing already written (fsync: true also
@@ -53,6 +54,7 @@ class TrajectorySink : public Sink {
   Status write(const FrameOutput& frame) override {
     if (frame.status == TrackingStatus::kInitializing && !s_.include_initializing) return Status::ok();
     if (s_.format == "states") return write_line(format_state(frame));
+    if (frame.status == TrackingStatus::kNoScans) return Status::ok();
     return write_line(s_.format == "kitti" ? format_kitti(frame.T_world_imu) : format_tum(frame.stamp, frame.T_world_imu));
   }
 
