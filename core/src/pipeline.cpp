@@ -1,5 +1,6 @@
 // The pipeline description: its sections and their parameters, loading with `--set` overrides,
 // and the check of a whole pipeline before it runs (run.cpp runs it).
+#include <tether/engine/session.hpp>
 #include <tether/estimator/estimator.hpp>
 #include <tether/estimator/global_init.hpp>
 #include <tether/log.hpp>
@@ -204,6 +205,21 @@ std::vector<PipelineSection> make_sections() {
     s.doc = "how the run is executed";
     s.params.add_int("threads", 2, "", "threads modules may use for their parallel work").range(1, 256);
     s.params.add_int("max_frames", -1, "", "stop after this many scans; -1 for all").at_least(-1);
+    sections.push_back(s);
+  }
+  {
+    const LiveSettings d;
+    PipelineSection s;
+    s.key = "live";
+    s.doc = "faults of a live stream: a silent lidar, stamps that jump back";
+    s.params
+        .add_double("scan_timeout", d.scan_timeout, "s",
+                    "IMU time without a scan after which frames say no_scans (again every scan_timeout; 0: never)")
+        .range(0.0, 3600.0);
+    s.params
+        .add_double("backward_tolerance", d.backward_tolerance, "s",
+                    "a scan or IMU sample older than its stream's last by more than this resets the session and starts over")
+        .range(0.001, 1e6);
     sections.push_back(s);
   }
   return sections;

@@ -70,6 +70,7 @@ std::string RunSummary::to_json() const {
   j["timings_ms"]["stages"] = stages;
   j["output_dir"] = output_dir;
   j["status_counts"] = status_counts;
+  j["live"] = {{"resets", resets}, {"reset_stamps", reset_stamps}, {"stale_dropped", stale_dropped}};
   if (evaluated) {
     j["evaluation"] = {{"poses", evaluated_poses},
                        {"ate_rmse_m", ate_rmse},
@@ -133,6 +134,10 @@ class RunRecorder {
 
   void frame(const SessionFrame& f, bool with_estimator) {
     const FrameOutput& output = f.output;
+    if (output.status == TrackingStatus::kNoScans) {  // a report, not a frame: no times, no estimate
+      ++summary_.status_counts[to_string(output.status)];
+      return;
+    }
     for (const auto& [name, ms] : f.stage_ms) stage_times_[name].push_back(ms);
     if (with_estimator) {
       stage_times_["estimator: source model"].push_back(output.timings.model_ms);
@@ -171,6 +176,9 @@ class RunRecorder {
     summary.init_search_ms = session.init_search_ms;
     summary.init_refine_ms = session.init_refine_ms;
     summary.relocalization_attempts = session.relocalization_attempts;
+    summary.resets = session.resets;
+    summary.reset_stamps = session.reset_stamps;
+    summary.stale_dropped = session.stale_dropped;
     summary.relocalizations = session.relocalizations.size();
     for (const SessionStats::Relocalization& r : session.relocalizations) {
       summary.relocalization_events.push_back(RunSummary::Relocalization{r.stamp, r.T_world_imu, NAN});

@@ -17,3 +17,7 @@ tether_add_test(window_pipeline_test
 
 # Whole scenarios (the demo's first minute, a kidnapping).
 tether_add_test(scenario_test SOURCES demo_test.cpp LABELS integration TIMEOUT 900)
+
+# Live semantics of the session: a silent lidar (no_scans), stamps that jump back (a reset); on
+# hand-made streams without an estimator, and on a simulated scene with one.
+tether_add_test(session_live_test SOURCES live_faults_test.cpp live_session_test.cpp LABELS unit TIMEOUT 600)

@@ -76,6 +76,8 @@ void print_summary(const RunSummary& s) {
   std::printf("  estimator         %s", s.estimator.c_str());
   for (const auto& [status, count] : s.status_counts) std::printf("  %s %zu", status.c_str(), count);
   std::printf("\n");
+  if (s.resets > 0 || s.stale_dropped > 0)
+    std::printf("  resets            %zu (stamps jumped back; %zu stale messages dropped)\n", s.resets, s.stale_dropped);
   if (s.evaluated) {
     std::printf("  ATE [m]           rmse %.3f  mean %.3f +/- %.3f  median %.3f  max %.3f  (%zu poses, rotation rmse %.2f deg)\n",
                 s.ate_rmse, s.ate_mean, s.ate_std, s.ate_median, s.ate_max, s.evaluated_poses, s.rotation_rmse_deg);

@@ -83,7 +83,11 @@ struct RunSummary {
   std::map<std::string, TimingStats> stage_ms;  ///< per preprocess instance
   std::string estimator = "none";               ///< "tight", "odometry", "decoupled", or "none" (no registration / initial state)
   std::string output_dir;
-  std::map<std::string, std::size_t> status_counts;  ///< frames per tracking status
+  std::map<std::string, std::size_t> status_counts;  ///< frames per tracking status (no_scans: the reports)
+  // Live faults (the `live:` section).
+  std::size_t resets = 0;            ///< stamps jumped back: the session started over
+  std::vector<double> reset_stamps;  ///< [s] where each reset started from
+  std::size_t stale_dropped = 0;     ///< messages from before a jump back, delivered after it
 
   // Against the source's reference poses, when it has them (no alignment: the map frame is the reference's).
   bool evaluated = false;

@@ -5,6 +5,8 @@
 #include <tether/estimator/map_footprint.hpp>
 #include <tether/log.hpp>
 
+#include "stream_guard.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -17,6 +19,7 @@ namespace tether {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using detail::StreamGuard;
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
@@ -49,11 +52,19 @@ void log_hypotheses(const GlobalInitAttempt& a) {
 
 class LocalizationSession::Impl {
  public:
-  explicit Impl(SessionSetup s) : setup(std::move(s)) {
+  explicit Impl(SessionSetup s) : setup(std::move(s)), guard(setup.live) {
     R_imu_lidar = setup.T_imu_lidar.linear().cast<float>();
     t_imu_lidar = setup.T_imu_lidar.translation().cast<float>();
+    start();
+  }
+
+  // The estimator and the initializers as the setup says the run starts (again, after a reset).
+  void start() {
     if (!setup.registration) return;
     estimator = make_estimator(false);
+    global_init.reset();
+    relocalizer.reset();
+    init_from_reference = false;
     switch (setup.start) {
       case SessionSetup::Start::kPose: estimator->set_initial_state(setup.initial); break;
       case SessionSetup::Start::kFromReference: init_from_reference = true; break;
@@ -71,15 +82,65 @@ class LocalizationSession::Impl {
       if (setup.map_points) relocalizer->set_map_points(*setup.map_points);
     }
     // Deskewing: scans wait for the IMU to cover their sweep, then get a motion prediction.
+    const bool was_deskewing = deskewing;
     deskewing = std::any_of(setup.preprocess.begin(), setup.preprocess.end(),
                             [](const auto& stage) { return stage.second->uses_motion(); });
-    if (deskewing) spdlog::info("deskewing: each scan with per-point times waits for the IMU to cover its sweep");
+    if (deskewing && !was_deskewing) spdlog::info("deskewing: each scan with per-point times waits for the IMU to cover its sweep");
     // The deskew module extrapolates (and warns) past the prediction itself; the prediction stays
     // close to its samples, which cover every sweep the session hands out.
     ImuMotionSettings prediction_settings;
     prediction_settings.max_extrapolation = 0.005;
     prediction_settings.gravity_world = Vector3(0.0, 0.0, -setup.estimator.gravity);
     prediction = std::make_unique<ImuMotionPrediction>(prediction_settings);
+  }
+
+  // The stream jumped back in time: everything from before is dropped and the run starts over.
+  void reset(const char* what, double stamp) {
+    spdlog::warn("{} stamped {:.3f} s, {:.3f} s before the last ({:.3f} s): the stream jumped back (a bag looping, a "
+                 "driver restarted); the session starts over (reset {})",
+                 what, stamp, guard.jumped_from() - stamp, guard.jumped_from(), stats.resets + 1);
+    ++stats.resets;
+    stats.reset_stamps.push_back(stamp);
+    awaiting_imu.clear();
+    pending.reset();
+    recent_frames.clear();
+    recent_imu.clear();
+    recent_output.reset();
+    last_imu_stamp = -std::numeric_limits<double>::infinity();
+    last_relocalization = -std::numeric_limits<double>::infinity();
+    failed_attempts = 0;
+    candidate.reset();
+    places.clear();
+    requested.reset();
+    current = SessionStatus{};
+    start();
+  }
+
+  // Whether an event goes on: a stale one is dropped, one that jumped back resets the session.
+  bool admit(StreamGuard::Verdict verdict, const char* what, double stamp) {
+    if (verdict == StreamGuard::Verdict::kStale) {
+      if (stats.stale_dropped++ == 0)
+        spdlog::warn("{} stamped {:.3f} s, from before the stream jumped back: dropped (and any more, counted)", what, stamp);
+      return false;
+    }
+    if (verdict == StreamGuard::Verdict::kJumpedBack) reset(what, stamp);
+    return true;
+  }
+
+  // No scan for scan_timeout seconds of IMU time: the sinks hear so (the last frame's state).
+  void report_no_scans(double stamp, std::vector<SessionFrame>& ready) {
+    FrameOutput output = recent_output ? *recent_output : FrameOutput{};
+    output.stamp = stamp;
+    output.status = TrackingStatus::kNoScans;
+    output.num_points = 0;
+    output.timings = FrameTimings{};
+    if (current.tracking != TrackingStatus::kNoScans) {
+      spdlog::warn("no scan for {:.1f} s of IMU time (since {:.2f} s): no_scans until they come back", stamp - guard.silent_since(),
+                   guard.silent_since());
+    }
+    current.tracking = TrackingStatus::kNoScans;
+    ++stats.no_scans_reports;
+    ready.push_back(SessionFrame{output, nullptr, {}});
   }
 
   std::unique_ptr<Estimator> make_estimator(bool restart) const {
@@ -95,6 +156,7 @@ class LocalizationSession::Impl {
   }
 
   void add_imu(ImuSample& imu, std::vector<SessionFrame>& ready) {
+    if (!admit(guard.imu(imu.stamp), "an IMU sample", imu.stamp)) return;
     ++stats.imu_samples;
     if (global_init && !estimator->has_initial_state()) global_init->add_imu(imu);
     // A sensor in g: scaled to m/s^2 once the gravity estimate has told which it is.
@@ -107,10 +169,16 @@ class LocalizationSession::Impl {
       handle_scan(awaiting_imu.front().scan, awaiting_imu.front().span, ready);
       awaiting_imu.pop_front();
     }
+    if (guard.no_scans_due(imu.stamp)) report_no_scans(imu.stamp, ready);
   }
 
   void add_scan(Scan& scan, std::vector<SessionFrame>& ready) {
     PointCloud& cloud = *scan.cloud;
+    const bool was_silent = guard.silent();
+    if (!admit(guard.scan(cloud.stamp), "a scan", cloud.stamp)) return;
+    if (was_silent && !guard.silent())
+      spdlog::info("scans again at {:.2f} s, {:.1f} s after the last", cloud.stamp, cloud.stamp - last_scan_stamp);
+    last_scan_stamp = cloud.stamp;
     for (Eigen::Vector3f& p : cloud.points) p = R_imu_lidar * p + t_imu_lidar;
     // A deskewing chain needs the IMU over the whole sweep: the scan waits for it (in order).
     const std::pair<double, double> span = deskewing ? sweep_span(cloud) : std::make_pair(cloud.stamp, cloud.stamp);
@@ -443,6 +511,8 @@ class LocalizationSession::Impl {
   };
 
   SessionSetup setup;
+  StreamGuard guard;
+  double last_scan_stamp = 0.0;  ///< [s] for the message when scans come back
   Eigen::Matrix3f R_imu_lidar;
   Eigen::Vector3f t_imu_lidar;
   std::unique_ptr<Estimator> estimator;
@@ -490,6 +560,18 @@ std::vector<SessionFrame> LocalizationSession::add_reference(const ReferencePose
 
 void LocalizationSession::add_aux(const AuxMeasurement& measurement) {
   if (measurement.kind == kInitialPoseKind) return impl_->operator_pose(measurement);
+  if (measurement.kind == kRelocalizeKind) {
+    GlobalSearchHint hint;
+    if (measurement.value.size() == 3 && measurement.value.allFinite()) {
+      hint.has_position = true;
+      hint.position = Vector3(measurement.value[0], measurement.value[1], 0.0);
+      hint.radius = measurement.value[2];
+    }
+    const Status s = request_relocalization(hint);
+    if (s) spdlog::info("an operator asked for a re-localization: at the next frame");
+    if (!s) spdlog::warn("an operator asked for a re-localization: {}", s.message());
+    return;
+  }
   if (impl_->estimator) impl_->estimator->add_measurement(measurement);
 }
 
@@ -514,6 +596,7 @@ SessionStatus LocalizationSession::status() const {
   s.scans_waiting = impl_->awaiting_imu.size() + (impl_->pending ? 1 : 0);
   s.frames = impl_->stats.frames;
   s.dropped_frames = impl_->stats.dropped_frames;
+  s.resets = impl_->stats.resets;
   return s;
 }
 

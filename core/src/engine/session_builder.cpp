@@ -52,6 +52,10 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
     setup.T_imu_lidar = *info.T_imu_lidar;
   }
 
+  const Config live_node = with_defaults(pipeline["live"], find_section("live")->params);
+  setup.live.scan_timeout = live_node.get<double>("scan_timeout");
+  setup.live.backward_tolerance = live_node.get<double>("backward_tolerance");
+
   if (!setup.registration) {
     spdlog::info("estimator: none (no registration section); scans are read and preprocessed only");
     return setup;

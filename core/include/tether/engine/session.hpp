@@ -8,7 +8,9 @@
 //   at the end:      for (const SessionFrame& f : session.finish()) ...
 //
 // Threading: a session is not thread-safe; one thread pushes events, in stamp order per stream
-// (IMU samples in order, scans in order; the two streams may interleave as they arrive). The
+// (IMU samples in order, scans in order; the two streams may interleave as they arrive). A stream
+// that jumps back in time anyway (a bag looping, a driver restarted) resets the session; a lidar
+// that goes silent while the IMU runs on makes `no_scans` frames (LiveSettings). The
 // modules it holds parallelize their own work (ModuleContext::num_threads).
 // Ownership: the session owns its estimator, initializers and re-localization history; it shares
 // the modules and the map model with whoever built them (SessionSetup holds shared_ptrs).
@@ -42,7 +44,22 @@ namespace tether {
 /// restarts from the pose as given, at rest.
 inline constexpr const char* kInitialPoseKind = "initial_pose";
 
+/// An operator's "re-localize now" (a ROS service, a button), as an AuxMeasurement: value empty
+/// (search the whole map) or [x y radius] (m); the session calls request_relocalization() with it,
+/// and warns when it has no re-localization.
+inline constexpr const char* kRelocalizeKind = "relocalize";
+
 class Config;
+
+/// How a session meets the faults of a live stream (the pipeline's `live:` section).
+struct LiveSettings {
+  /// [s] of IMU time without a scan, then frames say `no_scans` (one now and one every
+  /// scan_timeout while it lasts); 0: never. A pause of the IMU too is not counted.
+  double scan_timeout = 1.0;
+  /// [s] a scan or IMU sample older than its stream's last by more than this (a bag looping, a
+  /// driver restarted) resets the session: estimator, buffers and the start, as at the beginning.
+  double backward_tolerance = 0.1;
+};
 
 /// Everything a session is made of. make_session_setup() fills it from a pipeline; a front end
 /// may also fill it by hand.
@@ -78,6 +95,7 @@ struct SessionSetup {
   bool relocalize = false;
   GlobalInitSettings relocalize_settings;
   double relocalize_radius = 0.0;  ///< [m] searched around the lost estimate; 0: the whole map
+  LiveSettings live;
 };
 
 /// Builds a session's setup from a checked pipeline: creates the preprocessing, registration,
@@ -86,10 +104,12 @@ struct SessionSetup {
 Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost& host, const ModuleContext& context,
                                         const SourceInfo& source);
 
-/// A frame that became ready: what sinks get, and what a recorder needs to time it.
+/// A frame that became ready: what sinks get, and what a recorder needs to time it. A `no_scans`
+/// report is one too: the last frame's pose, velocity and biases (not a new estimate; no cloud),
+/// stamped with the IMU sample that found the silence.
 struct SessionFrame {
   FrameOutput output;
-  PointCloudConstPtr cloud;                              ///< after preprocessing, in the IMU frame
+  PointCloudConstPtr cloud;                              ///< after preprocessing, in the IMU frame; null for `no_scans`
   std::vector<std::pair<std::string, double>> stage_ms;  ///< per preprocessing stage and estimator step [ms]
 };
 
@@ -112,7 +132,12 @@ struct SessionStats {
     Isometry3 T_world_imu = Isometry3::Identity();  ///< the verified pose
   };
   std::vector<Relocalization> relocalizations;
-  EstimatorStats estimator;
+  // Live faults (LiveSettings).
+  std::size_t no_scans_reports = 0;  ///< `no_scans` frames
+  std::size_t resets = 0;            ///< stamps that jumped back: the session started over
+  std::vector<double> reset_stamps;  ///< [s] the stamp each reset started from
+  std::size_t stale_dropped = 0;     ///< messages from before a jump back delivered after it: dropped
+  EstimatorStats estimator;          ///< of the current estimator (since the last reset or re-localization)
 };
 
 /// Where the session stands.
@@ -123,6 +148,7 @@ struct SessionStatus {
   double last_stamp = 0.0;                                  ///< [s] of the last frame
   std::size_t frames = 0;                                   ///< scans that became frames so far
   std::size_t dropped_frames = 0;                           ///< scans a stage or the estimator refused so far
+  std::size_t resets = 0;                                   ///< stamps jumped back so far (SessionStats::resets)
 };
 
 class LocalizationSession {
@@ -132,7 +158,9 @@ class LocalizationSession {
   LocalizationSession(const LocalizationSession&) = delete;
   LocalizationSession& operator=(const LocalizationSession&) = delete;
 
-  /// An IMU sample. Scans waiting for the IMU to cover their sweep may become ready.
+  /// An IMU sample. Scans waiting for the IMU to cover their sweep may become ready, or a
+  /// `no_scans` report (LiveSettings::scan_timeout). A sample older than the last by more than
+  /// LiveSettings::backward_tolerance resets the session first (a warning; counted); so does a scan.
   std::vector<SessionFrame> add_imu(ImuSample sample);
   /// A scan in the LiDAR frame (the session applies T_imu_lidar). It becomes a frame now, or
   /// waits: for the IMU to cover its sweep when a stage deskews (at most 3 scans wait; the
@@ -140,8 +168,8 @@ class LocalizationSession {
   std::vector<SessionFrame> add_scan(Scan scan);
   /// A reference pose (ground truth, for Start::kFromReference; otherwise only counted).
   std::vector<SessionFrame> add_reference(const ReferencePose& pose);
-  /// An auxiliary measurement for the factor plugins; but one of kind kInitialPoseKind is the
-  /// session's own (see there).
+  /// An auxiliary measurement for the factor plugins; but those of kind kInitialPoseKind and
+  /// kRelocalizeKind are the session's own (see there).
   void add_aux(const AuxMeasurement& measurement);
   /// End of the stream: the scans still waiting become frames with what IMU there is.
   std::vector<SessionFrame> finish();
