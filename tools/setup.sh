@@ -15,10 +15,10 @@ PACKAGES=(
   libeigen3-dev libpcl-dev libceres-dev liboctomap-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libcairo2-dev fonts-dejavu-core
   librosbag-storage-dev libroslz4-dev libbz2-dev libsensor-msgs-dev libnav-msgs-dev libtf2-msgs-dev
-  libroscpp-dev libgeometry-msgs-dev libtf2-ros-dev libdiagnostic-msgs-dev ros-core
+  libroscpp-dev libgeometry-msgs-dev libtf2-ros-dev libdiagnostic-msgs-dev libstd-srvs-dev ros-core
   libsqlite3-dev libzstd-dev liblz4-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  python3-rosbag python3-sensor-msgs python3-nav-msgs python3-tf2-msgs python3-rospy python3-diagnostic-msgs nodejs
+  python3-rosbag python3-sensor-msgs python3-nav-msgs python3-tf2-msgs python3-rospy python3-diagnostic-msgs python3-std-srvs nodejs
 )
 
 install_missing() {

@@ -4,9 +4,11 @@
 // (tests/ros1/record_topics.py).
 //  - The live poses are the offline run's on the same bag; Odometry, the pose, TF and diagnostics
 //    are on their topics, with symmetric positive definite covariances.
-//  - The lidar silent for 2 s while the IMU goes on, or both silent: tracking goes on after it.
+//  - The lidar silent for 2 s while the IMU goes on, or both silent: tracking goes on after it;
+//    the lidar's silence is on /diagnostics as no_scans, an ERROR.
 //  - Replayed faster than it can follow, the oldest scans are dropped and counted.
-//  - An operator's pose on /initialpose restarts tracking there.
+//  - An operator's pose on /initialpose restarts tracking there; the relocalize service reaches
+//    the session.
 //  - SIGINT stops the daemon cleanly (exit 0, the summary written); no master is a clear error.
 #include "common/run_command.hpp"
 
@@ -270,6 +272,13 @@ TEST_F(Ros1Live, TrackingGoesOnAfterTheLidarWasSilent) {
     EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp;
   }
   EXPECT_GE(after, 15u) << log;
+  // The silence was said: no_scans (ERROR) on /diagnostics once a second from 1 s into it.
+  std::size_t no_scans = 0;
+  for (const nlohmann::json& m : read_lines(work_dir() / "gap" / "topics.jsonl"))
+    if (m["topic"] == "diagnostics" && m["message"] == "no_scans") no_scans += m["level"] == 2;
+  EXPECT_GE(no_scans, 1u) << log;
+  EXPECT_LE(no_scans, 2u) << log;
+  EXPECT_NE(log.find("no scan for 1.0 s of IMU time"), std::string::npos) << log;
 }
 
 // Both streams silent for 2 s (the whole sensor stack restarted): the frames after it are deskewed
@@ -368,6 +377,25 @@ TEST_F(Ros1Live, AnOperatorsPoseRestartsTrackingThere) {
     ++checked;
   }
   EXPECT_GE(checked, 15u) << log;
+}
+
+// The relocalize service hands the request to the session, which says it has no `global:`
+// localizer to search with, and goes on.
+TEST_F(Ros1Live, TheRelocalizeServiceReachesTheSession) {
+  const fs::path dir = work_dir() / "service";
+  Child daemon("exec " + kTether + " run " + (work_dir() / "live.yaml").string() + " --no-progress --out " + dir.string() +
+               " > " + (work_dir() / "service.log").string() + " 2>&1");
+  Child replay("exec /usr/bin/python3 " + kScripts + "replay_bag.py " + bag() + " --topics /points /imu /tf_static > " +
+               (work_dir() / "service_replay.log").string() + " 2>&1");
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  const testing::CommandResult call = testing::run_command("rosservice call /tether/relocalize");
+  EXPECT_EQ(call.exit_code, 0) << call.out;
+  EXPECT_NE(call.out.find("success: True"), std::string::npos) << call.out;
+  EXPECT_EQ(replay.wait(30.0), 0);
+  EXPECT_EQ(daemon.wait(30.0), 0);
+  std::ifstream in(work_dir() / "service.log");
+  const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("an operator asked for a re-localization: re-localization needs"), std::string::npos) << log;
 }
 
 TEST_F(Ros1Live, SigintStopsTheDaemonCleanly) {

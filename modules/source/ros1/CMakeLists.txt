@@ -1,7 +1,7 @@
 # source/ros1: live sensor_msgs/PointCloud2 and Imu from a ROS 1 master, through Debian's roscpp.
 include(TetherRoscpp)
 if(NOT TETHER_ROSCPP_FOUND)
-  message(STATUS "source/ros1: skipped (needs libroscpp-dev libsensor-msgs-dev libtf2-ros-dev; tools/setup.sh --deps)")
+  message(STATUS "source/ros1: skipped (needs libroscpp-dev libsensor-msgs-dev libtf2-ros-dev libstd-srvs-dev; tools/setup.sh --deps)")
   return()
 endif()
 tether_add_module(source ros1 SOURCES ros1_source.cpp LIBRARIES ${TETHER_ROSCPP_LIBRARIES})

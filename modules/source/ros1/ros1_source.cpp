@@ -10,8 +10,13 @@
 //    (or `reorder_window` later, when that stream is silent).
 //  - Falling behind: when more than `max_pending_scans` scans wait for the pipeline, the oldest is
 //    dropped (never an IMU sample), counted and warned about; a message stamped before what was
-//    already handed on is dropped and counted (a bag replayed from its start again, a driver
-//    restarted with an older clock).
+//    already handed on is dropped and counted, unless it is `jump_back` seconds or more before it:
+//    then the stream has started over (a bag replayed from its start, a driver restarted with an
+//    older clock), what still waits is dropped and the new stream is handed on, for the session
+//    to reset on (tether/engine/session.hpp, LiveSettings).
+//  - Control: an operator's pose on `initial_pose_topic` and a std_srvs/Trigger service
+//    (`relocalize_service`, in the node's namespace) go out as the session's own aux events
+//    (initial_pose, relocalize: tether/engine/session.hpp), ahead of the data.
 //  - The end: the run's stop (Ctrl-C, SIGTERM: ModuleContext::stop), the master shutting the node
 //    down, or `end_after_idle` seconds without a message once data has come (for replays).
 // The node is `node_name` (ros::init once per process, without ROS's own SIGINT handler: the run
@@ -26,6 +31,7 @@
 #include <ros/ros.h>
 #include <sensor_msgs/Imu.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include <atomic>
@@ -54,8 +60,10 @@ struct Ros1SourceSettings {
   double reorder_window = 0.05;  ///< [s] of header time
   int max_pending_scans = 3;
   double end_after_idle = 0.0;  ///< [s]; 0: never
+  double jump_back = 1.0;       ///< [s] this far before what was handed on, a message starts the stream over
   std::string tf_static_topic = "/tf_static";
   std::string initial_pose_topic = "/initialpose";
+  std::string relocalize_service = "relocalize";  ///< in the node's namespace: /<node_name>/relocalize
   std::vector<double> base_in_imu = {0, 0, 0, 0, 0, 0, 1};
   double extrinsic_wait = 10.0;  ///< [s] configure() waits for the extrinsic from tf_static_topic; 0: no wait
 };
@@ -100,12 +108,19 @@ class Ros1Source : public Source {
         .range(0.0, 10.0);
     t.add_int("max_pending_scans", d.max_pending_scans, "", "scans waiting for the estimator beyond which the oldest is dropped")
         .range(1, 1000);
+    t.add_double("jump_back", d.jump_back, "s",
+                 "a message stamped this much before what was handed on starts the stream over (a bag looping, a driver "
+                 "restarted); one less late is dropped")
+        .at_least(0.0);
     t.add_double("end_after_idle", d.end_after_idle, "s", "end the stream after this long without a message (0: never)")
         .at_least(0.0);
     t.add_string("tf_static_topic", d.tf_static_topic,
                  "tf2_msgs/TFMessage topic (latched) whose transforms give the IMU-to-lidar extrinsic (\"\": none)");
     t.add_string("initial_pose_topic", d.initial_pose_topic,
                  "geometry_msgs/PoseWithCovarianceStamped of an operator's \"you are here\" (RViz's 2D Pose Estimate; \"\": none)");
+    t.add_string("relocalize_service", d.relocalize_service,
+                 "std_srvs/Trigger service, in the node's namespace, that asks for a re-localization on the whole map "
+                 "(needs a `global:` localizer; \"\": none)");
     t.add_double_list("base_in_imu", d.base_in_imu, "",
                       "the frame whose pose initial_pose_topic gives, in the IMU frame: [x y z qx qy qz qw]")
         .size(7);
@@ -122,6 +137,7 @@ class Ros1Source : public Source {
     imu_sub_.shutdown();
     tf_sub_.shutdown();
     pose_sub_.shutdown();
+    relocalize_srv_.shutdown();
   }
 
   Status configure(const Config& params, const ModuleContext& context) override {
@@ -137,9 +153,11 @@ class Ros1Source : public Source {
       s_.reorder_window = params.get<double>("reorder_window");
       s_.max_pending_scans = params.get<int>("max_pending_scans");
       s_.end_after_idle = params.get<double>("end_after_idle");
+      s_.jump_back = params.get<double>("jump_back");
       s_.tf_static_topic = params.get_or<std::string>("tf_static_topic", "");
       s_.extrinsic_wait = params.get<double>("extrinsic_wait");
       s_.initial_pose_topic = params.get_or<std::string>("initial_pose_topic", "");
+      s_.relocalize_service = params.get_or<std::string>("relocalize_service", "");
       s_.base_in_imu = params.get<std::vector<double>>("base_in_imu");
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
@@ -176,6 +194,15 @@ class Ros1Source : public Source {
           s_.initial_pose_topic, 10, [this](const geometry_msgs::PoseWithCovarianceStampedConstPtr& m) { on_initial_pose(*m); });
       pose.callback_queue = &queue_;
       pose_sub_ = nh_->subscribe(pose);
+    }
+    if (!s_.relocalize_service.empty()) {
+      ros::AdvertiseServiceOptions service;
+      service.init<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
+          s_.relocalize_service,
+          [this](std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) { return on_relocalize(response); });
+      service.callback_queue = &queue_;
+      private_nh_ = std::make_unique<ros::NodeHandle>("~");
+      relocalize_srv_ = private_nh_->advertiseService(service);
     }
     acc_scale_ = s_.acc_unit == "g" ? kStandardGravity : 1.0;
     info_.description = "ros1 " + ros::master::getURI() + " (scans on " + s_.points_topic +
@@ -267,10 +294,23 @@ class Ros1Source : public Source {
     pose.value << T.translation(), q.x(), q.y(), q.z(), q.w();
     pose.covariance = Eigen::Map<const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>>(m.pose.covariance.data());
     const std::lock_guard<std::mutex> lock(mutex_);
-    operator_poses_.push_back(std::move(pose));
+    operator_events_.push_back(std::move(pose));
     spdlog::info("{}: an operator's pose on {}: x {:.2f} y {:.2f}", info_.description, s_.initial_pose_topic,
                  T.translation().x(), T.translation().y());
     ready_.notify_one();
+  }
+
+  // The service only hands the request on: whether the session can re-localize, it says in its log.
+  bool on_relocalize(std_srvs::Trigger::Response& response) {
+    AuxMeasurement ask;
+    ask.kind = "relocalize";  // the session's own kind: tether/engine/session.hpp, kRelocalizeKind
+    const std::lock_guard<std::mutex> lock(mutex_);
+    operator_events_.push_back(std::move(ask));
+    spdlog::info("{}: re-localization asked on {}", info_.description, relocalize_srv_.getService());
+    ready_.notify_one();
+    response.success = true;
+    response.message = "re-localization requested: searched at the next frame (needs a `global:` localizer)";
+    return true;
   }
 
   void on_tf(const tf2_msgs::TFMessage& m) {
@@ -343,11 +383,28 @@ class Ros1Source : public Source {
 
   bool too_late(double stamp) {
     if (stamp >= emitted_) return false;
+    if (emitted_ - stamp >= s_.jump_back && s_.jump_back > 0.0) {
+      start_over(stamp);
+      return false;
+    }
     if (late_++ == 0)
       spdlog::warn("{}: a message stamped {:.6f} s, before what was already handed on ({:.6f} s): dropped (and any more, "
                    "counted)",
                    info_.description, stamp, emitted_);
     return true;
+  }
+
+  // The stream jumped back: what still waits is the old stream's, and the new one is handed on.
+  void start_over(double stamp) {
+    spdlog::warn("{}: a message stamped {:.3f} s, {:.3f} s before what was handed on: the stream started over (a bag "
+                 "looping, a driver restarted); {} waiting messages of the old one dropped",
+                 info_.description, stamp, emitted_ - stamp, scans_.size() + imu_.size());
+    late_ += scans_.size() + imu_.size();
+    scans_.clear();
+    imu_.clear();
+    ++jumps_;
+    emitted_ = -INFINITY;
+    latest_ = stamp;
   }
 
   void decide_acc_unit() {
@@ -360,11 +417,11 @@ class Ros1Source : public Source {
   // The earliest queued event, when the other stream has caught up with it (or it has waited
   // reorder_window), or whatever is left when flushing. Called with the mutex held.
   bool pop_ready(Event& event, bool flush) {
-    if (!operator_poses_.empty()) {
-      AuxMeasurement pose = std::move(operator_poses_.front());
-      operator_poses_.pop_front();
-      pose.stamp = std::isfinite(emitted_) ? emitted_ : 0.0;  // in order with what was handed on
-      event = std::move(pose);
+    if (!operator_events_.empty()) {
+      AuxMeasurement aux = std::move(operator_events_.front());
+      operator_events_.pop_front();
+      aux.stamp = std::isfinite(emitted_) ? emitted_ : 0.0;  // in order with what was handed on
+      event = std::move(aux);
       return true;
     }
     const bool imu_stream = s_.imu_topic != "none";
@@ -398,25 +455,27 @@ class Ros1Source : public Source {
     if (reported_end_) return;
     reported_end_ = true;
     spdlog::info("{}: {}; received {} scans and {} IMU samples; {} scans lost in the subscriber queue (header.seq gaps); "
-                 "dropped: {} scans (behind), {} late messages, {} broken clouds, {} non-finite IMU samples, {} points",
+                 "dropped: {} scans (behind), {} late messages, {} broken clouds, {} non-finite IMU samples, {} points; "
+                 "{} jumps back",
                  info_.description, why, received_scans_, received_imu_, lost_in_queue_, dropped_scans_, late_, bad_clouds_,
-                 bad_imu_, dropped_points_);
+                 bad_imu_, dropped_points_, jumps_);
   }
 
   Ros1SourceSettings s_;
   SourceInfo info_;
   const std::atomic<bool>* stop_ = nullptr;
-  std::unique_ptr<ros::NodeHandle> nh_;
+  std::unique_ptr<ros::NodeHandle> nh_, private_nh_;
   ros::CallbackQueue queue_;
   std::unique_ptr<ros::AsyncSpinner> spinner_;
   ros::Subscriber points_sub_, imu_sub_, tf_sub_, pose_sub_;
+  ros::ServiceServer relocalize_srv_;
   Isometry3 T_imu_base_ = Isometry3::Identity();
 
   std::mutex mutex_;  ///< guards everything below: the spinner thread fills, next() empties
   std::condition_variable ready_;
   std::deque<Scan> scans_;
   std::deque<ImuSample> imu_;
-  std::deque<AuxMeasurement> operator_poses_;
+  std::deque<AuxMeasurement> operator_events_;  ///< an operator's poses and re-localization requests
   double latest_ = -INFINITY;   ///< the latest stamp received
   double emitted_ = -INFINITY;  ///< the stamp of the last event handed on
   std::chrono::steady_clock::time_point last_message_;
@@ -429,7 +488,7 @@ class Ros1Source : public Source {
   std::uint64_t scans_out_ = 0;  ///< the index of the next scan handed on
   std::size_t received_scans_ = 0, received_imu_ = 0, lost_in_queue_ = 0;
   std::uint32_t last_seq_ = 0;
-  std::size_t dropped_scans_ = 0, late_ = 0, bad_clouds_ = 0, bad_imu_ = 0, dropped_points_ = 0;
+  std::size_t dropped_scans_ = 0, late_ = 0, bad_clouds_ = 0, bad_imu_ = 0, dropped_points_ = 0, jumps_ = 0;
   bool reported_end_ = false;
 };
 
