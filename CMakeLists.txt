@@ -64,4 +64,15 @@ if(TETHER_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-install(DIRECTORY config/ DESTINATION "${TETHER_CONFIG_INSTALL_DIR}")
+install(DIRECTORY config/ DESTINATION "${TETHER_CONFIG_INSTALL_DIR}" PATTERN "*.in" EXCLUDE)
+
+# The ROS 1 daemon as a systemd service: the unit, configured with the paths of the prefix it is
+# installed into (`cmake --install --prefix` may name another than the configure's), and its
+# environment file (ROS_MASTER_URI, the pipeline), which the administrator edits.
+set(TETHER_SYSTEMD_UNIT_DIR "lib/systemd/system" CACHE STRING "Where the systemd unit goes (relative: to the prefix)")
+install(CODE "
+  set(TETHER_SOURCE_DIR \"${PROJECT_SOURCE_DIR}\")
+  set(TETHER_BINARY_DIR \"${PROJECT_BINARY_DIR}\")
+  set(TETHER_SYSTEMD_UNIT_DIR \"${TETHER_SYSTEMD_UNIT_DIR}\")
+  set(TETHER_BINDIR \"${CMAKE_INSTALL_BINDIR}\")")
+install(SCRIPT tools/cmake/TetherInstallSystemd.cmake)
