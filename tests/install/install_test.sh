@@ -21,6 +21,12 @@ for m in source/dataset preprocess/crop preprocess/voxel_grid sink/trajectory; d
 done
 test -f "$work/prefix/share/tether/config/demo.yaml"
 test -f "$work/prefix/include/tether/registration.hpp"
+# The ROS 1 daemon's systemd unit names the prefix's binary and environment file, which is there.
+unit="$work/prefix/lib/systemd/system/tether-ros1.service"
+grep -q "^ExecStart=$work/prefix/bin/tether run \${TETHER_PIPELINE} --out \${TETHER_OUT}" "$unit" || { cat "$unit"; exit 1; }
+grep -q "^EnvironmentFile=$work/prefix/etc/tether/tether-ros1.env$" "$unit" || { cat "$unit"; exit 1; }
+grep -q "^ROS_MASTER_URI=" "$work/prefix/etc/tether/tether-ros1.env"
+if command -v systemd-analyze > /dev/null; then systemd-analyze verify "$unit"; fi
 
 # An out-of-tree module against the installed SDK, found through TETHER_MODULE_PATH.
 cmake -S "$source_dir/tests/install/external_module" -B "$work/ext" -DCMAKE_PREFIX_PATH="$work/prefix" \
