@@ -2,11 +2,12 @@
 """Publishes a ROS 1 bag's messages on a live master with ROS's own rospy, paced by their record
 times (as `rosbag play` does), for source/ros1's tests: an independent publisher.
 
-  replay_bag.py BAG [--rate R] [--topics /points /imu] [--start-delay S]
+  replay_bag.py BAG [--rate R] [--topics /points /imu] [--start-delay S] [--loops N]
                 [--skip-after S --resume-after S [--skip-topics /points]]
 
 --skip-after/--resume-after leave a gap in the replay (no message of --skip-topics, default all,
-between those record-time offsets): a sensor that goes silent and comes back.
+between those record-time offsets): a sensor that goes silent and comes back. --loops replays the
+bag that many times from the same publishers, as `rosbag play --loop` does: the stamps jump back.
 """
 import argparse
 import time
@@ -24,6 +25,7 @@ def main():
     parser.add_argument('--skip-after', type=float, default=None)
     parser.add_argument('--resume-after', type=float, default=None)
     parser.add_argument('--skip-topics', nargs='*', default=None)
+    parser.add_argument('--loops', type=int, default=1)
     args = parser.parse_args()
     rospy.init_node('tether_test_replay', anonymous=True, disable_signals=True)
     bag = rosbag.Bag(args.bag)
@@ -36,21 +38,22 @@ def main():
         if len(publishers) == len(topics):
             break
     time.sleep(args.start_delay)
-    first = None
-    wall_start = time.monotonic()
     sent = 0
-    for topic, message, t in bag.read_messages(topics=topics):
-        offset = t.to_sec() - (first if first is not None else t.to_sec())
-        if first is None:
-            first = t.to_sec()
-        if args.skip_after is not None and args.skip_after <= offset < args.resume_after and (
-                args.skip_topics is None or topic in args.skip_topics):
-            continue
-        delay = wall_start + offset / args.rate - time.monotonic()
-        if delay > 0:
-            time.sleep(delay)
-        publishers[topic].publish(message)
-        sent += 1
+    for _ in range(args.loops):
+        first = None
+        wall_start = time.monotonic()
+        for topic, message, t in bag.read_messages(topics=topics):
+            offset = t.to_sec() - (first if first is not None else t.to_sec())
+            if first is None:
+                first = t.to_sec()
+            if args.skip_after is not None and args.skip_after <= offset < args.resume_after and (
+                    args.skip_topics is None or topic in args.skip_topics):
+                continue
+            delay = wall_start + offset / args.rate - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            publishers[topic].publish(message)
+            sent += 1
     time.sleep(0.5)
     print(sent)
 

@@ -7,6 +7,7 @@
 //  - The lidar silent for 2 s while the IMU goes on, or both silent: tracking goes on after it;
 //    the lidar's silence is on /diagnostics as no_scans, an ERROR.
 //  - Replayed faster than it can follow, the oldest scans are dropped and counted.
+//  - Replayed in a loop (stamps jump back), the session resets once and tracks the second pass.
 //  - An operator's pose on /initialpose restarts tracking there; the relocalize service reaches
 //    the session.
 //  - SIGINT stops the daemon cleanly (exit 0, the summary written); no master is a clear error.
@@ -327,6 +328,35 @@ TEST_F(Ros1Live, BehindTheSensorTheOldestScansAreDroppedAndCounted) {
   EXPECT_EQ(static_cast<long>(live->size()) + dropped, received) << log;
   EXPECT_NE(log.find("scans and 1601 IMU samples"), std::string::npos) << log;  // no IMU sample lost or dropped
   EXPECT_NE(log.find("tracking_on_map " + std::to_string(live->size())), std::string::npos) << log;
+}
+
+// The bag replayed twice from the same publishers (rosbag play --loop): its stamps jump 8 s back,
+// the source starts the stream over, the session resets, and the second pass starts from the
+// pipeline's init.pose again and is tracked as the first was.
+TEST_F(Ros1Live, ABagLoopingResetsTheSessionOnceAndTracksTheSecondPass) {
+  std::string log;
+  ASSERT_EQ(live_run("loop", "--loops 2", &log), 0) << log;
+  EXPECT_NE(log.find("the stream started over"), std::string::npos) << log;
+  EXPECT_NE(log.find("the session starts over (reset 1)"), std::string::npos) << log;
+  EXPECT_EQ(log.find("(reset 2)"), std::string::npos) << log;
+  std::ifstream summary_in(work_dir() / "loop" / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(summary_in);
+  EXPECT_EQ(summary["live"]["resets"], 1) << summary.dump();
+  auto live = read_tum((work_dir() / "loop" / "trajectory.tum").string());
+  auto offline = read_tum((work_dir() / "offline" / "trajectory.tum").string());
+  ASSERT_TRUE(live && offline);
+  std::size_t jumps = 0, second = 0;
+  for (std::size_t i = 0; i < live->size(); ++i) {
+    const ReferencePose& p = live->at(i);
+    if (i > 0 && p.stamp < live->at(i - 1).stamp) ++jumps;
+    second += jumps;
+    const auto truth = std::min_element(offline->begin(), offline->end(), [&](const ReferencePose& a, const ReferencePose& b) {
+      return std::abs(a.stamp - p.stamp) < std::abs(b.stamp - p.stamp);
+    });
+    EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp << ", pass " << jumps + 1;
+  }
+  EXPECT_EQ(jumps, 1u);
+  EXPECT_GE(second, offline->size() * 9 / 10) << log;
 }
 
 // Started 2.5 m off with no localizer, the daemon is put right by an operator's pose on
