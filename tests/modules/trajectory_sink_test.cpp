@@ -44,6 +44,29 @@ TEST(TrajectorySink, WritesTumThatReadsBack) {
   EXPECT_TRUE(poses->back().T_world_imu.isApprox(frame(20).T_world_imu, 1e-7));
 }
 
+TEST(TrajectorySink, ANoScansReportIsNoPoseButAState) {
+  TempDir dir;
+  auto tum = make_configured<Sink>("trajectory", "path: out.tum\n", dir.path());
+  auto states = make_configured<Sink>("trajectory", "path: states.csv\nformat: states\n", dir.path());
+  ASSERT_TRUE(tum && states);
+  FrameOutput silent = frame(2);
+  silent.stamp = 103.5;  // the last frame's state, stamped when the silence was found
+  silent.status = TrackingStatus::kNoScans;
+  for (const FrameOutput& f : {frame(1), frame(2), silent, frame(3)}) {
+    ASSERT_TRUE((*tum)->write(f));
+    ASSERT_TRUE((*states)->write(f));
+  }
+  ASSERT_TRUE((*tum)->finish() && (*states)->finish());
+  auto poses = read_tum(dir.file("out.tum"));
+  ASSERT_TRUE(poses);
+  EXPECT_EQ(poses->size(), 3u);
+  std::ifstream in(dir.file("states.csv"));
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  ASSERT_EQ(lines.size(), 5u);  // the header and 4 states
+  EXPECT_EQ(lines[3].rfind("103.500000000,no_scans,", 0), 0u) << lines[3];
+}
+
 TEST(TrajectorySink, WritesKitti) {
   TempDir dir;
   auto sink = make_configured<Sink>("trajectory", "path: sub/out.txt\nformat: kitti\n", dir.path());
