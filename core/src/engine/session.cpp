@@ -562,7 +562,7 @@ void LocalizationSession::add_aux(const AuxMeasurement& measurement) {
   if (measurement.kind == kInitialPoseKind) return impl_->operator_pose(measurement);
   if (measurement.kind == kRelocalizeKind) {
     GlobalSearchHint hint;
-    if (measurement.value.size() == 3 && measurement.value.allFinite()) {
+    if (measurement.value.size() == 3 && measurement.value.allFinite() && measurement.value[2] > 0.0) {
       hint.has_position = true;
       hint.position = Vector3(measurement.value[0], measurement.value[1], 0.0);
       hint.radius = measurement.value[2];

@@ -45,7 +45,7 @@ namespace tether {
 inline constexpr const char* kInitialPoseKind = "initial_pose";
 
 /// An operator's "re-localize now" (a ROS service, a button), as an AuxMeasurement: value empty
-/// (search the whole map) or [x y radius] (m); the session calls request_relocalization() with it,
+/// (search the whole map) or [x y radius] (m, radius > 0); the session calls request_relocalization() with it,
 /// and warns when it has no re-localization.
 inline constexpr const char* kRelocalizeKind = "relocalize";
 
