@@ -8,6 +8,7 @@ source:
   points_topic: /points
   imu_topic: /imu
   extrinsic_wait: 10.0      # s the start waits for the first messages and /tf_static
+  relocalize_service: relocalize  # std_srvs/Trigger /tether/relocalize: re-localize on the whole map
 preprocess:
   - { module: deskew }
   - { module: crop, min_range: 0.5, max_range: 60.0 }
@@ -17,6 +18,9 @@ estimator: { mode: tight, window: 5.0 }
 map: { path: /var/lib/tether/map.pcd }
 global: { module: bbs2d }  # no initial pose: found on the map (or give init.pose)
 # extrinsics: { T_imu_lidar: [0, 0, 0, 0, 0, 0, 1] }
+# A lidar silent for scan_timeout s (IMU time) makes no_scans frames (diagnostics ERROR); a stamp
+# that jumps back by more than backward_tolerance s (a bag looping, a driver restarted) resets.
+live: { scan_timeout: 1.0, backward_tolerance: 0.1 }
 sinks:
   - module: ros1
     map_frame: map
