@@ -142,7 +142,7 @@ struct SessionStats {
 
 /// Where the session stands.
 struct SessionStatus {
-  TrackingStatus tracking = TrackingStatus::kInitializing;  ///< of the last frame
+  TrackingStatus tracking = TrackingStatus::kInitializing;  ///< of the last frame (or no_scans: LiveSettings)
   bool initialized = false;                                 ///< the estimator has an initial state
   std::size_t scans_waiting = 0;                            ///< for the IMU to cover their sweep, or for their reference pose
   double last_stamp = 0.0;                                  ///< [s] of the last frame
