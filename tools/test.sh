@@ -33,14 +33,15 @@ cmake --build "$dir" -j2
 if [ "${1:-}" = "--sanitize" ]; then
   # Every unit test, and the integration tests that reach code no unit test does in a short run:
   # the CLI, the global start without a pose, re-localization's configuration and its default,
-  # the session API, the position-prior plugin, the global localizers' bad input, search hint and
-  # bbs2d's accuracy (on two places). Whole scenarios and the long pipelines (minutes each under
+  # the session API and its reset on stamps that jump back, the position-prior plugin, the global
+  # localizers' bad input, search hint and bbs2d's accuracy (on two places). Whole scenarios and the long pipelines (minutes each under
   # the sanitizers) are the Release pass's.
   ctest --test-dir "$dir" --output-on-failure -j2 -L unit
   chosen='^(Cli\.|MapFootprint\.|PositionPrior\.|GlobalHint\.'
   chosen+='|GlobalInitialization\.StartsTrackingWithNoInitialPose'
   chosen+='|Relocalization\.(OnByDefaultAndIgnoredInOdometryMode|ConfigurationErrorsNameTheKey)'
   chosen+='|LocalizationSession\.(APushedStreamGivesTheRunsTrajectory|ARelocalizationRequestWithoutALocalizerIsAnError)'
+  chosen+='|LiveSession\.TheStreamReplayedFromItsStartResetsOnceAndTracksAgain'
   chosen+='|GlobalBadInput\.(EmptyMapIsAnError|MapWithNothingInTheSliceIsAClearError|EmptyScanIsAnError|ScanOfTheFloorAloneGivesNoHypothesis)'
   chosen+='|Sim/GlobalAccuracy\..*/bbs2d_)'
   ctest --test-dir "$dir" --output-on-failure -j2 -L integration -R "$chosen"

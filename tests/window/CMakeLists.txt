@@ -19,5 +19,6 @@ tether_add_test(window_pipeline_test
 tether_add_test(scenario_test SOURCES demo_test.cpp LABELS integration TIMEOUT 900)
 
 # Live semantics of the session: a silent lidar (no_scans), stamps that jump back (a reset); on
-# hand-made streams without an estimator, and on a simulated scene with one.
-tether_add_test(session_live_test SOURCES live_faults_test.cpp live_session_test.cpp LABELS unit TIMEOUT 600)
+# hand-made streams without an estimator, and on a simulated scene with one (the whole pipeline).
+tether_add_test(session_live_faults_test SOURCES live_faults_test.cpp LABELS unit)
+tether_add_test(session_live_test SOURCES live_session_test.cpp LABELS integration TIMEOUT 900)
