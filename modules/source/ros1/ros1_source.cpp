@@ -13,7 +13,8 @@
 //    already handed on is dropped and counted, unless it is `jump_back` seconds or more before it:
 //    then the stream has started over (a bag replayed from its start, a driver restarted with an
 //    older clock), what still waits is dropped and the new stream is handed on, for the session
-//    to reset on (tether/engine/session.hpp, LiveSettings).
+//    to reset on (tether/engine/session.hpp, LiveSettings); the old stream's tail, delivered
+//    after the jump, is dropped too.
 //  - Control: an operator's pose on `initial_pose_topic` and a std_srvs/Trigger service
 //    (`relocalize_service`, in the node's namespace) go out as the session's own aux events
 //    (initial_pose, relocalize: tether/engine/session.hpp), ahead of the data.
@@ -382,14 +383,24 @@ class Ros1Source : public Source {
   }
 
   bool too_late(double stamp) {
-    if (stamp >= emitted_) return false;
+    if (stamp >= emitted_) {
+      // After the stream started over, the old one's tail (the other topic's last messages,
+      // delivered after the jump) is far ahead of the new stream: dropped, not taken for data.
+      if (latest_ >= tail_from_) tail_from_ = INFINITY;
+      if (stamp >= tail_from_ && stamp - latest_ > s_.jump_back) return drop_late(stamp);
+      return false;
+    }
     if (emitted_ - stamp >= s_.jump_back && s_.jump_back > 0.0) {
       start_over(stamp);
       return false;
     }
+    return drop_late(stamp);
+  }
+
+  bool drop_late(double stamp) {
     if (late_++ == 0)
-      spdlog::warn("{}: a message stamped {:.6f} s, before what was already handed on ({:.6f} s): dropped (and any more, "
-                   "counted)",
+      spdlog::warn("{}: a message stamped {:.6f} s, out of order with what was already handed on ({:.6f} s): dropped (and "
+                   "any more, counted)",
                    info_.description, stamp, emitted_);
     return true;
   }
@@ -403,6 +414,7 @@ class Ros1Source : public Source {
     scans_.clear();
     imu_.clear();
     ++jumps_;
+    tail_from_ = std::max(emitted_, latest_) - s_.jump_back;
     emitted_ = -INFINITY;
     latest_ = stamp;
   }
@@ -478,6 +490,7 @@ class Ros1Source : public Source {
   std::deque<AuxMeasurement> operator_events_;  ///< an operator's poses and re-localization requests
   double latest_ = -INFINITY;   ///< the latest stamp received
   double emitted_ = -INFINITY;  ///< the stamp of the last event handed on
+  double tail_from_ = INFINITY;  ///< after a jump back: the old stream's tail is stamped from here
   std::chrono::steady_clock::time_point last_message_;
   bool have_data_ = false;
   double acc_scale_ = 1.0;
