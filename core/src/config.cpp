@@ -93,6 +93,8 @@ Config::Config(const Config&) = default;
 Config& Config::operator=(const Config&) = default;
 
 Config Config::load_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(SourceLocation{path, 0, 0, ""}, "is a folder, not a YAML file");
   std::ifstream in(path);
   if (!in) {
     throw ConfigError(SourceLocation{path, 0, 0, ""}, std::filesystem::exists(path) ? "cannot read the file" : "no such file");

@@ -340,11 +340,19 @@ std::vector<Diagnostic> check_pipeline(const Config& pipeline, const ModuleHost&
       out.push_back({SourceLocation{pipeline.location().file, 0, 0, s.key}, "missing required section (" + s.doc + ")"});
     }
   }
-  if (pipeline.has("extrinsics") && pipeline["extrinsics"].has("T_imu_lidar")) {
-    const Config node = pipeline["extrinsics"]["T_imu_lidar"];
+  // Poses: what the session builder parses later, checked here so that `tether check` says it.
+  for (const auto& [section, key] : {std::pair<const char*, const char*>{"extrinsics", "T_imu_lidar"}, {"init", "pose"}}) {
+    if (!pipeline.has(section) || !pipeline[section].has(key)) continue;
+    const Config node = pipeline[section][key];
     if (node.is_sequence() && node.size() != 6 && node.size() != 7) {
       out.push_back({node.location(), "expected 6 ([x y z roll pitch yaw]) or 7 ([x y z qx qy qz qw]) numbers, got " +
                                           std::to_string(node.size())});
+    }
+  }
+  if (pipeline.has("init") && pipeline["init"].has("hint")) {
+    const Config node = pipeline["init"]["hint"];
+    if (node.is_sequence() && node.size() != 3) {
+      out.push_back({node.location(), "expected [x, y, radius] (3 numbers), got " + std::to_string(node.size())});
     }
   }
   return out;

@@ -127,7 +127,12 @@ void add_run_command(CLI::App& app, std::function<int()>& body) {
   sub->add_option("pipeline", options->pipeline, "pipeline YAML file");
   sub->add_option("--set", options->sets, "override a key: --set a.b.c=value (repeatable)");
   sub->add_option("--out", options->out, "output folder (summary.json, relative sink paths)")->capture_default_str();
-  sub->add_option("--max-frames", options->max_frames, "stop after this many scans");
+  sub->add_option("--max-frames", options->max_frames, "stop after this many scans")
+      ->check(CLI::Validator(
+          [](std::string& value) {
+            return !value.empty() && value[0] == '-' ? "a count of scans, 0 or more; got " + value : std::string();
+          },
+          "COUNT"));
   sub->add_flag("--no-progress", options->no_progress, "no progress bar");
   sub->callback([options, &body] { body = [options] { return run_main(*options); }; });
 }
