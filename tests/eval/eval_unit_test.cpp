@@ -408,10 +408,11 @@ TEST(Readers, MalformedTrajectoryNamesFileAndLine) {
   auto tum = read_tum(write_file(dir / "est.tum", "# t x y z qx qy qz qw\n0 0 0 0 0 0 0 1\n0.1 0 0 zero 0 0 0 1\n"));
   ASSERT_FALSE(tum.is_ok());
   EXPECT_NE(tum.status().message().find("est.tum:3"), std::string::npos) << tum.status().message();
-  // An empty file reads as no poses; the evaluation then says which trajectory is empty.
-  auto empty = read_tum(write_file(dir / "empty.tum", ""));
-  ASSERT_TRUE(empty.is_ok());
-  auto report = evaluate_trajectories(empty.value(), curve(1.0), {});
+  // An empty file is refused, naming it; an empty trajectory given to the evaluation is named too.
+  auto empty = read_tum(write_file(dir / "empty.tum", "# t x y z qx qy qz qw\n"));
+  ASSERT_FALSE(empty.is_ok());
+  EXPECT_NE(empty.status().message().find("empty.tum: no poses"), std::string::npos) << empty.status().message();
+  auto report = evaluate_trajectories({}, curve(1.0), {});
   ASSERT_FALSE(report.is_ok());
   EXPECT_NE(report.status().message().find("reference trajectory is empty"), std::string::npos);
   fs::remove_all(dir);

@@ -10,6 +10,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -160,7 +162,8 @@ TEST_F(RosbagSource, BadTopicsAndFilesAreClearErrors) {
   EXPECT_NE(wrong_type.status().message().find("'/imu' is sensor_msgs/Imu, not nav_msgs/Odometry or geometry_msgs/PoseStamped"),
             std::string::npos)
       << wrong_type.status().message();
-  const std::string not_a_bag = (work_dir() / "dataset" / "imu.csv").string();
+  const std::string not_a_bag = (work_dir() / "not_a_bag.txt").string();  // .csv and .tum are read as IMU and trajectory files
+  { std::ofstream(not_a_bag) << "this is not a recording\n"; }
   auto garbage = make_configured<Source>("rosbag", "path: " + not_a_bag + "\n");
   ASSERT_FALSE(garbage);
   EXPECT_NE(garbage.status().message().find(not_a_bag + ": not a ROS 1 bag (no '#ROSBAG V2.0' line at byte 0)"),
@@ -200,7 +203,8 @@ TEST_F(RosbagSource, InspectDescribesTheTopicsAndPrintsASourceBlockThatReadsTheB
   EXPECT_NE(velodyne.out.find("per-point time: time, float32 seconds relative to the header stamp"), std::string::npos)
       << velodyne.out;
 
-  const std::string not_a_bag = (work_dir() / "dataset" / "imu.csv").string();
+  const std::string not_a_bag = (work_dir() / "not_a_bag.txt").string();  // .csv and .tum are read as IMU and trajectory files
+  { std::ofstream(not_a_bag) << "this is not a recording\n"; }
   const testing::CommandResult garbage = testing::run_command(tether + " inspect " + not_a_bag);
   EXPECT_EQ(garbage.exit_code, 2);
   EXPECT_NE(garbage.out.find(not_a_bag + ": not a recording that a source module reads (asked: "), std::string::npos)
