@@ -2,7 +2,7 @@ configure_file(include/tether/version.hpp.in "${PROJECT_BINARY_DIR}/include/teth
 
 # The evaluation (APE/RPE, corruptions, integrity, the plots): its own library, the one place
 # that draws (Cairo). Its objects are part of libtether_core, whose run summary uses them and
-# which exports tether/eval.hpp to the CLI.
+# which exports tether/engine/eval.hpp to the CLI.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET GLOBAL cairo cairo-svg cairo-pdf cairo-png)
 file(GLOB eval_sources CONFIGURE_DEPENDS src/eval/*.cpp)

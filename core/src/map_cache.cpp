@@ -1,5 +1,5 @@
 #include <tether/io.hpp>
-#include <tether/map_cache.hpp>
+#include <tether/engine/map_cache.hpp>
 
 #include <tether/cache_file.hpp>
 

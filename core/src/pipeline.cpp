@@ -1,9 +1,9 @@
 // The pipeline description: its sections and their parameters, loading with `--set` overrides,
 // and the check of a whole pipeline before it runs (run.cpp runs it).
-#include <tether/estimator/estimator.hpp>
-#include <tether/estimator/global_init.hpp>
+#include <tether/engine/estimator/estimator.hpp>
+#include <tether/engine/estimator/global_init.hpp>
 #include <tether/log.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include "pipeline_parts.hpp"
 

@@ -2,9 +2,9 @@
 #pragma once
 
 #include <tether/config.hpp>
-#include <tether/estimator/estimator.hpp>
-#include <tether/host.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/estimator/estimator.hpp>
+#include <tether/engine/host.hpp>
+#include <tether/engine/pipeline.hpp>
 #include <tether/status.hpp>
 #include <tether/types.hpp>
 

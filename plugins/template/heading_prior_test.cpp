@@ -1,7 +1,7 @@
 // Tests of the template plugin with tether::testing: its residual and Jacobian on a fake window,
 // and its effect on a short simulated run. Copy and adapt them with the plugin.
-#include <tether/estimator/se3_manifold.hpp>
-#include <tether/host.hpp>
+#include <tether/factor/se3_manifold.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/lie.hpp>
 #include <tether/testing/fake_window.hpp>
 #include <tether/testing/jacobian_check.hpp>

@@ -1,5 +1,5 @@
 // `tether check` semantics on real pipeline files in tests/data/config.
-#include <tether/pipeline.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include <gtest/gtest.h>
 

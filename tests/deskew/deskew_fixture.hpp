@@ -2,7 +2,7 @@
 // from an analytic trajectory, and a log capture.
 #pragma once
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/lie.hpp>
 #include <tether/params.hpp>
 #include <tether/preprocessor.hpp>

@@ -1,5 +1,5 @@
 // preprocess/deskew against a known trajectory (exact and IMU-predicted) and at its edges.
-#include <tether/estimator/imu_motion.hpp>
+#include <tether/engine/estimator/imu_motion.hpp>
 #include <tether/preprocessor.hpp>
 
 #include <gtest/gtest.h>

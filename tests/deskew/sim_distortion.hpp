@@ -13,7 +13,7 @@
 #include "simulator.hpp"
 
 #include <tether/config.hpp>
-#include <tether/estimator/imu_motion.hpp>
+#include <tether/engine/estimator/imu_motion.hpp>
 
 #include <algorithm>
 #include <cstdio>

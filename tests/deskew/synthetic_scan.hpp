@@ -2,7 +2,7 @@
 // moving at about 2 m/s inside a box room (six planes), points measured at their own times.
 #pragma once
 
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 #include <tether/lie.hpp>
 #include <tether/types.hpp>
 

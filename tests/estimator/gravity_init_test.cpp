@@ -9,8 +9,8 @@
 #include <ostream>
 #include <random>
 #include <tether/config.hpp>
-#include <tether/estimator/gravity_init.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/estimator/gravity_init.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/lie.hpp>
 #include <tether/params.hpp>
 #include <tether/preprocessor.hpp>

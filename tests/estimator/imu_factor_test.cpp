@@ -1,7 +1,7 @@
 // ImuFactor and ImuBiasRandomWalkFactor: ambient Jacobians through Se3Manifold against finite
 // differences (ours and Ceres's GradientChecker), whitening, and a small solve.
-#include <tether/estimator/imu_factor.hpp>
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/engine/estimator/imu_factor.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/lie.hpp>
 
 #include <ceres/ceres.h>

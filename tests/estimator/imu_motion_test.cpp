@@ -1,6 +1,6 @@
 // ImuMotionPrediction against the analytic trajectory and against ImuPreintegration.
-#include <tether/estimator/imu_motion.hpp>
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_motion.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 #include <tether/lie.hpp>
 
 #include <gtest/gtest.h>

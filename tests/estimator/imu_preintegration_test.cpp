@@ -1,5 +1,5 @@
 // ImuPreintegration against plain numerical integration, closed forms and finite differences.
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 #include <tether/lie.hpp>
 
 #include <gtest/gtest.h>

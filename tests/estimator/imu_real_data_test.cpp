@@ -2,7 +2,7 @@
 // traj.txt a LiDAR-inertial trajectory at 10 Hz of the same (IMU) frame, a reference rather than
 // ground truth. Biases are unknown: a constant bias is estimated by least squares over the first
 // 20 s (test set-up), and the predictions are evaluated on the rest.
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 #include <tether/io.hpp>
 #include <tether/lie.hpp>
 

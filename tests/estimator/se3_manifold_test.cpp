@@ -1,5 +1,5 @@
 // Se3Manifold against Ceres's own manifold invariants, and its ambient-Jacobian helper.
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/lie.hpp>
 
 #include <ceres/manifold_test_utils.h>

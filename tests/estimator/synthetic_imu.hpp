@@ -2,7 +2,7 @@
 // specific force and angular rate, and plain world-frame integration of Eqs. (4)-(6).
 #pragma once
 
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 #include <tether/lie.hpp>
 #include <tether/types.hpp>
 

@@ -1,6 +1,6 @@
 // Consistency: NEES of pose errors drawn from the very covariance that is reported follows
 // chi-square(6); a covariance too small or a convention mixed up shows.
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 #include <tether/lie.hpp>
 
 #include <gtest/gtest.h>

@@ -1,6 +1,6 @@
 // tether's evaluation against the figures that evo prints for KITTI 00 (ORB-SLAM2 and S-PTAM
 // estimates, ../shared/data/trajectories/evo_kitti00/reference_results.txt).
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 #include <tether/io.hpp>
 
 #include <gtest/gtest.h>

@@ -1,7 +1,7 @@
 // The evaluation figure: a PNG read back by Cairo (through libpng) with the trajectory's colour
 // and text in it, an SVG and a PDF with their structure, and bad paths refused; and the figure's
 // text handling on its own.
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 
 #include "figure.hpp"
 

@@ -1,6 +1,6 @@
 // Unit tests of the evaluation: association, Umeyama, statistics, APE/RPE pairs, corruptions,
 // and the failures a user meets (empty, malformed, no overlap).
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 #include <tether/io.hpp>
 #include <tether/lie.hpp>
 

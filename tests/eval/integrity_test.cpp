@@ -1,5 +1,5 @@
 // Integrity: the statuses a run gave, held against its errors.
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 
 #include <gtest/gtest.h>
 

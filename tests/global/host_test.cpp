@@ -4,7 +4,7 @@
 #include "module_fixture.hpp"
 
 #include <tether/global_localizer.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/preprocessor.hpp>
 
 #include <gtest/gtest.h>

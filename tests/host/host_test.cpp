@@ -1,5 +1,5 @@
 // The module host against one good and several deliberately broken libraries.
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/preprocessor.hpp>
 #include <tether/sink.hpp>
 #include <tether/source.hpp>

@@ -1,7 +1,7 @@
 // Creating and configuring in-tree modules the way the pipeline does.
 #pragma once
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/params.hpp>
 
 #include <gtest/gtest.h>

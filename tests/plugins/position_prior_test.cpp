@@ -1,10 +1,10 @@
 // plugins/position_prior, the example FactorPlugin: its residuals on a fake window, its handling
 // of bad measurements, and the pipeline pulled onto the truth from a wrong start by noisy fixes.
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/factor_plugin.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/lie.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/pipeline.hpp>
 #include <tether/source.hpp>
 #include <tether/testing/fake_window.hpp>
 #include <tether/testing/jacobian_check.hpp>

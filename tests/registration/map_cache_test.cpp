@@ -1,9 +1,9 @@
-// The map-model cache (core/include/tether/map_cache.hpp) with the in-tree backends.
+// The map-model cache (core/include/tether/engine/map_cache.hpp) with the in-tree backends.
 #include "conformance/test_scenes.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/io.hpp>
-#include <tether/map_cache.hpp>
+#include <tether/engine/map_cache.hpp>
 
 #include <gtest/gtest.h>
 

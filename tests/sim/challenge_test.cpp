@@ -3,7 +3,7 @@
 // on meanwhile, and the interval is labelled.
 #include "test_util.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/params.hpp>
 #include <tether/source.hpp>
 

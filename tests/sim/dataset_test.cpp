@@ -4,8 +4,8 @@
 #include "test_util.hpp"
 
 #include <tether/dataset_writer.hpp>
-#include <tether/eval.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/eval.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/io.hpp>
 #include <tether/params.hpp>
 #include <tether/source.hpp>

@@ -5,7 +5,7 @@
 #include "common/test_data.hpp"
 #include "test_util.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/io.hpp>
 #include <tether/lie.hpp>
 #include <tether/params.hpp>

@@ -1,7 +1,7 @@
 // Bad scenario files fail at configure() with the file, line and key path of the problem.
 #include "test_util.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/params.hpp>
 #include <tether/source.hpp>
 

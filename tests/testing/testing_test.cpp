@@ -1,7 +1,7 @@
 // tether::testing itself: the Jacobian check tells a right Jacobian from a wrong one, the fake
 // window refuses what the estimator's window refuses, and the window fixture runs the estimator
 // so that a plugin's effect shows in the estimate.
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/lie.hpp>
 #include <tether/testing/fake_window.hpp>
 #include <tether/testing/jacobian_check.hpp>

@@ -1,8 +1,8 @@
 // The demo (`tether run` with no argument: config/demo.yaml, the fair indoor_hard) must show
 // tether working: its first 60 s (quick motion through the hall, into the corridor) tracked, and
 // every status true to the error (integrity against the ground truth).
-#include <tether/host.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/host.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,8 +1,8 @@
 // The estimator: a short simulated run end to end, and bad input on a static synthetic scene.
-#include <tether/estimator/estimator.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/estimator/estimator.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/lie.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include <gtest/gtest.h>
 #include <unistd.h>

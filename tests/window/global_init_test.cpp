@@ -1,7 +1,7 @@
 // Start-up with no initial pose through the whole pipeline: gravity and IMU state, a global
 // localizer module, refinement and verification; and the refusal on a map of another place.
-#include <tether/host.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/host.hpp>
+#include <tether/engine/pipeline.hpp>
 #include <tether/source.hpp>
 
 #include "pipeline_run.hpp"

@@ -1,7 +1,7 @@
 // The `lost` status: off the map for estimator.lost_after seconds where the map has been mapped.
-#include <tether/estimator/map_footprint.hpp>
-#include <tether/host.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/estimator/map_footprint.hpp>
+#include <tether/engine/host.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // Marginalization by Schur complement: on a linear problem it must be exact.
-#include <tether/estimator/marginalization.hpp>
+#include <tether/engine/estimator/marginalization.hpp>
 
 #include <ceres/ceres.h>
 #include <gtest/gtest.h>

@@ -1,8 +1,8 @@
 // Running a pipeline YAML (as a test's string) through check_pipeline and run_pipeline.
 #pragma once
 
-#include <tether/host.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/host.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include <gtest/gtest.h>
 #include <unistd.h>

@@ -1,7 +1,7 @@
 // The registration factor against the real VGICP backend on the small_gicp pair.
-#include <tether/estimator/registration_factor.hpp>
-#include <tether/estimator/se3_manifold.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/estimator/registration_factor.hpp>
+#include <tether/factor/se3_manifold.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/io.hpp>
 #include <tether/lie.hpp>
 #include <tether/preprocessor.hpp>

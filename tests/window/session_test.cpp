@@ -1,9 +1,9 @@
 // The engine's entry point driven by hand, as a live front end would: events pushed one by one,
 // frames taken as they become ready.
 #include <tether/engine/session.hpp>
-#include <tether/eval.hpp>
-#include <tether/host.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/eval.hpp>
+#include <tether/engine/host.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include "pipeline_run.hpp"
 

@@ -9,7 +9,7 @@
 #include "simulator.hpp"
 
 #include <tether/config.hpp>
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 #include <tether/lie.hpp>
 
 #include <CLI/CLI.hpp>

@@ -18,7 +18,7 @@
 #include "simulator.hpp"
 
 #include <tether/config.hpp>
-#include <tether/estimator/registration_factor.hpp>
+#include <tether/engine/estimator/registration_factor.hpp>
 #include <tether/lie.hpp>
 #include <tether/preprocessor.hpp>
 #include <tether/registration.hpp>

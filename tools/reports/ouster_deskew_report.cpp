@@ -17,8 +17,8 @@
 // registration printed first checks the direction and size of the motion from the frames alone.
 #include "report_util.hpp"
 
-#include <tether/estimator/imu_motion.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/estimator/imu_motion.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/io.hpp>
 #include <tether/lie.hpp>
 #include <tether/preprocessor.hpp>

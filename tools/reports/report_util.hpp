@@ -3,7 +3,7 @@
 #pragma once
 
 #include <tether/config.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/status.hpp>
 
 #include <CLI/CLI.hpp>

@@ -7,7 +7,7 @@
 #include "commands.hpp"
 
 #include <tether/log.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include <nlohmann/json.hpp>
 

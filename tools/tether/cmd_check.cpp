@@ -1,7 +1,7 @@
 // tether check PIPELINE.yaml: validates a whole pipeline without running it.
 #include "commands.hpp"
 
-#include <tether/pipeline.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include <iostream>
 #include <memory>

@@ -1,8 +1,8 @@
 // tether eval REF EST: APE, RPE and corruptions of an estimated trajectory against a reference,
-// with evo's conventions (see tether/eval.hpp), as text, JSON and a plot.
+// with evo's conventions (see tether/engine/eval.hpp), as text, JSON and a plot.
 #include "commands.hpp"
 
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 #include <tether/io.hpp>
 
 #include <cstdio>

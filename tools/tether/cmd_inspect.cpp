@@ -3,7 +3,7 @@
 // on the search path is asked in turn (Source::inspect); the first that knows the format answers.
 #include "commands.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/source.hpp>
 
 #include <nlohmann/json.hpp>

@@ -1,7 +1,7 @@
 // tether modules: every module on the search path, with its parameter table.
 #include "commands.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 
 #include <nlohmann/json.hpp>
 

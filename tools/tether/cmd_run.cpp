@@ -3,7 +3,7 @@
 #include "run_ui.hpp"
 
 #include <tether/log.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include <cstdio>
 #include <iostream>

@@ -6,7 +6,7 @@
 
 #include <tether/config.hpp>
 #include <tether/dataset_writer.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/params.hpp>
 #include <tether/recorder.hpp>
 #include <tether/source.hpp>

@@ -1,7 +1,7 @@
 // What a person sees of a run on a terminal: a progress bar, and Ctrl-C ending the run cleanly.
 #pragma once
 
-#include <tether/pipeline.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include <unistd.h>
 

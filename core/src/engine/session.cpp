@@ -1,8 +1,8 @@
 #include <tether/engine/session.hpp>
 
 #include <tether/engine/place_tracks.hpp>
-#include <tether/estimator/imu_motion.hpp>
-#include <tether/estimator/map_footprint.hpp>
+#include <tether/engine/estimator/imu_motion.hpp>
+#include <tether/engine/estimator/map_footprint.hpp>
 #include <tether/log.hpp>
 
 #include <algorithm>

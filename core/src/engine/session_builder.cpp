@@ -2,10 +2,10 @@
 // is made of.
 #include <tether/engine/session.hpp>
 
-#include <tether/estimator/map_footprint.hpp>
+#include <tether/engine/estimator/map_footprint.hpp>
 #include <tether/io.hpp>
 #include <tether/log.hpp>
-#include <tether/map_cache.hpp>
+#include <tether/engine/map_cache.hpp>
 
 #include "../pipeline_parts.hpp"
 

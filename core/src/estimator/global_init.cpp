@@ -1,4 +1,4 @@
-#include <tether/estimator/global_init.hpp>
+#include <tether/engine/estimator/global_init.hpp>
 #include <tether/lie.hpp>
 #include <tether/log.hpp>
 

@@ -11,9 +11,9 @@
 #include <cstdio>
 #include <deque>
 #include <string>
-#include <tether/estimator/gravity_init.hpp>
-#include <tether/estimator/imu_factor.hpp>
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/engine/estimator/gravity_init.hpp>
+#include <tether/engine/estimator/imu_factor.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/lie.hpp>
 #include <utility>
 

@@ -4,7 +4,7 @@
 // Internal to core/src/estimator (gravity_init.cpp); not installed.
 #pragma once
 
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 #include <tether/lie.hpp>
 #include <tether/types.hpp>
 

@@ -1,6 +1,6 @@
-#include <tether/estimator/imu_factor.hpp>
+#include <tether/engine/estimator/imu_factor.hpp>
 
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/factor/se3_manifold.hpp>
 
 #include <cmath>
 

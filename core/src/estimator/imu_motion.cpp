@@ -1,4 +1,4 @@
-#include <tether/estimator/imu_motion.hpp>
+#include <tether/engine/estimator/imu_motion.hpp>
 
 #include <tether/lie.hpp>
 

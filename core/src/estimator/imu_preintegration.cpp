@@ -1,4 +1,4 @@
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 
 #include <tether/lie.hpp>
 

@@ -19,8 +19,8 @@
 // Internal to core/src/estimator (sliding_window.cpp); not installed.
 #pragma once
 
-#include <tether/estimator/estimator.hpp>
-#include <tether/estimator/map_footprint.hpp>
+#include <tether/engine/estimator/estimator.hpp>
+#include <tether/engine/estimator/map_footprint.hpp>
 
 #include <limits>
 #include <memory>

@@ -1,4 +1,4 @@
-#include <tether/estimator/map_footprint.hpp>
+#include <tether/engine/estimator/map_footprint.hpp>
 
 #include <vector>
 

@@ -1,5 +1,5 @@
-#include <tether/estimator/marginalization.hpp>
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/engine/estimator/marginalization.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/lie.hpp>
 
 #include <Eigen/Eigenvalues>

@@ -1,5 +1,5 @@
-#include <tether/estimator/registration_factor.hpp>
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/engine/estimator/registration_factor.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/lie.hpp>
 
 #include <Eigen/Eigenvalues>

@@ -1,8 +1,8 @@
 // The sliding-window estimator: frames, factors, optimization, marginalization.
-#include <tether/estimator/estimator.hpp>
-#include <tether/estimator/imu_factor.hpp>
-#include <tether/estimator/marginalization.hpp>
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/engine/estimator/estimator.hpp>
+#include <tether/engine/estimator/imu_factor.hpp>
+#include <tether/engine/estimator/marginalization.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/lie.hpp>
 #include <tether/log.hpp>
 

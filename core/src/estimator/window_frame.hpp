@@ -3,11 +3,11 @@
 // and the initial priors. Internal to core/src/estimator (sliding_window.cpp); not installed.
 #pragma once
 
-#include <tether/estimator/estimator.hpp>
-#include <tether/estimator/imu_factor.hpp>
-#include <tether/estimator/marginalization.hpp>
-#include <tether/estimator/registration_factor.hpp>
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/engine/estimator/estimator.hpp>
+#include <tether/engine/estimator/imu_factor.hpp>
+#include <tether/engine/estimator/marginalization.hpp>
+#include <tether/engine/estimator/registration_factor.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/registration.hpp>
 
 #include <memory>

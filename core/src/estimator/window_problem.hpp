@@ -4,8 +4,8 @@
 // Internal to core/src/estimator (sliding_window.cpp); not installed.
 #pragma once
 
-#include <tether/estimator/marginalization.hpp>
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/engine/estimator/marginalization.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/types.hpp>
 
 #include <optional>

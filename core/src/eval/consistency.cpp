@@ -1,5 +1,5 @@
 // Consistency: the estimate's covariances held against its errors (eval.hpp).
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 #include <tether/lie.hpp>
 
 #include <nlohmann/json.hpp>

@@ -1,6 +1,6 @@
-// Association, Umeyama alignment, APE, RPE and corruptions (see tether/eval.hpp). The
+// Association, Umeyama alignment, APE, RPE and corruptions (see tether/engine/eval.hpp). The
 // conventions are evo's, down to which pose pairs the RPE takes, so that the figures agree.
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 #include <tether/lie.hpp>
 
 #include <Eigen/Geometry>

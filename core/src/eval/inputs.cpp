@@ -1,5 +1,5 @@
 // Readers for the evaluation's side inputs: KITTI stamp files and challenge-interval CSVs.
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 
 #include "../text_file.hpp"
 

@@ -2,7 +2,7 @@
 // over time with the corruption threshold, the corrupted episodes and the challenge intervals.
 #include "figure.hpp"
 
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 
 #include <algorithm>
 #include <cmath>

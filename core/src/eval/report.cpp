@@ -1,5 +1,5 @@
 // The evaluation summary as text for people and as JSON for scripts.
-#include <tether/eval.hpp>
+#include <tether/engine/eval.hpp>
 #include <tether/lie.hpp>
 
 #include <nlohmann/json.hpp>

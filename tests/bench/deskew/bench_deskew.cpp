@@ -3,7 +3,7 @@
 // on one and two threads (the module uses threads from 100k points).
 //
 //   build/bin/bench_deskew --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
-#include <tether/estimator/imu_motion.hpp>
+#include <tether/engine/estimator/imu_motion.hpp>
 
 #include <benchmark/benchmark.h>
 

@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <map>
 #include <memory>
-#include <tether/estimator/gravity_init.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/estimator/gravity_init.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/params.hpp>
 #include <tether/preprocessor.hpp>
 

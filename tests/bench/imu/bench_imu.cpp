@@ -1,9 +1,9 @@
 // IMU preintegration per sample, the IMU factor's evaluation, and motion-prediction queries per
 // point (deskewing a 20k-point sweep).
-#include <tether/estimator/imu_factor.hpp>
-#include <tether/estimator/imu_motion.hpp>
-#include <tether/estimator/imu_preintegration.hpp>
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/engine/estimator/imu_factor.hpp>
+#include <tether/engine/estimator/imu_motion.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
+#include <tether/factor/se3_manifold.hpp>
 
 #include <benchmark/benchmark.h>
 

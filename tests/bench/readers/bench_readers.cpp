@@ -11,7 +11,7 @@
 // The recordings go to $TMPDIR/tether_bench_readers (made once, kept for later runs).
 #include "common/test_data.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/point_fields.hpp>
 #include <tether/recorded_topics.hpp>
 #include <tether/source.hpp>

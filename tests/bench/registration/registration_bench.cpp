@@ -5,7 +5,7 @@
 // full alignment from identity, one cost+Hessian evaluation, and the final error.
 #include "../../registration/conformance/test_scenes.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/lie.hpp>
 #include <tether/registration.hpp>
 

@@ -1,7 +1,7 @@
 // preprocess/voxel_grid against pcl::VoxelGrid on the same real clouds.
 //
 //   build/bin/bench_voxel_grid --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/io.hpp>
 #include <tether/preprocessor.hpp>
 

@@ -2,7 +2,7 @@
 
 #include "test_scenes.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/lie.hpp>
 #include <tether/params.hpp>
 

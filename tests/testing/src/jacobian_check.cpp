@@ -1,4 +1,4 @@
-#include <tether/estimator/se3_manifold.hpp>
+#include <tether/factor/se3_manifold.hpp>
 #include <tether/testing/jacobian_check.hpp>
 
 #include <algorithm>

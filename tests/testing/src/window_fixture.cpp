@@ -1,4 +1,4 @@
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/testing/window_fixture.hpp>
 
 #include <cmath>

@@ -14,12 +14,12 @@
 // the modules and the map model with whoever built them (SessionSetup holds shared_ptrs).
 #pragma once
 
-#include <tether/estimator/estimator.hpp>
-#include <tether/estimator/global_init.hpp>
-#include <tether/estimator/map_footprint.hpp>
+#include <tether/engine/estimator/estimator.hpp>
+#include <tether/engine/estimator/global_init.hpp>
+#include <tether/engine/estimator/map_footprint.hpp>
 #include <tether/factor_plugin.hpp>
 #include <tether/global_localizer.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/preprocessor.hpp>
 #include <tether/registration.hpp>
 #include <tether/source.hpp>

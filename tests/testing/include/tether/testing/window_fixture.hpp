@@ -20,7 +20,7 @@
 // Part of tether::testing (installed). Not thread-safe; one fixture per test.
 #pragma once
 
-#include <tether/estimator/estimator.hpp>
+#include <tether/engine/estimator/estimator.hpp>
 #include <tether/factor_plugin.hpp>
 #include <tether/registration.hpp>
 

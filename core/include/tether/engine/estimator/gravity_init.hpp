@@ -42,7 +42,7 @@
 // Ownership: the backend is borrowed and must outlive the initializer.
 #pragma once
 
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 #include <tether/registration.hpp>
 #include <tether/status.hpp>
 #include <tether/types.hpp>

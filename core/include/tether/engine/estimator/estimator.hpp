@@ -22,10 +22,10 @@
 // Threading: one thread feeds it; Ceres and the backend parallelize internally.
 #pragma once
 
-#include <tether/estimator/imu_motion.hpp>
-#include <tether/estimator/imu_preintegration.hpp>
-#include <tether/estimator/map_footprint.hpp>
-#include <tether/estimator/registration_factor.hpp>
+#include <tether/engine/estimator/imu_motion.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/map_footprint.hpp>
+#include <tether/engine/estimator/registration_factor.hpp>
 #include <tether/factor_plugin.hpp>
 #include <tether/registration.hpp>
 #include <tether/status.hpp>

@@ -9,7 +9,7 @@
 // Threading: Evaluate is const and may run concurrently.
 #pragma once
 
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 
 #include <ceres/sized_cost_function.h>
 

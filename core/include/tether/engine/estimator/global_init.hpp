@@ -30,8 +30,8 @@
 // Threading: one thread feeds it. Ownership: backend, map and localizer are borrowed.
 #pragma once
 
-#include <tether/estimator/estimator.hpp>
-#include <tether/estimator/gravity_init.hpp>
+#include <tether/engine/estimator/estimator.hpp>
+#include <tether/engine/estimator/gravity_init.hpp>
 #include <tether/global_localizer.hpp>
 #include <tether/voxel_hash.hpp>
 

@@ -3,8 +3,8 @@
 #pragma once
 
 #include <tether/config.hpp>
-#include <tether/eval.hpp>
-#include <tether/host.hpp>
+#include <tether/engine/eval.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/params.hpp>
 #include <tether/status.hpp>
 

@@ -23,7 +23,7 @@
 // number of threads at once.
 #pragma once
 
-#include <tether/estimator/imu_preintegration.hpp>
+#include <tether/engine/estimator/imu_preintegration.hpp>
 #include <tether/preprocessor.hpp>
 #include <tether/status.hpp>
 #include <tether/types.hpp>
