@@ -7,6 +7,7 @@ project(tether_module_template LANGUAGES C CXX)
 find_package(tether REQUIRED)
 
 # tether_add_module(<kind> <name> SOURCES ...): builds libtether_<kind>_<name>.so, the name the
-# module host looks for; `install` puts it where the installed tether finds it without
+# module host looks for, linked against tether::sdk alone (the headers under tether/, never
+# tether/engine/); `install` puts it where the installed tether finds it without
 # TETHER_MODULE_PATH.
 tether_add_module(preprocess intensity_filter SOURCES intensity_filter.cpp)

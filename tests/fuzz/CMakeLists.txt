@@ -15,8 +15,8 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "TETHER_FUZZ needs clang (-DCMAKE_CXX_COMPILER=clang++-14; tools/fuzz.sh does it)")
 endif()
 
-set(sdk_sources "${PROJECT_SOURCE_DIR}/core/src/status.cpp" "${PROJECT_SOURCE_DIR}/core/src/types.cpp"
-  "${PROJECT_SOURCE_DIR}/core/src/point_fields.cpp")
+set(sdk_sources "${PROJECT_SOURCE_DIR}/core/src/sdk/status.cpp" "${PROJECT_SOURCE_DIR}/core/src/sdk/types.cpp"
+  "${PROJECT_SOURCE_DIR}/core/src/sdk/point_fields.cpp")
 set(rosbag2_dir "${PROJECT_SOURCE_DIR}/modules/source/rosbag2")
 set(rosbag_dir "${PROJECT_SOURCE_DIR}/modules/source/rosbag")
 
@@ -61,5 +61,5 @@ endif()
 find_package(yaml-cpp REQUIRED)
 set(ouster_dir "${PROJECT_SOURCE_DIR}/modules/source/ouster")
 tether_add_fuzzer(fuzz_ouster SOURCES fuzz_ouster.cpp "${ouster_dir}/pcap_reader.cpp" "${ouster_dir}/ouster_packets.cpp"
-  "${ouster_dir}/ouster_metadata.cpp" "${PROJECT_SOURCE_DIR}/core/src/config.cpp" INCLUDES "${ouster_dir}"
+  "${ouster_dir}/ouster_metadata.cpp" "${PROJECT_SOURCE_DIR}/core/src/sdk/config.cpp" INCLUDES "${ouster_dir}"
   LIBRARIES yaml-cpp DEFINITIONS TETHER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -15,7 +15,7 @@ add_dependencies(global_accuracy_test ${global_modules})
 set(external_global_dir "${CMAKE_CURRENT_BINARY_DIR}/external_modules")
 add_library(test_global_map_centroid MODULE external_module/map_centroid.cpp)
 tether_target_options(test_global_map_centroid)
-target_link_libraries(test_global_map_centroid PRIVATE tether::core)
+target_link_libraries(test_global_map_centroid PRIVATE tether::sdk)
 set_target_properties(test_global_map_centroid PROPERTIES PREFIX "lib" OUTPUT_NAME "tether_global_map_centroid"
   LIBRARY_OUTPUT_DIRECTORY "${external_global_dir}" CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 

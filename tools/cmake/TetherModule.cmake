@@ -1,6 +1,8 @@
 # tether_add_module(<kind> <name> SOURCES ... [LIBRARIES ...])
 # Builds libtether_<kind>_<name>.so into the module folder of the build tree and installs it.
-# A module links against libtether_core only (plus third-party libraries), never another module.
+# A module links against the SDK only: tether::sdk, or for a factor plugin (kind `factor`)
+# tether::factor_sdk, which adds Ceres (plus third-party libraries); never the engine
+# (tether::core) and never another module.
 function(tether_add_module kind name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBRARIES;INCLUDES" ${ARGN})
   set(target tether_${kind}_${name})
@@ -11,7 +13,12 @@ function(tether_add_module kind name)
   endif()
   add_library(${target} MODULE ${ARG_SOURCES})
   tether_target_options(${target})
-  target_link_libraries(${target} PRIVATE tether::core ${ARG_LIBRARIES})
+  if(kind STREQUAL "factor")
+    set(sdk tether::factor_sdk)
+  else()
+    set(sdk tether::sdk)
+  endif()
+  target_link_libraries(${target} PRIVATE ${sdk} ${ARG_LIBRARIES})
   if(ARG_INCLUDES)
     target_include_directories(${target} PRIVATE ${ARG_INCLUDES})
   endif()

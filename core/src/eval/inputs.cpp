@@ -1,7 +1,7 @@
 // Readers for the evaluation's side inputs: KITTI stamp files and challenge-interval CSVs.
 #include <tether/engine/eval.hpp>
 
-#include "../text_file.hpp"
+#include "../sdk/text_file.hpp"
 
 #include <cerrno>
 #include <cmath>
