@@ -11,6 +11,7 @@
 //
 // A measurement that arrives before its frame waits (up to `max_pending` of them); one that
 // matches no frame once a newer frame has passed it is dropped and counted.
+#include <tether/factor/pose_block.hpp>
 #include <tether/factor_plugin.hpp>
 
 #include <ceres/autodiff_cost_function.h>
@@ -33,9 +34,7 @@ struct PositionResidual {
 
   template <typename T>
   bool operator()(const T* pose, T* residual) const {
-    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> t(pose);
-    const Eigen::Map<const Eigen::Quaternion<T>> q(pose + 3);
-    const Eigen::Matrix<T, 3, 1> antenna = t + q * lever.cast<T>();
+    const Eigen::Matrix<T, 3, 1> antenna = pose_translation(pose) + pose_rotation(pose) * lever.cast<T>();
     for (int k = 0; k < 3; ++k) residual[k] = (antenna(k) - T(measured(k))) * T(inverse_sigma(k));
     return true;
   }
@@ -110,8 +109,8 @@ class PositionPrior : public FactorPlugin {
     for (auto it = pending_.begin(); it != pending_.end();) {
       const auto [best, best_offset] = nearest_frame(window, it->stamp);
       if (best < n && best_offset <= max_offset_) {
-        auto* cost =
-            new ceres::AutoDiffCostFunction<PositionResidual, 3, 7>(new PositionResidual(it->position, it->sigma, lever_));
+        auto* cost = new ceres::AutoDiffCostFunction<PositionResidual, 3, PoseBlock::kSize>(
+            new PositionResidual(it->position, it->sigma, lever_));
         ceres::LossFunction* loss = huber_ > 0.0 ? new ceres::HuberLoss(huber_) : nullptr;
         if (window.add_residual(cost, loss, {StateRef{best, StateBlock::kPose}})) ++applied_;
         it = pending_.erase(it);

@@ -7,6 +7,8 @@ cmake_minimum_required(VERSION 3.25)
 project(tether_factor_template LANGUAGES C CXX)
 find_package(tether REQUIRED)
 
+# A factor plugin links tether::factor_sdk (tether::sdk plus Ceres, tether/factor/pose_block.hpp
+# and se3_manifold.hpp); tether_add_module does it for the kind `factor`.
 tether_add_module(factor heading_prior SOURCES heading_prior.cpp)
 
 # Its tests, on tether::testing (installed with tether, with GoogleTest): `ctest --test-dir build`.

@@ -9,7 +9,9 @@
 //  - receives measurements in on_measurement() (keep them until their frame exists);
 //  - adds Ceres residual blocks on the newest frame's states in on_frame(), through
 //    FactorWindow::add_residual (the window owns them and marginalizes them with their frame).
-// The pose block is [tx ty tz qx qy qz qw] = T_world_imu (tether/factor_plugin.hpp).
+// The pose block is [tx ty tz qx qy qz qw] = T_world_imu; tether/factor/pose_block.hpp (in
+// tether::factor_sdk, what a factor plugin links) gives its layout as types.
+#include <tether/factor/pose_block.hpp>
 #include <tether/factor_plugin.hpp>
 #include <tether/log.hpp>
 
@@ -30,8 +32,7 @@ struct HeadingResidual {
 
   template <typename T>
   bool operator()(const T* pose, T* residual) const {
-    const Eigen::Map<const Eigen::Quaternion<T>> q(pose + 3);
-    const Eigen::Matrix<T, 3, 1> x_axis = q * Eigen::Matrix<T, 3, 1>::UnitX();
+    const Eigen::Matrix<T, 3, 1> x_axis = tether::pose_rotation(pose) * Eigen::Matrix<T, 3, 1>::UnitX();
     const T error = ceres::atan2(x_axis.y(), x_axis.x()) - T(yaw);
     residual[0] = ceres::atan2(ceres::sin(error), ceres::cos(error)) * T(inverse_sigma);  // wrapped to (-pi, pi]
     return true;
@@ -81,7 +82,8 @@ class HeadingPrior : public tether::FactorPlugin {
     for (auto it = pending_.begin(); it != pending_.end();) {
       const auto [best, best_offset] = tether::nearest_frame(window, it->stamp);
       if (best < n && best_offset <= max_offset_) {
-        auto* cost = new ceres::AutoDiffCostFunction<HeadingResidual, 1, 7>(new HeadingResidual(it->yaw, it->sigma));
+        auto* cost = new ceres::AutoDiffCostFunction<HeadingResidual, 1, tether::PoseBlock::kSize>(
+            new HeadingResidual(it->yaw, it->sigma));
         ceres::LossFunction* loss = huber_ > 0.0 ? new ceres::HuberLoss(huber_) : nullptr;
         window.add_residual(cost, loss, {tether::StateRef{best, tether::StateBlock::kPose}});
         it = pending_.erase(it);

@@ -19,7 +19,8 @@ class LossFunction;
 
 namespace tether {
 
-/// The state blocks of one frame, as Ceres parameter blocks.
+/// The state blocks of one frame, as Ceres parameter blocks (their layout as types, sizes and
+/// offsets: tether/factor/pose_block.hpp, in tether::factor_sdk).
 ///  - pose: 7 doubles [tx ty tz qx qy qz qw] = T_world_imu, quaternion in Eigen's (x y z w)
 ///    order; its manifold's tangent is [omega; v] acting on the right, as in registration.hpp.
 ///  - velocity: 3 doubles, the IMU's velocity in the world [m/s].

@@ -21,18 +21,6 @@ Eigen::Matrix<double, 4, 3> quaternion_plus_block(const Eigen::Quaterniond& q) {
 
 }  // namespace
 
-Isometry3 pose_from_block(const double* x) {
-  Isometry3 T = Isometry3::Identity();
-  T.linear() = quaternion_of(x).toRotationMatrix();
-  T.translation() = Eigen::Map<const Vector3>(x);
-  return T;
-}
-
-void pose_to_block(const Isometry3& T, double* x) {
-  Eigen::Map<Vector3>{x} = T.translation();
-  Eigen::Map<Eigen::Quaterniond>{x + 3} = Eigen::Quaterniond(T.linear()).normalized();
-}
-
 Eigen::Matrix<double, 7, 6> se3_plus_jacobian(const double* x) {
   const Eigen::Quaterniond q = quaternion_of(x);
   Eigen::Matrix<double, 7, 6> P = Eigen::Matrix<double, 7, 6>::Zero();

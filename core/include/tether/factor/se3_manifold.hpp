@@ -1,4 +1,4 @@
-// The manifold of the 7-double pose block (factor_plugin.hpp): x = [tx ty tz qx qy qz qw],
+// The manifold of the 7-double pose block (pose_block.hpp): x = [tx ty tz qx qy qz qw],
 // T_world_imu with Eigen's quaternion order. Tangent xi = [omega; v] acting on the right with
 // lie.hpp's SE(3) exponential:
 //   Plus(x, xi) = x * Exp(xi),      Minus(y, x) = Log(x^-1 * y).
@@ -17,6 +17,7 @@
 // Threading: stateless; every method may run concurrently.
 #pragma once
 
+#include <tether/factor/pose_block.hpp>
 #include <tether/lie.hpp>
 #include <tether/types.hpp>
 
@@ -25,11 +26,6 @@
 #include <Eigen/Core>
 
 namespace tether {
-
-/// Reads a 7-double pose block into an isometry (the quaternion is normalized).
-Isometry3 pose_from_block(const double* x);
-/// Writes an isometry into a 7-double pose block.
-void pose_to_block(const Isometry3& T, double* x);
 
 /// d Plus(x, xi) / d xi at xi = 0 (7 x 6).
 Eigen::Matrix<double, 7, 6> se3_plus_jacobian(const double* x);
@@ -55,8 +51,8 @@ void ambient_pose_jacobian(const double* x, const Eigen::Matrix<double, Rows, 6>
 /// SE(3) with right perturbation, for ceres::Problem::SetManifold on pose blocks.
 class Se3Manifold final : public ceres::Manifold {
  public:
-  int AmbientSize() const override { return 7; }
-  int TangentSize() const override { return 6; }
+  int AmbientSize() const override { return PoseBlock::kSize; }
+  int TangentSize() const override { return PoseBlock::kTangentSize; }
   bool Plus(const double* x, const double* delta, double* x_plus_delta) const override;
   bool PlusJacobian(const double* x, double* jacobian) const override;
   bool RightMultiplyByPlusJacobian(const double* x, int num_rows, const double* ambient_matrix,

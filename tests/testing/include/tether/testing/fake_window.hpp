@@ -10,6 +10,7 @@
 // Part of tether::testing (installed); it owns the cost and loss functions it was given.
 #pragma once
 
+#include <tether/factor/pose_block.hpp>
 #include <tether/factor_plugin.hpp>
 
 #include <ceres/cost_function.h>
@@ -40,8 +41,7 @@ class FakeWindow : public FactorWindow {
     Added a{std::unique_ptr<ceres::CostFunction>(cost), std::unique_ptr<ceres::LossFunction>(loss), states};
     bool valid = cost != nullptr && states.size() == cost->parameter_block_sizes().size();
     for (std::size_t k = 0; valid && k < states.size(); ++k) {
-      const int expected = states[k].block == StateBlock::kPose ? 7 : states[k].block == StateBlock::kVelocity ? 3 : 6;
-      valid = states[k].frame < frames.size() && cost->parameter_block_sizes()[k] == expected;
+      valid = states[k].frame < frames.size() && cost->parameter_block_sizes()[k] == block_size(states[k].block);
     }
     if (!valid) {
       ++refused;
