@@ -58,6 +58,12 @@ bool is_module_file(const fs::path& path) {
   return name.rfind(kLibraryPrefix, 0) == 0 && name.size() > 3 && name.compare(name.size() - 3, 3, kLibrarySuffix) == 0;
 }
 
+// "Eigen 3.4.0 (static alignment 16 bytes)".
+std::string eigen_tag(std::uint32_t version, std::uint32_t align) {
+  return "Eigen " + std::to_string(version / 10000) + "." + std::to_string(version / 100 % 100) + "." +
+         std::to_string(version % 100) + " (static alignment " + std::to_string(align) + " bytes)";
+}
+
 Status load_error(const std::string& path, const std::string& reason) {
   return Status::error(Status::Code::kInvalidArgument, path + ": " + reason);
 }
@@ -145,6 +151,13 @@ Result<std::shared_ptr<LoadedLibrary>> ModuleHost::open(const std::string& path)
     dlclose(handle);
     return Status::error(Status::Code::kAbiMismatch, path + ": built with C++ library ABI '" + got + "', this tether uses '" +
                                                          TETHER_CXX_ABI_TAG + "'; rebuild the module with the same toolchain");
+  }
+  if (descriptor->eigen_version != TETHER_EIGEN_VERSION || descriptor->eigen_max_align != TETHER_EIGEN_MAX_ALIGN) {
+    const std::string got = eigen_tag(descriptor->eigen_version, descriptor->eigen_max_align);
+    dlclose(handle);
+    return Status::error(Status::Code::kAbiMismatch, path + ": built with " + got + ", this tether uses " +
+                                                         eigen_tag(TETHER_EIGEN_VERSION, TETHER_EIGEN_MAX_ALIGN) +
+                                                         "; rebuild the module with the same Eigen and SIMD flags");
   }
   if (!is_valid_kind(descriptor->kind)) {
     const unsigned got = descriptor->kind;

@@ -57,6 +57,24 @@ TEST(Host, RejectsAWrongAbiVersionBeforeAnythingElse) {
   EXPECT_EQ(info.status().code(), Status::Code::kAbiMismatch);
 }
 
+// The shared types hold fixed-size Eigen objects, whose layout is the Eigen version's and the
+// static alignment's: a module built with another Eigen must be refused, saying both.
+TEST(Host, RejectsAModuleBuiltWithAnotherEigen) {
+  const Status version = test_host().inspect(lib("bad_eigen_version")).status();
+  expect_error(version, lib("bad_eigen_version"), "built with Eigen 3.2.10 (static alignment");
+  EXPECT_NE(version.message().find("this tether uses Eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +
+                                   std::to_string(EIGEN_MAJOR_VERSION) + "." + std::to_string(EIGEN_MINOR_VERSION)),
+            std::string::npos)
+      << version.message();
+  EXPECT_EQ(version.code(), Status::Code::kAbiMismatch);
+
+  const Status align = test_host().inspect(lib("bad_eigen_align")).status();
+  const std::string other = EIGEN_MAX_STATIC_ALIGN_BYTES == 32 ? "16" : "32";
+  expect_error(align, lib("bad_eigen_align"), "(static alignment " + other + " bytes), this tether uses");
+  EXPECT_NE(align.message().find("rebuild the module with the same Eigen"), std::string::npos) << align.message();
+  EXPECT_EQ(align.code(), Status::Code::kAbiMismatch);
+}
+
 TEST(Host, RejectsAnUnknownKind) {
   expect_error(test_host().inspect(lib("bad_kind")).status(), lib("bad_kind"), "unknown module kind 42");
 }
@@ -95,7 +113,8 @@ TEST(Host, DiscoverListsGoodModulesAndReportsEveryBrokenOne) {
   std::vector<LoadProblem> problems;
   std::vector<ModuleInfo> modules = test_host().discover(&problems);
   ASSERT_EQ(modules.size(), 2u);   // counting, and throwing (whose descriptor is fine; only create() throws)
-  EXPECT_EQ(problems.size(), 6u);  // bad_abi, bad_kind, no_entry, text, empty, unresolved
+  // bad_abi, bad_eigen_version, bad_eigen_align, bad_kind, no_entry, text, empty, unresolved
+  EXPECT_EQ(problems.size(), 8u);
   for (const LoadProblem& p : problems) EXPECT_FALSE(p.reason.empty()) << p.path;
 }
 

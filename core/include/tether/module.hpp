@@ -3,7 +3,8 @@
 // A module is one shared library exporting exactly one C entry point, `tether_module_entry`,
 // which returns a pointer to a static, plain descriptor. The host
 //   1. dlopens the library (RTLD_NOW, so unresolved symbols fail at load, not later),
-//   2. reads the descriptor and checks `abi_version` and `cxx_abi` before anything else,
+//   2. reads the descriptor and checks `abi_version`, `cxx_abi` and the Eigen tag before
+//      anything else,
 //   3. checks `kind` against the interface it needs,
 //   4. asks for the parameter table (`describe`) and creates objects (`create`),
 //   5. returns every object to the library's own `destroy`, and keeps the library loaded
@@ -12,8 +13,13 @@
 // No exception ever crosses these C functions: they catch and report through `error`.
 //
 // Module and host share C++ types (the interface classes below, std::string, Eigen), so a module
-// must be compiled against the same tether SDK headers with a compatible C++ standard library;
-// `cxx_abi` records the library ABI it was built with and the host refuses a mismatch.
+// must be compiled against the same tether SDK headers with a compatible C++ standard library
+// and the same Eigen: `cxx_abi` records the library ABI it was built with, `eigen_version` and
+// `eigen_max_align` the Eigen version and static alignment (which set the layout of fixed-size
+// matrices in the shared types), and the host refuses a mismatch of any of them.
+//
+// A module compiles against the SDK only (target tether::sdk; factor plugins tether::factor_sdk,
+// which adds Ceres): these headers under tether/, never tether/engine/.
 //
 // Writing a module:
 //   class MyCrop : public tether::Preprocessor {
@@ -29,6 +35,8 @@
 #include <tether/params.hpp>
 #include <tether/status.hpp>
 
+#include <Eigen/Core>
+
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
@@ -37,7 +45,9 @@
 #include <string>
 
 /// Bumped whenever an interface class or the descriptor changes in a way that breaks modules.
-#define TETHER_ABI_VERSION 3u
+/// ABI 4: the descriptor records the Eigen version and static alignment (eigen_version,
+/// eigen_max_align), and modules link libtether_sdk, no longer libtether_core.
+#define TETHER_ABI_VERSION 4u
 
 #if defined(__GLIBCXX__)
 #if _GLIBCXX_USE_CXX11_ABI
@@ -50,6 +60,12 @@
 #else
 #define TETHER_CXX_ABI_TAG "unknown"
 #endif
+
+/// The Eigen a module is built with, as WORLD * 10000 + MAJOR * 100 + MINOR (3.4.0 is 30400).
+#define TETHER_EIGEN_VERSION \
+  (static_cast<std::uint32_t>(EIGEN_WORLD_VERSION) * 10000u + EIGEN_MAJOR_VERSION * 100u + EIGEN_MINOR_VERSION)
+/// Eigen's alignment of fixed-size objects [bytes] (0: unaligned); it depends on the SIMD flags.
+#define TETHER_EIGEN_MAX_ALIGN static_cast<std::uint32_t>(EIGEN_MAX_STATIC_ALIGN_BYTES)
 
 #define TETHER_EXPORT __attribute__((visibility("default")))
 
@@ -68,12 +84,14 @@ enum tether_module_kind : std::uint32_t {
 
 /// The descriptor a module library exports. All strings are static and NUL-terminated.
 struct tether_module_descriptor {
-  std::uint32_t abi_version;  ///< TETHER_ABI_VERSION the module was built with
-  const char* cxx_abi;        ///< TETHER_CXX_ABI_TAG the module was built with
-  std::uint32_t kind;         ///< a tether_module_kind
-  const char* name;           ///< module name used in pipelines, e.g. "vgicp"
-  const char* version;        ///< the module's own version, e.g. "1.2.0"
-  const char* description;    ///< one line
+  std::uint32_t abi_version;      ///< TETHER_ABI_VERSION the module was built with
+  const char* cxx_abi;            ///< TETHER_CXX_ABI_TAG the module was built with
+  std::uint32_t eigen_version;    ///< TETHER_EIGEN_VERSION the module was built with
+  std::uint32_t eigen_max_align;  ///< TETHER_EIGEN_MAX_ALIGN the module was built with [bytes]
+  std::uint32_t kind;             ///< a tether_module_kind
+  const char* name;               ///< module name used in pipelines, e.g. "vgicp"
+  const char* version;            ///< the module's own version, e.g. "1.2.0"
+  const char* description;        ///< one line
   /// Writes the module's parameter table into `table` (a tether::ParamTable*). Returns 0 on
   /// success; otherwise writes a NUL-terminated reason into `error` (capacity `error_size`).
   int (*describe)(void* table, char* error, std::size_t error_size);
@@ -227,6 +245,8 @@ void destroy_impl(void* object) noexcept {
   extern "C" TETHER_EXPORT const tether_module_descriptor* tether_module_entry(void) {                                  \
     static const tether_module_descriptor descriptor = {TETHER_ABI_VERSION,                                             \
                                                         TETHER_CXX_ABI_TAG,                                             \
+                                                        TETHER_EIGEN_VERSION,                                           \
+                                                        TETHER_EIGEN_MAX_ALIGN,                                         \
                                                         static_cast<std::uint32_t>(::tether::KindOf<Interface>::value), \
                                                         NAME,                                                           \
                                                         VERSION,                                                        \

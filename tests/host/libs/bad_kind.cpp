@@ -8,7 +8,16 @@ int describe(void*, char*, std::size_t) { return 0; }
 }  // namespace
 
 extern "C" TETHER_EXPORT const tether_module_descriptor* tether_module_entry(void) {
-  static const tether_module_descriptor d = {
-      TETHER_ABI_VERSION, TETHER_CXX_ABI_TAG, 42u, "bad_kind", "0", "", &describe, &create, &destroy};
+  static const tether_module_descriptor d = {TETHER_ABI_VERSION,
+                                             TETHER_CXX_ABI_TAG,
+                                             TETHER_EIGEN_VERSION,
+                                             TETHER_EIGEN_MAX_ALIGN,
+                                             42u,
+                                             "bad_kind",
+                                             "0",
+                                             "",
+                                             &describe,
+                                             &create,
+                                             &destroy};
   return &d;
 }

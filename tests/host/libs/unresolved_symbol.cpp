@@ -12,7 +12,16 @@ int describe(void*, char*, std::size_t) { return 0; }
 }  // namespace
 
 extern "C" TETHER_EXPORT const tether_module_descriptor* tether_module_entry(void) {
-  static const tether_module_descriptor d = {
-      TETHER_ABI_VERSION, TETHER_CXX_ABI_TAG, TETHER_KIND_PREPROCESS, "unresolved", "0", "", &describe, &create, &destroy};
+  static const tether_module_descriptor d = {TETHER_ABI_VERSION,
+                                             TETHER_CXX_ABI_TAG,
+                                             TETHER_EIGEN_VERSION,
+                                             TETHER_EIGEN_MAX_ALIGN,
+                                             TETHER_KIND_PREPROCESS,
+                                             "unresolved",
+                                             "0",
+                                             "",
+                                             &describe,
+                                             &create,
+                                             &destroy};
   return &d;
 }
