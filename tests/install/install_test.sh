@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs the build tree into a temporary prefix, checks that the installed `tether` finds the
 # installed modules and config, and builds and loads an out-of-tree module and the two templates
-# with find_package(tether).
+# with find_package(tether), against the SDK alone (tether::sdk, tether::factor_sdk).
 set -euo pipefail
 build_dir="$1"
 source_dir="$2"
@@ -35,6 +35,20 @@ for template in modules/template plugins/template; do
     > "$dir.log" 2>&1 || { cat "$dir.log"; exit 1; }
   cmake --build "$dir" -j2 > "$dir.build.log" 2>&1 || { cat "$dir.build.log"; exit 1; }
 done
+# Out of tree as in tree, a module links the SDK (tether::sdk, a factor plugin tether::factor_sdk)
+# and never the engine.
+for lib in "$work/ext/libtether_preprocess_mirror.so" "$work/modules_template/libtether_preprocess_intensity_filter.so" \
+  "$work/plugins_template/libtether_factor_heading_prior.so"; do
+  needed="$(readelf -d "$lib" | grep NEEDED)"
+  grep -q 'libtether_sdk\.so' <<< "$needed" || { echo "$lib does not link libtether_sdk:"; echo "$needed"; exit 1; }
+  if grep -q 'libtether_core' <<< "$needed"; then echo "$lib links libtether_core (the engine):"; echo "$needed"; exit 1; fi
+done
+test -f "$work/prefix/include/tether/factor/se3_manifold.hpp"
+# Ceres is public in tether::factor_sdk, not in tether::sdk.
+targets="$(cat "$work/prefix/lib"*/cmake/tether/tetherTargets.cmake)"
+links_of() { sed -n "/^set_target_properties($1 PROPERTIES/,/^)/p" <<< "$targets" | grep INTERFACE_LINK_LIBRARIES || true; }
+links_of tether::factor_sdk | grep -q 'Ceres' || { echo "the installed tether::factor_sdk does not pass Ceres on"; exit 1; }
+if links_of tether::sdk | grep -q 'Ceres'; then echo "the installed tether::sdk passes Ceres on"; exit 1; fi
 TETHER_MODULE_PATH="$work/modules_template:$work/plugins_template" "$tether" modules > "$work/templates.txt"
 grep -q "preprocess/intensity_filter 0.1.0" "$work/templates.txt" || { cat "$work/templates.txt"; exit 1; }
 grep -q "factor/heading_prior 0.1.0" "$work/templates.txt" || { cat "$work/templates.txt"; exit 1; }
