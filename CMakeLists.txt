@@ -39,7 +39,8 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_BINDIR
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}")
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/${CMAKE_INSTALL_LIBDIR}")
 set(TETHER_MODULE_BUILD_DIR "${PROJECT_BINARY_DIR}/${TETHER_MODULE_INSTALL_DIR}")
-# Installed binaries find libtether_core.so next to them, build-tree binaries by their build rpath.
+# Installed binaries, and the libraries from lib/ itself, find libtether_sdk, libtether_factor_sdk
+# and libtether_core through $ORIGIN/../lib; build-tree ones by their build rpath.
 set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/tools/cmake")
