@@ -5,8 +5,9 @@
 #   sdk.factor_headers    the same for tether/factor/*.hpp and tether::factor_sdk
 #   sdk.includes_stay_apart  no SDK header includes an engine header, Ceres (tether::sdk's
 #                         headers), yaml-cpp or PCL, and no module or plugin source an engine
-#                         header: they are all on the system include path, so only the includes
-#                         themselves can tell (check_includes.cmake)
+#                         header, and no installed engine header yaml-cpp or PCL: they are all on
+#                         the system include path, so only the includes can tell
+#                         (check_includes.cmake)
 #   sdk.modules_link_no_engine  ldd of every built module: libtether_sdk, no libtether_core, and
 #                         (without the sanitizers) no undefined symbol (check_module_links.cmake)
 # And here, at configure time: no target under modules/ or plugins/ links tether::core, and

@@ -4,6 +4,7 @@
 #                                              (yaml-cpp only inside core/src/sdk/config.cpp)
 #   core/include/tether/factor/, core/src/factor/  no engine, yaml-cpp or PCL header
 #   modules/, plugins/                         no engine header (their tests excepted)
+#   tether/engine/, tether/testing/ (installed)  no yaml-cpp or PCL header either
 set(problems "")
 function(check_files files forbidden)
   foreach(file IN LISTS files)
@@ -29,6 +30,9 @@ file(GLOB_RECURSE module_files "${SOURCE_DIR}/modules/*.cpp" "${SOURCE_DIR}/modu
   "${SOURCE_DIR}/plugins/*.cpp" "${SOURCE_DIR}/plugins/*.hpp" "${SOURCE_DIR}/plugins/*.h")
 list(FILTER module_files EXCLUDE REGEX "_test\\.cpp$")
 check_files("${module_files}" "[<\"]tether/engine/")
+file(GLOB_RECURSE installed_engine_headers "${SOURCE_DIR}/core/include/tether/engine/*.hpp"
+  "${SOURCE_DIR}/tests/testing/include/*.hpp")
+check_files("${installed_engine_headers}" "[<\"](yaml-cpp/|pcl/)")
 
 if(problems)
   message(FATAL_ERROR "includes across the SDK boundary (DESIGN.md, \"Layout\"):${problems}")
