@@ -21,6 +21,12 @@ for m in source/dataset preprocess/crop preprocess/voxel_grid sink/trajectory; d
 done
 test -f "$work/prefix/share/tether/config/demo.yaml"
 test -f "$work/prefix/include/tether/registration.hpp"
+# The ROS 1 daemon's systemd unit names the prefix's binary and environment file, which is there.
+unit="$work/prefix/lib/systemd/system/tether-ros1.service"
+grep -q "^ExecStart=$work/prefix/bin/tether run \${TETHER_PIPELINE} --out \${TETHER_OUT}" "$unit" || { cat "$unit"; exit 1; }
+grep -q "^EnvironmentFile=$work/prefix/etc/tether/tether-ros1.env$" "$unit" || { cat "$unit"; exit 1; }
+grep -q "^ROS_MASTER_URI=" "$work/prefix/etc/tether/tether-ros1.env"
+if command -v systemd-analyze > /dev/null; then systemd-analyze verify "$unit"; fi
 
 # An out-of-tree module against the installed SDK, found through TETHER_MODULE_PATH.
 cmake -S "$source_dir/tests/install/external_module" -B "$work/ext" -DCMAKE_PREFIX_PATH="$work/prefix" \
@@ -57,4 +63,13 @@ test -x "$work/plugins_template/heading_prior_test" ||
   { echo "plugins/template: heading_prior_test was not built (tether::testing or GTest not found)"; cat "$work/plugins_template.log"; exit 1; }
 ctest --test-dir "$work/plugins_template" --output-on-failure > "$work/template_tests.log" 2>&1 ||
   { cat "$work/template_tests.log"; exit 1; }
+# The installed registration conformance suite, built out of tree and run on the installed ndt
+# (the small real pair and the synthetic tests; the KITTI pairs need the shared data).
+cmake -S "$source_dir/tests/install/external_backend_test" -B "$work/backend_test" -DCMAKE_PREFIX_PATH="$work/prefix" \
+  -DCMAKE_BUILD_TYPE=Release > "$work/backend_test.log" 2>&1 || { cat "$work/backend_test.log"; exit 1; }
+cmake --build "$work/backend_test" -j2 > "$work/backend_test_build.log" 2>&1 || { cat "$work/backend_test_build.log"; exit 1; }
+"$work/backend_test/conformance_test" --gtest_brief=1 \
+  --gtest_filter='*SmallGicpPair*:*Gradient*:*Hessian*:*Rejects*:*SavedTargets*:*ThinWalls*' > "$work/backend_test_run.log" 2>&1 ||
+  { cat "$work/backend_test_run.log"; exit 1; }
+grep -q "PASSED.* [1-9][0-9]* tests" "$work/backend_test_run.log" || { cat "$work/backend_test_run.log"; exit 1; }
 echo "install test: ok"

@@ -4,9 +4,12 @@
 // (tests/ros1/record_topics.py).
 //  - The live poses are the offline run's on the same bag; Odometry, the pose, TF and diagnostics
 //    are on their topics, with symmetric positive definite covariances.
-//  - The lidar silent for 2 s while the IMU goes on, or both silent: tracking goes on after it.
+//  - The lidar silent for 2 s while the IMU goes on, or both silent: tracking goes on after it;
+//    the lidar's silence is on /diagnostics as no_scans, an ERROR.
 //  - Replayed faster than it can follow, the oldest scans are dropped and counted.
-//  - An operator's pose on /initialpose restarts tracking there.
+//  - Replayed in a loop (stamps jump back), the session resets once and tracks the second pass.
+//  - An operator's pose on /initialpose restarts tracking there; the relocalize service reaches
+//    the session.
 //  - SIGINT stops the daemon cleanly (exit 0, the summary written); no master is a clear error.
 #include "common/run_command.hpp"
 
@@ -270,6 +273,13 @@ TEST_F(Ros1Live, TrackingGoesOnAfterTheLidarWasSilent) {
     EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp;
   }
   EXPECT_GE(after, 15u) << log;
+  // The silence was said: no_scans (ERROR) on /diagnostics once a second from 1 s into it.
+  std::size_t no_scans = 0;
+  for (const nlohmann::json& m : read_lines(work_dir() / "gap" / "topics.jsonl"))
+    if (m["topic"] == "diagnostics" && m["message"] == "no_scans") no_scans += m["level"] == 2;
+  EXPECT_GE(no_scans, 1u) << log;
+  EXPECT_LE(no_scans, 2u) << log;
+  EXPECT_NE(log.find("no scan for 1.0 s of IMU time"), std::string::npos) << log;
 }
 
 // Both streams silent for 2 s (the whole sensor stack restarted): the frames after it are deskewed
@@ -320,6 +330,35 @@ TEST_F(Ros1Live, BehindTheSensorTheOldestScansAreDroppedAndCounted) {
   EXPECT_NE(log.find("tracking_on_map " + std::to_string(live->size())), std::string::npos) << log;
 }
 
+// The bag replayed twice from the same publishers (rosbag play --loop): its stamps jump 8 s back,
+// the source starts the stream over, the session resets, and the second pass starts from the
+// pipeline's init.pose again and is tracked as the first was.
+TEST_F(Ros1Live, ABagLoopingResetsTheSessionOnceAndTracksTheSecondPass) {
+  std::string log;
+  ASSERT_EQ(live_run("loop", "--loops 2", &log), 0) << log;
+  EXPECT_NE(log.find("the stream started over"), std::string::npos) << log;
+  EXPECT_NE(log.find("the session starts over (reset 1)"), std::string::npos) << log;
+  EXPECT_EQ(log.find("(reset 2)"), std::string::npos) << log;
+  std::ifstream summary_in(work_dir() / "loop" / "summary.json");
+  const nlohmann::json summary = nlohmann::json::parse(summary_in);
+  EXPECT_EQ(summary["live"]["resets"], 1) << summary.dump();
+  auto live = read_tum((work_dir() / "loop" / "trajectory.tum").string());
+  auto offline = read_tum((work_dir() / "offline" / "trajectory.tum").string());
+  ASSERT_TRUE(live && offline);
+  std::size_t jumps = 0, second = 0;
+  for (std::size_t i = 0; i < live->size(); ++i) {
+    const ReferencePose& p = live->at(i);
+    if (i > 0 && p.stamp < live->at(i - 1).stamp) ++jumps;
+    second += jumps;
+    const auto truth = std::min_element(offline->begin(), offline->end(), [&](const ReferencePose& a, const ReferencePose& b) {
+      return std::abs(a.stamp - p.stamp) < std::abs(b.stamp - p.stamp);
+    });
+    EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp << ", pass " << jumps + 1;
+  }
+  EXPECT_EQ(jumps, 1u);
+  EXPECT_GE(second, offline->size() * 9 / 10) << log;
+}
+
 // Started 2.5 m off with no localizer, the daemon is put right by an operator's pose on
 // /initialpose (as RViz's 2D Pose Estimate sends it, here with rostopic): it restarts there and
 // tracks the rest of the run as the offline run does.
@@ -368,6 +407,25 @@ TEST_F(Ros1Live, AnOperatorsPoseRestartsTrackingThere) {
     ++checked;
   }
   EXPECT_GE(checked, 15u) << log;
+}
+
+// The relocalize service hands the request to the session, which says it has no `global:`
+// localizer to search with, and goes on.
+TEST_F(Ros1Live, TheRelocalizeServiceReachesTheSession) {
+  const fs::path dir = work_dir() / "service";
+  Child daemon("exec " + kTether + " run " + (work_dir() / "live.yaml").string() + " --no-progress --out " + dir.string() +
+               " > " + (work_dir() / "service.log").string() + " 2>&1");
+  Child replay("exec /usr/bin/python3 " + kScripts + "replay_bag.py " + bag() + " --topics /points /imu /tf_static > " +
+               (work_dir() / "service_replay.log").string() + " 2>&1");
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  const testing::CommandResult call = testing::run_command("rosservice call /tether/relocalize");
+  EXPECT_EQ(call.exit_code, 0) << call.out;
+  EXPECT_NE(call.out.find("success: True"), std::string::npos) << call.out;
+  EXPECT_EQ(replay.wait(30.0), 0);
+  EXPECT_EQ(daemon.wait(30.0), 0);
+  std::ifstream in(work_dir() / "service.log");
+  const std::string log((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(log.find("an operator asked for a re-localization: re-localization needs"), std::string::npos) << log;
 }
 
 TEST_F(Ros1Live, SigintStopsTheDaemonCleanly) {

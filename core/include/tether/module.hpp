@@ -45,8 +45,9 @@
 #include <string>
 
 /// Bumped whenever an interface class or the descriptor changes in a way that breaks modules.
-/// ABI 4: the descriptor records the Eigen version and static alignment (eigen_version,
-/// eigen_max_align), and modules link libtether_sdk, no longer libtether_core.
+/// ABI 4: TrackingStatus gained kNoScans (a sink built before it would not know the value it is
+/// given); the descriptor records the Eigen version and static alignment (eigen_version,
+/// eigen_max_align); modules link libtether_sdk, no longer libtether_core.
 #define TETHER_ABI_VERSION 4u
 
 #if defined(__GLIBCXX__)
