@@ -3,8 +3,8 @@
 // stream replayed from its start (stamps jump back: one reset, then tracking as on the first pass).
 // The sensor rests for its first 5 s and then walks at 0.7 m/s: the faults come while it walks.
 #include <tether/engine/session.hpp>
-#include <tether/host.hpp>
-#include <tether/pipeline.hpp>
+#include <tether/engine/host.hpp>
+#include <tether/engine/pipeline.hpp>
 
 #include "pipeline_run.hpp"
 

@@ -5,7 +5,7 @@
 // read with tether's own readers: its size, fields and span, or the reader's error.
 #include "commands.hpp"
 
-#include <tether/host.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/io.hpp>
 #include <tether/source.hpp>
 
