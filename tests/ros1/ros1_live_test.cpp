@@ -31,6 +31,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -103,6 +104,25 @@ struct Child {
     }
   }
 };
+
+// A trajectory as the sink wrote it, stamps in the order written: after a reset (a bag looping) they
+// jump back, which read_tum() refuses in a reference trajectory.
+std::vector<ReferencePose> read_written_tum(const fs::path& path) {
+  std::vector<ReferencePose> poses;
+  std::ifstream in(path);
+  double t, x, y, z, qx, qy, qz, qw;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    if (!(fields >> t >> x >> y >> z >> qx >> qy >> qz >> qw)) continue;
+    ReferencePose p;
+    p.stamp = t;
+    p.T_world_imu.linear() = Eigen::Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix();
+    p.T_world_imu.translation() = Vector3(x, y, z);
+    poses.push_back(p);
+  }
+  return poses;
+}
 
 std::vector<nlohmann::json> read_lines(const fs::path& path) {
   std::vector<nlohmann::json> out;
@@ -342,9 +362,10 @@ TEST_F(Ros1Live, ABagLoopingResetsTheSessionOnceAndTracksTheSecondPass) {
   std::ifstream summary_in(work_dir() / "loop" / "summary.json");
   const nlohmann::json summary = nlohmann::json::parse(summary_in);
   EXPECT_EQ(summary["live"]["resets"], 1) << summary.dump();
-  auto live = read_tum((work_dir() / "loop" / "trajectory.tum").string());
+  const std::vector<ReferencePose> looped = read_written_tum(work_dir() / "loop" / "trajectory.tum");
+  const std::vector<ReferencePose>* live = &looped;
   auto offline = read_tum((work_dir() / "offline" / "trajectory.tum").string());
-  ASSERT_TRUE(live && offline);
+  ASSERT_TRUE(offline && !looped.empty());
   std::size_t jumps = 0, second = 0;
   for (std::size_t i = 0; i < live->size(); ++i) {
     const ReferencePose& p = live->at(i);
