@@ -2,7 +2,6 @@
 #pragma once
 
 #include <tether/config.hpp>
-#include <tether/engine/estimator/estimator.hpp>
 #include <tether/engine/host.hpp>
 #include <tether/engine/pipeline.hpp>
 #include <tether/status.hpp>
@@ -18,12 +17,6 @@ const PipelineSection* find_section(const std::string& key);
 
 /// A module instance's name: its `name:`, else its module's.
 std::string instance_name(const Config& node, const std::string& module_key);
-
-/// A pose from [x y z roll pitch yaw] (m, rad; R = Rz(yaw) Ry(pitch) Rx(roll)) or [x y z qx qy qz qw].
-Result<Isometry3> parse_extrinsic(const Config& node);
-
-/// The estimator's settings from the pipeline's `estimator:` and `init:` sections (with defaults).
-EstimatorSettings estimator_settings(const Config& est, const Config& init, int threads);
 
 /// Creates and configures the module named by node[module_key] (ModuleHost::create_configured),
 /// its instance named by the node; errors name the instance.

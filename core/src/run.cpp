@@ -5,6 +5,7 @@
 #include <tether/io.hpp>
 #include <tether/log.hpp>
 #include <tether/engine/pipeline.hpp>
+#include <tether/engine/pipeline_settings.hpp>
 #include <tether/sink.hpp>
 #include <tether/source.hpp>
 
@@ -296,13 +297,14 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
   std::filesystem::create_directories(options.output_dir, ec);
   if (ec) return Status::error(Status::Code::kIoError, options.output_dir + ": cannot create the output folder: " + ec.message());
   try {
-    const Config run = with_defaults(pipeline["run"], detail::find_section("run")->params);
+    auto settings = read_pipeline_settings(pipeline);
+    if (!settings) return settings.status();
     ModuleContext context;
     context.base_dir = pipeline.base_dir();
     context.output_dir = options.output_dir;
-    context.num_threads = run.get<int>("threads");
+    context.num_threads = settings->run.threads;
     context.stop = options.stop;
-    const long max_frames = options.max_frames >= 0 ? options.max_frames : run.get<long>("max_frames");
+    const long max_frames = options.max_frames >= 0 ? options.max_frames : settings->run.max_frames;
 
     auto source = detail::make_module<Source>(host, pipeline["source"], "module", context);
     if (!source) return source.status();
@@ -378,7 +380,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       if (Status s = sink->finish(); !s) spdlog::error("sink '{}': {}", name, s.message());
     }
     const double wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-    const std::string estimator = session.estimator_settings() ? session.estimator_settings()->mode : std::string("none");
+    const std::string estimator = session.estimator_settings() ? to_string(session.estimator_settings()->mode) : "none";
     RunSummary summary = recorder.finish(session.stats(), estimator, wall_time, info, plot_map, options);
     if (!stop_status) return stop_status;
     return summary;

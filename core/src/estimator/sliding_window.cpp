@@ -30,14 +30,22 @@ using window::Frame;
 using window::pose_ref;
 using window::vel_ref;
 
+const char* to_string(EstimatorMode mode) {
+  switch (mode) {
+    case EstimatorMode::kTight: return "tight";
+    case EstimatorMode::kOdometry: return "odometry";
+    case EstimatorMode::kDecoupled: return "decoupled";
+  }
+  return "?";
+}
 
 struct Estimator::Impl : public FactorWindow {
   Impl(const EstimatorSettings& s, const RegistrationBackend& b, std::shared_ptr<const TargetModel> m)
       : settings(s), backend(b), map(std::move(m)) {
     preintegration_settings.noise = settings.imu;
     preintegration_settings.gravity_world = Vector3(0.0, 0.0, -settings.gravity);
-    if (settings.mode == "odometry") map.reset();
-    if (settings.mode == "decoupled") settings.scan_to_scan = 0;
+    if (settings.mode == EstimatorMode::kOdometry) map.reset();
+    if (settings.mode == EstimatorMode::kDecoupled) settings.scan_to_scan = 0;
   }
 
   EstimatorSettings settings;
@@ -316,7 +324,7 @@ struct Estimator::Impl : public FactorWindow {
   void solve() { solve_window(problem(), WindowSolveSettings{settings.max_iterations, settings.max_solver_time, settings.num_threads}); }
 
   void marginalize_old_frames() {
-    const double window = settings.mode == "decoupled" ? 0.0 : settings.window;
+    const double window = settings.mode == EstimatorMode::kDecoupled ? 0.0 : settings.window;
     const std::size_t min_frames = static_cast<std::size_t>(std::max(settings.scan_to_scan, 1)) + 1;
     while (frames.size() > min_frames && frames.back()->stamp - frames.front()->stamp > window) {
       Frame& old = *frames.front();

@@ -14,6 +14,8 @@
 // perturbation [omega; v] in the IMU frame) moved to the base frame and rotated into the map's.
 #include <tether/lie.hpp>
 #include <tether/log.hpp>
+#include <tether/pose_config.hpp>
+#include <tether/settings_table.hpp>
 #include <tether/sink.hpp>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
@@ -76,41 +78,35 @@ Matrix6 adjoint(const Isometry3& T) {
 
 class Ros1Sink : public Sink {
  public:
-  static ParamTable parameters() {
-    const Ros1SinkSettings d;
-    ParamTable t;
-    t.add_string("node_name", d.node_name, "the ROS node's name (the first ROS 1 module of a run names it)");
-    t.add_string("odometry_topic", d.odometry_topic, "nav_msgs/Odometry topic (\"\": none)");
-    t.add_string("pose_topic", d.pose_topic, "geometry_msgs/PoseWithCovarianceStamped topic (\"\": none)");
-    t.add_string("map_frame", d.map_frame, "the map's frame_id");
-    t.add_string("base_frame", d.base_frame, "the robot's frame_id whose pose is published");
-    t.add_string("odom_frame", d.odom_frame, "with the robot's odom -> base_frame in TF: publish map -> odom (\"\": map -> base)");
-    t.add_bool("publish_tf", d.publish_tf, "broadcast the transform on /tf");
-    t.add_bool("diagnostics", d.diagnostics, "publish the status on /diagnostics");
-    t.add_double_list("base_in_imu", d.base_in_imu, "", "the base frame's pose in the IMU frame: [x y z qx qy qz qw]").size(7);
-    return t;
+  static const SettingsTable<Ros1SinkSettings>& settings_table() {
+    using S = Ros1SinkSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add("node_name", "", "the ROS node's name (the first ROS 1 module of a run names it)", &S::node_name);
+      t.add("odometry_topic", "", "nav_msgs/Odometry topic (\"\": none)", &S::odometry_topic);
+      t.add("pose_topic", "", "geometry_msgs/PoseWithCovarianceStamped topic (\"\": none)", &S::pose_topic);
+      t.add("map_frame", "", "the map's frame_id", &S::map_frame);
+      t.add("base_frame", "", "the robot's frame_id whose pose is published", &S::base_frame);
+      t.add("odom_frame", "", "with the robot's odom -> base_frame in TF: publish map -> odom (\"\": map -> base)",
+            &S::odom_frame);
+      t.add("publish_tf", "", "broadcast the transform on /tf", &S::publish_tf);
+      t.add("diagnostics", "", "publish the status on /diagnostics", &S::diagnostics);
+      t.add("base_in_imu", "m", "the base frame's pose in the IMU frame: [x y z qx qy qz qw] or [x y z roll pitch yaw]",
+            &S::base_in_imu);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext&) override {
+    if (Status s = settings_table().read(params, s_); !s) return s;
     try {
-      s_.node_name = params.get<std::string>("node_name");
-      s_.odometry_topic = params.get_or<std::string>("odometry_topic", "");
-      s_.pose_topic = params.get_or<std::string>("pose_topic", "");
-      s_.map_frame = params.get<std::string>("map_frame");
-      s_.base_frame = params.get<std::string>("base_frame");
-      s_.odom_frame = params.get_or<std::string>("odom_frame", "");
-      s_.publish_tf = params.get<bool>("publish_tf");
-      s_.diagnostics = params.get<bool>("diagnostics");
-      s_.base_in_imu = params.get<std::vector<double>>("base_in_imu");
+      T_imu_base_ = pose_from_numbers(s_.base_in_imu, params["base_in_imu"].location());
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
-    const std::vector<double>& b = s_.base_in_imu;
-    const Eigen::Quaterniond q(b[6], b[3], b[4], b[5]);
-    if (!(std::abs(q.norm() - 1.0) < 1e-3))
-      return Status::error(Status::Code::kInvalidArgument, "base_in_imu: the quaternion [qx qy qz qw] must have unit norm");
-    T_imu_base_.linear() = q.normalized().toRotationMatrix();
-    T_imu_base_.translation() = Vector3(b[0], b[1], b[2]);
     if (Status s = init_ros(s_.node_name); !s) return s;
     nh_ = std::make_unique<ros::NodeHandle>();
     if (!s_.odometry_topic.empty()) odometry_ = nh_->advertise<nav_msgs::Odometry>(s_.odometry_topic, 10);

@@ -2,6 +2,7 @@
 // The folder format is documented in the README ("Dataset folders").
 #include <tether/io.hpp>
 #include <tether/log.hpp>
+#include <tether/pose_config.hpp>
 #include <tether/source.hpp>
 
 #include <fnmatch.h>
@@ -328,14 +329,7 @@ class DatasetSource : public Source {
     if (!fs::exists(meta, ec)) return;
     try {
       const Config c = Config::load_file(meta.string());
-      if (c.has("T_imu_lidar")) {
-        const std::vector<double> v = c.get<std::vector<double>>("T_imu_lidar");
-        if (v.size() != 7) throw ConfigError(c["T_imu_lidar"].location(), "expected [x, y, z, qx, qy, qz, qw]");
-        Isometry3 T = Isometry3::Identity();
-        T.linear() = Eigen::Quaterniond(v[6], v[3], v[4], v[5]).normalized().toRotationMatrix();
-        T.translation() = Vector3(v[0], v[1], v[2]);
-        info_.T_imu_lidar = T;
-      }
+      if (c.has("T_imu_lidar")) info_.T_imu_lidar = pose_from_config(c["T_imu_lidar"]);
     } catch (const ConfigError& e) {
       spdlog::warn("{} (ignored)", e.what());
     }

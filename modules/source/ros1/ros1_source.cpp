@@ -24,7 +24,9 @@
 // owns the signals). ROS_MASTER_URI and ROS_IP/ROS_HOSTNAME come from the environment.
 #include <tether/log.hpp>
 #include <tether/point_fields.hpp>
+#include <tether/pose_config.hpp>
 #include <tether/recorded_topics.hpp>
+#include <tether/settings_table.hpp>
 #include <tether/source.hpp>
 
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
@@ -92,45 +94,59 @@ Status init_ros(const std::string& node_name) {
 
 class Ros1Source : public Source {
  public:
-  static ParamTable parameters() {
-    const Ros1SourceSettings d;
-    ParamTable t;
-    t.add_string("node_name", d.node_name, "the ROS node's name (the first ROS 1 module of a run names it)");
-    t.add_string("points_topic", d.points_topic, "sensor_msgs/PointCloud2 topic");
-    t.add_string("imu_topic", d.imu_topic, "sensor_msgs/Imu topic (none: scans only)");
-    t.add_int("points_queue", d.points_queue, "", "roscpp subscriber queue of the clouds").range(1, 1000);
-    t.add_int("imu_queue", d.imu_queue, "", "roscpp subscriber queue of the IMU samples").range(1, 100000);
-    t.add_string("point_time", d.point_time,
-                 "per-point time field: auto (t, time, offset_time, timestamp, time_offset), none, or a field name");
-    t.add_enum("stamp_at", d.stamp_at, {"auto", "start", "end"},
-               "what a cloud's header stamp marks when its time field is relative: the sweep's start (auto) or end");
-    t.add_enum("acc_unit", d.acc_unit, {"auto", "m/s2", "g"}, "accelerometer unit; auto: g when the first samples read about 1");
-    t.add_double("reorder_window", d.reorder_window, "s", "how long an event waits for the other stream to catch up")
-        .range(0.0, 10.0);
-    t.add_int("max_pending_scans", d.max_pending_scans, "", "scans waiting for the estimator beyond which the oldest is dropped")
-        .range(1, 1000);
-    t.add_double("jump_back", d.jump_back, "s",
-                 "a message stamped this much before what was handed on starts the stream over (a bag looping, a driver "
-                 "restarted); one less late is dropped")
-        .at_least(0.0);
-    t.add_double("end_after_idle", d.end_after_idle, "s", "end the stream after this long without a message (0: never)")
-        .at_least(0.0);
-    t.add_string("tf_static_topic", d.tf_static_topic,
-                 "tf2_msgs/TFMessage topic (latched) whose transforms give the IMU-to-lidar extrinsic (\"\": none)");
-    t.add_string("initial_pose_topic", d.initial_pose_topic,
-                 "geometry_msgs/PoseWithCovarianceStamped of an operator's \"you are here\" (RViz's 2D Pose Estimate; \"\": none)");
-    t.add_string("relocalize_service", d.relocalize_service,
-                 "std_srvs/Trigger service, in the node's namespace, that asks for a re-localization on the whole map "
-                 "(needs a `global:` localizer; \"\": none)");
-    t.add_double_list("base_in_imu", d.base_in_imu, "",
-                      "the frame whose pose initial_pose_topic gives, in the IMU frame: [x y z qx qy qz qw]")
-        .size(7);
-    t.add_double("extrinsic_wait", d.extrinsic_wait, "s",
-                 "how long the start waits for the first cloud, IMU sample and static transforms that connect their frames "
-                 "(0: no wait; the pipeline's extrinsics, else identity)")
-        .range(0.0, 600.0);
-    return t;
+  static const SettingsTable<Ros1SourceSettings>& settings_table() {
+    using S = Ros1SourceSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add("node_name", "", "the ROS node's name (the first ROS 1 module of a run names it)", &S::node_name);
+      t.add("points_topic", "", "sensor_msgs/PointCloud2 topic", &S::points_topic);
+      t.add("imu_topic", "", "sensor_msgs/Imu topic (none: scans only)", &S::imu_topic);
+      t.add("points_queue", "", "roscpp subscriber queue of the clouds", &S::points_queue).range(1, 1000);
+      t.add("imu_queue", "", "roscpp subscriber queue of the IMU samples", &S::imu_queue).range(1, 100000);
+      t.add("point_time", "",
+            "per-point time field: auto (t, time, offset_time, timestamp, time_offset), none, or a field name",
+            &S::point_time);
+      t.add_enum("stamp_at", std::vector<std::pair<std::string, std::string>>{{"auto", "auto"}, {"start", "start"}, {"end", "end"}},
+                 "what a cloud's header stamp marks when its time field is relative: the sweep's start (auto) or end",
+                 &S::stamp_at);
+      t.add_enum("acc_unit", std::vector<std::pair<std::string, std::string>>{{"auto", "auto"}, {"m/s2", "m/s2"}, {"g", "g"}},
+                 "accelerometer unit; auto: g when the first samples read about 1", &S::acc_unit);
+      t.add("reorder_window", "s", "how long an event waits for the other stream to catch up", &S::reorder_window)
+          .range(0.0, 10.0);
+      t.add("max_pending_scans", "", "scans waiting for the estimator beyond which the oldest is dropped",
+            &S::max_pending_scans)
+          .range(1, 1000);
+      t.add("jump_back", "s",
+            "a message stamped this much before what was handed on starts the stream over (a bag looping, a driver "
+            "restarted); one less late is dropped",
+            &S::jump_back)
+          .at_least(0.0);
+      t.add("end_after_idle", "s", "end the stream after this long without a message (0: never)", &S::end_after_idle)
+          .at_least(0.0);
+      t.add("tf_static_topic", "",
+            "tf2_msgs/TFMessage topic (latched) whose transforms give the IMU-to-lidar extrinsic (\"\": none)",
+            &S::tf_static_topic);
+      t.add("initial_pose_topic", "",
+            "geometry_msgs/PoseWithCovarianceStamped of an operator's \"you are here\" (RViz's 2D Pose Estimate; \"\": none)",
+            &S::initial_pose_topic);
+      t.add("relocalize_service", "",
+            "std_srvs/Trigger service, in the node's namespace, that asks for a re-localization on the whole map "
+            "(needs a `global:` localizer; \"\": none)",
+            &S::relocalize_service);
+      t.add("base_in_imu", "m",
+            "the frame whose pose initial_pose_topic gives, in the IMU frame: [x y z qx qy qz qw] or [x y z roll pitch yaw]",
+            &S::base_in_imu);
+      t.add("extrinsic_wait", "s",
+            "how long the start waits for the first cloud, IMU sample and static transforms that connect their frames "
+            "(0: no wait; the pipeline's extrinsics, else identity)",
+            &S::extrinsic_wait)
+          .range(0.0, 600.0);
+      return t;
+    }();
+    return table;
   }
+
+  static ParamTable parameters() { return settings_table().table(); }
 
   ~Ros1Source() override {
     if (spinner_) spinner_->stop();
@@ -142,24 +158,9 @@ class Ros1Source : public Source {
   }
 
   Status configure(const Config& params, const ModuleContext& context) override {
+    if (Status s = settings_table().read(params, s_); !s) return s;
     try {
-      s_.node_name = params.get<std::string>("node_name");
-      s_.points_topic = params.get<std::string>("points_topic");
-      s_.imu_topic = params.get<std::string>("imu_topic");
-      s_.points_queue = params.get<int>("points_queue");
-      s_.imu_queue = params.get<int>("imu_queue");
-      s_.point_time = params.get<std::string>("point_time");
-      s_.stamp_at = params.get<std::string>("stamp_at");
-      s_.acc_unit = params.get<std::string>("acc_unit");
-      s_.reorder_window = params.get<double>("reorder_window");
-      s_.max_pending_scans = params.get<int>("max_pending_scans");
-      s_.end_after_idle = params.get<double>("end_after_idle");
-      s_.jump_back = params.get<double>("jump_back");
-      s_.tf_static_topic = params.get_or<std::string>("tf_static_topic", "");
-      s_.extrinsic_wait = params.get<double>("extrinsic_wait");
-      s_.initial_pose_topic = params.get_or<std::string>("initial_pose_topic", "");
-      s_.relocalize_service = params.get_or<std::string>("relocalize_service", "");
-      s_.base_in_imu = params.get<std::vector<double>>("base_in_imu");
+      T_imu_base_ = pose_from_numbers(s_.base_in_imu, params["base_in_imu"].location());
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
@@ -187,9 +188,6 @@ class Ros1Source : public Source {
       tf_sub_ = nh_->subscribe(tf);
     }
     if (!s_.initial_pose_topic.empty()) {
-      const std::vector<double>& b = s_.base_in_imu;
-      T_imu_base_.linear() = Eigen::Quaterniond(b[6], b[3], b[4], b[5]).normalized().toRotationMatrix();
-      T_imu_base_.translation() = Vector3(b[0], b[1], b[2]);
       ros::SubscribeOptions pose;
       pose.init<geometry_msgs::PoseWithCovarianceStamped>(
           s_.initial_pose_topic, 10, [this](const geometry_msgs::PoseWithCovarianceStampedConstPtr& m) { on_initial_pose(*m); });

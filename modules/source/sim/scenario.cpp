@@ -2,6 +2,7 @@
 
 #include <tether/io.hpp>
 #include <tether/params.hpp>
+#include <tether/pose_config.hpp>
 
 #include <cmath>
 #include <filesystem>
@@ -77,17 +78,10 @@ Rect rect(const Config& node) {
   return Rect{lo[0], lo[1], hi[0], hi[1]};
 }
 
-// [x, y, z, qx, qy, qz, qw] as in dataset.yaml, or { xyz: [...], rpy_deg: [...] }.
+// A pose as every tether file writes it (pose_from_config), or { xyz: [...], rpy_deg: [...] } (m, degrees).
 Isometry3 transform(const Config& node) {
   Isometry3 T = Isometry3::Identity();
-  if (node.is_sequence()) {
-    const std::vector<double> v = numbers(node, 7, 7);
-    Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
-    if (std::abs(q.norm() - 1.0) > 1e-3) throw ConfigError(node.location(), "the quaternion (elements 3..6) must have unit norm");
-    T.linear() = q.normalized().toRotationMatrix();
-    T.translation() = Vector3(v[0], v[1], v[2]);
-    return T;
-  }
+  if (node.is_sequence()) return pose_from_config(node);
   allow_keys(node, {"xyz", "rpy_deg"});
   if (node.has("xyz")) T.translation() = vector3(node["xyz"]);
   if (node.has("rpy_deg")) {

@@ -46,7 +46,7 @@ WindowFixture::WindowFixture(const WindowFixtureOptions& options) : options_(opt
     }
     map = *built;
   } else {
-    settings.mode = "odometry";
+    settings.mode = EstimatorMode::kOdometry;
   }
   estimator_ = std::make_unique<Estimator>(settings, *backend_, map);
   InitialState initial;

@@ -7,6 +7,7 @@
 #include <tether/cache_file.hpp>
 #include <tether/lie.hpp>
 #include <tether/registration.hpp>
+#include <tether/settings_table.hpp>
 
 #include <Eigen/Cholesky>
 
@@ -130,53 +131,41 @@ Status invalid(const Config& node, const std::string& reason) {
 
 class NdtBackend final : public RegistrationBackend {
  public:
-  static ParamTable parameters() {
-    const Settings s;
-    ParamTable table;
-    table.add_double("resolution", s.resolution, "m", "cell edge of the target grid").range(0.05, 100.0);
-    table.add_double("outlier_ratio", s.outlier_ratio, "", "expected fraction of source points without a matching cell")
-        .range(0.0, 0.99);
-    table.add_int("min_points_per_cell", s.min_points_per_cell, "", "cells with fewer points get no distribution")
-        .range(3, 10000);
-    table
-        .add_double("eigenvalue_ratio", s.eigenvalue_ratio, "",
-                    "cell covariance eigenvalues are raised to this fraction of the largest")
-        .range(1e-5, 1.0);
-    table.add_int("neighbor_cells", s.neighbor_cells, "", "cells scored per source point: 1, 7 or 27").range(1, 27);
-    table.add_int("coarse_levels", s.coarse_levels, "", "coarser grids that align() runs first (coarse to fine)").range(0, 4);
-    table.add_double("coarse_factor", s.coarse_factor, "", "resolution ratio between consecutive levels").range(1.5, 8.0);
-    table
-        .add_double("split_gap", s.split_gap, "m",
-                    "parallel surfaces in one cell further apart than this (both faces of a thin wall) keep a distribution "
-                    "each; 0 merges them")
-        .range(0.0, 10.0);
+  static const SettingsTable<Settings>& settings_table() {
+    using S = Settings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add("resolution", "m", "cell edge of the target grid", &S::resolution).range(0.05, 100.0);
+      t.add("outlier_ratio", "", "expected fraction of source points without a matching cell", &S::outlier_ratio)
+          .range(0.0, 0.99);
+      t.add("min_points_per_cell", "", "cells with fewer points get no distribution", &S::min_points_per_cell)
+          .range(3, 10000);
+      t.add("eigenvalue_ratio", "", "cell covariance eigenvalues are raised to this fraction of the largest",
+            &S::eigenvalue_ratio)
+          .range(1e-5, 1.0);
+      t.add("neighbor_cells", "", "cells scored per source point: 1, 7 or 27", &S::neighbor_cells).range(1, 27);
+      t.add("coarse_levels", "", "coarser grids that align() runs first (coarse to fine)", &S::coarse_levels).range(0, 4);
+      t.add("coarse_factor", "", "resolution ratio between consecutive levels", &S::coarse_factor).range(1.5, 8.0);
+      t.add("split_gap", "m",
+            "parallel surfaces in one cell further apart than this (both faces of a thin wall) keep a distribution "
+            "each; 0 merges them",
+            &S::split_gap)
+          .range(0.0, 10.0);
+      return t;
+    }();
     return table;
   }
+
+  static ParamTable parameters() { return settings_table().table(); }
 
   Status configure(const Config& params, const ModuleContext& context) override {
     try {
       Settings s;
-      s.resolution = params.get<double>("resolution");
-      s.outlier_ratio = params.get<double>("outlier_ratio");
-      s.min_points_per_cell = params.get<int>("min_points_per_cell");
-      s.eigenvalue_ratio = params.get<double>("eigenvalue_ratio");
-      s.neighbor_cells = params.get<int>("neighbor_cells");
-      s.coarse_levels = params.get<int>("coarse_levels");
-      s.coarse_factor = params.get<double>("coarse_factor");
-      s.split_gap = params.get<double>("split_gap");
+      if (Status read = settings_table().read(params, s); !read) return read;
       s.num_threads = std::max(1, context.num_threads);
-      if (!(s.resolution >= 0.05 && s.resolution <= 100.0)) return invalid(params["resolution"], "must be in [0.05, 100] m");
-      if (!(s.outlier_ratio >= 0.0 && s.outlier_ratio <= 0.99)) return invalid(params["outlier_ratio"], "must be in [0, 0.99]");
-      if (s.min_points_per_cell < 3) return invalid(params["min_points_per_cell"], "must be at least 3");
-      if (!(s.eigenvalue_ratio >= 1e-5 && s.eigenvalue_ratio <= 1.0)) {
-        return invalid(params["eigenvalue_ratio"], "must be in [1e-5, 1]");
-      }
       if (s.neighbor_cells != 1 && s.neighbor_cells != 7 && s.neighbor_cells != 27) {
         return invalid(params["neighbor_cells"], "must be 1, 7 or 27");
       }
-      if (s.coarse_levels < 0 || s.coarse_levels > 4) return invalid(params["coarse_levels"], "must be in [0, 4]");
-      if (!(s.coarse_factor >= 1.5 && s.coarse_factor <= 8.0)) return invalid(params["coarse_factor"], "must be in [1.5, 8]");
-      if (!(s.split_gap >= 0.0 && s.split_gap <= 10.0)) return invalid(params["split_gap"], "must be in [0, 10] m");
       settings_ = s;
       return Status::ok();
     } catch (const std::exception& e) {

@@ -8,6 +8,7 @@
 #include <tether/cache_file.hpp>
 #include <tether/lie.hpp>
 #include <tether/registration.hpp>
+#include <tether/settings_table.hpp>
 
 #include <Eigen/Cholesky>
 
@@ -194,69 +195,48 @@ constexpr char kMagic[8] = {'T', 'V', 'G', 'I', 'C', 'P', 'T', '2'};
 
 class VgicpBackend final : public RegistrationBackend {
  public:
-  static ParamTable parameters() {
-    const Settings s;
-    ParamTable table;
-    table.add_double("resolution", s.resolution, "m", "voxel edge of the target map").range(0.01, 100.0);
-    table.add_int("k_neighbors", s.k_neighbors, "", "neighbours used for each point's covariance (the point included)")
-        .range(3, 64);
-    table.add_enum("regularization", to_string(s.regularization), {"plane", "normalized_min_eig", "min_eig"},
-                   "covariance conditioning: plane = eigenvalues (eps, 1, 1) as in GICP");
-    table
-        .add_double("regularization_epsilon", s.regularization_epsilon, "",
-                    "smallest eigenvalue after regularization (m^2 for min_eig, relative otherwise)")
-        .range(1e-6, 1.0);
-    table.add_int("neighbor_voxels", s.neighbor_voxels, "", "voxels looked up per source point: 1, 7 or 27").range(1, 27);
-    table
-        .add_int("coarse_levels", s.coarse_levels, "",
-                 "coarser target levels that align() runs first (coarse to fine) unless told the start is a prediction; "
-                 "0: a basin of about a voxel")
-        .range(0, 4);
-    table.add_double("coarse_factor", s.coarse_factor, "", "resolution ratio between consecutive levels").range(1.5, 8.0);
-    table.add_int("min_points_per_voxel", s.min_points_per_voxel, "", "voxels with fewer points are dropped").range(1, 1000);
-    table
-        .add_double("split_gap", s.split_gap, "m",
-                    "parallel surfaces in one voxel further apart than this (both faces of a thin wall) keep a Gaussian each; "
-                    "0 averages them")
-        .range(0.0, 10.0);
+  static const SettingsTable<Settings>& settings_table() {
+    using S = Settings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add("resolution", "m", "voxel edge of the target map", &S::resolution).range(0.01, 100.0);
+      t.add("k_neighbors", "", "neighbours used for each point's covariance (the point included)", &S::k_neighbors).range(3, 64);
+      t.add_enum("regularization",
+                 std::vector<std::pair<std::string, Regularization>>{{"plane", Regularization::kPlane},
+                                                                     {"normalized_min_eig", Regularization::kNormalizedMinEig},
+                                                                     {"min_eig", Regularization::kMinEig}},
+                 "covariance conditioning: plane = eigenvalues (eps, 1, 1) as in GICP", &S::regularization);
+      t.add("regularization_epsilon", "", "smallest eigenvalue after regularization (m^2 for min_eig, relative otherwise)",
+            &S::regularization_epsilon)
+          .range(1e-6, 1.0);
+      t.add("neighbor_voxels", "", "voxels looked up per source point: 1, 7 or 27", &S::neighbor_voxels).range(1, 27);
+      t.add("coarse_levels", "",
+            "coarser target levels that align() runs first (coarse to fine) unless told the start is a prediction; "
+            "0: a basin of about a voxel",
+            &S::coarse_levels)
+          .range(0, 4);
+      t.add("coarse_factor", "", "resolution ratio between consecutive levels", &S::coarse_factor).range(1.5, 8.0);
+      t.add("min_points_per_voxel", "", "voxels with fewer points are dropped", &S::min_points_per_voxel).range(1, 1000);
+      t.add("split_gap", "m",
+            "parallel surfaces in one voxel further apart than this (both faces of a thin wall) keep a Gaussian each; "
+            "0 averages them",
+            &S::split_gap)
+          .range(0.0, 10.0);
+      return t;
+    }();
     return table;
   }
+
+  static ParamTable parameters() { return settings_table().table(); }
 
   Status configure(const Config& params, const ModuleContext& context) override {
     try {
       Settings s;
-      s.resolution = params.get<double>("resolution");
-      s.k_neighbors = params.get<int>("k_neighbors");
-      const std::string regularization = params.get<std::string>("regularization");
-      if (regularization == "plane") {
-        s.regularization = Regularization::kPlane;
-      } else if (regularization == "normalized_min_eig") {
-        s.regularization = Regularization::kNormalizedMinEig;
-      } else if (regularization == "min_eig") {
-        s.regularization = Regularization::kMinEig;
-      } else {
-        return invalid(params["regularization"], "must be plane, normalized_min_eig or min_eig, got '" + regularization + "'");
-      }
-      s.regularization_epsilon = params.get<double>("regularization_epsilon");
-      s.neighbor_voxels = params.get<int>("neighbor_voxels");
-      s.coarse_levels = params.get<int>("coarse_levels");
-      s.coarse_factor = params.get<double>("coarse_factor");
-      s.min_points_per_voxel = params.get<int>("min_points_per_voxel");
-      s.split_gap = params.get<double>("split_gap");
+      if (Status read = settings_table().read(params, s); !read) return read;
       s.num_threads = std::max(1, context.num_threads);
-
-      if (!(s.resolution >= 0.01 && s.resolution <= 100.0)) return invalid(params["resolution"], "must be in [0.01, 100] m");
-      if (s.k_neighbors < 3 || s.k_neighbors > 64) return invalid(params["k_neighbors"], "must be in [3, 64]");
-      if (!(s.regularization_epsilon >= 1e-6 && s.regularization_epsilon <= 1.0)) {
-        return invalid(params["regularization_epsilon"], "must be in [1e-6, 1]");
-      }
       if (s.neighbor_voxels != 1 && s.neighbor_voxels != 7 && s.neighbor_voxels != 27) {
         return invalid(params["neighbor_voxels"], "must be 1, 7 or 27");
       }
-      if (s.coarse_levels < 0 || s.coarse_levels > 4) return invalid(params["coarse_levels"], "must be in [0, 4]");
-      if (!(s.coarse_factor >= 1.5 && s.coarse_factor <= 8.0)) return invalid(params["coarse_factor"], "must be in [1.5, 8]");
-      if (s.min_points_per_voxel < 1) return invalid(params["min_points_per_voxel"], "must be at least 1");
-      if (!(s.split_gap >= 0.0 && s.split_gap <= 10.0)) return invalid(params["split_gap"], "must be in [0, 10] m");
       settings_ = s;
       return Status::ok();
     } catch (const std::exception& e) {

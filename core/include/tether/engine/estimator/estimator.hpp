@@ -37,9 +37,19 @@
 
 namespace tether {
 
+/// What the estimator couples (the pipeline's `estimator.mode`).
+enum class EstimatorMode {
+  kTight,      ///< the paper: scan-to-map, scan-to-scan and IMU factors in one window
+  kOdometry,   ///< no map factors: LiDAR-inertial odometry
+  kDecoupled,  ///< scan-to-map and IMU prediction only, no window (a loosely coupled baseline)
+};
+
+/// "tight", "odometry", "decoupled": the words the pipeline uses.
+const char* to_string(EstimatorMode mode);
+
 /// Settings of the estimator (the pipeline's `estimator:` section).
 struct EstimatorSettings {
-  std::string mode = "tight";         ///< tight | odometry | decoupled
+  EstimatorMode mode = EstimatorMode::kTight;
   double window = 5.0;                ///< [s] frames older than this are marginalized
   int scan_to_scan = 3;               ///< N_pre: scan-to-scan factors from the newest frame
   ImuNoiseSettings imu;               ///< IMU noise densities and bias random walks
