@@ -8,7 +8,8 @@ configure_file(include/tether/version.hpp.in "${PROJECT_BINARY_DIR}/include/teth
 #                                          pose block layout and the SE(3) manifold, tether/factor/
 #                                          and src/factor/.
 #   tether_core        tether::core        the engine (estimator, session, host, pipeline, map cache,
-#                                          run, evaluation), tether/engine/ and the rest of src/.
+#                                          run, evaluation), engine/include/tether/engine/ and the
+#                                          rest of src/.
 #                                          Front ends and tests link it; no module does.
 set(tether_public_includes
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -52,7 +53,10 @@ add_library(tether::core ALIAS tether_core)
 tether_target_options(tether_core)
 set_target_properties(tether_core PROPERTIES OUTPUT_NAME tether_core EXPORT_NAME core
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
-target_include_directories(tether_core PUBLIC ${tether_public_includes})
+# The engine's headers have an include root of their own (engine/include/tether/engine/), so that
+# a module, which sees only the SDK's root, cannot include one even in the build tree.
+target_include_directories(tether_core PUBLIC ${tether_public_includes}
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/engine/include>)
 # Public: the SDKs, which the engine headers include (the estimator's factors are Ceres types).
 # yaml-cpp (and PCL) stay private.
 target_link_libraries(tether_core
@@ -71,6 +75,7 @@ install(TARGETS tether_sdk tether_factor_sdk tether_core EXPORT tetherTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY include/tether DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
+install(DIRECTORY engine/include/tether DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
 install(FILES "${PROJECT_BINARY_DIR}/include/tether/version.hpp" DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/tether)
 
 include(CMakePackageConfigHelpers)

@@ -1,4 +1,4 @@
-// The map-model cache (core/include/tether/engine/map_cache.hpp) with the in-tree backends.
+// The map-model cache (core/engine/include/tether/engine/map_cache.hpp) with the in-tree backends.
 #include "conformance/test_scenes.hpp"
 
 #include <tether/engine/host.hpp>

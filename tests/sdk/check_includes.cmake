@@ -30,7 +30,7 @@ file(GLOB_RECURSE module_files "${SOURCE_DIR}/modules/*.cpp" "${SOURCE_DIR}/modu
   "${SOURCE_DIR}/plugins/*.cpp" "${SOURCE_DIR}/plugins/*.hpp" "${SOURCE_DIR}/plugins/*.h")
 list(FILTER module_files EXCLUDE REGEX "_test\\.cpp$")
 check_files("${module_files}" "[<\"]tether/engine/")
-file(GLOB_RECURSE installed_engine_headers "${SOURCE_DIR}/core/include/tether/engine/*.hpp"
+file(GLOB_RECURSE installed_engine_headers "${SOURCE_DIR}/core/engine/include/tether/engine/*.hpp"
   "${SOURCE_DIR}/tests/testing/include/*.hpp")
 check_files("${installed_engine_headers}" "[<\"](yaml-cpp/|pcl/)")
 

@@ -120,4 +120,10 @@ class Config {
 /// nothing when there is no '=' or no key. The value may be empty or hold more '='.
 std::optional<std::pair<std::string, std::string>> parse_assignment(const std::string& text);
 
+/// Applies overrides "key.path=value" in order: parse_assignment(), then Config::set() with
+/// `origin` as the value's source. Throws ConfigError, at the first that has no '=' or cannot be
+/// set, naming `origin` and the override. `tether run/check --set`, `tether sim --set` and
+/// `--record-set`, and a scenario's `set:` list all go through here.
+void apply_overrides(Config& config, const std::vector<std::string>& assignments, const std::string& origin = "<command line>");
+
 }  // namespace tether
