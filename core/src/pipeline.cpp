@@ -328,14 +328,8 @@ Result<Config> load_pipeline(const std::string& path, const std::vector<std::str
   }
   bool ok = true;
   for (const std::string& assignment : overrides) {
-    const auto parsed = parse_assignment(assignment);
-    if (!parsed) {
-      problems.push_back({SourceLocation{"<command line>", 0, 0, assignment}, "expected --set key.path=value"});
-      ok = false;
-      continue;
-    }
     try {
-      config.set(parsed->first, parsed->second);
+      apply_overrides(config, {assignment});
     } catch (const ConfigError& e) {
       problems.push_back({e.where(), e.reason()});
       ok = false;

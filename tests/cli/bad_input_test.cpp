@@ -139,7 +139,7 @@ const BadInput kCases[] = {
   {"MissingPipeline", "", "", "run {d}/none.yaml", 2, "{d}/none.yaml: no such file"},
   // ---- the command line
   {"SetWithoutValue", "p.yaml", kDatasetSource, "check {f} --set estimator.window", 2,
-   "<command line>: estimator.window: expected --set key.path=value"},
+   "<command line>: estimator.window: expected key.path=value"},
   {"SetUnknownKey", "p.yaml", kDatasetSource, "check {f} --set estimator.windw=3", 2,
    "<command line>: estimator.windw: unknown key 'windw' (did you mean 'window'?)"},
   {"SetTextForANumber", "p.yaml", kDatasetSource, "run {f} --set estimator.window=abc", 2,

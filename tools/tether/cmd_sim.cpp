@@ -96,11 +96,12 @@ std::string quote(const std::string& text) {
 }
 
 int sim_main(const SimCommandOptions& o) {
-  std::vector<std::pair<std::string, std::string>> overrides;
-  std::string error;
-  if (!parse_overrides(o.sets, overrides, error)) {
-    std::cerr << "tether sim: " << error << "\n";
-    return kExitInvalid;
+  // The scenario applies --set itself (source/sim's `set:`); a malformed one is refused here first.
+  for (const std::string& set : o.sets) {
+    if (!parse_assignment(set)) {
+      std::cerr << "tether sim: --set '" << set << "': expected key.path=value\n";
+      return kExitInvalid;
+    }
   }
   ModuleHost host;
   Result<ModuleInfo> module = host.find(ModuleKind::kSource, "sim");
@@ -164,13 +165,13 @@ int sim_main(const SimCommandOptions& o) {
     // The recording is named after the scenario: DIR/outdoor_01.bag.
     const std::string file = (fs::path(o.out) / (fs::path(o.scenario).stem().string() + format->extension)).string();
     std::string yaml = "path: " + quote(fs::absolute(file).string()) + "\n";
-    std::vector<std::pair<std::string, std::string>> record_overrides;
-    if (!parse_overrides(o.record_sets, record_overrides, error)) {
-      std::cerr << "tether sim: --record-set: " << error << "\n";
+    Config record_params = Config::parse(yaml, "<tether sim --format " + o.format + ">");
+    try {
+      apply_overrides(record_params, o.record_sets, "<--record-set>");
+    } catch (const ConfigError& e) {
+      std::cerr << "tether sim: " << e.what() << "\n";
       return kExitInvalid;
     }
-    Config record_params = Config::parse(yaml, "<tether sim --format " + o.format + ">");
-    for (const auto& [key, value] : record_overrides) record_params.set(key, value, "<--record-set>");
     Result<ModuleInfo> recorder_module = host.find(ModuleKind::kRecorder, format->module);
     if (!recorder_module) {
       std::cerr << "tether sim: " << recorder_module.status().message() << "\n";

@@ -32,9 +32,6 @@ struct CommandRegistrar {
 /// when run from a build tree, else from the installed config folder.
 std::string default_pipeline_path();
 
-/// Splits each "a.b.c=value" of --set into the pair for Config::set; false with a message on a malformed one.
-bool parse_overrides(const std::vector<std::string>& sets, std::vector<std::pair<std::string, std::string>>& out,
-                     std::string& error);
 
 }  // namespace tether::cli
 

@@ -33,19 +33,6 @@ std::string default_pipeline_path() {
   return source.string();
 }
 
-bool parse_overrides(const std::vector<std::string>& sets, std::vector<std::pair<std::string, std::string>>& out,
-                     std::string& error) {
-  for (const std::string& set : sets) {
-    auto parsed = tether::parse_assignment(set);
-    if (!parsed) {
-      error = "--set '" + set + "': expected key.path=value";
-      return false;
-    }
-    out.push_back(std::move(*parsed));
-  }
-  return true;
-}
-
 }  // namespace tether::cli
 
 int main(int argc, char** argv) {

@@ -336,4 +336,12 @@ std::optional<std::pair<std::string, std::string>> parse_assignment(const std::s
   return std::make_pair(text.substr(0, eq), text.substr(eq + 1));
 }
 
+void apply_overrides(Config& config, const std::vector<std::string>& assignments, const std::string& origin) {
+  for (const std::string& assignment : assignments) {
+    const auto parsed = parse_assignment(assignment);
+    if (!parsed) throw ConfigError(SourceLocation{origin, 0, 0, assignment}, "expected key.path=value");
+    config.set(parsed->first, parsed->second, origin);
+  }
+}
+
 }  // namespace tether

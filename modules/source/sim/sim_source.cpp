@@ -149,14 +149,7 @@ class SimSource : public Source {
       return Status::error(Status::Code::kInvalidArgument,
                            spec.location().to_string() + ": expected a scenario file, a scenario name or a map");
     }
-    for (const std::string& set : params.get_or<std::vector<std::string>>("set", {})) {
-      const auto parsed = parse_assignment(set);
-      if (!parsed) {
-        return Status::error(Status::Code::kInvalidArgument,
-                             params["set"].location().to_string() + ": '" + set + "': expected key.path=value");
-      }
-      scenario_node.set(parsed->first, parsed->second, "<set " + parsed->first + ">");
-    }
+    apply_overrides(scenario_node, params.get_or<std::vector<std::string>>("set", {}), params["set"].location().to_string());
     const long long seed = params.get_or<long long>("seed", -1);
     if (seed >= 0) scenario_node.set("seed", std::to_string(seed), "<seed>");
 
