@@ -126,6 +126,54 @@ TEST(SettingsTable, ProblemsNameTheFileLineAndKey) {
   EXPECT_NE(missing.status().message().find("no such file or folder"), std::string::npos);
 }
 
+TEST(SettingsTable, WordChoicesIntegerListsAndUnboundAnyParameters) {
+  struct Mod {
+    std::string box = "none";
+    std::vector<int> columns = {0, 1, 2};
+    std::string out = "out.txt";
+  };
+  SettingsTable<Mod> t;
+  t.add_enum("box", {"none", "keep_inside", "remove_inside"}, "what to do with the box", &Mod::box);
+  t.add("columns", "", "columns", &Mod::columns).size(3).at_least(0);
+  t.add_any("scenario", "anything").required();
+  t.add_output_path_as_written("out", "a file the module places", &Mod::out);
+  const ParamTable& table = t.table();
+  ASSERT_EQ(table.specs().size(), 4u);
+  EXPECT_EQ(table.find("out")->type, ParamType::kOutputPath);
+  EXPECT_EQ(table.find("out")->default_value, "out.txt");
+  EXPECT_EQ(table.find("box")->type, ParamType::kEnum);
+  EXPECT_EQ(table.find("box")->default_value, "none");
+  EXPECT_EQ(table.find("box")->choices, (std::vector<std::string>{"none", "keep_inside", "remove_inside"}));
+  EXPECT_EQ(table.find("columns")->type, ParamType::kDoubleList);
+  EXPECT_EQ(table.find("columns")->default_value, "[0, 1, 2]");
+  EXPECT_EQ(table.find("scenario")->type, ParamType::kAny);
+  EXPECT_TRUE(table.find("scenario")->required);
+
+  const auto dir = std::filesystem::temp_directory_path() / "tether_settings_table_words";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "w.yaml") << "box: keep_inside\ncolumns: [4, 5, 6]\nscenario: {a: 1}\nout: sub/o.txt\n";
+  const auto read = t.read(Config::load_file((dir / "w.yaml").string()));
+  std::filesystem::remove_all(dir);
+  ASSERT_TRUE(read) << read.status().message();
+  EXPECT_EQ(read->box, "keep_inside");
+  EXPECT_EQ(read->columns, (std::vector<int>{4, 5, 6}));
+  EXPECT_EQ(read->out, "sub/o.txt");  // kept as written, not resolved against the file's folder
+  const auto defaults = t.read(Config::parse("scenario: x\n", "w.yaml"));
+  ASSERT_TRUE(defaults) << defaults.status().message();
+  EXPECT_EQ(defaults->box, "none");
+  EXPECT_EQ(defaults->columns, (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(defaults->out, "out.txt");
+
+  const auto bad = t.read(Config::parse("box: sphere\n", "w.yaml"));
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.status().message().find("w.yaml:1: box: 'sphere' is not one of"), std::string::npos)
+      << bad.status().message();
+  EXPECT_NE(bad.status().message().find("scenario"), std::string::npos) << bad.status().message();  // required
+  const auto fraction = t.read(Config::parse("columns: [0, 1.5, 2]\nscenario: x\n", "w.yaml"));
+  ASSERT_FALSE(fraction);
+  EXPECT_NE(fraction.status().message().find("w.yaml:1"), std::string::npos) << fraction.status().message();
+}
+
 TEST(PipelineSettings, TheCoreSectionsFillTheirMembersAndKeepTheStructsDefaults) {
   const auto empty = read_pipeline_settings(Config::parse("source: {module: sim}\n"));
   ASSERT_TRUE(empty) << empty.status().message();

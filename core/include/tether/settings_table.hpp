@@ -63,8 +63,9 @@ class SettingsTable {
   explicit SettingsTable(S defaults = S{}) : defaults_(std::move(defaults)) {}
 
   /// A parameter of the member's type: bool, an integer, a floating-point number, std::string,
-  /// std::vector<double> or std::vector<std::string>. Integers are range-checked against their
-  /// type as well as against range().
+  /// std::vector<double>, std::vector<int> (a list of numbers that must be whole) or
+  /// std::vector<std::string>. Integers are range-checked against their type as well as against
+  /// range().
   template <class... Members>
   ParamTable::Ref add(const std::string& key, const std::string& unit, const std::string& doc, Members... members) {
     using T = std::remove_reference_t<decltype(settings_detail::member(std::declval<S&>(), members...))>;
@@ -93,6 +94,8 @@ class SettingsTable {
       return table_.add_string(key, fallback, doc);
     } else if constexpr (std::is_same_v<T, std::vector<double>>) {
       return table_.add_double_list(key, fallback, unit, doc);
+    } else if constexpr (std::is_same_v<T, std::vector<int>>) {
+      return table_.add_double_list(key, std::vector<double>(fallback.begin(), fallback.end()), unit, doc);
     } else {
       static_assert(std::is_same_v<T, std::vector<std::string>>, "SettingsTable::add: unsupported member type");
       return table_.add_string_list(key, fallback, doc);
@@ -124,6 +127,28 @@ class SettingsTable {
     return table_.add_enum(key, fallback_word, std::move(words), doc);
   }
 
+  /// A std::string member chosen from `choices` (the module keeps the word itself).
+  template <class... Members>
+  ParamTable::Ref add_enum(const std::string& key, const std::vector<std::string>& choices, const std::string& doc,
+                           Members... members) {
+    static_assert(
+        std::is_same_v<
+            std::remove_cv_t<std::remove_reference_t<decltype(settings_detail::member(std::declval<S&>(), members...))>>,
+            std::string>,
+        "SettingsTable::add_enum: list the member's values with the words that stand for them");
+    std::vector<std::pair<std::string, std::string>> pairs;
+    for (const std::string& word : choices) pairs.emplace_back(word, word);
+    return add_enum(key, std::move(pairs), doc, members...);
+  }
+
+  /// A parameter of any YAML (kAny), bound to no member: the module reads it from the section
+  /// itself. read() checks only that it is there when required().
+  ParamTable::Ref add_any(const std::string& key, const std::string& doc) {
+    readers_.push_back([](const Config&, S&) {});
+    resetters_.push_back([](const S&, S&) {});
+    return table_.add_any(key, doc);
+  }
+
   /// An input file or folder (a std::string member), resolved against the folder of the file
   /// it was written in; it must exist when given.
   template <class... Members>
@@ -136,6 +161,16 @@ class SettingsTable {
   template <class... Members>
   ParamTable::Ref add_output_path(const std::string& key, const std::string& doc, Members... members) {
     add_path_reader(members...);
+    return table_.add_output_path(key, settings_detail::member(defaults_, members...), doc);
+  }
+
+  /// A file to be written (a std::string member), kept as written: for a module that places a
+  /// relative path itself (a sink, in the run's output folder).
+  template <class... Members>
+  ParamTable::Ref add_output_path_as_written(const std::string& key, const std::string& doc, Members... members) {
+    bind_default(members...);
+    readers_.push_back(
+        [members...](const Config& node, S& out) { settings_detail::member(out, members...) = node.as<std::string>(); });
     return table_.add_output_path(key, settings_detail::member(defaults_, members...), doc);
   }
 
