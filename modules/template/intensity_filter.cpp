@@ -3,15 +3,20 @@
 //
 // A module is a class deriving from one interface of the SDK (here tether::Preprocessor, see
 // tether/preprocessor.hpp), with
-//  - a static parameters() table: every key, its default, unit and range. The pipeline checks
-//    a user's YAML against it (`tether check` names the file, line and key of a mistake) and
-//    fills in the defaults before configure() sees it;
-//  - configure(): reads the checked parameters; returns an error Status for what the table
-//    cannot express (one key against another);
+//  - a settings struct: one member per parameter, its default as the member initializer;
+//  - a SettingsTable of that struct (tether/settings_table.hpp), built once: each entry names the
+//    key, unit, doc and range of one parameter and the member it fills; the default comes from
+//    the struct. The static parameters() returns its ParamTable: the pipeline checks a user's
+//    YAML against it (`tether check` names the file, line and key of a mistake) and `tether
+//    modules` prints it;
+//  - configure(): settings_table().read(params, s) checks the section against the same table
+//    and fills every member (no params.get<> by hand, no range checks the table already has);
+//    then it returns an error Status for what the table cannot express (one key against another);
 //  - the interface's work function, here process(): in place, on the pipeline thread.
 // TETHER_MODULE at the end exports it under a name, version and one-line description.
 #include <tether/log.hpp>
 #include <tether/preprocessor.hpp>
+#include <tether/settings_table.hpp>
 
 #include <cstddef>
 
@@ -19,21 +24,36 @@ namespace {
 
 using tether::Status;
 
+/// Parameters of preprocess/intensity_filter: each default is written here, and only here.
+struct IntensityFilterSettings {
+  double min_intensity = 0.0;  ///< points with a lower intensity are dropped
+  double max_intensity = 1e9;  ///< points with a higher intensity are dropped
+};
+
 class IntensityFilter : public tether::Preprocessor {
  public:
-  static tether::ParamTable parameters() {
-    tether::ParamTable t;
-    t.add_double("min_intensity", 0.0, "", "points with a lower intensity are dropped").range(-1e9, 1e9);
-    t.add_double("max_intensity", 1e9, "", "points with a higher intensity are dropped").range(-1e9, 1e9);
-    return t;
+  // The parameters, each bound to the member it fills. Built once (a function-local static).
+  static const tether::SettingsTable<IntensityFilterSettings>& settings_table() {
+    using S = IntensityFilterSettings;
+    static const tether::SettingsTable<S> table = [] {
+      tether::SettingsTable<S> t;
+      t.add("min_intensity", "", "points with a lower intensity are dropped", &S::min_intensity).range(-1e9, 1e9);
+      t.add("max_intensity", "", "points with a higher intensity are dropped", &S::max_intensity).range(-1e9, 1e9);
+      return t;
+    }();
+    return table;
   }
 
+  static tether::ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const tether::Config& params, const tether::ModuleContext&) override {
-    min_ = params.get<double>("min_intensity");
-    max_ = params.get<double>("max_intensity");
-    if (min_ > max_) {
-      return Status::error(Status::Code::kInvalidArgument,
-                           "min_intensity " + std::to_string(min_) + " is above max_intensity " + std::to_string(max_));
+    // Unknown keys, types and ranges: checked by the table, with the file, line and key.
+    if (Status read = settings_table().read(params, s_); !read) return read;
+    // What the table cannot express: one key against another.
+    if (s_.min_intensity > s_.max_intensity) {
+      return Status::error(Status::Code::kInvalidArgument, params["min_intensity"].location().to_string() + ": min_intensity " +
+                                                               std::to_string(s_.min_intensity) + " is above max_intensity " +
+                                                               std::to_string(s_.max_intensity));
     }
     return Status::ok();
   }
@@ -49,7 +69,7 @@ class IntensityFilter : public tether::Preprocessor {
     std::size_t kept = 0;
     for (std::size_t i = 0; i < cloud.size(); ++i) {
       const float v = cloud.intensities[i];
-      if (v < min_ || v > max_) continue;
+      if (v < s_.min_intensity || v > s_.max_intensity) continue;
       cloud.points[kept] = cloud.points[i];
       cloud.intensities[kept] = v;
       if (cloud.has_times()) cloud.times[kept] = cloud.times[i];
@@ -64,7 +84,7 @@ class IntensityFilter : public tether::Preprocessor {
   }
 
  private:
-  double min_ = 0.0, max_ = 1e9;
+  IntensityFilterSettings s_;
   bool warned_ = false;
 };
 

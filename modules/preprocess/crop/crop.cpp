@@ -1,5 +1,6 @@
 // preprocess/crop: keeps points by range from the IMU origin and, optionally, by an axis-aligned box.
 #include <tether/preprocessor.hpp>
+#include <tether/settings_table.hpp>
 
 #include <limits>
 
@@ -17,27 +18,24 @@ struct CropSettings {
 
 class Crop : public Preprocessor {
  public:
-  static ParamTable parameters() {
-    const CropSettings d;
-    ParamTable t;
-    t.add_double("min_range", d.min_range, "m", "drop points closer than this to the IMU origin").at_least(0.0);
-    t.add_double("max_range", d.max_range, "m", "drop points farther than this").at_least(0.0);
-    t.add_enum("box", d.box, {"none", "keep_inside", "remove_inside"}, "what to do with the box");
-    t.add_double_list("box_min", d.box_min, "m", "box corner [x, y, z] in the IMU frame").size(3);
-    t.add_double_list("box_max", d.box_max, "m", "box corner [x, y, z] in the IMU frame").size(3);
-    return t;
+  static const SettingsTable<CropSettings>& settings_table() {
+    using S = CropSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add("min_range", "m", "drop points closer than this to the IMU origin", &S::min_range).at_least(0.0);
+      t.add("max_range", "m", "drop points farther than this", &S::max_range).at_least(0.0);
+      t.add_enum("box", {"none", "keep_inside", "remove_inside"}, "what to do with the box", &S::box);
+      t.add("box_min", "m", "box corner [x, y, z] in the IMU frame", &S::box_min).size(3);
+      t.add("box_max", "m", "box corner [x, y, z] in the IMU frame", &S::box_max).size(3);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext&) override {
-    try {
-      s_.min_range = params.get<double>("min_range");
-      s_.max_range = params.get<double>("max_range");
-      s_.box = params.get<std::string>("box");
-      s_.box_min = params.get<std::vector<double>>("box_min");
-      s_.box_max = params.get<std::vector<double>>("box_max");
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
     if (s_.max_range <= s_.min_range) {
       return Status::error(Status::Code::kInvalidArgument,
                            params["max_range"].location().to_string() + ": must be larger than min_range");

@@ -28,6 +28,7 @@
 
 #include <tether/log.hpp>
 #include <tether/preprocessor.hpp>
+#include <tether/settings_table.hpp>
 
 #include <omp.h>
 
@@ -66,40 +67,30 @@ std::string seconds(double t, int digits = 6) {
 
 class Deskew : public Preprocessor {
  public:
-  static ParamTable parameters() {
-    const DeskewSettings d;
-    ParamTable t;
-    t.add_enum("reference", d.reference, {"start", "end", "offset"},
-               "time the points are moved to: earliest point, latest point, or stamp + offset");
-    t.add_double("offset", d.offset, "s", "reference time relative to the incoming stamp (reference: offset)").range(-1.0, 1.0);
-    t.add_double("max_extrapolation", d.max_extrapolation, "s",
-                 "points this far outside the motion prediction continue its end motion (warned); farther refuses the frame")
-        .range(0.0, 1.0);
-    t.add_enum("before_init", d.before_init, {"gyro", "skip"},
-               "without a state estimate (gyro-only prediction): deskew rotation only, or pass through");
-    t.add_double("time_step", d.time_step, "s", "pose table step, interpolated per point; 0 = exact query per point")
-        .range(0.0, 0.01);
-    return t;
+  static const SettingsTable<DeskewSettings>& settings_table() {
+    using S = DeskewSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add_enum("reference", {"start", "end", "offset"},
+                 "time the points are moved to: earliest point, latest point, or stamp + offset", &S::reference);
+      t.add("offset", "s", "reference time relative to the incoming stamp (reference: offset)", &S::offset).range(-1.0, 1.0);
+      t.add("max_extrapolation", "s",
+            "points this far outside the motion prediction continue its end motion (warned); farther refuses the frame",
+            &S::max_extrapolation)
+          .range(0.0, 1.0);
+      t.add_enum("before_init", {"gyro", "skip"},
+                 "without a state estimate (gyro-only prediction): deskew rotation only, or pass through", &S::before_init);
+      t.add("time_step", "s", "pose table step, interpolated per point; 0 = exact query per point", &S::time_step)
+          .range(0.0, 0.01);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext& context) override {
-    try {
-      s_.reference = params.get<std::string>("reference");
-      s_.offset = params.get<double>("offset");
-      s_.max_extrapolation = params.get<double>("max_extrapolation");
-      s_.before_init = params.get<std::string>("before_init");
-      s_.time_step = params.get<double>("time_step");
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
-    if (s_.reference != "start" && s_.reference != "end" && s_.reference != "offset") {
-      return Status::error(Status::Code::kInvalidArgument, params["reference"].location().to_string() +
-                                                               ": must be start, end or offset, got '" + s_.reference + "'");
-    }
-    if (s_.before_init != "gyro" && s_.before_init != "skip") {
-      return Status::error(Status::Code::kInvalidArgument,
-                           params["before_init"].location().to_string() + ": must be gyro or skip, got '" + s_.before_init + "'");
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
     s_.num_threads = std::max(1, context.num_threads);
     name_ = context.instance_name.empty() ? "deskew" : context.instance_name;
     return Status::ok();

@@ -3,6 +3,7 @@
 // One pass with an open-addressing hash table keyed by the packed voxel coordinates: O(n), no
 // sort, output in the order voxels are first seen (deterministic for a given input).
 #include <tether/preprocessor.hpp>
+#include <tether/settings_table.hpp>
 
 #include <cmath>
 #include <cstdint>
@@ -31,21 +32,21 @@ struct Accumulator {
 
 class VoxelGrid : public Preprocessor {
  public:
-  static ParamTable parameters() {
-    const VoxelGridSettings d;
-    ParamTable t;
-    t.add_double("leaf", d.leaf, "m", "voxel edge length").range(1e-3, 100.0);
-    t.add_int("min_points", d.min_points, "", "voxels with fewer points are dropped").range(1, 1000000);
-    return t;
+  static const SettingsTable<VoxelGridSettings>& settings_table() {
+    using S = VoxelGridSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add("leaf", "m", "voxel edge length", &S::leaf).range(1e-3, 100.0);
+      t.add("min_points", "", "voxels with fewer points are dropped", &S::min_points).range(1, 1000000);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext&) override {
-    try {
-      s_.leaf = params.get<double>("leaf");
-      s_.min_points = params.get<int>("min_points");
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
     inv_leaf_ = 1.0 / s_.leaf;
     return Status::ok();
   }
