@@ -14,6 +14,7 @@
 #include <tether/log.hpp>
 #include <tether/point_fields.hpp>
 #include <tether/recorder.hpp>
+#include <tether/settings_table.hpp>
 
 #include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
@@ -44,39 +45,31 @@ struct RosbagRecorderSettings {
 
 class RosbagRecorder : public Recorder {
  public:
-  static ParamTable parameters() {
-    const RosbagRecorderSettings d;
-    ParamTable t;
-    t.add_output_path("path", "", "the bag file to write (.bag)").required();
-    t.add_enum("compression", d.compression, {"none", "bz2", "lz4"}, "chunk compression");
-    t.add_string("points_topic", d.points_topic, "sensor_msgs/PointCloud2 topic of the scans");
-    t.add_string("imu_topic", d.imu_topic, "sensor_msgs/Imu topic");
-    t.add_string("reference_topic", d.reference_topic, "nav_msgs/Odometry topic of the reference poses");
-    t.add_string("tf_static_topic", d.tf_static_topic, "tf2_msgs/TFMessage topic of the extrinsic (\"\": none)");
-    t.add_string("lidar_frame", d.lidar_frame, "frame_id of the scans");
-    t.add_string("imu_frame", d.imu_frame, "frame_id of the IMU samples, child_frame_id of the reference");
-    t.add_string("world_frame", d.world_frame, "frame_id of the reference poses");
-    t.add_enum("point_layout", d.point_layout, {"compact", "ouster", "velodyne"},
-               "the scans' point fields: compact (tether's, exact), or the ROS Ouster or Velodyne driver's");
-    return t;
+  static const SettingsTable<RosbagRecorderSettings>& settings_table() {
+    using S = RosbagRecorderSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add_output_path("path", "the bag file to write (.bag)", &S::path).required();
+      t.add_enum("compression", {"none", "bz2", "lz4"}, "chunk compression", &S::compression);
+      t.add("points_topic", "", "sensor_msgs/PointCloud2 topic of the scans", &S::points_topic);
+      t.add("imu_topic", "", "sensor_msgs/Imu topic", &S::imu_topic);
+      t.add("reference_topic", "", "nav_msgs/Odometry topic of the reference poses", &S::reference_topic);
+      t.add("tf_static_topic", "", "tf2_msgs/TFMessage topic of the extrinsic (\"\": none)", &S::tf_static_topic);
+      t.add("lidar_frame", "", "frame_id of the scans", &S::lidar_frame);
+      t.add("imu_frame", "", "frame_id of the IMU samples, child_frame_id of the reference", &S::imu_frame);
+      t.add("world_frame", "", "frame_id of the reference poses", &S::world_frame);
+      t.add_enum("point_layout", {"compact", "ouster", "velodyne"},
+                 "the scans' point fields: compact (tether's, exact), or the ROS Ouster or Velodyne driver's", &S::point_layout);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext&) override {
-    try {
-      s_.path = params.resolve_path(params.get<std::string>("path"));
-      s_.compression = params.get<std::string>("compression");
-      s_.points_topic = params.get<std::string>("points_topic");
-      s_.imu_topic = params.get<std::string>("imu_topic");
-      s_.reference_topic = params.get<std::string>("reference_topic");
-      s_.tf_static_topic = params.get_or<std::string>("tf_static_topic", "");
-      s_.lidar_frame = params.get<std::string>("lidar_frame");
-      s_.imu_frame = params.get<std::string>("imu_frame");
-      s_.world_frame = params.get<std::string>("world_frame");
-      s_.point_layout = params.get<std::string>("point_layout");
-      layout_ = *point_layout_named(s_.point_layout);
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
+    layout_ = *point_layout_named(s_.point_layout);  // one of the table's choices
     return Status::ok();
   }
 

@@ -2,14 +2,15 @@
 // rosbag2 default since Iron), without ROS 2: CDR messages as rmw serializes them, with their
 // ros2msg schemas, so that Foxglove, `ros2 bag` and source/rosbag2 all read it. The layout is
 // recorder/rosbag's: PointCloud2 scans in `point_layout` (compact: a float32 `time` field in
-// seconds from the header stamp; or the ROS Ouster or Velodyne driver's point), Imu samples without orientation, Odometry reference poses, and the extrinsic as a TFMessage on
-// /tf_static (imu_frame -> lidar_frame). Stamps have whole nanoseconds.
+// seconds from the header stamp; or the ROS Ouster or Velodyne driver's point), Imu samples without orientation, Odometry
+// reference poses, and the extrinsic as a TFMessage on /tf_static (imu_frame -> lidar_frame). Stamps have whole nanoseconds.
 #include "mcap_writer.hpp"
 
 #include <tether/dataset_writer.hpp>
 #include <tether/log.hpp>
 #include <tether/point_fields.hpp>
 #include <tether/recorder.hpp>
+#include <tether/settings_table.hpp>
 
 #include <cmath>
 #include <cstring>
@@ -120,41 +121,32 @@ struct Rosbag2RecorderSettings {
 
 class Rosbag2Recorder : public Recorder {
  public:
-  static ParamTable parameters() {
-    const Rosbag2RecorderSettings d;
-    ParamTable t;
-    t.add_output_path("path", "", "the MCAP file to write (.mcap)").required();
-    t.add_enum("compression", d.compression, {"none", "zstd", "lz4"}, "chunk compression");
-    t.add_double("chunk_mib", d.chunk_mib, "MiB", "uncompressed size at which a chunk is closed").range(0.01, 1024.0);
-    t.add_string("points_topic", d.points_topic, "sensor_msgs/msg/PointCloud2 topic of the scans");
-    t.add_string("imu_topic", d.imu_topic, "sensor_msgs/msg/Imu topic");
-    t.add_string("reference_topic", d.reference_topic, "nav_msgs/msg/Odometry topic of the reference poses");
-    t.add_string("tf_static_topic", d.tf_static_topic, "tf2_msgs/msg/TFMessage topic of the extrinsic (\"\": none)");
-    t.add_string("lidar_frame", d.lidar_frame, "frame_id of the scans");
-    t.add_string("imu_frame", d.imu_frame, "frame_id of the IMU samples, child_frame_id of the reference");
-    t.add_string("world_frame", d.world_frame, "frame_id of the reference poses");
-    t.add_enum("point_layout", d.point_layout, {"compact", "ouster", "velodyne"},
-               "the scans' point fields: compact (tether's, exact), or the ROS Ouster or Velodyne driver's");
-    return t;
+  static const SettingsTable<Rosbag2RecorderSettings>& settings_table() {
+    using S = Rosbag2RecorderSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add_output_path("path", "the MCAP file to write (.mcap)", &S::path).required();
+      t.add_enum("compression", {"none", "zstd", "lz4"}, "chunk compression", &S::compression);
+      t.add("chunk_mib", "MiB", "uncompressed size at which a chunk is closed", &S::chunk_mib).range(0.01, 1024.0);
+      t.add("points_topic", "", "sensor_msgs/msg/PointCloud2 topic of the scans", &S::points_topic);
+      t.add("imu_topic", "", "sensor_msgs/msg/Imu topic", &S::imu_topic);
+      t.add("reference_topic", "", "nav_msgs/msg/Odometry topic of the reference poses", &S::reference_topic);
+      t.add("tf_static_topic", "", "tf2_msgs/msg/TFMessage topic of the extrinsic (\"\": none)", &S::tf_static_topic);
+      t.add("lidar_frame", "", "frame_id of the scans", &S::lidar_frame);
+      t.add("imu_frame", "", "frame_id of the IMU samples, child_frame_id of the reference", &S::imu_frame);
+      t.add("world_frame", "", "frame_id of the reference poses", &S::world_frame);
+      t.add_enum("point_layout", {"compact", "ouster", "velodyne"},
+                 "the scans' point fields: compact (tether's, exact), or the ROS Ouster or Velodyne driver's", &S::point_layout);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext&) override {
-    try {
-      s_.path = params.resolve_path(params.get<std::string>("path"));
-      s_.compression = params.get<std::string>("compression");
-      s_.chunk_mib = params.get<double>("chunk_mib");
-      s_.points_topic = params.get<std::string>("points_topic");
-      s_.imu_topic = params.get<std::string>("imu_topic");
-      s_.reference_topic = params.get<std::string>("reference_topic");
-      s_.tf_static_topic = params.get_or<std::string>("tf_static_topic", "");
-      s_.lidar_frame = params.get<std::string>("lidar_frame");
-      s_.imu_frame = params.get<std::string>("imu_frame");
-      s_.world_frame = params.get<std::string>("world_frame");
-      s_.point_layout = params.get<std::string>("point_layout");
-      layout_ = *point_layout_named(s_.point_layout);
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
+    layout_ = *point_layout_named(s_.point_layout);  // one of the table's choices
     return Status::ok();
   }
 

@@ -15,6 +15,7 @@
 // to the kernel as soon as it is made (tether/line_file.hpp), as sink/trajectory does.
 #include <tether/line_file.hpp>
 #include <tether/log.hpp>
+#include <tether/settings_table.hpp>
 #include <tether/sink.hpp>
 
 #include <nlohmann/json.hpp>
@@ -38,27 +39,28 @@ struct JsonlSettings {
 
 class JsonlSink : public Sink {
  public:
-  static ParamTable parameters() {
-    const JsonlSettings d;
-    ParamTable t;
-    t.add_output_path("path", d.path, "output file (\"-\": stdout); relative paths go into the run's output folder");
-    t.add_string("udp", d.udp, "host:port to send each frame to as one UDP datagram, instead of the file (\"\": none)");
-    t.add_bool("include_initializing", d.include_initializing, "also write frames that have no pose yet");
-    return t;
+  static const SettingsTable<JsonlSettings>& settings_table() {
+    using S = JsonlSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      // Relative to the run's output folder (LineFile::create), not to the pipeline file.
+      t.add_output_path_as_written("path", "output file (\"-\": stdout); relative paths go into the run's output folder",
+                                   &S::path);
+      t.add("udp", "", "host:port to send each frame to as one UDP datagram, instead of the file (\"\": none)", &S::udp);
+      t.add("include_initializing", "", "also write frames that have no pose yet", &S::include_initializing);
+      return t;
+    }();
+    return table;
   }
+
+  static ParamTable parameters() { return settings_table().table(); }
 
   ~JsonlSink() override {
     if (socket_ >= 0) ::close(socket_);
   }
 
   Status configure(const Config& params, const ModuleContext& context) override {
-    try {
-      s_.path = params.get<std::string>("path");
-      s_.udp = params.get_or<std::string>("udp", "");
-      s_.include_initializing = params.get<bool>("include_initializing");
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
     if (!s_.udp.empty()) return open_udp();
     auto file = LineFile::create(s_.path, context.output_dir);
     if (!file) return file.status();

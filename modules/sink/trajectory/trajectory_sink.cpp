@@ -7,6 +7,7 @@
 // survives a power loss, at a cost per frame).
 #include <tether/io.hpp>
 #include <tether/line_file.hpp>
+#include <tether/settings_table.hpp>
 #include <tether/sink.hpp>
 
 #include <cstdio>
@@ -24,26 +25,26 @@ struct TrajectorySettings {
 
 class TrajectorySink : public Sink {
  public:
-  static ParamTable parameters() {
-    const TrajectorySettings d;
-    ParamTable t;
-    t.add_output_path("path", d.path, "output file; relative paths go into the run's output folder (--out)");
-    t.add_enum("format", d.format, {"tum", "kitti", "states"},
-               "TUM: stamp x y z qx qy qz qw; KITTI: 3x4 matrix rows; states: CSV of pose, velocity, biases and status");
-    t.add_bool("include_initializing", d.include_initializing, "also write frames that have no pose yet");
-    t.add_bool("fsync", d.fsync, "fsync after every line (survives power loss; slower)");
-    return t;
+  static const SettingsTable<TrajectorySettings>& settings_table() {
+    using S = TrajectorySettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      // Relative to the run's output folder (LineFile::create), not to the pipeline file.
+      t.add_output_path_as_written("path", "output file; relative paths go into the run's output folder (--out)", &S::path);
+      t.add_enum("format", {"tum", "kitti", "states"},
+                 "TUM: stamp x y z qx qy qz qw; KITTI: 3x4 matrix rows; states: CSV of pose, velocity, biases and status",
+                 &S::format);
+      t.add("include_initializing", "", "also write frames that have no pose yet", &S::include_initializing);
+      t.add("fsync", "", "fsync after every line (survives power loss; slower)", &S::fsync);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext& context) override {
-    try {
-      s_.path = params.get<std::string>("path");
-      s_.format = params.get<std::string>("format");
-      s_.include_initializing = params.get<bool>("include_initializing");
-      s_.fsync = params.get<bool>("fsync");
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
     auto file = LineFile::create(s_.path, context.output_dir);
     if (!file) return file.status();
     file_ = std::move(*file);
