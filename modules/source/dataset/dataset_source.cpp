@@ -3,6 +3,7 @@
 #include <tether/io.hpp>
 #include <tether/log.hpp>
 #include <tether/pose_config.hpp>
+#include <tether/settings_table.hpp>
 #include <tether/source.hpp>
 
 #include <fnmatch.h>
@@ -53,46 +54,34 @@ bool stamp_from_name(const fs::path& p, double& stamp) {
 
 class DatasetSource : public Source {
  public:
-  static ParamTable parameters() {
-    const DatasetSettings d;
-    ParamTable t;
-    t.add_input_path("path", "", "the dataset folder").required();
-    t.add_string("scans", d.scans,
-                 "scan files: a subfolder of `path`, or a glob in it such as \"frame_*.pcd\" (.pcd, .ply, .bin)");
-    t.add_string("stamps", d.stamps,
-                 "file with one scan stamp [s] per line; default <scans>/stamps.txt, else numeric file names");
-    t.add_double("first_stamp", d.first_stamp, "s", "stamp of the first scan when the stamps come from scan_period");
-    t.add_double("scan_period", d.scan_period, "s", "time between scans when there are no stamps").range(1e-4, 100.0);
-    t.add_string("imu", d.imu, "IMU file in `path` (\"\" for none)");
-    t.add_double_list("imu_columns", {0, 1, 2, 3, 4, 5, 6}, "", "columns of stamp ax ay az gx gy gz in the IMU file")
-        .size(7)
-        .at_least(0);
-    t.add_enum("imu_stamp_unit", d.imu_stamp_unit, {"s", "ms", "us", "ns"}, "unit of the IMU stamps");
-    t.add_enum("acc_unit", d.acc_unit, {"m/s2", "g"}, "unit of the accelerometer columns");
-    t.add_enum("gyro_unit", d.gyro_unit, {"rad/s", "deg/s"}, "unit of the gyro columns");
-    t.add_string("groundtruth", d.groundtruth, "reference trajectory in `path`, TUM format (\"\" for none)");
-    t.add_enum("point_time", d.point_time, {"auto", "relative", "absolute"},
-               "per-point times in the files: relative to the scan stamp, absolute, or auto-detect");
-    return t;
+  static const SettingsTable<DatasetSettings>& settings_table() {
+    using S = DatasetSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add_input_path("path", "the dataset folder", &S::path).required();
+      t.add("scans", "", "scan files: a subfolder of `path`, or a glob in it such as \"frame_*.pcd\" (.pcd, .ply, .bin)",
+            &S::scans);
+      t.add("stamps", "", "file with one scan stamp [s] per line; default <scans>/stamps.txt, else numeric file names",
+            &S::stamps);
+      t.add("first_stamp", "s", "stamp of the first scan when the stamps come from scan_period", &S::first_stamp);
+      t.add("scan_period", "s", "time between scans when there are no stamps", &S::scan_period).range(1e-4, 100.0);
+      t.add("imu", "", "IMU file in `path` (\"\" for none)", &S::imu);
+      t.add("imu_columns", "", "columns of stamp ax ay az gx gy gz in the IMU file", &S::imu_columns).size(7).at_least(0);
+      t.add_enum("imu_stamp_unit", {"s", "ms", "us", "ns"}, "unit of the IMU stamps", &S::imu_stamp_unit);
+      t.add_enum("acc_unit", {"m/s2", "g"}, "unit of the accelerometer columns", &S::acc_unit);
+      t.add_enum("gyro_unit", {"rad/s", "deg/s"}, "unit of the gyro columns", &S::gyro_unit);
+      t.add("groundtruth", "", "reference trajectory in `path`, TUM format (\"\" for none)", &S::groundtruth);
+      t.add_enum("point_time", {"auto", "relative", "absolute"},
+                 "per-point times in the files: relative to the scan stamp, absolute, or auto-detect", &S::point_time);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext&) override {
-    try {
-      s_.path = params.resolve_path(params.get<std::string>("path"));
-      s_.scans = params.get<std::string>("scans");
-      s_.stamps = params.get_or<std::string>("stamps", "");
-      s_.first_stamp = params.get<double>("first_stamp");
-      s_.scan_period = params.get<double>("scan_period");
-      s_.imu = params.get_or<std::string>("imu", "");
-      s_.imu_columns = params.get<std::vector<int>>("imu_columns");
-      s_.imu_stamp_unit = params.get<std::string>("imu_stamp_unit");
-      s_.acc_unit = params.get<std::string>("acc_unit");
-      s_.gyro_unit = params.get<std::string>("gyro_unit");
-      s_.groundtruth = params.get_or<std::string>("groundtruth", "");
-      s_.point_time = params.get<std::string>("point_time");
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
     std::error_code ec;
     if (!fs::is_directory(s_.path, ec)) return Status::error(Status::Code::kNotFound, s_.path + ": not a folder (or unreadable)");
 

@@ -19,6 +19,7 @@
 
 #include <tether/log.hpp>
 #include <tether/recorded_topics.hpp>
+#include <tether/settings_table.hpp>
 #include <tether/source.hpp>
 
 #include <cmath>
@@ -53,52 +54,46 @@ Isometry3 isometry_mm(const Eigen::Matrix4d& T) {
 
 class OusterSource : public Source {
  public:
-  static ParamTable parameters() {
-    const OusterSettings d;
-    ParamTable t;
-    t.add_input_path("pcap", "", "the capture: pcap or pcapng of the sensor's UDP packets").required();
-    t.add_input_path("metadata", "",
-                     "the sensor metadata JSON; default: the pcap's name with .json, else the .json beside it whose name "
-                     "starts the pcap's name, else the only .json beside it");
-    t.add_int("lidar_port", d.lidar_port, "", "UDP port of the lidar packets (0: the metadata's udp_port_lidar, else by size)")
-        .range(0, 65535);
-    t.add_int("imu_port", d.imu_port, "",
-              "UDP port of the IMU packets (0: the metadata's udp_port_imu, else by size; -1: ignore the IMU)")
-        .range(-1, 65535);
-    t.add_double("start", d.start, "s", "skip this much after the capture's first packet (sensor clock)").at_least(0.0);
-    t.add_double("duration", d.duration, "s", "read this much from `start` (0: to the end)").at_least(0.0);
-    t.add_enum("frame", d.frame, {"sensor", "lidar"},
-               "frame of the points: the Ouster sensor frame (the SDK's XYZ) or its lidar frame (before "
-               "lidar_to_sensor_transform); T_imu_lidar follows");
-    t.add_enum("intensity", d.intensity, {"reflectivity", "signal", "near_ir", "none"},
-               "channel for the points' intensity (signal: not in RNG15_RFL8_NIR8)");
-    t.add_enum("returns", d.returns, {"first", "second", "both"}, "which returns of a dual-return profile make points");
-    t.add_bool("complete_only", d.complete_only,
-               "drop frames that miss columns of the column_window (a capture's first and last often do)");
-    t.add_enum("imu_stamp", d.imu_stamp, {"gyro", "accel"}, "IMU packet time that stamps the sample (both the lidar's clock)");
-    t.add_double("reorder_window", d.reorder_window, "s",
-                 "how far scans (stamped at their first column, complete at their last) may run behind IMU samples")
-        .range(0.0, 60.0);
-    return t;
+  static const SettingsTable<OusterSettings>& settings_table() {
+    using S = OusterSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add_input_path("pcap", "the capture: pcap or pcapng of the sensor's UDP packets", &S::pcap).required();
+      t.add_input_path("metadata",
+                       "the sensor metadata JSON; default: the pcap's name with .json, else the .json beside it whose name "
+                       "starts the pcap's name, else the only .json beside it",
+                       &S::metadata);
+      t.add("lidar_port", "", "UDP port of the lidar packets (0: the metadata's udp_port_lidar, else by size)", &S::lidar_port)
+          .range(0, 65535);
+      t.add("imu_port", "", "UDP port of the IMU packets (0: the metadata's udp_port_imu, else by size; -1: ignore the IMU)",
+            &S::imu_port)
+          .range(-1, 65535);
+      t.add("start", "s", "skip this much after the capture's first packet (sensor clock)", &S::start).at_least(0.0);
+      t.add("duration", "s", "read this much from `start` (0: to the end)", &S::duration).at_least(0.0);
+      t.add_enum("frame", {"sensor", "lidar"},
+                 "frame of the points: the Ouster sensor frame (the SDK's XYZ) or its lidar frame (before "
+                 "lidar_to_sensor_transform); T_imu_lidar follows",
+                 &S::frame);
+      t.add_enum("intensity", {"reflectivity", "signal", "near_ir", "none"},
+                 "channel for the points' intensity (signal: not in RNG15_RFL8_NIR8)", &S::intensity);
+      t.add_enum("returns", {"first", "second", "both"}, "which returns of a dual-return profile make points", &S::returns);
+      t.add("complete_only", "", "drop frames that miss columns of the column_window (a capture's first and last often do)",
+            &S::complete_only);
+      t.add_enum("imu_stamp", {"gyro", "accel"}, "IMU packet time that stamps the sample (both the lidar's clock)",
+                 &S::imu_stamp);
+      t.add("reorder_window", "s",
+            "how far scans (stamped at their first column, complete at their last) may run behind IMU samples",
+            &S::reorder_window)
+          .range(0.0, 60.0);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext&) override {
-    try {
-      s_.pcap = params.resolve_path(params.get<std::string>("pcap"));
-      s_.metadata = params.resolve_path(params.get_or<std::string>("metadata", ""));
-      s_.lidar_port = params.get<int>("lidar_port");
-      s_.imu_port = params.get<int>("imu_port");
-      s_.start = params.get<double>("start");
-      s_.duration = params.get<double>("duration");
-      s_.frame = params.get<std::string>("frame");
-      s_.intensity = params.get<std::string>("intensity");
-      s_.returns = params.get<std::string>("returns");
-      s_.complete_only = params.get<bool>("complete_only");
-      s_.imu_stamp = params.get<std::string>("imu_stamp");
-      s_.reorder_window = params.get<double>("reorder_window");
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
     if (s_.metadata.empty()) {
       auto found = find_metadata_for(s_.pcap);
       if (!found) return found.status();

@@ -23,6 +23,7 @@
 #include <tether/log.hpp>
 #include <tether/point_fields.hpp>
 #include <tether/recorded_topics.hpp>
+#include <tether/settings_table.hpp>
 #include <tether/source.hpp>
 
 #include <algorithm>
@@ -76,51 +77,44 @@ bool is_a(const ros1::Connection& c, const ros1::MessageType& type) { return ros
 
 class RosbagSource : public Source {
  public:
-  static ParamTable parameters() {
-    const RosbagSettings d;
-    ParamTable t;
-    t.add_input_path("path", "", "ROS 1 bag (.bag, format 2.0; uncompressed, bz2 or lz4 chunks)").required();
-    t.add_string("points_topic", d.points_topic, "sensor_msgs/PointCloud2 topic (\"\": the bag's only one)");
-    t.add_string("imu_topic", d.imu_topic, "sensor_msgs/Imu topic (\"\": the bag's only one; none: no IMU)");
-    t.add_string("reference_topic", d.reference_topic,
-                 "optional nav_msgs/Odometry, geometry_msgs/PoseStamped or tf2_msgs/TFMessage (/tf) topic: the reference "
-                 "pose in the world");
-    t.add_string("reference_frame", d.reference_frame,
-                 "with a tf2_msgs/TFMessage reference_topic: the child frame whose pose is the reference (base_link, say)");
-    t.add_string("tf_static_topic", d.tf_static_topic,
-                 "tf2_msgs/TFMessage topic whose transforms give the IMU-to-lidar extrinsic (\"\": none)");
-    t.add_double("start", d.start, "s", "skip this much after the bag's first message").at_least(0.0);
-    t.add_double("duration", d.duration, "s", "read this much from `start` (0: to the end)").at_least(0.0);
-    t.add_string("point_time", d.point_time,
-                 "per-point time field: auto (t, time, offset_time, timestamp, time_offset), none, or a field name");
-    t.add_enum("stamp_at", d.stamp_at, {"auto", "start", "end"},
-               "what a cloud's header stamp marks when its time field is relative: the sweep's start (auto) or end "
-               "(the ROS 1 Velodyne driver)");
-    t.add_enum("acc_unit", d.acc_unit, {"auto", "m/s2", "g"},
-               "accelerometer unit; auto: g when the first samples' magnitude is about 1");
-    t.add_double("reorder_window", d.reorder_window, "s", "how far header stamps may run out of order between topics")
-        .range(0.0, 60.0);
-    return t;
+  static const SettingsTable<RosbagSettings>& settings_table() {
+    using S = RosbagSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add_input_path("path", "ROS 1 bag (.bag, format 2.0; uncompressed, bz2 or lz4 chunks)", &S::path).required();
+      t.add("points_topic", "", "sensor_msgs/PointCloud2 topic (\"\": the bag's only one)", &S::points_topic);
+      t.add("imu_topic", "", "sensor_msgs/Imu topic (\"\": the bag's only one; none: no IMU)", &S::imu_topic);
+      t.add("reference_topic", "",
+            "optional nav_msgs/Odometry, geometry_msgs/PoseStamped or tf2_msgs/TFMessage (/tf) topic: the reference "
+            "pose in the world",
+            &S::reference_topic);
+      t.add("reference_frame", "",
+            "with a tf2_msgs/TFMessage reference_topic: the child frame whose pose is the reference (base_link, say)",
+            &S::reference_frame);
+      t.add("tf_static_topic", "", "tf2_msgs/TFMessage topic whose transforms give the IMU-to-lidar extrinsic (\"\": none)",
+            &S::tf_static_topic);
+      t.add("start", "s", "skip this much after the bag's first message", &S::start).at_least(0.0);
+      t.add("duration", "s", "read this much from `start` (0: to the end)", &S::duration).at_least(0.0);
+      t.add("point_time", "", "per-point time field: auto (t, time, offset_time, timestamp, time_offset), none, or a field name",
+            &S::point_time);
+      t.add_enum("stamp_at", {"auto", "start", "end"},
+                 "what a cloud's header stamp marks when its time field is relative: the sweep's start (auto) or end "
+                 "(the ROS 1 Velodyne driver)",
+                 &S::stamp_at);
+      t.add_enum("acc_unit", {"auto", "m/s2", "g"}, "accelerometer unit; auto: g when the first samples' magnitude is about 1",
+                 &S::acc_unit);
+      t.add("reorder_window", "s", "how far header stamps may run out of order between topics", &S::reorder_window)
+          .range(0.0, 60.0);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext&) override {
-    try {
-      s_.path = params.resolve_path(params.get<std::string>("path"));
-      s_.points_topic = params.get_or<std::string>("points_topic", "");
-      s_.imu_topic = params.get_or<std::string>("imu_topic", "");
-      s_.reference_topic = params.get_or<std::string>("reference_topic", "");
-      s_.reference_frame = params.get_or<std::string>("reference_frame", "");
-      s_.tf_static_topic = params.get_or<std::string>("tf_static_topic", "");
-      s_.start = params.get<double>("start");
-      s_.duration = params.get<double>("duration");
-      s_.point_time = params.get<std::string>("point_time");
-      s_.stamp_at = params.get<std::string>("stamp_at");
-      s_.acc_unit = params.get<std::string>("acc_unit");
-      s_.reorder_window = params.get<double>("reorder_window");
-      events_ = StampOrderedEvents(s_.reorder_window);
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = settings_table().read(params, s_); !s) return s;
+    events_ = StampOrderedEvents(s_.reorder_window);
     try {
       if (Status s = bag_.open(s_.path); !s) return s;
       warn_left_out(bag_);

@@ -6,6 +6,7 @@
 #include <tether/dataset_writer.hpp>
 #include <tether/io.hpp>
 #include <tether/module.hpp>
+#include <tether/settings_table.hpp>
 #include <tether/source.hpp>
 
 #include <spdlog/spdlog.h>
@@ -36,27 +37,46 @@ std::string yaml_quoted(const std::string& text) {
 
 }  // namespace
 
+/// Parameters of the sim source; `scenario` (any YAML) is read from the section itself.
+struct SimSettings {
+  long long seed = -1;              ///< overrides the scenario's seed (-1: keep it)
+  std::vector<std::string> set;     ///< 'key.path=value' overrides of scenario keys
+  double duration = 0.0;            ///< [s] 0: the scenario's
+  double position_fix_rate = 0.0;   ///< [Hz] 0: no position fixes
+  double position_fix_noise = 0.5;  ///< [m] per axis
+  std::string cache_dir;            ///< relative to the pipeline's folder (ModuleContext::base_dir); "": see the doc
+};
+
 class SimSource : public Source {
  public:
-  static ParamTable parameters() {
-    ParamTable t;
-    t.add_any("scenario",
-              "scenario file (path, or a name in config/scenarios such as outdoor_01), or the scenario itself as a map")
-        .required();
-    t.add_int("seed", -1, "", "overrides the scenario's seed (-1: keep it)").at_least(-1);
-    t.add_string_list("set", {}, "overrides of scenario keys, 'key.path=value' each");
-    t.add_double("duration", 0.0, "s",
-                 "length of the data (0: the scenario's); shorter cuts the route, longer stands still at its end")
-        .at_least(0.0);
-    t.add_double("position_fix_rate", 0.0, "Hz",
-                 "emit noisy ground-truth positions of the IMU as aux measurements of kind 'position' "
-                 "(value [x y z sigma], like a GNSS fix; 0: none), at scan stamps")
-        .range(0.0, 100.0);
-    t.add_double("position_fix_noise", 0.5, "m", "standard deviation of each axis of those positions").range(0.0, 100.0);
-    t.add_string("cache_dir", "",
-                 "folder for map.pcd, scenario.yaml and intervals.csv (default: <output>/<instance>, else a temp folder)");
-    return t;
+  static const SettingsTable<SimSettings>& settings_table() {
+    using S = SimSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add_any("scenario",
+                "scenario file (path, or a name in config/scenarios such as outdoor_01), or the scenario itself as a map")
+          .required();
+      t.add("seed", "", "overrides the scenario's seed (-1: keep it)", &S::seed).at_least(-1);
+      t.add("set", "", "overrides of scenario keys, 'key.path=value' each", &S::set);
+      t.add("duration", "s", "length of the data (0: the scenario's); shorter cuts the route, longer stands still at its end",
+            &S::duration)
+          .at_least(0.0);
+      t.add("position_fix_rate", "Hz",
+            "emit noisy ground-truth positions of the IMU as aux measurements of kind 'position' "
+            "(value [x y z sigma], like a GNSS fix; 0: none), at scan stamps",
+            &S::position_fix_rate)
+          .range(0.0, 100.0);
+      t.add("position_fix_noise", "m", "standard deviation of each axis of those positions", &S::position_fix_noise)
+          .range(0.0, 100.0);
+      t.add("cache_dir", "",
+            "folder for map.pcd, scenario.yaml and intervals.csv (default: <output>/<instance>, else a temp folder)",
+            &S::cache_dir);
+      return t;
+    }();
+    return table;
   }
+
+  static ParamTable parameters() { return settings_table().table(); }
 
   Status configure(const Config& params, const ModuleContext& context) override {
     try {
@@ -119,6 +139,8 @@ class SimSource : public Source {
   }
 
   Status configure_impl(const Config& params, const ModuleContext& context) {
+    SimSettings s;
+    if (Status read = settings_table().read(params, s); !read) return read;
     Config scenario_node;
     const Config spec = params["scenario"];
     if (spec.is_map()) {
@@ -149,7 +171,7 @@ class SimSource : public Source {
       return Status::error(Status::Code::kInvalidArgument,
                            spec.location().to_string() + ": expected a scenario file, a scenario name or a map");
     }
-    for (const std::string& set : params.get_or<std::vector<std::string>>("set", {})) {
+    for (const std::string& set : s.set) {
       const auto parsed = parse_assignment(set);
       if (!parsed) {
         return Status::error(Status::Code::kInvalidArgument,
@@ -157,12 +179,10 @@ class SimSource : public Source {
       }
       scenario_node.set(parsed->first, parsed->second, "<set " + parsed->first + ">");
     }
-    const long long seed = params.get_or<long long>("seed", -1);
-    if (seed >= 0) scenario_node.set("seed", std::to_string(seed), "<seed>");
+    if (s.seed >= 0) scenario_node.set("seed", std::to_string(s.seed), "<seed>");
 
     Scenario scenario = parse_scenario(scenario_node);
-    const double cap = params.get_or<double>("duration", 0.0);
-    if (cap > 0.0) scenario.duration = cap;
+    if (s.duration > 0.0) scenario.duration = s.duration;
     if (!scenario_node.has("seed")) scenario_node.set("seed", std::to_string(scenario.seed), "<seed>");
     // The recorded files as found, so that the scenario written next to the data still finds them.
     const std::string& trajectory_file = scenario.trajectory.recorded.file;
@@ -175,7 +195,7 @@ class SimSource : public Source {
     imu_ = std::make_unique<ImuGenerator>(sim_->scenario(), sim_->trajectory());
 
     // The prior map and the scenario's annotations go to a folder that the pipeline can read.
-    fs::path cache = params.get_or<std::string>("cache_dir", "");
+    fs::path cache = s.cache_dir;
     if (!cache.empty() && cache.is_relative() && !context.base_dir.empty()) cache = fs::path(context.base_dir) / cache;
     if (cache.empty()) {
       if (!context.output_dir.empty()) {
@@ -208,8 +228,8 @@ class SimSource : public Source {
     info_.T_imu_lidar = sim_->scenario().T_imu_lidar;
     info_.duration = sim_->duration();
     info_.num_scans = sim_->num_emitted_scans();
-    const double fix_rate = params.get_or<double>("position_fix_rate", 0.0);
-    fix_noise_ = params.get_or<double>("position_fix_noise", 0.5);
+    const double fix_rate = s.position_fix_rate;
+    fix_noise_ = s.position_fix_noise;
     if (fix_rate > 0.0) {
       const double scan_rate = sim_->duration() > 0.0 ? static_cast<double>(sim_->num_scans()) / sim_->duration() : 10.0;
       fix_every_ = static_cast<std::size_t>(std::max(1.0, std::round(scan_rate / fix_rate)));
