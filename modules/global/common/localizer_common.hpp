@@ -7,6 +7,7 @@
 #include <tether/config.hpp>
 #include <tether/global_localizer.hpp>
 #include <tether/params.hpp>
+#include <tether/settings_table.hpp>
 
 #include <Eigen/Geometry>
 
@@ -125,28 +126,20 @@ struct SearchParams {
   double nms_distance = 2.0;     ///< [m] hypotheses closer than this...
   double nms_yaw_deg = 20.0;     ///< [deg] ...and closer than this in yaw are one
 
-  /// Declares yaw_step, relative_score, min_score, nms.distance and nms.yaw with these defaults;
-  /// `cell` and `axes` name the grid's element and the suppression's axes in the docs.
-  void declare(ParamTable& t, const std::string& cell, const std::string& axes) const {
-    t.add_double("yaw_step", yaw_step_deg, "deg", "yaw resolution; 0 = the farthest point moves one " + cell + " (Hess)")
+  /// Declares yaw_step, relative_score, min_score, nms.distance and nms.yaw in `t`, bound to the
+  /// SearchParams that `outer` (member pointers, outermost first) lead to in S, with its values
+  /// in S's defaults; `cell` and `axes` name the grid's element and the suppression's axes in the docs.
+  template <class S, class... Outer>
+  static void declare(SettingsTable<S>& t, const std::string& cell, const std::string& axes, Outer... outer) {
+    using P = SearchParams;
+    t.add("yaw_step", "deg", "yaw resolution; 0 = the farthest point moves one " + cell + " (Hess)", outer..., &P::yaw_step_deg)
         .range(0.0, 45.0);
-    t.add_double("relative_score", relative_score, "",
-                 "hypotheses after the best score above this fraction of it (prunes the search; 0 = any)")
+    t.add("relative_score", "", "hypotheses after the best score above this fraction of it (prunes the search; 0 = any)",
+          outer..., &P::relative_score)
         .range(0.0, 1.0);
-    t.add_double("min_score", min_score, "", "hypotheses score above this (mean score-grid value, 0..1)").range(0.0, 1.0);
-    t.add_double("nms.distance", nms_distance, "m", "hypotheses closer than this in " + axes + "...").range(0.0, 1000.0);
-    t.add_double("nms.yaw", nms_yaw_deg, "deg", "...and in yaw are one (the better is kept)").range(0.0, 180.0);
-  }
-
-  /// Reads what declare() declared (defaults filled in by the host).
-  static SearchParams read(const Config& params) {
-    SearchParams p;
-    p.yaw_step_deg = params.get<double>("yaw_step");
-    p.relative_score = params.get<double>("relative_score");
-    p.min_score = params.get<double>("min_score");
-    p.nms_distance = params["nms"]["distance"].as<double>();
-    p.nms_yaw_deg = params["nms"]["yaw"].as<double>();
-    return p;
+    t.add("min_score", "", "hypotheses score above this (mean score-grid value, 0..1)", outer..., &P::min_score).range(0.0, 1.0);
+    t.add("nms.distance", "m", "hypotheses closer than this in " + axes + "...", outer..., &P::nms_distance).range(0.0, 1000.0);
+    t.add("nms.yaw", "deg", "...and in yaw are one (the better is kept)", outer..., &P::nms_yaw_deg).range(0.0, 180.0);
   }
 
   /// Into the search driver's settings (radians).

@@ -9,6 +9,7 @@
 
 #include <tether/config.hpp>
 #include <tether/params.hpp>
+#include <tether/settings_table.hpp>
 #include <tether/status.hpp>
 
 #include <spdlog/spdlog.h>
@@ -38,32 +39,22 @@ struct GridSettings {
   SearchParams search;
 
   /// Declares resolution, sigma, depth, max_points, min_points, ground.cell, ground.window and the
-  /// search's parameters, with these values as defaults.
-  void declare(ParamTable& t, const GridWords& words) const {
-    t.add_double("resolution", resolution, "m", words.resolution).range(0.02, 5.0);
-    t.add_double("sigma", sigma, "m", "standard deviation of the score kernel around occupied " + words.cell + "s")
+  /// search's parameters in `t`, bound to the GridSettings member `grid` of S, with its values in
+  /// S's defaults as the defaults.
+  template <class S>
+  static void declare(SettingsTable<S>& t, GridSettings S::*grid, const GridWords& words) {
+    using G = GridSettings;
+    t.add("resolution", "m", words.resolution, grid, &G::resolution).range(0.02, 5.0);
+    t.add("sigma", "m", "standard deviation of the score kernel around occupied " + words.cell + "s", grid, &G::sigma)
         .range(0.01, 5.0);
-    t.add_int("depth", depth, "", "pyramid levels above the grid: root blocks of 2^depth " + words.cell + "s")
+    t.add("depth", "", "pyramid levels above the grid: root blocks of 2^depth " + words.cell + "s", grid, &G::depth)
         .range(1, words.max_depth);
-    t.add_int("max_points", max_points, "", "scan " + words.cell + "s used by the search (regular stride)").range(10, 100000);
-    t.add_int("min_points", min_points, "", words.min_points).range(1, 100000);
-    t.add_double("ground.cell", ground_cell, "m", "cell of the ground estimate").range(0.1, 20.0);
-    t.add_int("ground.window", ground_window, "", "cells on each side searched for the lowest point").range(0, 50);
-    search.declare(t, words.cell, words.axes);
-  }
-
-  /// Reads what declare() declared (defaults filled in by the host).
-  static GridSettings read(const Config& params) {
-    GridSettings s;
-    s.resolution = params.get<double>("resolution");
-    s.sigma = params.get<double>("sigma");
-    s.depth = params.get<int>("depth");
-    s.max_points = params.get<int>("max_points");
-    s.min_points = params.get<int>("min_points");
-    s.ground_cell = params["ground"]["cell"].as<double>();
-    s.ground_window = params["ground"]["window"].as<int>();
-    s.search = SearchParams::read(params);
-    return s;
+    t.add("max_points", "", "scan " + words.cell + "s used by the search (regular stride)", grid, &G::max_points)
+        .range(10, 100000);
+    t.add("min_points", "", words.min_points, grid, &G::min_points).range(1, 100000);
+    t.add("ground.cell", "m", "cell of the ground estimate", grid, &G::ground_cell).range(0.1, 20.0);
+    t.add("ground.window", "", "cells on each side searched for the lowest point", grid, &G::ground_window).range(0, 50);
+    SearchParams::declare(t, words.cell, words.axes, grid, &G::search);
   }
 
   GroundField::Settings ground(bool plane_fallback) const {

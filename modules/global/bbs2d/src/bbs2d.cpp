@@ -33,55 +33,48 @@ struct Bbs2dSettings {
 
 class Bbs2d final : public GlobalLocalizer {
  public:
-  static ParamTable parameters() {
-    const Bbs2dSettings d;
-    ParamTable t;
-    d.grid.declare(
-        t, GridWords{"cell of the 2D occupancy grid", "cell", "x, y", "fewer scan slice cells than this: no hypotheses", 12});
-    t.add_int("sliding_levels", d.sliding_levels, "",
-              "the lowest pyramid levels kept at full resolution (bounds as wide as a node, one read per scan "
-              "cell); the levels above are block levels (twice as wide, one read per block)")
-        .range(0, 12);
-    t.add_enum("slice.reference", "ground", {"ground", "world"},
-               "heights of the slice: above the local ground (map and scan), or world z (scan placed by slice.sensor_z)");
-    t.add_double("slice.min_height", d.slice_min, "m", "lower end of the height slice").range(-1000.0, 1000.0);
-    t.add_double("slice.max_height", d.slice_max, "m", "upper end of the height slice").range(-1000.0, 1000.0);
-    t.add_double("slice.scan_margin", d.scan_margin, "m",
-                 "the scan's slice is the map's narrowed by this at both ends (absorbs ground estimation errors)")
-        .range(0.0, 10.0);
-    t.add_double("slice.sensor_z", d.sensor_z, "m", "reference world: world z of the IMU while the scan was taken")
-        .range(-1000.0, 1000.0);
-    return t;
+  static const SettingsTable<Bbs2dSettings>& settings_table() {
+    using S = Bbs2dSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      GridSettings::declare(
+          t, &S::grid,
+          GridWords{"cell of the 2D occupancy grid", "cell", "x, y", "fewer scan slice cells than this: no hypotheses", 12});
+      t.add("sliding_levels", "",
+            "the lowest pyramid levels kept at full resolution (bounds as wide as a node, one read per scan "
+            "cell); the levels above are block levels (twice as wide, one read per block)",
+            &S::sliding_levels)
+          .range(0, 12);
+      t.add_enum("slice.reference", std::vector<std::pair<std::string, bool>>{{"ground", true}, {"world", false}},
+                 "heights of the slice: above the local ground (map and scan), or world z (scan placed by slice.sensor_z)",
+                 &S::slice_from_ground);
+      t.add("slice.min_height", "m", "lower end of the height slice", &S::slice_min).range(-1000.0, 1000.0);
+      t.add("slice.max_height", "m", "upper end of the height slice", &S::slice_max).range(-1000.0, 1000.0);
+      t.add("slice.scan_margin", "m",
+            "the scan's slice is the map's narrowed by this at both ends (absorbs ground estimation errors)", &S::scan_margin)
+          .range(0.0, 10.0);
+      t.add("slice.sensor_z", "m", "reference world: world z of the IMU while the scan was taken", &S::sensor_z)
+          .range(-1000.0, 1000.0);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext& context) override {
-    try {
-      Bbs2dSettings s;
-      s.grid = GridSettings::read(params);
-      s.sliding_levels = params.get<int>("sliding_levels");
-      if (s.sliding_levels > s.grid.depth) return invalid_param(params["sliding_levels"], "must not exceed depth");
-      const std::string reference = params["slice"]["reference"].as<std::string>();
-      if (reference != "ground" && reference != "world") {
-        return invalid_param(params["slice"]["reference"], "must be ground or world, got '" + reference + "'");
-      }
-      s.slice_from_ground = reference == "ground";
-      s.slice_min = params["slice"]["min_height"].as<double>();
-      s.slice_max = params["slice"]["max_height"].as<double>();
-      s.sensor_z = params["slice"]["sensor_z"].as<double>();
-      s.scan_margin = params["slice"]["scan_margin"].as<double>();
-      if (!(s.slice_max > s.slice_min)) {
-        return invalid_param(params["slice"]["max_height"], "must be above slice.min_height");
-      }
-      if (!(s.slice_max - s.scan_margin > s.slice_min + s.scan_margin)) {
-        return invalid_param(params["slice"]["scan_margin"], "leaves no scan slice: must be below half the slice's height");
-      }
-      if (!(s.grid.resolution > 0.0) || !(s.grid.sigma > 0.0)) return invalid_param(params["resolution"], "must be positive");
-      settings_ = s;
-      num_threads_ = std::max(1, context.num_threads);
-      return Status::ok();
-    } catch (const std::exception& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
+    Bbs2dSettings s;
+    if (Status read = settings_table().read(params, s); !read) return read;
+    if (s.sliding_levels > s.grid.depth) return invalid_param(params["sliding_levels"], "must not exceed depth");
+    if (!(s.slice_max > s.slice_min)) {
+      return invalid_param(params["slice"]["max_height"], "must be above slice.min_height");
     }
+    if (!(s.slice_max - s.scan_margin > s.slice_min + s.scan_margin)) {
+      return invalid_param(params["slice"]["scan_margin"], "leaves no scan slice: must be below half the slice's height");
+    }
+    settings_ = s;
+    num_threads_ = std::max(1, context.num_threads);
+    return Status::ok();
   }
 
   Status set_map(const PointCloud& map, const std::string& cache_path) override {

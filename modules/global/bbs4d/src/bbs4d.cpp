@@ -28,36 +28,35 @@ struct Bbs4dSettings {
 
 class Bbs4d final : public GlobalLocalizer {
  public:
-  static ParamTable parameters() {
-    const Bbs4dSettings d;
-    ParamTable t;
-    d.grid.declare(t, GridWords{"voxel edge of the 3D occupancy", "voxel", "x, y, z",
-                                "fewer structure voxels (above the scan's ground) than this: no hypotheses", 10});
-    t.add_double("structure_height", d.structure_height, "m", "scan voxels this far above the scan's ground are structure")
-        .range(0.0, 10.0);
-    t.add_double("max_floor_fraction", d.max_floor_fraction, "",
-                 "floor voxels (below structure_height) are thinned to at most this fraction of the scan")
-        .range(0.0, 0.95);
-    t.add_double_list("z_window", {}, "m", "world z range [min, max] of the IMU to search; [] = the map's height range");
-    return t;
+  static const SettingsTable<Bbs4dSettings>& settings_table() {
+    using S = Bbs4dSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      GridSettings::declare(t, &S::grid,
+                            GridWords{"voxel edge of the 3D occupancy", "voxel", "x, y, z",
+                                      "fewer structure voxels (above the scan's ground) than this: no hypotheses", 10});
+      t.add("structure_height", "m", "scan voxels this far above the scan's ground are structure", &S::structure_height)
+          .range(0.0, 10.0);
+      t.add("max_floor_fraction", "", "floor voxels (below structure_height) are thinned to at most this fraction of the scan",
+            &S::max_floor_fraction)
+          .range(0.0, 0.95);
+      t.add("z_window", "m", "world z range [min, max] of the IMU to search; [] = the map's height range", &S::z_window);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext& context) override {
-    try {
-      Bbs4dSettings s;
-      s.grid = GridSettings::read(params);
-      s.structure_height = params.get<double>("structure_height");
-      s.max_floor_fraction = params.get<double>("max_floor_fraction");
-      s.z_window = params.get_or<std::vector<double>>("z_window", {});
-      if (!s.z_window.empty() && (s.z_window.size() != 2 || !(s.z_window[1] >= s.z_window[0]))) {
-        return invalid_param(params["z_window"], "expected [] or [min, max] with min <= max");
-      }
-      settings_ = s;
-      num_threads_ = std::max(1, context.num_threads);
-      return Status::ok();
-    } catch (const std::exception& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
+    Bbs4dSettings s;
+    if (Status read = settings_table().read(params, s); !read) return read;
+    if (!s.z_window.empty() && (s.z_window.size() != 2 || !(s.z_window[1] >= s.z_window[0]))) {
+      return invalid_param(params["z_window"], "expected [] or [min, max] with min <= max");
     }
+    settings_ = s;
+    num_threads_ = std::max(1, context.num_threads);
+    return Status::ok();
   }
 
   Status set_map(const PointCloud& map, const std::string& cache_path) override {
