@@ -13,6 +13,7 @@
 // matches no frame once a newer frame has passed it is dropped and counted.
 #include <tether/factor/pose_block.hpp>
 #include <tether/factor_plugin.hpp>
+#include <tether/settings_table.hpp>
 
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/loss_function.h>
@@ -42,6 +43,16 @@ struct PositionResidual {
   Vector3 measured, inverse_sigma, lever;
 };
 
+/// Parameters of factor/position_prior.
+struct PositionPriorSettings {
+  std::string kind = "position";                    ///< aux measurement kind to consume
+  double sigma = 1.0;                               ///< [m] per axis, when the measurement carries none
+  std::vector<double> lever_arm = {0.0, 0.0, 0.0};  ///< [m] antenna position in the IMU frame
+  double max_time_offset = 0.05;                    ///< [s]
+  double huber = 3.0;                               ///< Huber loss width in sigmas (0: plain least squares)
+  int max_pending = 100;                            ///< fixes kept while they wait for their frame
+};
+
 struct PendingFix {
   double stamp = 0.0;
   Vector3 position = Vector3::Zero();
@@ -50,48 +61,47 @@ struct PendingFix {
 
 class PositionPrior : public FactorPlugin {
  public:
-  static ParamTable parameters() {
-    ParamTable t;
-    t.add_string("kind", "position", "aux measurement kind to consume");
-    t.add_double("sigma", 1.0, "m", "standard deviation per axis when the measurement carries none").range(1e-4, 1e4);
-    t.add_double_list("lever_arm", {0.0, 0.0, 0.0}, "m", "antenna position in the IMU frame").size(3);
-    t.add_double("max_time_offset", 0.05, "s", "a fix is applied to the nearest frame within this time").range(0.0, 10.0);
-    t.add_double("huber", 3.0, "", "Huber loss width in sigmas (0: plain least squares)").range(0.0, 100.0);
-    t.add_int("max_pending", 100, "", "fixes kept while they wait for their frame").range(1, 100000);
-    return t;
+  static const SettingsTable<PositionPriorSettings>& settings_table() {
+    using S = PositionPriorSettings;
+    static const SettingsTable<S> table = [] {
+      SettingsTable<S> t;
+      t.add("kind", "", "aux measurement kind to consume", &S::kind);
+      t.add("sigma", "m", "standard deviation per axis when the measurement carries none", &S::sigma).range(1e-4, 1e4);
+      t.add("lever_arm", "m", "antenna position in the IMU frame", &S::lever_arm).size(3);
+      t.add("max_time_offset", "s", "a fix is applied to the nearest frame within this time", &S::max_time_offset)
+          .range(0.0, 10.0);
+      t.add("huber", "", "Huber loss width in sigmas (0: plain least squares)", &S::huber).range(0.0, 100.0);
+      t.add("max_pending", "", "fixes kept while they wait for their frame", &S::max_pending).range(1, 100000);
+      return t;
+    }();
+    return table;
   }
 
+  static ParamTable parameters() { return settings_table().table(); }
+
   Status configure(const Config& params, const ModuleContext&) override {
-    try {
-      kind_ = params.get<std::string>("kind");
-      default_sigma_ = params.get<double>("sigma");
-      const std::vector<double> lever = params.get<std::vector<double>>("lever_arm");
-      lever_ = Vector3(lever[0], lever[1], lever[2]);
-      max_offset_ = params.get<double>("max_time_offset");
-      huber_ = params.get<double>("huber");
-      max_pending_ = static_cast<std::size_t>(params.get<int>("max_pending"));
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status read = settings_table().read(params, s_); !read) return read;
+    lever_ = Vector3(s_.lever_arm[0], s_.lever_arm[1], s_.lever_arm[2]);
+    max_pending_ = static_cast<std::size_t>(s_.max_pending);
     return Status::ok();
   }
 
   void on_measurement(const AuxMeasurement& m) override {
-    if (m.kind != kind_) return;
+    if (m.kind != s_.kind) return;
     PendingFix fix;
     fix.stamp = m.stamp;
     const Eigen::Index n = m.value.size();
     if ((n != 3 && n != 4 && n != 6) || !m.value.allFinite() || !std::isfinite(m.stamp)) {
-      warn_once(bad_warned_, "a '" + kind_ +
+      warn_once(bad_warned_, "a '" + s_.kind +
                                  "' measurement needs [x y z], [x y z sigma] or [x y z sx sy sz], all finite; "
                                  "such measurements are skipped");
       ++rejected_;
       return;
     }
     fix.position = m.value.head<3>();
-    fix.sigma = n == 3 ? Vector3::Constant(default_sigma_) : n == 4 ? Vector3::Constant(m.value(3)) : Vector3(m.value.tail<3>());
+    fix.sigma = n == 3 ? Vector3::Constant(s_.sigma) : n == 4 ? Vector3::Constant(m.value(3)) : Vector3(m.value.tail<3>());
     if ((fix.sigma.array() <= 0.0).any()) {
-      warn_once(bad_warned_, "a '" + kind_ + "' measurement has a sigma <= 0; such measurements are skipped");
+      warn_once(bad_warned_, "a '" + s_.kind + "' measurement has a sigma <= 0; such measurements are skipped");
       ++rejected_;
       return;
     }
@@ -108,13 +118,13 @@ class PositionPrior : public FactorPlugin {
     const double newest = window.frame(n - 1).stamp;
     for (auto it = pending_.begin(); it != pending_.end();) {
       const auto [best, best_offset] = nearest_frame(window, it->stamp);
-      if (best < n && best_offset <= max_offset_) {
+      if (best < n && best_offset <= s_.max_time_offset) {
         auto* cost = new ceres::AutoDiffCostFunction<PositionResidual, 3, PoseBlock::kSize>(
             new PositionResidual(it->position, it->sigma, lever_));
-        ceres::LossFunction* loss = huber_ > 0.0 ? new ceres::HuberLoss(huber_) : nullptr;
+        ceres::LossFunction* loss = s_.huber > 0.0 ? new ceres::HuberLoss(s_.huber) : nullptr;
         if (window.add_residual(cost, loss, {StateRef{best, StateBlock::kPose}})) ++applied_;
         it = pending_.erase(it);
-      } else if (it->stamp < newest - max_offset_) {
+      } else if (it->stamp < newest - s_.max_time_offset) {
         ++dropped_;  // its frame is gone or never came (a dropped scan)
         it = pending_.erase(it);
       } else {
@@ -135,11 +145,8 @@ class PositionPrior : public FactorPlugin {
     warned = true;
   }
 
-  std::string kind_ = "position";
-  double default_sigma_ = 1.0;
+  PositionPriorSettings s_;
   Vector3 lever_ = Vector3::Zero();
-  double max_offset_ = 0.05;
-  double huber_ = 3.0;
   std::size_t max_pending_ = 100;
   std::deque<PendingFix> pending_;
   std::size_t applied_ = 0, dropped_ = 0, rejected_ = 0;

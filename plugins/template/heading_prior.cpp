@@ -11,9 +11,13 @@
 //    FactorWindow::add_residual (the window owns them and marginalizes them with their frame).
 // The pose block is [tx ty tz qx qy qz qw] = T_world_imu; tether/factor/pose_block.hpp (in
 // tether::factor_sdk, what a factor plugin links) gives its layout as types.
+// Its parameters are declared as modules declare theirs (see modules/template/intensity_filter.cpp):
+// a settings struct holds the defaults, a SettingsTable binds each key to its member, parameters()
+// returns the table and configure() reads the checked section into the struct with read().
 #include <tether/factor/pose_block.hpp>
 #include <tether/factor_plugin.hpp>
 #include <tether/log.hpp>
+#include <tether/settings_table.hpp>
 
 #include <ceres/autodiff_cost_function.h>
 #include <ceres/loss_function.h>
@@ -41,38 +45,51 @@ struct HeadingResidual {
   double yaw, inverse_sigma;
 };
 
+/// Parameters of factor/heading_prior: each default is written here, and only here.
+struct HeadingPriorSettings {
+  std::string kind = "heading";   ///< aux measurement kind to consume
+  double sigma = 0.05;            ///< [rad] when the measurement carries none
+  double max_time_offset = 0.05;  ///< [s] a heading is applied to the nearest frame within this time
+  double huber = 3.0;             ///< Huber loss width in sigmas (0: plain least squares)
+};
+
 struct Heading {
   double stamp = 0.0, yaw = 0.0, sigma = 0.0;
 };
 
 class HeadingPrior : public tether::FactorPlugin {
  public:
-  static tether::ParamTable parameters() {
-    tether::ParamTable t;
-    t.add_string("kind", "heading", "aux measurement kind to consume");
-    t.add_double("sigma", 0.05, "rad", "standard deviation when the measurement carries none").range(1e-5, 10.0);
-    t.add_double("max_time_offset", 0.05, "s", "a heading is applied to the nearest frame within this time").range(0.0, 10.0);
-    t.add_double("huber", 3.0, "", "Huber loss width in sigmas (0: plain least squares)").range(0.0, 100.0);
-    return t;
+  // The parameters, each bound to the member it fills. Built once (a function-local static).
+  static const tether::SettingsTable<HeadingPriorSettings>& settings_table() {
+    using S = HeadingPriorSettings;
+    static const tether::SettingsTable<S> table = [] {
+      tether::SettingsTable<S> t;
+      t.add("kind", "", "aux measurement kind to consume", &S::kind);
+      t.add("sigma", "rad", "standard deviation when the measurement carries none", &S::sigma).range(1e-5, 10.0);
+      t.add("max_time_offset", "s", "a heading is applied to the nearest frame within this time", &S::max_time_offset)
+          .range(0.0, 10.0);
+      t.add("huber", "", "Huber loss width in sigmas (0: plain least squares)", &S::huber).range(0.0, 100.0);
+      return t;
+    }();
+    return table;
   }
 
+  static tether::ParamTable parameters() { return settings_table().table(); }
+
+  // Checks the section against the table (file, line and key of a mistake) and fills s_.
   Status configure(const tether::Config& params, const tether::ModuleContext&) override {
-    kind_ = params.get<std::string>("kind");
-    default_sigma_ = params.get<double>("sigma");
-    max_offset_ = params.get<double>("max_time_offset");
-    huber_ = params.get<double>("huber");
-    return Status::ok();
+    return settings_table().read(params, s_);
   }
 
   void on_measurement(const tether::AuxMeasurement& m) override {
-    if (m.kind != kind_) return;
+    if (m.kind != s_.kind) return;
     const bool shaped = m.value.size() == 1 || m.value.size() == 2;
     if (!shaped || !m.value.allFinite() || !std::isfinite(m.stamp) || (m.value.size() == 2 && m.value(1) <= 0.0)) {
-      if (!warned_) spdlog::warn("heading_prior: a '{}' measurement needs [yaw] or [yaw sigma > 0], finite; skipped", kind_);
+      if (!warned_) spdlog::warn("heading_prior: a '{}' measurement needs [yaw] or [yaw sigma > 0], finite; skipped", s_.kind);
       warned_ = true;
       return;
     }
-    pending_.push_back(Heading{m.stamp, m.value(0), m.value.size() == 2 ? m.value(1) : default_sigma_});
+    pending_.push_back(Heading{m.stamp, m.value(0), m.value.size() == 2 ? m.value(1) : s_.sigma});
   }
 
   void on_frame(tether::FactorWindow& window) override {
@@ -81,13 +98,13 @@ class HeadingPrior : public tether::FactorPlugin {
     const double newest = window.frame(n - 1).stamp;
     for (auto it = pending_.begin(); it != pending_.end();) {
       const auto [best, best_offset] = tether::nearest_frame(window, it->stamp);
-      if (best < n && best_offset <= max_offset_) {
+      if (best < n && best_offset <= s_.max_time_offset) {
         auto* cost = new ceres::AutoDiffCostFunction<HeadingResidual, 1, tether::PoseBlock::kSize>(
             new HeadingResidual(it->yaw, it->sigma));
-        ceres::LossFunction* loss = huber_ > 0.0 ? new ceres::HuberLoss(huber_) : nullptr;
+        ceres::LossFunction* loss = s_.huber > 0.0 ? new ceres::HuberLoss(s_.huber) : nullptr;
         window.add_residual(cost, loss, {tether::StateRef{best, tether::StateBlock::kPose}});
         it = pending_.erase(it);
-      } else if (it->stamp < newest - max_offset_) {
+      } else if (it->stamp < newest - s_.max_time_offset) {
         it = pending_.erase(it);  // its frame is gone, or never came
       } else {
         ++it;  // newer than every frame: wait for one
@@ -96,8 +113,7 @@ class HeadingPrior : public tether::FactorPlugin {
   }
 
  private:
-  std::string kind_ = "heading";
-  double default_sigma_ = 0.05, max_offset_ = 0.05, huber_ = 3.0;
+  HeadingPriorSettings s_;
   std::deque<Heading> pending_;
   bool warned_ = false;
 };
