@@ -118,6 +118,23 @@ TEST(SettingsTable, ProblemsNameTheFileLineAndKey) {
   const auto huge = small.read(Config::parse("n: 99999999999\n", "s.yaml"));
   ASSERT_FALSE(huge);
   EXPECT_NE(huge.status().message().find("s.yaml:1: n:"), std::string::npos) << huge.status().message();
+  // Negative values fit a signed member (and its default may be one: sim's seed is -1).
+  const auto negative = small.read(Config::parse("n: -3\n", "s.yaml"));
+  ASSERT_TRUE(negative) << negative.status().message();
+  EXPECT_EQ(negative->n, -3);
+  struct Signed {
+    long long seed = -1;
+    std::size_t count = 2;
+  };
+  SettingsTable<Signed> sig;
+  sig.add("seed", "", "a seed", &Signed::seed).at_least(-1);
+  sig.add("count", "", "a count", &Signed::count);
+  const auto with_default = sig.read(Config::parse("seed: -1\n", "s.yaml"));
+  ASSERT_TRUE(with_default) << with_default.status().message();
+  EXPECT_EQ(with_default->seed, -1);
+  const auto below_zero = sig.read(Config::parse("count: -1\n", "s.yaml"));
+  ASSERT_FALSE(below_zero);  // an unsigned member refuses a negative value
+  EXPECT_NE(below_zero.status().message().find("s.yaml:1: count:"), std::string::npos) << below_zero.status().message();
   const auto enum_word = t.read(Config::parse("shape: cube\n", "e.yaml"));
   ASSERT_FALSE(enum_word);
   EXPECT_NE(enum_word.status().message().find("'cube' is not one of: box, ball"), std::string::npos);

@@ -75,8 +75,11 @@ class SettingsTable {
       auto& target = settings_detail::member(out, members...);
       if constexpr (settings_detail::kIsInteger<T>) {
         const long long value = node.as<long long>();
+        // The upper bound is compared unsigned (T may be wider than long long's positive half),
+        // and only for positive values: a negative one cast to unsigned would pass for huge.
         if (value < static_cast<long long>(std::numeric_limits<T>::min()) ||
-            static_cast<unsigned long long>(value) > static_cast<unsigned long long>(std::numeric_limits<T>::max())) {
+            (value > 0 &&
+             static_cast<unsigned long long>(value) > static_cast<unsigned long long>(std::numeric_limits<T>::max()))) {
           throw ConfigError(node.location(), "out of range for this parameter: " + node.scalar());
         }
         target = static_cast<T>(value);
