@@ -118,12 +118,77 @@ TEST(SettingsTable, ProblemsNameTheFileLineAndKey) {
   const auto huge = small.read(Config::parse("n: 99999999999\n", "s.yaml"));
   ASSERT_FALSE(huge);
   EXPECT_NE(huge.status().message().find("s.yaml:1: n:"), std::string::npos) << huge.status().message();
+  // Negative values fit a signed member (and its default may be one: sim's seed is -1).
+  const auto negative = small.read(Config::parse("n: -3\n", "s.yaml"));
+  ASSERT_TRUE(negative) << negative.status().message();
+  EXPECT_EQ(negative->n, -3);
+  struct Signed {
+    long long seed = -1;
+    std::size_t count = 2;
+  };
+  SettingsTable<Signed> sig;
+  sig.add("seed", "", "a seed", &Signed::seed).at_least(-1);
+  sig.add("count", "", "a count", &Signed::count);
+  const auto with_default = sig.read(Config::parse("seed: -1\n", "s.yaml"));
+  ASSERT_TRUE(with_default) << with_default.status().message();
+  EXPECT_EQ(with_default->seed, -1);
+  const auto below_zero = sig.read(Config::parse("count: -1\n", "s.yaml"));
+  ASSERT_FALSE(below_zero);  // an unsigned member refuses a negative value
+  EXPECT_NE(below_zero.status().message().find("s.yaml:1: count:"), std::string::npos) << below_zero.status().message();
   const auto enum_word = t.read(Config::parse("shape: cube\n", "e.yaml"));
   ASSERT_FALSE(enum_word);
   EXPECT_NE(enum_word.status().message().find("'cube' is not one of: box, ball"), std::string::npos);
   const auto missing = t.read(Config::parse("map: nowhere.pcd\n", "m.yaml"));
   ASSERT_FALSE(missing);
   EXPECT_NE(missing.status().message().find("no such file or folder"), std::string::npos);
+}
+
+TEST(SettingsTable, WordChoicesIntegerListsAndUnboundAnyParameters) {
+  struct Mod {
+    std::string box = "none";
+    std::vector<int> columns = {0, 1, 2};
+    std::string out = "out.txt";
+  };
+  SettingsTable<Mod> t;
+  t.add_enum("box", {"none", "keep_inside", "remove_inside"}, "what to do with the box", &Mod::box);
+  t.add("columns", "", "columns", &Mod::columns).size(3).at_least(0);
+  t.add_any("scenario", "anything").required();
+  t.add_output_path_as_written("out", "a file the module places", &Mod::out);
+  const ParamTable& table = t.table();
+  ASSERT_EQ(table.specs().size(), 4u);
+  EXPECT_EQ(table.find("out")->type, ParamType::kOutputPath);
+  EXPECT_EQ(table.find("out")->default_value, "out.txt");
+  EXPECT_EQ(table.find("box")->type, ParamType::kEnum);
+  EXPECT_EQ(table.find("box")->default_value, "none");
+  EXPECT_EQ(table.find("box")->choices, (std::vector<std::string>{"none", "keep_inside", "remove_inside"}));
+  EXPECT_EQ(table.find("columns")->type, ParamType::kDoubleList);
+  EXPECT_EQ(table.find("columns")->default_value, "[0, 1, 2]");
+  EXPECT_EQ(table.find("scenario")->type, ParamType::kAny);
+  EXPECT_TRUE(table.find("scenario")->required);
+
+  const auto dir = std::filesystem::temp_directory_path() / "tether_settings_table_words";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "w.yaml") << "box: keep_inside\ncolumns: [4, 5, 6]\nscenario: {a: 1}\nout: sub/o.txt\n";
+  const auto read = t.read(Config::load_file((dir / "w.yaml").string()));
+  std::filesystem::remove_all(dir);
+  ASSERT_TRUE(read) << read.status().message();
+  EXPECT_EQ(read->box, "keep_inside");
+  EXPECT_EQ(read->columns, (std::vector<int>{4, 5, 6}));
+  EXPECT_EQ(read->out, "sub/o.txt");  // kept as written, not resolved against the file's folder
+  const auto defaults = t.read(Config::parse("scenario: x\n", "w.yaml"));
+  ASSERT_TRUE(defaults) << defaults.status().message();
+  EXPECT_EQ(defaults->box, "none");
+  EXPECT_EQ(defaults->columns, (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(defaults->out, "out.txt");
+
+  const auto bad = t.read(Config::parse("box: sphere\n", "w.yaml"));
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.status().message().find("w.yaml:1: box: 'sphere' is not one of"), std::string::npos)
+      << bad.status().message();
+  EXPECT_NE(bad.status().message().find("scenario"), std::string::npos) << bad.status().message();  // required
+  const auto fraction = t.read(Config::parse("columns: [0, 1.5, 2]\nscenario: x\n", "w.yaml"));
+  ASSERT_FALSE(fraction);
+  EXPECT_NE(fraction.status().message().find("w.yaml:1"), std::string::npos) << fraction.status().message();
 }
 
 TEST(PipelineSettings, TheCoreSectionsFillTheirMembersAndKeepTheStructsDefaults) {
