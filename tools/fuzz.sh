@@ -5,6 +5,8 @@
 #
 #   tools/fuzz.sh [--time S] [TARGET ...]   S seconds a target (default 60); every target by default:
 #                                          fuzz_mcap fuzz_db3 fuzz_cdr fuzz_ros1 fuzz_cloud fuzz_ouster
+#                                          fuzz_cloud_file fuzz_text fuzz_pipeline fuzz_scenario
+#                                          fuzz_vgicp_cache fuzz_ndt_cache fuzz_global_cache
 #
 # The corpus grows in build-fuzz/corpus/<target>/ from run to run (the seeds stay in
 # build-fuzz/corpus/seeds/<target>/). Exits non-zero when a target crashed (or leaked, ran out of
@@ -18,11 +20,14 @@ targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --time) time="$2"; shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) targets+=("$1"); shift ;;
   esac
 done
-if [ ${#targets[@]} -eq 0 ]; then targets=(fuzz_mcap fuzz_db3 fuzz_cdr fuzz_ros1 fuzz_cloud fuzz_ouster); fi
+if [ ${#targets[@]} -eq 0 ]; then
+  targets=(fuzz_mcap fuzz_db3 fuzz_cdr fuzz_ros1 fuzz_cloud fuzz_ouster fuzz_cloud_file fuzz_text fuzz_pipeline fuzz_scenario
+    fuzz_vgicp_cache fuzz_ndt_cache fuzz_global_cache)
+fi
 
 export CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=true
 dir=build-fuzz
@@ -48,12 +53,18 @@ make_seeds() {
     /usr/bin/python3 tests/rosbag/dataset_to_bag.py "$work/dataset" "$seeds/fuzz_ros1/$c.bag" --compression "$c" "${points[@]}"
   done
   local js=tests/rosbag2/write_rosbag2.js
-  for c in none zstd lz4; do node "$js" "$work/dataset" "$seeds/fuzz_mcap/$c.mcap" --format mcap --compression "$c" "${points[@]}"; done
-  node "$js" "$work/dataset" "$seeds/fuzz_mcap/flat.mcap" --format mcap --no-chunks "${points[@]}"
-  node "$js" "$work/dataset" "$seeds/fuzz_mcap/nosummary.mcap" --format mcap --compression zstd --no-summary "${points[@]}"
-  node "$js" "$work/dataset" "$work/dump.jsonl" --format dump "${points[@]}"
-  python3 tests/rosbag2/make_db3.py "$work/dump.jsonl" "$work/db3"
-  cp "$work/db3/db3_0.db3" "$seeds/fuzz_db3/"
+  if [ -d tests/rosbag2/node_modules ]; then
+    for c in none zstd lz4; do node "$js" "$work/dataset" "$seeds/fuzz_mcap/$c.mcap" --format mcap --compression "$c" "${points[@]}"; done
+    node "$js" "$work/dataset" "$seeds/fuzz_mcap/flat.mcap" --format mcap --no-chunks "${points[@]}"
+    node "$js" "$work/dataset" "$seeds/fuzz_mcap/nosummary.mcap" --format mcap --compression zstd --no-summary "${points[@]}"
+    node "$js" "$work/dataset" "$work/dump.jsonl" --format dump "${points[@]}"
+    python3 tests/rosbag2/make_db3.py "$work/dump.jsonl" "$work/db3"
+    cp "$work/db3/db3_0.db3" "$seeds/fuzz_db3/"
+  else
+    # The JavaScript bag writers come from npm (tools/setup.sh --deps runs `npm ci`).
+    echo "fuzz: no tests/rosbag2/node_modules: fuzz_mcap, fuzz_db3 and fuzz_cdr start without seeds" >&2
+    : > "$work/dump.jsonl"
+  fi
   python3 - "$work/dump.jsonl" "$seeds" <<'EOF'
 import base64, json, struct, sys
 dump, seeds = sys.argv[1], sys.argv[2]
@@ -95,9 +106,28 @@ open(sys.argv[2] + '/lb_12_records.pcap', 'wb').write(b''.join(out))
 EOF
   fi
 }
-if [ ! -d "$seeds/fuzz_ouster" ] || [ -z "$(ls -A "$seeds/fuzz_cloud")" ]; then make_seeds; fi
+recorded=0
+for t in "${targets[@]}"; do
+  case "$t" in fuzz_mcap|fuzz_db3|fuzz_cdr|fuzz_ros1|fuzz_cloud|fuzz_ouster) recorded=1 ;; esac
+done
+if [ "$recorded" -eq 1 ] && { [ ! -d "$seeds/fuzz_ouster" ] || [ -z "$(ls -A "$seeds/fuzz_cloud")" ]; }; then make_seeds; fi
+# The file readers' seeds: the real files of tests/data and the shared data, cut short and
+# rewritten in every format (tests/fuzz/make_seeds.py); the caches' seeds: caches that each cache
+# target writes itself (TETHER_FUZZ_WRITE_SEEDS), as the backends save them.
+if [ ! -d "$seeds/fuzz_cloud_file" ]; then
+  python3 tests/fuzz/make_seeds.py "$seeds" "${TETHER_SHARED_DATA_DIR:-../shared/data}"
+fi
+for t in fuzz_vgicp_cache fuzz_ndt_cache fuzz_global_cache; do
+  if [ -x "$dir/fuzz/$t" ] && [ ! -d "$seeds/$t" ]; then
+    mkdir -p "$seeds/$t.partial"
+    TETHER_FUZZ_WRITE_SEEDS="$seeds/$t.partial" "$dir/fuzz/$t" > /dev/null 2>&1 && mv "$seeds/$t.partial" "$seeds/$t"
+  fi
+done
 
 export ASAN_OPTIONS="abort_on_error=1:detect_leaks=1:${ASAN_OPTIONS:-}"
+# The targets write each input to a file (tests/fuzz/fuzz_file.hpp): in memory, not on the disk
+# (a tmpfs runs the file readers 4 times faster here).
+if [ -z "${TMPDIR:-}" ] && [ -d /dev/shm ] && [ -w /dev/shm ]; then export TMPDIR=/dev/shm; fi
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 failed=0
 summary=""
@@ -106,8 +136,13 @@ for t in "${targets[@]}"; do
   log="$dir/crashes/$t/last.log"
   echo "fuzz: $t for $time s"
   set +e
-  "$dir/fuzz/$t" -max_total_time="$time" -timeout=20 -rss_limit_mb=3072 -print_final_stats=1 \
-    -artifact_prefix="$dir/crashes/$t/" "$dir/corpus/$t" "$seeds/$t" > "$log" 2>&1
+  dict=()
+  if [ -f "tests/fuzz/$t.dict" ]; then dict=(-dict="tests/fuzz/$t.dict"); fi
+  # What the target once found (tests/data/fuzz/<target>/) is read with the seeds.
+  found=()
+  if [ -d "tests/data/fuzz/$t" ]; then found=("tests/data/fuzz/$t"); fi
+  "$dir/fuzz/$t" -max_total_time="$time" -timeout=20 -rss_limit_mb=3072 -print_final_stats=1 "${dict[@]}" \
+    -artifact_prefix="$dir/crashes/$t/" "$dir/corpus/$t" "$seeds/$t" "${found[@]}" > "$log" 2>&1
   rc=$?
   set -e
   runs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
@@ -117,7 +152,8 @@ for t in "${targets[@]}"; do
     summary+="  $t: FAILED after $runs runs: ${reproducer:-see $log} (log: $log)"$'\n'
     grep -m1 -E "^==[0-9]+==ERROR|runtime error|deadly signal|out-of-memory|timeout" "$log" | sed 's/^/    /' || true
   else
-    summary+="  $t: $runs runs, no crash"$'\n'
+    cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*$' || echo "?")
+    summary+="  $t: $runs runs, cov $cov, no crash"$'\n'
   fi
 done
 echo "fuzz: ${time} s a target"

@@ -9,7 +9,7 @@ set -euo pipefail
 
 cd "$(dirname "$0")/.."
 
-# The one list of build and test dependencies.
+# The one list of build and test dependencies (clang-14 and its runtimes: tools/fuzz.sh).
 PACKAGES=(
   build-essential cmake pkg-config ccache
   libeigen3-dev libpcl-dev libceres-dev liboctomap-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
@@ -18,6 +18,7 @@ PACKAGES=(
   libroscpp-dev libgeometry-msgs-dev libtf2-ros-dev libdiagnostic-msgs-dev libstd-srvs-dev ros-core
   libsqlite3-dev libzstd-dev liblz4-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang-14 libclang-rt-14-dev python3
   python3-rosbag python3-sensor-msgs python3-nav-msgs python3-tf2-msgs python3-rospy python3-diagnostic-msgs python3-std-srvs nodejs
 )
 

@@ -8,6 +8,14 @@
 #   fuzz_ros1   a ROS 1 bag as source/rosbag reads it: bag_reader.cpp, then ros1_messages.hpp
 #   fuzz_cloud  decode_packed_cloud (the SDK's PointCloud2 fields)
 #   fuzz_ouster an Ouster capture as source/ouster reads it: pcap records, then the packets
+#   fuzz_cloud_file     read_point_cloud: PCD (ascii, binary, binary_compressed), PLY (ascii,
+#                       binary little/big endian), KITTI .bin; a format byte, then the file
+#   fuzz_text           the IMU CSV (two column maps), TUM and KITTI trajectory readers
+#   fuzz_pipeline       a pipeline file as `tether check` reads it: load_pipeline, check_pipeline
+#   fuzz_scenario       the simulator's scenario YAML (source/sim parse_scenario)
+#   fuzz_vgicp_cache    the map cache's framing, then vgicp's load_target, then an evaluation
+#   fuzz_ndt_cache      the same with ndt
+#   fuzz_global_cache   the global localizers' pyramid cache (bbs2d with its ground field, bbs4d)
 if(NOT TETHER_FUZZ)
   return()
 endif()
@@ -63,3 +71,29 @@ set(ouster_dir "${PROJECT_SOURCE_DIR}/modules/source/ouster")
 tether_add_fuzzer(fuzz_ouster SOURCES fuzz_ouster.cpp "${ouster_dir}/pcap_reader.cpp" "${ouster_dir}/ouster_packets.cpp"
   "${ouster_dir}/ouster_metadata.cpp" "${PROJECT_SOURCE_DIR}/core/src/sdk/config.cpp" INCLUDES "${ouster_dir}"
   LIBRARIES yaml-cpp DEFINITIONS TETHER_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The SDK's file readers and the caches read back from disk.
+set(sdk_dir "${PROJECT_SOURCE_DIR}/core/src/sdk")
+tether_add_fuzzer(fuzz_cloud_file SOURCES fuzz_cloud_file.cpp "${sdk_dir}/io_cloud.cpp" "${sdk_dir}/recording_file.cpp")
+tether_add_fuzzer(fuzz_text SOURCES fuzz_text.cpp "${sdk_dir}/io_text.cpp")
+# load_pipeline and check_pipeline with a host that finds no module: the core sections are checked
+# against their parameter tables, a module section up to its module's name (fuzz_pipeline.cpp).
+tether_add_fuzzer(fuzz_pipeline SOURCES fuzz_pipeline.cpp "${PROJECT_SOURCE_DIR}/core/src/pipeline.cpp"
+  "${PROJECT_SOURCE_DIR}/core/src/host.cpp" "${sdk_dir}/config.cpp" "${sdk_dir}/params.cpp" "${sdk_dir}/module.cpp"
+  INCLUDES "${PROJECT_SOURCE_DIR}/core/src" LIBRARIES yaml-cpp ${CMAKE_DL_LIBS})
+set(sim_dir "${PROJECT_SOURCE_DIR}/modules/source/sim")
+tether_add_fuzzer(fuzz_scenario SOURCES fuzz_scenario.cpp "${sim_dir}/scenario.cpp" "${sim_dir}/sensor.cpp" "${sdk_dir}/config.cpp"
+  "${sdk_dir}/params.cpp" "${sdk_dir}/io_text.cpp" INCLUDES "${sim_dir}" LIBRARIES yaml-cpp)
+# One target per registration backend: each module's source defines the one module entry point.
+find_package(OpenMP REQUIRED)
+set(cache_sources "${sdk_dir}/cache_file.cpp" "${sdk_dir}/config.cpp" "${sdk_dir}/params.cpp" "${sdk_dir}/registration.cpp"
+  "${sdk_dir}/surface_layers.cpp"
+  "${sdk_dir}/module.cpp")
+tether_add_fuzzer(fuzz_vgicp_cache SOURCES fuzz_map_cache.cpp "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src/vgicp_backend.cpp"
+  ${cache_sources} INCLUDES "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src" LIBRARIES yaml-cpp OpenMP::OpenMP_CXX
+  DEFINITIONS TETHER_FUZZ_MODULE="vgicp")
+tether_add_fuzzer(fuzz_ndt_cache SOURCES fuzz_map_cache.cpp "${PROJECT_SOURCE_DIR}/modules/registration/ndt/src/ndt_backend.cpp"
+  ${cache_sources} INCLUDES "${PROJECT_SOURCE_DIR}/modules/registration/ndt/src" LIBRARIES yaml-cpp OpenMP::OpenMP_CXX
+  DEFINITIONS TETHER_FUZZ_MODULE="ndt")
+tether_add_fuzzer(fuzz_global_cache SOURCES fuzz_global_cache.cpp "${sdk_dir}/cache_file.cpp" "${sdk_dir}/config.cpp"
+  "${sdk_dir}/params.cpp" INCLUDES "${PROJECT_SOURCE_DIR}/modules/global/common" LIBRARIES yaml-cpp)

@@ -82,7 +82,9 @@ Result<std::string> read_cache_file(const std::string& path, const char (&magic)
   in.read(payload.data(), static_cast<std::streamsize>(payload_size));
   std::uint64_t checksum = 0;
   if (!in || !read_pod(in, checksum)) return corrupt("truncated payload");
+#ifndef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION  // a fuzzer cannot forge the checksum (tests/fuzz)
   if (checksum != fnv1a(payload.data(), payload.size())) return corrupt("checksum mismatch (corrupt)");
+#endif
   return payload;
 }
 
