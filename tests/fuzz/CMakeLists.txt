@@ -16,7 +16,13 @@
 #   fuzz_vgicp_cache    the map cache's framing, then vgicp's load_target, then an evaluation
 #   fuzz_ndt_cache      the same with ndt
 #   fuzz_global_cache   the global localizers' pyramid cache (bbs2d with its ground field, bbs4d)
+#
+# What the fuzzers found is replayed in the normal suite: regression_test.cpp reads
+# tests/data/fuzz/<target>/ (the minimized inputs) through the product's readers.
 if(NOT TETHER_FUZZ)
+  tether_add_test(fuzz_regression_test SOURCES regression_test.cpp LABELS unit)
+  target_include_directories(fuzz_regression_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/global/common")
+  add_dependencies(fuzz_regression_test tether_registration_vgicp tether_registration_ndt)
   return()
 endif()
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <istream>
@@ -52,13 +53,21 @@ void write_pods(std::ostream& out, const std::vector<T>& values) {
   out.write(reinterpret_cast<const char*>(values.data()), static_cast<std::streamsize>(values.size() * sizeof(T)));
 }
 
-/// Reads `count` values; false when the stream ends first.
+/// Reads `count` values; false when the stream ends first. The memory grows with what is read,
+/// so that a count from a corrupt file costs no more than the bytes that are there.
 template <typename T>
 bool read_pods(std::istream& in, std::size_t count, std::vector<T>& values) {
   static_assert(std::is_trivially_copyable_v<T>);
-  values.resize(count);
-  in.read(reinterpret_cast<char*>(values.data()), static_cast<std::streamsize>(count * sizeof(T)));
-  return static_cast<bool>(in);
+  constexpr std::size_t kChunk = (std::size_t(1) << 20) / sizeof(T) + 1;
+  values.clear();
+  while (values.size() < count) {
+    const std::size_t at = values.size();
+    const std::size_t n = std::min(kChunk, count - at);
+    values.resize(at + n);
+    in.read(reinterpret_cast<char*>(values.data() + at), static_cast<std::streamsize>(n * sizeof(T)));
+    if (!in) return false;
+  }
+  return true;
 }
 
 /// A model's own header inside a payload: an 8-byte magic and the fingerprint of the parameters

@@ -1,4 +1,7 @@
 #include <tether/cache_file.hpp>
+#include <tether/voxel_hash.hpp>
+
+#include <Eigen/Cholesky>
 
 #include <unistd.h>
 
@@ -133,8 +136,9 @@ Status read_voxel_level(std::istream& in, StoredVoxelLevel& level, const std::st
   };
   std::uint64_t count = 0;
   std::uint64_t num_gaussians = 0;
-  if (!read_pod(in, level.resolution) || !read_pod(in, count) || !read_pod(in, num_gaussians) || !(level.resolution > 0.0) ||
-      count > (1ull << 31) || num_gaussians < count || num_gaussians > (1ull << 34)) {
+  if (!read_pod(in, level.resolution) || !read_pod(in, count) || !read_pod(in, num_gaussians) ||
+      !(level.resolution >= 1e-4 && level.resolution <= 1e4) || count > (1ull << 31) || num_gaussians < count ||
+      num_gaussians > (1ull << 34)) {
     return bad("bad level header");
   }
   if (!read_pods(in, static_cast<std::size_t>(count), level.keys) ||
@@ -145,15 +149,42 @@ Status read_voxel_level(std::istream& in, StoredVoxelLevel& level, const std::st
       std::adjacent_find(level.first.begin(), level.first.end(), std::greater_equal<std::uint32_t>()) != level.first.end()) {
     return bad("bad voxel offsets");
   }
-  level.means.resize(static_cast<std::size_t>(num_gaussians));
-  level.matrices.resize(static_cast<std::size_t>(num_gaussians));
-  for (std::size_t i = 0; i < level.means.size(); ++i) {
+  for (std::uint64_t key : level.keys) {
+    if (key >> 63 != 0) return bad("a bad voxel key");  // 3 x 21 bits; the top bit is the index's empty marker
+  }
+  // Grown as the Gaussians are read (a count from a corrupt file must not take the memory first).
+  const std::size_t expected = static_cast<std::size_t>(num_gaussians);
+  level.means.clear();
+  level.matrices.clear();
+  level.means.reserve(std::min<std::size_t>(expected, 1 << 16));
+  level.matrices.reserve(std::min<std::size_t>(expected, 1 << 16));
+  // What a backend built, and the evaluation relies on: each Gaussian's mean in (or next to) its
+  // voxel, and a symmetric positive semi-definite matrix of bounded size. A payload that breaks
+  // that would give non-finite registration terms, checksum or not.
+  constexpr double kMaxMatrixEntry = 1e12;
+  std::size_t voxel = 0;
+  for (std::size_t i = 0; i < expected; ++i) {
     double v[9];
     in.read(reinterpret_cast<char*>(v), sizeof(v));
     if (!in) return bad("truncated Gaussians");
-    level.means[i] = Eigen::Vector3d(v[0], v[1], v[2]);
+    level.means.emplace_back(v[0], v[1], v[2]);
+    level.matrices.emplace_back();
     level.matrices[i] << v[3], v[4], v[5], v[4], v[6], v[7], v[5], v[7], v[8];
     if (!level.means[i].allFinite() || !level.matrices[i].allFinite()) return bad("a non-finite Gaussian");
+    while (level.first[voxel + 1] <= i) ++voxel;
+    const std::uint64_t key = level.keys[voxel];
+    const std::uint64_t mask = (1ull << 21) - 1;
+    const std::int64_t cell[3] = {static_cast<std::int64_t>(key & mask) - kVoxelCoordLimit,
+                                  static_cast<std::int64_t>((key >> 21) & mask) - kVoxelCoordLimit,
+                                  static_cast<std::int64_t>((key >> 42) & mask) - kVoxelCoordLimit};
+    for (int a = 0; a < 3; ++a) {
+      const double at = level.means[i][a] / level.resolution;
+      if (!(at >= static_cast<double>(cell[a] - 1) && at <= static_cast<double>(cell[a] + 2)))
+        return bad("a Gaussian outside its voxel");
+    }
+    if (level.matrices[i].cwiseAbs().maxCoeff() > kMaxMatrixEntry) return bad("an oversized Gaussian");
+    const Eigen::LDLT<Eigen::Matrix3d> ldlt(level.matrices[i]);
+    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return bad("a Gaussian that is not positive semi-definite");
   }
   return Status::ok();
 }

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <sstream>
 #include <string_view>
@@ -29,6 +30,14 @@ std::optional<std::size_t> parse_count(const std::string& text) {
   if (text.empty() || text.size() > 18 || !std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; }))
     return std::nullopt;
   return static_cast<std::size_t>(std::stoull(text));
+}
+
+// a * b, or nullopt when it does not fit: header counts come from the file, and a product that
+// wraps would pass the size checks and read past the data.
+std::optional<std::size_t> multiply(std::size_t a, std::size_t b) {
+  std::size_t product = 0;
+  if (__builtin_mul_overflow(a, b, &product)) return std::nullopt;
+  return product;
 }
 
 std::string lower(std::string s) {
@@ -158,15 +167,23 @@ Status assemble(const std::string& path, const std::vector<Field>& fields, std::
   if (fr >= 0) cloud.rings.reserve(n);
   if (ft >= 0) cloud.times.reserve(n);
   std::size_t dropped = 0;
+  constexpr double kFloatMax = std::numeric_limits<float>::max();
+  // A coordinate beyond float's range would become an infinite point: it is dropped like one.
+  const auto in_float_range = [&](double v) { return std::abs(v) <= kFloatMax; };
   for (std::size_t i = 0; i < n; ++i) {
     const double x = value(i, fx), y = value(i, fy), z = value(i, fz);
-    if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z)) {
+    if (!in_float_range(x) || !in_float_range(y) || !in_float_range(z)) {  // NaN, Inf or beyond float: dropped
       ++dropped;
       continue;
     }
     cloud.points.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
     if (fi >= 0) cloud.intensities.push_back(static_cast<float>(value(i, fi)));
-    if (fr >= 0) cloud.rings.push_back(static_cast<std::uint16_t>(value(i, fr)));
+    if (fr >= 0) {
+      const double v = value(i, fr);
+      if (!(v >= 0.0 && v <= 65535.0))
+        return parse_error(path, "point " + std::to_string(i) + ": ring " + std::to_string(v) + " is not in 0..65535");
+      cloud.rings.push_back(static_cast<std::uint16_t>(v));
+    }
     if (ft >= 0) cloud.times.push_back(static_cast<float>(value(i, ft) * time_scale));
   }
   if (report) {
@@ -263,10 +280,14 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
     return parse_error(path, "PCD header: FIELDS, SIZE and TYPE have different lengths");
   }
   if (!counts.empty() && counts.size() != fields.size()) return parse_error(path, "PCD header: COUNT has the wrong length");
-  if (!has_points) points = width * height;
-  if (points != width * height) {
+  const std::optional<std::size_t> area = multiply(width, height);
+  if (!area)
+    return parse_error(
+        path, "PCD header: WIDTH x HEIGHT (" + std::to_string(width) + " x " + std::to_string(height) + ") is too large");
+  if (!has_points) points = *area;
+  if (points != *area) {
     return parse_error(path, "PCD header: WIDTH x HEIGHT (" + std::to_string(width) + " x " + std::to_string(height) + " = " +
-                                 std::to_string(width * height) + ") disagrees with POINTS " + std::to_string(points));
+                                 std::to_string(*area) + ") disagrees with POINTS " + std::to_string(points));
   }
 
   std::size_t record = 0;
@@ -297,18 +318,25 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
     else
       return parse_error(path, "field '" + fields[f].name + "' has unsupported TYPE/SIZE " + types[f] + "/" + sizes[f]);
     fields[f].type = s;
-    fields[f].count = counts.empty() ? 1 : std::strtoul(counts[f].c_str(), nullptr, 10);
-    if (fields[f].count == 0) return parse_error(path, "field '" + fields[f].name + "' has COUNT 0");
+    // A field's COUNT: a small positive integer (a descriptor of a few hundred values at most).
+    const std::optional<std::size_t> count = counts.empty() ? std::optional<std::size_t>(1) : parse_count(counts[f]);
+    if (!count || *count == 0 || *count > 65536)
+      return parse_error(path, "field '" + fields[f].name + "' has COUNT '" + (counts.empty() ? "" : counts[f]) + "' (1..65536)");
+    fields[f].count = *count;
     fields[f].offset = record;
-    record += scalar_size(s) * fields[f].count;
+    record += scalar_size(s) * fields[f].count;  // at most 8 * 65536 a field: no overflow for any header a file holds
   }
+  const std::optional<std::size_t> data_size = multiply(record, points);
+  if (!data_size)
+    return parse_error(
+        path, "PCD header: " + std::to_string(points) + " points of " + std::to_string(record) + " bytes do not fit in memory");
 
   PointCloud cloud;
   const char* body = bytes.data() + pos;
   const std::size_t body_size = bytes.size() - pos;
   Status status;
   if (encoding == "binary") {
-    const std::size_t needed = record * points;
+    const std::size_t needed = *data_size;
     if (body_size < needed) {
       return parse_error(path, "truncated: " + std::to_string(points) + " points need " + std::to_string(needed) +
                                    " bytes of data, the file has " + std::to_string(body_size));
@@ -322,7 +350,12 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
     const std::uint32_t compressed = load<std::uint32_t>(body, false);
     const std::uint32_t uncompressed = load<std::uint32_t>(body + 4, false);
     if (body_size - 8 < compressed) return parse_error(path, "truncated: the compressed block is shorter than its header says");
-    if (uncompressed != record * points) return parse_error(path, "binary_compressed: the block size does not match POINTS");
+    if (uncompressed != *data_size) return parse_error(path, "binary_compressed: the block size does not match POINTS");
+    // LZF gives at most 264 bytes for a 3-byte back reference: a block that claims more than 88
+    // times its compressed size is corrupt, and is refused before the memory for it is taken.
+    if (static_cast<std::uint64_t>(uncompressed) > 88ull * compressed)
+      return parse_error(path, "binary_compressed: " + std::to_string(compressed) + " compressed bytes cannot hold " +
+                                   std::to_string(uncompressed) + " (corrupt header)");
     std::vector<unsigned char> raw(uncompressed);
     if (points > 0 && !lzf_decompress(reinterpret_cast<const unsigned char*>(body + 8), compressed, raw.data(), raw.size())) {
       return parse_error(path, "binary_compressed: corrupt LZF data");
@@ -348,8 +381,15 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
       first[f] = total_values;
       total_values += fields[f].count;
     }
+    // Every value takes at least one byte: more values than bytes is a truncated file, said before
+    // the memory for them is taken.
+    const std::optional<std::size_t> num_values = multiply(points, total_values);
+    if (!num_values || *num_values > body_size) {
+      return parse_error(path, "truncated: " + std::to_string(points) + " points of " + std::to_string(total_values) +
+                                   " values cannot fit in the " + std::to_string(body_size) + " bytes of data");
+    }
     std::vector<double> values;
-    values.reserve(points * total_values);
+    values.reserve(*num_values);
     const char* p = body;
     const char* end = body + body_size;
     int data_line = line_no + 1;
@@ -467,17 +507,23 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
   Status status;
   if (format == "binary_little_endian" || format == "binary_big_endian") {
     const bool swap = format == "binary_big_endian";
-    if (body_size < record * vertices) {
-      return parse_error(path, "truncated: " + std::to_string(vertices) + " vertices need " + std::to_string(record * vertices) +
-                                   " bytes, the file has " + std::to_string(body_size));
+    const std::optional<std::size_t> needed = multiply(record, vertices);
+    if (!needed || body_size < *needed) {
+      return parse_error(path, "truncated: " + std::to_string(vertices) + " vertices of " + std::to_string(record) +
+                                   " bytes do not fit in the " + std::to_string(body_size) + " bytes of data");
     }
     status = assemble(
         path, fields, vertices,
         [&](std::size_t i, int f) { return load_scalar(body + i * record + fields[f].offset, fields[f].type, swap); }, cloud,
         report);
   } else if (format == "ascii") {
+    const std::optional<std::size_t> num_values = multiply(vertices, fields.size());
+    if (!num_values || *num_values > body_size) {
+      return parse_error(path, "truncated: " + std::to_string(vertices) + " vertices of " + std::to_string(fields.size()) +
+                                   " values cannot fit in the " + std::to_string(body_size) + " bytes of data");
+    }
     std::vector<double> values;
-    values.reserve(vertices * fields.size());
+    values.reserve(*num_values);
     std::istringstream in(std::string(body, body_size));
     int data_line = line_no;
     std::string line;

@@ -100,9 +100,14 @@ Status load_pyramid(const std::string& file, const std::string& key, bnb::Pyrami
   for (std::uint32_t l = 0; l < levels; ++l) {
     bnb::Index<D> first{}, cells{};
     std::size_t count = 1;
+    // Cell indices stay far from int's limits (min + size, and the search's offsets around it,
+    // are ints), and the cell count is checked against the bytes left on every axis: a product
+    // of D sizes of up to 2^24 each would wrap around and pass a check made once at the end.
+    constexpr std::int32_t kMaxIndex = 1 << 28;
     for (int a = 0; a < D; ++a) {
       std::int32_t v = 0;
       if (!detail::get(payload, p, v)) return corrupt("truncated level header");
+      if (v < -kMaxIndex || v > kMaxIndex) return corrupt("bad level origin");
       first[a] = v;
     }
     for (int a = 0; a < D; ++a) {
@@ -110,8 +115,8 @@ Status load_pyramid(const std::string& file, const std::string& key, bnb::Pyrami
       if (!detail::get(payload, p, v) || v <= 0 || v > (1 << 24)) return corrupt("bad level size");
       cells[a] = v;
       count *= static_cast<std::size_t>(v);
+      if (count > payload.size() - p) return corrupt("truncated level data");
     }
-    if (count > payload.size() - p) return corrupt("truncated level data");
     bnb::Grid<D> g;
     g.min = first;
     g.size = cells;
