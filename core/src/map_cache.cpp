@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <new>
 #include <sstream>
 
 namespace tether {
@@ -109,7 +110,13 @@ Result<std::shared_ptr<const TargetModel>> load_or_build_map_target(const Regist
 
   auto cloud = loader ? loader(map_path) : read_point_cloud(map_path);
   if (!cloud) return cloud.status();
-  auto target = backend.build_target(*cloud);
+  Result<std::shared_ptr<const TargetModel>> target = Status::error(Status::Code::kInternal, "not built");
+  try {
+    target = backend.build_target(*cloud);
+  } catch (const std::bad_alloc&) {
+    return Status::error(Status::Code::kIoError, map_path + ": not enough memory to build the " + backend.target_fingerprint() +
+                                                     " model of its " + std::to_string(cloud->size()) + " points");
+  }
   if (!target) return Status::error(target.status().code(), map_path + ": " + target.status().message());
 
   if (options.write_cache) {

@@ -22,7 +22,8 @@ class LineFile {
   /// (a run's --out), and missing parent folders are made. "-" is the process's stdout.
   static Result<LineFile> create(const std::string& path, const std::string& output_dir);
 
-  /// Writes `line` and a newline, retried on EINTR; errors name the file.
+  /// Writes `line` and a newline, retried on EINTR; errors name the file. When the write fails
+  /// part way (a full disk, the file-size limit), the file is cut back to its last complete line.
   Status write_line(std::string line, bool fsync = false);
   /// Closes it; an error names the file. Writing after closing is an error.
   Status close();

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <new>
 #include <optional>
 #include <sstream>
 #include <string_view>
@@ -575,9 +576,17 @@ Result<PointCloud> read_kitti_bin(const std::string& path, CloudReadReport* repo
 
 Result<PointCloud> read_point_cloud(const std::string& path, CloudReadReport* report) {
   const std::string ext = lower(std::filesystem::path(path).extension().string());
-  if (ext == ".pcd") return read_pcd(path, report);
-  if (ext == ".ply") return read_ply(path, report);
-  if (ext == ".bin") return read_kitti_bin(path, report);
+  // A map larger than the memory the process may take is an error like any other, not a crash.
+  try {
+    if (ext == ".pcd") return read_pcd(path, report);
+    if (ext == ".ply") return read_ply(path, report);
+    if (ext == ".bin") return read_kitti_bin(path, report);
+  } catch (const std::bad_alloc&) {
+    std::error_code ec;
+    const std::uintmax_t size = std::filesystem::file_size(path, ec);
+    return Status::error(Status::Code::kIoError, path + ": not enough memory to read it" +
+                                                     (ec ? std::string() : " (" + std::to_string(size) + " bytes)"));
+  }
   return Status::error(Status::Code::kUnsupported, path + ": unknown point cloud format '" + ext + "' (.pcd, .ply, .bin)");
 }
 

@@ -50,7 +50,17 @@ Status LineFile::write_line(std::string line, bool fsync) {
   for (std::size_t done = 0; done < line.size();) {
     const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return Status::error(Status::Code::kIoError, path_ + ": write failed: " + std::strerror(errno));
+    if (n < 0) {
+      const int error = errno;
+      // A full disk or the file-size limit can take part of the line first: cut the file back to
+      // its last complete line, so that what was written before stays readable (not stdout's).
+      if (done > 0 && path_ != "stdout") {
+        const off_t end = ::lseek(fd_, 0, SEEK_CUR);
+        const bool cut = end >= static_cast<off_t>(done) && ::ftruncate(fd_, end - static_cast<off_t>(done)) == 0;
+        (void)cut;  // the error below says the write failed either way
+      }
+      return Status::error(Status::Code::kIoError, path_ + ": write failed: " + std::strerror(error));
+    }
     done += static_cast<std::size_t>(n);
   }
   if (fsync && ::fsync(fd_) != 0) return Status::error(Status::Code::kIoError, path_ + ": fsync failed: " + std::strerror(errno));
