@@ -30,7 +30,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 
 set(sdk_sources "${PROJECT_SOURCE_DIR}/core/src/sdk/status.cpp" "${PROJECT_SOURCE_DIR}/core/src/sdk/types.cpp"
-  "${PROJECT_SOURCE_DIR}/core/src/sdk/point_fields.cpp")
+  "${PROJECT_SOURCE_DIR}/core/src/sdk/point_fields.cpp" "${PROJECT_SOURCE_DIR}/core/src/sdk/recording_file.cpp")
 set(rosbag2_dir "${PROJECT_SOURCE_DIR}/modules/source/rosbag2")
 set(rosbag_dir "${PROJECT_SOURCE_DIR}/modules/source/rosbag")
 
@@ -80,7 +80,7 @@ tether_add_fuzzer(fuzz_ouster SOURCES fuzz_ouster.cpp "${ouster_dir}/pcap_reader
 
 # The SDK's file readers and the caches read back from disk.
 set(sdk_dir "${PROJECT_SOURCE_DIR}/core/src/sdk")
-tether_add_fuzzer(fuzz_cloud_file SOURCES fuzz_cloud_file.cpp "${sdk_dir}/io_cloud.cpp" "${sdk_dir}/recording_file.cpp")
+tether_add_fuzzer(fuzz_cloud_file SOURCES fuzz_cloud_file.cpp "${sdk_dir}/io_cloud.cpp")
 tether_add_fuzzer(fuzz_text SOURCES fuzz_text.cpp "${sdk_dir}/io_text.cpp")
 # load_pipeline and check_pipeline with a host that finds no module: the core sections are checked
 # against their parameter tables, a module section up to its module's name (fuzz_pipeline.cpp).
