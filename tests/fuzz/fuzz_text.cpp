@@ -47,6 +47,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   for (std::size_t i = 0; i < poses->size(); ++i) {
     const tether::ReferencePose& p = (*poses)[i];
+    check(std::isfinite(p.stamp) && p.T_world_imu.matrix().allFinite());
     if (reader == 2) {
       check(p.T_world_imu.matrix().allFinite());
       check(std::abs(p.T_world_imu.linear().determinant() - 1.0) < 1e-6);

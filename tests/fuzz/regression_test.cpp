@@ -94,6 +94,31 @@ TEST(FuzzRegression, CloudFilesAreRefusedWithTheReason) {
   EXPECT_EQ(seen, expected.size() + 1);
 }
 
+// The first byte picks the reader, as in fuzz_text.cpp (2: TUM, 3: KITTI). strtod reads "inf",
+// "nan" and a value beyond double's range ("1e3080") as non-finite numbers: the line is refused.
+TEST(FuzzRegression, TrajectoriesWithNonFiniteValuesAreRefusedWithTheLine) {
+  const std::map<std::string, std::string> expected = {
+      {"found_tum_translation_inf.txt", ":3: non-finite value"},
+      {"tum_translation_beyond_double.txt", ":2: non-finite value"},
+      {"tum_stamp_inf.txt", ":1: non-finite value"},
+      {"kitti_nan.txt", ":2: non-finite value"},
+  };
+  TempDir dir;
+  std::size_t seen = 0;
+  for (const auto& [name, data] : inputs("fuzz_text")) {
+    SCOPED_TRACE(name);
+    const std::string path = (dir / "input.txt").string();
+    spit(path, data.substr(1));
+    auto poses = data[0] % 4 == 2 ? read_tum(path) : read_kitti(path);
+    ASSERT_FALSE(poses);
+    auto it = expected.find(name);
+    ASSERT_NE(it, expected.end()) << poses.status().message();
+    EXPECT_EQ(poses.status().message(), path + it->second) << poses.status().message();
+    ++seen;
+  }
+  EXPECT_EQ(seen, expected.size());
+}
+
 // A cache payload that passes the framing (the inputs carry a valid checksum) but not the
 // backend's checks: load_target refuses it, and a map cache holding it is rebuilt.
 class FuzzRegressionMapCache : public ::testing::TestWithParam<std::string> {};

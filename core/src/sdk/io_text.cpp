@@ -39,6 +39,14 @@ bool parse_numbers(const std::string& line, std::vector<double>& out, std::strin
   return true;
 }
 
+// strtod takes "inf", "nan" and gives +-inf for a value beyond double's range ("1e3080").
+bool all_finite(const std::vector<double>& values) {
+  for (double v : values) {
+    if (!std::isfinite(v)) return false;
+  }
+  return true;
+}
+
 bool is_comment_or_blank(const std::string& line) {
   for (char c : line) {
     if (c == '#') return true;
@@ -126,6 +134,7 @@ Result<std::vector<ReferencePose>> read_tum(const std::string& path) {
     if (!parse_numbers(line, v, bad)) return line_error(path, line_no, "not a number: '" + bad + "'");
     if (v.size() != 8)
       return line_error(path, line_no, "expected 8 numbers (stamp x y z qx qy qz qw), got " + std::to_string(v.size()));
+    if (!all_finite(v)) return line_error(path, line_no, "non-finite value");
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     if (!std::isfinite(q.norm()) || std::abs(q.norm() - 1.0) > 1e-3) {
       return line_error(path, line_no, "the quaternion is not unit length (norm " + format_double(q.norm()) + ")");
@@ -158,6 +167,7 @@ Result<std::vector<ReferencePose>> read_kitti(const std::string& path, const std
     if (is_comment_or_blank(line)) continue;
     if (!parse_numbers(line, v, bad)) return line_error(path, line_no, "not a number: '" + bad + "'");
     if (v.size() != 12) return line_error(path, line_no, "expected 12 numbers (3x4 pose), got " + std::to_string(v.size()));
+    if (!all_finite(v)) return line_error(path, line_no, "non-finite value");
     ReferencePose pose;
     Eigen::Matrix3d R;
     R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
