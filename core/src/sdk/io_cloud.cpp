@@ -509,9 +509,13 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
   if (format == "binary_little_endian" || format == "binary_big_endian") {
     const bool swap = format == "binary_big_endian";
     const std::optional<std::size_t> needed = multiply(record, vertices);
-    if (!needed || body_size < *needed) {
+    if (!needed) {
       return parse_error(path, "truncated: " + std::to_string(vertices) + " vertices of " + std::to_string(record) +
                                    " bytes do not fit in the " + std::to_string(body_size) + " bytes of data");
+    }
+    if (body_size < *needed) {
+      return parse_error(path, "truncated: " + std::to_string(vertices) + " vertices need " + std::to_string(*needed) +
+                                   " bytes, the file has " + std::to_string(body_size));
     }
     status = assemble(
         path, fields, vertices,
