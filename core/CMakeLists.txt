@@ -43,6 +43,7 @@ add_library(tether_eval OBJECT ${eval_sources})
 tether_target_options(tether_eval)
 set_target_properties(tether_eval PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(tether_eval PRIVATE tether_sdk PkgConfig::CAIRO)
+target_include_directories(tether_eval PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/engine/include")
 
 # The engine: src/*.cpp and one folder level below (src/estimator/, src/engine/, ...), without
 # the SDKs' and the evaluation's folders.

@@ -80,16 +80,17 @@ tether_add_fuzzer(fuzz_ouster SOURCES fuzz_ouster.cpp "${ouster_dir}/pcap_reader
 
 # The SDK's file readers and the caches read back from disk.
 set(sdk_dir "${PROJECT_SOURCE_DIR}/core/src/sdk")
-tether_add_fuzzer(fuzz_cloud_file SOURCES fuzz_cloud_file.cpp "${sdk_dir}/io_cloud.cpp")
+tether_add_fuzzer(fuzz_cloud_file SOURCES fuzz_cloud_file.cpp "${sdk_dir}/io_cloud.cpp" "${sdk_dir}/io_ply.cpp")
 tether_add_fuzzer(fuzz_text SOURCES fuzz_text.cpp "${sdk_dir}/io_text.cpp")
 # load_pipeline and check_pipeline with a host that finds no module: the core sections are checked
 # against their parameter tables, a module section up to its module's name (fuzz_pipeline.cpp).
 tether_add_fuzzer(fuzz_pipeline SOURCES fuzz_pipeline.cpp "${PROJECT_SOURCE_DIR}/core/src/pipeline.cpp"
   "${PROJECT_SOURCE_DIR}/core/src/host.cpp" "${sdk_dir}/config.cpp" "${sdk_dir}/params.cpp" "${sdk_dir}/module.cpp"
-  INCLUDES "${PROJECT_SOURCE_DIR}/core/src" LIBRARIES yaml-cpp ${CMAKE_DL_LIBS})
+  "${sdk_dir}/pose_config.cpp" INCLUDES "${PROJECT_SOURCE_DIR}/core/src" "${PROJECT_SOURCE_DIR}/core/engine/include"
+  LIBRARIES yaml-cpp ${CMAKE_DL_LIBS})
 set(sim_dir "${PROJECT_SOURCE_DIR}/modules/source/sim")
 tether_add_fuzzer(fuzz_scenario SOURCES fuzz_scenario.cpp "${sim_dir}/scenario.cpp" "${sim_dir}/sensor.cpp" "${sdk_dir}/config.cpp"
-  "${sdk_dir}/params.cpp" "${sdk_dir}/io_text.cpp" INCLUDES "${sim_dir}" LIBRARIES yaml-cpp)
+  "${sdk_dir}/params.cpp" "${sdk_dir}/io_text.cpp" "${sdk_dir}/pose_config.cpp" INCLUDES "${sim_dir}" LIBRARIES yaml-cpp)
 # One target per registration backend: each module's source defines the one module entry point.
 find_package(OpenMP REQUIRED)
 set(cache_sources "${sdk_dir}/cache_file.cpp" "${sdk_dir}/config.cpp" "${sdk_dir}/params.cpp" "${sdk_dir}/registration.cpp"
