@@ -196,6 +196,29 @@ Status assemble(const std::string& path, const std::vector<Field>& fields, std::
   return Status::ok();
 }
 
+/// A text header's lines, one by one, without their line ends ("\n" or "\r\n").
+class HeaderLines {
+ public:
+  explicit HeaderLines(std::string_view bytes) : bytes_(bytes) {}
+  /// The next line; false at the end of the bytes.
+  bool next(std::string& line) {
+    if (pos_ >= bytes_.size()) return false;
+    const std::size_t end = bytes_.find('\n', pos_);
+    line.assign(bytes_.substr(pos_, end == std::string_view::npos ? std::string_view::npos : end - pos_));
+    pos_ = end == std::string_view::npos ? bytes_.size() : end + 1;
+    ++number_;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    return true;
+  }
+  int number() const { return number_; }            ///< 1-based, of the line next() gave last
+  std::size_t offset() const { return pos_; }      ///< where the line after it starts
+
+ private:
+  std::string_view bytes_;
+  std::size_t pos_ = 0;
+  int number_ = 0;
+};
+
 Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report);
 Result<PointCloud> read_kitti_bin(const std::string& path, CloudReadReport* report);
 

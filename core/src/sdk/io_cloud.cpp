@@ -61,14 +61,10 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
   std::size_t width = 0, height = 1, points = 0;
   bool has_points = false;
   std::string encoding;
-  std::size_t pos = 0;
-  int line_no = 0;
-  while (pos < bytes.size()) {
-    const std::size_t end = bytes.find('\n', pos);
-    std::string line(bytes.substr(pos, end == std::string::npos ? std::string::npos : end - pos));
-    pos = end == std::string::npos ? bytes.size() : end + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+  HeaderLines lines(bytes);
+  std::string line;
+  while (lines.next(line)) {
+    const int line_no = lines.number();
     if (line.empty() || line[0] == '#') continue;
     std::istringstream in(line);
     std::string key;
@@ -159,8 +155,8 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
         path, "PCD header: " + std::to_string(points) + " points of " + std::to_string(record) + " bytes do not fit in memory");
 
   PointCloud cloud;
-  const char* body = bytes.data() + pos;
-  const std::size_t body_size = bytes.size() - pos;
+  const char* body = bytes.data() + lines.offset();
+  const std::size_t body_size = bytes.size() - lines.offset();
   Status status;
   if (encoding == "binary") {
     const std::size_t needed = *data_size;
@@ -219,7 +215,7 @@ Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
     values.reserve(*num_values);
     const char* p = body;
     const char* end = body + body_size;
-    int data_line = line_no + 1;
+    int data_line = lines.number() + 1;
     for (std::size_t i = 0; i < points; ++i) {
       for (std::size_t k = 0; k < total_values; ++k) {
         while (p < end && (*p == ' ' || *p == '\t' || *p == '\r' || *p == '\n')) {

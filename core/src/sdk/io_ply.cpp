@@ -39,14 +39,10 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
   std::vector<Field> fields;
   std::size_t vertices = 0;
   bool in_vertex = false, seen_vertex = false, header_done = false;
-  std::size_t pos = 0;
-  int line_no = 0;
-  while (pos < bytes.size()) {
-    const std::size_t end = bytes.find('\n', pos);
-    std::string line(bytes.substr(pos, end == std::string::npos ? std::string::npos : end - pos));
-    pos = end == std::string::npos ? bytes.size() : end + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
+  HeaderLines lines(bytes);
+  std::string line;
+  while (lines.next(line)) {
+    const int line_no = lines.number();
     std::istringstream in(line);
     std::string key;
     in >> key;
@@ -91,8 +87,8 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
   }
 
   PointCloud cloud;
-  const char* body = bytes.data() + pos;
-  const std::size_t body_size = bytes.size() - pos;
+  const char* body = bytes.data() + lines.offset();
+  const std::size_t body_size = bytes.size() - lines.offset();
   Status status;
   if (format == "binary_little_endian" || format == "binary_big_endian") {
     const bool swap = format == "binary_big_endian";
@@ -118,8 +114,7 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
     std::vector<double> values;
     values.reserve(*num_values);
     std::istringstream in(std::string(body, body_size));
-    int data_line = line_no;
-    std::string line;
+    int data_line = lines.number();
     for (std::size_t i = 0; i < vertices; ++i) {
       if (!std::getline(in, line)) {
         return parse_error(path, "truncated: expected " + std::to_string(vertices) + " vertices, found " + std::to_string(i));
