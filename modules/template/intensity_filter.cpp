@@ -6,8 +6,8 @@
 //  - a settings struct: one member per parameter, its default as the member initializer;
 //  - a SettingsTable of that struct (tether/settings_table.hpp), built once: each entry names the
 //    key, unit, doc and range of one parameter and the member it fills; the default comes from
-//    the struct. The static parameters() returns its ParamTable: the pipeline checks a user's
-//    YAML against it (`tether check` names the file, line and key of a mistake) and `tether
+//    the struct. The class's static settings_table() returns it, and TETHER_MODULE finds it
+//    there: the pipeline checks a user's YAML against its ParamTable (`tether check` names the file, line and key of a mistake) and `tether
 //    modules` prints it;
 //  - configure(): settings_table().read(params, s) checks the section against the same table
 //    and fills every member (no params.get<> by hand, no range checks the table already has);
@@ -43,8 +43,6 @@ class IntensityFilter : public tether::Preprocessor {
     }();
     return table;
   }
-
-  static tether::ParamTable parameters() { return settings_table().table(); }
 
   Status configure(const tether::Config& params, const tether::ModuleContext&) override {
     // Unknown keys, types and ranges: checked by the table, with the file, line and key.

@@ -77,8 +77,6 @@ class PositionPrior : public FactorPlugin {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status read = settings_table().read(params, s_); !read) return read;
     lever_ = Vector3(s_.lever_arm[0], s_.lever_arm[1], s_.lever_arm[2]);

@@ -12,8 +12,8 @@
 // The pose block is [tx ty tz qx qy qz qw] = T_world_imu; tether/factor/pose_block.hpp (in
 // tether::factor_sdk, what a factor plugin links) gives its layout as types.
 // Its parameters are declared as modules declare theirs (see modules/template/intensity_filter.cpp):
-// a settings struct holds the defaults, a SettingsTable binds each key to its member, parameters()
-// returns the table and configure() reads the checked section into the struct with read().
+// a settings struct holds the defaults, a SettingsTable binds each key to its member, the static
+// settings_table() returns it (TETHER_MODULE takes the ParamTable from it) and configure() reads the checked section into the struct with read().
 #include <tether/factor/pose_block.hpp>
 #include <tether/factor_plugin.hpp>
 #include <tether/log.hpp>
@@ -73,8 +73,6 @@ class HeadingPrior : public tether::FactorPlugin {
     }();
     return table;
   }
-
-  static tether::ParamTable parameters() { return settings_table().table(); }
 
   // Checks the section against the table (file, line and key of a mistake) and fills s_.
   Status configure(const tether::Config& params, const tether::ModuleContext&) override {

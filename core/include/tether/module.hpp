@@ -24,7 +24,7 @@
 // Writing a module:
 //   class MyCrop : public tether::Preprocessor {
 //    public:
-//     static tether::ParamTable parameters();
+//     static const tether::SettingsTable<MySettings>& settings_table();  // or: static ParamTable parameters();
 //     tether::Status configure(const tether::Config& params, const tether::ModuleContext& ctx) override;
 //     ...
 //   };
@@ -43,12 +43,14 @@
 #include <cstring>
 #include <exception>
 #include <string>
+#include <type_traits>
 
 /// Bumped whenever an interface class or the descriptor changes in a way that breaks modules.
 /// ABI 4: TrackingStatus gained kNoScans (a sink built before it would not know the value it is
 /// given); the descriptor records the Eigen version and static alignment (eigen_version,
 /// eigen_max_align); modules link libtether_sdk, no longer libtether_core.
-#define TETHER_ABI_VERSION 4u
+/// ABI 5: FrameOutput carries the frame's preprocessed cloud; Sink gained wants_map()/set_map().
+#define TETHER_ABI_VERSION 5u
 
 #if defined(__GLIBCXX__)
 #if _GLIBCXX_USE_CXX11_ABI
@@ -201,10 +203,26 @@ inline void write_error(char* error, std::size_t size, const char* what) {
   error[size - 1] = '\0';
 }
 
+/// True when `Class` declares its parameters with `static settings_table()` (a SettingsTable).
+template <typename Class, typename = void>
+struct HasSettingsTable : std::false_type {};
+template <typename Class>
+struct HasSettingsTable<Class, std::void_t<decltype(Class::settings_table().table())>> : std::true_type {};
+
+/// A module's parameter table: its settings_table()'s when it has one, else its parameters().
+template <typename Class>
+ParamTable parameters_of() {
+  if constexpr (HasSettingsTable<Class>::value) {
+    return Class::settings_table().table();
+  } else {
+    return Class::parameters();
+  }
+}
+
 template <typename Class>
 int describe_impl(void* table, char* error, std::size_t size) noexcept {
   try {
-    *static_cast<ParamTable*>(table) = Class::parameters();
+    *static_cast<ParamTable*>(table) = parameters_of<Class>();
     return 0;
   } catch (const std::exception& e) {
     write_error(error, size, e.what());
@@ -240,8 +258,9 @@ void destroy_impl(void* object) noexcept {
 }  // namespace tether
 
 /// Defines the module entry point. `Interface` is one of the kind interfaces (tether::Source,
-/// tether::Preprocessor, ...); `Class` derives from it, is default-constructible and has
-/// `static tether::ParamTable parameters()`. Use once per shared library.
+/// tether::Preprocessor, ...); `Class` derives from it, is default-constructible and has either
+/// `static const tether::SettingsTable<S>& settings_table()` (the usual way: the table that also
+/// reads the settings) or `static tether::ParamTable parameters()`. Use once per shared library.
 #define TETHER_MODULE(Interface, Class, NAME, VERSION, DESCRIPTION)                                                     \
   extern "C" TETHER_EXPORT const tether_module_descriptor* tether_module_entry(void) {                                  \
     static const tether_module_descriptor descriptor = {TETHER_ABI_VERSION,                                             \

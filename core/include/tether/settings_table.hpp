@@ -12,7 +12,8 @@
 //   t.table();                                 // the ParamTable: `tether check`, `tether modules`
 //   Result<Settings> s = t.read(params);       // checks the section, then fills every member
 //
-// Modules return table() from their `parameters()` and read() their settings in configure().
+// A module returns its table from a static `settings_table()` (TETHER_MODULE takes the ParamTable
+// from there) and read()s its settings in configure().
 #pragma once
 
 #include <tether/config.hpp>

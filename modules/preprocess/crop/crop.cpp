@@ -32,8 +32,6 @@ class Crop : public Preprocessor {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     if (s_.max_range <= s_.min_range) {

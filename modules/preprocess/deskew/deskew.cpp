@@ -87,8 +87,6 @@ class Deskew : public Preprocessor {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext& context) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     s_.num_threads = std::max(1, context.num_threads);

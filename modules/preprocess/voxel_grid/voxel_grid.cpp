@@ -43,8 +43,6 @@ class VoxelGrid : public Preprocessor {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     inv_leaf_ = 1.0 / s_.leaf;

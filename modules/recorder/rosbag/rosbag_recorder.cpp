@@ -65,8 +65,6 @@ class RosbagRecorder : public Recorder {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     layout_ = *point_layout_named(s_.point_layout);  // one of the table's choices

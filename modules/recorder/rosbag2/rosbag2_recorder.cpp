@@ -142,8 +142,6 @@ class Rosbag2Recorder : public Recorder {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     layout_ = *point_layout_named(s_.point_layout);  // one of the table's choices

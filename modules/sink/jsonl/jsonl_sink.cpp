@@ -53,8 +53,6 @@ class JsonlSink : public Sink {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   ~JsonlSink() override {
     if (socket_ >= 0) ::close(socket_);
   }

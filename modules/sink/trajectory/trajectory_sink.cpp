@@ -41,8 +41,6 @@ class TrajectorySink : public Sink {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext& context) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     auto file = LineFile::create(s_.path, context.output_dir);

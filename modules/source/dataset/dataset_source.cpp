@@ -18,7 +18,7 @@ namespace fs = std::filesystem;
 namespace tether {
 namespace {
 
-/// Parameters of source/dataset (see parameters() for the docs).
+/// Parameters of source/dataset (see settings_table() for the docs).
 struct DatasetSettings {
   std::string path;             ///< dataset folder
   std::string scans = "scans";  ///< subfolder, or a glob like "frame_*.pcd"
@@ -78,8 +78,6 @@ class DatasetSource : public Source {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     std::error_code ec;
@@ -115,7 +113,7 @@ class DatasetSource : public Source {
       return Status::error(Status::Code::kUnsupported, path + ": not a dataset folder");
     DatasetSource reader;
     Config params = Config::parse("path: '" + fs::absolute(dir).string() + "'\n", "<tether inspect>");
-    params = with_defaults(params, parameters());
+    params = with_defaults(params, settings_table().table());
     if (Status s = reader.configure(params, {}); !s) return s;
 
     summary.format = "dataset folder";

@@ -90,8 +90,6 @@ class OusterSource : public Source {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     if (s_.metadata.empty()) {

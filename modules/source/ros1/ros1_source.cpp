@@ -146,8 +146,6 @@ class Ros1Source : public Source {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   ~Ros1Source() override {
     if (spinner_) spinner_->stop();
     points_sub_.shutdown();

@@ -37,7 +37,7 @@
 namespace tether {
 namespace {
 
-/// Parameters of source/rosbag (see parameters() for the docs).
+/// Parameters of source/rosbag (see settings_table() for the docs).
 struct RosbagSettings {
   std::string path;
   std::string points_topic;                    ///< "" = the bag's only sensor_msgs/PointCloud2 topic
@@ -109,8 +109,6 @@ class RosbagSource : public Source {
     }();
     return table;
   }
-
-  static ParamTable parameters() { return settings_table().table(); }
 
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;

@@ -76,8 +76,6 @@ class SimSource : public Source {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext& context) override {
     try {
       return configure_impl(params, context);

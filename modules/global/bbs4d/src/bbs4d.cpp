@@ -46,8 +46,6 @@ class Bbs4d final : public GlobalLocalizer {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext& context) override {
     Bbs4dSettings s;
     if (Status read = settings_table().read(params, s); !read) return read;

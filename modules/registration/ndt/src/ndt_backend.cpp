@@ -156,8 +156,6 @@ class NdtBackend final : public RegistrationBackend {
     return table;
   }
 
-  static ParamTable parameters() { return settings_table().table(); }
-
   Status configure(const Config& params, const ModuleContext& context) override {
     try {
       Settings s;
