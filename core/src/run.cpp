@@ -116,6 +116,25 @@ struct MapForPlot {
   std::string path;
 };
 
+/// Hands the prior map to the sinks that want it, reading it when the session did not need its
+/// points. A sink that refuses it is an error of the run's set-up, before any frame.
+Status give_sinks_the_map(const std::vector<std::pair<std::string, std::shared_ptr<Sink>>>& sinks, MapForPlot& map) {
+  const bool wanted = std::any_of(sinks.begin(), sinks.end(), [](const auto& s) { return s.second->wants_map(); });
+  if (!wanted || map.path.empty()) return Status::ok();
+  if (!map.points) {
+    auto points = read_point_cloud(map.path);
+    if (!points) return points.status();
+    map.points = std::make_shared<const PointCloud>(std::move(*points));
+  }
+  for (const auto& [name, sink] : sinks) {
+    if (!sink->wants_map()) continue;
+    if (Status s = sink->set_map(map.points); !s) {
+      return Status::error(s.code(), "sink '" + name + "': " + s.message());
+    }
+  }
+  return Status::ok();
+}
+
 /// Collects what a run did, frame by frame, and turns it into the summary at the end.
 class RunRecorder {
  public:
@@ -310,7 +329,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     if (!source) return source.status();
     const SourceInfo info = (*source)->info();
     spdlog::info("source: {}", info.description.empty() ? pipeline["source"]["module"].scalar() : info.description);
-    auto setup = make_session_setup(pipeline, host, context, info);
+    auto setup = make_session_setup(pipeline, *settings, host, context, info);
     if (!setup) return setup.status();
     std::vector<std::pair<std::string, std::shared_ptr<Sink>>> sinks;
     const Config sink_nodes = pipeline["sinks"];
@@ -319,7 +338,8 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
       if (!sink) return sink.status();
       sinks.emplace_back(detail::instance_name(sink_nodes[i], "module"), std::move(*sink));
     }
-    const MapForPlot plot_map{setup->map_points, setup->map_path};
+    MapForPlot plot_map{setup->map_points, setup->map_path};
+    if (Status s = give_sinks_the_map(sinks, plot_map); !s) return s;
     LocalizationSession session(std::move(*setup));
     const bool with_estimator = session.estimator_settings() != nullptr;
     RunRecorder recorder(options.output_dir);

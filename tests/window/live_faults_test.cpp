@@ -43,7 +43,7 @@ void feed(LocalizationSession& session, Fed& fed, double from, double to, ScanWa
       fed.frames.push_back(f.output);
       if (f.output.status == TrackingStatus::kNoScans) {
         fed.no_scans.push_back(f.output.stamp);
-        EXPECT_EQ(f.cloud, nullptr);
+        EXPECT_EQ(f.output.cloud, nullptr);
         EXPECT_EQ(session.status().tracking, TrackingStatus::kNoScans);
       }
     }

@@ -101,6 +101,11 @@ TEST(LocalizationSession, APushedStreamGivesTheRunsTrajectory) {
   // Frames come out in order, once each, and the estimate is the run's to the last digit.
   ASSERT_EQ(pushed.frames.size(), run->frames);
   for (std::size_t k = 1; k < pushed.frames.size(); ++k) EXPECT_GT(pushed.frames[k].stamp, pushed.frames[k - 1].stamp);
+  // Every frame carries its preprocessed scan, the points it was estimated with.
+  for (const FrameOutput& f : pushed.frames) {
+    ASSERT_NE(f.cloud, nullptr) << "frame " << f.index;
+    EXPECT_EQ(f.cloud->size(), f.num_points) << "frame " << f.index;
+  }
   EXPECT_EQ(pushed.stats.frames, run->frames);
   EXPECT_EQ(pushed.stats.imu_samples, run->imu_samples);
   EXPECT_DOUBLE_EQ(ate(pushed), run->ate_rmse);

@@ -14,6 +14,11 @@ namespace tether {
 class Sink : public Module {
  public:
   virtual Status write(const FrameOutput& frame) = 0;
+  /// Whether the sink shows or records the prior map: then set_map() is called once, before the
+  /// first write(), when the pipeline has a map (a live view draws it, a recording keeps it).
+  virtual bool wants_map() const { return false; }
+  /// The prior map's points, in the world (map) frame. Shared: a sink may keep it.
+  virtual Status set_map(const PointCloudConstPtr& /*map*/) { return Status::ok(); }
   /// End of the run: flush and close. Called once; write() is not called afterwards.
   virtual Status finish() { return Status::ok(); }
 };

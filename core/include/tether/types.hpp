@@ -129,6 +129,9 @@ struct FrameOutput {
   TrackingStatus status = TrackingStatus::kInitializing;
   FrameTimings timings;
   std::size_t num_points = 0;  ///< points used after preprocessing
+  /// The frame's scan after preprocessing, in the IMU frame (T_world_imu takes it to the world);
+  /// null for a `no_scans` report. Shared, not copied: a sink that keeps it keeps it alive.
+  PointCloudConstPtr cloud;
 };
 
 }  // namespace tether

@@ -124,13 +124,14 @@ class LocalizationSession::Impl {
     output.status = TrackingStatus::kNoScans;
     output.num_points = 0;
     output.timings = FrameTimings{};
+    output.cloud = nullptr;
     if (current.tracking != TrackingStatus::kNoScans) {
       spdlog::warn("no scan for {:.1f} s of IMU time (since {:.2f} s): no_scans until they come back", stamp - guard.silent_since(),
                    guard.silent_since());
     }
     current.tracking = TrackingStatus::kNoScans;
     ++stats.no_scans_reports;
-    ready.push_back(SessionFrame{output, nullptr, {}});
+    ready.push_back(SessionFrame{output, {}});
   }
 
   std::unique_ptr<Estimator> make_estimator(bool restart) const {
@@ -284,7 +285,8 @@ class LocalizationSession::Impl {
     stats.points_out += cloud.size();
     current.tracking = output.status;
     current.last_stamp = output.stamp;
-    ready.push_back(SessionFrame{output, cloud_ptr, std::move(stage_ms)});
+    output.cloud = cloud_ptr;
+    ready.push_back(SessionFrame{output, std::move(stage_ms)});
     recent_output = output;
     if (relocalizer && estimator) track_for_relocalization(index, cloud_ptr, output);
   }

@@ -25,6 +25,13 @@ double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std
 
 Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost& host, const ModuleContext& context,
                                         const SourceInfo& info) {
+  auto settings = read_pipeline_settings(pipeline);
+  if (!settings) return settings.status();
+  return make_session_setup(pipeline, *settings, host, context, info);
+}
+
+Result<SessionSetup> make_session_setup(const Config& pipeline, const PipelineSettings& read, const ModuleHost& host,
+                                        const ModuleContext& context, const SourceInfo& info) {
   using detail::make_module;
   SessionSetup setup;
   const Config preprocess = pipeline["preprocess"];
@@ -45,9 +52,7 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost
     setup.plugins.emplace_back(detail::instance_name(factor_nodes[i], "plugin"), std::move(*plugin));
   }
 
-  auto read = read_pipeline_settings(pipeline);
-  if (!read) return read.status();
-  PipelineSettings& p = *read;
+  PipelineSettings p = read;  // a copy: the estimator's thread count is set below
   // Poses were checked by check_pipeline(); a caller that did not check gets the error here.
   try {
     if (!p.T_imu_lidar.empty()) {

@@ -37,6 +37,8 @@
 
 namespace tether {
 
+struct PipelineSettings;
+
 /// An operator's "you are here" (RViz's 2D Pose Estimate on /initialpose), as an AuxMeasurement:
 /// value [x y z qx qy qz qw], the IMU's pose in the world; covariance 6x6 in ROS's order (x y z,
 /// then rotations) or empty. With a `global:` localizer it is a search hint: the global start, or
@@ -103,13 +105,16 @@ struct SessionSetup {
 /// and resolves the start and re-localization settings. Errors name the key that caused them.
 Result<SessionSetup> make_session_setup(const Config& pipeline, const ModuleHost& host, const ModuleContext& context,
                                         const SourceInfo& source);
+/// The same, for a front end that has read the pipeline's core sections already
+/// (read_pipeline_settings(), tether/engine/pipeline_settings.hpp): `settings` is used as given.
+Result<SessionSetup> make_session_setup(const Config& pipeline, const PipelineSettings& settings, const ModuleHost& host,
+                                        const ModuleContext& context, const SourceInfo& source);
 
 /// A frame that became ready: what sinks get, and what a recorder needs to time it. A `no_scans`
 /// report is one too: the last frame's pose, velocity and biases (not a new estimate; no cloud),
 /// stamped with the IMU sample that found the silence.
 struct SessionFrame {
-  FrameOutput output;
-  PointCloudConstPtr cloud;                              ///< after preprocessing, in the IMU frame; null for `no_scans`
+  FrameOutput output;  ///< output.cloud: the scan after preprocessing, in the IMU frame; null for `no_scans`
   std::vector<std::pair<std::string, double>> stage_ms;  ///< per preprocessing stage and estimator step [ms]
 };
 
