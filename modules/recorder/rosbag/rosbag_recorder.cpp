@@ -15,6 +15,7 @@
 #include <tether/point_fields.hpp>
 #include <tether/recorder.hpp>
 #include <tether/settings_table.hpp>
+#include <tether/topic_keys.hpp>
 
 #include <nav_msgs/Odometry.h>
 #include <rosbag/bag.h>
@@ -30,17 +31,10 @@
 namespace tether {
 namespace {
 
-struct RosbagRecorderSettings {
+/// Parameters of recorder/rosbag: the bag, and what it writes (tether/topic_keys.hpp).
+struct RosbagRecorderSettings : RecorderTopicSettings {
   std::string path;
   std::string compression = "lz4";
-  std::string points_topic = "/points";
-  std::string imu_topic = "/imu";
-  std::string reference_topic = "/reference";
-  std::string tf_static_topic = "/tf_static";
-  std::string lidar_frame = "lidar";
-  std::string imu_frame = "imu";
-  std::string world_frame = "map";
-  std::string point_layout = "compact";
 };
 
 class RosbagRecorder : public Recorder {
@@ -51,15 +45,7 @@ class RosbagRecorder : public Recorder {
       SettingsTable<S> t;
       t.add_output_path("path", "the bag file to write (.bag)", &S::path).required();
       t.add_enum("compression", {"none", "bz2", "lz4"}, "chunk compression", &S::compression);
-      t.add("points_topic", "", "sensor_msgs/PointCloud2 topic of the scans", &S::points_topic);
-      t.add("imu_topic", "", "sensor_msgs/Imu topic", &S::imu_topic);
-      t.add("reference_topic", "", "nav_msgs/Odometry topic of the reference poses", &S::reference_topic);
-      t.add("tf_static_topic", "", "tf2_msgs/TFMessage topic of the extrinsic (\"\": none)", &S::tf_static_topic);
-      t.add("lidar_frame", "", "frame_id of the scans", &S::lidar_frame);
-      t.add("imu_frame", "", "frame_id of the IMU samples, child_frame_id of the reference", &S::imu_frame);
-      t.add("world_frame", "", "frame_id of the reference poses", &S::world_frame);
-      t.add_enum("point_layout", {"compact", "ouster", "velodyne"},
-                 "the scans' point fields: compact (tether's, exact), or the ROS Ouster or Velodyne driver's", &S::point_layout);
+      add_recorder_topic_keys(t, RosVersion::kRos1);
       return t;
     }();
     return table;

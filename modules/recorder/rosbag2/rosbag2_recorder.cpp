@@ -11,6 +11,7 @@
 #include <tether/point_fields.hpp>
 #include <tether/recorder.hpp>
 #include <tether/settings_table.hpp>
+#include <tether/topic_keys.hpp>
 
 #include <cmath>
 #include <cstring>
@@ -105,18 +106,11 @@ const std::string kLatchedQos =
     "  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n"
     "    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false";
 
-struct Rosbag2RecorderSettings {
+/// Parameters of recorder/rosbag2: the MCAP file, its chunks, and what it writes (tether/topic_keys.hpp).
+struct Rosbag2RecorderSettings : RecorderTopicSettings {
   std::string path;
   std::string compression = "zstd";
   double chunk_mib = 4.0;
-  std::string points_topic = "/points";
-  std::string imu_topic = "/imu";
-  std::string reference_topic = "/reference";
-  std::string tf_static_topic = "/tf_static";
-  std::string lidar_frame = "lidar";
-  std::string imu_frame = "imu";
-  std::string world_frame = "map";
-  std::string point_layout = "compact";
 };
 
 class Rosbag2Recorder : public Recorder {
@@ -128,15 +122,7 @@ class Rosbag2Recorder : public Recorder {
       t.add_output_path("path", "the MCAP file to write (.mcap)", &S::path).required();
       t.add_enum("compression", {"none", "zstd", "lz4"}, "chunk compression", &S::compression);
       t.add("chunk_mib", "MiB", "uncompressed size at which a chunk is closed", &S::chunk_mib).range(0.01, 1024.0);
-      t.add("points_topic", "", "sensor_msgs/msg/PointCloud2 topic of the scans", &S::points_topic);
-      t.add("imu_topic", "", "sensor_msgs/msg/Imu topic", &S::imu_topic);
-      t.add("reference_topic", "", "nav_msgs/msg/Odometry topic of the reference poses", &S::reference_topic);
-      t.add("tf_static_topic", "", "tf2_msgs/msg/TFMessage topic of the extrinsic (\"\": none)", &S::tf_static_topic);
-      t.add("lidar_frame", "", "frame_id of the scans", &S::lidar_frame);
-      t.add("imu_frame", "", "frame_id of the IMU samples, child_frame_id of the reference", &S::imu_frame);
-      t.add("world_frame", "", "frame_id of the reference poses", &S::world_frame);
-      t.add_enum("point_layout", {"compact", "ouster", "velodyne"},
-                 "the scans' point fields: compact (tether's, exact), or the ROS Ouster or Velodyne driver's", &S::point_layout);
+      add_recorder_topic_keys(t, RosVersion::kRos2);
       return t;
     }();
     return table;
@@ -219,7 +205,8 @@ class Rosbag2Recorder : public Recorder {
   RecordingCounts counts() const override { return counts_; }
 
  private:
-  Status cloud_message(const PointCloud& cloud, std::int32_t sec, std::uint32_t nanosec, std::vector<std::uint8_t>& message) const {
+  Status cloud_message(const PointCloud& cloud, std::int32_t sec, std::uint32_t nanosec,
+                       std::vector<std::uint8_t>& message) const {
     const PackedCloud packed = packed_layout(cloud, layout_);
     CdrWriter w;
     w.header(sec, nanosec, s_.lidar_frame);

@@ -25,6 +25,7 @@
 #include <tether/recorded_topics.hpp>
 #include <tether/settings_table.hpp>
 #include <tether/source.hpp>
+#include <tether/topic_keys.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -37,20 +38,9 @@
 namespace tether {
 namespace {
 
-/// Parameters of source/rosbag (see settings_table() for the docs).
-struct RosbagSettings {
+/// Parameters of source/rosbag: the bag, and how its topics are read (tether/topic_keys.hpp).
+struct RosbagSettings : RecordedTopicSettings {
   std::string path;
-  std::string points_topic;                    ///< "" = the bag's only sensor_msgs/PointCloud2 topic
-  std::string imu_topic;                       ///< "" = the bag's only sensor_msgs/Imu topic; "none" = no IMU
-  std::string reference_topic;                 ///< "" = none
-  std::string reference_frame;                 ///< the child frame of a tf2_msgs/TFMessage reference
-  std::string tf_static_topic = "/tf_static";  ///< "" = none
-  double start = 0.0;                          ///< [s] after the bag's first message
-  double duration = 0.0;                       ///< [s]; 0 = to the end
-  std::string point_time = "auto";             ///< auto | none | a field name
-  std::string stamp_at = "auto";               ///< auto | start | end: what the header stamp marks in the sweep
-  std::string acc_unit = "auto";               ///< auto | m/s2 | g
-  double reorder_window = 0.5;                 ///< [s] of header time
 };
 
 constexpr const char* kPointCloud2 = ros1::kPointCloud2.name;
@@ -82,29 +72,7 @@ class RosbagSource : public Source {
     static const SettingsTable<S> table = [] {
       SettingsTable<S> t;
       t.add_input_path("path", "ROS 1 bag (.bag, format 2.0; uncompressed, bz2 or lz4 chunks)", &S::path).required();
-      t.add("points_topic", "", "sensor_msgs/PointCloud2 topic (\"\": the bag's only one)", &S::points_topic);
-      t.add("imu_topic", "", "sensor_msgs/Imu topic (\"\": the bag's only one; none: no IMU)", &S::imu_topic);
-      t.add("reference_topic", "",
-            "optional nav_msgs/Odometry, geometry_msgs/PoseStamped or tf2_msgs/TFMessage (/tf) topic: the reference "
-            "pose in the world",
-            &S::reference_topic);
-      t.add("reference_frame", "",
-            "with a tf2_msgs/TFMessage reference_topic: the child frame whose pose is the reference (base_link, say)",
-            &S::reference_frame);
-      t.add("tf_static_topic", "", "tf2_msgs/TFMessage topic whose transforms give the IMU-to-lidar extrinsic (\"\": none)",
-            &S::tf_static_topic);
-      t.add("start", "s", "skip this much after the bag's first message", &S::start).at_least(0.0);
-      t.add("duration", "s", "read this much from `start` (0: to the end)", &S::duration).at_least(0.0);
-      t.add("point_time", "", "per-point time field: auto (t, time, offset_time, timestamp, time_offset), none, or a field name",
-            &S::point_time);
-      t.add_enum("stamp_at", {"auto", "start", "end"},
-                 "what a cloud's header stamp marks when its time field is relative: the sweep's start (auto) or end "
-                 "(the ROS 1 Velodyne driver)",
-                 &S::stamp_at);
-      t.add_enum("acc_unit", {"auto", "m/s2", "g"}, "accelerometer unit; auto: g when the first samples' magnitude is about 1",
-                 &S::acc_unit);
-      t.add("reorder_window", "s", "how far header stamps may run out of order between topics", &S::reorder_window)
-          .range(0.0, 60.0);
+      add_recorded_topic_keys(t, RosVersion::kRos1);
       return t;
     }();
     return table;

@@ -17,6 +17,7 @@
 #include <tether/recorded_topics.hpp>
 #include <tether/settings_table.hpp>
 #include <tether/source.hpp>
+#include <tether/topic_keys.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -37,16 +38,9 @@ constexpr const char* kOdometry = "nav_msgs/msg/Odometry";
 constexpr const char* kPoseStamped = "geometry_msgs/msg/PoseStamped";
 constexpr const char* kTfMessage = "tf2_msgs/msg/TFMessage";  // /tf_static, and /tf as a reference
 
-struct Rosbag2Settings {
+/// Parameters of source/rosbag2: the bag, and how its topics are read (tether/topic_keys.hpp).
+struct Rosbag2Settings : RecordedTopicSettings {
   std::string path;
-  std::string points_topic, imu_topic, reference_topic;
-  std::string tf_static_topic = "/tf_static";
-  std::string reference_frame;
-  double start = 0.0, duration = 0.0;
-  std::string point_time = "auto";
-  std::string stamp_at = "auto";
-  std::string acc_unit = "auto";
-  double reorder_window = 0.5;
 };
 
 /// What a storage file starts with.
@@ -60,26 +54,7 @@ class Rosbag2Source : public Source {
     static const SettingsTable<S> table = [] {
       SettingsTable<S> t;
       t.add_input_path("path", "ROS 2 bag folder (with metadata.yaml), or one .db3 or .mcap file", &S::path).required();
-      t.add("points_topic", "", "sensor_msgs/msg/PointCloud2 topic (\"\": the bag's only one)", &S::points_topic);
-      t.add("imu_topic", "", "sensor_msgs/msg/Imu topic (\"\": the bag's only one; none: no IMU)", &S::imu_topic);
-      t.add("reference_topic", "",
-            "optional nav_msgs/msg/Odometry, geometry_msgs/msg/PoseStamped or tf2_msgs/msg/TFMessage (/tf) topic: the "
-            "reference pose in the world",
-            &S::reference_topic);
-      t.add("reference_frame", "",
-            "with a tf2_msgs/msg/TFMessage reference_topic: the child frame whose pose is the reference (base_link, say)",
-            &S::reference_frame);
-      t.add("tf_static_topic", "", "tf2_msgs/msg/TFMessage topic whose transforms give the IMU-to-lidar extrinsic (\"\": none)",
-            &S::tf_static_topic);
-      t.add("start", "s", "skip this much after the bag's first message", &S::start).at_least(0.0);
-      t.add("duration", "s", "read this much from `start` (0: to the end)", &S::duration).at_least(0.0);
-      t.add("point_time", "", "per-point time field: auto, none, or a field name (as source/rosbag)", &S::point_time);
-      t.add_enum("stamp_at", {"auto", "start", "end"},
-                 "what a cloud's header stamp marks when its time field is relative: the sweep's start (auto) or end",
-                 &S::stamp_at);
-      t.add_enum("acc_unit", {"auto", "m/s2", "g"}, "accelerometer unit; auto: g when it reads about 1 at rest", &S::acc_unit);
-      t.add("reorder_window", "s", "how far header stamps may run out of order between topics", &S::reorder_window)
-          .range(0.0, 60.0);
+      add_recorded_topic_keys(t, RosVersion::kRos2);
       return t;
     }();
     return table;
