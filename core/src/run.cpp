@@ -1,11 +1,11 @@
 // run_pipeline: a source, a localization session and sinks, with a recorder of what happened
 // (timings, the summary, the evaluation against the source's reference and its plot).
-#include <tether/engine/session.hpp>
 #include <tether/engine/eval.hpp>
-#include <tether/io.hpp>
-#include <tether/log.hpp>
 #include <tether/engine/pipeline.hpp>
 #include <tether/engine/pipeline_settings.hpp>
+#include <tether/engine/session.hpp>
+#include <tether/io.hpp>
+#include <tether/log.hpp>
 #include <tether/sink.hpp>
 #include <tether/source.hpp>
 

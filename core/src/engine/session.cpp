@@ -1,8 +1,8 @@
 #include <tether/engine/session.hpp>
 
-#include <tether/engine/place_tracks.hpp>
 #include <tether/engine/estimator/imu_motion.hpp>
 #include <tether/engine/estimator/map_footprint.hpp>
+#include <tether/engine/place_tracks.hpp>
 #include <tether/log.hpp>
 
 #include "session_log.hpp"
@@ -36,7 +36,6 @@ std::pair<double, double> sweep_span(const PointCloud& cloud) {
   if (lo > hi) return {cloud.stamp, cloud.stamp};
   return {cloud.stamp + static_cast<double>(lo), cloud.stamp + static_cast<double>(hi)};
 }
-
 
 }  // namespace
 
@@ -75,7 +74,8 @@ class LocalizationSession::Impl {
     const bool was_deskewing = deskewing;
     deskewing = std::any_of(setup.preprocess.begin(), setup.preprocess.end(),
                             [](const auto& stage) { return stage.second->uses_motion(); });
-    if (deskewing && !was_deskewing) spdlog::info("deskewing: each scan with per-point times waits for the IMU to cover its sweep");
+    if (deskewing && !was_deskewing)
+      spdlog::info("deskewing: each scan with per-point times waits for the IMU to cover its sweep");
     // The deskew module extrapolates (and warns) past the prediction itself; the prediction stays
     // close to its samples, which cover every sweep the session hands out.
     ImuMotionSettings prediction_settings;
@@ -86,9 +86,10 @@ class LocalizationSession::Impl {
 
   // The stream jumped back in time: everything from before is dropped and the run starts over.
   void reset(const char* what, double stamp) {
-    spdlog::warn("{} stamped {:.3f} s, {:.3f} s before the last ({:.3f} s): the stream jumped back (a bag looping, a "
-                 "driver restarted); the session starts over (reset {})",
-                 what, stamp, guard.jumped_from() - stamp, guard.jumped_from(), stats.resets + 1);
+    spdlog::warn(
+        "{} stamped {:.3f} s, {:.3f} s before the last ({:.3f} s): the stream jumped back (a bag looping, a "
+        "driver restarted); the session starts over (reset {})",
+        what, stamp, guard.jumped_from() - stamp, guard.jumped_from(), stats.resets + 1);
     ++stats.resets;
     stats.reset_stamps.push_back(stamp);
     awaiting_imu.clear();
@@ -126,8 +127,8 @@ class LocalizationSession::Impl {
     output.timings = FrameTimings{};
     output.cloud = nullptr;
     if (current.tracking != TrackingStatus::kNoScans) {
-      spdlog::warn("no scan for {:.1f} s of IMU time (since {:.2f} s): no_scans until they come back", stamp - guard.silent_since(),
-                   guard.silent_since());
+      spdlog::warn("no scan for {:.1f} s of IMU time (since {:.2f} s): no_scans until they come back",
+                   stamp - guard.silent_since(), guard.silent_since());
     }
     current.tracking = TrackingStatus::kNoScans;
     ++stats.no_scans_reports;
@@ -504,7 +505,7 @@ class LocalizationSession::Impl {
   double last_relocalization = -std::numeric_limits<double>::infinity();
   std::size_t failed_attempts = 0;  ///< in a row, while lost
   std::optional<Candidate> candidate;
-  PlaceTracks places;      ///< re-localization's evidence over attempts
+  PlaceTracks places;                         ///< re-localization's evidence over attempts
   std::optional<GlobalSearchHint> requested;  ///< request_relocalization()
   SessionStats stats;
   SessionStatus current;

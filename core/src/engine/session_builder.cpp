@@ -3,10 +3,10 @@
 #include <tether/engine/session.hpp>
 
 #include <tether/engine/estimator/map_footprint.hpp>
-#include <tether/io.hpp>
-#include <tether/log.hpp>
 #include <tether/engine/map_cache.hpp>
 #include <tether/engine/pipeline_settings.hpp>
+#include <tether/io.hpp>
+#include <tether/log.hpp>
 #include <tether/pose_config.hpp>
 
 #include "../pipeline_parts.hpp"
@@ -117,9 +117,9 @@ Result<SessionSetup> make_session_setup(const Config& pipeline, const PipelineSe
   }
   if (relocalize && !pipeline.has("global")) {
     if (relocalize_asked) {
-      return Status::error(Status::Code::kInvalidArgument,
-                           relocalize_node.location().to_string() +
-                               ": init.relocalize needs a `global:` localizer (bbs2d, bbs4d, ...)");
+      return Status::error(
+          Status::Code::kInvalidArgument,
+          relocalize_node.location().to_string() + ": init.relocalize needs a `global:` localizer (bbs2d, bbs4d, ...)");
     }
     spdlog::info("re-localization: off (no `global:` localizer): a lost estimate stays lost");
     relocalize = false;
