@@ -18,6 +18,8 @@
 #include <tether/settings_table.hpp>
 #include <tether/sink.hpp>
 
+#include "ros1_init.hpp"
+
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
 #include <geometry_msgs/TransformStamped.h>
@@ -47,19 +49,6 @@ struct Ros1SinkSettings {
   bool diagnostics = true;
   std::vector<double> base_in_imu = {0, 0, 0, 0, 0, 0, 1};
 };
-
-Status init_ros(const std::string& node_name) {
-  static std::mutex mutex;
-  const std::lock_guard<std::mutex> lock(mutex);
-  if (!ros::isInitialized()) {
-    int argc = 0;
-    ros::init(argc, nullptr, node_name, ros::init_options::NoSigintHandler | ros::init_options::NoRosout);
-  }
-  if (!ros::master::check())
-    return Status::error(Status::Code::kIoError,
-                         "no ROS master at " + ros::master::getURI() + " (start roscore, or set ROS_MASTER_URI)");
-  return Status::ok();
-}
 
 ros::Time ros_time(double stamp) {
   ros::Time t;
@@ -105,7 +94,7 @@ class Ros1Sink : public Sink {
     } catch (const ConfigError& e) {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
-    if (Status s = init_ros(s_.node_name); !s) return s;
+    if (Status s = ros1::init_ros(s_.node_name); !s) return s;
     nh_ = std::make_unique<ros::NodeHandle>();
     if (!s_.odometry_topic.empty()) odometry_ = nh_->advertise<nav_msgs::Odometry>(s_.odometry_topic, 10);
     if (!s_.pose_topic.empty()) pose_ = nh_->advertise<geometry_msgs::PoseWithCovarianceStamped>(s_.pose_topic, 10);

@@ -29,6 +29,8 @@
 #include <tether/settings_table.hpp>
 #include <tether/source.hpp>
 
+#include "ros1_init.hpp"
+
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
@@ -77,20 +79,6 @@ struct Ros1SourceSettings {
 constexpr std::size_t kLiveUnitSamples = 20;
 
 double seconds(const ros::Time& t) { return static_cast<double>(t.sec) + 1e-9 * static_cast<double>(t.nsec); }
-
-/// ros::init once per process, whichever ROS 1 module is configured first.
-Status init_ros(const std::string& node_name) {
-  static std::mutex mutex;
-  const std::lock_guard<std::mutex> lock(mutex);
-  if (!ros::isInitialized()) {
-    int argc = 0;
-    ros::init(argc, nullptr, node_name, ros::init_options::NoSigintHandler | ros::init_options::NoRosout);
-  }
-  if (!ros::master::check())
-    return Status::error(Status::Code::kIoError,
-                         "no ROS master at " + ros::master::getURI() + " (start roscore, or set ROS_MASTER_URI)");
-  return Status::ok();
-}
 
 class Ros1Source : public Source {
  public:
@@ -163,7 +151,7 @@ class Ros1Source : public Source {
       return Status::error(Status::Code::kInvalidArgument, e.what());
     }
     stop_ = context.stop;
-    if (Status s = init_ros(s_.node_name); !s) return s;
+    if (Status s = ros1::init_ros(s_.node_name); !s) return s;
     nh_ = std::make_unique<ros::NodeHandle>();
     ros::SubscribeOptions points;
     points.init<sensor_msgs::PointCloud2>(s_.points_topic, static_cast<std::uint32_t>(s_.points_queue),
