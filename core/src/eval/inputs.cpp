@@ -12,8 +12,7 @@
 namespace tether {
 namespace {
 
-using detail::line_error;
-using detail::open_text;
+using detail::DataLines;
 
 std::string trim(const std::string& text) {
   const std::size_t begin = text.find_first_not_of(" \t\r\n");
@@ -37,48 +36,40 @@ bool parse_double(const std::string& token, double* value) {
 }  // namespace
 
 Result<std::vector<double>> read_stamps(const std::string& path) {
-  std::ifstream in;
-  if (Status s = open_text(path, in); !s) return s;
+  DataLines lines;
+  if (Status s = lines.open(path); !s) return s;
   std::vector<double> stamps;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    const std::string t = trim(line);
-    if (t.empty() || t[0] == '#') continue;
+  while (lines.next()) {
+    const std::string t = trim(lines.line());
     double stamp = 0.0;
-    if (!parse_double(t, &stamp)) return line_error(path, line_no, "expected one stamp [s], got '" + t + "'");
+    if (!parse_double(t, &stamp)) return lines.error("expected one stamp [s], got '" + t + "'");
     stamps.push_back(stamp);
   }
-  if (in.bad()) return Status::error(Status::Code::kIoError, path + ": read error");
+  if (Status s = lines.finish(); !s) return s;
   return stamps;
 }
 
 Result<std::vector<ChallengeInterval>> read_challenge_intervals(const std::string& path) {
-  std::ifstream in;
-  if (Status s = open_text(path, in); !s) return s;
+  DataLines lines;
+  if (Status s = lines.open(path); !s) return s;
   std::vector<ChallengeInterval> intervals;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    const std::string t = trim(line);
-    if (t.empty() || t[0] == '#') continue;
+  while (lines.next()) {
+    const std::string t = trim(lines.line());
     const std::size_t c1 = t.find(',');
     const std::size_t c2 = c1 == std::string::npos ? std::string::npos : t.find(',', c1 + 1);
-    if (c2 == std::string::npos) return line_error(path, line_no, "expected start_s,end_s,label");
+    if (c2 == std::string::npos) return lines.error("expected start_s,end_s,label");
     ChallengeInterval interval;
     if (!parse_double(t.substr(0, c1), &interval.start_s)) {
-      return line_error(path, line_no, "start_s is not a number: '" + trim(t.substr(0, c1)) + "'");
+      return lines.error("start_s is not a number: '" + trim(t.substr(0, c1)) + "'");
     }
     if (!parse_double(t.substr(c1 + 1, c2 - c1 - 1), &interval.end_s)) {
-      return line_error(path, line_no, "end_s is not a number: '" + trim(t.substr(c1 + 1, c2 - c1 - 1)) + "'");
+      return lines.error("end_s is not a number: '" + trim(t.substr(c1 + 1, c2 - c1 - 1)) + "'");
     }
-    if (interval.end_s < interval.start_s) return line_error(path, line_no, "end_s is before start_s");
+    if (interval.end_s < interval.start_s) return lines.error("end_s is before start_s");
     interval.label = trim(t.substr(c2 + 1));
     intervals.push_back(std::move(interval));
   }
-  if (in.bad()) return Status::error(Status::Code::kIoError, path + ": read error");
+  if (Status s = lines.finish(); !s) return s;
   return intervals;
 }
 

@@ -14,8 +14,7 @@ namespace tether {
 
 namespace {
 
-using detail::line_error;
-using detail::open_text;
+using detail::DataLines;
 
 // Splits a line on commas and whitespace into numbers. Returns false if a token is not a number.
 bool parse_numbers(const std::string& line, std::vector<double>& out, std::string& bad_token) {
@@ -47,14 +46,6 @@ bool all_finite(const std::vector<double>& values) {
   return true;
 }
 
-bool is_comment_or_blank(const std::string& line) {
-  for (char c : line) {
-    if (c == '#') return true;
-    if (c != ' ' && c != '\t' && c != '\r') return false;
-  }
-  return true;
-}
-
 bool starts_with_letter(const std::string& line) {
   for (char c : line) {
     if (c == ' ' || c == '\t') continue;
@@ -82,92 +73,83 @@ Result<std::vector<ImuSample>> read_imu_csv(const std::string& path, const ImuCs
     if (c < 0) return Status::error(Status::Code::kInvalidArgument, path + ": negative IMU column index");
     max_column = std::max(max_column, c);
   }
-  std::ifstream in;
-  if (Status s = open_text(path, in); !s) return s;
+  DataLines lines;
+  if (Status s = lines.open(path); !s) return s;
 
   std::vector<ImuSample> samples;
   std::vector<double> values;
-  std::string line, bad;
-  int line_no = 0, previous_line = 0;
+  std::string bad;
+  int previous_line = 0;
   bool first_data = true;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (is_comment_or_blank(line)) continue;
+  while (lines.next()) {
+    const std::string& line = lines.line();
     // One header line of column names is allowed before the data.
     if (first_data && samples.empty() && starts_with_letter(line)) continue;
     first_data = false;
-    if (!parse_numbers(line, values, bad)) return line_error(path, line_no, "not a number: '" + bad + "'");
+    if (!parse_numbers(line, values, bad)) return lines.error("not a number: '" + bad + "'");
     if (static_cast<int>(values.size()) <= max_column) {
-      return line_error(path, line_no,
-                        "expected at least " + std::to_string(max_column + 1) + " columns, got " + std::to_string(values.size()));
+      return lines.error("expected at least " + std::to_string(max_column + 1) + " columns, got " +
+                         std::to_string(values.size()));
     }
     ImuSample s;
     s.stamp = values[format.columns[0]] * format.stamp_scale;
     s.acc = Vector3(values[format.columns[1]], values[format.columns[2]], values[format.columns[3]]) * format.acc_scale;
     s.gyro = Vector3(values[format.columns[4]], values[format.columns[5]], values[format.columns[6]]) * format.gyro_scale;
-    if (!std::isfinite(s.stamp) || !s.acc.allFinite() || !s.gyro.allFinite()) {
-      return line_error(path, line_no, "non-finite value");
-    }
+    if (!std::isfinite(s.stamp) || !s.acc.allFinite() || !s.gyro.allFinite()) return lines.error("non-finite value");
     if (!samples.empty() && s.stamp <= samples.back().stamp) {
-      return line_error(path, line_no,
-                        "stamp " + format_double(s.stamp) + " does not increase (line " + std::to_string(previous_line) +
-                            " has " + format_double(samples.back().stamp) + ")");
+      return lines.error("stamp " + format_double(s.stamp) + " does not increase (line " + std::to_string(previous_line) +
+                         " has " + format_double(samples.back().stamp) + ")");
     }
     samples.push_back(s);
-    previous_line = line_no;
+    previous_line = lines.number();
   }
-  if (in.bad()) return Status::error(Status::Code::kIoError, path + ": read error");
-  if (samples.empty()) return Status::error(Status::Code::kParseError, path + ": no IMU samples (only comments, a header or blank lines)");
+  if (Status s = lines.finish(); !s) return s;
+  if (samples.empty())
+    return Status::error(Status::Code::kParseError, path + ": no IMU samples (only comments, a header or blank lines)");
   return samples;
 }
 
 Result<std::vector<ReferencePose>> read_tum(const std::string& path) {
-  std::ifstream in;
-  if (Status s = open_text(path, in); !s) return s;
+  DataLines lines;
+  if (Status s = lines.open(path); !s) return s;
   std::vector<ReferencePose> poses;
   std::vector<double> v;
-  std::string line, bad;
-  int line_no = 0, previous_line = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (is_comment_or_blank(line)) continue;
-    if (!parse_numbers(line, v, bad)) return line_error(path, line_no, "not a number: '" + bad + "'");
-    if (v.size() != 8)
-      return line_error(path, line_no, "expected 8 numbers (stamp x y z qx qy qz qw), got " + std::to_string(v.size()));
-    if (!all_finite(v)) return line_error(path, line_no, "non-finite value");
+  std::string bad;
+  int previous_line = 0;
+  while (lines.next()) {
+    if (!parse_numbers(lines.line(), v, bad)) return lines.error("not a number: '" + bad + "'");
+    if (v.size() != 8) return lines.error("expected 8 numbers (stamp x y z qx qy qz qw), got " + std::to_string(v.size()));
+    if (!all_finite(v)) return lines.error("non-finite value");
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     if (!std::isfinite(q.norm()) || std::abs(q.norm() - 1.0) > 1e-3) {
-      return line_error(path, line_no, "the quaternion is not unit length (norm " + format_double(q.norm()) + ")");
+      return lines.error("the quaternion is not unit length (norm " + format_double(q.norm()) + ")");
     }
     if (!poses.empty() && !(v[0] > poses.back().stamp)) {
-      return line_error(path, line_no,
-                        "stamp " + format_double(v[0]) + " does not increase (line " + std::to_string(previous_line) + " has " +
-                            format_double(poses.back().stamp) + ")");
+      return lines.error("stamp " + format_double(v[0]) + " does not increase (line " + std::to_string(previous_line) + " has " +
+                         format_double(poses.back().stamp) + ")");
     }
     ReferencePose pose;
     pose.stamp = v[0];
     pose.T_world_imu.linear() = q.normalized().toRotationMatrix();
     pose.T_world_imu.translation() = Vector3(v[1], v[2], v[3]);
     poses.push_back(pose);
-    previous_line = line_no;
+    previous_line = lines.number();
   }
+  if (Status s = lines.finish(); !s) return s;
   if (poses.empty()) return Status::error(Status::Code::kParseError, path + ": no poses (only comments or blank lines)");
   return poses;
 }
 
 Result<std::vector<ReferencePose>> read_kitti(const std::string& path, const std::vector<double>* stamps) {
-  std::ifstream in;
-  if (Status s = open_text(path, in); !s) return s;
+  DataLines lines;
+  if (Status s = lines.open(path); !s) return s;
   std::vector<ReferencePose> poses;
   std::vector<double> v;
-  std::string line, bad;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (is_comment_or_blank(line)) continue;
-    if (!parse_numbers(line, v, bad)) return line_error(path, line_no, "not a number: '" + bad + "'");
-    if (v.size() != 12) return line_error(path, line_no, "expected 12 numbers (3x4 pose), got " + std::to_string(v.size()));
-    if (!all_finite(v)) return line_error(path, line_no, "non-finite value");
+  std::string bad;
+  while (lines.next()) {
+    if (!parse_numbers(lines.line(), v, bad)) return lines.error("not a number: '" + bad + "'");
+    if (v.size() != 12) return lines.error("expected 12 numbers (3x4 pose), got " + std::to_string(v.size()));
+    if (!all_finite(v)) return lines.error("non-finite value");
     ReferencePose pose;
     Eigen::Matrix3d R;
     R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
@@ -176,6 +158,7 @@ Result<std::vector<ReferencePose>> read_kitti(const std::string& path, const std
     pose.stamp = static_cast<double>(poses.size());
     poses.push_back(pose);
   }
+  if (Status s = lines.finish(); !s) return s;
   if (stamps) {
     if (stamps->size() != poses.size()) {
       return Status::error(Status::Code::kInvalidArgument, path + ": " + std::to_string(poses.size()) + " poses but " +
