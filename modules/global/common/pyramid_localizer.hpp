@@ -11,6 +11,7 @@
 #include <tether/params.hpp>
 #include <tether/settings_table.hpp>
 #include <tether/status.hpp>
+#include <tether/types.hpp>
 
 #include <spdlog/spdlog.h>
 
@@ -82,6 +83,13 @@ inline double elapsed_ms(std::chrono::steady_clock::time_point start) {
 /// An invalid-argument status naming the parameter's file and line.
 inline Status invalid_param(const Config& node, const std::string& why) {
   return Status::error(Status::Code::kInvalidArgument, node.location().to_string() + ": " + why);
+}
+
+/// What every localize() checks first: that set_map() succeeded and that the scan has points.
+inline Status check_localize(const std::string& module, bool ready, const PointCloud& scan) {
+  if (!ready) return Status::error(Status::Code::kInvalidArgument, module + ": localize() before a successful set_map()");
+  if (scan.empty()) return Status::error(Status::Code::kInsufficientData, module + ": the scan has no points");
+  return Status::ok();
 }
 
 /// The pyramid for `key`: from its cache file under `cache_path` (none when empty) when the file

@@ -93,8 +93,7 @@ class Bbs4d final : public GlobalLocalizer {
   Status localize(const PointCloud& scan, const GlobalSearchHint& hint, std::size_t max_hypotheses,
                   std::vector<PoseHypothesis>& ranked) override {
     ranked.clear();
-    if (!ready_) return Status::error(Status::Code::kInvalidArgument, "bbs4d: localize() before a successful set_map()");
-    if (scan.empty()) return Status::error(Status::Code::kInsufficientData, "bbs4d: the scan has no points");
+    if (Status checked = check_localize("bbs4d", ready_, scan); !checked) return checked;
     if (max_hypotheses == 0) return Status::ok();
     const Bbs4dSettings& s = settings_;
 
