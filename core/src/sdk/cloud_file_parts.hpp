@@ -11,6 +11,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -47,18 +48,41 @@ inline std::string lower(std::string s) {
   return s;
 }
 
-/// The whole file, in a buffer of this thread's that the next call reuses: a dataset's scans are
-/// read one after the other, and new memory for each (growing as it is read) cost more than the
-/// parsing (a scan of 95k points: 6.7 ms a scan before, with two thirds in page faults and copies).
-inline Result<std::string_view> read_all(const std::string& path) {
+/// Files up to this size (scans) are read into a buffer of the reading thread's that the next
+/// read reuses; larger ones (a prior map) into a buffer of their own.
+constexpr std::uint64_t kReusedBufferLimit = std::uint64_t{8} << 20;
+
+/// A file's bytes, read whole. A dataset's scans are read one after the other, and new memory for
+/// each (growing as it is read) cost more than the parsing (a scan of 95k points: 6.7 ms a scan
+/// before, two thirds of it page faults and copies): they share the thread's buffer, valid until
+/// the thread's next read. A map-sized file gets its own, freed with this object, so that a
+/// process does not keep a map's worth of buffer for the rest of its life.
+class FileBytes {
+ public:
+  std::string_view view() const { return view_; }
+
+ private:
+  friend Result<FileBytes> read_all(const std::string& path);
+  std::unique_ptr<ByteBuffer> owned_;
+  std::string_view view_;
+};
+
+inline Result<FileBytes> read_all(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return Status::error(Status::Code::kNotFound, path + ": no such file");
   if (std::filesystem::is_directory(path, ec)) return Status::error(Status::Code::kIoError, path + ": is a folder, not a file");
   auto file = RecordingFile::open(path);
   if (!file) return Status::error(Status::Code::kIoError, path + ": cannot open for reading");
-  thread_local ByteBuffer buffer;
-  if (Status s = file->read(0, static_cast<std::size_t>(file->size()), buffer); !s) return s;
-  return std::string_view(reinterpret_cast<const char*>(buffer.data()), buffer.size());
+  thread_local ByteBuffer reused;
+  FileBytes bytes;
+  ByteBuffer* buffer = &reused;
+  if (file->size() > kReusedBufferLimit) {
+    bytes.owned_ = std::make_unique<ByteBuffer>();
+    buffer = bytes.owned_.get();
+  }
+  if (Status s = file->read(0, static_cast<std::size_t>(file->size()), *buffer); !s) return s;
+  bytes.view_ = std::string_view(reinterpret_cast<const char*>(buffer->data()), buffer->size());
+  return bytes;
 }
 
 // Scalar types that appear in point cloud files.

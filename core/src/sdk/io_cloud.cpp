@@ -53,7 +53,7 @@ bool lzf_decompress(const unsigned char* in, std::size_t in_size, unsigned char*
 Result<PointCloud> read_pcd(const std::string& path, CloudReadReport* report) {
   auto data = read_all(path);
   if (!data) return data.status();
-  const std::string_view bytes = *data;
+  const std::string_view bytes = data->view();
   if (bytes.empty()) return parse_error(path, "empty file");
 
   std::vector<Field> fields;

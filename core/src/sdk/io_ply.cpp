@@ -31,7 +31,7 @@ bool parse_ply_type(const std::string& word, Scalar& s) {
 Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
   auto data = read_all(path);
   if (!data) return data.status();
-  const std::string_view bytes = *data;
+  const std::string_view bytes = data->view();
   if (bytes.empty()) return parse_error(path, "empty file");
   if (bytes.compare(0, 3, "ply") != 0) return parse_error(path, 1, "not a PLY file (no 'ply' magic)");
 
@@ -141,7 +141,7 @@ Result<PointCloud> read_ply(const std::string& path, CloudReadReport* report) {
 Result<PointCloud> read_kitti_bin(const std::string& path, CloudReadReport* report) {
   auto data = read_all(path);
   if (!data) return data.status();
-  const std::string_view bytes = *data;
+  const std::string_view bytes = data->view();
   if (bytes.empty()) return parse_error(path, "empty file");
   if (bytes.size() % 16 != 0) {
     return parse_error(path, "size " + std::to_string(bytes.size()) + " is not a multiple of 16 bytes (float32 x y z intensity)");
