@@ -16,7 +16,7 @@ PACKAGES=(
   nlohmann-json3-dev libcli11-dev libtbb-dev libcairo2-dev fonts-dejavu-core
   librosbag-storage-dev libroslz4-dev libbz2-dev libsensor-msgs-dev libnav-msgs-dev libtf2-msgs-dev
   libroscpp-dev libgeometry-msgs-dev libtf2-ros-dev libdiagnostic-msgs-dev libstd-srvs-dev ros-core
-  libsqlite3-dev libzstd-dev liblz4-dev zlib1g-dev
+  libsqlite3-dev libzstd-dev liblz4-dev zlib1g-dev libssl-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-14 libclang-rt-14-dev python3
   python3-rosbag python3-sensor-msgs python3-nav-msgs python3-tf2-msgs python3-rospy python3-diagnostic-msgs python3-std-srvs nodejs
@@ -40,8 +40,8 @@ install_missing() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
 }
 
-# The test-only JavaScript tools (independent ROS 2 bag writers: tests/rosbag2/package.json),
-# from the npm registry. Debian's nodejs comes without npm (nodesource's has it built in).
+# The test-only JavaScript tools (independent ROS 2 bag writers: tests/rosbag2/package.json; the
+# Foxglove WebSocket client library: tests/foxglove/package.json), from the npm registry. Debian's nodejs comes without npm (nodesource's has it built in).
 install_npm_tools() {
   if ! command -v npm > /dev/null && ! dpkg-query -W -f='${Status}' npm 2>/dev/null | grep -q "install ok installed"; then
     local sudo=""
@@ -52,6 +52,11 @@ install_npm_tools() {
     echo "setup: npm ci in tests/rosbag2"
     npm ci --prefix tests/rosbag2 --no-audit --no-fund --silent ||
       echo "setup: npm ci failed (no npm registry?): rosbag2_source_test will be skipped"
+  fi
+  if [ ! -d tests/foxglove/node_modules ]; then
+    echo "setup: npm ci in tests/foxglove"
+    npm ci --prefix tests/foxglove --no-audit --no-fund --silent ||
+      echo "setup: npm ci failed (no npm registry?): foxglove_sink_test will be skipped"
   fi
 }
 
