@@ -4,10 +4,11 @@
 if(NOT TARGET tether_sink_foxglove)
   return()
 endif()
-tether_add_test(foxglove_websocket_test SOURCES websocket_server_test.cpp
+tether_add_test(foxglove_test SOURCES websocket_server_test.cpp foxglove_protocol_test.cpp
                 "${PROJECT_SOURCE_DIR}/modules/sink/foxglove/websocket_server.cpp"
-                LIBRARIES OpenSSL::Crypto LABELS unit TIMEOUT 120)
-target_include_directories(foxglove_websocket_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/sink/foxglove")
+                LIBRARIES OpenSSL::Crypto nlohmann_json::nlohmann_json LABELS unit TIMEOUT 120)
+target_include_directories(foxglove_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/sink/foxglove")
+add_dependencies(foxglove_test tether_sink_foxglove)
 find_program(NODE node)
 if(NOT NODE OR NOT EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/node_modules/@foxglove/ws-protocol")
   message(STATUS "foxglove_sink_test: skipped (needs node and `npm ci --prefix tests/foxglove`; tools/setup.sh --deps)")
