@@ -1,7 +1,8 @@
 # sink/foxglove: its WebSocket layer against a raw-socket client (unit), and the whole sink against
 # the Foxglove protocol's own client library (@foxglove/ws-protocol from npm, run with Node.js;
 # tests/foxglove/package.json, installed by tools/setup.sh).
-if(NOT TARGET tether_sink_foxglove)
+find_package(OpenSSL COMPONENTS Crypto)  # imported targets are the finding folder's: again here
+if(NOT TARGET tether_sink_foxglove OR NOT TARGET OpenSSL::Crypto)
   return()
 endif()
 tether_add_test(foxglove_test SOURCES websocket_server_test.cpp foxglove_protocol_test.cpp
