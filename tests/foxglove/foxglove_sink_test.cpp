@@ -53,63 +53,52 @@ std::vector<TumPose> read_tum(const fs::path& path) {
   return out;
 }
 
-class FoxgloveSink : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    fs::create_directories(work_dir());
-    const fs::path pipeline = work_dir() / "pipeline.yaml";
-    {
-      std::ofstream out(pipeline);
-      out << "source: { module: sim, scenario: indoor_easy, duration: 4.0 }\n"
-             "preprocess:\n"
-             "  - { module: crop, min_range: 0.3, max_range: 6.0 }\n"
-             "  - { module: voxel_grid, leaf: 0.08 }\n"
-             "registration: { module: vgicp, resolution: 0.25, k_neighbors: 10 }\n"
-             "estimator: { mode: tight, window: 5.0, scan_to_scan: 3 }\n"
-             "init: { from_reference: true }\n"
-             "sinks:\n"
-             "  - { module: trajectory, path: trajectory.tum }\n"
-             "  - { module: foxglove, port: 0, port_file: foxglove.port, wait_for_client: 30, map_leaf: "
-          << kMapLeaf << ", scan_max_points: " << kScanMaxPoints << " }\n";
-    }
-    const std::string out = (work_dir() / "run").string();
-    const std::string node_dir = std::string(TETHER_SOURCE_DIR) + "/tests/foxglove";
-    // The client waits for the port file, the run waits for the client; both bounded.
-    const std::string command = "cd " + work_dir().string() + " && (timeout 120 " + TETHER_NODE + " " + node_dir + "/client.js " +
-                                out + "/foxglove.port client.json 100 > client.log 2>&1 & " + "timeout 120 " + TETHER_BINARY_DIR +
-                                "/bin/tether run " + pipeline.string() + " --out " + out +
-                                " --no-progress > run.log 2>&1; echo run=$?; wait $!; echo client=$?)";
-    const testing::CommandResult r = testing::run_command(command);
-    run_output_ = r.out;
-    std::ifstream in(work_dir() / "client.json");
-    if (in) got_ = Json::parse(in, nullptr, false);
-    tum_ = read_tum(fs::path(out) / "trajectory.tum");
-    map_path_ = fs::path(out) / "sim" / "map.pcd";
-  }
-  static void TearDownTestSuite() {
-    if (!::testing::Test::HasFailure()) fs::remove_all(work_dir());
-  }
+// What the run and the client left.
+std::string run_output_;
+Json got_;
+std::vector<TumPose> tum_;
+fs::path map_path_;
 
-  void SetUp() override {
-    ASSERT_NE(run_output_.find("run=0"), std::string::npos) << run_output_ << log("run.log");
-    ASSERT_NE(run_output_.find("client=0"), std::string::npos) << run_output_ << log("client.log");
-    ASSERT_TRUE(got_.is_object()) << log("client.log");
+std::string log(const std::string& name) {
+  std::ifstream in(work_dir() / name);
+  std::stringstream s;
+  s << in.rdbuf();
+  return "\n--- " + name + ":\n" + s.str();
+}
+
+/// `tether run` with the foxglove sink, and the Node client beside it.
+void run_with_client() {
+  fs::create_directories(work_dir());
+  const fs::path pipeline = work_dir() / "pipeline.yaml";
+  {
+    std::ofstream out(pipeline);
+    out << "source: { module: sim, scenario: indoor_easy, duration: 8.0 }   # the walk starts after a few seconds\n"
+           "preprocess:\n"
+           "  - { module: crop, min_range: 0.3, max_range: 6.0 }\n"
+           "  - { module: voxel_grid, leaf: 0.08 }\n"
+           "registration: { module: vgicp, resolution: 0.25, k_neighbors: 10 }\n"
+           "estimator: { mode: tight, window: 5.0, scan_to_scan: 3 }\n"
+           "init: { from_reference: true }\n"
+           "sinks:\n"
+           "  - { module: trajectory, path: trajectory.tum }\n"
+           "  - { module: foxglove, port: 0, port_file: foxglove.port, wait_for_client: 30, map_leaf: "
+        << kMapLeaf << ", scan_max_points: " << kScanMaxPoints << " }\n";
   }
+  const std::string out = (work_dir() / "run").string();
+  const std::string node_dir = std::string(TETHER_SOURCE_DIR) + "/tests/foxglove";
+  // The client waits for the port file, the run waits for the client; both bounded.
+  const std::string command = "cd " + work_dir().string() + " && (timeout 120 " + TETHER_NODE + " " + node_dir + "/client.js " +
+                              out + "/foxglove.port client.json 100 > client.log 2>&1 & " + "timeout 120 " + TETHER_BINARY_DIR +
+                              "/bin/tether run " + pipeline.string() + " --out " + out +
+                              " --no-progress > run.log 2>&1; echo run=$?; wait $!; echo client=$?)";
+  run_output_ = testing::run_command(command).out;
+  std::ifstream in(work_dir() / "client.json");
+  if (in) got_ = Json::parse(in, nullptr, false);
+  tum_ = read_tum(fs::path(out) / "trajectory.tum");
+  map_path_ = fs::path(out) / "sim" / "map.pcd";
+}
 
-  static std::string log(const std::string& name) {
-    std::ifstream in(work_dir() / name);
-    std::stringstream s;
-    s << in.rdbuf();
-    return "\n--- " + name + ":\n" + s.str();
-  }
-
-  static inline std::string run_output_;
-  static inline Json got_;
-  static inline std::vector<TumPose> tum_;
-  static inline fs::path map_path_;
-};
-
-TEST_F(FoxgloveSink, EveryChannelIsAdvertisedWithFoxglovesSchemaNames) {
+void EveryChannelIsAdvertisedWithFoxglovesSchemaNames() {
   EXPECT_EQ(got_["subprotocol"], "foxglove.websocket.v1");
   EXPECT_EQ(got_["serverInfo"]["name"], "tether");
   const std::map<std::string, std::string> expected = {
@@ -128,7 +117,7 @@ TEST_F(FoxgloveSink, EveryChannelIsAdvertisedWithFoxglovesSchemaNames) {
   EXPECT_TRUE(got_["closed"].get<bool>());
 }
 
-TEST_F(FoxgloveSink, MapArrivesOnceDownsampledToMapLeaf) {
+void MapArrivesOnceDownsampledToMapLeaf() {
   auto map = read_point_cloud(map_path_.string());
   ASSERT_TRUE(map) << map.status().message();
   std::set<std::tuple<long long, long long, long long>> voxels;
@@ -147,7 +136,7 @@ TEST_F(FoxgloveSink, MapArrivesOnceDownsampledToMapLeaf) {
             << got_["samplePoint"] << "\n";
 }
 
-TEST_F(FoxgloveSink, OnePosePerFrameEqualToTheTrajectoryFile) {
+void OnePosePerFrameEqualToTheTrajectoryFile() {
   ASSERT_GT(tum_.size(), 10u);
   const Json& poses = got_["poses"];
   ASSERT_EQ(poses.size(), tum_.size());
@@ -175,7 +164,7 @@ TEST_F(FoxgloveSink, OnePosePerFrameEqualToTheTrajectoryFile) {
   std::cout << got_["trajectory"].size() << " /trajectory messages, the last with " << got_["trajectory"].back() << " poses\n";
 }
 
-TEST_F(FoxgloveSink, TfIsMapToBaseLinkAtEveryPose) {
+void TfIsMapToBaseLinkAtEveryPose() {
   ASSERT_EQ(got_["tf"].size(), tum_.size());
   for (std::size_t i = 0; i < tum_.size(); ++i) {
     const Json& t = got_["tf"][i];
@@ -185,7 +174,7 @@ TEST_F(FoxgloveSink, TfIsMapToBaseLinkAtEveryPose) {
   }
 }
 
-TEST_F(FoxgloveSink, EveryScanHasTheFramesPointCountUpToTheCap) {
+void EveryScanHasTheFramesPointCountUpToTheCap() {
   // /status has every frame; /scan those with a pose, in the same order.
   std::vector<std::size_t> expected;
   std::map<std::string, int> statuses;
@@ -208,6 +197,36 @@ TEST_F(FoxgloveSink, EveryScanHasTheFramesPointCountUpToTheCap) {
   for (const auto& [s, n] : statuses) std::cout << s << " " << n << " ";
   std::cout << "), " << scans.size() << " /scan messages, " << capped << " of them capped at " << kScanMaxPoints
             << " points; message counts " << got_["counts"].dump() << "\n";
+}
+
+// One run, one client: each check below is one part of what the client saw (a test each would
+// run the pipeline once per test, as CTest runs every test in its own process).
+TEST(FoxgloveSink, TheClientSeesTheWholeRun) {
+  run_with_client();
+  ASSERT_NE(run_output_.find("run=0"), std::string::npos) << run_output_ << log("run.log");
+  ASSERT_NE(run_output_.find("client=0"), std::string::npos) << run_output_ << log("client.log");
+  ASSERT_TRUE(got_.is_object()) << log("client.log");
+  {
+    SCOPED_TRACE("EveryChannelIsAdvertisedWithFoxglovesSchemaNames");
+    EveryChannelIsAdvertisedWithFoxglovesSchemaNames();
+  }
+  {
+    SCOPED_TRACE("MapArrivesOnceDownsampledToMapLeaf");
+    MapArrivesOnceDownsampledToMapLeaf();
+  }
+  {
+    SCOPED_TRACE("OnePosePerFrameEqualToTheTrajectoryFile");
+    OnePosePerFrameEqualToTheTrajectoryFile();
+  }
+  {
+    SCOPED_TRACE("TfIsMapToBaseLinkAtEveryPose");
+    TfIsMapToBaseLinkAtEveryPose();
+  }
+  {
+    SCOPED_TRACE("EveryScanHasTheFramesPointCountUpToTheCap");
+    EveryScanHasTheFramesPointCountUpToTheCap();
+  }
+  if (!::testing::Test::HasFailure()) fs::remove_all(work_dir());
 }
 
 }  // namespace
