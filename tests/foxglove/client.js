@@ -32,7 +32,8 @@ const result = {
   tf: [], // {parent, child, translation}
   trajectory: [], // number of poses in each message
   trajectoryLast: null, // the last message's last pose
-  status: [], // {index, status, num_points, position_sigma}
+  status: [], // {index, status, num_points, position_sigma, covariance}
+  covariance: [], // {position, size, frame_id}
   logTimeMatches: true, // messageData's log time equals the message's timestamp
   samplePoint: null,
   closed: false,
@@ -167,8 +168,19 @@ function connect() {
           status: msg.status,
           num_points: msg.num_points,
           position_sigma: msg.position_sigma,
+          covariance: msg.covariance,
         });
         break;
+      case "/covariance": {
+        const e = msg.entities[0];
+        const s = e.spheres[0];
+        result.covariance.push({
+          frame_id: e.frame_id,
+          position: [s.pose.position.x, s.pose.position.y, s.pose.position.z],
+          size: [s.size.x, s.size.y, s.size.z],
+        });
+        break;
+      }
       default:
         result.errors.push(`unexpected topic ${topic}`);
     }

@@ -60,7 +60,7 @@ class FoxgloveProtocol : public ::testing::Test {
     const Json a = Json::parse(advertise->payload);
     ASSERT_EQ(a["op"], "advertise");
     for (const Json& ch : a["channels"]) channel_[ch["topic"]] = ch["id"];
-    ASSERT_EQ(channel_.size(), 6u);
+    ASSERT_EQ(channel_.size(), 7u);
   }
 
   void subscribe(std::uint32_t id, const std::string& topic) {

@@ -10,8 +10,10 @@
 
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -103,7 +105,8 @@ void EveryChannelIsAdvertisedWithFoxglovesSchemaNames() {
   EXPECT_EQ(got_["serverInfo"]["name"], "tether");
   const std::map<std::string, std::string> expected = {
       {"/map", "foxglove.PointCloud"},          {"/scan", "foxglove.PointCloud"},   {"/pose", "foxglove.PoseInFrame"},
-      {"/trajectory", "foxglove.PosesInFrame"}, {"/tf", "foxglove.FrameTransform"}, {"/status", "tether.Status"}};
+      {"/trajectory", "foxglove.PosesInFrame"}, {"/tf", "foxglove.FrameTransform"}, {"/status", "tether.Status"},
+      {"/covariance", "foxglove.SceneUpdate"}};
   std::map<std::string, std::string> advertised;
   for (const Json& ch : got_["channels"]) {
     advertised[ch["topic"]] = ch["schemaName"];
@@ -199,6 +202,32 @@ void EveryScanHasTheFramesPointCountUpToTheCap() {
             << " points; message counts " << got_["counts"].dump() << "\n";
 }
 
+void CovarianceEllipsoidIsThreeSigmaAtThePose() {
+  // Every frame with a pose has a covariance here; the ellipsoid's diameters are 6 sigma along the
+  // principal axes: the eigenvalues of the status's translation block (a rotation keeps them).
+  const Json& ellipsoids = got_["covariance"];
+  ASSERT_EQ(ellipsoids.size(), tum_.size());
+  std::size_t i = 0;
+  for (const Json& s : got_["status"]) {
+    if (s["covariance"].is_null()) continue;
+    ASSERT_LT(i, ellipsoids.size());
+    Eigen::Matrix3d sigma;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) sigma(r, c) = s["covariance"][(3 + r) * 6 + 3 + c].get<double>();
+    Eigen::Vector3d expected = 6.0 * Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(sigma).eigenvalues().cwiseSqrt();
+    Eigen::Vector3d got;
+    for (int k = 0; k < 3; ++k) got[k] = ellipsoids[i]["size"][k].get<double>();
+    std::sort(expected.data(), expected.data() + 3);
+    std::sort(got.data(), got.data() + 3);
+    EXPECT_LT((got - expected).norm(), 1e-9 + 1e-9 * expected.norm()) << i;
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(ellipsoids[i]["position"][k].get<double>(), tum_[i].p[k], 1e-6) << i;
+    EXPECT_EQ(ellipsoids[i]["frame_id"], "map");
+    ++i;
+  }
+  EXPECT_EQ(i, ellipsoids.size());
+  std::cout << ellipsoids.size() << " /covariance ellipsoids; the last's diameters " << ellipsoids.back()["size"] << " m\n";
+}
+
 // One run, one client: each check below is one part of what the client saw (a test each would
 // run the pipeline once per test, as CTest runs every test in its own process).
 TEST(FoxgloveSink, TheClientSeesTheWholeRun) {
@@ -225,6 +254,10 @@ TEST(FoxgloveSink, TheClientSeesTheWholeRun) {
   {
     SCOPED_TRACE("EveryScanHasTheFramesPointCountUpToTheCap");
     EveryScanHasTheFramesPointCountUpToTheCap();
+  }
+  {
+    SCOPED_TRACE("CovarianceEllipsoidIsThreeSigmaAtThePose");
+    CovarianceEllipsoidIsThreeSigmaAtThePose();
   }
   if (!::testing::Test::HasFailure()) fs::remove_all(work_dir());
 }

@@ -11,6 +11,8 @@
 //   /trajectory  foxglove.PosesInFrame    the path so far, one pose per trajectory_step metres
 //   /tf          foxglove.FrameTransform  map_frame -> base_frame (the IMU frame): T_world_imu
 //   /status      tether.Status            status, points, covariance (and its sigmas), timings
+//   /covariance  foxglove.SceneUpdate     the position's 3-sigma ellipsoid at the pose (frames with a
+//                                         covariance)
 //
 // /pose, /tf and /scan carry the frames with a new estimate (not initializing, not no_scans),
 // as the trajectory file does; /status carries every frame. A new subscriber gets the latest
@@ -26,6 +28,7 @@
 #include <tether/settings_table.hpp>
 #include <tether/sink.hpp>
 
+#include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -64,7 +67,7 @@ struct FoxgloveSettings {
   double queue_mb = 64.0;                ///< [MB] per-client queue before scans are dropped
 };
 
-enum Channel : int { kMap = 0, kScan, kPose, kTrajectory, kTf, kStatus, kNumChannels };
+enum Channel : int { kMap = 0, kScan, kPose, kTrajectory, kTf, kStatus, kCovariance, kNumChannels };
 
 struct ChannelInfo {
   const char* topic;
@@ -81,6 +84,7 @@ const std::array<ChannelInfo, kNumChannels>& channels() {
       {"/trajectory", "foxglove.PosesInFrame", foxglove::schemas::kPosesInFrame, true},
       {"/tf", "foxglove.FrameTransform", foxglove::schemas::kFrameTransform, false},
       {"/status", "tether.Status", foxglove::schemas::kStatus, false},
+      {"/covariance", "foxglove.SceneUpdate", foxglove::schemas::kSceneUpdate, false},
   }};
   return table;
 }
@@ -116,6 +120,39 @@ Json point_cloud_json(std::uint64_t ns, const std::string& frame, const Isometry
   return {{"timestamp", time_json(ns)},  {"frame_id", frame},
           {"pose", pose_json(pose)},     {"point_stride", stride},
           {"fields", std::move(fields)}, {"data", foxglove::base64_encode(data.data(), data.size())}};
+}
+
+/// The position's 3-sigma ellipsoid as a foxglove.SceneUpdate sphere in `frame`. The covariance's
+/// translation block is in the IMU frame (the tangent acts on the right): R * Sigma * R^T in the world.
+Json covariance_json(std::uint64_t ns, const std::string& frame, const Isometry3& T_world_imu, const Matrix6& covariance) {
+  const Matrix3 R = T_world_imu.rotation();
+  const Matrix3 sigma_world = R * covariance.bottomRightCorner<3, 3>() * R.transpose();
+  const Eigen::SelfAdjointEigenSolver<Matrix3> eig(0.5 * (sigma_world + sigma_world.transpose()));
+  Matrix3 axes = eig.eigenvectors();
+  if (axes.determinant() < 0.0) axes.col(2) = -axes.col(2);  // a rotation, not a reflection
+  Isometry3 pose = Isometry3::Identity();
+  pose.linear() = axes;
+  pose.translation() = T_world_imu.translation();
+  const Vector3 size = 6.0 * eig.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // diameters: 2 x 3 sigma
+  Json sphere{{"pose", pose_json(pose)},
+              {"size", {{"x", size.x()}, {"y", size.y()}, {"z", size.z()}}},
+              {"color", {{"r", 1.0}, {"g", 0.84}, {"b", 0.04}, {"a", 0.35}}}};
+  const Json none = Json::array();
+  Json entity{{"timestamp", time_json(ns)},
+              {"frame_id", frame},
+              {"id", "position_covariance"},
+              {"lifetime", {{"sec", 0}, {"nsec", 0}}},
+              {"frame_locked", false},
+              {"metadata", none},
+              {"arrows", none},
+              {"cubes", none},
+              {"spheres", Json::array({std::move(sphere)})},
+              {"cylinders", none},
+              {"lines", none},
+              {"triangles", none},
+              {"texts", none},
+              {"models", none}};
+  return {{"deletions", none}, {"entities", Json::array({std::move(entity)})}};
 }
 
 /// Centroids of the occupied voxels of edge `leaf`, in the order the voxels are first met.
@@ -267,6 +304,7 @@ class FoxgloveSink : public Sink {
                    {"translation", std::move(tf["position"])},
                    {"rotation", std::move(tf["orientation"])}});
       if (frame.cloud && subscribed(kScan)) publish(kScan, ns, scan_json(ns, frame));
+      if (!frame.covariance.isZero(0.0)) publish(kCovariance, ns, covariance_json(ns, s_.map_frame, T, frame.covariance));
       add_to_path(T);
       last_stamp_ = frame.stamp;
       if (subscribed(kTrajectory) && (!path_published_ || frame.stamp - path_stamp_ >= s_.trajectory_period)) {

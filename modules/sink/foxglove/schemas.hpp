@@ -59,6 +59,29 @@ inline constexpr const char* kStatus =
     R"("timings":{"type":"object","properties":{"preprocess_ms":{"type":"number"},"optimize_ms":{"type":"number"},)"
     R"("total_ms":{"type":"number"}}}}})";
 
+#define TETHER_FOXGLOVE_COLOR                                                                               \
+  R"({"type":"object","title":"foxglove.Color","properties":{"r":{"type":"number"},"g":{"type":"number"},)" \
+  R"("b":{"type":"number"},"a":{"type":"number"}}})"
+
+/// The entities' primitives other than spheres are listed as arrays without their items' schema:
+/// this sink sends spheres only.
+inline constexpr const char* kSceneUpdate =
+    R"({"title":"foxglove.SceneUpdate","description":"An update to the entities of a 3D scene","type":"object",)"
+    R"("properties":{"deletions":{"type":"array","items":{"type":"object","title":"foxglove.SceneEntityDeletion",)"
+    R"("properties":{"timestamp":)" TETHER_FOXGLOVE_TIME R"(,"type":{"type":"integer","description":"0 MATCHING_ID, 1 ALL"},)"
+    R"("id":{"type":"string"}}}},)"
+    R"("entities":{"type":"array","items":{"type":"object","title":"foxglove.SceneEntity","properties":{)"
+    R"("timestamp":)" TETHER_FOXGLOVE_TIME R"(,"frame_id":{"type":"string"},"id":{"type":"string"},)"
+    R"("lifetime":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},)"
+    R"("frame_locked":{"type":"boolean"},)"
+    R"("metadata":{"type":"array","items":{"type":"object","properties":{"key":{"type":"string"},"value":{"type":"string"}}}},)"
+    R"("arrows":{"type":"array"},"cubes":{"type":"array"},)"
+    R"("spheres":{"type":"array","items":{"type":"object","title":"foxglove.SpherePrimitive","properties":{"pose":)" TETHER_FOXGLOVE_POSE
+    R"(,"size":)" TETHER_FOXGLOVE_VECTOR3 R"(,"color":)" TETHER_FOXGLOVE_COLOR R"(}}},)"
+    R"("cylinders":{"type":"array"},"lines":{"type":"array"},"triangles":{"type":"array"},"texts":{"type":"array"},)"
+    R"("models":{"type":"array"}}}}}})";
+
+#undef TETHER_FOXGLOVE_COLOR
 #undef TETHER_FOXGLOVE_POSE
 #undef TETHER_FOXGLOVE_QUATERNION
 #undef TETHER_FOXGLOVE_VECTOR3
