@@ -258,6 +258,29 @@ TEST(WebSocket, AClientThatDoesNotReadLosesOldDroppableMessagesAndNothingBlocks)
   EXPECT_EQ(last, n - 1);
 }
 
+TEST(WebSocket, AClientThatStopsReadingWhatMayNotBeDroppedIsDisconnected) {
+  WebSocketOptions options;
+  options.max_queue_bytes = 1u << 20;
+  EchoServer s(options);
+  RawClient c(s.server->port());
+  ASSERT_TRUE(c.handshake());
+  ASSERT_TRUE(s.wait_clients(1));
+  const ClientId id = s.clients()[0];
+  const auto body = std::make_shared<const std::string>(1u << 20, 'p');
+  // Sent until refused (the server hung up), at most 10 s: the sender is never blocked.
+  const auto give_up = Clock::now() + std::chrono::seconds(10);
+  bool refused = false;
+  while (!refused && Clock::now() < give_up) {
+    refused = !s.server->send_binary(id, "", body, false);
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  EXPECT_TRUE(refused);
+  const auto deadline = Clock::now() + std::chrono::seconds(5);
+  while (s.closed.load() < 1 && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  EXPECT_EQ(s.closed.load(), 1);
+  EXPECT_EQ(s.server->num_clients(), 0u);
+}
+
 TEST(WebSocket, StopSendsGoingAwayToEveryClient) {
   EchoServer s;
   RawClient c(s.server->port());
