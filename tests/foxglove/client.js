@@ -34,6 +34,7 @@ const result = {
   trajectoryLast: null, // the last message's last pose
   status: [], // {index, status, num_points, position_sigma, covariance}
   covariance: [], // {position, size, frame_id}
+  times: [], // time messages (ns, as strings)
   logTimeMatches: true, // messageData's log time equals the message's timestamp
   samplePoint: null,
   closed: false,
@@ -94,6 +95,7 @@ function connect() {
   client.on("serverInfo", (info) => {
     result.serverInfo = info;
   });
+  client.on("time", ({ timestamp }) => result.times.push(timestamp.toString()));
   client.on("status", (s) => result.errors.push(`server status ${s.level}: ${s.message}`));
   client.on("error", (e) => result.errors.push(`client error: ${e?.message ?? e}`));
   client.on("advertise", (channels) => {

@@ -28,8 +28,13 @@ struct Message {
 };
 
 /// The next server message as messageData (binary, opcode 0x01), or nothing within the timeout.
+/// Time messages (binary, opcode 0x02, before every frame) are checked and skipped.
 std::optional<Message> read_message(RawClient& c, double timeout_s = 5.0) {
   auto f = c.read_frame(timeout_s);
+  while (f && f->opcode == 0x2 && !f->payload.empty() && f->payload[0] == 0x02) {
+    EXPECT_EQ(f->payload.size(), 9u);
+    f = c.read_frame(timeout_s);
+  }
   if (!f || f->opcode != 0x2 || f->payload.size() < 13 || f->payload[0] != 0x01) return std::nullopt;
   Message m;
   for (int k = 0; k < 4; ++k) m.subscription |= std::uint32_t{static_cast<unsigned char>(f->payload[1 + k])} << (8 * k);
@@ -55,6 +60,7 @@ class FoxgloveProtocol : public ::testing::Test {
     const Json j = Json::parse(info->payload);
     EXPECT_EQ(j["op"], "serverInfo");
     EXPECT_EQ(j["name"], "tether");
+    EXPECT_EQ(j["capabilities"], Json::array({"time"}));
     auto advertise = client_->read_frame();
     ASSERT_TRUE(advertise);
     const Json a = Json::parse(advertise->payload);

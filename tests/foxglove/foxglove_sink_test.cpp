@@ -117,6 +117,11 @@ void EveryChannelIsAdvertisedWithFoxglovesSchemaNames() {
   EXPECT_EQ(advertised, expected);
   EXPECT_TRUE(got_["errors"].empty()) << got_["errors"].dump(1);
   EXPECT_TRUE(got_["logTimeMatches"].get<bool>());
+  // The `time` capability: a time message per frame, the frame's stamp.
+  ASSERT_EQ(got_["serverInfo"]["capabilities"], Json::array({"time"}));
+  ASSERT_EQ(got_["times"].size(), got_["status"].size());
+  for (std::size_t i = 0; i < tum_.size() && i < got_["times"].size(); ++i)
+    EXPECT_NEAR(std::stod(got_["times"][i].get<std::string>()) * 1e-9, tum_[i].stamp, 1e-6) << i;
   EXPECT_TRUE(got_["closed"].get<bool>());
 }
 

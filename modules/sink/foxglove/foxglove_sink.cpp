@@ -15,7 +15,8 @@
 //                                         covariance)
 //
 // /pose, /tf and /scan carry the frames with a new estimate (not initializing, not no_scans),
-// as the trajectory file does; /status carries every frame. A new subscriber gets the latest
+// as the trajectory file does; /status carries every frame. Every frame is preceded by a time
+// message (capability `time`): the app's clock follows the data's stamps. A new subscriber gets the latest
 // message of its channel at once (the map, the path, the pose...).
 //
 // Threading: write() runs on the pipeline thread and only enqueues (websocket_server.hpp): a slow
@@ -292,6 +293,7 @@ class FoxgloveSink : public Sink {
       publish_map(to_ns(frame.stamp));
     }
     const std::uint64_t ns = to_ns(frame.stamp);
+    publish_time(ns);
     const bool estimate = frame.status != TrackingStatus::kInitializing && frame.status != TrackingStatus::kNoScans;
     if (estimate) {
       const Isometry3& T = frame.T_world_imu;
@@ -340,6 +342,19 @@ class FoxgloveSink : public Sink {
     for (int k = 0; k < 4; ++k) p[1 + k] = static_cast<char>((subscription >> (8 * k)) & 0xff);
     for (int k = 0; k < 8; ++k) p[5 + k] = static_cast<char>((ns >> (8 * k)) & 0xff);
     return p;
+  }
+
+  /// The `time` capability: the app's clock is the data's (TF looked up at the messages' stamps).
+  void publish_time(std::uint64_t ns) {
+    std::string message(9, '\0');
+    message[0] = 0x02;  // time
+    for (int k = 0; k < 8; ++k) message[1 + k] = static_cast<char>((ns >> (8 * k)) & 0xff);
+    std::vector<ClientId> to;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (const auto& [client, subs] : subscriptions_) to.push_back(client);
+    }
+    for (const ClientId client : to) server_->send_binary(client, message, nullptr, false);
   }
 
   bool subscribed(int channel) const {
@@ -447,7 +462,7 @@ class FoxgloveSink : public Sink {
   void on_open(ClientId client) {
     Json info{{"op", "serverInfo"},
               {"name", "tether"},
-              {"capabilities", Json::array()},
+              {"capabilities", Json::array({"time"})},
               {"supportedEncodings", Json::array({"json"})},
               {"metadata", {{"map_frame", s_.map_frame}, {"base_frame", s_.base_frame}}},
               {"sessionId", std::to_string(session_id_)}};
