@@ -194,6 +194,19 @@ TEST(WebSocket, BadHandshakesAreRefused) {
   EXPECT_TRUE(s.clients().empty());
 }
 
+TEST(WebSocket, AConnectionThatNeverUpgradesIsClosed) {
+  WebSocketOptions options;
+  options.handshake_timeout_s = 0.2;
+  EchoServer s(options);
+  RawClient c(s.server->port());
+  ASSERT_TRUE(c.connected());
+  c.send_raw("GET / HTTP/1.1\r\n");  // and nothing more
+  const auto t0 = Clock::now();
+  EXPECT_TRUE(c.sees_eof(3.0));
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 2.0);
+  EXPECT_TRUE(s.clients().empty());
+}
+
 TEST(WebSocket, TwoClientsGetTheirOwnMessages) {
   EchoServer s;
   RawClient a(s.server->port()), b(s.server->port());

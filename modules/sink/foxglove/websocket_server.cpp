@@ -322,10 +322,12 @@ void WebSocketServer::run() {
         if (keep && c.out.empty() && c.close_after_flush) keep = false;
         if (!keep) drop_client(ids[k], events);
       }
-      // Clients that got something to write or were killed since the poll set was made.
+      // Clients killed since the poll set was made, and connections that never upgraded.
+      const auto now = std::chrono::steady_clock::now();
+      const auto handshake_timeout = std::chrono::duration<double>(options_.handshake_timeout_s);
       for (auto it = clients_.begin(); it != clients_.end();) {
         Client& c = (it++)->second;
-        if (c.kill) drop_client(c.id, events);
+        if (c.kill || (!c.open && !c.close_after_flush && now - c.accepted > handshake_timeout)) drop_client(c.id, events);
       }
     }
     dispatch(events);
@@ -339,6 +341,7 @@ void WebSocketServer::accept_clients() {
     Client c;
     c.fd = fd;
     c.id = next_id_++;
+    c.accepted = std::chrono::steady_clock::now();
     clients_.emplace(c.id, std::move(c));
   }
 }

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <deque>
 #include <functional>
@@ -33,6 +34,7 @@ struct WebSocketOptions {
   std::size_t max_queue_bytes = 64u << 20;      ///< per client [bytes]: droppable messages make room beyond it
   std::size_t max_message_bytes = 16u << 20;    ///< largest client message [bytes] (closed with 1009 beyond)
   std::size_t max_handshake_bytes = 16u << 10;  ///< largest HTTP upgrade request [bytes]
+  double handshake_timeout_s = 10.0;            ///< a connection not upgraded by then is closed [s]
 };
 
 struct WebSocketHandlers {
@@ -95,10 +97,11 @@ class WebSocketServer {
     bool open = false;     ///< handshake done
     bool closing = false;  ///< close frame queued: nothing else is sent
     bool close_after_flush = false;
-    bool kill = false;       ///< stalled: hung up by the server thread
-    std::string in;          ///< bytes read, not yet parsed
-    int message_opcode = 0;  ///< 1/2 while a fragmented message is being assembled, else 0
-    std::string message;     ///< the fragments so far
+    bool kill = false;                               ///< stalled: hung up by the server thread
+    std::chrono::steady_clock::time_point accepted;  ///< for the handshake's timeout
+    std::string in;                                  ///< bytes read, not yet parsed
+    int message_opcode = 0;                          ///< 1/2 while a fragmented message is being assembled, else 0
+    std::string message;                             ///< the fragments so far
     std::deque<OutFrame> out;
     std::size_t out_bytes = 0;
     std::uint64_t dropped = 0;
