@@ -17,6 +17,7 @@ PACKAGES=(
   librosbag-storage-dev libroslz4-dev libbz2-dev libsensor-msgs-dev libnav-msgs-dev libtf2-msgs-dev
   libroscpp-dev libgeometry-msgs-dev libtf2-ros-dev libdiagnostic-msgs-dev libstd-srvs-dev ros-core
   libsqlite3-dev libzstd-dev liblz4-dev zlib1g-dev
+  cyclonedds-dev cyclonedds-tools libfastrtps-dev fastddsgen
   libgtest-dev libgmock-dev libbenchmark-dev
   clang-14 libclang-rt-14-dev python3
   python3-rosbag python3-sensor-msgs python3-nav-msgs python3-tf2-msgs python3-rospy python3-diagnostic-msgs python3-std-srvs nodejs
