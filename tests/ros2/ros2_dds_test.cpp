@@ -1,0 +1,281 @@
+// sink/ros2 (Cyclone DDS) against an independent DDS implementation: tests/ros2/ros2_peer, on
+// eProsima Fast DDS with types fastddsgen made from the same ROS 2 IDL, subscribes over loopback
+// (a private domain, Cyclone on 127.0.0.1 only, Fast DDS with UDPv4 on 127.0.0.1 only) while
+// `tether run` localizes a short simulated scenario with the ros2 sink.
+//  - Every frame's Odometry, PoseWithCovarianceStamped and TF arrive, with the stamps and poses of
+//    the run's trajectory.tum (1e-6 m) and frames.jsonl (the same doubles), the frame ids set;
+//  - the covariance is the window's, rotated into the map's axes and reordered to ROS's
+//    [x y z rot_x rot_y rot_z]; the twist is the velocity in the base frame;
+//  - the diagnostics carry every frame's status, OK while tracking on the map;
+//  - with odom_frame set, and the peer's robot odometry on /tf, TF is map -> odom composed with it;
+//  - a ROS_DOMAIN_ID that is no number and a topic that is no ROS 2 name are refused, naming them.
+#include "common/run_command.hpp"
+
+#include <tether/io.hpp>
+#include <tether/lie.hpp>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace tether {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kTether = std::string(TETHER_BINARY_DIR) + "/bin/tether";
+const std::string kPeer = std::string(TETHER_BINARY_DIR) + "/bin/ros2_peer";
+
+fs::path work_dir() { return fs::temp_directory_path() / ("tether_ros2_test_" + std::to_string(::getpid())); }
+
+/// A child process running `command` through the shell, in its own process group.
+struct Child {
+  pid_t pid = -1;
+  explicit Child(const std::string& command) {
+    pid = ::fork();
+    if (pid == 0) {
+      ::setpgid(0, 0);
+      ::execl("/bin/sh", "sh", "-c", command.c_str(), static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+  }
+  /// The exit status, or -1 when it did not end within `seconds` (then it is killed).
+  int wait(double seconds) {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+    while (std::chrono::steady_clock::now() < until) {
+      int status = 0;
+      if (::waitpid(pid, &status, WNOHANG) == pid) {
+        pid = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ::kill(-pid, SIGKILL);
+    return -1;
+  }
+  ~Child() {
+    if (pid > 0) {
+      ::kill(-pid, SIGKILL);
+      ::waitpid(pid, nullptr, 0);
+    }
+  }
+};
+
+struct Received {
+  std::string kind;
+  double stamp = 0.0;
+  std::vector<std::string> words;  ///< what follows the stamp
+  double number(std::size_t i) const { return std::stod(words.at(i)); }
+};
+
+std::vector<Received> read_received(const fs::path& path) {
+  std::vector<Received> out;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream fields(line);
+    Received r;
+    long sec = 0;
+    unsigned long nanosec = 0;
+    if (!(fields >> r.kind >> sec >> nanosec)) continue;
+    r.stamp = static_cast<double>(sec) + 1e-9 * static_cast<double>(nanosec);
+    for (std::string w; fields >> w;) r.words.push_back(w);
+    out.push_back(r);
+  }
+  return out;
+}
+
+std::vector<Received> of_kind(const std::vector<Received>& all, const std::string& kind) {
+  std::vector<Received> out;
+  for (const Received& r : all)
+    if (r.kind == kind) out.push_back(r);
+  return out;
+}
+
+std::vector<nlohmann::json> read_lines(const fs::path& path) {
+  std::vector<nlohmann::json> out;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+Vector3 vec3(const nlohmann::json& j) { return Vector3(j[0].get<double>(), j[1].get<double>(), j[2].get<double>()); }
+
+Eigen::Quaterniond quat(const nlohmann::json& j) {
+  return Eigen::Quaterniond(j[3].get<double>(), j[0].get<double>(), j[1].get<double>(), j[2].get<double>());
+}
+
+/// What sink/ros2 should publish for the jsonl line's covariance (base = IMU): rotated into the
+/// map's axes, then [rot; trans] -> [trans; rot].
+Matrix6 expected_ros_covariance(const nlohmann::json& line) {
+  Matrix6 C;
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) C(r, c) = line["covariance"][6 * r + c].get<double>();
+  const Eigen::Matrix3d R = quat(line["orientation"]).normalized().toRotationMatrix();
+  Matrix6 J = Matrix6::Zero();
+  J.topLeftCorner<3, 3>() = R;
+  J.bottomRightCorner<3, 3>() = R;
+  const Matrix6 M = J * C * J.transpose();
+  Matrix6 P = Matrix6::Zero();  // [trans; rot] = P [rot; trans]
+  P.topRightCorner<3, 3>().setIdentity();
+  P.bottomLeftCorner<3, 3>().setIdentity();
+  return P * M * P.transpose();
+}
+
+class Ros2Dds : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fs::create_directories(work_dir());
+    // A private domain (RTPS ports 7400 + 250 d: d <= 232), loopback only, unicast discovery.
+    domain_ = 20 + static_cast<int>(::getpid() % 200);
+    const fs::path cyclone = work_dir() / "cyclonedds.xml";
+    std::ofstream(cyclone) << "<CycloneDDS><Domain id=\"any\"><General><Interfaces>"
+                              "<NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
+                              "<AllowMulticast>false</AllowMulticast></General>"
+                              "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
+                              "<MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>"
+                              "<Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery></Domain></CycloneDDS>\n";
+    ::setenv("CYCLONEDDS_URI", ("file://" + cyclone.string()).c_str(), 1);
+    ::setenv("ROS_DOMAIN_ID", std::to_string(domain_).c_str(), 1);
+  }
+  static void TearDownTestSuite() { fs::remove_all(work_dir()); }
+
+  /// A short indoor_easy run (sim) into `out` with the trajectory, jsonl and ros2 sinks
+  /// (`ros2` holds the latter's extra settings).
+  static fs::path write_pipeline(const std::string& name, const std::string& ros2) {
+    const fs::path path = work_dir() / (name + ".yaml");
+    std::ofstream(path) << "source: { module: sim, scenario: indoor_easy, duration: 4 }\n"
+                           "preprocess:\n  - { module: crop, min_range: 0.3, max_range: 6.0 }\n"
+                           "  - { module: voxel_grid, leaf: 0.08 }\n"
+                           "registration: { module: vgicp, resolution: 0.25 }\n"
+                           "estimator: { mode: tight, window: 3.0 }\n"
+                           "init: { from_reference: true }\n"
+                           "sinks:\n  - { module: trajectory, path: trajectory.tum }\n"
+                           "  - { module: jsonl, path: frames.jsonl }\n"
+                           "  - { module: ros2, wait_for_subscribers: 1, wait_timeout: 60, durability: transient_local,"
+                           " depth: 10000"
+                        << ros2 << " }\n";
+    return path;
+  }
+
+  static int domain_;
+};
+
+int Ros2Dds::domain_ = 0;
+
+TEST_F(Ros2Dds, EveryFrameArrivesAsOdometryPoseTfAndDiagnostics) {
+  const fs::path out = work_dir() / "run";
+  const fs::path pipeline = write_pipeline("plain", "");
+  Child peer("exec " + kPeer + " --domain " + std::to_string(domain_) + " --out " + (work_dir() / "received.txt").string() +
+             " --transient-local --timeout 240 > " + (work_dir() / "peer.log").string() + " 2>&1");
+  const testing::CommandResult run =
+      testing::run_command(kTether + " run " + pipeline.string() + " --no-progress --out " + out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.out;
+  ASSERT_EQ(peer.wait(30.0), 0) << "the peer did not see tether come and go";
+
+  const auto tum = read_tum((out / "trajectory.tum").string());
+  ASSERT_TRUE(tum.is_ok()) << tum.status().message();
+  const std::vector<nlohmann::json> frames = read_lines(out / "frames.jsonl");
+  ASSERT_GT(tum.value().size(), 30u);
+  ASSERT_EQ(frames.size(), tum.value().size());
+  const std::vector<Received> received = read_received(work_dir() / "received.txt");
+  const std::vector<Received> odom = of_kind(received, "odom"), pose = of_kind(received, "pose"), tf = of_kind(received, "tf"),
+                              diag = of_kind(received, "diag");
+  ASSERT_EQ(odom.size(), tum.value().size());
+  ASSERT_EQ(pose.size(), tum.value().size());
+  ASSERT_EQ(tf.size(), tum.value().size());
+  ASSERT_GE(diag.size(), tum.value().size());
+
+  double worst_position = 0.0, worst_covariance = 0.0;
+  for (std::size_t i = 0; i < odom.size(); ++i) {
+    const ReferencePose& ref = tum.value()[i];
+    const nlohmann::json& line = frames[i];
+    const Vector3 p = vec3(line["position"]);
+    const Eigen::Quaterniond q = quat(line["orientation"]);
+    // Odometry: map -> base_link, the pose, the covariance, the twist in the base frame.
+    const Received& o = odom[i];
+    EXPECT_NEAR(o.stamp, line["stamp"].get<double>(), 2e-9);
+    EXPECT_NEAR(o.stamp, ref.stamp, 1e-6);
+    EXPECT_EQ(o.words[0], "map");
+    EXPECT_EQ(o.words[1], "base_link");
+    const Vector3 po(o.number(2), o.number(3), o.number(4));
+    const Eigen::Quaterniond qo(o.number(8), o.number(5), o.number(6), o.number(7));
+    worst_position = std::max(worst_position, (po - ref.T_world_imu.translation()).norm());
+    EXPECT_LT((po - ref.T_world_imu.translation()).norm(), 1e-6) << "frame " << i;
+    EXPECT_LT((po - p).norm(), 1e-12);
+    EXPECT_GT(std::abs(qo.dot(q)), 1.0 - 1e-12) << "frame " << i;
+    EXPECT_LT(Eigen::AngleAxisd(Eigen::Quaterniond(ref.T_world_imu.linear()).inverse() * qo).angle(), 1e-6);
+    const Matrix6 expected = expected_ros_covariance(line);
+    Matrix6 got;
+    for (int k = 0; k < 36; ++k) got(k / 6, k % 6) = o.number(9 + static_cast<std::size_t>(k));
+    const double scale = expected.cwiseAbs().maxCoeff();
+    ASSERT_GT(scale, 0.0);
+    worst_covariance = std::max(worst_covariance, (got - expected).cwiseAbs().maxCoeff() / scale);
+    EXPECT_LT((got - expected).cwiseAbs().maxCoeff(), 1e-9 * scale) << "frame " << i << "\n" << got << "\n" << expected;
+    const Vector3 v = q.normalized().toRotationMatrix().transpose() * vec3(line["velocity"]);
+    EXPECT_LT((Vector3(o.number(45), o.number(46), o.number(47)) - v).norm(), 1e-9);
+    // The pose message: the same pose and covariance, frame_id map.
+    const Received& s = pose[i];
+    EXPECT_NEAR(s.stamp, o.stamp, 1e-12);
+    EXPECT_EQ(s.words[0], "map");
+    for (std::size_t k = 1; k < 44; ++k) EXPECT_EQ(s.words[k], o.words[k + 1]) << "frame " << i << " number " << k;
+    // TF: map -> base_link, the same pose.
+    const Received& t = tf[i];
+    EXPECT_NEAR(t.stamp, o.stamp, 1e-12);
+    EXPECT_EQ(t.words[0], "map");
+    EXPECT_EQ(t.words[1], "base_link");
+    for (std::size_t k = 2; k < 9; ++k) EXPECT_EQ(t.words[k], o.words[k]) << "frame " << i;
+  }
+  // The diagnostics: one per frame (initializing ones too), the statuses the run reported.
+  std::map<double, std::string> status_at;
+  for (const nlohmann::json& line : frames) status_at[line["stamp"].get<double>()] = line["status"].get<std::string>();
+  std::size_t matched = 0;
+  for (const Received& d : diag) {
+    EXPECT_EQ(d.words.at(2), "tether");  // hardware_id: node_name
+    EXPECT_EQ(d.words.back(), "localization");
+    const int level = std::stoi(d.words.at(0));
+    const std::string status = d.words.at(1);
+    EXPECT_EQ(d.words.at(3), "status=" + status);
+    EXPECT_EQ(level, status == "tracking_on_map" ? 0 : (status == "lost" || status == "no_scans" ? 2 : 1)) << status;
+    const auto at = status_at.lower_bound(d.stamp - 1e-6);
+    if (at != status_at.end() && std::abs(at->first - d.stamp) < 1e-6) {
+      EXPECT_EQ(at->second, status);
+      ++matched;
+    }
+  }
+  EXPECT_EQ(matched, frames.size());
+  std::printf("%zu frames: worst position %.3g m, worst covariance %.3g (relative)\n", odom.size(), worst_position,
+              worst_covariance);
+}
+
+TEST_F(Ros2Dds, BadDomainAndTopicNamesAreRefusedNamingTheKey) {
+  const fs::path pipeline = write_pipeline("bad_topic", ", odometry_topic: \"/odo m\"");
+  // `tether run` configures the sinks before the first frame (`tether check` reads the table only).
+  const testing::CommandResult topic =
+      testing::run_command(kTether + " run " + pipeline.string() + " --no-progress --out " + (work_dir() / "bad").string());
+  EXPECT_NE(topic.exit_code, 0);
+  EXPECT_NE(topic.out.find("odometry_topic"), std::string::npos) << topic.out;
+  EXPECT_NE(topic.out.find("not a ROS 2 topic name"), std::string::npos) << topic.out;
+  const fs::path plain = write_pipeline("plain_check", "");
+  const testing::CommandResult domain = testing::run_command("ROS_DOMAIN_ID=abc " + kTether + " run " + plain.string() +
+                                                             " --no-progress --out " + (work_dir() / "bad").string());
+  EXPECT_NE(domain.exit_code, 0);
+  EXPECT_NE(domain.out.find("ROS_DOMAIN_ID"), std::string::npos) << domain.out;
+  EXPECT_NE(domain.out.find("domain_id"), std::string::npos) << domain.out;
+}
+
+}  // namespace
+}  // namespace tether

@@ -1,0 +1,225 @@
+// A ROS 2 participant that is not tether: eProsima Fast DDS with the message types fastddsgen
+// made from ros2_common/ros2_messages.idl, as a ROS 2 node on rmw_fastrtps would see the wire. It
+// subscribes to tether's topics and writes one line per message it received:
+//   odom <sec> <nanosec> <frame_id> <child_frame_id> x y z qx qy qz qw <36 covariance> vx vy vz
+//   pose <sec> <nanosec> <frame_id> x y z qx qy qz qw <36 covariance>
+//   tf   <sec> <nanosec> <frame_id> <child_frame_id> x y z qx qy qz qw      (one per transform)
+//   diag <sec> <nanosec> <level> <message> <hardware_id> <key>=<value>... # <name>
+// It ends when every topic had a publisher and none is left (tether's participant gone), or after
+// --timeout seconds (exit status 3).
+//
+//   ros2_peer --domain 57 --out received.txt [--odometry rt/odom] [--pose rt/pose]
+//             [--transient-local] [--timeout 60]
+// Loopback only: UDPv4 on 127.0.0.1, discovery by unicast to the domain's well-known ports.
+#include "ros2_messagesPubSubTypes.h"
+
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace fdds = eprosima::fastdds::dds;
+namespace rtps = eprosima::fastrtps::rtps;
+
+namespace {
+
+struct Options {
+  int domain = 0;
+  std::string out;
+  std::string odometry = "rt/odom";
+  std::string pose = "rt/pose";
+  bool transient_local = false;
+  double timeout = 60.0;
+};
+
+void print_pose(std::FILE* f, const geometry_msgs::msg::dds_::Pose_& p) {
+  std::fprintf(f, " %.17g %.17g %.17g %.17g %.17g %.17g %.17g", p.position().x(), p.position().y(), p.position().z(),
+               p.orientation().x(), p.orientation().y(), p.orientation().z(), p.orientation().w());
+}
+
+void print_covariance(std::FILE* f, const std::array<double, 36>& c) {
+  for (const double v : c) std::fprintf(f, " %.17g", v);
+}
+
+void print_stamp(std::FILE* f, const char* kind, const builtin_interfaces::msg::dds_::Time_& t) {
+  std::fprintf(f, "%s %d %u", kind, t.sec(), t.nanosec());
+}
+
+/// One subscription: a reader of `T` and what it prints.
+struct Subscription {
+  fdds::DataReader* reader = nullptr;
+  bool had_publisher = false;
+  std::function<void(std::FILE*)> drain;
+};
+
+template <class Type, class PubSubType, class Print>
+Subscription subscribe(fdds::DomainParticipant* participant, fdds::Subscriber* subscriber, const std::string& name,
+                       const fdds::DataReaderQos& qos, Print print) {
+  fdds::TypeSupport type(new PubSubType());
+  type.register_type(participant);
+  fdds::Topic* topic = participant->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  Subscription s;
+  if (topic == nullptr) return s;
+  s.reader = subscriber->create_datareader(topic, qos);
+  fdds::DataReader* reader = s.reader;
+  s.drain = [reader, print](std::FILE* f) {
+    Type m;
+    fdds::SampleInfo info;
+    while (reader->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK)
+      if (info.valid_data) print(f, m);
+  };
+  return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "ros2_peer: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--domain")
+      o.domain = std::atoi(next().c_str());
+    else if (a == "--out")
+      o.out = next();
+    else if (a == "--odometry")
+      o.odometry = next();
+    else if (a == "--pose")
+      o.pose = next();
+    else if (a == "--transient-local")
+      o.transient_local = true;
+    else if (a == "--timeout")
+      o.timeout = std::atof(next().c_str());
+    else {
+      std::fprintf(stderr, "ros2_peer: unknown argument %s\n", a.c_str());
+      return 2;
+    }
+  }
+  std::FILE* f = std::fopen(o.out.c_str(), "w");
+  if (f == nullptr) {
+    std::fprintf(stderr, "ros2_peer: cannot write %s\n", o.out.c_str());
+    return 2;
+  }
+
+  fdds::DomainParticipantQos pqos;
+  pqos.name("tether_test_peer");
+  static const char kUserData[] = "enclave=/;";  // what a ROS 2 context puts there
+  pqos.user_data().data_vec(std::vector<rtps::octet>(kUserData, kUserData + std::strlen(kUserData)));
+  pqos.transport().use_builtin_transports = false;
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList.push_back("127.0.0.1");
+  pqos.transport().user_transports.push_back(udp);
+  // Unicast discovery: the well-known metatraffic ports of participant indices 0..9 (RTPS 9.6.1.1).
+  for (int index = 0; index < 10; ++index) {
+    rtps::Locator_t peer;
+    rtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);
+    peer.port = static_cast<std::uint32_t>(7400 + 250 * o.domain + 10 + 2 * index);
+    pqos.wire_protocol().builtin.initialPeersList.push_back(peer);
+  }
+  pqos.wire_protocol().builtin.metatrafficMulticastLocatorList.clear();
+  fdds::DomainParticipant* participant = fdds::DomainParticipantFactory::get_instance()->create_participant(o.domain, pqos);
+  if (participant == nullptr) {
+    std::fprintf(stderr, "ros2_peer: no participant on domain %d\n", o.domain);
+    return 2;
+  }
+  fdds::Subscriber* subscriber = participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
+  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  qos.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+  qos.durability().kind = o.transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
+  fdds::DataReaderQos tf_qos = qos;
+  tf_qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+
+  using namespace geometry_msgs::msg::dds_;
+  std::vector<Subscription> subscriptions;
+  subscriptions.push_back(subscribe<nav_msgs::msg::dds_::Odometry_, nav_msgs::msg::dds_::Odometry_PubSubType>(
+      participant, subscriber, o.odometry, qos, [](std::FILE* out, const nav_msgs::msg::dds_::Odometry_& m) {
+        print_stamp(out, "odom", m.header().stamp());
+        std::fprintf(out, " %s %s", m.header().frame_id().c_str(), m.child_frame_id().c_str());
+        print_pose(out, m.pose().pose());
+        print_covariance(out, m.pose().covariance());
+        const Vector3_& v = m.twist().twist().linear();
+        std::fprintf(out, " %.17g %.17g %.17g\n", v.x(), v.y(), v.z());
+      }));
+  subscriptions.push_back(subscribe<PoseWithCovarianceStamped_, PoseWithCovarianceStamped_PubSubType>(
+      participant, subscriber, o.pose, qos, [](std::FILE* out, const PoseWithCovarianceStamped_& m) {
+        print_stamp(out, "pose", m.header().stamp());
+        std::fprintf(out, " %s", m.header().frame_id().c_str());
+        print_pose(out, m.pose().pose());
+        print_covariance(out, m.pose().covariance());
+        std::fprintf(out, "\n");
+      }));
+  subscriptions.push_back(subscribe<tf2_msgs::msg::dds_::TFMessage_, tf2_msgs::msg::dds_::TFMessage_PubSubType>(
+      participant, subscriber, "rt/tf", tf_qos, [](std::FILE* out, const tf2_msgs::msg::dds_::TFMessage_& m) {
+        for (const TransformStamped_& t : m.transforms()) {
+          print_stamp(out, "tf", t.header().stamp());
+          const Transform_& x = t.transform();
+          std::fprintf(out, " %s %s %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", t.header().frame_id().c_str(),
+                       t.child_frame_id().c_str(), x.translation().x(), x.translation().y(), x.translation().z(),
+                       x.rotation().x(), x.rotation().y(), x.rotation().z(), x.rotation().w());
+        }
+      }));
+  using diagnostic_msgs::msg::dds_::DiagnosticArray_;
+  subscriptions.push_back(subscribe<DiagnosticArray_, diagnostic_msgs::msg::dds_::DiagnosticArray_PubSubType>(
+      participant, subscriber, "rt/diagnostics", qos, [](std::FILE* out, const DiagnosticArray_& m) {
+        for (const auto& s : m.status()) {
+          print_stamp(out, "diag", m.header().stamp());
+          std::fprintf(out, " %d %s %s", s.level(), s.message().c_str(), s.hardware_id().c_str());
+          for (const auto& kv : s.values()) std::fprintf(out, " %s=%s", kv.key().c_str(), kv.value().c_str());
+          std::fprintf(out, " # %s\n", s.name().c_str());
+        }
+      }));
+  for (const Subscription& s : subscriptions)
+    if (s.reader == nullptr) {
+      std::fprintf(stderr, "ros2_peer: a reader could not be made\n");
+      return 2;
+    }
+
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.timeout);
+  int status = 3;
+  while (std::chrono::steady_clock::now() < until) {
+    bool all_had = true, any_left = false;
+    for (Subscription& s : subscriptions) {
+      s.drain(f);
+      fdds::SubscriptionMatchedStatus matched;
+      s.reader->get_subscription_matched_status(matched);
+      if (matched.total_count > 0) s.had_publisher = true;
+      if (matched.current_count > 0) any_left = true;
+      all_had = all_had && s.had_publisher;
+    }
+    if (all_had && !any_left) {
+      for (Subscription& s : subscriptions) s.drain(f);
+      status = 0;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  std::fclose(f);
+  participant->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+  if (status != 0) std::fprintf(stderr, "ros2_peer: timed out after %g s\n", o.timeout);
+  return status;
+}
