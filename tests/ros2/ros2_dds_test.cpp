@@ -261,6 +261,49 @@ TEST_F(Ros2Dds, EveryFrameArrivesAsOdometryPoseTfAndDiagnostics) {
               worst_covariance);
 }
 
+TEST_F(Ros2Dds, WithAnOdomFrameTfIsMapToOdomComposedWithTheRobotsOdometry) {
+  const fs::path out = work_dir() / "odom_run";
+  const fs::path pipeline = write_pipeline("odom", ", odom_frame: odom");
+  const fs::path received_path = work_dir() / "received_odom.txt";
+  Child peer("exec " + kPeer + " --domain " + std::to_string(domain_) + " --out " + received_path.string() +
+             " --transient-local --odom-tf odom:base_link --timeout 240 > " + (work_dir() / "peer_odom.log").string() + " 2>&1");
+  const testing::CommandResult run =
+      testing::run_command(kTether + " run " + pipeline.string() + " --no-progress --out " + out.string());
+  ASSERT_EQ(run.exit_code, 0) << run.out;
+  ASSERT_EQ(peer.wait(30.0), 0) << "the peer did not see tether come and go";
+  const std::vector<nlohmann::json> frames = read_lines(out / "frames.jsonl");
+  ASSERT_GT(frames.size(), 30u);
+  std::map<long, const nlohmann::json*> frame_at;  // by stamp in ns
+  for (const nlohmann::json& line : frames) frame_at[std::lround(line["stamp"].get<double>() * 1e9)] = &line;
+  const std::vector<Received> tf = of_kind(read_received(received_path), "tf");
+  EXPECT_EQ(of_kind(read_received(received_path), "odom").size(), frames.size());
+  // The peer's odometry (ros2_peer --odom-tf): x = 0.1 t, yaw = 0.05 t, published at 0.07 s steps,
+  // so most frames need the interpolation between two of them.
+  double worst = 0.0;
+  for (const Received& t : tf) {
+    EXPECT_EQ(t.words[0], "map");
+    EXPECT_EQ(t.words[1], "odom");
+    const auto at = frame_at.find(std::lround(t.stamp * 1e9));
+    ASSERT_NE(at, frame_at.end()) << "a transform at " << t.stamp << " s, no frame there";
+    Isometry3 T_map_odom = Isometry3::Identity();
+    T_map_odom.translation() = Vector3(t.number(2), t.number(3), t.number(4));
+    T_map_odom.linear() = Eigen::Quaterniond(t.number(8), t.number(5), t.number(6), t.number(7)).toRotationMatrix();
+    Isometry3 T_odom_base = Isometry3::Identity();
+    T_odom_base.translation() = Vector3(0.1 * t.stamp, 0, 0);
+    T_odom_base.linear() = Eigen::AngleAxisd(0.05 * t.stamp, Vector3::UnitZ()).toRotationMatrix();
+    Isometry3 T_map_base = Isometry3::Identity();
+    T_map_base.translation() = vec3((*at->second)["position"]);
+    T_map_base.linear() = quat((*at->second)["orientation"]).normalized().toRotationMatrix();
+    const Isometry3 error = T_map_base.inverse() * T_map_odom * T_odom_base;
+    worst = std::max(worst, error.translation().norm());
+    EXPECT_LT(error.translation().norm(), 1e-9) << "at " << t.stamp << " s";
+    EXPECT_LT(Eigen::AngleAxisd(error.linear()).angle(), 1e-9) << "at " << t.stamp << " s";
+  }
+  // wait_for_subscribers waits for the robot's odometry on /tf too: every frame has its transform.
+  EXPECT_EQ(tf.size(), frames.size());
+  std::printf("%zu of %zu frames with map -> odom, worst composition error %.3g m\n", tf.size(), frames.size(), worst);
+}
+
 TEST_F(Ros2Dds, BadDomainAndTopicNamesAreRefusedNamingTheKey) {
   const fs::path pipeline = write_pipeline("bad_topic", ", odometry_topic: \"/odo m\"");
   // `tether run` configures the sinks before the first frame (`tether check` reads the table only).

@@ -5,11 +5,15 @@
 //   pose <sec> <nanosec> <frame_id> x y z qx qy qz qw <36 covariance>
 //   tf   <sec> <nanosec> <frame_id> <child_frame_id> x y z qx qy qz qw      (one per transform)
 //   diag <sec> <nanosec> <level> <message> <hardware_id> <key>=<value>... # <name>
-// It ends when every topic had a publisher and none is left (tether's participant gone), or after
-// --timeout seconds (exit status 3).
+// It ends when the odometry topic had a publisher and none is left (tether's participant gone:
+// it waits for its subscribers' acknowledgements before, so everything else has arrived too), or
+// after --timeout seconds (exit status 3).
+// With --odom-tf ODOM:BASE it is also the robot's odometry: every 20 ms it publishes on /tf, in
+// one message, ODOM -> BASE at the stamps 0, 0.07, ... 9.8 s: x = 0.1 t m, yaw = 0.05 t rad
+// (those are not printed).
 //
 //   ros2_peer --domain 57 --out received.txt [--odometry rt/odom] [--pose rt/pose]
-//             [--transient-local] [--timeout 60]
+//             [--transient-local] [--odom-tf odom:base_link] [--timeout 60]
 // Loopback only: UDPv4 on 127.0.0.1, discovery by unicast to the domain's well-known ports.
 #include "ros2_messagesPubSubTypes.h"
 
@@ -17,6 +21,9 @@
 #include <fastrtps/utils/IPLocator.h>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
@@ -26,6 +33,7 @@
 
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -46,6 +54,7 @@ struct Options {
   std::string odometry = "rt/odom";
   std::string pose = "rt/pose";
   bool transient_local = false;
+  std::string odom_frame, base_frame;  ///< --odom-tf
   double timeout = 60.0;
 };
 
@@ -65,7 +74,6 @@ void print_stamp(std::FILE* f, const char* kind, const builtin_interfaces::msg::
 /// One subscription: a reader of `T` and what it prints.
 struct Subscription {
   fdds::DataReader* reader = nullptr;
-  bool had_publisher = false;
   std::function<void(std::FILE*)> drain;
 };
 
@@ -111,7 +119,11 @@ int main(int argc, char** argv) {
       o.pose = next();
     else if (a == "--transient-local")
       o.transient_local = true;
-    else if (a == "--timeout")
+    else if (a == "--odom-tf") {
+      const std::string v = next();
+      o.odom_frame = v.substr(0, v.find(':'));
+      o.base_frame = v.find(':') == std::string::npos ? "" : v.substr(v.find(':') + 1);
+    } else if (a == "--timeout")
       o.timeout = std::atof(next().c_str());
     else {
       std::fprintf(stderr, "ros2_peer: unknown argument %s\n", a.c_str());
@@ -173,8 +185,9 @@ int main(int argc, char** argv) {
         std::fprintf(out, "\n");
       }));
   subscriptions.push_back(subscribe<tf2_msgs::msg::dds_::TFMessage_, tf2_msgs::msg::dds_::TFMessage_PubSubType>(
-      participant, subscriber, "rt/tf", tf_qos, [](std::FILE* out, const tf2_msgs::msg::dds_::TFMessage_& m) {
+      participant, subscriber, "rt/tf", tf_qos, [&o](std::FILE* out, const tf2_msgs::msg::dds_::TFMessage_& m) {
         for (const TransformStamped_& t : m.transforms()) {
+          if (!o.odom_frame.empty() && t.header().frame_id() == o.odom_frame) continue;  // ours
           print_stamp(out, "tf", t.header().stamp());
           const Transform_& x = t.transform();
           std::fprintf(out, " %s %s %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", t.header().frame_id().c_str(),
@@ -198,19 +211,47 @@ int main(int argc, char** argv) {
       return 2;
     }
 
+  fdds::DataWriter* odometry_writer = nullptr;
+  tf2_msgs::msg::dds_::TFMessage_ odometry;
+  if (!o.odom_frame.empty()) {
+    auto* topic = dynamic_cast<fdds::Topic*>(participant->lookup_topicdescription("rt/tf"));
+    fdds::Publisher* publisher = participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+    fdds::DataWriterQos wqos = fdds::DATAWRITER_QOS_DEFAULT;
+    wqos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    wqos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    wqos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+    wqos.history().depth = 100;
+    if (topic != nullptr && publisher != nullptr) odometry_writer = publisher->create_datawriter(topic, wqos);
+    if (odometry_writer == nullptr) {
+      std::fprintf(stderr, "ros2_peer: no /tf writer\n");
+      return 2;
+    }
+    for (int k = 0; k <= 140; ++k) {
+      const double t = 0.07 * k;
+      TransformStamped_ ts;
+      ts.header().stamp().sec(static_cast<std::int32_t>(std::floor(t)));
+      ts.header().stamp().nanosec(static_cast<std::uint32_t>(std::llround((t - std::floor(t)) * 1e9)));
+      ts.header().frame_id(o.odom_frame);
+      ts.child_frame_id(o.base_frame);
+      ts.transform().translation().x(0.1 * t);
+      ts.transform().rotation().z(std::sin(0.5 * 0.05 * t));
+      ts.transform().rotation().w(std::cos(0.5 * 0.05 * t));
+      odometry.transforms().push_back(ts);
+    }
+  }
+
   const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.timeout);
+  auto next_odometry = std::chrono::steady_clock::now();
   int status = 3;
   while (std::chrono::steady_clock::now() < until) {
-    bool all_had = true, any_left = false;
-    for (Subscription& s : subscriptions) {
-      s.drain(f);
-      fdds::SubscriptionMatchedStatus matched;
-      s.reader->get_subscription_matched_status(matched);
-      if (matched.total_count > 0) s.had_publisher = true;
-      if (matched.current_count > 0) any_left = true;
-      all_had = all_had && s.had_publisher;
+    if (odometry_writer != nullptr && std::chrono::steady_clock::now() >= next_odometry) {
+      odometry_writer->write(&odometry);
+      next_odometry += std::chrono::milliseconds(20);
     }
-    if (all_had && !any_left) {
+    for (Subscription& s : subscriptions) s.drain(f);
+    fdds::SubscriptionMatchedStatus matched;
+    subscriptions.front().reader->get_subscription_matched_status(matched);
+    if (matched.total_count > 0 && matched.current_count == 0) {
       for (Subscription& s : subscriptions) s.drain(f);
       status = 0;
       break;

@@ -104,7 +104,9 @@ class Ros2Sink : public Sink {
       t.add("depth", "", "QoS history: keep the last this many (poses, diagnostics)", &S::depth).range(1, 100000);
       t.add_enum("durability", std::vector<std::string>{"volatile", "transient_local"},
                  "QoS durability of the poses and diagnostics (ROS 2's default: volatile)", &S::durability);
-      t.add("wait_for_subscribers", "", "before the first message, wait until every topic has this many subscribers",
+      t.add("wait_for_subscribers", "",
+            "before the first message, wait until every topic has this many subscribers (and, with odom_frame, odom -> "
+            "base_frame is on /tf)",
             &S::wait_for_subscribers)
           .range(0, 1000);
       t.add("wait_timeout", "s", "how long to wait for them (then publish anyway)", &S::wait_timeout).range(0.0, 3600.0);
@@ -157,6 +159,7 @@ class Ros2Sink : public Sink {
     if (s_.publish_tf && !s_.odom_frame.empty()) {
       // The robot's odometry on /tf, as tf2_ros's TransformListener subscribes to it.
       dds_qos_t* qos = ros2::ros_qos(ros2::Reliability::kReliable, ros2::Durability::kVolatile, 100);
+      dds_qset_ignorelocal(qos, DDS_IGNORELOCAL_PARTICIPANT);  // not our own map -> odom
       const dds_entity_t topic = dds_create_topic(participant_, &tf2_msgs_msg_dds__TFMessage__desc, "rt/tf", nullptr, nullptr);
       tf_reader_ = topic < 0 ? topic : dds_create_reader(participant_, topic, qos, nullptr);
       dds_delete_qos(qos);
@@ -237,7 +240,8 @@ class Ros2Sink : public Sink {
     return Status::error(Status::Code::kIoError, std::string("sink/ros2: ") + what + ": " + dds_strretcode(rc));
   }
 
-  // Until every topic has `wait_for_subscribers` matched subscribers or `wait_timeout` passed.
+  // Until every topic has `wait_for_subscribers` matched subscribers (and, for map -> odom, the
+  // robot's odom -> base has come on /tf) or `wait_timeout` passed.
   void wait_for_subscribers() {
     waited_ = true;
     if (s_.wait_for_subscribers <= 0) return;
@@ -249,6 +253,10 @@ class Ros2Sink : public Sink {
         dds_publication_matched_status_t status{};
         dds_get_publication_matched_status(w, &status);
         if (status.current_count < static_cast<std::uint32_t>(s_.wait_for_subscribers)) all = false;
+      }
+      if (tf_reader_ > 0) {  // and, for map -> odom, the robot's odometry
+        take_odometry();
+        if (odom_base_.empty()) all = false;
       }
       if (all) return;
       if (std::chrono::steady_clock::now() >= until) {
