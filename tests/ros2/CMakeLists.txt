@@ -1,6 +1,6 @@
-# sink/ros2 against an independent DDS: a test peer on eProsima Fast DDS (libfastrtps-dev), its
+# sink/ros2 and source/ros2 against an independent DDS: a test peer on eProsima Fast DDS (libfastrtps-dev), its
 # message types made by fastddsgen from the same ROS 2 IDL at build time.
-if(NOT TETHER_HAVE_CYCLONEDDS OR NOT TARGET tether_sink_ros2)
+if(NOT TETHER_HAVE_CYCLONEDDS OR NOT TARGET tether_sink_ros2 OR NOT TARGET tether_source_ros2)
   return()
 endif()
 find_package(fastrtps CONFIG QUIET)
@@ -26,5 +26,5 @@ set_target_properties(ros2_peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_B
 
 tether_add_test(ros2_dds_test SOURCES ros2_dds_test.cpp LIBRARIES nlohmann_json::nlohmann_json LABELS integration
                 TIMEOUT 300)
-add_dependencies(ros2_dds_test ros2_peer tether_sink_ros2 tether_source_sim tether_sink_trajectory tether_sink_jsonl
+add_dependencies(ros2_dds_test ros2_peer tether_sink_ros2 tether_source_ros2 tether_source_dataset tether_source_sim tether_sink_trajectory tether_sink_jsonl
                  tether_registration_vgicp tether_preprocess_crop tether_preprocess_voxel_grid tether_cli)

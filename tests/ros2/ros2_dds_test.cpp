@@ -8,11 +8,14 @@
 //    [x y z rot_x rot_y rot_z]; the twist is the velocity in the base frame;
 //  - the diagnostics carry every frame's status, OK while tracking on the map;
 //  - with odom_frame set, and the peer's robot odometry on /tf, TF is map -> odom composed with it;
-//  - a ROS_DOMAIN_ID that is no number and a topic that is no ROS 2 name are refused, naming them.
+//  - a ROS_DOMAIN_ID that is no number and a topic that is no ROS 2 name are refused, naming them;
+//  - source/ros2: the peer publishes a simulated recording (PointCloud2, Imu, /tf_static) and
+//    `tether run` on it localizes as the offline run on the same recording does.
 #include "common/run_command.hpp"
 
 #include <tether/io.hpp>
 #include <tether/lie.hpp>
+#include <tether/point_fields.hpp>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -21,7 +24,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -302,6 +308,112 @@ TEST_F(Ros2Dds, WithAnOdomFrameTfIsMapToOdomComposedWithTheRobotsOdometry) {
   // wait_for_subscribers waits for the robot's odometry on /tf too: every frame has its transform.
   EXPECT_EQ(tf.size(), frames.size());
   std::printf("%zu of %zu frames with map -> odom, worst composition error %.3g m\n", tf.size(), frames.size(), worst);
+}
+
+// The simulated recording as the peer replays it (ros2_peer --replay): the dataset's scans in the
+// compact PointCloud2 layout (x y z, time), its IMU samples, its extrinsic on /tf_static.
+void write_replay(const fs::path& dataset, const fs::path& manifest_path) {
+  std::vector<double> stamps;
+  {
+    std::ifstream in(dataset / "scans" / "stamps.txt");
+    for (double t; in >> t;) stamps.push_back(t);
+  }
+  ASSERT_FALSE(stamps.empty());
+  const auto imu = read_imu_csv((dataset / "imu.csv").string());
+  ASSERT_TRUE(imu.is_ok()) << imu.status().message();
+  std::vector<std::pair<double, std::string>> lines;
+  for (const ImuSample& s : imu.value()) {
+    char line[512];
+    std::snprintf(line, sizeof(line), "imu %.17g %.17g %.17g %.17g %.17g %.17g %.17g imu", s.stamp, s.acc.x(), s.acc.y(),
+                  s.acc.z(), s.gyro.x(), s.gyro.y(), s.gyro.z());
+    lines.emplace_back(s.stamp, line);
+  }
+  for (std::size_t i = 0; i < stamps.size(); ++i) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06zu", i);
+    auto cloud = read_point_cloud((dataset / "scans" / (std::string(name) + ".pcd")).string());
+    ASSERT_TRUE(cloud.is_ok()) << cloud.status().message();
+    cloud.value().stamp = stamps[i];
+    const PackedCloud packed = packed_layout(cloud.value(), PointLayout::kCompact);
+    std::vector<std::uint8_t> bytes(packed.row_step);
+    ASSERT_TRUE(pack_points(cloud.value(), PointLayout::kCompact, packed, bytes.data(), "test"));
+    const fs::path file = manifest_path.parent_path() / (std::string(name) + ".points");
+    std::ofstream out(file, std::ios::binary);
+    out << packed.width << ' ' << packed.point_step << ' ' << packed.fields.size();
+    for (const PointFieldSpec& f : packed.fields)
+      out << ' ' << f.name << ' ' << f.offset << ' ' << static_cast<int>(f.datatype) << ' ' << f.count;
+    out << '\n';
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    // At equal stamps the IMU sample goes first, as the dataset source hands them on.
+    char stamp[64];
+    std::snprintf(stamp, sizeof(stamp), "%.17g", stamps[i]);
+    lines.emplace_back(std::nextafter(stamps[i], INFINITY), "scan " + std::string(stamp) + " " + file.string() + " lidar");
+  }
+  std::stable_sort(lines.begin(), lines.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  // The extrinsic: dataset.yaml's T_imu_lidar [x y z qx qy qz qw], imu -> lidar.
+  std::ifstream yaml(dataset / "dataset.yaml");
+  std::string extrinsic;
+  for (std::string line; std::getline(yaml, line);)
+    if (line.rfind("T_imu_lidar:", 0) == 0) extrinsic = line.substr(line.find('[') + 1, line.find(']') - line.find('[') - 1);
+  ASSERT_FALSE(extrinsic.empty());
+  for (char& c : extrinsic)
+    if (c == ',') c = ' ';
+  std::ofstream manifest(manifest_path);
+  manifest << "tf_static imu lidar " << extrinsic << "\n";
+  for (const auto& l : lines) manifest << l.second << "\n";
+}
+
+TEST_F(Ros2Dds, SourceOnThePeersSensorTopicsLocalizesAsTheOfflineRun) {
+  const fs::path sim = work_dir() / "sim";
+  const testing::CommandResult made =
+      testing::run_command(kTether + " sim indoor_easy --duration 4 --no-progress --out " + sim.string());
+  ASSERT_EQ(made.exit_code, 0) << made.out;
+  const fs::path replay = work_dir() / "replay";
+  fs::create_directories(replay);
+  ASSERT_NO_FATAL_FAILURE(write_replay(sim, replay / "manifest.txt"));
+  const auto truth = read_tum((sim / "groundtruth.tum").string());
+  ASSERT_TRUE(truth.is_ok());
+  const ReferencePose& first = truth.value().front();
+  const Eigen::Quaterniond q0(first.T_world_imu.linear());
+  char init[256];
+  std::snprintf(init, sizeof(init), "init: { pose: [%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g] }\n",
+                first.T_world_imu.translation().x(), first.T_world_imu.translation().y(), first.T_world_imu.translation().z(),
+                q0.x(), q0.y(), q0.z(), q0.w());
+  const std::string common =
+      "preprocess:\n  - { module: crop, min_range: 0.3, max_range: 6.0 }\n"
+      "  - { module: voxel_grid, leaf: 0.08 }\n"
+      "registration: { module: vgicp, resolution: 0.25 }\n"
+      "estimator: { mode: tight, window: 3.0 }\n"
+      "map: { path: " +
+      (sim / "map.pcd").string() + " }\n" + std::string(init) + "sinks:\n  - { module: trajectory, path: trajectory.tum }\n";
+  std::ofstream(work_dir() / "offline.yaml") << "source: { module: dataset, path: " << sim.string() << " }\n" << common;
+  // Scans wait rather than being dropped (the machine may be busy): the comparison needs them all.
+  std::ofstream(work_dir() / "live.yaml") << "source: { module: ros2, end_after_idle: 3.0, max_pending_scans: 1000,"
+                                             " sensor_qos: reliable, points_queue: 100, imu_queue: 5000 }\n"
+                                          << common;
+  const testing::CommandResult offline = testing::run_command(kTether + " run " + (work_dir() / "offline.yaml").string() +
+                                                              " --no-progress --out " + (work_dir() / "offline").string());
+  ASSERT_EQ(offline.exit_code, 0) << offline.out;
+  Child peer("exec " + kPeer + " --domain " + std::to_string(domain_) + " --replay " + (replay / "manifest.txt").string() +
+             " --timeout 120 > " + (work_dir() / "peer_replay.log").string() + " 2>&1");
+  const testing::CommandResult live = testing::run_command(kTether + " run " + (work_dir() / "live.yaml").string() +
+                                                           " --no-progress --out " + (work_dir() / "live").string());
+  ASSERT_EQ(live.exit_code, 0) << live.out;
+  EXPECT_EQ(peer.wait(30.0), 0);
+  EXPECT_NE(live.out.find("extrinsic imu -> lidar from /tf_static"), std::string::npos) << live.out;
+  const auto a = read_tum((work_dir() / "offline" / "trajectory.tum").string());
+  const auto b = read_tum((work_dir() / "live" / "trajectory.tum").string());
+  ASSERT_TRUE(a.is_ok() && b.is_ok());
+  ASSERT_GT(a.value().size(), 30u);
+  ASSERT_EQ(b.value().size(), a.value().size());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.value().size(); ++i) {
+    EXPECT_NEAR(b.value()[i].stamp, a.value()[i].stamp, 1e-6);
+    const double d = (b.value()[i].T_world_imu.translation() - a.value()[i].T_world_imu.translation()).norm();
+    worst = std::max(worst, d);
+    EXPECT_LT(d, 0.01) << "pose " << i;
+  }
+  std::printf("%zu live poses, worst %.3g m from the offline run's\n", b.value().size(), worst);
 }
 
 TEST_F(Ros2Dds, BadDomainAndTopicNamesAreRefusedNamingTheKey) {

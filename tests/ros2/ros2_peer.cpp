@@ -14,6 +14,14 @@
 //
 //   ros2_peer --domain 57 --out received.txt [--odometry rt/odom] [--pose rt/pose]
 //             [--transient-local] [--odom-tf odom:base_link] [--timeout 60]
+// With --replay MANIFEST it is the robot's sensors instead: it publishes the manifest's lines at
+// their stamps' pace (from when both sensor topics have a subscriber), then waits for them to be
+// acknowledged and ends:
+//   tf_static <parent> <child> x y z qx qy qz qw     once, first, on rt/tf_static (transient local)
+//   imu <stamp> ax ay az gx gy gz <frame_id>          sensor_msgs/Imu on rt/imu
+//   scan <stamp> <file> <frame_id>                    sensor_msgs/PointCloud2 on rt/points; the file:
+//     "<width> <point_step> <fields> (<name> <offset> <datatype> <count>)...\n" then the points' bytes
+//   ros2_peer --domain 57 --replay manifest.txt [--timeout 60]
 // Loopback only: UDPv4 on 127.0.0.1, discovery by unicast to the domain's well-known ports.
 #include "ros2_messagesPubSubTypes.h"
 
@@ -37,8 +45,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <functional>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -55,6 +65,7 @@ struct Options {
   std::string pose = "rt/pose";
   bool transient_local = false;
   std::string odom_frame, base_frame;  ///< --odom-tf
+  std::string replay;                  ///< --replay
   double timeout = 60.0;
 };
 
@@ -96,6 +107,157 @@ Subscription subscribe(fdds::DomainParticipant* participant, fdds::Subscriber* s
   return s;
 }
 
+fdds::DataWriter* make_writer(fdds::DomainParticipant* participant, fdds::Publisher* publisher, fdds::TypeSupport type,
+                              const std::string& name, bool transient_local) {
+  type.register_type(participant);
+  fdds::Topic* topic = participant->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  if (topic == nullptr) return nullptr;
+  fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
+  qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  qos.durability().kind = transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
+  qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = transient_local ? 1 : 1000;
+  return publisher->create_datawriter(topic, qos);
+}
+
+builtin_interfaces::msg::dds_::Time_ ros_time(double stamp) {
+  builtin_interfaces::msg::dds_::Time_ t;
+  double sec = std::floor(stamp);
+  double ns = std::round((stamp - sec) * 1e9);
+  if (ns >= 1e9) {
+    sec += 1.0;
+    ns -= 1e9;
+  }
+  t.sec(static_cast<std::int32_t>(sec));
+  t.nanosec(static_cast<std::uint32_t>(ns));
+  return t;
+}
+
+int replay(fdds::DomainParticipant* participant, const Options& o) {
+  std::ifstream manifest(o.replay);
+  if (!manifest) {
+    std::fprintf(stderr, "ros2_peer: cannot read %s\n", o.replay.c_str());
+    return 2;
+  }
+  fdds::Publisher* publisher = participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  fdds::DataWriter* points = make_writer(
+      participant, publisher, fdds::TypeSupport(new sensor_msgs::msg::dds_::PointCloud2_PubSubType()), "rt/points", false);
+  fdds::DataWriter* imu =
+      make_writer(participant, publisher, fdds::TypeSupport(new sensor_msgs::msg::dds_::Imu_PubSubType()), "rt/imu", false);
+  fdds::DataWriter* tf_static = make_writer(
+      participant, publisher, fdds::TypeSupport(new tf2_msgs::msg::dds_::TFMessage_PubSubType()), "rt/tf_static", true);
+  if (points == nullptr || imu == nullptr || tf_static == nullptr) {
+    std::fprintf(stderr, "ros2_peer: a writer could not be made\n");
+    return 2;
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.timeout);
+  const auto matched = [](fdds::DataWriter* w) {
+    fdds::PublicationMatchedStatus status;
+    w->get_publication_matched_status(status);
+    return status.current_count > 0;
+  };
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(manifest, line);)
+    if (!line.empty()) lines.push_back(line);
+  // The static transforms first: transient local, they reach the subscriber whenever it comes.
+  tf2_msgs::msg::dds_::TFMessage_ statics;
+  for (const std::string& line : lines) {
+    std::istringstream in(line);
+    std::string kind, parent, child;
+    double x, y, z, qx, qy, qz, qw;
+    if (!(in >> kind) || kind != "tf_static") continue;
+    in >> parent >> child >> x >> y >> z >> qx >> qy >> qz >> qw;
+    geometry_msgs::msg::dds_::TransformStamped_ t;
+    t.header().frame_id(parent);
+    t.child_frame_id(child);
+    t.transform().translation().x(x);
+    t.transform().translation().y(y);
+    t.transform().translation().z(z);
+    t.transform().rotation().x(qx);
+    t.transform().rotation().y(qy);
+    t.transform().rotation().z(qz);
+    t.transform().rotation().w(qw);
+    statics.transforms().push_back(t);
+  }
+  tf_static->write(&statics);
+  while (!(matched(points) && matched(imu))) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      std::fprintf(stderr, "ros2_peer: no subscriber for the sensors\n");
+      return 3;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  auto start = std::chrono::steady_clock::now();
+  double first = NAN;
+  std::size_t scans = 0, samples = 0;
+  for (const std::string& line : lines) {
+    std::istringstream in(line);
+    std::string kind;
+    double stamp = 0.0;
+    in >> kind >> stamp;
+    if (kind == "tf_static") continue;
+    if (std::isnan(first)) first = stamp;
+    std::this_thread::sleep_until(start + std::chrono::duration<double>(stamp - first));
+    if (kind == "imu") {
+      double ax, ay, az, gx, gy, gz;
+      std::string frame;
+      in >> ax >> ay >> az >> gx >> gy >> gz >> frame;
+      sensor_msgs::msg::dds_::Imu_ m;
+      m.header().stamp(ros_time(stamp));
+      m.header().frame_id(frame);
+      m.orientation_covariance()[0] = -1.0;  // no orientation
+      m.linear_acceleration().x(ax);
+      m.linear_acceleration().y(ay);
+      m.linear_acceleration().z(az);
+      m.angular_velocity().x(gx);
+      m.angular_velocity().y(gy);
+      m.angular_velocity().z(gz);
+      imu->write(&m);
+      ++samples;
+    } else if (kind == "scan") {
+      std::string file, frame;
+      in >> file >> frame;
+      std::ifstream bytes(file, std::ios::binary);
+      std::string header;
+      std::getline(bytes, header);
+      std::istringstream h(header);
+      std::uint32_t width = 0, step = 0, n = 0;
+      h >> width >> step >> n;
+      sensor_msgs::msg::dds_::PointCloud2_ m;
+      m.header().stamp(ros_time(stamp));
+      m.header().frame_id(frame);
+      m.height(1);
+      m.width(width);
+      for (std::uint32_t i = 0; i < n; ++i) {
+        sensor_msgs::msg::dds_::PointField_ f;
+        std::string name;
+        std::uint32_t offset = 0, datatype = 0, count = 0;
+        h >> name >> offset >> datatype >> count;
+        f.name(name);
+        f.offset(offset);
+        f.datatype(static_cast<std::uint8_t>(datatype));
+        f.count(count);
+        m.fields().push_back(f);
+      }
+      m.is_bigendian(false);
+      m.point_step(step);
+      m.row_step(step * width);
+      m.data().resize(static_cast<std::size_t>(step) * width);
+      bytes.read(reinterpret_cast<char*>(m.data().data()), static_cast<std::streamsize>(m.data().size()));
+      if (!bytes) {
+        std::fprintf(stderr, "ros2_peer: %s is short\n", file.c_str());
+        return 2;
+      }
+      m.is_dense(true);
+      points->write(&m);
+      ++scans;
+    }
+  }
+  for (fdds::DataWriter* w : {points, imu}) w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+  std::fprintf(stderr, "ros2_peer: published %zu scans and %zu IMU samples\n", scans, samples);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -119,6 +281,8 @@ int main(int argc, char** argv) {
       o.pose = next();
     else if (a == "--transient-local")
       o.transient_local = true;
+    else if (a == "--replay")
+      o.replay = next();
     else if (a == "--odom-tf") {
       const std::string v = next();
       o.odom_frame = v.substr(0, v.find(':'));
@@ -130,8 +294,8 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  std::FILE* f = std::fopen(o.out.c_str(), "w");
-  if (f == nullptr) {
+  std::FILE* f = o.replay.empty() ? std::fopen(o.out.c_str(), "w") : nullptr;
+  if (f == nullptr && o.replay.empty()) {
     std::fprintf(stderr, "ros2_peer: cannot write %s\n", o.out.c_str());
     return 2;
   }
@@ -156,6 +320,12 @@ int main(int argc, char** argv) {
   if (participant == nullptr) {
     std::fprintf(stderr, "ros2_peer: no participant on domain %d\n", o.domain);
     return 2;
+  }
+  if (!o.replay.empty()) {
+    const int status = replay(participant, o);
+    participant->delete_contained_entities();
+    fdds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+    return status;
   }
   fdds::Subscriber* subscriber = participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
   fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
