@@ -31,6 +31,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 #include <string>
@@ -157,7 +158,9 @@ class Ros2Dds : public ::testing::Test {
     ::setenv("CYCLONEDDS_URI", ("file://" + cyclone.string()).c_str(), 1);
     ::setenv("ROS_DOMAIN_ID", std::to_string(domain_).c_str(), 1);
   }
-  static void TearDownTestSuite() { fs::remove_all(work_dir()); }
+  static void TearDownTestSuite() {
+    if (std::getenv("TETHER_KEEP_TEST_DIR") == nullptr) fs::remove_all(work_dir());  // kept: to look at
+  }
 
   /// A short indoor_easy run (sim) into `out` with the trajectory, jsonl and ros2 sinks
   /// (`ros2` holds the latter's extra settings).
@@ -363,57 +366,179 @@ void write_replay(const fs::path& dataset, const fs::path& manifest_path) {
   for (const auto& l : lines) manifest << l.second << "\n";
 }
 
-TEST_F(Ros2Dds, SourceOnThePeersSensorTopicsLocalizesAsTheOfflineRun) {
-  const fs::path sim = work_dir() / "sim";
-  const testing::CommandResult made =
-      testing::run_command(kTether + " sim indoor_easy --duration 4 --no-progress --out " + sim.string());
-  ASSERT_EQ(made.exit_code, 0) << made.out;
-  const fs::path replay = work_dir() / "replay";
-  fs::create_directories(replay);
-  ASSERT_NO_FATAL_FAILURE(write_replay(sim, replay / "manifest.txt"));
-  const auto truth = read_tum((sim / "groundtruth.tum").string());
-  ASSERT_TRUE(truth.is_ok());
-  const ReferencePose& first = truth.value().front();
-  const Eigen::Quaterniond q0(first.T_world_imu.linear());
-  char init[256];
-  std::snprintf(init, sizeof(init), "init: { pose: [%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g] }\n",
-                first.T_world_imu.translation().x(), first.T_world_imu.translation().y(), first.T_world_imu.translation().z(),
-                q0.x(), q0.y(), q0.z(), q0.w());
+/// What the source tests share, made once: 8 s of indoor_easy as a dataset, its replay manifest,
+/// the first reference pose, the live pipelines and the offline run on the dataset.
+struct Recording {
+  fs::path sim, manifest;
+  Isometry3 first_pose = Isometry3::Identity();
+  std::vector<ReferencePose> offline;
+};
+
+std::string pose_numbers(const Isometry3& T, const char* separator) {
+  const Eigen::Quaterniond q(T.linear());
+  char text[256];
+  std::snprintf(text, sizeof(text), "%.17g%s%.17g%s%.17g%s%.17g%s%.17g%s%.17g%s%.17g", T.translation().x(), separator,
+                T.translation().y(), separator, T.translation().z(), separator, q.x(), separator, q.y(), separator, q.z(),
+                separator, q.w());
+  return text;
+}
+
+const Recording& recording() {
+  static Recording r;
+  static bool made = false;
+  if (made) return r;
+  made = true;
+  r.sim = work_dir() / "sim";
+  const testing::CommandResult sim =
+      testing::run_command(kTether + " sim indoor_easy --duration 8 --no-progress --out " + r.sim.string());
+  EXPECT_EQ(sim.exit_code, 0) << sim.out;
+  fs::create_directories(work_dir() / "replay");
+  r.manifest = work_dir() / "replay" / "manifest.txt";
+  write_replay(r.sim, r.manifest);
+  const auto truth = read_tum((r.sim / "groundtruth.tum").string());
+  EXPECT_TRUE(truth.is_ok());
+  if (!truth.is_ok()) return r;
+  r.first_pose = truth.value().front().T_world_imu;
   const std::string common =
       "preprocess:\n  - { module: crop, min_range: 0.3, max_range: 6.0 }\n"
       "  - { module: voxel_grid, leaf: 0.08 }\n"
       "registration: { module: vgicp, resolution: 0.25 }\n"
       "estimator: { mode: tight, window: 3.0 }\n"
       "map: { path: " +
-      (sim / "map.pcd").string() + " }\n" + std::string(init) + "sinks:\n  - { module: trajectory, path: trajectory.tum }\n";
-  std::ofstream(work_dir() / "offline.yaml") << "source: { module: dataset, path: " << sim.string() << " }\n" << common;
+      (r.sim / "map.pcd").string() +
+      " }\n"
+      "sinks:\n  - { module: trajectory, path: trajectory.tum }\n";
+  const std::string init = "init: { pose: [" + pose_numbers(r.first_pose, ", ") + "] }\n";
+  Isometry3 wrong = r.first_pose;
+  wrong.translation().x() += 2.5;
+  std::ofstream(work_dir() / "offline.yaml") << "source: { module: dataset, path: " << r.sim.string() << " }\n" << common << init;
   // Scans wait rather than being dropped (the machine may be busy): the comparison needs them all.
-  std::ofstream(work_dir() / "live.yaml") << "source: { module: ros2, end_after_idle: 3.0, max_pending_scans: 1000,"
-                                             " sensor_qos: reliable, points_queue: 100, imu_queue: 5000 }\n"
-                                          << common;
+  const std::string live =
+      "source: { module: ros2, end_after_idle: 5.0, max_pending_scans: 1000, sensor_qos: reliable,"
+      " sensor_durability: transient_local, points_queue: 100, imu_queue: 5000 }\n";
+  std::ofstream(work_dir() / "live.yaml") << live << common << init;
+  std::ofstream(work_dir() / "wrong.yaml") << live << common << "init: { pose: [" << pose_numbers(wrong, ", ") << "] }\n";
   const testing::CommandResult offline = testing::run_command(kTether + " run " + (work_dir() / "offline.yaml").string() +
                                                               " --no-progress --out " + (work_dir() / "offline").string());
-  ASSERT_EQ(offline.exit_code, 0) << offline.out;
-  Child peer("exec " + kPeer + " --domain " + std::to_string(domain_) + " --replay " + (replay / "manifest.txt").string() +
-             " --timeout 120 > " + (work_dir() / "peer_replay.log").string() + " 2>&1");
+  EXPECT_EQ(offline.exit_code, 0) << offline.out;
+  const auto poses = read_tum((work_dir() / "offline" / "trajectory.tum").string());
+  EXPECT_TRUE(poses.is_ok());
+  if (poses.is_ok()) r.offline = poses.value();
+  return r;
+}
+
+std::string read_text(const fs::path& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// The worst distance of `live`'s poses from the offline run's at the same stamps, from `after` s on.
+double worst_from_offline(const std::vector<ReferencePose>& live, const std::vector<ReferencePose>& offline, double after,
+                          std::size_t& compared) {
+  double worst = 0.0;
+  compared = 0;
+  for (const ReferencePose& p : live) {
+    if (p.stamp < after) continue;
+    const auto at = std::min_element(offline.begin(), offline.end(), [&](const ReferencePose& a, const ReferencePose& b) {
+      return std::abs(a.stamp - p.stamp) < std::abs(b.stamp - p.stamp);
+    });
+    if (at == offline.end() || std::abs(at->stamp - p.stamp) > 1e-6) return INFINITY;
+    worst = std::max(worst, (p.T_world_imu.translation() - at->T_world_imu.translation()).norm());
+    ++compared;
+  }
+  return worst;
+}
+
+TEST_F(Ros2Dds, SourceOnThePeersSensorTopicsLocalizesAsTheOfflineRun) {
+  const Recording& r = recording();
+  ASSERT_GT(r.offline.size(), 60u);
+  Child peer("exec " + kPeer + " --domain " + std::to_string(domain_) + " --replay " + r.manifest.string() +
+             " --transient-local --timeout 120 > " + (work_dir() / "peer_replay.log").string() + " 2>&1");
   const testing::CommandResult live = testing::run_command(kTether + " run " + (work_dir() / "live.yaml").string() +
                                                            " --no-progress --out " + (work_dir() / "live").string());
   ASSERT_EQ(live.exit_code, 0) << live.out;
-  EXPECT_EQ(peer.wait(30.0), 0);
+  EXPECT_EQ(peer.wait(30.0), 0) << read_text(work_dir() / "peer_replay.log");
   EXPECT_NE(live.out.find("extrinsic imu -> lidar from /tf_static"), std::string::npos) << live.out;
-  const auto a = read_tum((work_dir() / "offline" / "trajectory.tum").string());
   const auto b = read_tum((work_dir() / "live" / "trajectory.tum").string());
-  ASSERT_TRUE(a.is_ok() && b.is_ok());
-  ASSERT_GT(a.value().size(), 30u);
-  ASSERT_EQ(b.value().size(), a.value().size());
-  double worst = 0.0;
-  for (std::size_t i = 0; i < a.value().size(); ++i) {
-    EXPECT_NEAR(b.value()[i].stamp, a.value()[i].stamp, 1e-6);
-    const double d = (b.value()[i].T_world_imu.translation() - a.value()[i].T_world_imu.translation()).norm();
-    worst = std::max(worst, d);
-    EXPECT_LT(d, 0.01) << "pose " << i;
+  ASSERT_TRUE(b.is_ok());
+  ASSERT_EQ(b.value().size(), r.offline.size());
+  for (std::size_t i = 0; i < r.offline.size(); ++i) EXPECT_NEAR(b.value()[i].stamp, r.offline[i].stamp, 1e-6);
+  std::size_t compared = 0;
+  const double worst = worst_from_offline(b.value(), r.offline, -INFINITY, compared);
+  EXPECT_LT(worst, 0.01);
+  std::printf("%zu live poses, worst %.3g m from the offline run's\n", compared, worst);
+}
+
+// An operator's pose on /initialpose (RViz's 2D Pose Estimate) puts right a start 2.5 m off: from
+// a few seconds after it, the live run tracks as the offline run does.
+TEST_F(Ros2Dds, SourceTakesAnOperatorsPoseOnInitialpose) {
+  const Recording& r = recording();
+  ASSERT_GT(r.offline.size(), 60u);
+  const fs::path manifest = work_dir() / "replay" / "operator.txt";
+  {
+    std::ifstream in(r.manifest);
+    std::ofstream out(manifest);
+    bool sent = false;
+    for (std::string line; std::getline(in, line);) {
+      std::istringstream fields(line);
+      std::string kind;
+      double stamp = 0.0;
+      fields >> kind >> stamp;
+      if (!sent && kind != "tf_static" && stamp >= 2.0) {
+        out << "initialpose 2 " << pose_numbers(r.first_pose, " ") << "\n";
+        sent = true;
+      }
+      out << line << "\n";
+    }
   }
-  std::printf("%zu live poses, worst %.3g m from the offline run's\n", b.value().size(), worst);
+  Child peer("exec " + kPeer + " --domain " + std::to_string(domain_) + " --replay " + manifest.string() +
+             " --transient-local --timeout 120 > " + (work_dir() / "peer_operator.log").string() + " 2>&1");
+  const fs::path out = work_dir() / "operator";
+  const testing::CommandResult live =
+      testing::run_command(kTether + " run " + (work_dir() / "wrong.yaml").string() + " --no-progress --out " + out.string());
+  ASSERT_EQ(live.exit_code, 0) << live.out;
+  EXPECT_EQ(peer.wait(30.0), 0) << read_text(work_dir() / "peer_operator.log");
+  EXPECT_NE(live.out.find("an operator's pose on /initialpose"), std::string::npos) << live.out;
+  const auto b = read_tum((out / "trajectory.tum").string());
+  ASSERT_TRUE(b.is_ok());
+  ASSERT_FALSE(b.value().empty());
+  EXPECT_GT((b.value().front().T_world_imu.translation() - r.offline.front().T_world_imu.translation()).norm(), 2.0);
+  std::size_t compared = 0;
+  const double worst = worst_from_offline(b.value(), r.offline, 5.0, compared);
+  EXPECT_LT(worst, 0.1);
+  EXPECT_GE(compared, 25u);
+  std::printf("after the operator's pose: %zu poses from 5 s on, worst %.3g m from the offline run's\n", compared, worst);
+}
+
+// The robot's sensor node dies (SIGKILL, no goodbye) and a new one takes over the topics: the run
+// goes on with the new publisher's data, as the offline run.
+TEST_F(Ros2Dds, SourceSurvivesThePeerKilledAndRestarted) {
+  const Recording& r = recording();
+  ASSERT_GT(r.offline.size(), 60u);
+  const fs::path out = work_dir() / "restart";
+  const fs::path first_log = work_dir() / "peer_first.log";
+  Child first("exec " + kPeer + " --domain " + std::to_string(domain_) + " --replay " + r.manifest.string() +
+              " --until 3.0 --hang --transient-local --timeout 120 > " + first_log.string() + " 2>&1");
+  Child daemon("exec " + kTether + " run " + (work_dir() / "live.yaml").string() + " --no-progress --out " + out.string() +
+               " > " + (work_dir() / "restart_daemon.log").string() + " 2>&1");
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (read_text(first_log).find("published") == std::string::npos && std::chrono::steady_clock::now() < until)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_NE(read_text(first_log).find("published"), std::string::npos) << read_text(first_log);
+  ::kill(-first.pid, SIGKILL);
+  EXPECT_EQ(first.wait(5.0), -1);  // killed
+  Child second("exec " + kPeer + " --domain " + std::to_string(domain_) + " --replay " + r.manifest.string() +
+               " --from 3.0 --transient-local --timeout 120 > " + (work_dir() / "peer_second.log").string() + " 2>&1");
+  EXPECT_EQ(second.wait(60.0), 0) << read_text(work_dir() / "peer_second.log");
+  EXPECT_EQ(daemon.wait(60.0), 0) << read_text(work_dir() / "restart_daemon.log");
+  const auto b = read_tum((out / "trajectory.tum").string());
+  ASSERT_TRUE(b.is_ok());
+  EXPECT_EQ(b.value().size(), r.offline.size());
+  std::size_t compared = 0;
+  const double worst = worst_from_offline(b.value(), r.offline, -INFINITY, compared);
+  EXPECT_LT(worst, 0.01);
+  EXPECT_GT(b.value().back().stamp, 7.0);
+  std::printf("across the restart: %zu poses, worst %.3g m from the offline run's\n", compared, worst);
 }
 
 TEST_F(Ros2Dds, BadDomainAndTopicNamesAreRefusedNamingTheKey) {

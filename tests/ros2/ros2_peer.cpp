@@ -21,7 +21,13 @@
 //   imu <stamp> ax ay az gx gy gz <frame_id>          sensor_msgs/Imu on rt/imu
 //   scan <stamp> <file> <frame_id>                    sensor_msgs/PointCloud2 on rt/points; the file:
 //     "<width> <point_step> <fields> (<name> <offset> <datatype> <count>)...\n" then the points' bytes
-//   ros2_peer --domain 57 --replay manifest.txt [--timeout 60]
+//   initialpose <stamp> x y z qx qy qz qw            geometry_msgs/PoseWithCovarianceStamped on
+//                                                    rt/initialpose (an operator's), at that point
+//   ros2_peer --domain 57 --replay manifest.txt [--from S] [--until S] [--hang] [--transient-local]
+//             [--timeout 60]
+// --transient-local: the sensor topics too (keep last 2000), for a subscriber to get everything
+// even when it matches the writers a moment after they matched it.
+// --from/--until: only the lines stamped in [from, until); --hang: afterwards, wait to be killed.
 // Loopback only: UDPv4 on 127.0.0.1, discovery by unicast to the domain's well-known ports.
 #include "ros2_messagesPubSubTypes.h"
 
@@ -66,6 +72,8 @@ struct Options {
   bool transient_local = false;
   std::string odom_frame, base_frame;  ///< --odom-tf
   std::string replay;                  ///< --replay
+  double from = -INFINITY, until = INFINITY;
+  bool hang = false;
   double timeout = 60.0;
 };
 
@@ -108,7 +116,7 @@ Subscription subscribe(fdds::DomainParticipant* participant, fdds::Subscriber* s
 }
 
 fdds::DataWriter* make_writer(fdds::DomainParticipant* participant, fdds::Publisher* publisher, fdds::TypeSupport type,
-                              const std::string& name, bool transient_local) {
+                              const std::string& name, bool transient_local, int depth) {
   type.register_type(participant);
   fdds::Topic* topic = participant->create_topic(name, type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
   if (topic == nullptr) return nullptr;
@@ -116,7 +124,7 @@ fdds::DataWriter* make_writer(fdds::DomainParticipant* participant, fdds::Publis
   qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
   qos.durability().kind = transient_local ? fdds::TRANSIENT_LOCAL_DURABILITY_QOS : fdds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = transient_local ? 1 : 1000;
+  qos.history().depth = depth;
   return publisher->create_datawriter(topic, qos);
 }
 
@@ -140,13 +148,17 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
     return 2;
   }
   fdds::Publisher* publisher = participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
-  fdds::DataWriter* points = make_writer(
-      participant, publisher, fdds::TypeSupport(new sensor_msgs::msg::dds_::PointCloud2_PubSubType()), "rt/points", false);
-  fdds::DataWriter* imu =
-      make_writer(participant, publisher, fdds::TypeSupport(new sensor_msgs::msg::dds_::Imu_PubSubType()), "rt/imu", false);
+  fdds::DataWriter* points =
+      make_writer(participant, publisher, fdds::TypeSupport(new sensor_msgs::msg::dds_::PointCloud2_PubSubType()), "rt/points",
+                  o.transient_local, 2000);
+  fdds::DataWriter* imu = make_writer(participant, publisher, fdds::TypeSupport(new sensor_msgs::msg::dds_::Imu_PubSubType()),
+                                      "rt/imu", o.transient_local, 2000);
   fdds::DataWriter* tf_static = make_writer(
-      participant, publisher, fdds::TypeSupport(new tf2_msgs::msg::dds_::TFMessage_PubSubType()), "rt/tf_static", true);
-  if (points == nullptr || imu == nullptr || tf_static == nullptr) {
+      participant, publisher, fdds::TypeSupport(new tf2_msgs::msg::dds_::TFMessage_PubSubType()), "rt/tf_static", true, 1);
+  fdds::DataWriter* initial_pose =
+      make_writer(participant, publisher, fdds::TypeSupport(new geometry_msgs::msg::dds_::PoseWithCovarianceStamped_PubSubType()),
+                  "rt/initialpose", false, 10);
+  if (points == nullptr || imu == nullptr || tf_static == nullptr || initial_pose == nullptr) {
     std::fprintf(stderr, "ros2_peer: a writer could not be made\n");
     return 2;
   }
@@ -180,7 +192,9 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
     statics.transforms().push_back(t);
   }
   tf_static->write(&statics);
-  while (!(matched(points) && matched(imu))) {
+  bool operator_pose = false;
+  for (const std::string& line : lines) operator_pose = operator_pose || line.rfind("initialpose", 0) == 0;
+  while (!(matched(points) && matched(imu) && (!operator_pose || matched(initial_pose)))) {
     if (std::chrono::steady_clock::now() > deadline) {
       std::fprintf(stderr, "ros2_peer: no subscriber for the sensors\n");
       return 3;
@@ -195,7 +209,7 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
     std::string kind;
     double stamp = 0.0;
     in >> kind >> stamp;
-    if (kind == "tf_static") continue;
+    if (kind == "tf_static" || stamp < o.from || stamp >= o.until) continue;
     if (std::isnan(first)) first = stamp;
     std::this_thread::sleep_until(start + std::chrono::duration<double>(stamp - first));
     if (kind == "imu") {
@@ -214,6 +228,24 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
       m.angular_velocity().z(gz);
       imu->write(&m);
       ++samples;
+    } else if (kind == "initialpose") {
+      geometry_msgs::msg::dds_::PoseWithCovarianceStamped_ m;
+      double x, y, z, qx, qy, qz, qw;
+      in >> x >> y >> z >> qx >> qy >> qz >> qw;
+      m.header().frame_id("map");
+      m.header().stamp(ros_time(stamp));
+      auto& p = m.pose().pose();
+      p.position().x(x);
+      p.position().y(y);
+      p.position().z(z);
+      p.orientation().x(qx);
+      p.orientation().y(qy);
+      p.orientation().z(qz);
+      p.orientation().w(qw);
+      m.pose().covariance()[0] = m.pose().covariance()[7] = 0.25;  // RViz's 2D Pose Estimate
+      m.pose().covariance()[35] = 0.07;
+      initial_pose->write(&m);
+      std::fprintf(stderr, "ros2_peer: an operator's pose at %.3f s\n", stamp);
     } else if (kind == "scan") {
       std::string file, frame;
       in >> file >> frame;
@@ -253,8 +285,9 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
       ++scans;
     }
   }
-  for (fdds::DataWriter* w : {points, imu}) w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
+  for (fdds::DataWriter* w : {points, imu, initial_pose}) w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
   std::fprintf(stderr, "ros2_peer: published %zu scans and %zu IMU samples\n", scans, samples);
+  while (o.hang) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   return 0;
 }
 
@@ -283,6 +316,12 @@ int main(int argc, char** argv) {
       o.transient_local = true;
     else if (a == "--replay")
       o.replay = next();
+    else if (a == "--from")
+      o.from = std::atof(next().c_str());
+    else if (a == "--until")
+      o.until = std::atof(next().c_str());
+    else if (a == "--hang")
+      o.hang = true;
     else if (a == "--odom-tf") {
       const std::string v = next();
       o.odom_frame = v.substr(0, v.find(':'));

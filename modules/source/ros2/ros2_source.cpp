@@ -46,6 +46,7 @@ struct Ros2SourceSettings {
   int points_queue = 5;            ///< DDS reader history (messages)
   int imu_queue = 400;
   std::string sensor_qos = "best_effort";
+  std::string sensor_durability = "volatile";
   std::string point_time = "auto";
   std::string stamp_at = "auto";
   std::string acc_unit = "auto";
@@ -75,6 +76,10 @@ class Ros2Source : public Source {
       t.add("imu_queue", "", "DDS reader history of the IMU samples", &S::imu_queue).range(1, 100000);
       t.add_enum("sensor_qos", std::vector<std::string>{"best_effort", "reliable"},
                  "QoS reliability of the points and IMU readers (ROS 2's sensor data profile: best_effort)", &S::sensor_qos);
+      t.add_enum("sensor_durability", std::vector<std::string>{"volatile", "transient_local"},
+                 "QoS durability of the points and IMU readers (transient_local: a transient local publisher's history "
+                 "too)",
+                 &S::sensor_durability);
       t.add("point_time", "", "per-point time field: auto (t, time, offset_time, timestamp, time_offset), none, or a field name",
             &S::point_time);
       t.add_enum("stamp_at", std::vector<std::string>{"auto", "start", "end"},
@@ -151,10 +156,10 @@ class Ros2Source : public Source {
       return Status::error(Status::Code::kIoError, "source/ros2: no DDS participant on domain " + std::to_string(domain) + ": " +
                                                        dds_strretcode(participant_) + " (CYCLONEDDS_URI's configuration?)");
     const ros2::Reliability sensor = s_.sensor_qos == "reliable" ? ros2::Reliability::kReliable : ros2::Reliability::kBestEffort;
-    points_reader_ =
-        make_reader(&sensor_msgs_msg_dds__PointCloud2__desc, points, sensor, ros2::Durability::kVolatile, s_.points_queue);
-    if (!imu.empty())
-      imu_reader_ = make_reader(&sensor_msgs_msg_dds__Imu__desc, imu, sensor, ros2::Durability::kVolatile, s_.imu_queue);
+    const ros2::Durability durability =
+        s_.sensor_durability == "transient_local" ? ros2::Durability::kTransientLocal : ros2::Durability::kVolatile;
+    points_reader_ = make_reader(&sensor_msgs_msg_dds__PointCloud2__desc, points, sensor, durability, s_.points_queue);
+    if (!imu.empty()) imu_reader_ = make_reader(&sensor_msgs_msg_dds__Imu__desc, imu, sensor, durability, s_.imu_queue);
     if (!tf_static.empty())
       tf_reader_ = make_reader(&tf2_msgs_msg_dds__TFMessage__desc, tf_static, ros2::Reliability::kReliable,
                                ros2::Durability::kTransientLocal, 100);
