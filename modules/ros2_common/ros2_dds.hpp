@@ -7,7 +7,10 @@
 //    last 5), the map's (reliable, transient local);
 //  - the domain id from ROS_DOMAIN_ID (0 without it);
 //  - the participant's USER_DATA `enclave=/;`, which ROS 2's graph code reads to tell ROS 2
-//    participants from others.
+//    participants from others;
+//  - the node on the graph: the participant's ParticipantEntitiesInfo on ros_discovery_info
+//    (reliable, transient local, keep last 1), naming the node and its readers and writers, which
+//    `ros2 node list` and `ros2 node info` read (GIDs of 16 bytes since Iron, 24 in Humble).
 // Private to the modules that include it: not SDK API.
 #pragma once
 
@@ -17,7 +20,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <string>
+#include <vector>
 
 namespace tether::ros2 {
 
@@ -103,5 +108,67 @@ inline dds_entity_t create_ros_participant(int domain) {
 
 /// A std::string as the char* that Cyclone's generated structs hold: read only, by dds_write.
 inline char* c_str(const std::string& s) { return const_cast<char*>(s.c_str()); }
+
+/// The layout of the graph's GIDs: Humble's (24 bytes) or Iron's and later (16: Jazzy).
+enum class Distro { kHumble, kJazzy };
+
+namespace detail {
+
+template <class Info, class Node, class Gid>
+dds_entity_t announce(dds_entity_t participant, const dds_topic_descriptor_t* type, const std::string& node_name,
+                      const std::vector<dds_entity_t>& readers, const std::vector<dds_entity_t>& writers) {
+  const auto gid_of = [](dds_entity_t e) {
+    Gid gid{};
+    dds_guid_t guid{};
+    if (dds_get_guid(e, &guid) == DDS_RETCODE_OK) std::memcpy(gid.data, guid.v, sizeof(guid.v));
+    return gid;
+  };
+  std::vector<Gid> reader_gids, writer_gids;
+  for (const dds_entity_t r : readers)
+    if (r > 0) reader_gids.push_back(gid_of(r));
+  for (const dds_entity_t w : writers)
+    if (w > 0) writer_gids.push_back(gid_of(w));
+  Node node{};
+  std::strncpy(node.node_namespace, "/", sizeof(node.node_namespace) - 1);
+  std::strncpy(node.node_name, node_name.c_str(), sizeof(node.node_name) - 1);
+  node.reader_gid_seq = {static_cast<std::uint32_t>(reader_gids.size()), static_cast<std::uint32_t>(reader_gids.size()),
+                         reader_gids.data(), false};
+  node.writer_gid_seq = {static_cast<std::uint32_t>(writer_gids.size()), static_cast<std::uint32_t>(writer_gids.size()),
+                         writer_gids.data(), false};
+  Info info{};
+  info.gid = gid_of(participant);
+  info.node_entities_info_seq = {1, 1, &node, false};
+  const dds_entity_t topic = dds_create_topic(participant, type, "ros_discovery_info", nullptr, nullptr);
+  if (topic < 0) return topic;
+  dds_qos_t* qos = ros_qos(Reliability::kReliable, Durability::kTransientLocal, 1);
+  const dds_entity_t writer = dds_create_writer(participant, topic, qos, nullptr);
+  dds_delete_qos(qos);
+  if (writer < 0) return writer;
+  const dds_return_t rc = dds_write(writer, &info);
+  return rc < 0 ? rc : writer;
+}
+
+}  // namespace detail
+
+/// Puts the participant's node `node_name` (namespace /) on the ROS 2 graph with its `readers`
+/// and `writers`: ros_discovery_info's writer (kept: transient local, late joiners get it), or a
+/// negative Cyclone error code.
+inline dds_entity_t announce_node(dds_entity_t participant, const std::string& node_name,
+                                  const std::vector<dds_entity_t>& readers, const std::vector<dds_entity_t>& writers,
+                                  Distro distro) {
+  if (distro == Distro::kJazzy)
+    return detail::announce<rmw_dds_common_msg_dds__ParticipantEntitiesInfo_, rmw_dds_common_msg_dds__NodeEntitiesInfo_,
+                            rmw_dds_common_msg_dds__Gid_>(participant, &rmw_dds_common_msg_dds__ParticipantEntitiesInfo__desc,
+                                                          node_name, readers, writers);
+  // Humble's layout under rmw_dds_common's type name.
+  static const dds_topic_descriptor_t humble = [] {
+    dds_topic_descriptor_t d = rmw_dds_common_humble_msg_dds__ParticipantEntitiesInfo__desc;
+    d.m_typename = "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_";
+    return d;
+  }();
+  return detail::announce<rmw_dds_common_humble_msg_dds__ParticipantEntitiesInfo_,
+                          rmw_dds_common_humble_msg_dds__NodeEntitiesInfo_, rmw_dds_common_humble_msg_dds__Gid_>(
+      participant, &humble, node_name, readers, writers);
+}
 
 }  // namespace tether::ros2

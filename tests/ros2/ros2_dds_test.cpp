@@ -266,6 +266,11 @@ TEST_F(Ros2Dds, EveryFrameArrivesAsOdometryPoseTfAndDiagnostics) {
     }
   }
   EXPECT_EQ(matched, frames.size());
+  // The node on the ROS 2 graph (ros2 node list): /tether with the sink's 4 writers, their GIDs the
+  // participant's.
+  const std::vector<Received> nodes = of_kind(received, "node");
+  ASSERT_FALSE(nodes.empty()) << "nothing on ros_discovery_info";
+  EXPECT_EQ(nodes.back().words, (std::vector<std::string>{"/", "tether", "0", "4", "1"}));
   std::printf("%zu frames: worst position %.3g m, worst covariance %.3g (relative)\n", odom.size(), worst_position,
               worst_covariance);
 }

@@ -5,6 +5,8 @@
 //   pose <sec> <nanosec> <frame_id> x y z qx qy qz qw <36 covariance>
 //   tf   <sec> <nanosec> <frame_id> <child_frame_id> x y z qx qy qz qw      (one per transform)
 //   diag <sec> <nanosec> <level> <message> <hardware_id> <key>=<value>... # <name>
+//   node 0 0 <namespace> <name> <readers> <writers> <same>   from ros_discovery_info (Jazzy's layout);
+//     same: 1 when every GID of the node shares the participant's GUID prefix
 // It ends when the odometry topic had a publisher and none is left (tether's participant gone:
 // it waits for its subscribers' acknowledgements before, so everything else has arrived too), or
 // after --timeout seconds (exit status 3).
@@ -45,6 +47,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -412,6 +415,20 @@ int main(int argc, char** argv) {
           std::fprintf(out, " %d %s %s", s.level(), s.message().c_str(), s.hardware_id().c_str());
           for (const auto& kv : s.values()) std::fprintf(out, " %s=%s", kv.key().c_str(), kv.value().c_str());
           std::fprintf(out, " # %s\n", s.name().c_str());
+        }
+      }));
+  fdds::DataReaderQos graph_qos = qos;  // rmw_dds_common's: reliable, transient local, keep last 1
+  graph_qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+  using rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_;
+  subscriptions.push_back(subscribe<ParticipantEntitiesInfo_, rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_PubSubType>(
+      participant, subscriber, "ros_discovery_info", graph_qos, [](std::FILE* out, const ParticipantEntitiesInfo_& m) {
+        const auto& prefix = m.gid().data();
+        for (const auto& node : m.node_entities_info_seq()) {
+          bool same = true;
+          for (const auto* gids : {&node.reader_gid_seq(), &node.writer_gid_seq()})
+            for (const auto& gid : *gids) same = same && std::equal(prefix.begin(), prefix.begin() + 12, gid.data().begin());
+          std::fprintf(out, "node 0 0 %s %s %zu %zu %d\n", node.node_namespace().c_str(), node.node_name().c_str(),
+                       node.reader_gid_seq().size(), node.writer_gid_seq().size(), same ? 1 : 0);
         }
       }));
   for (const Subscription& s : subscriptions)

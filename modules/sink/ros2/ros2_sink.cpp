@@ -37,6 +37,7 @@ namespace {
 struct Ros2SinkSettings {
   int domain_id = -1;  ///< -1: ROS_DOMAIN_ID, else 0
   std::string node_name = "tether";
+  std::string ros_distro = "jazzy";  ///< the graph's GID layout: humble | jazzy
   std::string odometry_topic = "/odom";
   std::string pose_topic = "/pose";
   std::string map_frame = "map";
@@ -90,7 +91,10 @@ class Ros2Sink : public Sink {
     static const SettingsTable<S> table = [] {
       SettingsTable<S> t;
       t.add("domain_id", "", "the DDS domain (-1: ROS_DOMAIN_ID, 0 without it)", &S::domain_id).range(-1, 232);
-      t.add("node_name", "", "the name in the diagnostics' hardware_id", &S::node_name);
+      t.add("node_name", "", "the ROS 2 node's name on the graph (ros2 node list), the diagnostics' hardware_id", &S::node_name);
+      t.add_enum("ros_distro", std::vector<std::string>{"humble", "jazzy"},
+                 "the ROS 2 graph's layout to announce the node in (humble: 24-byte GIDs; jazzy and since Iron: 16)",
+                 &S::ros_distro);
       t.add("odometry_topic", "", "nav_msgs/msg/Odometry topic (\"\": none)", &S::odometry_topic);
       t.add("pose_topic", "", "geometry_msgs/msg/PoseWithCovarianceStamped topic (\"\": none)", &S::pose_topic);
       t.add("map_frame", "", "the map's frame_id", &S::map_frame);
@@ -168,6 +172,10 @@ class Ros2Sink : public Sink {
       if (e < 0)
         return Status::error(Status::Code::kIoError,
                              std::string("sink/ros2: a DDS topic could not be made: ") + dds_strretcode(e));
+    const dds_entity_t graph =
+        ros2::announce_node(participant_, s_.node_name, {tf_reader_}, {odometry_, pose_, tf_, diagnostics_},
+                            s_.ros_distro == "humble" ? ros2::Distro::kHumble : ros2::Distro::kJazzy);
+    if (graph < 0) spdlog::warn("sink/ros2: the node is not on the ROS 2 graph: {}", dds_strretcode(graph));
     return Status::ok();
   }
 

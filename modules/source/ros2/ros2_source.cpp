@@ -41,6 +41,8 @@ namespace {
 
 struct Ros2SourceSettings {
   int domain_id = -1;  ///< -1: ROS_DOMAIN_ID, else 0
+  std::string node_name = "tether_source";
+  std::string ros_distro = "jazzy";  ///< the graph's GID layout: humble | jazzy
   std::string points_topic = "/points";
   std::string imu_topic = "/imu";  ///< "none": scans only
   int points_queue = 5;            ///< DDS reader history (messages)
@@ -70,6 +72,10 @@ class Ros2Source : public Source {
     static const SettingsTable<S> table = [] {
       SettingsTable<S> t;
       t.add("domain_id", "", "the DDS domain (-1: ROS_DOMAIN_ID, 0 without it)", &S::domain_id).range(-1, 232);
+      t.add("node_name", "", "the ROS 2 node's name on the graph (ros2 node list)", &S::node_name);
+      t.add_enum("ros_distro", std::vector<std::string>{"humble", "jazzy"},
+                 "the ROS 2 graph's layout to announce the node in (humble: 24-byte GIDs; jazzy and since Iron: 16)",
+                 &S::ros_distro);
       t.add("points_topic", "", "sensor_msgs/msg/PointCloud2 topic", &S::points_topic);
       t.add("imu_topic", "", "sensor_msgs/msg/Imu topic (none: scans only)", &S::imu_topic);
       t.add("points_queue", "", "DDS reader history of the clouds (messages)", &S::points_queue).range(1, 1000);
@@ -170,6 +176,10 @@ class Ros2Source : public Source {
       if (e < 0)
         return Status::error(Status::Code::kIoError,
                              std::string("source/ros2: a DDS reader could not be made: ") + dds_strretcode(e));
+    const dds_entity_t graph =
+        ros2::announce_node(participant_, s_.node_name, {points_reader_, imu_reader_, tf_reader_, pose_reader_}, {},
+                            s_.ros_distro == "humble" ? ros2::Distro::kHumble : ros2::Distro::kJazzy);
+    if (graph < 0) spdlog::warn("source/ros2: the node is not on the ROS 2 graph: {}", dds_strretcode(graph));
     waitset_ = dds_create_waitset(participant_);
     for (const dds_entity_t r : {points_reader_, imu_reader_, tf_reader_, pose_reader_})
       if (r > 0) dds_waitset_attach(waitset_, dds_create_readcondition(r, DDS_ANY_STATE), r);
