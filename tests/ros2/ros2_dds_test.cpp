@@ -422,7 +422,8 @@ const Recording& recording() {
       "source: { module: ros2, end_after_idle: 5.0, max_pending_scans: 1000, sensor_qos: reliable,"
       " sensor_durability: transient_local, points_queue: 100, imu_queue: 5000 }\n";
   std::ofstream(work_dir() / "live.yaml") << live << common << init;
-  std::ofstream(work_dir() / "wrong.yaml") << live << common << "init: { pose: [" << pose_numbers(wrong, ", ") << "] }\n";
+  std::ofstream(work_dir() / "wrong.yaml") << live << common << "  - { module: ros2, diagnostics: false }\n"
+                                           << "init: { pose: [" << pose_numbers(wrong, ", ") << "] }\n";
   const testing::CommandResult offline = testing::run_command(kTether + " run " + (work_dir() / "offline.yaml").string() +
                                                               " --no-progress --out " + (work_dir() / "offline").string());
   EXPECT_EQ(offline.exit_code, 0) << offline.out;
@@ -475,7 +476,8 @@ TEST_F(Ros2Dds, SourceOnThePeersSensorTopicsLocalizesAsTheOfflineRun) {
 }
 
 // An operator's pose on /initialpose (RViz's 2D Pose Estimate) puts right a start 2.5 m off: from
-// a few seconds after it, the live run tracks as the offline run does.
+// a few seconds after it, the live run tracks as the offline run does. The peer sends it once
+// tether's odometry has come (from the wrong start), at 2 s of data or later.
 TEST_F(Ros2Dds, SourceTakesAnOperatorsPoseOnInitialpose) {
   const Recording& r = recording();
   ASSERT_GT(r.offline.size(), 60u);

@@ -24,7 +24,8 @@
 //   scan <stamp> <file> <frame_id>                    sensor_msgs/PointCloud2 on rt/points; the file:
 //     "<width> <point_step> <fields> (<name> <offset> <datatype> <count>)...\n" then the points' bytes
 //   initialpose <stamp> x y z qx qy qz qw            geometry_msgs/PoseWithCovarianceStamped on
-//                                                    rt/initialpose (an operator's), at that point
+//                                                    rt/initialpose (an operator's), at that point,
+//                                                    once 3 messages came on rt/odom (tether's)
 //   ros2_peer --domain 57 --replay manifest.txt [--from S] [--until S] [--hang] [--transient-local]
 //             [--timeout 60]
 // --transient-local: the sensor topics too (keep last 2000), for a subscriber to get everything
@@ -150,6 +151,22 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
     std::fprintf(stderr, "ros2_peer: cannot read %s\n", o.replay.c_str());
     return 2;
   }
+  // An operator answers what tether shows: the operator's pose waits for its first odometry
+  // messages (rt/odom), so that tether has started from its own initial pose by then.
+  fdds::Subscriber* subscriber = participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  fdds::TypeSupport odometry_type(new nav_msgs::msg::dds_::Odometry_PubSubType());
+  odometry_type.register_type(participant);
+  fdds::Topic* odometry_topic = participant->create_topic("rt/odom", odometry_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+  fdds::DataReaderQos odometry_qos = fdds::DATAREADER_QOS_DEFAULT;
+  odometry_qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+  fdds::DataReader* odometry = subscriber->create_datareader(odometry_topic, odometry_qos);
+  std::size_t odometry_seen = 0;
+  const auto see_odometry = [&] {
+    nav_msgs::msg::dds_::Odometry_ m;
+    fdds::SampleInfo info;
+    while (odometry->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK)
+      if (info.valid_data) ++odometry_seen;
+  };
   fdds::Publisher* publisher = participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   fdds::DataWriter* points =
       make_writer(participant, publisher, fdds::TypeSupport(new sensor_msgs::msg::dds_::PointCloud2_PubSubType()), "rt/points",
@@ -232,6 +249,10 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
       imu->write(&m);
       ++samples;
     } else if (kind == "initialpose") {
+      for (see_odometry(); odometry_seen < 3 && std::chrono::steady_clock::now() < deadline; see_odometry())
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      start = std::chrono::steady_clock::now() -
+              std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(stamp - first));
       geometry_msgs::msg::dds_::PoseWithCovarianceStamped_ m;
       double x, y, z, qx, qy, qz, qw;
       in >> x >> y >> z >> qx >> qy >> qz >> qw;
