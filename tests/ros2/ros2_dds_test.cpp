@@ -46,6 +46,9 @@ namespace fs = std::filesystem;
 const std::string kTether = std::string(TETHER_BINARY_DIR) + "/bin/tether";
 const std::string kPeer = std::string(TETHER_BINARY_DIR) + "/bin/ros2_peer";
 
+/// Where the operator test's peer hears tether's frames (sink/jsonl over UDP).
+int udp_port() { return 40000 + static_cast<int>(::getpid() % 20000); }
+
 fs::path work_dir() { return fs::temp_directory_path() / ("tether_ros2_test_" + std::to_string(::getpid())); }
 
 /// A child process running `command` through the shell, in its own process group.
@@ -422,7 +425,7 @@ const Recording& recording() {
       "source: { module: ros2, end_after_idle: 5.0, max_pending_scans: 1000, sensor_qos: reliable,"
       " sensor_durability: transient_local, points_queue: 100, imu_queue: 5000 }\n";
   std::ofstream(work_dir() / "live.yaml") << live << common << init;
-  std::ofstream(work_dir() / "wrong.yaml") << live << common << "  - { module: ros2, diagnostics: false }\n"
+  std::ofstream(work_dir() / "wrong.yaml") << live << common << "  - { module: jsonl, udp: \"127.0.0.1:" << udp_port() << "\" }\n"
                                            << "init: { pose: [" << pose_numbers(wrong, ", ") << "] }\n";
   const testing::CommandResult offline = testing::run_command(kTether + " run " + (work_dir() / "offline.yaml").string() +
                                                               " --no-progress --out " + (work_dir() / "offline").string());
@@ -477,7 +480,8 @@ TEST_F(Ros2Dds, SourceOnThePeersSensorTopicsLocalizesAsTheOfflineRun) {
 
 // An operator's pose on /initialpose (RViz's 2D Pose Estimate) puts right a start 2.5 m off: from
 // a few seconds after it, the live run tracks as the offline run does. The peer sends it once
-// tether's odometry has come (from the wrong start), at 2 s of data or later.
+// tether's first frames have come (sink/jsonl over UDP: from the wrong start), at 2 s of data or
+// later.
 TEST_F(Ros2Dds, SourceTakesAnOperatorsPoseOnInitialpose) {
   const Recording& r = recording();
   ASSERT_GT(r.offline.size(), 60u);
@@ -498,8 +502,9 @@ TEST_F(Ros2Dds, SourceTakesAnOperatorsPoseOnInitialpose) {
       out << line << "\n";
     }
   }
-  Child peer("exec " + kPeer + " --domain " + std::to_string(domain_) + " --replay " + manifest.string() +
-             " --transient-local --timeout 120 > " + (work_dir() / "peer_operator.log").string() + " 2>&1");
+  Child peer("exec " + kPeer + " --domain " + std::to_string(domain_) + " --replay " + manifest.string() + " --wait-udp " +
+             std::to_string(udp_port()) + " --transient-local --timeout 120 > " + (work_dir() / "peer_operator.log").string() +
+             " 2>&1");
   const fs::path out = work_dir() / "operator";
   const testing::CommandResult live =
       testing::run_command(kTether + " run " + (work_dir() / "wrong.yaml").string() + " --no-progress --out " + out.string());

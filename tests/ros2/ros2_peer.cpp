@@ -24,8 +24,8 @@
 //   scan <stamp> <file> <frame_id>                    sensor_msgs/PointCloud2 on rt/points; the file:
 //     "<width> <point_step> <fields> (<name> <offset> <datatype> <count>)...\n" then the points' bytes
 //   initialpose <stamp> x y z qx qy qz qw            geometry_msgs/PoseWithCovarianceStamped on
-//                                                    rt/initialpose (an operator's), at that point,
-//                                                    once 3 messages came on rt/odom (tether's)
+//                                                    rt/initialpose (an operator's), at that point
+//                                                    (with --wait-udp: once 3 of tether's frames came)
 //   ros2_peer --domain 57 --replay manifest.txt [--from S] [--until S] [--hang] [--transient-local]
 //             [--timeout 60]
 // --transient-local: the sensor topics too (keep last 2000), for a subscriber to get everything
@@ -48,7 +48,12 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 #include <algorithm>
+
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -78,6 +83,7 @@ struct Options {
   std::string replay;                  ///< --replay
   double from = -INFINITY, until = INFINITY;
   bool hang = false;
+  int wait_udp = 0;  ///< --wait-udp
   double timeout = 60.0;
 };
 
@@ -151,21 +157,25 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
     std::fprintf(stderr, "ros2_peer: cannot read %s\n", o.replay.c_str());
     return 2;
   }
-  // An operator answers what tether shows: the operator's pose waits for its first odometry
-  // messages (rt/odom), so that tether has started from its own initial pose by then.
-  fdds::Subscriber* subscriber = participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
-  fdds::TypeSupport odometry_type(new nav_msgs::msg::dds_::Odometry_PubSubType());
-  odometry_type.register_type(participant);
-  fdds::Topic* odometry_topic = participant->create_topic("rt/odom", odometry_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
-  fdds::DataReaderQos odometry_qos = fdds::DATAREADER_QOS_DEFAULT;
-  odometry_qos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
-  fdds::DataReader* odometry = subscriber->create_datareader(odometry_topic, odometry_qos);
-  std::size_t odometry_seen = 0;
-  const auto see_odometry = [&] {
-    nav_msgs::msg::dds_::Odometry_ m;
-    fdds::SampleInfo info;
-    while (odometry->take_next_sample(&m, &info) == ReturnCode_t::RETCODE_OK)
-      if (info.valid_data) ++odometry_seen;
+  // An operator answers what tether shows: with --wait-udp PORT the operator's pose waits for 3
+  // of tether's frames as sink/jsonl sends them (one UDP datagram each to 127.0.0.1:PORT), so that
+  // tether has started from its own initial pose by then.
+  int udp = -1;
+  if (o.wait_udp > 0) {
+    udp = ::socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_port = htons(static_cast<std::uint16_t>(o.wait_udp));
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (udp < 0 || ::bind(udp, reinterpret_cast<sockaddr*>(&address), sizeof(address)) != 0) {
+      std::fprintf(stderr, "ros2_peer: cannot listen on udp 127.0.0.1:%d\n", o.wait_udp);
+      return 2;
+    }
+  }
+  std::size_t frames_seen = 0;
+  const auto see_frames = [&] {
+    char buffer[65536];
+    while (udp >= 0 && ::recv(udp, buffer, sizeof(buffer), MSG_DONTWAIT) > 0) ++frames_seen;
   };
   fdds::Publisher* publisher = participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
   fdds::DataWriter* points =
@@ -249,7 +259,7 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
       imu->write(&m);
       ++samples;
     } else if (kind == "initialpose") {
-      for (see_odometry(); odometry_seen < 3 && std::chrono::steady_clock::now() < deadline; see_odometry())
+      for (see_frames(); udp >= 0 && frames_seen < 3 && std::chrono::steady_clock::now() < deadline; see_frames())
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
       start = std::chrono::steady_clock::now() -
               std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(stamp - first));
@@ -311,6 +321,7 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
   }
   for (fdds::DataWriter* w : {points, imu, initial_pose}) w->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(10, 0));
   std::fprintf(stderr, "ros2_peer: published %zu scans and %zu IMU samples\n", scans, samples);
+  if (udp >= 0) ::close(udp);
   while (o.hang) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   return 0;
 }
@@ -346,6 +357,8 @@ int main(int argc, char** argv) {
       o.until = std::atof(next().c_str());
     else if (a == "--hang")
       o.hang = true;
+    else if (a == "--wait-udp")
+      o.wait_udp = std::atoi(next().c_str());
     else if (a == "--odom-tf") {
       const std::string v = next();
       o.odom_frame = v.substr(0, v.find(':'));
