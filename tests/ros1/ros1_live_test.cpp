@@ -26,6 +26,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -388,7 +389,12 @@ TEST_F(Ros1Live, AnOperatorsPoseRestartsTrackingThere) {
   fs::create_directories(dir);
   Child daemon("exec " + kTether + " run " + (work_dir() / "wrong.yaml").string() + " --no-progress --out " + dir.string() +
                " > " + (dir / "daemon.log").string() + " 2>&1");
-  std::this_thread::sleep_for(std::chrono::seconds(2));
+  const auto daemon_says = [&](const std::string& text) {
+    std::ifstream in(dir / "daemon.log");
+    const std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return all.find(text) != std::string::npos;
+  };
+  for (int i = 0; i < 300 && !daemon_says("subscribed; waiting"); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   Child replay("exec /usr/bin/python3 " + kScripts + "replay_bag.py " + bag() + " --topics /points /imu /tf_static > " +
                (dir / "replay.log").string() + " 2>&1");
   std::this_thread::sleep_for(std::chrono::seconds(2));  // tracking from the wrong pose by now
@@ -418,13 +424,22 @@ TEST_F(Ros1Live, AnOperatorsPoseRestartsTrackingThere) {
   auto offline = read_tum((work_dir() / "offline" / "trajectory.tum").string());
   ASSERT_TRUE(live && offline);
   EXPECT_GT((live->front().T_world_imu.translation() - offline->front().T_world_imu.translation()).norm(), 2.0);
-  std::size_t checked = 0;
-  for (const ReferencePose& p : *live) {
-    if (p.stamp < 6.0) continue;  // the operator's pose came at about 2 s
+  const auto error_of = [&](const ReferencePose& p) {
     const auto truth = std::min_element(offline->begin(), offline->end(), [&](const ReferencePose& a, const ReferencePose& b) {
       return std::abs(a.stamp - p.stamp) < std::abs(b.stamp - p.stamp);
     });
-    EXPECT_LT((p.T_world_imu.translation() - truth->T_world_imu.translation()).norm(), 0.1) << "at " << p.stamp;
+    return (p.T_world_imu.translation() - truth->T_world_imu.translation()).norm();
+  };
+  // The operator's pose comes about 2 s into the data, later on a loaded machine (rostopic's own
+  // start-up): the restart is the first pose back within 0.5 m (the pose given is the first
+  // reference pose, where the sensor was at 0 s); from 2 s after it, every pose is the offline
+  // run's within 0.1 m.
+  const auto restart = std::find_if(live->begin(), live->end(), [&](const ReferencePose& p) { return error_of(p) < 0.5; });
+  ASSERT_NE(restart, live->end()) << log;
+  std::size_t checked = 0;
+  for (auto p = restart; p != live->end(); ++p) {
+    if (p->stamp < restart->stamp + 2.0) continue;
+    EXPECT_LT(error_of(*p), 0.1) << "at " << p->stamp;
     ++checked;
   }
   EXPECT_GE(checked, 15u) << log;
