@@ -15,6 +15,7 @@
 #include <tether/lie.hpp>
 #include <tether/log.hpp>
 #include <tether/pose_config.hpp>
+#include <tether/ros_covariance.hpp>
 #include <tether/settings_table.hpp>
 #include <tether/sink.hpp>
 
@@ -54,15 +55,6 @@ ros::Time ros_time(double stamp) {
   ros::Time t;
   t.fromSec(stamp);
   return t;
-}
-
-/// The adjoint of T for tangents [omega; v]: Exp(Ad(T) xi) = T Exp(xi) T^-1.
-Matrix6 adjoint(const Isometry3& T) {
-  Matrix6 A = Matrix6::Zero();
-  A.topLeftCorner<3, 3>() = T.linear();
-  A.bottomRightCorner<3, 3>() = T.linear();
-  A.bottomLeftCorner<3, 3>() = skew(Vector3(T.translation())) * T.linear();
-  return A;
 }
 
 class Ros1Sink : public Sink {
@@ -116,7 +108,7 @@ class Ros1Sink : public Sink {
     const ros::Time stamp = ros_time(frame.stamp);
     geometry_msgs::PoseWithCovariance pose;
     to_pose(T_map_base, pose.pose);
-    const Matrix6 C = ros_covariance(frame, T_map_base);
+    const Matrix6 C = ros_pose_covariance(frame.covariance, T_imu_base_, T_map_base);
     for (int r = 0; r < 6; ++r)
       for (int c = 0; c < 6; ++c) pose.covariance[static_cast<std::size_t>(6 * r + c)] = C(r, c);
     if (odometry_) {
@@ -156,23 +148,6 @@ class Ros1Sink : public Sink {
     p.orientation.y = q.y();
     p.orientation.z = q.z();
     p.orientation.w = q.w();
-  }
-
-  // [omega; v] of the IMU pose (right, IMU frame) -> of the base pose (right, base frame) -> small
-  // rotations and translations in the map's axes, reordered as ROS wants them: [position; rotation].
-  Matrix6 ros_covariance(const FrameOutput& frame, const Isometry3& T_map_base) const {
-    const Matrix6 to_base = adjoint(T_imu_base_.inverse());
-    Matrix6 to_map = Matrix6::Zero();
-    to_map.topLeftCorner<3, 3>() = T_map_base.linear();
-    to_map.bottomRightCorner<3, 3>() = T_map_base.linear();
-    const Matrix6 J = to_map * to_base;
-    const Matrix6 C = J * frame.covariance * J.transpose();
-    Matrix6 out;
-    out.topLeftCorner<3, 3>() = C.bottomRightCorner<3, 3>();
-    out.bottomRightCorner<3, 3>() = C.topLeftCorner<3, 3>();
-    out.topRightCorner<3, 3>() = C.bottomLeftCorner<3, 3>();
-    out.bottomLeftCorner<3, 3>() = C.topRightCorner<3, 3>();
-    return out;
   }
 
   void publish_tf(const Isometry3& T_map_base, const ros::Time& stamp) {
