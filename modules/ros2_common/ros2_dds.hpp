@@ -14,6 +14,9 @@
 // Private to the modules that include it: not SDK API.
 #pragma once
 
+#include <tether/settings_table.hpp>
+#include <tether/status.hpp>
+
 #include <dds/dds.h>
 #include <ros2_messages.h>
 
@@ -22,6 +25,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace tether::ros2 {
@@ -169,6 +173,43 @@ inline dds_entity_t announce_node(dds_entity_t participant, const std::string& n
   return detail::announce<rmw_dds_common_humble_msg_dds__ParticipantEntitiesInfo_,
                           rmw_dds_common_humble_msg_dds__NodeEntitiesInfo_, rmw_dds_common_humble_msg_dds__Gid_>(
       participant, &humble, node_name, readers, writers);
+}
+
+/// The keys every ROS 2 node of tether has: its domain, its name and the graph's layout.
+struct NodeSettings {
+  int domain_id = -1;  ///< -1: ROS_DOMAIN_ID, else 0
+  std::string node_name = "tether";
+  std::string ros_distro = "jazzy";  ///< the graph's GID layout: humble | jazzy
+
+  Distro distro() const { return ros_distro == "humble" ? Distro::kHumble : Distro::kJazzy; }
+};
+
+/// Declares NodeSettings's keys in the table of a struct derived from it; `node_name_also` adds
+/// to the name's description what else the module uses it for.
+template <class S>
+void add_node_keys(SettingsTable<S>& t, const std::string& node_name_also = "") {
+  static_assert(std::is_base_of_v<NodeSettings, S>, "the settings must derive from ros2::NodeSettings");
+  t.add("domain_id", "", "the DDS domain (-1: ROS_DOMAIN_ID, 0 without it)", &NodeSettings::domain_id).range(-1, 232);
+  t.add("node_name", "", "the ROS 2 node's name on the graph (ros2 node list)" + node_name_also, &NodeSettings::node_name);
+  t.add_enum("ros_distro", {"humble", "jazzy"},
+             "the ROS 2 graph's layout to announce the node in (humble: 24-byte GIDs; jazzy and since Iron: 16)",
+             &NodeSettings::ros_distro);
+}
+
+/// The node's participant, on the domain the settings name (`domain` gets it): errors name the key
+/// (domain_id's location in `params`) or Cyclone's error, after `module` ("sink/ros2").
+inline Status create_node_participant(const NodeSettings& settings, const Config& params, const std::string& module,
+                                      dds_entity_t& participant, int& domain) {
+  domain = domain_id(settings.domain_id);
+  if (domain < 0)
+    return Status::error(Status::Code::kInvalidArgument,
+                         params["domain_id"].location().to_string() + ": -1 takes ROS_DOMAIN_ID, which is '" +
+                             std::string(std::getenv("ROS_DOMAIN_ID")) + "', no domain id (0..232)");
+  participant = create_ros_participant(domain);
+  if (participant < 0)
+    return Status::error(Status::Code::kIoError, module + ": no DDS participant on domain " + std::to_string(domain) + ": " +
+                                                     dds_strretcode(participant) + " (CYCLONEDDS_URI's configuration?)");
+  return Status::ok();
 }
 
 }  // namespace tether::ros2

@@ -35,6 +35,15 @@ std::uint64_t file_size(const std::string& path);
 std::vector<std::string> recording_notes(const std::vector<std::string>& clouds, const std::vector<std::string>& imus,
                                          const std::vector<std::string>& references);
 
+/// A pose as ROS messages carry it (geometry_msgs Pose and Transform alike): the position, then the
+/// orientation's quaternion x y z w, normalized here.
+inline Isometry3 ros_pose(double x, double y, double z, double qx, double qy, double qz, double qw) {
+  Isometry3 T = Isometry3::Identity();
+  T.translation() = Vector3(x, y, z);
+  T.linear() = Eigen::Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix();
+  return T;
+}
+
 /// The static transforms of a recording (ROS's /tf_static): a tree of frames, looked up along any
 /// path between two of them (base_link -> imu and base_link -> os_sensor give imu -> os_sensor).
 /// One geometry_msgs/TransformStamped (ROS 1 and ROS 2 alike): T_parent_child at `stamp`.

@@ -1,6 +1,6 @@
-// The parameters that the modules reading and writing ROS topics share (ROS 1 and ROS 2 bags
-// today): declared once, with the message types named as each ROS version names them. A module's
-// settings struct derives from the struct here and adds its own keys around add_*_keys():
+// The parameters that the modules reading and writing ROS topics share (ROS 1 and ROS 2 bags,
+// the sinks that publish the localization): declared once, with the message types named as each ROS version names them. A
+// module's settings struct derives from the struct here and adds its own keys around add_*_keys():
 //
 //   struct MySettings : RecordedTopicSettings { std::string path; };
 //   SettingsTable<MySettings> t;
@@ -12,6 +12,7 @@
 
 #include <string>
 #include <type_traits>
+#include <vector>
 
 namespace tether {
 
@@ -95,6 +96,34 @@ void add_recorder_topic_keys(SettingsTable<S>& t, RosVersion ros) {
   t.add("world_frame", "", "frame_id of the reference poses", &R::world_frame);
   t.add_enum("point_layout", {"compact", "ouster", "velodyne"},
              "the scans' point fields: compact (tether's, exact), or the ROS Ouster or Velodyne driver's", &R::point_layout);
+}
+
+/// How a sink publishes the localization on ROS topics (ROS 1 and ROS 2 alike).
+struct RosPoseOutputSettings {
+  std::string odometry_topic = "/odom";
+  std::string pose_topic = "/pose";
+  std::string map_frame = "map";
+  std::string base_frame = "base_link";
+  std::string odom_frame;  ///< "": TF map -> base_frame
+  bool publish_tf = true;
+  bool diagnostics = true;
+  std::vector<double> base_in_imu = {0, 0, 0, 0, 0, 0, 1};
+};
+
+/// Declares RosPoseOutputSettings's keys in the table of a struct derived from it.
+template <class S>
+void add_ros_pose_output_keys(SettingsTable<S>& t, RosVersion ros) {
+  static_assert(std::is_base_of_v<RosPoseOutputSettings, S>, "the settings must derive from RosPoseOutputSettings");
+  using R = RosPoseOutputSettings;
+  t.add("odometry_topic", "", ros_type(ros, "nav_msgs", "Odometry") + " topic (\"\": none)", &R::odometry_topic);
+  t.add("pose_topic", "", ros_type(ros, "geometry_msgs", "PoseWithCovarianceStamped") + " topic (\"\": none)", &R::pose_topic);
+  t.add("map_frame", "", "the map's frame_id", &R::map_frame);
+  t.add("base_frame", "", "the robot's frame_id whose pose is published", &R::base_frame);
+  t.add("odom_frame", "", "with the robot's odom -> base_frame on /tf: publish map -> odom (\"\": map -> base)", &R::odom_frame);
+  t.add("publish_tf", "", "publish the transform on /tf", &R::publish_tf);
+  t.add("diagnostics", "", "publish the status on /diagnostics", &R::diagnostics);
+  t.add("base_in_imu", "m", "the base frame's pose in the IMU frame: [x y z qx qy qz qw] or [x y z roll pitch yaw]",
+        &R::base_in_imu);
 }
 
 }  // namespace tether

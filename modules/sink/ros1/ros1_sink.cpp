@@ -18,6 +18,7 @@
 #include <tether/ros_covariance.hpp>
 #include <tether/settings_table.hpp>
 #include <tether/sink.hpp>
+#include <tether/topic_keys.hpp>
 
 #include "ros1_init.hpp"
 
@@ -39,16 +40,12 @@
 namespace tether {
 namespace {
 
-struct Ros1SinkSettings {
+struct Ros1SinkSettings : RosPoseOutputSettings {
+  Ros1SinkSettings() {
+    odometry_topic = "/tether/odometry";
+    pose_topic = "/tether/pose";
+  }
   std::string node_name = "tether";
-  std::string odometry_topic = "/tether/odometry";
-  std::string pose_topic = "/tether/pose";
-  std::string map_frame = "map";
-  std::string base_frame = "base_link";
-  std::string odom_frame;  ///< "": TF map -> base_frame
-  bool publish_tf = true;
-  bool diagnostics = true;
-  std::vector<double> base_in_imu = {0, 0, 0, 0, 0, 0, 1};
 };
 
 ros::Time ros_time(double stamp) {
@@ -64,16 +61,7 @@ class Ros1Sink : public Sink {
     static const SettingsTable<S> table = [] {
       SettingsTable<S> t;
       t.add("node_name", "", "the ROS node's name (the first ROS 1 module of a run names it)", &S::node_name);
-      t.add("odometry_topic", "", "nav_msgs/Odometry topic (\"\": none)", &S::odometry_topic);
-      t.add("pose_topic", "", "geometry_msgs/PoseWithCovarianceStamped topic (\"\": none)", &S::pose_topic);
-      t.add("map_frame", "", "the map's frame_id", &S::map_frame);
-      t.add("base_frame", "", "the robot's frame_id whose pose is published", &S::base_frame);
-      t.add("odom_frame", "", "with the robot's odom -> base_frame in TF: publish map -> odom (\"\": map -> base)",
-            &S::odom_frame);
-      t.add("publish_tf", "", "broadcast the transform on /tf", &S::publish_tf);
-      t.add("diagnostics", "", "publish the status on /diagnostics", &S::diagnostics);
-      t.add("base_in_imu", "m", "the base frame's pose in the IMU frame: [x y z qx qy qz qw] or [x y z roll pitch yaw]",
-            &S::base_in_imu);
+      add_ros_pose_output_keys(t, RosVersion::kRos1);
       return t;
     }();
     return table;
@@ -161,8 +149,9 @@ class Ros1Sink : public Sink {
       try {
         odom_base = tf_buffer_->lookupTransform(s_.odom_frame, s_.base_frame, stamp, ros::Duration(0.05));
       } catch (const tf2::TransformException& e) {
-        if (!warned_tf_) spdlog::warn("sink/ros1: no {} -> {} in TF ({}): map -> {} not published", s_.odom_frame,
-                                      s_.base_frame, e.what(), s_.odom_frame);
+        if (!warned_tf_)
+          spdlog::warn("sink/ros1: no {} -> {} in TF ({}): map -> {} not published", s_.odom_frame, s_.base_frame, e.what(),
+                       s_.odom_frame);
         warned_tf_ = true;
         return;
       }

@@ -18,9 +18,11 @@
 #include <tether/lie.hpp>
 #include <tether/log.hpp>
 #include <tether/pose_config.hpp>
+#include <tether/recorded_topics.hpp>
 #include <tether/ros_covariance.hpp>
 #include <tether/settings_table.hpp>
 #include <tether/sink.hpp>
+#include <tether/topic_keys.hpp>
 
 #include <ros2_dds.hpp>
 
@@ -35,18 +37,7 @@
 namespace tether {
 namespace {
 
-struct Ros2SinkSettings {
-  int domain_id = -1;  ///< -1: ROS_DOMAIN_ID, else 0
-  std::string node_name = "tether";
-  std::string ros_distro = "jazzy";  ///< the graph's GID layout: humble | jazzy
-  std::string odometry_topic = "/odom";
-  std::string pose_topic = "/pose";
-  std::string map_frame = "map";
-  std::string base_frame = "base_link";
-  std::string odom_frame;  ///< "": TF map -> base_frame
-  bool publish_tf = true;
-  bool diagnostics = true;
-  std::vector<double> base_in_imu = {0, 0, 0, 0, 0, 0, 1};
+struct Ros2SinkSettings : ros2::NodeSettings, RosPoseOutputSettings {
   int depth = 10;  ///< keep last, the poses and diagnostics
   std::string durability = "volatile";
   int wait_for_subscribers = 0;  ///< before the first message: until each topic has this many
@@ -63,13 +54,6 @@ geometry_msgs_msg_dds__Pose_ to_pose(const Isometry3& T) {
   return p;
 }
 
-Isometry3 from_transform(const geometry_msgs_msg_dds__Transform_& t) {
-  Isometry3 T = Isometry3::Identity();
-  T.linear() = Eigen::Quaterniond(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z).normalized().toRotationMatrix();
-  T.translation() = Vector3(t.translation.x, t.translation.y, t.translation.z);
-  return T;
-}
-
 /// A stamped pose, as the robot's odom -> base arrives on /tf.
 struct StampedPose {
   double stamp = 0.0;
@@ -82,21 +66,8 @@ class Ros2Sink : public Sink {
     using S = Ros2SinkSettings;
     static const SettingsTable<S> table = [] {
       SettingsTable<S> t;
-      t.add("domain_id", "", "the DDS domain (-1: ROS_DOMAIN_ID, 0 without it)", &S::domain_id).range(-1, 232);
-      t.add("node_name", "", "the ROS 2 node's name on the graph (ros2 node list), the diagnostics' hardware_id", &S::node_name);
-      t.add_enum("ros_distro", std::vector<std::string>{"humble", "jazzy"},
-                 "the ROS 2 graph's layout to announce the node in (humble: 24-byte GIDs; jazzy and since Iron: 16)",
-                 &S::ros_distro);
-      t.add("odometry_topic", "", "nav_msgs/msg/Odometry topic (\"\": none)", &S::odometry_topic);
-      t.add("pose_topic", "", "geometry_msgs/msg/PoseWithCovarianceStamped topic (\"\": none)", &S::pose_topic);
-      t.add("map_frame", "", "the map's frame_id", &S::map_frame);
-      t.add("base_frame", "", "the robot's frame_id whose pose is published", &S::base_frame);
-      t.add("odom_frame", "", "with the robot's odom -> base_frame on /tf: publish map -> odom (\"\": map -> base)",
-            &S::odom_frame);
-      t.add("publish_tf", "", "publish the transform on /tf", &S::publish_tf);
-      t.add("diagnostics", "", "publish the status on /diagnostics", &S::diagnostics);
-      t.add("base_in_imu", "m", "the base frame's pose in the IMU frame: [x y z qx qy qz qw] or [x y z roll pitch yaw]",
-            &S::base_in_imu);
+      ros2::add_node_keys(t, ", the diagnostics' hardware_id");
+      add_ros_pose_output_keys(t, RosVersion::kRos2);
       t.add("depth", "", "QoS history: keep the last this many (poses, diagnostics)", &S::depth).range(1, 100000);
       t.add_enum("durability", std::vector<std::string>{"volatile", "transient_local"},
                  "QoS durability of the poses and diagnostics (ROS 2's default: volatile)", &S::durability);
@@ -136,14 +107,8 @@ class Ros2Sink : public Sink {
       return invalid("pose_topic", "'" + s_.pose_topic + "' is not a ROS 2 topic name");
     if (s_.publish_tf && s_.odom_frame == s_.base_frame)
       return invalid("odom_frame", "is the base frame '" + s_.base_frame + "'");
-    const int domain = ros2::domain_id(s_.domain_id);
-    if (domain < 0)
-      return invalid("domain_id", "-1 takes ROS_DOMAIN_ID, which is '" + std::string(std::getenv("ROS_DOMAIN_ID")) +
-                                      "', no domain id (0..232)");
-    participant_ = ros2::create_ros_participant(domain);
-    if (participant_ < 0)
-      return Status::error(Status::Code::kIoError, "sink/ros2: no DDS participant on domain " + std::to_string(domain) + ": " +
-                                                       dds_strretcode(participant_) + " (CYCLONEDDS_URI's configuration?)");
+    int domain = 0;
+    if (Status s = ros2::create_node_participant(s_, params, "sink/ros2", participant_, domain); !s) return s;
     const ros2::Durability durability =
         s_.durability == "transient_local" ? ros2::Durability::kTransientLocal : ros2::Durability::kVolatile;
     if (!odometry_name.empty()) odometry_ = make_writer(&nav_msgs_msg_dds__Odometry__desc, odometry_name, durability, s_.depth);
@@ -165,8 +130,7 @@ class Ros2Sink : public Sink {
         return Status::error(Status::Code::kIoError,
                              std::string("sink/ros2: a DDS topic could not be made: ") + dds_strretcode(e));
     const dds_entity_t graph =
-        ros2::announce_node(participant_, s_.node_name, {tf_reader_}, {odometry_, pose_, tf_, diagnostics_},
-                            s_.ros_distro == "humble" ? ros2::Distro::kHumble : ros2::Distro::kJazzy);
+        ros2::announce_node(participant_, s_.node_name, {tf_reader_}, {odometry_, pose_, tf_, diagnostics_}, s_.distro());
     if (graph < 0) spdlog::warn("sink/ros2: the node is not on the ROS 2 graph: {}", dds_strretcode(graph));
     return Status::ok();
   }
@@ -290,7 +254,9 @@ class Ros2Sink : public Sink {
             else
               continue;
           }
-          odom_base_.push_back({stamp, from_transform(t.transform)});
+          const auto& p = t.transform.translation;
+          const auto& r = t.transform.rotation;
+          odom_base_.push_back({stamp, ros_pose(p.x, p.y, p.z, r.x, r.y, r.z, r.w)});
         }
       }
       dds_return_loan(tf_reader_, samples, n);
