@@ -45,7 +45,8 @@ function(tether_add_fuzzer name)
   # The libFuzzer convention for "checksums off": the readers skip what a fuzzer cannot forge.
   target_compile_definitions(${name} PRIVATE FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION ${ARG_DEFINITIONS})
   target_include_directories(${name} PRIVATE "${PROJECT_SOURCE_DIR}/core/include" "${PROJECT_BINARY_DIR}/include"
-    "${CMAKE_CURRENT_SOURCE_DIR}" ${ARG_INCLUDES})
+    "${CMAKE_CURRENT_SOURCE_DIR}" "${PROJECT_SOURCE_DIR}/modules/common/ros_messages"
+    "${PROJECT_SOURCE_DIR}/modules/registration/common" ${ARG_INCLUDES})
   if(ARG_SYSTEM_INCLUDES)
     target_include_directories(${name} SYSTEM PRIVATE ${ARG_SYSTEM_INCLUDES})
   endif()

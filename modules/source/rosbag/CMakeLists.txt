@@ -7,6 +7,7 @@ if(NOT TETHER_ROS1_READER_FOUND)
   message(STATUS "source/rosbag: skipped (needs liblz4-dev libbz2-dev; tools/setup.sh --deps)")
   return()
 endif()
-tether_add_module(source rosbag SOURCES rosbag_source.cpp bag_reader.cpp LIBRARIES ${TETHER_ROS1_READER_LIBRARIES})
+tether_add_module(source rosbag SOURCES rosbag_source.cpp bag_reader.cpp LIBRARIES ${TETHER_ROS1_READER_LIBRARIES}
+  INCLUDES "${CMAKE_CURRENT_SOURCE_DIR}/../../common/ros_messages")
 target_include_directories(tether_source_rosbag SYSTEM PRIVATE ${TETHER_ROS1_READER_INCLUDE_DIRS})  # their warnings are not ours
 set(TETHER_HAVE_ROSBAG ON CACHE INTERNAL "source/rosbag is built")

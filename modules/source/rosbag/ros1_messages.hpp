@@ -10,6 +10,8 @@
 #include <tether/recorded_topics.hpp>
 #include <tether/types.hpp>
 
+#include <ros_message_layout.hpp>
+
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -112,84 +114,11 @@ inline double read_header(MessageReader& r, std::string* frame_id = nullptr) {
   return stamp_seconds(sec, nsec);
 }
 
-inline Vector3 read_vector(MessageReader& r) {
-  const double x = r.f64(), y = r.f64(), z = r.f64();
-  return Vector3(x, y, z);
-}
-
-/// geometry_msgs/Pose (position, then the orientation as x y z w), or a geometry_msgs/Transform
-/// (translation, rotation): the same layout.
-inline Isometry3 read_pose(MessageReader& r) {
-  Isometry3 T = Isometry3::Identity();
-  const double x = r.f64(), y = r.f64(), z = r.f64();
-  const double qx = r.f64(), qy = r.f64(), qz = r.f64(), qw = r.f64();
-  T.translation() = Vector3(x, y, z);
-  T.linear() = Eigen::Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix();
-  return T;
-}
-
-/// sensor_msgs/PointCloud2; `packed.data` points at its data in the reader's buffer.
-inline void read_point_cloud(MessageReader& r, PackedCloud& packed, std::string* frame_id = nullptr) {
-  packed.stamp = read_header(r, frame_id);
-  packed.height = r.u32();
-  packed.width = r.u32();
-  const std::uint32_t n_fields = r.u32();
-  packed.fields.clear();
-  for (std::uint32_t i = 0; i < n_fields; ++i) {  // each field takes at least 13 bytes: the count cannot run away
-    PointFieldSpec f;
-    f.name = r.string();
-    f.offset = r.u32();
-    f.datatype = r.u8();
-    f.count = r.u32();
-    packed.fields.push_back(std::move(f));
-  }
-  packed.is_bigendian = r.u8() != 0;
-  packed.point_step = r.u32();
-  packed.row_step = r.u32();
-  std::uint32_t size = 0;
-  packed.data = r.bytes(size);
-  packed.data_size = size;
-  r.u8();  // is_dense
-}
-
-/// sensor_msgs/Imu: the stamp, angular velocity and linear acceleration, as recorded.
-inline ImuSample read_imu(MessageReader& r, std::string* frame_id = nullptr) {
-  ImuSample sample;
-  sample.stamp = read_header(r, frame_id);
-  r.skip_f64(4 + 9);  // orientation and its covariance
-  sample.gyro = read_vector(r);
-  r.skip_f64(9);
-  sample.acc = read_vector(r);
-  r.skip_f64(9);
-  return sample;
-}
-
-/// nav_msgs/Odometry (`odometry`) or geometry_msgs/PoseStamped: the stamp and the pose. `child`
-/// gets an Odometry's child_frame_id.
-inline ReferencePose read_reference(MessageReader& r, bool odometry, std::string* child = nullptr) {
-  ReferencePose ref;
-  ref.stamp = read_header(r);
-  if (odometry) {
-    const std::string_view frame = r.string();
-    if (child) child->assign(frame);
-  }
-  ref.T_world_imu = read_pose(r);
-  if (odometry) r.skip_f64(36 + 6 + 36);  // the pose's covariance, the twist and its covariance
-  return ref;
-}
-
-/// tf2_msgs/TFMessage: its transforms (header, child_frame_id, translation, rotation x y z w).
-inline std::vector<StampedTransform> read_transforms(MessageReader& r) {
-  std::vector<StampedTransform> out;
-  const std::uint32_t n = r.u32();
-  for (std::uint32_t i = 0; i < n; ++i) {  // each transform takes at least 76 bytes: the count cannot run away
-    StampedTransform t;
-    t.stamp = read_header(r, &t.parent);
-    t.child = r.string();
-    t.T_parent_child = read_pose(r);
-    out.push_back(std::move(t));
-  }
-  return out;
-}
+// The messages' fields, in the layout ROS 2 shares (ros_message_layout.hpp), read with the reader
+// and header above.
+using ros_messages::read_imu;
+using ros_messages::read_point_cloud;
+using ros_messages::read_reference;
+using ros_messages::read_transforms;
 
 }  // namespace tether::ros1

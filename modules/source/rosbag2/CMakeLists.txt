@@ -6,5 +6,6 @@ if(NOT ROSBAG2_DEPS_FOUND)
   message(STATUS "source/rosbag2: skipped (needs libsqlite3-dev libzstd-dev liblz4-dev zlib1g-dev; tools/setup.sh --deps)")
   return()
 endif()
-tether_add_module(source rosbag2 SOURCES rosbag2_source.cpp storage.cpp LIBRARIES PkgConfig::ROSBAG2_DEPS)
+tether_add_module(source rosbag2 SOURCES rosbag2_source.cpp storage.cpp LIBRARIES PkgConfig::ROSBAG2_DEPS
+  INCLUDES "${CMAKE_CURRENT_SOURCE_DIR}/../../common/ros_messages")
 set(TETHER_HAVE_ROSBAG2 ON CACHE INTERNAL "source/rosbag2 is built")
