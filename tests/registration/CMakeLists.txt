@@ -22,7 +22,8 @@ tether_add_test(registration_internals_test
   SOURCES internals_test.cpp
   LIBRARIES OpenMP::OpenMP_CXX
   LABELS unit)
-target_include_directories(registration_internals_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src")
+target_include_directories(registration_internals_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src"
+  "${PROJECT_SOURCE_DIR}/modules/registration/common")
 
 # Installed for backends built elsewhere: tether_add_registration_conformance() (TetherTesting.cmake).
 set(testing_share "${CMAKE_INSTALL_DATADIR}/tether/testing")

@@ -2,7 +2,8 @@
 tether_add_benchmark(bench_covariances
   SOURCES bench_covariances.cpp ../../registration/conformance/test_scenes.cpp)
 if(TARGET bench_covariances)
-  target_include_directories(bench_covariances PRIVATE "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src")
+  target_include_directories(bench_covariances PRIVATE "${PROJECT_SOURCE_DIR}/modules/registration/vgicp/src"
+    "${PROJECT_SOURCE_DIR}/modules/registration/common")
   target_link_libraries(bench_covariances PRIVATE OpenMP::OpenMP_CXX)
 endif()
 

@@ -123,10 +123,6 @@ inline void accumulate_cell(const NdtLevel& level, std::int32_t c, const Eigen::
   accumulate_p2d(R, t, x, level.means[best], level.inv_covs[best], k, acc);
 }
 
-Status invalid(const Config& node, const std::string& reason) {
-  return Status::error(Status::Code::kInvalidArgument, node.location().to_string() + ": " + reason);
-}
-
 }  // namespace
 
 class NdtBackend final : public RegistrationBackend {
@@ -138,8 +134,7 @@ class NdtBackend final : public RegistrationBackend {
       t.add("resolution", "m", "cell edge of the target grid", &S::resolution).range(0.05, 100.0);
       t.add("outlier_ratio", "", "expected fraction of source points without a matching cell", &S::outlier_ratio)
           .range(0.0, 0.99);
-      t.add("min_points_per_cell", "", "cells with fewer points get no distribution", &S::min_points_per_cell)
-          .range(3, 10000);
+      t.add("min_points_per_cell", "", "cells with fewer points get no distribution", &S::min_points_per_cell).range(3, 10000);
       t.add("eigenvalue_ratio", "", "cell covariance eigenvalues are raised to this fraction of the largest",
             &S::eigenvalue_ratio)
           .range(1e-5, 1.0);
@@ -161,9 +156,7 @@ class NdtBackend final : public RegistrationBackend {
       Settings s;
       if (Status read = settings_table().read(params, s); !read) return read;
       s.num_threads = std::max(1, context.num_threads);
-      if (s.neighbor_cells != 1 && s.neighbor_cells != 7 && s.neighbor_cells != 27) {
-        return invalid(params["neighbor_cells"], "must be 1, 7 or 27");
-      }
+      if (Status n = registration::check_neighbors(params, "neighbor_cells", s.neighbor_cells); !n) return n;
       settings_ = s;
       return Status::ok();
     } catch (const std::exception& e) {
@@ -252,18 +245,10 @@ class NdtBackend final : public RegistrationBackend {
     }
     if (!settings.coarse_to_fine) levels.erase(levels.begin(), levels.end() - 1);
     if (!T_init.matrix().allFinite()) return Status::error(Status::Code::kInvalidArgument, "ndt: T_init is not finite");
-    AlignResult result;
-    result.T_target_source = T_init;
-    for (std::size_t l = 0; l < levels.size(); ++l) {
-      AlignSettings level_settings = settings;
-      if (l + 1 < levels.size()) {
-        level_settings.rotation_epsilon *= 10.0;
-        level_settings.translation_epsilon *= 10.0;
-      }
-      Status status = levenberg_marquardt(*levels[l], *frame, level_settings, result);
-      if (!status) return status;
-    }
-    return result;
+    return registration::align_coarse_to_fine(
+        levels, T_init, settings, [&](const NdtLevel& level, const AlignSettings& level_settings, AlignResult& result) {
+          return levenberg_marquardt(level, *frame, level_settings, result);
+        });
   }
 
   Status save_target(const TargetModel& target, std::ostream& out) const override {
@@ -289,14 +274,7 @@ class NdtBackend final : public RegistrationBackend {
       StoredVoxelLevel stored;
       if (Status read = read_voxel_level(in, stored, "ndt"); !read) return read;
       NdtLevel level;
-      level.resolution = stored.resolution;
-      level.inv_resolution = 1.0 / stored.resolution;
-      level.keys = std::move(stored.keys);
-      level.first = std::move(stored.first);
-      level.means = std::move(stored.means);
-      level.inv_covs = std::move(stored.matrices);
-      level.index.rebuild(level.keys);
-      if (level.index.size() != level.keys.size())
+      if (!registration::restore_level(std::move(stored), level, &NdtLevel::inv_covs))
         return Status::error(Status::Code::kParseError, "ndt: duplicate cells in the target");
       target->levels.push_back(std::move(level));
     }
@@ -318,60 +296,18 @@ class NdtBackend final : public RegistrationBackend {
     const Eigen::Matrix3d R = T.linear();
     const Eigen::Vector3d t = T.translation();
     const ScoreConstants k = score_constants(level.resolution, settings_.outlier_ratio);
-    const int num_threads = settings_.num_threads;
     const int neighbors = settings_.neighbor_cells;
-    const long n = static_cast<long>(frame.size());
-    // Fixed chunks handed out dynamically, summed in chunk order: the result does not depend
-    // on the thread count or on which thread ran what, and a thread that the OS parks (the
-    // cores are shared) does not hold up the others.
-    constexpr long kChunk = 1024;
-    const long num_chunks = (n + kChunk - 1) / kChunk;
-    std::vector<TermsAccumulator> partial(static_cast<std::size_t>(num_chunks));
-#pragma omp parallel for num_threads(num_threads) schedule(dynamic, 1) if (num_threads > 1 && num_chunks > 1)
-    for (long chunk = 0; chunk < num_chunks; ++chunk) {
-      TermsAccumulator acc;
-      const long end = std::min(n, (chunk + 1) * kChunk);
-      for (long i = chunk * kChunk; i < end; ++i) {
-        const Eigen::Vector3d& x = frame.points[i];
-        const Eigen::Vector3d p = R * x + t;
-        std::uint64_t key;
-        if (!voxel_key(p, level.inv_resolution, key)) continue;
-        bool found = false;
-        if (neighbors == 1) {
-          const std::int32_t slot = level.index.find(key);
-          if (slot >= 0) {
-            accumulate_cell(level, slot, R, t, x, p, k, acc);
-            found = true;
-          }
-        } else {
-          for (int dx = -1; dx <= 1; ++dx) {
-            for (int dy = -1; dy <= 1; ++dy) {
-              for (int dz = -1; dz <= 1; ++dz) {
-                if (neighbors == 7 && std::abs(dx) + std::abs(dy) + std::abs(dz) > 1) continue;
-                std::uint64_t neighbor;
-                if (!offset_voxel(key, dx, dy, dz, neighbor)) continue;
-                const std::int32_t slot = level.index.find(neighbor);
-                if (slot < 0) continue;
-                accumulate_cell(level, slot, R, t, x, p, k, acc);
-                found = true;
-              }
-            }
-          }
-        }
-        if (found) ++acc.inliers;
-      }
-      partial[static_cast<std::size_t>(chunk)] = acc;
-    }
-    TermsAccumulator total;
-    for (const TermsAccumulator& acc : partial) total.merge(acc);
-    RegistrationTerms terms;
-    terms.num_points = frame.size();
-    terms.inliers = total.inliers;
-    if (total.inliers == 0) return terms;
-    terms.cost = total.cost;
-    terms.gradient = total.gradient;
-    terms.hessian = 0.5 * (total.hessian + total.hessian.transpose());
-    return terms;
+    return registration::sum_terms(frame.size(), settings_.num_threads, [&](std::size_t i, TermsAccumulator& acc) {
+      const Eigen::Vector3d& x = frame.points[i];
+      const Eigen::Vector3d p = R * x + t;
+      std::uint64_t key;
+      if (!voxel_key(p, level.inv_resolution, key)) return;
+      const bool found = registration::visit_neighbors(level.index, key, neighbors, [&](std::int32_t slot) {
+        accumulate_cell(level, slot, R, t, x, p, k, acc);
+        return true;
+      });
+      if (found) ++acc.inliers;
+    });
   }
 
   /// Levenberg-Marquardt on SE(3) over one grid, continuing from result.T_target_source.
@@ -380,48 +316,12 @@ class NdtBackend final : public RegistrationBackend {
     // Step acceptance counts a point without a cell as a full outlier (the score's value at
     // infinity), so that a step cannot look good by pushing points out of the grid.
     const double outlier_cost = -score_constants(level.resolution, settings_.outlier_ratio).d1;
-    const auto acceptance_cost = [&](const RegistrationTerms& terms) {
-      return terms.cost + outlier_cost * static_cast<double>(terms.num_points - terms.inliers);
-    };
-    RegistrationTerms current = evaluate_level(level, frame, result.T_target_source);
-    if (current.inliers == 0) {
-      return Status::error(Status::Code::kInsufficientData, "ndt: no source point falls into a target cell at the initial pose");
-    }
-    result.terms = current;
-    result.converged = false;
-    double lambda = settings.initial_lambda;
-    int rejections = 0;  // consecutive rejected steps
-    for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
-      Matrix6 H = current.hessian;
-      H.diagonal().array() += lambda * (1.0 + H.diagonal().array());
-      const Vector6 delta = H.ldlt().solve(-current.gradient);
-      if (!delta.allFinite()) return Status::error(Status::Code::kDegenerate, "ndt: the registration Hessian is singular");
-      // An undamped step below the tolerances would not move the pose: converged where we are.
-      if (rejections == 0 && delta.head<3>().norm() < settings.rotation_epsilon &&
-          delta.tail<3>().norm() < settings.translation_epsilon) {
-        result.converged = true;
-        break;
-      }
-      ++result.iterations;
-      const Isometry3 candidate_pose = result.T_target_source * se3_exp(delta);
-      RegistrationTerms candidate = evaluate_level(level, frame, candidate_pose);
-      if (candidate.inliers > 0 && acceptance_cost(candidate) <= acceptance_cost(current)) {
-        result.T_target_source = candidate_pose;
-        current = candidate;
-        lambda = std::max(lambda * 0.1, 1e-12);
-        rejections = 0;
-      } else if (++rejections >= 10 || (delta.head<3>().norm() < 10.0 * settings.rotation_epsilon &&
-                                        delta.tail<3>().norm() < 10.0 * settings.translation_epsilon)) {
-        // No damped step lowers the cost, or a step this small fails only on the error's
-        // voxel-boundary jumps: a minimum as far as the quadratic model can tell.
-        result.converged = true;
-        break;
-      } else {
-        lambda *= 10.0;
-      }
-    }
-    result.terms = current;
-    return Status::ok();
+    return registration::levenberg_marquardt(
+        [&](const Isometry3& T) { return evaluate_level(level, frame, T); },
+        [&](const RegistrationTerms& terms) {
+          return terms.cost + outlier_cost * static_cast<double>(terms.num_points - terms.inliers);
+        },
+        settings, result, "ndt", "no source point falls into a target cell at the initial pose");
   }
 
   Settings settings_;

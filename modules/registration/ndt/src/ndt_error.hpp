@@ -3,6 +3,8 @@
 // right-perturbation tangent space of T_target_source (xi = [omega; v]).
 #pragma once
 
+#include <voxel_registration.hpp>
+
 #include <tether/lie.hpp>
 
 #include <Eigen/Core>
@@ -28,20 +30,7 @@ inline ScoreConstants score_constants(double resolution, double outlier_ratio) {
   return k;
 }
 
-/// Sum of per-correspondence terms; one per thread, merged at the end.
-struct TermsAccumulator {
-  double cost = 0.0;
-  Eigen::Matrix<double, 6, 1> gradient = Eigen::Matrix<double, 6, 1>::Zero();
-  Eigen::Matrix<double, 6, 6> hessian = Eigen::Matrix<double, 6, 6>::Zero();
-  std::size_t inliers = 0;  ///< source points with at least one cell
-
-  void merge(const TermsAccumulator& other) {
-    cost += other.cost;
-    gradient += other.gradient;
-    hessian += other.hessian;
-    inliers += other.inliers;
-  }
-};
+using registration::TermsAccumulator;
 
 /// Adds the error of source point x (source frame) against the cell (mu, Sigma^-1) at
 /// T_target_source = (R, t). With q = R x + t - mu and m = q^T Sigma^-1 q,

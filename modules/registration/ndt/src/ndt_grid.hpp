@@ -6,6 +6,8 @@
 #include <tether/surface_layers.hpp>
 #include <tether/voxel_hash.hpp>
 
+#include <voxel_registration.hpp>
+
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
@@ -103,23 +105,9 @@ struct CellAccumulator {
 
   /// Drops cells whose last point arrived before `oldest_kept`.
   void drop_before(std::uint64_t oldest_kept) {
-    std::size_t out = 0;
-    for (std::size_t i = 0; i < keys.size(); ++i) {
-      if (last_touched[i] < oldest_kept) continue;
-      keys[out] = keys[i];
-      origins[out] = origins[i];
-      sums[out] = sums[i];
-      sum_squares[out] = sum_squares[i];
-      counts[out] = counts[i];
-      last_touched[out] = last_touched[i];
-      ++out;
-    }
-    keys.resize(out);
-    origins.resize(out);
-    sums.resize(out);
-    sum_squares.resize(out);
-    counts.resize(out);
-    last_touched.resize(out);
+    std::vector<bool> keep(keys.size());
+    for (std::size_t i = 0; i < keys.size(); ++i) keep[i] = last_touched[i] >= oldest_kept;
+    registration::keep_where(keep, keys, origins, sums, sum_squares, counts, last_touched);
     index.rebuild(keys);
   }
 };

@@ -5,24 +5,13 @@
 
 #include <tether/lie.hpp>
 
+#include <voxel_registration.hpp>
+
 #include <Eigen/Core>
 
 namespace tether::vgicp {
 
-/// Sum of per-correspondence terms; one per thread, merged at the end.
-struct TermsAccumulator {
-  double cost = 0.0;
-  Eigen::Matrix<double, 6, 1> gradient = Eigen::Matrix<double, 6, 1>::Zero();
-  Eigen::Matrix<double, 6, 6> hessian = Eigen::Matrix<double, 6, 6>::Zero();
-  std::size_t inliers = 0;  ///< source points with at least one correspondence
-
-  void merge(const TermsAccumulator& other) {
-    cost += other.cost;
-    gradient += other.gradient;
-    hessian += other.hessian;
-    inliers += other.inliers;
-  }
-};
+using registration::TermsAccumulator;
 
 /// Inverse of a symmetric positive definite 3x3 matrix by its adjugate; false if singular.
 template <typename Scalar>

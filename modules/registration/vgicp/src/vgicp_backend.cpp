@@ -232,9 +232,7 @@ class VgicpBackend final : public RegistrationBackend {
       Settings s;
       if (Status read = settings_table().read(params, s); !read) return read;
       s.num_threads = std::max(1, context.num_threads);
-      if (s.neighbor_voxels != 1 && s.neighbor_voxels != 7 && s.neighbor_voxels != 27) {
-        return invalid(params["neighbor_voxels"], "must be 1, 7 or 27");
-      }
+      if (Status n = registration::check_neighbors(params, "neighbor_voxels", s.neighbor_voxels); !n) return n;
       settings_ = s;
       return Status::ok();
     } catch (const std::exception& e) {
@@ -321,20 +319,10 @@ class VgicpBackend final : public RegistrationBackend {
     }
     if (!T_init.matrix().allFinite()) return Status::error(Status::Code::kInvalidArgument, "vgicp: T_init is not finite");
 
-    AlignResult result;
-    result.T_target_source = T_init;
-    for (std::size_t l = 0; l < levels.size(); ++l) {
-      const bool finest = l + 1 == levels.size();
-      AlignSettings level_settings = settings;
-      if (!finest) {
-        // Coarse levels only bring the pose into the basin of the finer one.
-        level_settings.rotation_epsilon *= 10.0;
-        level_settings.translation_epsilon *= 10.0;
-      }
-      Status status = levenberg_marquardt(*levels[l], *frame, level_settings, result);
-      if (!status) return status;
-    }
-    return result;
+    return registration::align_coarse_to_fine(
+        levels, T_init, settings, [&](const VoxelLevel& level, const AlignSettings& level_settings, AlignResult& result) {
+          return levenberg_marquardt(level, *frame, level_settings, result);
+        });
   }
 
   Status save_target(const TargetModel& target, std::ostream& out) const override {
@@ -365,16 +353,8 @@ class VgicpBackend final : public RegistrationBackend {
       StoredVoxelLevel stored;
       if (Status read = read_voxel_level(in, stored, "vgicp"); !read) return read;
       VoxelLevel level;
-      level.resolution = stored.resolution;
-      level.inv_resolution = 1.0 / stored.resolution;
-      level.keys = std::move(stored.keys);
-      level.first = std::move(stored.first);
-      level.means = std::move(stored.means);
-      level.covs = std::move(stored.matrices);
-      level.index.rebuild(level.keys);
-      if (level.index.size() != level.keys.size()) {
+      if (!registration::restore_level(std::move(stored), level, &VoxelLevel::covs))
         return Status::error(Status::Code::kParseError, "vgicp: duplicate voxels in the target");
-      }
       level.prepare_selectors();
       if (l == 0) {
         target->fine = std::move(level);
@@ -397,10 +377,6 @@ class VgicpBackend final : public RegistrationBackend {
   }
 
  private:
-  static Status invalid(const Config& node, const std::string& reason) {
-    return Status::error(Status::Code::kInvalidArgument, node.location().to_string() + ": " + reason);
-  }
-
   Result<std::shared_ptr<VgicpSource>> make_source(const PointCloud& cloud, const std::string& what) const {
     Status status = check_registration_cloud(cloud.points, static_cast<std::size_t>(settings_.k_neighbors), what);
     if (!status) return status;
@@ -416,102 +392,24 @@ class VgicpBackend final : public RegistrationBackend {
   RegistrationTerms evaluate_level(const VoxelLevel& level, const VgicpSource& frame, const Isometry3& T) const {
     const Eigen::Matrix3d R = T.linear();
     const Eigen::Vector3d t = T.translation();
-    const int num_threads = settings_.num_threads;
-    const long n = static_cast<long>(frame.size());
     const int neighbors = settings_.neighbor_voxels;
-    // Fixed chunks handed out dynamically, summed in chunk order: the result does not depend
-    // on the thread count or on which thread ran what, and a thread that the OS parks (the
-    // cores are shared) does not hold up the others.
-    constexpr long kChunk = 1024;
-    const long num_chunks = (n + kChunk - 1) / kChunk;
-    std::vector<TermsAccumulator> partial(static_cast<std::size_t>(num_chunks));
-#pragma omp parallel for num_threads(num_threads) schedule(dynamic, 1) if (num_threads > 1 && num_chunks > 1)
-    for (long chunk = 0; chunk < num_chunks; ++chunk) {
-      TermsAccumulator acc;
-      const long end = std::min(n, (chunk + 1) * kChunk);
-      for (long i = chunk * kChunk; i < end; ++i) {
-        const Eigen::Vector3d p = R * frame.means[i] + t;
-        std::uint64_t key;
-        if (!voxel_key(p, level.inv_resolution, key)) continue;
-        bool found = false;
-        if (neighbors == 1) {
-          const std::int32_t slot = level.index.find(key);
-          if (slot >= 0) found = accumulate_voxel(level, slot, R, t, frame.means[i], frame.covs[i], acc);
-        } else {
-          const int reach = 1;
-          for (int dx = -reach; dx <= reach; ++dx) {
-            for (int dy = -reach; dy <= reach; ++dy) {
-              for (int dz = -reach; dz <= reach; ++dz) {
-                if (neighbors == 7 && std::abs(dx) + std::abs(dy) + std::abs(dz) > 1) continue;
-                std::uint64_t neighbor;
-                if (!offset_voxel(key, dx, dy, dz, neighbor)) continue;
-                const std::int32_t slot = level.index.find(neighbor);
-                if (slot < 0) continue;
-                found |= accumulate_voxel(level, slot, R, t, frame.means[i], frame.covs[i], acc);
-              }
-            }
-          }
-        }
-        if (found) ++acc.inliers;
-      }
-      partial[static_cast<std::size_t>(chunk)] = acc;
-    }
-    TermsAccumulator total;
-    for (const TermsAccumulator& acc : partial) total.merge(acc);
-    RegistrationTerms terms;
-    terms.num_points = frame.size();
-    terms.inliers = total.inliers;
-    if (total.inliers == 0) return terms;
-    terms.cost = total.cost;
-    terms.gradient = total.gradient;
-    // Symmetrize what rounding left uneven.
-    terms.hessian = 0.5 * (total.hessian + total.hessian.transpose());
-    return terms;
+    return registration::sum_terms(frame.size(), settings_.num_threads, [&](std::size_t i, TermsAccumulator& acc) {
+      const Eigen::Vector3d p = R * frame.means[i] + t;
+      std::uint64_t key;
+      if (!voxel_key(p, level.inv_resolution, key)) return;
+      const bool found = registration::visit_neighbors(level.index, key, neighbors, [&](std::int32_t slot) {
+        return accumulate_voxel(level, slot, R, t, frame.means[i], frame.covs[i], acc);
+      });
+      if (found) ++acc.inliers;
+    });
   }
 
   /// Levenberg-Marquardt on SE(3) over one level, continuing from result.T_target_source.
   Status levenberg_marquardt(const VoxelLevel& level, const VgicpSource& frame, const AlignSettings& settings,
                              AlignResult& result) const {
-    RegistrationTerms current = evaluate_level(level, frame, result.T_target_source);
-    if (current.inliers == 0) {
-      return Status::error(Status::Code::kInsufficientData,
-                           "vgicp: no correspondences between source and target at the initial pose");
-    }
-    result.terms = current;
-    result.converged = false;
-    double lambda = settings.initial_lambda;
-    int rejections = 0;  // consecutive rejected steps
-    for (int iteration = 0; iteration < settings.max_iterations; ++iteration) {
-      Matrix6 H = current.hessian;
-      H.diagonal().array() += lambda * (1.0 + H.diagonal().array());
-      const Vector6 delta = H.ldlt().solve(-current.gradient);
-      if (!delta.allFinite()) return Status::error(Status::Code::kDegenerate, "vgicp: the registration Hessian is singular");
-      // An undamped step below the tolerances would not move the pose: converged where we are.
-      if (rejections == 0 && delta.head<3>().norm() < settings.rotation_epsilon &&
-          delta.tail<3>().norm() < settings.translation_epsilon) {
-        result.converged = true;
-        break;
-      }
-      ++result.iterations;
-      const Isometry3 candidate_pose = result.T_target_source * se3_exp(delta);
-      RegistrationTerms candidate = evaluate_level(level, frame, candidate_pose);
-      if (candidate.inliers > 0 && candidate.cost <= current.cost) {
-        result.T_target_source = candidate_pose;
-        current = candidate;
-        lambda = std::max(lambda * 0.1, 1e-12);
-        rejections = 0;
-      } else if (++rejections >= 10 || (delta.head<3>().norm() < 10.0 * settings.rotation_epsilon &&
-                                        delta.tail<3>().norm() < 10.0 * settings.translation_epsilon)) {
-        // No damped step lowers the cost, or a step this small fails only on the error's
-        // voxel-boundary jumps: a minimum as far as the quadratic model can tell.
-        result.converged = true;
-        break;
-      } else {
-        lambda *= 10.0;
-      }
-    }
-    result.terms = current;
-    return Status::ok();
+    return registration::levenberg_marquardt([&](const Isometry3& T) { return evaluate_level(level, frame, T); },
+                                             [](const RegistrationTerms& terms) { return terms.cost; }, settings, result, "vgicp",
+                                             "no correspondences between source and target at the initial pose");
   }
 
   Settings settings_;

@@ -6,6 +6,8 @@
 #include <tether/surface_layers.hpp>
 #include <tether/voxel_hash.hpp>
 
+#include <voxel_registration.hpp>
+
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
 
@@ -114,23 +116,12 @@ struct VoxelAccumulator {
     return level;
   }
 
-  /// Drops voxels whose last Gaussian arrived before `oldest_kept`.
+  /// Drops voxels whose last Gaussian arrived before `oldest_kept` (with_spread is for one-shot
+  /// levels, which are never pruned).
   void drop_before(std::uint64_t oldest_kept) {
-    std::size_t out = 0;
-    for (std::size_t i = 0; i < keys.size(); ++i) {
-      if (last_touched[i] < oldest_kept) continue;
-      keys[out] = keys[i];
-      sum_means[out] = sum_means[i];
-      sum_covs[out] = sum_covs[i];
-      counts[out] = counts[i];
-      last_touched[out] = last_touched[i];
-      ++out;
-    }
-    keys.resize(out);
-    sum_means.resize(out);
-    sum_covs.resize(out);
-    counts.resize(out);
-    last_touched.resize(out);
+    std::vector<bool> keep(keys.size());
+    for (std::size_t i = 0; i < keys.size(); ++i) keep[i] = last_touched[i] >= oldest_kept;
+    registration::keep_where(keep, keys, sum_means, sum_covs, counts, last_touched);
     index.rebuild(keys);
   }
 };
