@@ -22,6 +22,7 @@
 #include <tether/io.hpp>
 #include <tether/log.hpp>
 #include <tether/point_fields.hpp>
+#include <tether/recorded_events.hpp>
 #include <tether/recorded_topics.hpp>
 #include <tether/settings_table.hpp>
 #include <tether/source.hpp>
@@ -80,7 +81,6 @@ class RosbagSource : public Source {
 
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
-    events_ = StampOrderedEvents(s_.reorder_window);
     try {
       if (Status s = bag_.open(s_.path); !s) return s;
       warn_left_out(bag_);
@@ -108,15 +108,7 @@ class RosbagSource : public Source {
       return Status::error(Status::Code::kIoError, s_.path + ": message " + std::to_string(message_index_) + ": " + e.what());
     }
     if (events_.pop(event)) return Status::ok();
-    if (events_.late() > 0) {
-      spdlog::warn("{}: dropped {} messages whose header stamps came more than reorder_window {:.2f} s late", s_.path,
-                   events_.late(), s_.reorder_window);
-    }
-    if (dropped_points_ > 0)
-      spdlog::warn("{}: dropped {} points with non-finite or out-of-range values in all", s_.path, dropped_points_);
-    if (dropped_imu_ > 0) spdlog::warn("{}: dropped {} non-finite IMU samples in all", s_.path, dropped_imu_);
-    if (dropped_poses_ > 0) spdlog::warn("{}: dropped {} non-finite reference poses in all", s_.path, dropped_poses_);
-    return Status::error(Status::Code::kEndOfStream, "end of bag");
+    return events_.end();
   }
 
  private:
@@ -242,6 +234,7 @@ class RosbagSource : public Source {
     if (!s_.imu_topic.empty()) wanted.push_back(s_.imu_topic);
     if (!s_.reference_topic.empty()) wanted.push_back(s_.reference_topic);
     query_ = bag_.query(wanted, begin, end);
+    events_ = RecordedEvents(s_, s_.path);  // with the topics chosen
     if (Status s = decide_acc_scale(begin, end); !s) return s;
 
     if (Status s = read_extrinsic(topics); !s) return s;
@@ -295,9 +288,8 @@ class RosbagSource : public Source {
     if (s_.tf_static_topic.empty() || s_.imu_topic.empty()) return Status::ok();
     const auto it = topics.find(s_.tf_static_topic);
     if (it == topics.end() || it->second != kTfMessage) return Status::ok();
-    StaticTransforms& tf = static_tf_;
-    std::string lidar;
-    std::string& imu = imu_frame_;
+    StaticTransforms tf;
+    std::string lidar, imu;
     if (Status s = static_transforms(bag_, s_.tf_static_topic, tf); !s) return s;
     const auto cloud_frame = [](ros1::MessageReader& r, std::string& frame) {
       PackedCloud packed;
@@ -306,25 +298,17 @@ class RosbagSource : public Source {
     const auto imu_frame = [](ros1::MessageReader& r, std::string& frame) { ros1::read_imu(r, &frame); };
     if (Status s = first_frame(bag_, s_.points_topic, ros1::kPointCloud2, cloud_frame, lidar); !s) return s;
     if (Status s = first_frame(bag_, s_.imu_topic, ros1::kImu, imu_frame, imu); !s) return s;
-    if (const auto T = tf.lookup(imu, lidar); T && !lidar.empty() && !imu.empty()) {
-      info_.T_imu_lidar = *T;
-      spdlog::info("{}: extrinsic {} -> {} from {}", s_.path, imu, lidar, s_.tf_static_topic);
-    } else {
-      spdlog::warn("{}: {} does not connect the IMU's frame '{}' to the clouds' '{}'", s_.path, s_.tf_static_topic, imu, lidar);
-    }
+    events_.set_frames(std::move(tf), imu);
+    events_.take_extrinsic(lidar, info_);
     return Status::ok();
   }
 
   // Drivers that publish the accelerometer in g (Livox among them) read about 1 at rest.
   Status decide_acc_scale(std::uint64_t begin, std::uint64_t end) {
-    acc_scale_ = s_.acc_unit == "g" ? kStandardGravity : 1.0;
     if (s_.acc_unit != "auto" || s_.imu_topic.empty()) return Status::ok();
     std::vector<double> norms;
     if (Status s = first_acc_norms(bag_, s_.imu_topic, begin, end, norms); !s) return s;
-    acc_scale_ = accelerometer_scale(std::move(norms));
-    if (acc_scale_ != 1.0)
-      spdlog::info("{}: {} reads about 1 at its start: accelerometer taken in g (acc_unit: m/s2 to override)", s_.path,
-                   s_.imu_topic);
+    events_.set_acc_scale(norms);
     return Status::ok();
   }
 
@@ -382,79 +366,34 @@ class RosbagSource : public Source {
     if (topic == s_.points_topic) {
       if (!is_a(c, ros1::kPointCloud2)) return not_a(ros1::kPointCloud2);
       ros1::read_point_cloud(r, packed_);
-      auto cloud = std::make_shared<PointCloud>();
-      PointTimeOptions time;
-      time.field = s_.point_time;
-      time.stamp_at = s_.stamp_at;
-      if (Status s = decode_packed_cloud(packed_, time, where, *cloud, dropped_points_); !s) return s;
-      Scan scan;
-      scan.cloud = cloud;
-      if (!events_.push(std::move(scan))) warn_late(where, cloud->stamp);
-    } else if (topic == s_.imu_topic) {
+      return events_.add_cloud(packed_, where);
+    }
+    if (topic == s_.imu_topic) {
       if (!is_a(c, ros1::kImu)) return not_a(ros1::kImu);
-      ImuSample sample = ros1::read_imu(r);
-      sample.acc *= acc_scale_;
-      if (!sample.acc.allFinite() || !sample.gyro.allFinite()) {  // one bad sample: a driver's glitch
-        if (dropped_imu_++ == 0) spdlog::warn("{}: non-finite IMU sample dropped (and any more, counted)", where);
-        return Status::ok();
-      }
-      if (!events_.push(sample)) warn_late(where, sample.stamp);
+      events_.add_imu(ros1::read_imu(r), where);
     } else if (topic == s_.reference_topic) {
       if (c.type == kTfMessage) {
         if (!is_a(c, ros1::kTfMessage)) return not_a(ros1::kTfMessage);
-        for (const StampedTransform& t : ros1::read_transforms(r)) {
-          if (t.child != s_.reference_frame) continue;
-          ReferencePose pose;
-          pose.stamp = t.stamp;
-          pose.T_world_imu = t.T_parent_child * child_to_imu(t.child);
-          if (Status s = push_reference(pose, where); !s) return s;
-        }
+        events_.add_reference_transforms(ros1::read_transforms(r), where);
         return Status::ok();
       }
       const bool odometry = c.type == kOdometry;
       if (!is_a(c, odometry ? ros1::kOdometry : ros1::kPoseStamped))
         return not_a(odometry ? ros1::kOdometry : ros1::kPoseStamped);
       std::string child;
-      ReferencePose ref = ros1::read_reference(r, odometry, &child);
-      if (odometry) ref.T_world_imu = ref.T_world_imu * child_to_imu(child);
-      return push_reference(ref, where);
+      const ReferencePose ref = ros1::read_reference(r, odometry, &child);
+      events_.add_reference(ref, child, where);
     }
     return Status::ok();
-  }
-
-  Status push_reference(const ReferencePose& ref, const std::string& where) {
-    if (!ref.T_world_imu.matrix().allFinite()) {
-      if (dropped_poses_++ == 0) spdlog::warn("{}: non-finite reference pose dropped (and any more, counted)", where);
-      return Status::ok();
-    }
-    if (!events_.push(ref)) warn_late(where, ref.stamp);
-    return Status::ok();
-  }
-
-  Isometry3 child_to_imu(const std::string& child) {
-    return tether::child_to_imu(static_tf_, child, imu_frame_, s_.path, s_.tf_static_topic, warned_reference_frame_);
-  }
-
-  void warn_late(const std::string& where, double stamp) {
-    if (events_.late() == 1)
-      spdlog::warn(
-          "{}: stamped {:.6f} s, more than reorder_window {:.2f} s before what was already emitted: dropped "
-          "(and any more, counted)",
-          where, stamp, s_.reorder_window);
   }
 
   RosbagSettings s_;
-  StampOrderedEvents events_{0.5};
+  RecordedEvents events_;
   SourceInfo info_;
   ros1::BagReader bag_;
   ros1::BagReader::Query query_;  ///< the messages next() reads
   PackedCloud packed_;            ///< the cloud being decoded (its fields keep their capacity)
-  double acc_scale_ = 1.0;
   std::size_t message_index_ = 0;
-  std::size_t dropped_points_ = 0, dropped_imu_ = 0, dropped_poses_ = 0;
-  StaticTransforms static_tf_;  ///< the bag's /tf_static
-  std::string imu_frame_;       ///< the IMU samples' frame_id
-  bool warned_reference_frame_ = false;
 };
 
 }  // namespace

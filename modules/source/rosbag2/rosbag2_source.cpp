@@ -14,6 +14,7 @@
 #include <tether/config.hpp>
 #include <tether/log.hpp>
 #include <tether/point_fields.hpp>
+#include <tether/recorded_events.hpp>
 #include <tether/recorded_topics.hpp>
 #include <tether/settings_table.hpp>
 #include <tether/source.hpp>
@@ -63,7 +64,6 @@ class Rosbag2Source : public Source {
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     try {
-      events_ = StampOrderedEvents(s_.reorder_window);
       if (Status s = list_files(s_.path, files_); !s) return s;
     } catch (const ConfigError& e) {  // metadata.yaml
       return Status::error(Status::Code::kParseError, e.what());
@@ -93,14 +93,7 @@ class Rosbag2Source : public Source {
   Status next(Event& event) override {
     if (Status s = fill(); !s) return s;
     if (events_.pop(event)) return Status::ok();
-    if (events_.late() > 0)
-      spdlog::warn("{}: dropped {} messages whose header stamps came more than reorder_window {:.2f} s late", s_.path,
-                   events_.late(), s_.reorder_window);
-    if (dropped_points_ > 0)
-      spdlog::warn("{}: dropped {} points with non-finite or out-of-range values in all", s_.path, dropped_points_);
-    if (dropped_imu_ > 0) spdlog::warn("{}: dropped {} non-finite IMU samples in all", s_.path, dropped_imu_);
-    if (dropped_poses_ > 0) spdlog::warn("{}: dropped {} non-finite reference poses in all", s_.path, dropped_poses_);
-    return Status::error(Status::Code::kEndOfStream, "end of bag");
+    return events_.end();
   }
 
  private:
@@ -161,6 +154,7 @@ class Rosbag2Source : public Source {
     if (!s_.imu_topic.empty()) wanted_.push_back(s_.imu_topic);
     if (!s_.reference_topic.empty()) wanted_.push_back(s_.reference_topic);
     storage_->select(wanted_);
+    events_ = RecordedEvents(s_, s_.path);  // with the topics chosen
     if (Status s = read_bag_start(); !s) return s;
     info_.description = "rosbag2 " + s_.path + " (" + std::to_string(files_.size()) + " file" + (files_.size() > 1 ? "s" : "") +
                         ", scans on " + s_.points_topic + (s_.imu_topic.empty() ? ", no IMU" : ", IMU on " + s_.imu_topic) +
@@ -211,59 +205,20 @@ class Rosbag2Source : public Source {
     if (m.topic == s_.points_topic) {
       PackedCloud packed;
       ros2::read_point_cloud(r, packed);
-      auto cloud = std::make_shared<PointCloud>();
-      PointTimeOptions time;
-      time.field = s_.point_time;
-      time.stamp_at = s_.stamp_at;
-      if (Status s = decode_packed_cloud(packed, time, where, *cloud, dropped_points_); !s) return s;
-      Scan scan;
-      scan.cloud = cloud;
-      if (!events_.push(std::move(scan))) warn_late(where, packed.stamp);
-    } else if (m.topic == s_.imu_topic) {
-      ImuSample sample = ros2::read_imu(r);
-      if (!sample.acc.allFinite() || !sample.gyro.allFinite()) {  // one bad sample: a driver's glitch
-        if (dropped_imu_++ == 0) spdlog::warn("{}: non-finite IMU sample dropped (and any more, counted)", where);
-        return Status::ok();
-      }
-      sample.acc *= acc_scale_;
-      if (!events_.push(sample)) warn_late(where, sample.stamp);
+      return events_.add_cloud(packed, where);
+    }
+    if (m.topic == s_.imu_topic) {
+      events_.add_imu(ros2::read_imu(r), where);
     } else if (m.topic == s_.reference_topic) {
       if (m.type == kTfMessage) {
-        for (const StampedTransform& t : ros2::read_transforms(r)) {
-          if (t.child != s_.reference_frame) continue;
-          ReferencePose ref;
-          ref.stamp = t.stamp;
-          ref.T_world_imu = t.T_parent_child * child_to_imu(t.child);
-          push_reference(ref, where);
-        }
+        events_.add_reference_transforms(ros2::read_transforms(r), where);
         return Status::ok();
       }
       std::string child;
-      ReferencePose ref = ros2::read_reference(r, m.type == kOdometry, &child);
-      ref.T_world_imu = ref.T_world_imu * child_to_imu(child);
-      push_reference(ref, where);
+      const ReferencePose ref = ros2::read_reference(r, m.type == kOdometry, &child);
+      events_.add_reference(ref, child, where);
     }
     return Status::ok();
-  }
-
-  void push_reference(const ReferencePose& ref, const std::string& where) {
-    if (!ref.T_world_imu.matrix().allFinite()) {
-      if (dropped_poses_++ == 0) spdlog::warn("{}: non-finite reference pose dropped (and any more, counted)", where);
-      return;
-    }
-    if (!events_.push(ref)) warn_late(where, ref.stamp);
-  }
-
-  Isometry3 child_to_imu(const std::string& child) {
-    return tether::child_to_imu(static_tf_, child, imu_frame_, s_.path, s_.tf_static_topic, warned_reference_frame_);
-  }
-
-  void warn_late(const std::string& where, double stamp) {
-    if (events_.late() == 1)
-      spdlog::warn(
-          "{}: stamped {:.6f} s, more than reorder_window {:.2f} s before what was already emitted: dropped "
-          "(and any more, counted)",
-          where, stamp, s_.reorder_window);
   }
 
   /// What the start of a bag tells before its events are read.
@@ -327,25 +282,13 @@ class Rosbag2Source : public Source {
 
   // A driver in g reads about 1 at rest, one in m/s^2 about 9.8; the extrinsic from /tf_static.
   Status read_bag_start() {
-    acc_scale_ = s_.acc_unit == "g" ? kStandardGravity : 1.0;
     BagStart start;
     if (Status s = read_start(files_[0], storage_->topics(), s_.points_topic, s_.imu_topic, s_.tf_static_topic, start); !s)
       return s;
-    if (s_.acc_unit == "auto") acc_scale_ = accelerometer_scale(start.acc_norms);
-    if (s_.acc_unit == "auto" && acc_scale_ != 1.0)
-      spdlog::info("{}: {} reads about 1 at its start: accelerometer taken in g (acc_unit: m/s2 to override)", s_.path,
-                   s_.imu_topic);
-    static_tf_ = start.tf;
-    imu_frame_ = start.imu_frame;
-    if (!start.tf.empty() && !s_.imu_topic.empty()) {
-      if (const auto T = start.tf.lookup(start.imu_frame, start.lidar_frame)) {
-        info_.T_imu_lidar = *T;
-        spdlog::info("{}: extrinsic {} -> {} from {}", s_.path, start.imu_frame, start.lidar_frame, s_.tf_static_topic);
-      } else {
-        spdlog::warn("{}: {} does not connect the IMU's frame '{}' to the clouds' '{}'", s_.path, s_.tf_static_topic,
-                     start.imu_frame, start.lidar_frame);
-      }
-    }
+    events_.set_acc_scale(start.acc_norms);
+    const bool with_tf = !start.tf.empty();
+    events_.set_frames(std::move(start.tf), start.imu_frame);
+    if (with_tf && !s_.imu_topic.empty()) events_.take_extrinsic(start.lidar_frame, info_);
     return Status::ok();
   }
 
@@ -423,19 +366,15 @@ class Rosbag2Source : public Source {
   }
 
   Rosbag2Settings s_;
-  StampOrderedEvents events_{0.5};
+  RecordedEvents events_;
   SourceInfo info_;
   std::vector<std::string> files_;
   std::size_t file_ = 0;
   std::unique_ptr<ros2::StorageReader> storage_;
   std::vector<std::string> wanted_;
   bool exhausted_ = false;
-  double acc_scale_ = 1.0;
   double first_time_ = std::numeric_limits<double>::quiet_NaN();
-  std::size_t message_index_ = 0, dropped_points_ = 0, dropped_imu_ = 0, dropped_poses_ = 0;
-  StaticTransforms static_tf_;  ///< what /tf_static says at the bag's start
-  std::string imu_frame_;       ///< the IMU samples' frame_id
-  bool warned_reference_frame_ = false;
+  std::size_t message_index_ = 0;
 };
 
 }  // namespace
