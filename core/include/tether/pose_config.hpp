@@ -3,8 +3,10 @@
 #pragma once
 
 #include <tether/config.hpp>
+#include <tether/status.hpp>
 #include <tether/types.hpp>
 
+#include <string>
 #include <vector>
 
 namespace tether {
@@ -18,5 +20,9 @@ Isometry3 pose_from_config(const Config& node);
 
 /// The same, from numbers already read; `where` is what the error names.
 Isometry3 pose_from_numbers(const std::vector<double>& values, const SourceLocation& where);
+
+/// A module's pose parameter, read by its SettingsTable into `values`: `out` gets the pose, or the
+/// error names `key`'s place in `params` (kInvalidArgument).
+Status pose_parameter(const Config& params, const std::string& key, const std::vector<double>& values, Isometry3& out);
 
 }  // namespace tether

@@ -21,11 +21,20 @@ Isometry3 pose_from_numbers(const std::vector<double>& v, const SourceLocation& 
                   Eigen::AngleAxisd(v[3], Vector3::UnitX()))
                      .toRotationMatrix();
   } else {
-    throw ConfigError(where, "expected 6 ([x y z roll pitch yaw]) or 7 ([x y z qx qy qz qw]) numbers, got " +
-                                           std::to_string(v.size()));
+    throw ConfigError(where,
+                      "expected 6 ([x y z roll pitch yaw]) or 7 ([x y z qx qy qz qw]) numbers, got " + std::to_string(v.size()));
   }
   T.translation() = Vector3(v[0], v[1], v[2]);
   return T;
+}
+
+Status pose_parameter(const Config& params, const std::string& key, const std::vector<double>& values, Isometry3& out) {
+  try {
+    out = pose_from_numbers(values, params[key].location());
+    return Status::ok();
+  } catch (const ConfigError& e) {
+    return Status::error(Status::Code::kInvalidArgument, e.what());
+  }
 }
 
 }  // namespace tether

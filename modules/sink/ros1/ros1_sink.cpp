@@ -69,11 +69,7 @@ class Ros1Sink : public Sink {
 
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
-    try {
-      T_imu_base_ = pose_from_numbers(s_.base_in_imu, params["base_in_imu"].location());
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = pose_parameter(params, "base_in_imu", s_.base_in_imu, T_imu_base_); !s) return s;
     if (Status s = ros1::init_ros(s_.node_name); !s) return s;
     nh_ = std::make_unique<ros::NodeHandle>();
     if (!s_.odometry_topic.empty()) odometry_ = nh_->advertise<nav_msgs::Odometry>(s_.odometry_topic, 10);

@@ -92,11 +92,7 @@ class Ros2Sink : public Sink {
 
   Status configure(const Config& params, const ModuleContext&) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
-    try {
-      T_imu_base_ = pose_from_numbers(s_.base_in_imu, params["base_in_imu"].location());
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = pose_parameter(params, "base_in_imu", s_.base_in_imu, T_imu_base_); !s) return s;
     const auto invalid = [&](const std::string& key, const std::string& why) {
       return Status::error(Status::Code::kInvalidArgument, params[key].location().to_string() + ": " + why);
     };

@@ -84,11 +84,7 @@ class Ros1Source : public Source {
   Status configure(const Config& params, const ModuleContext& context) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     LiveQueueOptions options;
-    try {
-      options.T_imu_base = pose_from_numbers(s_.base_in_imu, params["base_in_imu"].location());
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = pose_parameter(params, "base_in_imu", s_.base_in_imu, options.T_imu_base); !s) return s;
     if (Status s = ros1::init_ros(s_.node_name); !s) return s;
     info_.description = "ros1 " + ros::master::getURI() + " (scans on " + s_.points_topic +
                         (s_.has_imu() ? ", IMU on " + s_.imu_topic : ", no IMU") + ")";

@@ -68,11 +68,7 @@ class Ros2Source : public Source {
   Status configure(const Config& params, const ModuleContext& context) override {
     if (Status s = settings_table().read(params, s_); !s) return s;
     LiveQueueOptions options;
-    try {
-      options.T_imu_base = pose_from_numbers(s_.base_in_imu, params["base_in_imu"].location());
-    } catch (const ConfigError& e) {
-      return Status::error(Status::Code::kInvalidArgument, e.what());
-    }
+    if (Status s = pose_parameter(params, "base_in_imu", s_.base_in_imu, options.T_imu_base); !s) return s;
     const auto invalid = [&](const std::string& key, const std::string& why) {
       return Status::error(Status::Code::kInvalidArgument, params[key].location().to_string() + ": " + why);
     };
