@@ -84,10 +84,10 @@ std::string RunSummary::to_json() const {
                        {"time_corrupted_s", time_corrupted}};
   }
   j["estimator_stats"] = {{"backend_evaluations", backend_evaluations}, {"marginalized_frames", marginalized_frames}};
-  if (init_attempts > 0) {
-    j["global_initialization"] = {{"attempts", init_attempts},     {"verified", init_verified},     {"stamp", init_stamp},
-                                  {"compute_ms", init_compute_ms}, {"gravity_ms", init_gravity_ms}, {"search_ms", init_search_ms},
-                                  {"refine_ms", init_refine_ms}};
+  if (init.attempts > 0) {
+    j["global_initialization"] = {{"attempts", init.attempts},     {"verified", init.verified},     {"stamp", init.stamp},
+                                  {"compute_ms", init.compute_ms}, {"gravity_ms", init.gravity_ms}, {"search_ms", init.search_ms},
+                                  {"refine_ms", init.refine_ms}};
   }
   if (relocalization_attempts > 0) {
     j["relocalization"] = {
@@ -188,13 +188,7 @@ class RunRecorder {
     summary.dropped_frames = session.dropped_frames;
     summary.points_out = session.points_out;
     summary.imu_samples = session.imu_samples;
-    summary.init_attempts = session.init_attempts;
-    summary.init_verified = session.init_verified;
-    summary.init_stamp = session.init_stamp;
-    summary.init_compute_ms = session.init_compute_ms;
-    summary.init_gravity_ms = session.init_gravity_ms;
-    summary.init_search_ms = session.init_search_ms;
-    summary.init_refine_ms = session.init_refine_ms;
+    summary.init = session.init;
     summary.relocalization_attempts = session.relocalization_attempts;
     summary.resets = session.resets;
     summary.reset_stamps = session.reset_stamps;

@@ -40,13 +40,13 @@ TEST(GlobalInitialization, StartsTrackingWithNoInitialPose) {
   const std::string out = temp_dir("outdoor");
   auto summary = run_yaml(outdoor_pipeline(""), out);
   ASSERT_TRUE(summary) << summary.status().message();
-  EXPECT_TRUE(summary->init_verified);
-  EXPECT_GE(summary->init_attempts, 1u);
-  EXPECT_LE(summary->init_stamp, 3.5);  // the first attempt (after the 2 s window) or the next
+  EXPECT_TRUE(summary->init.verified);
+  EXPECT_GE(summary->init.attempts, 1u);
+  EXPECT_LE(summary->init.stamp, 3.5);  // the first attempt (after the 2 s window) or the next
   ASSERT_TRUE(summary->evaluated);
   std::printf(
       "global start at %.1f s after %zu attempt(s): gravity %.0f ms, search %.0f ms, refinement %.0f ms; ATE %.3f m (max %.3f)\n",
-      summary->init_stamp, summary->init_attempts, summary->init_gravity_ms, summary->init_search_ms, summary->init_refine_ms,
+      summary->init.stamp, summary->init.attempts, summary->init.gravity_ms, summary->init.search_ms, summary->init.refine_ms,
       summary->ate_rmse, summary->ate_max);
   EXPECT_LT(summary->ate_max, 0.5);  // every tracked pose, the first included, within 0.5 m of the truth
   EXPECT_EQ(summary->corruptions, 0u);
@@ -60,7 +60,7 @@ TEST(GlobalInitialization, OdometryModeStartsInTheMapFrame) {
   const std::string out = temp_dir("odometry");
   auto summary = run_yaml(outdoor_pipeline("", "odometry"), out);
   ASSERT_TRUE(summary) << summary.status().message();
-  EXPECT_TRUE(summary->init_verified);
+  EXPECT_TRUE(summary->init.verified);
   ASSERT_TRUE(summary->evaluated);
   EXPECT_LT(summary->ate_max, 0.5);
   EXPECT_EQ(summary->status_counts["tracking_on_map"], 0u);  // no map factors: never "on map"
@@ -84,12 +84,12 @@ init: { gravity_window: 10.0, scan_span: 10.0, surface_distance: 0.03 }
 )";
   auto summary = run_yaml(pipeline, out);
   ASSERT_TRUE(summary) << summary.status().message();
-  EXPECT_TRUE(summary->init_verified);
-  EXPECT_LE(summary->init_stamp, 11.05);  // the first attempt (after the 10 s window) or the next
+  EXPECT_TRUE(summary->init.verified);
+  EXPECT_LE(summary->init.stamp, 11.05);  // the first attempt (after the 10 s window) or the next
   ASSERT_TRUE(summary->evaluated);
   std::printf(
       "indoor global start at %.1f s after %zu attempt(s): gravity %.0f ms, search %.0f ms, refinement %.0f ms; ATE max %.3f m\n",
-      summary->init_stamp, summary->init_attempts, summary->init_gravity_ms, summary->init_search_ms, summary->init_refine_ms,
+      summary->init.stamp, summary->init.attempts, summary->init.gravity_ms, summary->init.search_ms, summary->init.refine_ms,
       summary->ate_max);
   EXPECT_LT(summary->ate_max, 0.5);
   EXPECT_EQ(summary->corruptions, 0u);
@@ -113,8 +113,8 @@ TEST(GlobalInitialization, RefusesAMapOfAnotherPlace) {
   const std::string out = temp_dir("wrong_map");
   auto summary = run_yaml(outdoor_pipeline("map: { path: " + map + " }\n") + "", out);
   ASSERT_TRUE(summary) << summary.status().message();
-  EXPECT_FALSE(summary->init_verified);
-  EXPECT_GE(summary->init_attempts, 1u);
+  EXPECT_FALSE(summary->init.verified);
+  EXPECT_GE(summary->init.attempts, 1u);
   EXPECT_EQ(summary->status_counts["initializing"], summary->frames);  // no pose was ever reported
   std::filesystem::remove_all(out);
   std::filesystem::remove_all(maps);

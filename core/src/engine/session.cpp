@@ -244,19 +244,19 @@ class LocalizationSession::Impl {
     const std::optional<InitialState> state = global_init->add_frame(cloud);
     if (global_init->attempts() == attempts) return;
     const GlobalInitAttempt& a = global_init->last_attempt();
-    stats.init_attempts = global_init->attempts();
-    stats.init_compute_ms += a.gravity_ms + a.search_ms + a.refine_ms;
+    stats.init.attempts = global_init->attempts();
+    stats.init.compute_ms += a.gravity_ms + a.search_ms + a.refine_ms;
     if (!state) {
       spdlog::warn("global initialization at {:.2f} s (attempt {}) failed: {}; retrying", a.stamp, global_init->attempts(),
                    a.status.message());
       log_hypotheses(a);
       return;
     }
-    stats.init_verified = true;
-    stats.init_stamp = a.stamp;
-    stats.init_gravity_ms = a.gravity_ms;
-    stats.init_search_ms = a.search_ms;
-    stats.init_refine_ms = a.refine_ms;
+    stats.init.verified = true;
+    stats.init.stamp = a.stamp;
+    stats.init.gravity_ms = a.gravity_ms;
+    stats.init.search_ms = a.search_ms;
+    stats.init.refine_ms = a.refine_ms;
     log_global_start(a, global_init->attempts(), *state);
     estimator->set_initial_state(*state);
   }

@@ -4,6 +4,7 @@
 
 #include <tether/config.hpp>
 #include <tether/engine/eval.hpp>
+#include <tether/engine/global_init_stats.hpp>
 #include <tether/engine/host.hpp>
 #include <tether/params.hpp>
 #include <tether/status.hpp>
@@ -99,11 +100,7 @@ struct RunSummary {
   std::size_t backend_evaluations = 0;
   std::size_t marginalized_frames = 0;
   // Global initialization (no init.pose): attempts, and the time it took.
-  std::size_t init_attempts = 0;
-  bool init_verified = false;
-  double init_stamp = 0.0;       ///< [s] data time of the frame tracking started from
-  double init_compute_ms = 0.0;  ///< gravity + search + refinement of every attempt, summed
-  double init_gravity_ms = 0.0, init_search_ms = 0.0, init_refine_ms = 0.0;  ///< of the attempt that verified
+  GlobalInitStats init;
   // Re-localization after `lost` (init.relocalize).
   std::size_t relocalization_attempts = 0;
   std::size_t relocalizations = 0;  ///< attempts that verified (the estimator restarted there)
@@ -118,7 +115,7 @@ struct RunSummary {
   bool integrity_evaluated = false;
   IntegrityReport integrity;
   ConsistencyReport consistency;  ///< the covariances against the errors (evaluated with the integrity)
-  std::string plot_path;  ///< the evaluation plot, when written
+  std::string plot_path;          ///< the evaluation plot, when written
 
   std::string to_json() const;
 };

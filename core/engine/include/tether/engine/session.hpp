@@ -19,9 +19,10 @@
 #include <tether/engine/estimator/estimator.hpp>
 #include <tether/engine/estimator/global_init.hpp>
 #include <tether/engine/estimator/map_footprint.hpp>
+#include <tether/engine/global_init_stats.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/factor_plugin.hpp>
 #include <tether/global_localizer.hpp>
-#include <tether/engine/host.hpp>
 #include <tether/preprocessor.hpp>
 #include <tether/registration.hpp>
 #include <tether/source.hpp>
@@ -125,11 +126,7 @@ struct SessionStats {
   std::size_t points_out = 0;      ///< points after preprocessing, all frames
   std::size_t imu_samples = 0;
   // Global initialization (Start::kGlobal).
-  std::size_t init_attempts = 0;
-  bool init_verified = false;
-  double init_stamp = 0.0;       ///< [s] data time of the frame tracking started from
-  double init_compute_ms = 0.0;  ///< gravity + search + refinement of every attempt, summed
-  double init_gravity_ms = 0.0, init_search_ms = 0.0, init_refine_ms = 0.0;  ///< of the attempt that verified
+  GlobalInitStats init;
   // Re-localization.
   std::size_t relocalization_attempts = 0;
   struct Relocalization {
