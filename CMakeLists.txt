@@ -8,6 +8,7 @@ endif()
 
 option(TETHER_WERROR "Treat compiler warnings as errors (CI)" OFF)
 option(TETHER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TETHER_TSAN "Build with ThreadSanitizer (clang-14 and libomp, whose OpenMP synchronisation Archer shows it: tools/test.sh --tsan)" OFF)
 option(TETHER_BUILD_TESTS "Build the tests" ON)
 option(TETHER_BUILD_BENCHMARKS "Build the benchmarks" ON)
 option(TETHER_CCACHE "Compile through ccache when it is installed" ON)
@@ -42,6 +43,10 @@ set(TETHER_MODULE_BUILD_DIR "${PROJECT_BINARY_DIR}/${TETHER_MODULE_INSTALL_DIR}"
 # Installed binaries, and the libraries from lib/ itself, find libtether_sdk, libtether_factor_sdk
 # and libtether_core through $ORIGIN/../lib; build-tree ones by their build rpath.
 set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+
+if(TETHER_TSAN AND TETHER_SANITIZE)
+  message(FATAL_ERROR "TETHER_TSAN and TETHER_SANITIZE exclude each other (ThreadSanitizer cannot run with AddressSanitizer)")
+endif()
 
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/tools/cmake")
 include(TetherCompileOptions)

@@ -4,6 +4,8 @@
 #   tools/test.sh             Release build in build/
 #   tools/test.sh --sanitize  AddressSanitizer + UndefinedBehaviorSanitizer build in build-asan/: the
 #                             unit tests and a chosen set of integration tests
+#   tools/test.sh --tsan      ThreadSanitizer build in build-tsan/ (clang-14, libomp with Archer for
+#                             the OpenMP regions): the tests of the multi-threaded code only
 # Labels (tests/CMakeLists.txt): `ctest --test-dir build -L unit` is the fast suite.
 # TETHER_WERROR=ON makes warnings errors (CI).
 set -euo pipefail
@@ -26,6 +28,34 @@ if [ "${1:-}" = "--sanitize" ]; then
   export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:${ASAN_OPTIONS:-}"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
   export LSAN_OPTIONS="suppressions=$PWD/tools/sanitizers/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
+fi
+
+if [ "${1:-}" = "--tsan" ]; then
+  # ThreadSanitizer sees a race only in instrumented code, and GCC's libgomp synchronises its
+  # threads where it cannot see: this pass is built with clang and LLVM's libomp, whose Archer
+  # tool (OMP_TOOL_LIBRARIES) tells ThreadSanitizer the OpenMP barriers, so the regions are
+  # checked with their threads. tools/sanitizers/tsan.supp: third-party code only.
+  dir=build-tsan
+  options=(-DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo
+    "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1 -DNDEBUG" -DTETHER_TSAN=ON -DTETHER_BUILD_BENCHMARKS=OFF
+    "-DTETHER_WERROR=${TETHER_WERROR:-OFF}")
+  export TSAN_OPTIONS="suppressions=$PWD/tools/sanitizers/tsan.supp:halt_on_error=1:second_deadlock_stack=1:${TSAN_OPTIONS:-}"
+  export OMP_TOOL_LIBRARIES=/usr/lib/llvm-14/lib/libarcher.so
+  # OpenMP regions with more threads than this machine's two cores: more interleavings.
+  export OMP_NUM_THREADS="${OMP_NUM_THREADS:-4}"
+  cmake -S . -B "$dir" "${options[@]}"
+  # The threaded code and its tests only (a whole ThreadSanitizer tree is an hour on two cores):
+  # the WebSocket server's poll thread and queues (sink/foxglove), the OpenMP regions of
+  # registration (vgicp, ndt), deskew, the simulator and the global localizers, and the
+  # session with its estimator threads.
+  targets=(foxglove_test tether_sink_foxglove registration_internals_test tether_registration_vgicp tether_registration_ndt
+    tether_source_sim tether_source_dataset tether_sink_trajectory tether_sink_jsonl tether_preprocess_voxel_grid
+    tether_preprocess_crop tether_preprocess_deskew tether_global_bbs2d tether_global_bbs4d tether_cli
+    global_bad_input_test deskew_test session_live_faults_test)
+  cmake --build "$dir" -j2 --target "${targets[@]}"
+  chosen='^(WebSocket|Foxglove|RegistrationInternals|GlobalBadInput|Deskew|SessionLiveFaults)'
+  ctest --test-dir "$dir" --output-on-failure -j2 -R "$chosen"
+  exit 0
 fi
 
 cmake -S . -B "$dir" "${options[@]}"

@@ -37,6 +37,6 @@ tether_add_test(global_cache_test
   LABELS unit)
 target_include_directories(global_cache_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
 add_dependencies(global_cache_test ${global_modules})
-if(TETHER_SANITIZE)
+if(TETHER_SANITIZE OR TETHER_TSAN)
   target_compile_definitions(global_accuracy_test PRIVATE TETHER_GLOBAL_QUICK)
 endif()

@@ -8,7 +8,7 @@ tether_add_test(registration_conformance_test
   LABELS unit data
   TIMEOUT 900)
 add_dependencies(registration_conformance_test tether_registration_vgicp tether_registration_ndt)
-if(TETHER_SANITIZE)
+if(TETHER_SANITIZE OR TETHER_TSAN)
   target_compile_definitions(registration_conformance_test PRIVATE TETHER_REGISTRATION_QUICK)
 endif()
 

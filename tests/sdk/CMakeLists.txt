@@ -65,7 +65,7 @@ add_test(NAME sdk.factor_headers COMMAND factor_sdk_headers_test)
 add_test(NAME sdk.includes_stay_apart
   COMMAND "${CMAKE_COMMAND}" -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -P "${CMAKE_CURRENT_SOURCE_DIR}/check_includes.cmake")
 set(check_undefined ON)
-if(TETHER_SANITIZE)
+if(TETHER_SANITIZE OR TETHER_TSAN)
   set(check_undefined OFF)  # instrumented modules leave the sanitizer runtime to the executable
 endif()
 add_test(NAME sdk.modules_link_no_engine
