@@ -14,8 +14,10 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -215,19 +217,28 @@ class RunRecorder {
     if (!reference_.empty()) {
       // The source's reference next to the estimate, for `tether eval reference.tum trajectory.tum --plot`.
       const std::string path = (std::filesystem::path(options.output_dir) / "reference.tum").string();
+      errno = 0;
       std::ofstream ref_out(path);
       for (const ReferencePose& p : reference_) ref_out << format_tum(p.stamp, p.T_world_imu) << "\n";
-      if (!ref_out) spdlog::warn("{}: cannot write the reference trajectory", path);
+      ref_out.close();
+      if (!ref_out) output_errors_.push_back(path + ": cannot write the reference trajectory" + errno_text());
     }
     if (!reference_.empty() && !estimate_.empty()) evaluate(info, map, options);
     const std::string summary_path = (std::filesystem::path(options.output_dir) / "summary.json").string();
+    errno = 0;
     std::ofstream out(summary_path);
     out << summary.to_json() << "\n";
-    if (!out) spdlog::error("{}: cannot write the summary", summary_path);
+    out.close();
+    if (!out) output_errors_.push_back(summary_path + ": cannot write the summary" + errno_text());
     return summary;
   }
 
+  /// The files finish() could not write (a full disk, a read-only folder), one message each.
+  const std::vector<std::string>& output_errors() const { return output_errors_; }
+
  private:
+  static std::string errno_text() { return errno != 0 ? std::string(" (") + std::strerror(errno) + ")" : std::string(); }
+
   void evaluate(const SourceInfo& info, const MapForPlot& map, const RunOptions& options) {
     RunSummary& summary = summary_;
     EvalSettings eval;
@@ -300,6 +311,7 @@ class RunRecorder {
   }
 
   RunSummary summary_;
+  std::vector<std::string> output_errors_;
   std::vector<double> preprocess_times_, optimize_times_, total_times_;
   std::map<std::string, std::vector<double>> stage_times_;
   std::vector<ReferencePose> reference_, estimate_;
@@ -344,6 +356,9 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     const bool with_estimator = session.estimator_settings() != nullptr;
     RunRecorder recorder(options.output_dir);
     std::vector<bool> sink_ok(sinks.size(), true);
+    // What went wrong with the outputs: the run goes on (the other sinks still get every frame)
+    // and fails at its end, so that an incomplete output never passes for a complete one.
+    std::vector<std::string> output_errors;
     const auto deliver = [&](const std::vector<SessionFrame>& frames) {
       for (const SessionFrame& f : frames) {
         recorder.frame(f, with_estimator);
@@ -352,6 +367,7 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
           if (Status s = sinks[k].second->write(f.output); !s) {
             spdlog::error("sink '{}': {}; it gets no more frames", sinks[k].first, s.message());
             sink_ok[k] = false;
+            output_errors.push_back("sink '" + sinks[k].first + "': " + s.message());
           }
         }
       }
@@ -397,12 +413,21 @@ Result<RunSummary> run_pipeline(const Config& pipeline, const ModuleHost& host, 
     if (options.stop != nullptr && options.stop->load())
       spdlog::warn("stopped by a signal after {} frames", session.status().frames);
     for (auto& [name, sink] : sinks) {
-      if (Status s = sink->finish(); !s) spdlog::error("sink '{}': {}", name, s.message());
+      if (Status s = sink->finish(); !s) {
+        spdlog::error("sink '{}': {}", name, s.message());
+        output_errors.push_back("sink '" + name + "': " + s.message());
+      }
     }
     const double wall_time = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
     const std::string estimator = session.estimator_settings() ? to_string(session.estimator_settings()->mode) : "none";
     RunSummary summary = recorder.finish(session.stats(), estimator, wall_time, info, plot_map, options);
     if (!stop_status) return stop_status;
+    output_errors.insert(output_errors.end(), recorder.output_errors().begin(), recorder.output_errors().end());
+    if (!output_errors.empty()) {
+      std::string message = "the run's output is incomplete: " + output_errors.front();
+      for (std::size_t i = 1; i < output_errors.size(); ++i) message += "; " + output_errors[i];
+      return Status::error(Status::Code::kIoError, message);
+    }
     return summary;
   } catch (const ConfigError& e) {
     return Status::error(Status::Code::kInvalidArgument, e.what());

@@ -7,6 +7,7 @@
 #include <tether/io.hpp>
 #include <tether/line_file.hpp>
 #include <tether/sink.hpp>
+#include <tether/source.hpp>
 
 #include <sys/resource.h>
 #include <sys/stat.h>
@@ -16,6 +17,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <sstream>
 #include <string>
 
 #if defined(__SANITIZE_ADDRESS__)
@@ -196,6 +198,127 @@ TEST(FileSizeLimit, ALineFileCutsAPartLineBack) {
   std::ifstream in(path, std::ios::binary);
   const std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   EXPECT_EQ(content, "line 0 ####\nline 1 ####\n");  // the third line's first byte is gone again
+}
+
+// A dataset written until the file-size limit: a scan too large for it is an error naming its
+// PCD, which is removed again; the text files stop at their last whole line. The dataset source
+// reads the folder back, every event written before the errors included.
+TEST(FileSizeLimit, ADatasetStopsAtWholeLinesAndWholeScans) {
+  TempDir dir;
+  const std::string data = dir.file("dataset");
+  constexpr rlim_t kLimit = 20000;
+  const std::string result = in_child([&] {
+    std::signal(SIGXFSZ, SIG_IGN);
+    const rlimit limit{kLimit, kLimit};
+    if (::setrlimit(RLIMIT_FSIZE, &limit) != 0) return std::string("setrlimit failed");
+    DatasetWriter writer;
+    if (Status s = writer.open(data, DatasetMetadata{}); !s) return "open: " + s.message();
+    std::string messages;
+    for (int k = 0; k < 1000; ++k) {
+      const double t = 0.1 * k;
+      for (int i = 0; i < 10; ++i) {
+        ImuSample imu;
+        imu.stamp = t + 0.01 * i;
+        imu.acc = Vector3(0.1 * i, 0.0, 9.81);
+        if (Status s = writer.write(imu); !s) return messages + "imu " + std::to_string(writer.num_imu()) + "\n" + s.message();
+      }
+      auto cloud = std::make_shared<PointCloud>();
+      cloud->stamp = t + 0.095;
+      // Scan 3 takes 2000 points (24 kB: over the limit), the others 100.
+      for (int i = 0; i < (k == 3 ? 2000 : 100); ++i) cloud->points.emplace_back(1.0f + 0.01f * i, 2.0f, 0.5f);
+      Scan scan;
+      scan.cloud = cloud;
+      if (Status s = writer.write(Event(scan)); !s) {
+        const bool left = std::filesystem::exists(data + "/scans/000003.pcd");
+        messages += "scan " + std::to_string(writer.num_scans()) + (left ? " left" : " removed") + "\n" + s.message() + "\n";
+      }
+      ReferencePose pose;
+      pose.stamp = t + 0.095;
+      pose.T_world_imu.translation() = Vector3(k, 0.0, 0.0);
+      if (Status s = writer.write(pose); !s) return messages + "pose " + std::to_string(writer.num_poses()) + "\n" + s.message();
+    }
+    return messages + "no error";
+  });
+  // The scan's error first, then the IMU file's (the largest text file) ends the writing.
+  std::istringstream lines(result);
+  std::string scan_head, scan_message, imu_head, imu_message;
+  std::getline(lines, scan_head);
+  std::getline(lines, scan_message);
+  std::getline(lines, imu_head);
+  std::getline(lines, imu_message);
+  EXPECT_EQ(scan_head, "scan 3 removed") << result;
+  EXPECT_NE(scan_message.find(data + "/scans/000003.pcd: write failed: File too large"), std::string::npos) << result;
+  ASSERT_EQ(imu_head.rfind("imu ", 0), 0u) << result;
+  EXPECT_NE(imu_message.find(data + "/imu.csv: write failed: File too large"), std::string::npos) << result;
+  const std::size_t imu_written = std::stoul(imu_head.substr(4));
+  EXPECT_GT(imu_written, 100u);
+  EXPECT_LE(std::filesystem::file_size(data + "/imu.csv"), kLimit);
+  // The next scan took scan 3's number.
+  std::size_t pcd_files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(data + "/scans")) pcd_files += entry.path().extension() == ".pcd";
+
+  // Read back: every IMU sample written, and one scan and pose per 10 of them but scan 3's.
+  auto source = make_configured<Source>("dataset", "path: " + data + "\n");
+  ASSERT_TRUE(source) << source.status().message();
+  std::size_t imus = 0, scans = 0, poses = 0;
+  double last_imu = -1.0;
+  for (Event event; (*source)->next(event).code() != Status::Code::kEndOfStream;) {
+    if (const auto* imu = std::get_if<ImuSample>(&event)) {
+      ++imus;
+      last_imu = imu->stamp;
+    }
+    if (std::holds_alternative<Scan>(event)) ++scans;
+    if (std::holds_alternative<ReferencePose>(event)) ++poses;
+  }
+  EXPECT_EQ(imus, imu_written);
+  EXPECT_NEAR(last_imu, 0.1 * static_cast<double>((imu_written - 1) / 10) + 0.01 * static_cast<double>((imu_written - 1) % 10),
+              1e-12);
+  const std::size_t rounds = imu_written / 10;  // the IMU error came in round `rounds`, before its scan
+  EXPECT_EQ(scans, rounds - 1);
+  EXPECT_EQ(pcd_files, scans);
+  EXPECT_EQ(poses, rounds);
+}
+
+// `tether run` with a sink on a full disk (/dev/full): the other sink gets every frame, and the
+// run ends with exit status 1 and the sink's file in the error.
+TEST(FullDisk, ARunWithASinkOnAFullDiskFailsAndTheOtherSinkIsComplete) {
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this system";
+  TempDir dir;
+  dir.write("pipeline.yaml",
+            "source: { module: sim, scenario: indoor_easy, duration: 1.0 }\n"
+            "preprocess:\n  - { module: voxel_grid, leaf: 0.1 }\n"
+            "registration: { module: vgicp, resolution: 0.25 }\n"
+            "estimator: { mode: tight, window: 2.0 }\n"
+            "init: { from_reference: true }\n"
+            "sinks:\n  - { module: trajectory, name: full, path: /dev/full }\n  - { module: trajectory, path: ok.tum }\n");
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(fds[0]);
+    ::dup2(fds[1], STDERR_FILENO);
+    ::dup2(fds[1], STDOUT_FILENO);
+    const std::string tether = std::string(TETHER_BINARY_DIR) + "/bin/tether";
+    ::execl(tether.c_str(), "tether", "run", dir.file("pipeline.yaml").c_str(), "--out", dir.file("out").c_str(), "--no-progress",
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  std::string output;
+  char buffer[4096];
+  for (ssize_t n; (n = ::read(fds[0], buffer, sizeof(buffer))) > 0;) output.append(buffer, static_cast<std::size_t>(n));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status)) << output;
+  EXPECT_EQ(WEXITSTATUS(status), 1) << output;
+  EXPECT_NE(output.find("the run's output is incomplete: sink 'full': /dev/full: write failed: No space left on device"),
+            std::string::npos)
+      << output;
+  auto poses = read_tum(dir.file("out/ok.tum"));
+  ASSERT_TRUE(poses) << poses.status().message();
+  EXPECT_GE(poses->size(), 5u) << output;  // 1 s of 10 Hz scans, from the first
+  EXPECT_TRUE(std::filesystem::exists(dir.file("out/summary.json")));
 }
 
 // A map too large for the memory the process may take (RLIMIT_AS): an error naming the file.

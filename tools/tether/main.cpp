@@ -10,6 +10,7 @@
 
 #include <filesystem>
 #include <iostream>
+#include <new>
 
 namespace tether::cli {
 
@@ -64,6 +65,11 @@ int main(int argc, char** argv) {
   if (!body) return kExitInvalid;
   try {
     return body();
+  } catch (const std::bad_alloc&) {
+    // Wherever the memory ran out (the readers name the file themselves when it is theirs).
+    std::cerr << "tether: out of memory: the data or the map need more than this process may take "
+                 "(ulimit -v, the cgroup's memory.max)\n";
+    return kExitFailure;
   } catch (const std::exception& e) {
     std::cerr << "tether: " << e.what() << "\n";
     return kExitFailure;

@@ -18,11 +18,11 @@
 // bit for bit when its rotation is in the image of that rebuild: tum_canonical() puts it there.
 #pragma once
 
+#include <tether/line_file.hpp>
 #include <tether/status.hpp>
 #include <tether/types.hpp>
 
 #include <cstdint>
-#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -57,6 +57,11 @@ struct DatasetMetadata {
 };
 
 /// Streams events into a dataset folder. Not thread-safe; one writer per folder.
+///
+/// The text files are written line by line with write(2) (tether/line_file.hpp): when the disk
+/// fills (or the file-size limit is reached), write() fails naming the file, and the folder holds
+/// whole lines and whole scans only, so it reads back up to the last event written (a scan is
+/// listed in stamps.txt only once its PCD is complete; a partly written PCD is removed).
 class DatasetWriter {
  public:
   DatasetWriter() = default;
@@ -92,9 +97,8 @@ class DatasetWriter {
 
  private:
   std::string dir_;
-  std::FILE* imu_ = nullptr;
-  std::FILE* gt_ = nullptr;
-  std::FILE* stamps_ = nullptr;
+  bool open_ = false;
+  LineFile imu_, gt_, stamps_;
   double last_stamp_ = -1e300;
   std::size_t num_scans_ = 0, num_points_ = 0, num_imu_ = 0, num_poses_ = 0, num_skipped_ = 0;
 };

@@ -46,13 +46,6 @@ Status write_text(const std::string& path, const std::string& text) {
   return Status::ok();
 }
 
-bool close_file(std::FILE*& f) {
-  if (f == nullptr) return true;
-  const bool ok = std::fclose(f) == 0;
-  f = nullptr;
-  return ok;
-}
-
 }  // namespace
 
 Eigen::Quaterniond tum_quaternion(const Eigen::Matrix3d& R) {
@@ -124,21 +117,21 @@ Status DatasetWriter::open(const std::string& dir, const DatasetMetadata& metada
   Status status = write_text((fs::path(dir) / "dataset.yaml").string(), yaml.str());
   if (!status) return status;
 
-  auto open_file = [&](const fs::path& path, std::FILE*& f, const char* header) -> Status {
-    errno = 0;
-    f = std::fopen(path.string().c_str(), "wb");
-    if (f == nullptr) return io_error(path.string(), "cannot open for writing");
-    if (header != nullptr && std::fputs(header, f) < 0) return io_error(path.string(), "write failed");
-    return Status::ok();
+  auto open_file = [&](const fs::path& path, LineFile& file, const char* header) -> Status {
+    auto opened = LineFile::create(path.string(), "");
+    if (!opened) return opened.status();
+    file = std::move(*opened);
+    return header != nullptr ? file.write_line(header) : Status::ok();
   };
-  if (!(status = open_file(fs::path(dir) / "imu.csv", imu_, "# stamp,ax,ay,az,gx,gy,gz\n"))) return status;
+  if (!(status = open_file(fs::path(dir) / "imu.csv", imu_, "# stamp,ax,ay,az,gx,gy,gz"))) return status;
   if (!(status = open_file(fs::path(dir) / "groundtruth.tum", gt_, nullptr))) return status;
   if (!(status = open_file(scans / "stamps.txt", stamps_, nullptr))) return status;
+  open_ = true;
   return Status::ok();
 }
 
 Status DatasetWriter::write(const Event& event) {
-  if (imu_ == nullptr) return Status::error(Status::Code::kInvalidArgument, "dataset writer: write() before open()");
+  if (!open_) return Status::error(Status::Code::kInvalidArgument, "dataset writer: write() before open()");
   const double stamp = stamp_of(event);
   if (!(stamp >= last_stamp_)) {
     return Status::error(Status::Code::kInvalidArgument,
@@ -147,8 +140,8 @@ Status DatasetWriter::write(const Event& event) {
   last_stamp_ = stamp;
   if (const auto* imu = std::get_if<ImuSample>(&event)) {
     const std::string line = g17(imu->stamp) + "," + g17(imu->acc.x()) + "," + g17(imu->acc.y()) + "," + g17(imu->acc.z()) + "," +
-                             g17(imu->gyro.x()) + "," + g17(imu->gyro.y()) + "," + g17(imu->gyro.z()) + "\n";
-    if (std::fputs(line.c_str(), imu_) < 0) return io_error(dir_ + "/imu.csv", "write failed");
+                             g17(imu->gyro.x()) + "," + g17(imu->gyro.y()) + "," + g17(imu->gyro.z());
+    if (Status status = imu_.write_line(line); !status) return status;
     ++num_imu_;
   } else if (const auto* scan = std::get_if<Scan>(&event)) {
     if (!scan->cloud) return Status::error(Status::Code::kInvalidArgument, dir_ + ": a scan without a cloud");
@@ -156,15 +149,19 @@ Status DatasetWriter::write(const Event& event) {
     char name[32];
     std::snprintf(name, sizeof(name), "%06zu.pcd", num_scans_);
     const std::string path = (fs::path(dir_) / "scans" / name).string();
+    // A scan counts once its PCD is whole and its stamp listed; a part of one is removed, so that
+    // the folder still reads back (stamps.txt and scans/ must agree) when the disk is full.
     Status status = write_pcd(path, *scan->cloud);
-    if (!status) return status;
-    const std::string line = g17(scan->cloud->stamp) + "\n";
-    if (std::fputs(line.c_str(), stamps_) < 0) return io_error(dir_ + "/scans/stamps.txt", "write failed");
+    if (status) status = stamps_.write_line(g17(scan->cloud->stamp));
+    if (!status) {
+      std::error_code ec;
+      fs::remove(path, ec);
+      return status;
+    }
     ++num_scans_;
     num_points_ += scan->cloud->size();
   } else if (const auto* pose = std::get_if<ReferencePose>(&event)) {
-    const std::string line = tum_line(pose->stamp, pose->T_world_imu) + "\n";
-    if (std::fputs(line.c_str(), gt_) < 0) return io_error(dir_ + "/groundtruth.tum", "write failed");
+    if (Status status = gt_.write_line(tum_line(pose->stamp, pose->T_world_imu)); !status) return status;
     ++num_poses_;
   } else {
     ++num_skipped_;
@@ -188,10 +185,9 @@ Status DatasetWriter::write_intervals(const std::vector<DatasetInterval>& interv
 }
 
 Status DatasetWriter::close() {
-  errno = 0;
-  const bool ok = close_file(imu_) & close_file(gt_) & close_file(stamps_);
-  if (!ok) return io_error(dir_, "closing the dataset files failed");
-  return Status::ok();
+  open_ = false;
+  Status imu = imu_.close(), gt = gt_.close(), stamps = stamps_.close();
+  return !imu ? imu : !gt ? gt : stamps;
 }
 
 }  // namespace tether

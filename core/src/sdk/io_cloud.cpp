@@ -6,6 +6,7 @@
 #include "cloud_file_parts.hpp"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -312,11 +313,16 @@ Status write_pcd(const std::string& path, const PointCloud& cloud) {
   }
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out) return Status::error(Status::Code::kIoError, path + ": cannot open for writing");
+  errno = 0;
   out << "# .PCD v0.7 - written by tether\nVERSION 0.7\nFIELDS " << fields << "\nSIZE " << sizes << "\nTYPE " << types
       << "\nCOUNT " << counts << "\nWIDTH " << n << "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " << n << "\nDATA binary\n";
   out.write(body.data(), static_cast<std::streamsize>(body.size()));
   out.close();
-  if (!out) return Status::error(Status::Code::kIoError, path + ": write failed");
+  if (!out) {
+    // A full disk (ENOSPC) or the file-size limit (EFBIG) shows in errno.
+    return Status::error(Status::Code::kIoError,
+                         path + ": write failed" + (errno != 0 ? std::string(": ") + std::strerror(errno) : std::string()));
+  }
   return Status::ok();
 }
 

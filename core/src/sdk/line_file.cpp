@@ -56,7 +56,9 @@ Status LineFile::write_line(std::string line, bool fsync) {
       // its last complete line, so that what was written before stays readable (not stdout's).
       if (done > 0 && path_ != "stdout") {
         const off_t end = ::lseek(fd_, 0, SEEK_CUR);
-        const bool cut = end >= static_cast<off_t>(done) && ::ftruncate(fd_, end - static_cast<off_t>(done)) == 0;
+        // The offset goes back too, so that a write after space was freed leaves no hole.
+        const off_t kept = end - static_cast<off_t>(done);
+        const bool cut = end >= static_cast<off_t>(done) && ::ftruncate(fd_, kept) == 0 && ::lseek(fd_, kept, SEEK_SET) == kept;
         (void)cut;  // the error below says the write failed either way
       }
       return Status::error(Status::Code::kIoError, path_ + ": write failed: " + std::strerror(error));
