@@ -45,15 +45,17 @@ if [ "${1:-}" = "--tsan" ]; then
   export OMP_NUM_THREADS="${OMP_NUM_THREADS:-4}"
   cmake -S . -B "$dir" "${options[@]}"
   # The threaded code and its tests only (a whole ThreadSanitizer tree is an hour on two cores):
-  # the WebSocket server's poll thread and queues (sink/foxglove), the OpenMP regions of
-  # registration (vgicp, ndt), deskew, the simulator and the global localizers, and the
-  # session with its estimator threads.
-  targets=(foxglove_test tether_sink_foxglove registration_internals_test tether_registration_vgicp tether_registration_ndt
-    tether_source_sim tether_source_dataset tether_sink_trajectory tether_sink_jsonl tether_preprocess_voxel_grid
-    tether_preprocess_crop tether_preprocess_deskew tether_global_bbs2d tether_global_bbs4d tether_cli
-    global_bad_input_test deskew_test session_live_faults_test)
+  # the WebSocket server's poll thread and queues (sink/foxglove); the OpenMP regions of the
+  # k-d tree and covariances, of the vgicp and ndt backends (the conformance suite's quick
+  # variant), of deskew and of the global localizers' search; the session, live.
+  targets=(foxglove_test tether_sink_foxglove registration_internals_test registration_conformance_test
+    tether_registration_vgicp tether_registration_ndt tether_source_sim tether_source_dataset tether_sink_trajectory
+    tether_sink_jsonl tether_preprocess_voxel_grid tether_preprocess_crop tether_preprocess_deskew tether_global_bbs2d
+    tether_global_bbs4d tether_cli global_bad_input_test deskew_test session_live_faults_test session_live_test)
   cmake --build "$dir" -j2 --target "${targets[@]}"
-  chosen='^(WebSocket|Foxglove|RegistrationInternals|GlobalBadInput|Deskew|SessionLiveFaults)'
+  chosen='^(WebSocket\.|Foxglove|KdTree\.|Covariance\.|SurfaceLayers\.|Deskew\.|LiveFaults\.|Registration'
+  chosen+='|GlobalBadInput\.(EmptyMapIsAnError|MapWithNothingInTheSliceIsAClearError|EmptyScanIsAnError|ScanOfTheFloorAloneGivesNoHypothesis)'
+  chosen+='|LiveSession\.ScansStoppingFor2sRaiseNoScansAtTheTimeoutAndTrackingComesBack)'
   ctest --test-dir "$dir" --output-on-failure -j2 -R "$chosen"
   exit 0
 fi

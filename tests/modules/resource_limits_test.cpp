@@ -20,10 +20,11 @@
 #include <sstream>
 #include <string>
 
-#if defined(__SANITIZE_ADDRESS__)
+// AddressSanitizer and ThreadSanitizer reserve terabytes of address space: RLIMIT_AS cannot apply.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 #define TETHER_TEST_ASAN 1
 #elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
 #define TETHER_TEST_ASAN 1
 #endif
 #endif
@@ -324,7 +325,7 @@ TEST(FullDisk, ARunWithASinkOnAFullDiskFailsAndTheOtherSinkIsComplete) {
 // A map too large for the memory the process may take (RLIMIT_AS): an error naming the file.
 TEST(MemoryLimit, AMapTooLargeForMemoryIsAnError) {
 #ifdef TETHER_TEST_ASAN
-  GTEST_SKIP() << "AddressSanitizer reserves terabytes of address space: RLIMIT_AS does not apply";
+  GTEST_SKIP() << "the sanitizers reserve terabytes of address space: RLIMIT_AS does not apply";
 #endif
   TempDir dir;
   const std::string path = dir.file("map.pcd");
@@ -350,6 +351,71 @@ TEST(MemoryLimit, AMapTooLargeForMemoryIsAnError) {
     return cloud ? std::string("read") : cloud.status().message();
   });
   EXPECT_NE(message.find(path + ": not enough memory to read it"), std::string::npos) << message;
+}
+
+// `tether run` limited to 1 GiB of address space (ulimit -v), with a prior map of 1.2 GB (a
+// sparse file: no disk space taken): exit status 1 and the map named, not std::bad_alloc's abort.
+TEST(MemoryLimit, ARunWhoseMapDoesNotFitInMemoryIsAnError) {
+#ifdef TETHER_TEST_ASAN
+  GTEST_SKIP() << "the sanitizers reserve terabytes of address space: RLIMIT_AS does not apply";
+#endif
+  TempDir dir;
+  {
+    DatasetWriter writer;
+    ASSERT_TRUE(writer.open(dir.file("data"), DatasetMetadata{}));
+    for (int i = 0; i < 20; ++i) {
+      ImuSample imu;
+      imu.stamp = 0.01 * i;
+      imu.acc = Vector3(0.0, 0.0, 9.81);
+      ASSERT_TRUE(writer.write(imu));
+    }
+    auto cloud = std::make_shared<PointCloud>();
+    cloud->stamp = 0.2;
+    for (int i = 0; i < 100; ++i) cloud->points.emplace_back(1.0f + 0.1f * i, 2.0f, 0.5f);
+    Scan scan;
+    scan.cloud = cloud;
+    ASSERT_TRUE(writer.write(Event(scan)));
+    ReferencePose pose;
+    pose.stamp = 0.2;
+    ASSERT_TRUE(writer.write(pose));
+    ASSERT_TRUE(writer.close());
+  }
+  const std::string map = dir.file("big.pcd");
+  {
+    const long long n = 100000000;  // 1.2 GB of x y z floats, all zero
+    const std::string header = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " + std::to_string(n) +
+                               "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(n) + "\nDATA binary\n";
+    std::ofstream(map, std::ios::binary) << header;
+    std::filesystem::resize_file(map, header.size() + 12 * n);
+  }
+  dir.write("pipeline.yaml",
+            "source: { module: dataset, path: data }\nmap: { path: big.pcd }\n"
+            "registration: { module: vgicp }\nestimator: { mode: tight }\ninit: { from_reference: true }\n"
+            "sinks:\n  - { module: trajectory, path: out.tum }\n");
+  int fds[2];
+  ASSERT_EQ(::pipe(fds), 0);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::close(fds[0]);
+    ::dup2(fds[1], STDERR_FILENO);
+    ::dup2(fds[1], STDOUT_FILENO);
+    const rlimit limit{1u << 30, 1u << 30};  // tether itself takes under 400 MB of address space
+    if (::setrlimit(RLIMIT_AS, &limit) != 0) ::_exit(126);
+    const std::string tether = std::string(TETHER_BINARY_DIR) + "/bin/tether";
+    ::execl(tether.c_str(), "tether", "run", dir.file("pipeline.yaml").c_str(), "--out", dir.file("out").c_str(), "--no-progress",
+            static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(fds[1]);
+  std::string output;
+  char buffer[4096];
+  for (ssize_t n; (n = ::read(fds[0], buffer, sizeof(buffer))) > 0;) output.append(buffer, static_cast<std::size_t>(n));
+  ::close(fds[0]);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status)) << "signal " << WTERMSIG(status) << "\n" << output;
+  EXPECT_EQ(WEXITSTATUS(status), 1) << output;
+  EXPECT_NE(output.find(map + ": not enough memory to read it (1200000137 bytes)"), std::string::npos) << output;
 }
 
 }  // namespace
