@@ -53,7 +53,8 @@ if [ "${1:-}" = "--tsan" ]; then
     tether_sink_jsonl tether_preprocess_voxel_grid tether_preprocess_crop tether_preprocess_deskew tether_global_bbs2d
     tether_global_bbs4d tether_cli global_bad_input_test deskew_test session_live_faults_test session_live_test)
   cmake --build "$dir" -j2 --target "${targets[@]}"
-  chosen='^(WebSocket\.|Foxglove|KdTree\.|Covariance\.|SurfaceLayers\.|Deskew\.|LiveFaults\.|Registration'
+  chosen='^(WebSocket\.|Foxglove|KdTree\.|Covariance\.|SurfaceLayers\.|Deskew\.|LiveFaults\.'
+  chosen+='|InTree/RegistrationConformance\.(SmallGicpPairFromIdentity|Kitti1To0FromIdentity|ThreadCountDoesNotChangeTheResult|SavedTargetsLoadIdentically)/'
   chosen+='|GlobalBadInput\.(EmptyMapIsAnError|MapWithNothingInTheSliceIsAClearError|EmptyScanIsAnError|ScanOfTheFloorAloneGivesNoHypothesis)'
   chosen+='|LiveSession\.ScansStoppingFor2sRaiseNoScansAtTheTimeoutAndTrackingComesBack)'
   ctest --test-dir "$dir" --output-on-failure -j2 -R "$chosen"
