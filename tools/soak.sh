@@ -18,7 +18,8 @@
 #
 # soak.csv has one line per sample: wall_s,rss_mb,fds,threads (VmRSS, entries of /proc/PID/fd,
 # Threads of /proc/PID/status). At the end it prints RSS after warm-up and at the end, the
-# least-squares slope of RSS after warm-up (MB/h of wall time), and the maximum fds and threads.
+# least-squares slope of RSS after warm-up (MB per hour of wall time, and per hour of data: the
+# run is not real time), and the maximum fds and threads.
 # The run loads a core for its whole length: start it under `nice -n 10` on a shared machine.
 set -euo pipefail
 
@@ -107,7 +108,8 @@ awk -F, -v warmup="$warmup" -v duration="$duration" -v status="$status" '
     slope = (m * sxy - sx * sy) / (m * sxx - sx * sx)  # MB per second of wall time
     printf "soak: %g s of data in %.0f s wall (%d samples), tether run exit status %d\n", duration, t[n], n, status
     printf "RSS after warm-up (%.0f s): %.1f MB; at the end: %.1f MB; peak %.1f MB\n", t[first], r[first], r[n], peak(r, n)
-    printf "RSS slope after warm-up: %.2f MB/h\n", slope * 3600
+    printf "RSS slope after warm-up: %.2f MB per hour of wall time, %.2f MB per hour of data\n", slope * 3600,
+      slope * 3600 * t[n] / duration
     printf "max open fds: %d; max threads: %d\n", maxfd, maxth
   }
   function peak(a, k,   i, p) { p = a[1]; for (i = 2; i <= k; i++) if (a[i] > p) p = a[i]; return p }
