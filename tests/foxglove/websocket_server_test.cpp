@@ -25,6 +25,20 @@
 namespace tether::foxglove {
 namespace {
 
+// ThreadSanitizer makes every memory write several times slower: 100 MB of messages take seconds
+// to fill and copy before any enqueueing happens.
+#if defined(__SANITIZE_THREAD__)
+constexpr double kEnqueueSeconds = 30.0;
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+constexpr double kEnqueueSeconds = 30.0;
+#else
+constexpr double kEnqueueSeconds = 5.0;
+#endif
+#else
+constexpr double kEnqueueSeconds = 5.0;
+#endif
+
 /// A server that echoes every message and counts its clients.
 struct EchoServer {
   explicit EchoServer(WebSocketOptions options = {}) {
@@ -252,7 +266,7 @@ TEST(WebSocket, AClientThatDoesNotReadLosesOldDroppableMessagesAndNothingBlocks)
         s.server->send_binary(id, "#" + std::to_string(i) + " ", std::make_shared<const std::string>(std::move(body)), true));
   }
   const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  EXPECT_LT(seconds, 5.0);  // enqueueing never waits for the client
+  EXPECT_LT(seconds, kEnqueueSeconds);  // enqueueing never waits for the client
   const WebSocketClientStats st = s.server->stats(id);
   EXPECT_LE(st.queued_bytes, options.max_queue_bytes + (1u << 20) + 64);
   // The kernel's socket buffers take some megabytes; the rest beyond the queue's 4 MB is dropped.
