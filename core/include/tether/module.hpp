@@ -50,7 +50,8 @@
 /// given); the descriptor records the Eigen version and static alignment (eigen_version,
 /// eigen_max_align); modules link libtether_sdk, no longer libtether_core.
 /// ABI 5: FrameOutput carries the frame's preprocessed cloud; Sink gained wants_map()/set_map().
-#define TETHER_ABI_VERSION 5u
+/// ABI 6: DatasetWriter's members changed (its text files are LineFiles).
+#define TETHER_ABI_VERSION 6u
 
 #if defined(__GLIBCXX__)
 #if _GLIBCXX_USE_CXX11_ABI
