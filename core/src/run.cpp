@@ -10,6 +10,7 @@
 #include <tether/source.hpp>
 
 #include "pipeline_parts.hpp"
+#include "timing_samples.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -160,19 +161,19 @@ class RunRecorder {
       ++summary_.status_counts[to_string(output.status)];
       return;
     }
-    for (const auto& [name, ms] : f.stage_ms) stage_times_[name].push_back(ms);
+    for (const auto& [name, ms] : f.stage_ms) stage_times_[name].add(ms);
     if (with_estimator) {
-      stage_times_["estimator: source model"].push_back(output.timings.model_ms);
-      stage_times_["estimator: pre-alignment"].push_back(output.timings.prealign_ms);
-      stage_times_["estimator: window solve"].push_back(output.timings.solve_ms);
-      stage_times_["estimator: covariance"].push_back(output.timings.covariance_ms);
-      stage_times_["estimator: marginalization"].push_back(output.timings.marginalize_ms);
+      stage_times_["estimator: source model"].add(output.timings.model_ms);
+      stage_times_["estimator: pre-alignment"].add(output.timings.prealign_ms);
+      stage_times_["estimator: window solve"].add(output.timings.solve_ms);
+      stage_times_["estimator: covariance"].add(output.timings.covariance_ms);
+      stage_times_["estimator: marginalization"].add(output.timings.marginalize_ms);
     }
     ++summary_.status_counts[to_string(output.status)];
-    preprocess_times_.push_back(output.timings.preprocess_ms);
-    optimize_times_.push_back(output.timings.optimize_ms);
-    total_times_.push_back(output.timings.total_ms);
-    if (output.status != TrackingStatus::kInitializing) {
+    preprocess_times_.add(output.timings.preprocess_ms);
+    optimize_times_.add(output.timings.optimize_ms);
+    total_times_.add(output.timings.total_ms);
+    if (output.status != TrackingStatus::kInitializing && keep_estimates()) {
       estimate_.push_back(ReferencePose{output.stamp, output.T_world_imu});
       estimate_status_.push_back(output.status);
       estimate_covariance_.push_back(output.covariance);
@@ -204,10 +205,10 @@ class RunRecorder {
     summary.wall_time = wall_time;
     summary.data_duration = data_elapsed();
     summary.real_time_factor = summary.wall_time > 0.0 ? summary.data_duration / summary.wall_time : 0.0;
-    summary.preprocess_ms = TimingStats::of(preprocess_times_);
-    summary.optimize_ms = TimingStats::of(optimize_times_);
-    summary.total_ms = TimingStats::of(total_times_);
-    for (auto& [name, times] : stage_times_) summary.stage_ms[name] = TimingStats::of(times);
+    summary.preprocess_ms = preprocess_times_.stats();
+    summary.optimize_ms = optimize_times_.stats();
+    summary.total_ms = total_times_.stats();
+    for (auto& [name, times] : stage_times_) summary.stage_ms[name] = times.stats();
     if (!reference_.empty()) {
       // The source's reference next to the estimate, for `tether eval reference.tum trajectory.tum --plot`.
       const std::string path = (std::filesystem::path(options.output_dir) / "reference.tum").string();
@@ -231,6 +232,22 @@ class RunRecorder {
   const std::vector<std::string>& output_errors() const { return output_errors_; }
 
  private:
+  /// The estimates are kept for the evaluation against the source's reference: from the first
+  /// reference pose, or for the first kProbationFrames frames (a reference may come a little
+  /// after the scans). A source that has given none by then (a robot's live drivers) has none:
+  /// what was kept is let go, so that a daemon's memory stays flat.
+  static constexpr std::size_t kProbationFrames = 600;
+  bool keep_estimates() {
+    if (summary_.reference_poses > 0) return true;
+    if (++frames_without_reference_ <= kProbationFrames) return true;
+    if (!estimate_.empty()) {
+      std::vector<ReferencePose>().swap(estimate_);
+      std::vector<TrackingStatus>().swap(estimate_status_);
+      std::vector<Matrix6>().swap(estimate_covariance_);
+    }
+    return false;
+  }
+
   static std::string errno_text() { return errno != 0 ? std::string(" (") + std::strerror(errno) + ")" : std::string(); }
 
   void evaluate(const SourceInfo& info, const MapForPlot& map, const RunOptions& options) {
@@ -306,8 +323,9 @@ class RunRecorder {
 
   RunSummary summary_;
   std::vector<std::string> output_errors_;
-  std::vector<double> preprocess_times_, optimize_times_, total_times_;
-  std::map<std::string, std::vector<double>> stage_times_;
+  TimingSamples preprocess_times_, optimize_times_, total_times_;
+  std::map<std::string, TimingSamples> stage_times_;
+  std::size_t frames_without_reference_ = 0;
   std::vector<ReferencePose> reference_, estimate_;
   std::vector<TrackingStatus> estimate_status_;  ///< of each estimated pose
   std::vector<Matrix6> estimate_covariance_;     ///< of each estimated pose (FrameOutput::covariance)

@@ -7,6 +7,10 @@ tether_add_test(window_test
   LABELS unit
   TIMEOUT 900)
 target_include_directories(window_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/registration/conformance)
+# The run summary's bounded record of per-frame times (core/src, not an installed header).
+tether_add_test(timing_samples_test SOURCES timing_samples_test.cpp ${PROJECT_SOURCE_DIR}/core/src/timing_samples.cpp
+  LABELS unit)
+target_include_directories(timing_samples_test PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
 
 # The whole pipeline on simulated scenes: the global start, lost detection and re-localization,
 # the session API.
