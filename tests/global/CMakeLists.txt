@@ -1,6 +1,7 @@
-# The global localizers (bbs2d, bbs4d) on simulated data, their bad-input behaviour and map cache,
-# and a global localizer module built apart from the tree, loaded through the host.
-set(global_modules tether_global_bbs2d tether_global_bbs4d)
+# The global localizers (bbs2d, bbs4d, fpfh_ransac) on simulated data, their bad-input behaviour
+# and map cache, the conformance suite every global localizer passes, and a global localizer
+# module built apart from the tree, loaded through the host.
+set(global_modules tether_global_bbs2d tether_global_bbs4d tether_global_fpfh_ransac)
 
 tether_add_test(global_accuracy_test
   SOURCES accuracy_test.cpp
@@ -23,6 +24,14 @@ tether_add_test(global_host_test SOURCES host_test.cpp LABELS unit)
 target_include_directories(global_host_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
 target_compile_definitions(global_host_test PRIVATE TETHER_EXTERNAL_GLOBAL_DIR="${external_global_dir}")
 add_dependencies(global_host_test ${global_modules} test_global_map_centroid)
+
+tether_add_test(global_conformance_test
+  SOURCES conformance_test.cpp
+  LIBRARIES tether_sim_internal
+  LABELS unit)
+target_include_directories(global_conformance_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
+target_compile_definitions(global_conformance_test PRIVATE TETHER_EXTERNAL_GLOBAL_DIR="${external_global_dir}")
+add_dependencies(global_conformance_test ${global_modules} test_global_map_centroid)
 
 tether_add_test(global_bad_input_test
   SOURCES bad_input_test.cpp

@@ -1,6 +1,14 @@
 // GlobalLocalizer: finds the pose of a gravity-aligned scan on the map with no prior position
 // (initialization, recovery). The paper uses 2D branch-and-bound on a height slice; any 3- or
-// 4-DoF method fits behind this interface.
+// 4-DoF method fits behind this interface, and so does a 6-DoF one (global/fpfh_ransac).
+//
+// Roll and pitch: the engine always hands over a gravity-aligned scan (its gravity estimate, or
+// the tracker's attitude when relocalizing). A 3/4-DoF module returns hypotheses with no roll or
+// pitch (a rotation about z only). A 6-DoF module returns the full rotation it found: T_world_imu
+// maps the scan's frame into the map, so any roll/pitch in it is the residual tilt of the scan as
+// given (small for the engine's scans, the whole tilt of a scan that was not gravity-aligned).
+// The engine composes the hypothesis as a full rotation and refines all six degrees of freedom
+// by registration either way, so both kinds pass through the same refinement and verification.
 #pragma once
 
 #include <tether/module.hpp>
@@ -21,7 +29,8 @@ struct GlobalSearchHint {
 /// One candidate pose, as found by the search (before core refines and verifies it).
 struct PoseHypothesis {
   Isometry3 T_world_imu =
-      Isometry3::Identity();  ///< x, y, (z), yaw found; roll/pitch as given by the gravity-aligned scan (identity)
+      Isometry3::Identity();  ///< x, y, (z), yaw found; roll/pitch: identity from a 3/4-DoF module (the scan's
+                              ///< gravity alignment stands), the residual tilt found from a 6-DoF one (see the top)
   double score = 0.0;         ///< the module's own score, higher is better
   double overlap = 0.0;       ///< fraction of scan points that hit occupied map space [0, 1]
 };

@@ -1,5 +1,6 @@
 // global/map_centroid: the smallest global localizer there is, built out of tree: it answers
-// the map's centroid (at a configurable yaw) for any scan. Its only use is to show that a
+// the map's centroid (at a configurable yaw) for any scan, or the hint's position when a hint
+// leaves the centroid outside its circle; its overlap is 0, so it is never a confident answer. Its only use is to show that a
 // global localizer from elsewhere loads and runs through the host in place of bbs2d/bbs4d.
 #include <tether/global_localizer.hpp>
 
@@ -33,7 +34,7 @@ class MapCentroid : public tether::GlobalLocalizer {
     return tether::Status::ok();
   }
 
-  tether::Status localize(const tether::PointCloud& scan, const tether::GlobalSearchHint&, std::size_t max_hypotheses,
+  tether::Status localize(const tether::PointCloud& scan, const tether::GlobalSearchHint& hint, std::size_t max_hypotheses,
                           std::vector<tether::PoseHypothesis>& ranked) override {
     ranked.clear();
     if (!has_map_) return tether::Status::error(tether::Status::Code::kInvalidArgument, "map_centroid: no map");
@@ -43,6 +44,9 @@ class MapCentroid : public tether::GlobalLocalizer {
     tether::PoseHypothesis h;
     h.T_world_imu.linear() = Eigen::AngleAxisd(yaw_, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     h.T_world_imu.translation() = centroid_;
+    if (hint.has_position && hint.radius > 0.0 && (centroid_ - hint.position).head<2>().norm() > hint.radius) {
+      h.T_world_imu.translation() << hint.position.x(), hint.position.y(), centroid_.z();
+    }
     ranked.push_back(h);
     return tether::Status::ok();
   }
