@@ -25,10 +25,11 @@ target_include_directories(global_host_test PRIVATE "${PROJECT_SOURCE_DIR}/tests
 target_compile_definitions(global_host_test PRIVATE TETHER_EXTERNAL_GLOBAL_DIR="${external_global_dir}")
 add_dependencies(global_host_test ${global_modules} test_global_map_centroid)
 
+# ~2 min in all; fpfh_ransac's cache test builds the map's descriptors twice (~8 s each).
 tether_add_test(global_conformance_test
   SOURCES conformance_test.cpp
   LIBRARIES tether_sim_internal
-  LABELS unit)
+  LABELS integration)
 target_include_directories(global_conformance_test PRIVATE "${PROJECT_SOURCE_DIR}/tests/modules")
 target_compile_definitions(global_conformance_test PRIVATE TETHER_EXTERNAL_GLOBAL_DIR="${external_global_dir}")
 add_dependencies(global_conformance_test ${global_modules} test_global_map_centroid)

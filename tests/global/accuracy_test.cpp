@@ -8,8 +8,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 
 namespace tether::test {
 namespace {
@@ -30,6 +32,11 @@ struct Case {
 void PrintTo(const Case& c, std::ostream* os) { *os << c.module << "/" << c.scenario; }
 
 class GlobalAccuracy : public ::testing::TestWithParam<Case> {};
+
+// fpfh_ransac on the campus: coarser voxels and wider descriptors than indoors (0.25 m map
+// spacing, 40 m scans), so that the map's descriptors take seconds, not minutes.
+constexpr const char* kFpfhOutdoor =
+    "{map_voxel: 0.5, scan_voxel: 0.5, keypoint_voxel: 1.5, normal_radius: 1.5, feature_radius: 3.0, inlier_distance: 0.6}";
 
 TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
   const Case& c = GetParam();
@@ -66,6 +73,12 @@ TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
     const PoseError e = pose_error(ranked.front().T_world_imu, place.T_world_imu);
     const bool ok = e.xy < 0.5 && e.yaw < 2.0 * M_PI / 180.0;
     success += ok ? 1 : 0;
+    int truth_rank = -1;  // where the truth is among the hypotheses, when not first
+    for (std::size_t i = 0; i < ranked.size() && truth_rank < 0; ++i) {
+      const PoseError ei = pose_error(ranked[i].T_world_imu, place.T_world_imu);
+      if (ei.xy < 0.5 && ei.yaw < 2.0 * M_PI / 180.0) truth_rank = static_cast<int>(i);
+    }
+    if (!ok) std::printf("  (the truth is hypothesis %d, -1: none)\n", truth_rank);
     std::printf(
         "  %s scan %zu at (%.1f, %.1f): %s xy %.2f m, z %.2f m, yaw %.2f deg, score %.3f, overlap %.3f, next %.3f/%.3f, %zu hyp, "
         "%.0f ms\n",
@@ -85,10 +98,12 @@ INSTANTIATE_TEST_SUITE_P(Sim, GlobalAccuracy,
                                            // Hess's full-resolution pyramid (the default before block levels).
                                            Case{"outdoor_01", "bbs2d", "{depth: 6, sliding_levels: 6}", 4, 1, 3},
                                            Case{"indoor_easy", "bbs4d", "{}", 4, 50, 3},
-                                           Case{"indoor_hard", "bbs4d", "{}", 4, 50, 1}),
+                                           Case{"indoor_hard", "bbs4d", "{}", 4, 50, 1},
+                                           // 2/4 measured: the other two find a look-alike room (see the README).
+                                           Case{"indoor_easy", "fpfh_ransac", "{}", 4, 50, 2}),
                          [](const ::testing::TestParamInfo<Case>& param_info) {
-                           return param_info.param.module + "_" + param_info.param.scenario +
-                                  (param_info.param.yaml == "{}" ? "" : "_sliding");
+                           const Case& c = param_info.param;
+                           return c.module + "_" + c.scenario + (c.yaml == "{}" || c.module != "bbs2d" ? "" : "_sliding");
                          });
 
 // Two threads share the search (and its threshold); the best hypothesis is the one of a single
@@ -147,6 +162,70 @@ TEST(GlobalHint, NarrowsTheSearchWindow) {
   for (const PoseHypothesis& h : ranked) {
     EXPECT_LE((h.T_world_imu.translation() - away.position).head<2>().norm(), away.radius + 0.5);
     EXPECT_GT((h.T_world_imu.translation() - truth).head<2>().norm(), 50.0);
+  }
+}
+
+}  // namespace
+}  // namespace tether::test
+
+namespace tether::test {
+namespace {
+
+// The comparison of fpfh_ransac with bbs4d (measured, nothing asserted; run by hand:
+// --gtest_also_run_disabled_tests --gtest_filter='*Compare*'): success within 0.5 m and 2 deg of
+// the top hypothesis, search time median and max, map preparation cold and from the cache.
+TEST(GlobalCompare, DISABLED_FpfhRansacAndBbs4d) {
+  struct Run {
+    std::string scenario, module, yaml;
+    int frames;
+  };
+  const char* env_places = std::getenv("TETHER_COMPARE_PLACES");
+  const std::size_t places = env_places ? std::strtoul(env_places, nullptr, 10) : 5;
+  for (const Run& r : {Run{"indoor_easy", "fpfh_ransac", "{}", 50}, Run{"indoor_easy", "bbs4d", "{}", 50},
+                       Run{"outdoor_01", "fpfh_ransac", kFpfhOutdoor, 10}, Run{"outdoor_01", "bbs4d", "{}", 10}}) {
+    const char* only = std::getenv("TETHER_COMPARE_ONLY");
+    if (only && (r.scenario + "/" + r.module).find(only) == std::string::npos) continue;
+    SimScenario& scenario = sim_scenario(r.scenario);
+    TempDir dir;
+    double prep_ms[2] = {0.0, 0.0};
+    std::shared_ptr<GlobalLocalizer> localizer;
+    for (int pass = 0; pass < 2; ++pass) {
+      auto made = make_configured<GlobalLocalizer>(r.module, Config::parse(r.yaml, "test.yaml"), "", 2);
+      ASSERT_TRUE(made.is_ok()) << made.status().to_string();
+      localizer = *made;
+      const auto start = Clock::now();
+      ASSERT_TRUE(localizer->set_map(scenario.map, dir.file("map.pcd")).is_ok());
+      prep_ms[pass] = ms_since(start);
+    }
+    std::vector<double> times;
+    std::size_t success = 0;
+    for (std::size_t k : spread_places(*scenario.sim, places)) {
+      Place place = make_place(*scenario.sim, k, r.frames);
+      while (place.scan.empty()) place = make_place(*scenario.sim, ++k, r.frames);
+      std::vector<PoseHypothesis> ranked;
+      const auto start = Clock::now();
+      ASSERT_TRUE(localizer->localize(place.scan, GlobalSearchHint{}, 5, ranked).is_ok());
+      times.push_back(ms_since(start));
+      bool ok = false;
+      PoseError e;
+      if (!ranked.empty()) {
+        e = pose_error(ranked.front().T_world_imu, place.T_world_imu);
+        ok = e.xy < 0.5 && e.yaw < 2.0 * M_PI / 180.0;
+      }
+      success += ok ? 1 : 0;
+      std::printf("  %s %s scan %zu: %s xy %.2f yaw %.2f deg overlap %.3f, %.0f ms\n", r.module.c_str(), r.scenario.c_str(), k,
+                  ranked.empty() ? "none" : (ok ? "ok  " : "FAIL"), e.xy, e.yaw * 180.0 / M_PI,
+                  ranked.empty() ? 0.0 : ranked.front().overlap, times.back());
+      std::fflush(stdout);
+    }
+    std::vector<double> sorted = times;
+    std::sort(sorted.begin(), sorted.end());
+    std::printf(
+        "COMPARE %s %s: %zu/%zu within 0.5 m / 2 deg; search median %.0f ms, max %.0f ms; map prep cold %.0f ms, cached %.0f "
+        "ms\n",
+        r.scenario.c_str(), r.module.c_str(), success, times.size(), sorted.empty() ? 0.0 : sorted[sorted.size() / 2],
+        sorted.empty() ? 0.0 : sorted.back(), prep_ms[0], prep_ms[1]);
+    std::fflush(stdout);
   }
 }
 

@@ -1,6 +1,7 @@
-// Bad input for the global localizers: a map with nothing in the slice, an empty scan, a scan of
-// the floor alone, and a map of a different place (the best hypothesis, if any, must have an
-// overlap that verification rejects; see kRejectOverlap).
+// Bad input for the global localizers beyond the conformance suite's (conformance_test.cpp: no
+// map, an empty scan, the floor alone, another place near a hint, for every module): a map with
+// nothing in bbs2d's slice, and a map of a different place searched whole (the best hypothesis,
+// if any, must have an overlap that verification rejects; see kRejectOverlap).
 #include "module_fixture.hpp"
 #include "sim_places.hpp"
 
@@ -29,19 +30,6 @@ PointCloud flat_floor(double half, double step, float z) {
   return floor;
 }
 
-TEST(GlobalBadInput, EmptyMapIsAnError) {
-  for (const std::string module : {"bbs2d", "bbs4d"}) {
-    auto localizer = make(module);
-    ASSERT_NE(localizer, nullptr);
-    const Status status = localizer->set_map(PointCloud{}, "");
-    EXPECT_FALSE(status.is_ok()) << module;
-    EXPECT_EQ(status.code(), Status::Code::kInsufficientData) << module;
-    // localize() before a map is an error too.
-    std::vector<PoseHypothesis> ranked;
-    EXPECT_FALSE(localizer->localize(flat_floor(2, 0.5, 0), GlobalSearchHint{}, 1, ranked).is_ok());
-  }
-}
-
 TEST(GlobalBadInput, MapWithNothingInTheSliceIsAClearError) {
   auto localizer = make("bbs2d");
   ASSERT_NE(localizer, nullptr);
@@ -58,53 +46,15 @@ TEST(GlobalBadInput, MapWithNothingInTheSliceIsAClearError) {
   EXPECT_NE(status.message().find("world z"), std::string::npos) << status.message();
 }
 
-TEST(GlobalBadInput, EmptyScanIsAnError) {
-  SimScenario& indoor = sim_scenario("indoor_easy");
-  for (const std::string module : {"bbs2d", "bbs4d"}) {
-    auto localizer = make(module);
-    ASSERT_NE(localizer, nullptr);
-    ASSERT_TRUE(localizer->set_map(indoor.map, "").is_ok());
-    std::vector<PoseHypothesis> ranked(3);
-    const Status status = localizer->localize(PointCloud{}, GlobalSearchHint{}, 5, ranked);
-    EXPECT_FALSE(status.is_ok()) << module;
-    EXPECT_EQ(status.code(), Status::Code::kInsufficientData) << module;
-    EXPECT_TRUE(ranked.empty());
-  }
-}
-
-// A real scan with everything above the floor removed: both modules return no hypothesis (the
-// 2D slice is empty; in 4D the floor fits anywhere, so a scan without structure is refused).
-TEST(GlobalBadInput, ScanOfTheFloorAloneGivesNoHypothesis) {
-  SimScenario& indoor = sim_scenario("indoor_easy");
-  const std::size_t k = spread_places(*indoor.sim, 3)[1];
-  const Place place = make_place(*indoor.sim, k);
-  const double floor_z = -place.T_world_imu.translation().z();  // the floor is at world z = 0
-  PointCloud floor;
-  for (const Eigen::Vector3f& p : place.scan.points) {
-    if (p.z() < floor_z + 0.1) floor.points.push_back(p);
-  }
-  ASSERT_GT(floor.size(), 200u);
-  for (const std::string module : {"bbs2d", "bbs4d"}) {
-    auto localizer = make(module);
-    ASSERT_NE(localizer, nullptr);
-    ASSERT_TRUE(localizer->set_map(indoor.map, "").is_ok());
-    std::vector<PoseHypothesis> ranked;
-    ASSERT_TRUE(localizer->localize(floor, GlobalSearchHint{}, 5, ranked).is_ok()) << module;
-    EXPECT_TRUE(ranked.empty()) << module << ": " << ranked.size() << " hypotheses";
-    // The full scan does give hypotheses.
-    ASSERT_TRUE(localizer->localize(place.scan, GlobalSearchHint{}, 5, ranked).is_ok()) << module;
-    EXPECT_FALSE(ranked.empty()) << module;
-  }
-}
-
-// A map of another kind of place (campus scans on the indoor floor): the best hypothesis, if any,
-// has an overlap below kRejectOverlap.
+// A map of another kind of place (campus scans on the whole indoor floor): the best hypothesis,
+// if any, has an overlap below kRejectOverlap.
 // (bbs4d is not run here: with the campus's 40 m scans on the small indoor map every pose scores
-// low, the pruning threshold stays low and the search takes minutes.)
+// low, the pruning threshold stays low and the search takes minutes; the conformance suite runs
+// it near a hint.)
 TEST(GlobalBadInput, MapOfAnotherPlaceGivesLowOverlap) {
   SimScenario& campus = sim_scenario("outdoor_01");
   SimScenario& indoor = sim_scenario("indoor_easy");
-  for (const std::string module : {"bbs2d"}) {
+  for (const std::string module : {"bbs2d", "fpfh_ransac"}) {
     auto localizer = make(module);
     ASSERT_NE(localizer, nullptr);
     ASSERT_TRUE(localizer->set_map(indoor.map, "").is_ok());

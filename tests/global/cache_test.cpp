@@ -74,10 +74,18 @@ void expect_same(const std::vector<PoseHypothesis>& a, const std::vector<PoseHyp
   }
 }
 
-class GlobalCache : public ::testing::TestWithParam<std::string> {};
+struct CacheCase {
+  std::string module;
+  std::string map_param;     ///< a parameter that shapes the cached map structures
+  std::string search_param;  ///< one that only the search reads
+};
+
+void PrintTo(const CacheCase& c, std::ostream* os) { *os << c.module; }
+
+class GlobalCache : public ::testing::TestWithParam<CacheCase> {};
 
 TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
-  const std::string module = GetParam();
+  const std::string module = GetParam().module;
   SimScenario& indoor = sim_scenario("indoor_easy");
   const Place place = make_place(*indoor.sim, spread_places(*indoor.sim, 3)[1]);
   TempDir dir;
@@ -104,12 +112,12 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
               second.set_map_ms, static_cast<std::uintmax_t>(fs::file_size(files[0])));
 
   // Other parameters: another file, the first one untouched.
-  const CachedRun coarser = run_once(module, "resolution: 0.3", indoor.map, cache, place);
+  const CachedRun coarser = run_once(module, GetParam().map_param, indoor.map, cache, place);
   ASSERT_TRUE(coarser.status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 2u);
   EXPECT_EQ(inode(files[0]), written);
   // Search-only parameters do not touch the cache.
-  const CachedRun fewer = run_once(module, "min_score: 0.2", indoor.map, cache, place);
+  const CachedRun fewer = run_once(module, GetParam().search_param, indoor.map, cache, place);
   ASSERT_TRUE(fewer.status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 2u);
 
@@ -144,7 +152,11 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   expect_same(unwritable.ranked, uncached.ranked);
 }
 
-INSTANTIATE_TEST_SUITE_P(Modules, GlobalCache, ::testing::Values("bbs2d", "bbs4d"));
+INSTANTIATE_TEST_SUITE_P(Modules, GlobalCache,
+                         ::testing::Values(CacheCase{"bbs2d", "resolution: 0.3", "min_score: 0.2"},
+                                           CacheCase{"bbs4d", "resolution: 0.3", "min_score: 0.2"},
+                                           CacheCase{"fpfh_ransac", "map_voxel: 0.35", "iterations: 10000"}),
+                         [](const ::testing::TestParamInfo<CacheCase>& param_info) { return param_info.param.module; });
 
 }  // namespace
 }  // namespace tether::test

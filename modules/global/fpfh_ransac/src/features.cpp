@@ -9,6 +9,8 @@
 #include <pcl/point_types.h>
 #include <pcl/search/kdtree.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -30,9 +32,10 @@ unsigned threads_of(const FeatureSettings& s) { return static_cast<unsigned>(std
 
 }  // namespace
 
-Points estimate_normals(const Points& points, const FeatureSettings& s) {
+Points estimate_normals(const Points& points, const FeatureSettings& s, std::vector<float>* variation) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   Points normals(points.size(), Eigen::Vector3f::Constant(nan));
+  if (variation) variation->assign(points.size(), 0.0f);
   if (points.size() < 3) return normals;
   const auto cloud = to_pcl(points);
   auto tree = std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>();
@@ -58,6 +61,16 @@ Points estimate_normals(const Points& points, const FeatureSettings& s) {
     Eigen::Vector3f centroid = Eigen::Vector3f::Zero();
     for (int j : nn) centroid += points[static_cast<std::size_t>(j)];
     if (!nn.empty()) centroid /= static_cast<float>(nn.size());
+    if (variation && nn.size() >= 3) {
+      Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
+      for (int j : nn) {
+        const Eigen::Vector3f d = points[static_cast<std::size_t>(j)] - centroid;
+        cov += d * d.transpose();
+      }
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> e(cov);
+      const float sum = e.eigenvalues().sum();
+      (*variation)[static_cast<std::size_t>(i)] = sum > 0.0f ? std::max(0.0f, e.eigenvalues()(0)) / sum : 0.0f;
+    }
     const float side = normal.dot(centroid - points[static_cast<std::size_t>(i)]);
     // "In the plane": the centroid within 5 % of the radius of it.
     const bool flip = std::abs(side) > 0.05f * r ? side < 0.0f : normal.z() < 0.0f;

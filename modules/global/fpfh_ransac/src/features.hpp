@@ -27,8 +27,10 @@ struct FeatureSettings {
 /// the centroid of the points within `feature_radius` (the open side of a corner, the same in a
 /// scan and in the map, wherever either was taken from); where that centroid lies in the plane,
 /// it points up. The rule needs neither a viewpoint nor the yaw, so a scan and the map agree.
-/// Points with too few neighbours get a non-finite normal.
-Points estimate_normals(const Points& points, const FeatureSettings& s);
+/// Points with too few neighbours get a non-finite normal. `variation` (if given) gets each
+/// point's surface variation at `feature_radius`, the smallest eigenvalue of its neighbourhood's
+/// covariance over their sum (0 on a plane, 1/3 at most): how much there is to describe.
+Points estimate_normals(const Points& points, const FeatureSettings& s, std::vector<float>* variation = nullptr);
 
 /// FPFH descriptors of points[keypoints[i]], over the surface `points` with `normals` (points
 /// whose normal is not finite must have been removed). A descriptor that could not be computed

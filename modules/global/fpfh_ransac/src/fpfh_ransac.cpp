@@ -42,14 +42,16 @@ using fpfh::Points;
 
 /// Parameters of global/fpfh_ransac.
 struct FpfhSettings {
-  double map_voxel = 0.3;       ///< [m] the map is downsampled to one point per voxel
-  double scan_voxel = 0.3;      ///< [m] the scan too
-  double keypoint_voxel = 0.9;  ///< [m] one descriptor per voxel of this edge, map and scan
-  double normal_radius = 0.9;   ///< [m]
-  double feature_radius = 1.8;  ///< [m] of the FPFH descriptor
+  double map_voxel = 0.3;           ///< [m] the map is downsampled to one point per voxel
+  double scan_voxel = 0.3;          ///< [m] the scan too
+  double map_keypoint_voxel = 0.0;  ///< [m] one map descriptor per voxel of this edge; 0: one per map point
+  double keypoint_voxel = 0.6;      ///< [m] one scan descriptor per voxel of this edge
+  double normal_radius = 0.75;      ///< [m]
+  double feature_radius = 1.5;      ///< [m] of the FPFH descriptor
   int max_scan_keypoints = 1500;
-  int correspondences = 3;  ///< nearest map descriptors per scan descriptor (correspondence randomness)
-  int iterations = 20000;
+  int correspondences = 6;       ///< nearest map descriptors per scan descriptor (correspondence randomness)
+  int iterations = 1000000;      ///< cheap: most samples are rejected on their edge lengths
+  double min_variation = 0.02;   ///< keypoints need this surface variation at feature_radius (planes have ~0)
   double similarity = 0.9;       ///< edge length ratio of a sample's two triangles, at least
   double inlier_distance = 0.4;  ///< [m] consensus and overlap distance
   double inlier_fraction = 0.3;  ///< hypotheses keep at least this fraction of the scan within inlier_distance
@@ -57,7 +59,7 @@ struct FpfhSettings {
   double max_tilt_deg = 45.0;    ///< [deg] hypotheses tilt the scan's z axis at most this much
   int candidates = 24;           ///< distinct RANSAC candidates refined
   int max_hypotheses = 8;        ///< at most this many returned (and no more than asked)
-  int refine_iterations = 20;    ///< point-to-plane ICP iterations per candidate
+  int refine_iterations = 15;    ///< point-to-plane ICP iterations per candidate
   double nms_distance = 1.0;     ///< [m] hypotheses closer than this...
   double nms_angle_deg = 10.0;   ///< [deg] ...and closer in rotation are one
   int min_keypoints = 20;        ///< fewer scan descriptors: no hypotheses
@@ -156,21 +158,39 @@ struct Described {
   std::vector<Descriptor> descriptors;
 };
 
-Described describe(const Points& downsampled, double keypoint_voxel, std::size_t max_keypoints, const fpfh::FeatureSettings& f) {
+Described describe(const Points& downsampled, double keypoint_voxel, std::size_t max_keypoints, double min_variation,
+                   const fpfh::FeatureSettings& f) {
   Described d;
-  const Points normals = fpfh::estimate_normals(downsampled, f);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<float> variation;
+  const Points normals = fpfh::estimate_normals(downsampled, f, &variation);
+  std::vector<float> kept_variation;
+  const auto t1 = std::chrono::steady_clock::now();
   for (std::size_t i = 0; i < downsampled.size(); ++i) {
     if (!normals[i].allFinite()) continue;
     d.points.push_back(downsampled[i]);
     d.normals.push_back(normals[i]);
+    kept_variation.push_back(variation[i]);
   }
-  std::vector<int> keys = voxel_keypoints(d.points, keypoint_voxel);
+  std::vector<int> keys(d.points.size());
+  if (keypoint_voxel > 0.0) {
+    keys = voxel_keypoints(d.points, keypoint_voxel);
+  } else {
+    std::iota(keys.begin(), keys.end(), 0);
+  }
+  // Planes describe nothing (every floor point looks alike): only keypoints with some shape.
+  keys.erase(std::remove_if(keys.begin(), keys.end(),
+                            [&](int k) { return kept_variation[static_cast<std::size_t>(k)] < min_variation; }),
+             keys.end());
   if (max_keypoints > 0 && keys.size() > max_keypoints) {
     std::vector<int> strided(max_keypoints);
     for (std::size_t i = 0; i < max_keypoints; ++i) strided[i] = keys[i * keys.size() / max_keypoints];
     keys.swap(strided);
   }
   const std::vector<Descriptor> descriptors = fpfh::compute_descriptors(d.points, d.normals, keys, f);
+  spdlog::debug("fpfh_ransac: normals of {} points {:.0f} ms, {} descriptors {:.0f} ms", downsampled.size(),
+                std::chrono::duration<double, std::milli>(t1 - t0).count(), keys.size(),
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count());
   for (std::size_t i = 0; i < keys.size(); ++i) {
     if (!usable(descriptors[i])) continue;
     d.keypoints.push_back(d.points[static_cast<std::size_t>(keys[i])]);
@@ -224,14 +244,19 @@ class FpfhRansac final : public GlobalLocalizer {
       SettingsTable<S> t;
       t.add("map_voxel", "m", "voxel edge of the map's downsampling", &S::map_voxel).range(0.02, 5.0);
       t.add("scan_voxel", "m", "voxel edge of the scan's downsampling", &S::scan_voxel).range(0.02, 5.0);
-      t.add("keypoint_voxel", "m", "one FPFH descriptor per voxel of this edge (map and scan)", &S::keypoint_voxel)
-          .range(0.02, 20.0);
+      t.add("map_keypoint_voxel", "m", "one map FPFH descriptor per voxel of this edge; 0 = one per downsampled map point",
+            &S::map_keypoint_voxel)
+          .range(0.0, 20.0);
+      t.add("keypoint_voxel", "m", "one scan FPFH descriptor per voxel of this edge", &S::keypoint_voxel).range(0.02, 20.0);
       t.add("normal_radius", "m", "neighbourhood of a surface normal", &S::normal_radius).range(0.05, 20.0);
       t.add("feature_radius", "m", "neighbourhood of an FPFH descriptor", &S::feature_radius).range(0.05, 50.0);
       t.add("max_scan_keypoints", "", "scan descriptors at most (regular stride)", &S::max_scan_keypoints).range(10, 100000);
       t.add("correspondences", "", "nearest map descriptors per scan descriptor (correspondence randomness)", &S::correspondences)
           .range(1, 50);
-      t.add("iterations", "", "RANSAC iterations", &S::iterations).range(1, 10000000);
+      t.add("iterations", "", "RANSAC iterations", &S::iterations).range(1, 100000000);
+      t.add("min_variation", "", "keypoints need this surface variation at feature_radius (0 on a plane, 1/3 at most)",
+            &S::min_variation)
+          .range(0.0, 0.34);
       t.add("similarity", "", "a sample's edges in the scan and in the map agree in length to this ratio", &S::similarity)
           .range(0.0, 1.0);
       t.add("inlier_distance", "m", "a scan point within this of the map agrees (consensus, overlap)", &S::inlier_distance)
@@ -297,7 +322,11 @@ class FpfhRansac final : public GlobalLocalizer {
       }
     }
     if (!loaded) {
-      map_ = describe(voxel_downsample(finite, settings_.map_voxel), settings_.keypoint_voxel, 0, features());
+      const auto t = std::chrono::steady_clock::now();
+      const Points down = voxel_downsample(finite, settings_.map_voxel);
+      spdlog::debug("fpfh_ransac: map downsampled to {} points in {:.0f} ms", down.size(),
+                    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count());
+      map_ = describe(down, settings_.map_keypoint_voxel, 0, settings_.min_variation, features());
       if (!file.empty()) {
         const Status saved = write_cache_file(file, kMagic, key, encode());
         if (!saved) spdlog::warn("fpfh_ransac: map cache not written: {}", saved.message());
@@ -324,12 +353,14 @@ class FpfhRansac final : public GlobalLocalizer {
     if (scan.empty()) return Status::error(Status::Code::kInsufficientData, "fpfh_ransac: the scan has no points");
     if (max_hypotheses == 0) return Status::ok();
     const FpfhSettings& s = settings_;
+    const auto t0 = std::chrono::steady_clock::now();
     const Points down = voxel_downsample(scan.points, s.scan_voxel);
     if (down.size() < 3 || thickness(down) < s.min_thickness) {
       spdlog::debug("fpfh_ransac: the scan is a plane (or empty) at {} m: no hypotheses", s.min_thickness);
       return Status::ok();
     }
-    const Described sd = describe(down, s.keypoint_voxel, static_cast<std::size_t>(s.max_scan_keypoints), features());
+    const Described sd =
+        describe(down, s.keypoint_voxel, static_cast<std::size_t>(s.max_scan_keypoints), s.min_variation, features());
     if (sd.descriptors.size() < static_cast<std::size_t>(s.min_keypoints)) {
       spdlog::debug("fpfh_ransac: {} scan descriptors (< {}): no hypotheses", sd.descriptors.size(), s.min_keypoints);
       return Status::ok();
@@ -355,26 +386,41 @@ class FpfhRansac final : public GlobalLocalizer {
     std::vector<std::vector<int>> matches(sd.descriptors.size());
     for (std::size_t j = 0; j < sd.descriptors.size(); ++j) index->knn(sd.descriptors[j], s.correspondences, matches[j]);
 
+    const auto t1 = std::chrono::steady_clock::now();
     std::vector<Candidate> candidates = ransac(sd.keypoints, matches);
+    const auto t2 = std::chrono::steady_clock::now();
     // Refined, scored, the hint's circle enforced, near-duplicates merged.
     Points probe;
-    const std::size_t max_probe = 2000;
+    const std::size_t max_probe = 1000;
     for (std::size_t i = 0; i < std::min(max_probe, down.size()); ++i)
       probe.push_back(down[i * down.size() / std::min(max_probe, down.size())]);
     struct Scored {
       Eigen::Isometry3d T;
       double overlap;
+      double score;
     };
+    // Each candidate on its own (threads share nothing but the read-only map): deterministic.
+    std::vector<Scored> refined(candidates.size(), Scored{Eigen::Isometry3d::Identity(), -1.0, -1.0});
+    const auto refine_some = [&](std::size_t first, std::size_t step) {
+      for (std::size_t i = first; i < candidates.size(); i += step) {
+        const Eigen::Isometry3d T = refine(probe, candidates[i].T);
+        if (hinted && (T.translation().head<2>() - hint.position.head<2>()).norm() > hint.radius) continue;
+        if (tilt(T) > s.max_tilt_deg * M_PI / 180.0) continue;
+        Scored r{T, 0.0, 0.0};
+        fit(probe, T, r.overlap, r.score);
+        refined[i] = r;
+      }
+    };
+    const std::size_t workers = std::max<std::size_t>(1, std::min<std::size_t>(num_threads_, candidates.size()));
+    std::vector<std::thread> pool;
+    for (std::size_t t = 1; t < workers; ++t) pool.emplace_back(refine_some, t, workers);
+    refine_some(0, workers);
+    for (std::thread& th : pool) th.join();
     std::vector<Scored> scored;
-    for (const Candidate& c : candidates) {
-      const Eigen::Isometry3d T = refine(probe, c.T);
-      if (hinted && (T.translation().head<2>() - hint.position.head<2>()).norm() > hint.radius) continue;
-      if (tilt(T) > s.max_tilt_deg * M_PI / 180.0) continue;
-      const double f = overlap(probe, T);
-      if (f < s.inlier_fraction) continue;
-      scored.push_back({T, f});
+    for (const Scored& r : refined) {
+      if (r.overlap >= s.inlier_fraction) scored.push_back(r);
     }
-    std::stable_sort(scored.begin(), scored.end(), [](const Scored& a, const Scored& b) { return a.overlap > b.overlap; });
+    std::stable_sort(scored.begin(), scored.end(), [](const Scored& a, const Scored& b) { return a.score > b.score; });
     const std::size_t limit = std::min<std::size_t>(max_hypotheses, static_cast<std::size_t>(s.max_hypotheses));
     for (const Scored& c : scored) {
       if (ranked.size() >= limit) break;
@@ -383,12 +429,17 @@ class FpfhRansac final : public GlobalLocalizer {
       if (duplicate) continue;
       PoseHypothesis h;
       h.T_world_imu = c.T;
-      h.score = c.overlap;
+      h.score = c.score;
       h.overlap = c.overlap;
       ranked.push_back(h);
     }
-    spdlog::debug("fpfh_ransac: {} scan points, {} descriptors, {} candidates, {} hypotheses", down.size(), sd.descriptors.size(),
-                  candidates.size(), ranked.size());
+    const auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+    spdlog::debug(
+        "fpfh_ransac: {} scan points, {} descriptors, {} candidates (best consensus {}), {} hypotheses (best overlap {:.3f}); "
+        "descriptors {:.0f} ms, RANSAC {:.0f} ms, refinement {:.0f} ms",
+        down.size(), sd.descriptors.size(), candidates.size(), candidates.empty() ? 0 : candidates.front().consensus,
+        ranked.size(), ranked.empty() ? 0.0 : ranked.front().overlap, ms(t0, t1), ms(t1, t2),
+        ms(t2, std::chrono::steady_clock::now()));
     return Status::ok();
   }
 
@@ -417,7 +468,7 @@ class FpfhRansac final : public GlobalLocalizer {
       if (!matches[j].empty()) usable_scan.push_back(static_cast<int>(j));
     }
     if (usable_scan.size() < 3) return {};
-    const double min_edge = 2.0 * s.keypoint_voxel;
+    const double min_edge = 3.0 * s.keypoint_voxel;
     const float inlier2 = static_cast<float>(s.inlier_distance * s.inlier_distance);
     const double max_tilt = s.max_tilt_deg * M_PI / 180.0;
     const std::size_t iterations = static_cast<std::size_t>(s.iterations);
@@ -523,24 +574,36 @@ class FpfhRansac final : public GlobalLocalizer {
     return T;
   }
 
-  /// Fraction of `probe` within inlier_distance of a map point once moved by T.
-  double overlap(const Points& probe, const Eigen::Isometry3d& T) const {
-    if (probe.empty()) return 0.0;
+  /// Moved by T, the fraction of `probe` within inlier_distance of a map point (`overlap`) and
+  /// the fraction also within a quarter of it of that point's tangent plane (`score`: sharper,
+  /// it tells a room from its look-alike where both keep every point near some wall).
+  void fit(const Points& probe, const Eigen::Isometry3d& T, double& overlap, double& score) const {
+    overlap = score = 0.0;
+    if (probe.empty()) return;
     const Eigen::Isometry3f Tf = T.cast<float>();
     const float max_d = static_cast<float>(settings_.inlier_distance);
-    std::size_t hits = 0;
+    const float plane_d = 0.25f * max_d;
+    std::size_t hits = 0, tight = 0;
     float d2 = 0.0f;
-    for (const Eigen::Vector3f& q : probe) hits += map_points_.nearest(Tf * q, max_d, d2) >= 0 ? 1 : 0;
-    return static_cast<double>(hits) / static_cast<double>(probe.size());
+    for (const Eigen::Vector3f& q : probe) {
+      const Eigen::Vector3f p = Tf * q;
+      const int k = map_points_.nearest(p, max_d, d2);
+      if (k < 0) continue;
+      ++hits;
+      const std::size_t ks = static_cast<std::size_t>(k);
+      tight += std::abs(map_.normals[ks].dot(p - map_.points[ks])) < plane_d ? 1 : 0;
+    }
+    overlap = static_cast<double>(hits) / static_cast<double>(probe.size());
+    score = static_cast<double>(tight) / static_cast<double>(probe.size());
   }
 
   std::string cache_key(const PointCloud& map) const {
     std::ostringstream k;
     k.precision(17);
     const FpfhSettings& s = settings_;
-    k << "fpfh_ransac/1 map_voxel=" << s.map_voxel << " keypoint_voxel=" << s.keypoint_voxel
-      << " normal_radius=" << s.normal_radius << " feature_radius=" << s.feature_radius << " points=" << map.size()
-      << " hash=" << hex16(hash_points(map));
+    k << "fpfh_ransac/1 map_voxel=" << s.map_voxel << " map_keypoint_voxel=" << s.map_keypoint_voxel
+      << " normal_radius=" << s.normal_radius << " feature_radius=" << s.feature_radius << " min_variation=" << s.min_variation
+      << " points=" << map.size() << " hash=" << hex16(hash_points(map));
     return k.str();
   }
 
