@@ -35,6 +35,10 @@ struct GlobalModule {
   bool caches = true;        ///< writes a map cache when given a cache path
   bool finds_places = true;  ///< a real localizer (map_centroid only answers the centroid)
   bool external = false;     ///< built out of tree, loaded from TETHER_EXTERNAL_GLOBAL_DIR
+  /// Every hypothesis is the same from run to run, not only the best: branch-and-bound's threads
+  /// share a pruning threshold, so which runners-up survive depends on their timing (measured:
+  /// bbs2d's lower hypotheses differed once in a full run of this suite).
+  bool same_runners_up = true;
 };
 
 void PrintTo(const GlobalModule& m, std::ostream* os) { *os << m.name; }
@@ -234,7 +238,9 @@ TEST_P(GlobalConformance, DeterministicForAThreadCount) {
   ASSERT_TRUE(b->localize(place.scan, near, 5, other).is_ok());
   for (const auto* run : {&again, &other}) {
     ASSERT_EQ(run->empty(), first.empty());
-    if (GetParam().same_runners_up) ASSERT_EQ(run->size(), first.size());
+    if (GetParam().same_runners_up) {
+      ASSERT_EQ(run->size(), first.size());
+    }
     const std::size_t compared = GetParam().same_runners_up ? first.size() : std::min<std::size_t>(1, first.size());
     for (std::size_t i = 0; i < compared; ++i) {
       EXPECT_TRUE((*run)[i].T_world_imu.isApprox(first[i].T_world_imu, 1e-12)) << i;
