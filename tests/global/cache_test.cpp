@@ -76,6 +76,7 @@ void expect_same(const std::vector<PoseHypothesis>& a, const std::vector<PoseHyp
 
 struct CacheCase {
   std::string module;
+  std::string base;          ///< the configuration every other run changes one key of
   std::string map_param;     ///< a parameter that shapes the cached map structures
   std::string search_param;  ///< one that only the search reads
 };
@@ -84,6 +85,9 @@ void PrintTo(const CacheCase& c, std::ostream* os) { *os << c.module; }
 
 class GlobalCache : public ::testing::TestWithParam<CacheCase> {};
 
+// fpfh_ransac coarse and on two threads: the test prepares the map eight times.
+#define TETHER_FPFH_BASE "threads: 2, normal_radius: 0.9, feature_radius: 1.5"
+
 TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   const std::string module = GetParam().module;
   SimScenario& indoor = sim_scenario("indoor_easy");
@@ -91,11 +95,11 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   TempDir dir;
   const std::string cache = dir.file("map.pcd");
 
-  const CachedRun uncached = run_once(module, "{}", indoor.map, "", place);
+  const CachedRun uncached = run_once(module, GetParam().base, indoor.map, "", place);
   ASSERT_TRUE(uncached.status.is_ok()) << uncached.status.to_string();
   EXPECT_TRUE(cache_files(dir.path()).empty());
 
-  const CachedRun first = run_once(module, "{}", indoor.map, cache, place);
+  const CachedRun first = run_once(module, GetParam().base, indoor.map, cache, place);
   ASSERT_TRUE(first.status.is_ok()) << first.status.to_string();
   auto files = cache_files(dir.path());
   ASSERT_EQ(files.size(), 1u);
@@ -104,7 +108,7 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   const ino_t written = inode(files[0]);
 
   // Read back: the same file (not rewritten), the same hypotheses.
-  const CachedRun second = run_once(module, "{}", indoor.map, cache, place);
+  const CachedRun second = run_once(module, GetParam().base, indoor.map, cache, place);
   ASSERT_TRUE(second.status.is_ok());
   EXPECT_EQ(inode(files[0]), written);
   expect_same(second.ranked, uncached.ranked);
@@ -124,7 +128,7 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   // Another map (one point moved): another key.
   PointCloud moved = indoor.map;
   moved.points[moved.size() / 2].x() += 0.5f;
-  ASSERT_TRUE(run_once(module, "{}", moved, cache, place).status.is_ok());
+  ASSERT_TRUE(run_once(module, GetParam().base, moved, cache, place).status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 3u);
 
   // Corrupt payload, then a truncated file, then garbage: each rebuilt (and rewritten).
@@ -137,7 +141,7 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
     damage(bytes);
     std::ofstream(files[0], std::ios::binary | std::ios::trunc) << bytes;
     const ino_t damaged = inode(files[0]);
-    const CachedRun rebuilt = run_once(module, "{}", indoor.map, cache, place);
+    const CachedRun rebuilt = run_once(module, GetParam().base, indoor.map, cache, place);
     ASSERT_TRUE(rebuilt.status.is_ok()) << rebuilt.status.to_string();
     expect_same(rebuilt.ranked, uncached.ranked);
     EXPECT_NE(inode(files[0]), damaged) << "a damaged cache is rewritten";
@@ -147,15 +151,17 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   corrupt([](std::string& b) { b = "not a cache"; });
 
   // A cache that cannot be written is a warning only.
-  const CachedRun unwritable = run_once(module, "{}", indoor.map, dir.file("no/such/folder/map.pcd"), place);
+  const CachedRun unwritable = run_once(module, GetParam().base, indoor.map, dir.file("no/such/folder/map.pcd"), place);
   ASSERT_TRUE(unwritable.status.is_ok()) << unwritable.status.to_string();
   expect_same(unwritable.ranked, uncached.ranked);
 }
 
 INSTANTIATE_TEST_SUITE_P(Modules, GlobalCache,
-                         ::testing::Values(CacheCase{"bbs2d", "resolution: 0.3", "min_score: 0.2"},
-                                           CacheCase{"bbs4d", "resolution: 0.3", "min_score: 0.2"},
-                                           CacheCase{"fpfh_ransac", "map_voxel: 0.35", "iterations: 10000"}),
+                         ::testing::Values(CacheCase{"bbs2d", "{}", "resolution: 0.3", "min_score: 0.2"},
+                                           CacheCase{"bbs4d", "{}", "resolution: 0.3", "min_score: 0.2"},
+                                           CacheCase{"fpfh_ransac", "{" TETHER_FPFH_BASE ", map_voxel: 0.6}",
+                                                     "{" TETHER_FPFH_BASE ", map_voxel: 0.7}",
+                                                     "{" TETHER_FPFH_BASE ", map_voxel: 0.6, iterations: 10000}"}),
                          [](const ::testing::TestParamInfo<CacheCase>& param_info) { return param_info.param.module; });
 
 }  // namespace
