@@ -185,12 +185,15 @@ TEST(GlobalCompare, DISABLED_FpfhRansacAndBbs4d) {
                        Run{"outdoor_01", "fpfh_ransac", kFpfhOutdoor, 10}, Run{"outdoor_01", "bbs4d", "{}", 10}}) {
     const char* only = std::getenv("TETHER_COMPARE_ONLY");
     if (only && (r.scenario + "/" + r.module).find(only) == std::string::npos) continue;
+    std::string yaml = r.yaml;  // TETHER_COMPARE_FPFH: more keys for fpfh_ransac, e.g. "dof: 4"
+    const char* extra = std::getenv("TETHER_COMPARE_FPFH");
+    if (extra && r.module == "fpfh_ransac") yaml = yaml.substr(0, yaml.size() - 1) + (yaml == "{}" ? "" : ", ") + extra + "}";
     SimScenario& scenario = sim_scenario(r.scenario);
     TempDir dir;
     double prep_ms[2] = {0.0, 0.0};
     std::shared_ptr<GlobalLocalizer> localizer;
     for (int pass = 0; pass < 2; ++pass) {
-      auto made = make_configured<GlobalLocalizer>(r.module, Config::parse(r.yaml, "test.yaml"), "", 2);
+      auto made = make_configured<GlobalLocalizer>(r.module, Config::parse(yaml, "test.yaml"), "", 2);
       ASSERT_TRUE(made.is_ok()) << made.status().to_string();
       localizer = *made;
       const auto start = Clock::now();

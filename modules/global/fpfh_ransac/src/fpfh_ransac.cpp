@@ -63,6 +63,7 @@ struct FpfhSettings {
   double nms_distance = 1.0;     ///< [m] hypotheses closer than this...
   double nms_angle_deg = 10.0;   ///< [deg] ...and closer in rotation are one
   int min_keypoints = 20;        ///< fewer scan descriptors: no hypotheses
+  int dof = 6;                   ///< 6: samples of three correspondences; 4: of two (gravity-aligned scans)
   int seed = 1;                  ///< of the sampling
   int threads = 0;               ///< 0: the host's thread count
 };
@@ -277,6 +278,11 @@ class FpfhRansac final : public GlobalLocalizer {
       t.add("nms.distance", "m", "hypotheses closer than this...", &S::nms_distance).range(0.0, 1000.0);
       t.add("nms.angle", "deg", "...and closer in rotation are one (the better is kept)", &S::nms_angle_deg).range(0.0, 180.0);
       t.add("min_keypoints", "", "fewer scan descriptors than this: no hypotheses", &S::min_keypoints).range(3, 100000);
+      t.add("dof", "",
+            "6: RANSAC samples three correspondences (any tilt); 4: two, for gravity-aligned scans (x, y, z, yaw; "
+            "ICP still refines roll and pitch)",
+            &S::dof)
+          .range(4, 6);
       t.add("seed", "", "of the RANSAC sampling (same seed, same result, whatever the thread count)", &S::seed)
           .range(0, 2147483647);
       t.add("threads", "", "threads for descriptors and RANSAC; 0 = the pipeline's", &S::threads).range(0, 256);
@@ -292,6 +298,8 @@ class FpfhRansac final : public GlobalLocalizer {
       return Status::error(Status::Code::kInvalidArgument,
                            params["feature_radius"].location().to_string() + ": feature_radius must not be below normal_radius");
     }
+    if (s.dof != 4 && s.dof != 6)
+      return Status::error(Status::Code::kInvalidArgument, params["dof"].location().to_string() + ": dof must be 4 or 6");
     settings_ = s;
     num_threads_ = std::max(1, s.threads > 0 ? s.threads : context.num_threads);
     return Status::ok();
@@ -472,14 +480,16 @@ class FpfhRansac final : public GlobalLocalizer {
     const float inlier2 = static_cast<float>(s.inlier_distance * s.inlier_distance);
     const double max_tilt = s.max_tilt_deg * M_PI / 180.0;
     const std::size_t iterations = static_cast<std::size_t>(s.iterations);
+    const bool yaw_only = s.dof == 4;
     const int min_consensus = std::max<int>(4, static_cast<int>(0.02 * static_cast<double>(usable_scan.size())));
     const auto run = [&](std::size_t from, std::size_t to, std::vector<Candidate>& out) {
       for (std::size_t it = from; it < to; ++it) {
         SplitMix rng{static_cast<std::uint64_t>(s.seed) * 0x100000001b3ull ^ (it * 0x9e3779b97f4a7c15ull)};
+        const int n = yaw_only ? 2 : 3;  // a sample: two correspondences fix x, y, z, yaw; three all six
         int js[3];
         Eigen::Matrix3d src, dst;
         bool ok = true;
-        for (int a = 0; a < 3 && ok; ++a) {
+        for (int a = 0; a < n && ok; ++a) {
           js[a] = usable_scan[rng.below(usable_scan.size())];
           for (int b = 0; b < a; ++b) ok = ok && js[b] != js[a];
           if (!ok) break;
@@ -489,17 +499,26 @@ class FpfhRansac final : public GlobalLocalizer {
         }
         if (!ok) continue;
         // Prerejection: edges long enough and of the same length in both triangles.
-        for (int a = 0; a < 3 && ok; ++a) {
-          const int b = (a + 1) % 3;
+        for (int a = 0; a < (n == 2 ? 1 : 3) && ok; ++a) {
+          const int b = (a + 1) % n;
           const double ls = (src.col(a) - src.col(b)).norm(), lm = (dst.col(a) - dst.col(b)).norm();
           ok = ls >= min_edge && std::min(ls, lm) >= s.similarity * std::max(ls, lm);
         }
         if (!ok) continue;
-        const Eigen::Matrix4d M = Eigen::umeyama(src, dst, false);
         Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-        T.linear() = M.topLeftCorner<3, 3>();
-        T.translation() = M.topRightCorner<3, 1>();
-        if (std::acos(std::clamp(T.linear()(2, 2), -1.0, 1.0)) > max_tilt) continue;
+        if (yaw_only) {
+          // Gravity-aligned: the edge rises as much in both, and its horizontal part gives the yaw.
+          const Eigen::Vector3d es = src.col(1) - src.col(0), em = dst.col(1) - dst.col(0);
+          if (std::abs(es.z() - em.z()) > s.inlier_distance || es.head<2>().norm() < 0.5 * min_edge) continue;
+          const double yaw = std::atan2(em.y(), em.x()) - std::atan2(es.y(), es.x());
+          T.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+          T.translation() = 0.5 * (dst.col(0) + dst.col(1)) - T.linear() * 0.5 * (src.col(0) + src.col(1));
+        } else {
+          const Eigen::Matrix4d M = Eigen::umeyama(src, dst, false);
+          T.linear() = M.topLeftCorner<3, 3>();
+          T.translation() = M.topRightCorner<3, 1>();
+          if (std::acos(std::clamp(T.linear()(2, 2), -1.0, 1.0)) > max_tilt) continue;
+        }
         const Eigen::Isometry3f Tf = T.cast<float>();
         int consensus = 0;
         for (int j : usable_scan) {
