@@ -3,8 +3,8 @@
 // (external_module/map_centroid.cpp) loads from its own folder and runs.
 #include "module_fixture.hpp"
 
-#include <tether/engine/host.hpp>
 #include <tether/global_localizer.hpp>
+#include <tether/engine/host.hpp>
 #include <tether/preprocessor.hpp>
 
 #include <gtest/gtest.h>
