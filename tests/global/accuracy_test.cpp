@@ -174,6 +174,7 @@ namespace {
 // The comparison of fpfh_ransac with bbs4d (measured, nothing asserted; run by hand:
 // --gtest_also_run_disabled_tests --gtest_filter='*Compare*'): success within 0.5 m and 2 deg of
 // the top hypothesis, search time median and max, map preparation cold and from the cache.
+// TETHER_COMPARE_PLACES, _ONLY (scenario/module), _FPFH (more fpfh_ransac keys), _HINT (radius).
 TEST(GlobalCompare, DISABLED_FpfhRansacAndBbs4d) {
   struct Run {
     std::string scenario, module, yaml;
@@ -206,8 +207,14 @@ TEST(GlobalCompare, DISABLED_FpfhRansacAndBbs4d) {
       Place place = make_place(*scenario.sim, k, r.frames);
       while (place.scan.empty()) place = make_place(*scenario.sim, ++k, r.frames);
       std::vector<PoseHypothesis> ranked;
+      GlobalSearchHint hint;  // TETHER_COMPARE_HINT=<radius>: a hint 3.6 m off the truth
+      if (const char* radius = std::getenv("TETHER_COMPARE_HINT")) {
+        hint.has_position = true;
+        hint.position = place.T_world_imu.translation() + Vector3(3.0, -2.0, 0.0);
+        hint.radius = std::atof(radius);
+      }
       const auto start = Clock::now();
-      ASSERT_TRUE(localizer->localize(place.scan, GlobalSearchHint{}, 5, ranked).is_ok());
+      ASSERT_TRUE(localizer->localize(place.scan, hint, 5, ranked).is_ok());
       times.push_back(ms_since(start));
       bool ok = false;
       PoseError e;
