@@ -74,20 +74,32 @@ void expect_same(const std::vector<PoseHypothesis>& a, const std::vector<PoseHyp
   }
 }
 
-class GlobalCache : public ::testing::TestWithParam<std::string> {};
+struct CacheCase {
+  std::string module;
+  std::string base;          ///< the configuration every other run changes one key of
+  std::string map_param;     ///< a parameter that shapes the cached map structures
+  std::string search_param;  ///< one that only the search reads
+};
+
+void PrintTo(const CacheCase& c, std::ostream* os) { *os << c.module; }
+
+class GlobalCache : public ::testing::TestWithParam<CacheCase> {};
+
+// fpfh_ransac coarse and on two threads: the test prepares the map eight times.
+#define TETHER_FPFH_BASE "threads: 2, normal_radius: 0.9, feature_radius: 1.5"
 
 TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
-  const std::string module = GetParam();
+  const std::string module = GetParam().module;
   SimScenario& indoor = sim_scenario("indoor_easy");
   const Place place = make_place(*indoor.sim, spread_places(*indoor.sim, 3)[1]);
   TempDir dir;
   const std::string cache = dir.file("map.pcd");
 
-  const CachedRun uncached = run_once(module, "{}", indoor.map, "", place);
+  const CachedRun uncached = run_once(module, GetParam().base, indoor.map, "", place);
   ASSERT_TRUE(uncached.status.is_ok()) << uncached.status.to_string();
   EXPECT_TRUE(cache_files(dir.path()).empty());
 
-  const CachedRun first = run_once(module, "{}", indoor.map, cache, place);
+  const CachedRun first = run_once(module, GetParam().base, indoor.map, cache, place);
   ASSERT_TRUE(first.status.is_ok()) << first.status.to_string();
   auto files = cache_files(dir.path());
   ASSERT_EQ(files.size(), 1u);
@@ -96,7 +108,7 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   const ino_t written = inode(files[0]);
 
   // Read back: the same file (not rewritten), the same hypotheses.
-  const CachedRun second = run_once(module, "{}", indoor.map, cache, place);
+  const CachedRun second = run_once(module, GetParam().base, indoor.map, cache, place);
   ASSERT_TRUE(second.status.is_ok());
   EXPECT_EQ(inode(files[0]), written);
   expect_same(second.ranked, uncached.ranked);
@@ -104,19 +116,19 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
               second.set_map_ms, static_cast<std::uintmax_t>(fs::file_size(files[0])));
 
   // Other parameters: another file, the first one untouched.
-  const CachedRun coarser = run_once(module, "resolution: 0.3", indoor.map, cache, place);
+  const CachedRun coarser = run_once(module, GetParam().map_param, indoor.map, cache, place);
   ASSERT_TRUE(coarser.status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 2u);
   EXPECT_EQ(inode(files[0]), written);
   // Search-only parameters do not touch the cache.
-  const CachedRun fewer = run_once(module, "min_score: 0.2", indoor.map, cache, place);
+  const CachedRun fewer = run_once(module, GetParam().search_param, indoor.map, cache, place);
   ASSERT_TRUE(fewer.status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 2u);
 
   // Another map (one point moved): another key.
   PointCloud moved = indoor.map;
   moved.points[moved.size() / 2].x() += 0.5f;
-  ASSERT_TRUE(run_once(module, "{}", moved, cache, place).status.is_ok());
+  ASSERT_TRUE(run_once(module, GetParam().base, moved, cache, place).status.is_ok());
   EXPECT_EQ(cache_files(dir.path()).size(), 3u);
 
   // Corrupt payload, then a truncated file, then garbage: each rebuilt (and rewritten).
@@ -129,7 +141,7 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
     damage(bytes);
     std::ofstream(files[0], std::ios::binary | std::ios::trunc) << bytes;
     const ino_t damaged = inode(files[0]);
-    const CachedRun rebuilt = run_once(module, "{}", indoor.map, cache, place);
+    const CachedRun rebuilt = run_once(module, GetParam().base, indoor.map, cache, place);
     ASSERT_TRUE(rebuilt.status.is_ok()) << rebuilt.status.to_string();
     expect_same(rebuilt.ranked, uncached.ranked);
     EXPECT_NE(inode(files[0]), damaged) << "a damaged cache is rewritten";
@@ -139,12 +151,18 @@ TEST_P(GlobalCache, WrittenReadRebuiltAndCorruptionSurvived) {
   corrupt([](std::string& b) { b = "not a cache"; });
 
   // A cache that cannot be written is a warning only.
-  const CachedRun unwritable = run_once(module, "{}", indoor.map, dir.file("no/such/folder/map.pcd"), place);
+  const CachedRun unwritable = run_once(module, GetParam().base, indoor.map, dir.file("no/such/folder/map.pcd"), place);
   ASSERT_TRUE(unwritable.status.is_ok()) << unwritable.status.to_string();
   expect_same(unwritable.ranked, uncached.ranked);
 }
 
-INSTANTIATE_TEST_SUITE_P(Modules, GlobalCache, ::testing::Values("bbs2d", "bbs4d"));
+INSTANTIATE_TEST_SUITE_P(Modules, GlobalCache,
+                         ::testing::Values(CacheCase{"bbs2d", "{}", "resolution: 0.3", "min_score: 0.2"},
+                                           CacheCase{"bbs4d", "{}", "resolution: 0.3", "min_score: 0.2"},
+                                           CacheCase{"fpfh_ransac", "{" TETHER_FPFH_BASE ", map_voxel: 0.6}",
+                                                     "{" TETHER_FPFH_BASE ", map_voxel: 0.7}",
+                                                     "{" TETHER_FPFH_BASE ", map_voxel: 0.6, iterations: 10000}"}),
+                         [](const ::testing::TestParamInfo<CacheCase>& param_info) { return param_info.param.module; });
 
 }  // namespace
 }  // namespace tether::test
