@@ -1,7 +1,7 @@
-# The global localizers (bbs2d, bbs4d, fpfh_ransac) on simulated data, their bad-input behaviour
+# The global localizers (bbs2d, bbs4d, fpfh_ransac, scan_context) on simulated data, their bad-input behaviour
 # and map cache, the conformance suite every global localizer passes, and a global localizer
 # module built apart from the tree, loaded through the host.
-set(global_modules tether_global_bbs2d tether_global_bbs4d tether_global_fpfh_ransac)
+set(global_modules tether_global_bbs2d tether_global_bbs4d tether_global_fpfh_ransac tether_global_scan_context)
 
 tether_add_test(global_accuracy_test
   SOURCES accuracy_test.cpp

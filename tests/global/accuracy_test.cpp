@@ -38,6 +38,11 @@ class GlobalAccuracy : public ::testing::TestWithParam<Case> {};
 constexpr const char* kFpfhOutdoor =
     "{map_voxel: 0.5, scan_voxel: 0.5, keypoint_voxel: 1.5, normal_radius: 1.5, feature_radius: 3.0, inlier_distance: 0.6}";
 
+// scan_context indoors (the Kinect's 5.5 m, the 3 m ceiling left out) and on the campus (the
+// MID-360's 40 m, places every 2 m).
+constexpr const char* kScanContextIndoor = "{max_radius: 6.0, rings: 12, place_spacing: 0.5, sensor_height: 1.25, max_height: 2.4}";
+constexpr const char* kScanContextOutdoor = "{max_radius: 30.0, place_spacing: 2.0, sensor_height: 1.3, map_voxel: 0.4}";
+
 TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
   const Case& c = GetParam();
   SimScenario& scenario = sim_scenario(c.scenario);
@@ -171,10 +176,11 @@ TEST(GlobalHint, NarrowsTheSearchWindow) {
 namespace tether::test {
 namespace {
 
-// The comparison of fpfh_ransac with bbs4d (measured, nothing asserted; run by hand:
+// The comparison of fpfh_ransac and scan_context with bbs4d (measured, nothing asserted; run by hand:
 // --gtest_also_run_disabled_tests --gtest_filter='*Compare*'): success within 0.5 m and 2 deg of
 // the top hypothesis, search time median and max, map preparation cold and from the cache.
-// TETHER_COMPARE_PLACES, _ONLY (scenario/module), _FPFH (more fpfh_ransac keys), _HINT (radius).
+// TETHER_COMPARE_PLACES, _ONLY (scenario/module), _FPFH (more fpfh_ransac keys), _SC (more
+// scan_context keys), _HINT (radius).
 TEST(GlobalCompare, DISABLED_FpfhRansacAndBbs4d) {
   struct Run {
     std::string scenario, module, yaml;
@@ -183,12 +189,16 @@ TEST(GlobalCompare, DISABLED_FpfhRansacAndBbs4d) {
   const char* env_places = std::getenv("TETHER_COMPARE_PLACES");
   const std::size_t places = env_places ? std::strtoul(env_places, nullptr, 10) : 5;
   for (const Run& r : {Run{"indoor_easy", "fpfh_ransac", "{}", 50}, Run{"indoor_easy", "bbs4d", "{}", 50},
-                       Run{"outdoor_01", "fpfh_ransac", kFpfhOutdoor, 10}, Run{"outdoor_01", "bbs4d", "{}", 10}}) {
+                       Run{"outdoor_01", "fpfh_ransac", kFpfhOutdoor, 10}, Run{"outdoor_01", "bbs4d", "{}", 10},
+                       Run{"indoor_easy", "scan_context", kScanContextIndoor, 50},
+                       Run{"outdoor_01", "scan_context", kScanContextOutdoor, 10}}) {
     const char* only = std::getenv("TETHER_COMPARE_ONLY");
     if (only && (r.scenario + "/" + r.module).find(only) == std::string::npos) continue;
     std::string yaml = r.yaml;  // TETHER_COMPARE_FPFH: more keys for fpfh_ransac, e.g. "dof: 4"
     const char* extra = std::getenv("TETHER_COMPARE_FPFH");
     if (extra && r.module == "fpfh_ransac") yaml = yaml.substr(0, yaml.size() - 1) + (yaml == "{}" ? "" : ", ") + extra + "}";
+    const char* extra_sc = std::getenv("TETHER_COMPARE_SC");  // e.g. "refine_iterations: 0"
+    if (extra_sc && r.module == "scan_context") yaml = yaml.substr(0, yaml.size() - 1) + ", " + extra_sc + "}";
     SimScenario& scenario = sim_scenario(r.scenario);
     TempDir dir;
     double prep_ms[2] = {0.0, 0.0};

@@ -1,5 +1,5 @@
 // The conformance suite of global localizers: what every GlobalLocalizer module must do, run on
-// the in-tree ones (bbs2d, bbs4d, fpfh_ransac) and on one built out of tree (map_centroid, see
+// the in-tree ones (bbs2d, bbs4d, fpfh_ransac, scan_context) and on one built out of tree (map_centroid, see
 // external_module/). Bad input (no map, an empty scan, a scan of the floor alone, a map of
 // another place: no hypothesis or one that verification refuses, never a confident wrong one),
 // the hint's circle, a tilted start (6-DoF modules), determinism for a thread count, and the
@@ -23,6 +23,9 @@ namespace tether::test {
 namespace {
 
 namespace fs = std::filesystem;
+
+// scan_context on the indoor map: the Kinect's 5.5 m, places every 0.5 m, the ceiling left out.
+constexpr const char* kScanContextIndoor = "{max_radius: 6.0, rings: 12, place_spacing: 0.5, sensor_height: 1.25, max_height: 2.4}";
 
 // Verification threshold recommended to core: the overlap of a correct top hypothesis is far
 // above it on every simulated scenario (see accuracy_test), a wrong place's far below.
@@ -314,6 +317,7 @@ INSTANTIATE_TEST_SUITE_P(Modules, GlobalConformance,
                                            GlobalModule{"bbs4d", "{z_window: [0.5, 2.5], yaw_step: 1.0}", false, true, true,
                                                         false, false},
                                            GlobalModule{"fpfh_ransac", "{threads: 2}", true},
+                                           GlobalModule{"scan_context", kScanContextIndoor, false},
                                            GlobalModule{"map_centroid", "{}", false, false, false, true}),
                          [](const ::testing::TestParamInfo<GlobalModule>& param_info) { return param_info.param.name; });
 
