@@ -40,8 +40,10 @@ constexpr const char* kFpfhOutdoor =
 
 // scan_context indoors (the Kinect's 5.5 m, the 3 m ceiling left out) and on the campus (the
 // MID-360's 40 m, places every 2 m).
-constexpr const char* kScanContextIndoor = "{max_radius: 6.0, rings: 12, place_spacing: 0.5, sensor_height: 1.25, max_height: 2.4}";
-constexpr const char* kScanContextOutdoor = "{max_radius: 30.0, place_spacing: 2.0, sensor_height: 1.3, map_voxel: 0.4}";
+constexpr const char* kScanContextIndoor =
+    "{max_radius: 6.0, rings: 12, place_spacing: 0.5, sensor_height: 1.25, max_height: 2.4}";
+constexpr const char* kScanContextOutdoor =
+    "{max_radius: 30.0, place_spacing: 2.0, sensor_height: 1.3, map_voxel: 0.4, refine_distance: 1.5}";
 
 TEST_P(GlobalAccuracy, TopHypothesisWithinHalfMetreAndTwoDegrees) {
   const Case& c = GetParam();
@@ -188,10 +190,12 @@ TEST(GlobalCompare, DISABLED_FpfhRansacAndBbs4d) {
   };
   const char* env_places = std::getenv("TETHER_COMPARE_PLACES");
   const std::size_t places = env_places ? std::strtoul(env_places, nullptr, 10) : 5;
-  for (const Run& r : {Run{"indoor_easy", "fpfh_ransac", "{}", 50}, Run{"indoor_easy", "bbs4d", "{}", 50},
-                       Run{"outdoor_01", "fpfh_ransac", kFpfhOutdoor, 10}, Run{"outdoor_01", "bbs4d", "{}", 10},
-                       Run{"indoor_easy", "scan_context", kScanContextIndoor, 50},
-                       Run{"outdoor_01", "scan_context", kScanContextOutdoor, 10}}) {
+  const char* env_hypotheses = std::getenv("TETHER_COMPARE_HYPOTHESES");  // asked for (the truth's rank among them)
+  const std::size_t compare_hypotheses = env_hypotheses ? std::strtoul(env_hypotheses, nullptr, 10) : 5;
+  for (const Run& r :
+       {Run{"indoor_easy", "fpfh_ransac", "{}", 50}, Run{"indoor_easy", "bbs4d", "{}", 50},
+        Run{"outdoor_01", "fpfh_ransac", kFpfhOutdoor, 10}, Run{"outdoor_01", "bbs4d", "{}", 10},
+        Run{"indoor_easy", "scan_context", kScanContextIndoor, 50}, Run{"outdoor_01", "scan_context", kScanContextOutdoor, 10}}) {
     const char* only = std::getenv("TETHER_COMPARE_ONLY");
     if (only && (r.scenario + "/" + r.module).find(only) == std::string::npos) continue;
     std::string yaml = r.yaml;  // TETHER_COMPARE_FPFH: more keys for fpfh_ransac, e.g. "dof: 4"
@@ -224,7 +228,7 @@ TEST(GlobalCompare, DISABLED_FpfhRansacAndBbs4d) {
         hint.radius = std::atof(radius);
       }
       const auto start = Clock::now();
-      ASSERT_TRUE(localizer->localize(place.scan, hint, 5, ranked).is_ok());
+      ASSERT_TRUE(localizer->localize(place.scan, hint, compare_hypotheses, ranked).is_ok());
       times.push_back(ms_since(start));
       bool ok = false;
       PoseError e;
@@ -233,9 +237,14 @@ TEST(GlobalCompare, DISABLED_FpfhRansacAndBbs4d) {
         ok = e.xy < 0.5 && e.yaw < 2.0 * M_PI / 180.0;
       }
       success += ok ? 1 : 0;
-      std::printf("  %s %s scan %zu: %s xy %.2f yaw %.2f deg overlap %.3f, %.0f ms\n", r.module.c_str(), r.scenario.c_str(), k,
-                  ranked.empty() ? "none" : (ok ? "ok  " : "FAIL"), e.xy, e.yaw * 180.0 / M_PI,
-                  ranked.empty() ? 0.0 : ranked.front().overlap, times.back());
+      int truth_rank = -1;  // where the truth is among the hypotheses (-1: none)
+      for (std::size_t i = 0; i < ranked.size() && truth_rank < 0; ++i) {
+        const PoseError ei = pose_error(ranked[i].T_world_imu, place.T_world_imu);
+        if (ei.xy < 0.5 && ei.yaw < 2.0 * M_PI / 180.0) truth_rank = static_cast<int>(i);
+      }
+      std::printf("  %s %s scan %zu: %s xy %.2f yaw %.2f deg overlap %.3f, truth at %d of %zu, %.0f ms\n", r.module.c_str(),
+                  r.scenario.c_str(), k, ranked.empty() ? "none" : (ok ? "ok  " : "FAIL"), e.xy, e.yaw * 180.0 / M_PI,
+                  ranked.empty() ? 0.0 : ranked.front().overlap, truth_rank, ranked.size(), times.back());
       std::fflush(stdout);
     }
     std::vector<double> sorted = times;

@@ -53,9 +53,11 @@ struct ScanContextSettings {
   double structure_height = 0.3;  ///< [m] scan points this far above the scan's ground are structure
   int min_structure = 30;         ///< fewer structure points in the scan: no hypotheses
   int min_sectors = 3;            ///< fewer occupied scan sectors: no hypotheses
-  int candidates = 30;            ///< places compared by column shift (nearest ring keys); 0: all
+  int candidates = 0;             ///< places compared by column shift (nearest ring keys); 0: all (see the README)
+  int refined = 24;               ///< the best candidates by descriptor distance refined and given an overlap
+  bool rank_by_overlap = false;   ///< rank the refined by overlap instead of descriptor distance
   int max_hypotheses = 8;         ///< at most this many returned (and no more than asked)
-  int refine_iterations = 20;     ///< 4-DoF point-to-point ICP iterations per hypothesis (0: none)
+  int refine_iterations = 30;     ///< 4-DoF point-to-point ICP iterations per hypothesis (0: none)
   double inlier_distance = 0.3;   ///< [m] overlap distance (and the ICP's last correspondence distance)
   double refine_distance = 1.0;   ///< [m] the ICP's first correspondence distance
   int max_scan_points = 1500;     ///< scan points used by the ICP and the overlap
@@ -189,6 +191,9 @@ class ScanContext final : public GlobalLocalizer {
       t.add("min_sectors", "", "fewer occupied scan sectors than this: no hypotheses", &S::min_sectors).range(1, 720);
       t.add("candidates", "", "places compared by column shift (those of the nearest ring keys); 0 = all", &S::candidates)
           .range(0, 10000000);
+      t.add("refined", "", "the best candidates by descriptor distance refined by ICP and given an overlap", &S::refined)
+          .range(1, 100000);
+      t.add("rank_by_overlap", "", "rank the refined hypotheses by overlap (else by descriptor distance)", &S::rank_by_overlap);
       t.add("max_hypotheses", "", "hypotheses returned at most (and no more than the engine asks)", &S::max_hypotheses)
           .range(1, 1000);
       t.add("refine_iterations", "", "4-DoF ICP iterations per hypothesis against the map (0: the place's pose)",
@@ -351,6 +356,7 @@ class ScanContext final : public GlobalLocalizer {
     }
     std::stable_sort(candidates.begin(), candidates.end(),
                      [](const Candidate& x, const Candidate& y) { return x.distance < y.distance; });
+    candidates.resize(std::min(candidates.size(), static_cast<std::size_t>(s.refined)));
     const auto t1 = std::chrono::steady_clock::now();
 
     // Refinement and overlap, each candidate on its own (deterministic whatever the threads).
@@ -369,6 +375,10 @@ class ScanContext final : public GlobalLocalizer {
     refine_some(0, workers);
     for (std::thread& th : pool) th.join();
 
+    if (s.rank_by_overlap) {
+      std::stable_sort(candidates.begin(), candidates.end(),
+                       [](const Candidate& x, const Candidate& y) { return x.overlap > y.overlap; });
+    }
     const std::size_t limit = std::min<std::size_t>(max_hypotheses, static_cast<std::size_t>(s.max_hypotheses));
     const double nms_yaw = s.nms_yaw_deg * M_PI / 180.0;
     for (const Candidate& c : candidates) {
