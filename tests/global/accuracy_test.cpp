@@ -107,7 +107,9 @@ INSTANTIATE_TEST_SUITE_P(Sim, GlobalAccuracy,
                                            Case{"indoor_easy", "bbs4d", "{}", 4, 50, 3},
                                            Case{"indoor_hard", "bbs4d", "{}", 4, 50, 1},
                                            // 2/4 measured: the other two find a look-alike room (see the README).
-                                           Case{"indoor_easy", "fpfh_ransac", "{}", 4, 50, 2}),
+                                           Case{"indoor_easy", "fpfh_ransac", "{}", 4, 50, 2},
+                                           // 3/5 measured (the other two: look-alike places, see the README).
+                                           Case{"outdoor_01", "scan_context", kScanContextOutdoor, 5, 10, 2}),
                          [](const ::testing::TestParamInfo<Case>& param_info) {
                            const Case& c = param_info.param;
                            return c.module + "_" + c.scenario + (c.yaml == "{}" || c.module != "bbs2d" ? "" : "_sliding");
