@@ -25,7 +25,8 @@ namespace {
 namespace fs = std::filesystem;
 
 // scan_context on the indoor map: the Kinect's 5.5 m, places every 0.5 m, the ceiling left out.
-constexpr const char* kScanContextIndoor = "{max_radius: 6.0, rings: 12, place_spacing: 0.5, sensor_height: 1.25, max_height: 2.4}";
+constexpr const char* kScanContextIndoor =
+    "{max_radius: 6.0, rings: 12, place_spacing: 0.5, sensor_height: 1.25, max_height: 2.4}";
 
 // Verification threshold recommended to core: the overlap of a correct top hypothesis is far
 // above it on every simulated scenario (see accuracy_test), a wrong place's far below.
@@ -244,8 +245,16 @@ TEST_P(GlobalConformance, DeterministicForAThreadCount) {
     if (GetParam().same_runners_up) {
       ASSERT_EQ(run->size(), first.size());
     }
-    const std::size_t compared = GetParam().same_runners_up ? first.size() : std::min<std::size_t>(1, first.size());
-    for (std::size_t i = 0; i < compared; ++i) {
+    if (!GetParam().same_runners_up) {
+      // The branch-and-bound modules promise the best up to exact ties (branch_and_bound.hpp):
+      // the best score bit for bit. Two poses of that very score (bbs2d's indoor place has them)
+      // are found in whichever order the threads meet them, and the first suppresses the other.
+      if (!first.empty()) {
+        EXPECT_EQ((*run)[0].score, first[0].score);
+      }
+      continue;
+    }
+    for (std::size_t i = 0; i < first.size(); ++i) {
       EXPECT_TRUE((*run)[i].T_world_imu.isApprox(first[i].T_world_imu, 1e-12)) << i;
       EXPECT_EQ((*run)[i].score, first[i].score) << i;
       EXPECT_EQ((*run)[i].overlap, first[i].overlap) << i;
@@ -312,14 +321,13 @@ TEST_P(GlobalConformance, CacheRoundTripAndCorruptCacheRebuilt) {
   EXPECT_NE(after.st_ino, before.st_ino) << "a damaged cache is rewritten";
 }
 
-INSTANTIATE_TEST_SUITE_P(Modules, GlobalConformance,
-                         ::testing::Values(GlobalModule{"bbs2d", "{}", false, true, true, false, false},
-                                           GlobalModule{"bbs4d", "{z_window: [0.5, 2.5], yaw_step: 1.0}", false, true, true,
-                                                        false, false},
-                                           GlobalModule{"fpfh_ransac", "{threads: 2}", true},
-                                           GlobalModule{"scan_context", kScanContextIndoor, false},
-                                           GlobalModule{"map_centroid", "{}", false, false, false, true}),
-                         [](const ::testing::TestParamInfo<GlobalModule>& param_info) { return param_info.param.name; });
+INSTANTIATE_TEST_SUITE_P(
+    Modules, GlobalConformance,
+    ::testing::Values(GlobalModule{"bbs2d", "{}", false, true, true, false, false},
+                      GlobalModule{"bbs4d", "{z_window: [0.5, 2.5], yaw_step: 1.0}", false, true, true, false, false},
+                      GlobalModule{"fpfh_ransac", "{threads: 2}", true}, GlobalModule{"scan_context", kScanContextIndoor, false},
+                      GlobalModule{"map_centroid", "{}", false, false, false, true}),
+    [](const ::testing::TestParamInfo<GlobalModule>& param_info) { return param_info.param.name; });
 
 }  // namespace
 }  // namespace tether::test
