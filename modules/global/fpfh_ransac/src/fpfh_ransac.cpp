@@ -16,6 +16,7 @@
 // Nothing here assumes a gravity-aligned scan: roll and pitch are estimated with the rest.
 #include "features.hpp"
 #include "pyramid_cache.hpp"
+#include "voxel_downsample.hpp"
 
 #include <tether/cache_file.hpp>
 #include <tether/global_localizer.hpp>
@@ -69,33 +70,6 @@ struct FpfhSettings {
 };
 
 // ------------------------------------------------------------------------- point-set helpers
-
-/// One point per occupied voxel (the mean of its points), ordered by voxel.
-Points voxel_downsample(const Points& points, double voxel) {
-  const double inv = 1.0 / voxel;
-  std::vector<std::pair<std::uint64_t, int>> keyed;
-  keyed.reserve(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Vector3f& p = points[i];
-    if (!p.allFinite()) continue;
-    std::uint64_t key = 0;
-    for (int a = 0; a < 3; ++a) {
-      const std::int64_t c = static_cast<std::int64_t>(std::floor(p[a] * inv)) + (1 << 20);
-      key = (key << 21) | (static_cast<std::uint64_t>(std::clamp<std::int64_t>(c, 0, (1 << 21) - 1)));
-    }
-    keyed.emplace_back(key, static_cast<int>(i));
-  }
-  std::sort(keyed.begin(), keyed.end());
-  Points out;
-  for (std::size_t b = 0; b < keyed.size();) {
-    std::size_t e = b;
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (; e < keyed.size() && keyed[e].first == keyed[b].first; ++e) sum += points[keyed[e].second].cast<double>();
-    out.push_back((sum / static_cast<double>(e - b)).cast<float>());
-    b = e;
-  }
-  return out;
-}
 
 /// Per voxel of `voxel`, the point nearest the voxel's centroid (indices, ordered by voxel).
 std::vector<int> voxel_keypoints(const Points& points, double voxel) {
