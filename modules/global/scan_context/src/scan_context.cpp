@@ -15,6 +15,8 @@
 //    half a place_spacing away) and given its overlap, the fraction of scan points within
 //    inlier_distance of the map.
 // Everything is deterministic: threads work on separate places or candidates.
+#include "descriptor.hpp"
+#include "point_grid.hpp"
 #include "pyramid_cache.hpp"
 #include "pyramid_localizer.hpp"
 #include "voxel_downsample.hpp"
@@ -39,7 +41,9 @@
 namespace tether::global {
 namespace {
 
-using Points = std::vector<Eigen::Vector3f>;
+using scan_context::DescriptorShape;
+using scan_context::PointGrid;
+using scan_context::Points;
 
 /// Parameters of global/scan_context.
 struct ScanContextSettings {
@@ -65,74 +69,6 @@ struct ScanContextSettings {
   double nms_distance = 0.5;      ///< [m] hypotheses closer than this...
   double nms_yaw_deg = 5.0;       ///< [deg] ...and closer in yaw are one (the better is kept)
   int threads = 0;                ///< 0: the pipeline's
-};
-
-/// Points bucketed in cubic cells, for nearest-point queries up to one cell edge away.
-class PointGrid {
- public:
-  void build(const Points& points, double cell) {
-    inv_ = 1.0 / cell;
-    cell_ = static_cast<float>(cell);
-    std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed;
-    keyed.reserve(points.size());
-    for (std::size_t i = 0; i < points.size(); ++i)
-      keyed.emplace_back(key_of(cell_index(points[i])), static_cast<std::uint32_t>(i));
-    std::sort(keyed.begin(), keyed.end());
-    points_.clear();
-    cells_.clear();
-    points_.reserve(keyed.size());
-    for (std::size_t b = 0; b < keyed.size();) {
-      std::size_t e = b;
-      for (; e < keyed.size() && keyed[e].first == keyed[b].first; ++e) points_.push_back(points[keyed[e].second]);
-      cells_.emplace(keyed[b].first, std::make_pair(static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e)));
-      b = e;
-    }
-  }
-
-  /// The nearest point within `max_distance` (at most one cell edge) of `q`; false when none.
-  bool nearest(const Eigen::Vector3f& q, float max_distance, Eigen::Vector3f& found) const {
-    const std::array<std::int64_t, 3> c = cell_index(q);
-    float best = max_distance * max_distance;
-    bool any = false;
-    for (std::int64_t dx = -1; dx <= 1; ++dx) {
-      for (std::int64_t dy = -1; dy <= 1; ++dy) {
-        for (std::int64_t dz = -1; dz <= 1; ++dz) {
-          const auto it = cells_.find(key_of({c[0] + dx, c[1] + dy, c[2] + dz}));
-          if (it == cells_.end()) continue;
-          for (std::uint32_t i = it->second.first; i < it->second.second; ++i) {
-            const float d2 = (points_[i] - q).squaredNorm();
-            if (d2 <= best) {
-              best = d2;
-              found = points_[i];
-              any = true;
-            }
-          }
-        }
-      }
-    }
-    return any;
-  }
-
-  float cell() const { return cell_; }
-
- private:
-  std::array<std::int64_t, 3> cell_index(const Eigen::Vector3f& p) const {
-    return {static_cast<std::int64_t>(std::floor(p.x() * inv_)), static_cast<std::int64_t>(std::floor(p.y() * inv_)),
-            static_cast<std::int64_t>(std::floor(p.z() * inv_))};
-  }
-  static std::uint64_t key_of(const std::array<std::int64_t, 3>& c) {
-    std::uint64_t key = 0;
-    for (int a = 0; a < 3; ++a) {
-      key = (key << 21) |
-            static_cast<std::uint64_t>(std::clamp<std::int64_t>(c[static_cast<std::size_t>(a)] + (1 << 20), 0, (1 << 21) - 1));
-    }
-    return key;
-  }
-
-  double inv_ = 1.0;
-  float cell_ = 1.0f;
-  Points points_;
-  std::unordered_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>> cells_;
 };
 
 /// A place of the map: its position (x, y, and the ground's z) and descriptor.
@@ -265,16 +201,16 @@ class ScanContext final : public GlobalLocalizer {
       height = static_cast<float>(s.sensor_height);
     }
     // Heights above the ground under the sensor, as the map's places have them.
-    const std::vector<float> query = describe(down, Eigen::Vector3f(0.0f, 0.0f, -height));
+    const std::vector<float> query = scan_context::describe(down, Eigen::Vector3f(0.0f, 0.0f, -height), shape());
     std::vector<int> occupied;  // the scan's occupied sectors
     for (int j = 0; j < s.sectors; ++j) {
-      if (column_norm(query, j) > 0.0f) occupied.push_back(j);
+      if (scan_context::column_norm(query, j, shape()) > 0.0f) occupied.push_back(j);
     }
     if (occupied.size() < static_cast<std::size_t>(s.min_sectors)) {
       spdlog::debug("scan_context: {} occupied sectors (< {}): no hypotheses", occupied.size(), s.min_sectors);
       return Status::ok();
     }
-    const std::vector<float> query_key = ring_key(query);
+    const std::vector<float> query_key = scan_context::ring_key(query, shape());
 
     // Candidate places: within the hint's circle, by ring-key distance.
     const bool hinted = hint.has_position && hint.radius > 0.0;
@@ -307,12 +243,13 @@ class ScanContext final : public GlobalLocalizer {
     candidates.reserve(by_key.size());
     const double sector = 2.0 * M_PI / s.sectors;
     std::vector<double> dist(static_cast<std::size_t>(s.sectors));
+    const DescriptorShape sh = shape();
     for (const auto& [key_distance, i] : by_key) {
       (void)key_distance;
-      const float* m = &descriptors_[static_cast<std::size_t>(i) * cells()];
+      const float* m = &descriptors_[static_cast<std::size_t>(i) * sh.cells()];
       int best = 0;
       for (int shift = 0; shift < s.sectors; ++shift) {
-        dist[static_cast<std::size_t>(shift)] = shift_distance(query, occupied, m, shift);
+        dist[static_cast<std::size_t>(shift)] = scan_context::shift_distance(query, occupied, m, shift, sh);
         if (dist[static_cast<std::size_t>(shift)] < dist[static_cast<std::size_t>(best)]) best = shift;
       }
       // Sub-sector yaw: the parabola through the best shift and its neighbours.
@@ -382,88 +319,13 @@ class ScanContext final : public GlobalLocalizer {
  private:
   static constexpr char kMagic[8] = {'T', 'S', 'C', 'T', 'X', 'M', 'P', '1'};
 
-  std::size_t cells() const { return static_cast<std::size_t>(settings_.rings) * static_cast<std::size_t>(settings_.sectors); }
+  DescriptorShape shape() const {
+    const ScanContextSettings& s = settings_;
+    return {s.rings, s.sectors, s.max_radius, s.max_height, s.sensor_height, s.occlusion};
+  }
+  std::size_t cells() const { return shape().cells(); }
 
   static double yaw_of(const Eigen::Isometry3d& T) { return std::atan2(T.linear()(1, 0), T.linear()(0, 0)); }
-
-  /// The descriptor (ring-major: rings x sectors) of `points` around `origin`, whose z is the
-  /// ground under the sensor: per bin the greatest height above it (0: empty bin).
-  std::vector<float> describe(const Points& points, const Eigen::Vector3f& origin) const {
-    const ScanContextSettings& s = settings_;
-    std::vector<float> d(cells(), 0.0f);
-    const float r_max = static_cast<float>(s.max_radius);
-    const float max_h = static_cast<float>(s.max_height);
-    const float ring_inv = static_cast<float>(s.rings) / r_max;
-    const float sector_inv = static_cast<float>(s.sectors) / static_cast<float>(2.0 * M_PI);
-    for (const Eigen::Vector3f& q : points) {
-      const Eigen::Vector3f p = q - origin;
-      const float r = std::hypot(p.x(), p.y());
-      if (r >= r_max || p.z() > max_h) continue;
-      const float h = std::max(p.z(), 0.0f) + 0.05f;  // the floor too: a bin with points is never 0
-      const int ring = std::min(s.rings - 1, static_cast<int>(r * ring_inv));
-      const int sec =
-          std::clamp(static_cast<int>((std::atan2(p.y(), p.x()) + static_cast<float>(M_PI)) * sector_inv), 0, s.sectors - 1);
-      float& v = d[static_cast<std::size_t>(ring) * s.sectors + sec];
-      v = std::max(v, h);
-    }
-    if (s.occlusion) {
-      const float tall = static_cast<float>(s.sensor_height) + 0.2f;
-      for (int sec = 0; sec < s.sectors; ++sec) {
-        bool blocked = false;
-        for (int ring = 0; ring < s.rings; ++ring) {
-          float& v = d[static_cast<std::size_t>(ring) * s.sectors + sec];
-          if (blocked) v = 0.0f;
-          blocked = blocked || v > tall;
-        }
-      }
-    }
-    return d;
-  }
-
-  /// Per ring, the mean over its occupied bins (rotation-invariant; 0 for an empty ring).
-  std::vector<float> ring_key(const std::vector<float>& d) const {
-    std::vector<float> key(static_cast<std::size_t>(settings_.rings), 0.0f);
-    for (int r = 0; r < settings_.rings; ++r) {
-      float sum = 0.0f;
-      int n = 0;
-      for (int j = 0; j < settings_.sectors; ++j) {
-        const float v = d[static_cast<std::size_t>(r) * settings_.sectors + j];
-        if (v > 0.0f) {
-          sum += v;
-          ++n;
-        }
-      }
-      key[static_cast<std::size_t>(r)] = n > 0 ? sum / static_cast<float>(n) : 0.0f;
-    }
-    return key;
-  }
-
-  float column_norm(const std::vector<float>& d, int j) const {
-    float n = 0.0f;
-    for (int r = 0; r < settings_.rings; ++r)
-      n += d[static_cast<std::size_t>(r) * settings_.sectors + j] * d[static_cast<std::size_t>(r) * settings_.sectors + j];
-    return std::sqrt(n);
-  }
-
-  /// Mean cosine distance between the scan's occupied columns and the map's columns `shift`
-  /// sectors on (an empty map column: distance 1).
-  double shift_distance(const std::vector<float>& query, const std::vector<int>& occupied, const float* map, int shift) const {
-    const int S = settings_.sectors;
-    double sum = 0.0;
-    for (int j : occupied) {
-      const int k = (j + shift) % S;
-      double dot = 0.0, nq = 0.0, nm = 0.0;
-      for (int r = 0; r < settings_.rings; ++r) {
-        const double q = query[static_cast<std::size_t>(r) * S + j];
-        const double m = map[static_cast<std::size_t>(r) * S + k];
-        dot += q * m;
-        nq += q * q;
-        nm += m * m;
-      }
-      sum += nm > 0.0 && nq > 0.0 ? 1.0 - dot / std::sqrt(nq * nm) : 1.0;
-    }
-    return sum / static_cast<double>(occupied.size());
-  }
 
   /// Places on the grid over the map's footprint, their descriptors and ring keys.
   void build_places(const Points& down) {
@@ -517,7 +379,7 @@ class ScanContext final : public GlobalLocalizer {
             for (std::uint32_t j : it->second) near.push_back(down[j]);
           }
         }
-        described[i] = describe(near, Eigen::Vector3f(p.xyz[0], p.xyz[1], p.xyz[2]));
+        described[i] = scan_context::describe(near, Eigen::Vector3f(p.xyz[0], p.xyz[1], p.xyz[2]), shape());
       }
     };
     const std::size_t workers = std::max<std::size_t>(1, std::min<std::size_t>(num_threads_, candidates.size()));
@@ -527,11 +389,11 @@ class ScanContext final : public GlobalLocalizer {
     for (std::thread& th : pool) th.join();
     for (std::size_t i = 0; i < candidates.size(); ++i) {
       int occupied = 0;
-      for (int j = 0; j < s.sectors; ++j) occupied += column_norm(described[i], j) > 0.0f ? 1 : 0;
+      for (int j = 0; j < s.sectors; ++j) occupied += scan_context::column_norm(described[i], j, shape()) > 0.0f ? 1 : 0;
       if (occupied < s.min_sectors) continue;
       places_.push_back(candidates[i]);
       descriptors_.insert(descriptors_.end(), described[i].begin(), described[i].end());
-      const std::vector<float> k = ring_key(described[i]);
+      const std::vector<float> k = scan_context::ring_key(described[i], shape());
       keys_.insert(keys_.end(), k.begin(), k.end());
     }
   }
