@@ -3,7 +3,9 @@
 # AddressSanitizer and UndefinedBehaviorSanitizer), seeds each with valid files written as the
 # tests write them, and runs each for a bounded time.
 #
-#   tools/fuzz.sh [--time S] [TARGET ...]   S seconds a target (default 60); every target by default:
+#   tools/fuzz.sh [--time S] [--runs N] [TARGET ...]
+#                                          S seconds a target (default 60), or N executions a target
+#                                          (the long campaign: --runs 10000000); every target by default:
 #                                          fuzz_mcap fuzz_db3 fuzz_cdr fuzz_ros1 fuzz_cloud fuzz_ouster
 #                                          fuzz_cloud_file fuzz_text fuzz_pipeline fuzz_scenario
 #                                          fuzz_vgicp_cache fuzz_ndt_cache fuzz_global_cache
@@ -16,11 +18,13 @@ set -euo pipefail
 
 cd "$(dirname "$0")/.."
 time=60
+runs=""
 targets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --time) time="$2"; shift 2 ;;
-    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+    --runs) runs="$2"; shift 2 ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) targets+=("$1"); shift ;;
   esac
 done
@@ -134,28 +138,37 @@ summary=""
 for t in "${targets[@]}"; do
   mkdir -p "$dir/corpus/$t" "$dir/crashes/$t"
   log="$dir/crashes/$t/last.log"
-  echo "fuzz: $t for $time s"
+  if [ -n "$runs" ]; then
+    bound=(-runs="$runs")
+    echo "fuzz: $t for $runs executions"
+  else
+    bound=(-max_total_time="$time")
+    echo "fuzz: $t for $time s"
+  fi
   set +e
+  started=$SECONDS
   dict=()
   if [ -f "tests/fuzz/$t.dict" ]; then dict=(-dict="tests/fuzz/$t.dict"); fi
   # What the target once found (tests/data/fuzz/<target>/) is read with the seeds.
   found=()
   if [ -d "tests/data/fuzz/$t" ]; then found=("tests/data/fuzz/$t"); fi
-  "$dir/fuzz/$t" -max_total_time="$time" -timeout=20 -rss_limit_mb=3072 -print_final_stats=1 "${dict[@]}" \
+  "$dir/fuzz/$t" "${bound[@]}" -timeout=20 -rss_limit_mb=3072 -print_final_stats=1 "${dict[@]}" \
     -artifact_prefix="$dir/crashes/$t/" "$dir/corpus/$t" "$seeds/$t" "${found[@]}" > "$log" 2>&1
   rc=$?
   set -e
-  runs=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
+  executed=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
+  rate=$(grep -o 'stat::average_exec_per_sec: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
   if [ "$rc" -ne 0 ]; then
     failed=1
     reproducer=$(grep -o "Test unit written to .*" "$log" | sed 's/Test unit written to //' | tail -1)
-    summary+="  $t: FAILED after $runs runs: ${reproducer:-see $log} (log: $log)"$'\n'
+    summary+="  $t: FAILED after $executed runs: ${reproducer:-see $log} (log: $log)"$'\n'
     grep -m1 -E "^==[0-9]+==ERROR|runtime error|deadly signal|out-of-memory|timeout" "$log" | sed 's/^/    /' || true
   else
     cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*$' || echo "?")
-    summary+="  $t: $runs runs, cov $cov, no crash"$'\n'
+    ft=$(grep -o 'ft: [0-9]*' "$log" | tail -1 | grep -o '[0-9]*$' || echo "?")
+    summary+="  $t: $executed runs in $((SECONDS - started)) s ($rate/s), cov $cov, ft $ft, no crash"$'\n'
   fi
 done
-echo "fuzz: ${time} s a target"
+if [ -n "$runs" ]; then echo "fuzz: $runs executions a target"; else echo "fuzz: ${time} s a target"; fi
 printf '%s' "$summary"
 exit "$failed"
