@@ -68,13 +68,17 @@ std::string RunSummary::to_json() const {
   j["real_time_factor"] = real_time_factor;
   j["estimator"] = estimator;
   j["timings_ms"] = {
-      {"preprocess", timing_json(preprocess_ms)}, {"optimize", timing_json(optimize_ms)}, {"total", timing_json(total_ms)}};
+      {"preprocess", timing_json(preprocess_ms)}, {"optimize", timing_json(optimize_ms)}, {"total", timing_json(total_ms)},
+      {"latency", timing_json(latency_ms)}};
   nlohmann::json stages = nlohmann::json::object();
   for (const auto& [name, stats] : stage_ms) stages[name] = timing_json(stats);
   j["timings_ms"]["stages"] = stages;
   j["output_dir"] = output_dir;
   j["status_counts"] = status_counts;
-  j["live"] = {{"resets", resets}, {"reset_stamps", reset_stamps}, {"stale_dropped", stale_dropped}};
+  j["live"] = {{"resets", resets},
+               {"reset_stamps", reset_stamps},
+               {"stale_dropped", stale_dropped},
+               {"dropped_scans", front_end_drops}};
   if (evaluated) {
     j["evaluation"] = {{"poses", evaluated_poses},
                        {"ate_rmse_m", ate_rmse},
@@ -173,6 +177,7 @@ class RunRecorder {
     preprocess_times_.add(output.timings.preprocess_ms);
     optimize_times_.add(output.timings.optimize_ms);
     total_times_.add(output.timings.total_ms);
+    latency_times_.add(output.latency_ms);
     if (output.status != TrackingStatus::kInitializing && keep_estimates()) {
       estimate_.push_back(ReferencePose{output.stamp, output.T_world_imu});
       estimate_status_.push_back(output.status);
@@ -196,6 +201,7 @@ class RunRecorder {
     summary.resets = session.resets;
     summary.reset_stamps = session.reset_stamps;
     summary.stale_dropped = session.stale_dropped;
+    summary.front_end_drops = session.front_end_drops;
     summary.relocalizations = session.relocalizations.size();
     for (const SessionStats::Relocalization& r : session.relocalizations) {
       summary.relocalization_events.push_back(RunSummary::Relocalization{r.stamp, r.T_world_imu, NAN});
@@ -208,6 +214,7 @@ class RunRecorder {
     summary.preprocess_ms = preprocess_times_.stats();
     summary.optimize_ms = optimize_times_.stats();
     summary.total_ms = total_times_.stats();
+    summary.latency_ms = latency_times_.stats();
     for (auto& [name, times] : stage_times_) summary.stage_ms[name] = times.stats();
     if (!reference_.empty()) {
       // The source's reference next to the estimate, for `tether eval reference.tum trajectory.tum --plot`.
@@ -323,7 +330,7 @@ class RunRecorder {
 
   RunSummary summary_;
   std::vector<std::string> output_errors_;
-  TimingSamples preprocess_times_, optimize_times_, total_times_;
+  TimingSamples preprocess_times_, optimize_times_, total_times_, latency_times_;
   std::map<std::string, TimingSamples> stage_times_;
   std::size_t frames_without_reference_ = 0;
   std::vector<ReferencePose> reference_, estimate_;

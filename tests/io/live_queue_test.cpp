@@ -164,5 +164,75 @@ TEST(LiveEventQueue, TheStreamEndsAfterEndAfterIdleWithWhatWaitedFlushed) {
   EXPECT_EQ(end.code(), Status::Code::kEndOfStream);
 }
 
+TEST(LiveEventQueue, AScanCarriesItsReceiptAndTheDropsBeforeIt) {
+  Fixture f;
+  f.settings.imu_topic = "none";
+  f.settings.max_pending_scans = 2;
+  LiveEventQueue queue(f.settings, f.options());
+  const auto before = std::chrono::steady_clock::now();
+  for (int i = 0; i < 5; ++i) queue.add_scan(scan_at(0.1 * i), "lidar");  // 3 dropped: the estimator is behind
+  const auto after = std::chrono::steady_clock::now();
+  f.stop = true;
+  std::vector<std::uint32_t> dropped;
+  Event event;
+  while (queue.next(event)) {
+    const Scan& scan = std::get<Scan>(event);
+    EXPECT_GE(scan.received, before);
+    EXPECT_LE(scan.received, after);
+    dropped.push_back(scan.dropped_before);
+  }
+  EXPECT_EQ(dropped, (std::vector<std::uint32_t>{3, 0}));
+}
+
+/// Plays `scans` scans 10 ms apart, each with 2 IMU samples, stamped by a lidar clock `lidar_ahead`
+/// seconds ahead of the IMU's (whose clock is this process's steady clock).
+void play_with_clocks(LiveEventQueue& queue, double lidar_ahead, std::size_t scans) {
+  const auto now = [] { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); };
+  for (std::size_t i = 0; i < scans; ++i) {
+    queue.add_imu(imu_at(now()), "imu");
+    queue.add_scan(scan_at(now() + lidar_ahead), "lidar");
+    queue.add_imu(imu_at(now()), "imu");
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+TEST(LiveEventQueue, ClocksThatAgreeAreMeasuredAsSuch) {
+  Fixture f;
+  f.settings.acc_unit = "m/s2";
+  LiveEventQueue queue(f.settings, f.options());
+  play_with_clocks(queue, 0.0, kClockScans - 1);
+  EXPECT_FALSE(queue.clock_offset()) << "decided before kClockScans scans";
+  play_with_clocks(queue, 0.0, 1);
+  ASSERT_TRUE(queue.clock_offset());
+  EXPECT_NEAR(*queue.clock_offset(), 0.0, 0.005);
+}
+
+TEST(LiveEventQueue, ALidarClockAheadIsDetectedAndTheSettingCorrectsIt) {
+  Fixture f;
+  f.settings.acc_unit = "m/s2";
+  f.settings.max_pending_scans = 100;  // nothing consumes while the scans come: keep them all
+  {
+    LiveEventQueue queue(f.settings, f.options());
+    play_with_clocks(queue, 0.8, kClockScans);
+    ASSERT_TRUE(queue.clock_offset());
+    EXPECT_NEAR(*queue.clock_offset(), 0.8, 0.005);
+  }
+  // The correction the warning names: lidar_time_offset -0.8. The clouds go out 0.8 s earlier.
+  f.settings.lidar_time_offset = -0.8;
+  LiveEventQueue queue(f.settings, f.options());
+  const double t0 = std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  play_with_clocks(queue, 0.8, kClockScans);
+  ASSERT_TRUE(queue.clock_offset());
+  EXPECT_NEAR(*queue.clock_offset(), 0.0, 0.005);
+  f.stop = true;
+  Event event;
+  while (queue.next(event)) {
+    if (const Scan* scan = std::get_if<Scan>(&event)) {
+      EXPECT_NEAR(scan->cloud->stamp, t0, 0.005) << "the first scan, stamped on the IMU's clock";
+      break;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace tether

@@ -39,6 +39,9 @@ FrameOutput frame(int i) {
   f.status = i % 2 ? TrackingStatus::kTrackingOnMap : TrackingStatus::kDegraded;
   f.num_points = 1000 + i;
   f.timings.total_ms = 20.5;
+  f.map_inlier_share = 0.875;
+  f.latency_ms = 31.25 + i;
+  f.dropped_scans = static_cast<std::uint64_t>(i / 3);
   return f;
 }
 
@@ -58,6 +61,9 @@ void expect_is_frame(const nlohmann::json& j, int i) {
   EXPECT_EQ(j["gyro_bias"][0].get<double>(), 1e-3);
   EXPECT_EQ(j["points"], 1000 + i);
   EXPECT_EQ(j["frame_ms"].get<double>(), 20.5);
+  EXPECT_EQ(j["inlier_share"].get<double>(), 0.875);
+  EXPECT_EQ(j["latency_ms"].get<double>(), 31.25 + i);
+  EXPECT_EQ(j["dropped_scans"], i / 3);
 }
 
 TEST(JsonlSink, OneObjectPerLineThatPythonReads) {

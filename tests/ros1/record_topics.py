@@ -7,6 +7,7 @@
 import json
 import sys
 import threading
+import time
 
 import rospy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -28,7 +29,8 @@ def main():
         return [p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w]
 
     def on_odometry(m):
-        write({'topic': 'odometry', 'stamp': m.header.stamp.to_sec(), 'frame': m.header.frame_id,
+        received = time.time()  # before anything else: the end-to-end latency ends here
+        write({'topic': 'odometry', 'stamp': m.header.stamp.to_sec(), 'received': received, 'frame': m.header.frame_id,
                'child': m.child_frame_id, 'pose': pose_of(m.pose.pose), 'covariance': list(m.pose.covariance)})
 
     def on_pose(m):

@@ -5,6 +5,8 @@ times (as `rosbag play` does), for source/ros1's tests: an independent publisher
   replay_bag.py BAG [--rate R] [--topics /points /imu] [--start-delay S] [--loops N]
                 [--skip-after S --resume-after S [--skip-topics /points]]
 
+--log FILE writes "topic stamp wall" for every message published (header stamp, time.time() just
+after publish()), for end-to-end latency: tools/bench_latency.sh.
 --skip-after/--resume-after leave a gap in the replay (no message of --skip-topics, default all,
 between those record-time offsets): a sensor that goes silent and comes back. --loops replays the
 bag that many times from the same publishers, as `rosbag play --loop` does: the stamps jump back.
@@ -26,6 +28,7 @@ def main():
     parser.add_argument('--resume-after', type=float, default=None)
     parser.add_argument('--skip-topics', nargs='*', default=None)
     parser.add_argument('--loops', type=int, default=1)
+    parser.add_argument('--log', default=None, help='write "topic stamp wall" per published message')
     args = parser.parse_args()
     rospy.init_node('tether_test_replay', anonymous=True, disable_signals=True)
     bag = rosbag.Bag(args.bag)
@@ -38,6 +41,7 @@ def main():
         if len(publishers) == len(topics):
             break
     time.sleep(args.start_delay)
+    log = open(args.log, 'w', buffering=1 << 16) if args.log else None
     sent = 0
     for _ in range(args.loops):
         first = None
@@ -53,8 +57,12 @@ def main():
             if delay > 0:
                 time.sleep(delay)
             publishers[topic].publish(message)
+            if log is not None and hasattr(message, 'header'):
+                log.write('%s %.9f %.6f\n' % (topic, message.header.stamp.to_sec(), time.time()))
             sent += 1
     time.sleep(0.5)
+    if log is not None:
+        log.close()
     print(sent)
 
 

@@ -171,7 +171,8 @@ class Ros1Live : public ::testing::Test {
     std::ofstream(work_dir() / "live_default.yaml") << "source: { module: ros1, end_after_idle: 3.0 }\n"
                                             << common
                                             << "sinks:\n  - { module: trajectory, path: trajectory.tum }\n"
-                                               "  - { module: ros1 }\n";
+                                               "  - { module: ros1 }\n"
+                                               "  - { module: jsonl, path: frames.jsonl }\n";
     // Started 2.5 m off, to be put right by an operator's pose (the sensor is at rest for 5 s).
     first_pose_ = pose.out.substr(0, pose.out.find('\n'));
     const double x = std::stod(first_pose_.substr(1));
@@ -349,6 +350,18 @@ TEST_F(Ros1Live, BehindTheSensorTheOldestScansAreDroppedAndCounted) {
   EXPECT_EQ(static_cast<long>(live->size()) + dropped, received) << log;
   EXPECT_NE(log.find("scans and 1601 IMU samples"), std::string::npos) << log;  // no IMU sample lost or dropped
   EXPECT_NE(log.find("tracking_on_map " + std::to_string(live->size())), std::string::npos) << log;
+  // The drops reach every output, and the queue stays bounded: a scan waits for at most the
+  // max_pending_scans (3) before it and the one in the estimator, not for a queue that grows.
+  const std::vector<nlohmann::json> frames = read_lines(work_dir() / "fast" / "frames.jsonl");
+  ASSERT_EQ(frames.size(), live->size());
+  EXPECT_EQ(frames.back()["dropped_scans"].get<long>(), dropped);
+  double max_work = 0.0, max_latency = 0.0;
+  for (std::size_t i = 10; i < frames.size(); ++i) {  // the first wait while the accelerometer unit is learnt
+    max_work = std::max(max_work, frames[i]["frame_ms"].get<double>());
+    max_latency = std::max(max_latency, frames[i]["latency_ms"].get<double>());
+  }
+  EXPECT_GT(max_latency, 0.0);
+  EXPECT_LT(max_latency, 5.0 * max_work + 250.0) << "the frame's work is at most " << max_work << " ms";
 }
 
 // The bag replayed twice from the same publishers (rosbag play --loop): its stamps jump 8 s back,

@@ -21,6 +21,10 @@
 //    more before it: then the stream has started over (a bag replayed from its start, a driver
 //    restarted with an older clock), what still waits is dropped and the new stream is handed on,
 //    for the session to reset on; the old stream's tail, delivered after the jump, is dropped too;
+//  - clocks: `lidar_time_offset` is added to every cloud's stamp (a lidar whose clock is behind the
+//    IMU's); the first kClockScans scans and the IMU samples meanwhile compare stamp with arrival
+//    (the sweep's end for a cloud with point times): an offset between the two clocks beyond
+//    `clock_tolerance` is reported, with the setting that would correct it;
 //  - an operator's events (initial_pose, relocalize: the session's own aux kinds) go out next,
 //    stamped in order with what was handed on;
 //  - the end: the run's stop, `alive` turning false, or `end_after_idle` seconds without a
@@ -69,6 +73,8 @@ struct LiveTopicSettings {
   std::string initial_pose_topic = "/initialpose";
   std::vector<double> base_in_imu = {0, 0, 0, 0, 0, 0, 1};
   double extrinsic_wait = 10.0;  ///< [s] the start waits for the extrinsic from tf_static_topic; 0: no wait
+  double lidar_time_offset = 0.0;  ///< [s] added to every cloud's stamp (the lidar's clock behind the IMU's)
+  double clock_tolerance = 0.1;    ///< [s] a larger offset between the lidar's and the IMU's clocks is reported
 
   bool has_imu() const { return imu_topic != "none"; }
 };
@@ -114,7 +120,20 @@ void add_live_topic_keys(SettingsTable<S>& t, RosVersion ros) {
         "(0: no wait; the pipeline's extrinsics, else identity)",
         &L::extrinsic_wait)
       .range(0.0, 600.0);
+  t.add("lidar_time_offset", "s",
+        "added to every cloud's stamp: how far the lidar's clock is behind the IMU's (the start reports an offset it "
+        "sees)",
+        &L::lidar_time_offset)
+      .range(-1e6, 1e6);
+  t.add("clock_tolerance", "s",
+        "an offset between the lidar's and the IMU's clocks (stamps against arrival, over the first scans) beyond this "
+        "is reported",
+        &L::clock_tolerance)
+      .at_least(0.0);
 }
+
+/// Scans (and the IMU samples that arrive meanwhile) over which the clocks are compared.
+constexpr std::size_t kClockScans = 10;
 
 /// A live stream holds everything back until the accelerometer's unit is known: fewer samples than
 /// a recording's look-ahead takes (a tenth of a second at 200 Hz), the median of which tells 1 g
@@ -162,15 +181,22 @@ class LiveEventQueue {
   /// a warning) when they did not come, or when the settings ask for no wait.
   std::optional<Isometry3> wait_for_extrinsic();
 
+  /// The lidar's clock minus the IMU's [s], as the first kClockScans scans' stamps against their
+  /// arrival tell (the median of stamp minus arrival, lidar minus IMU); nullopt until then, and
+  /// without an IMU.
+  std::optional<double> clock_offset() const;
+
  private:
   using Clock = std::chrono::steady_clock;
 
+  void queue_scan(PointCloudPtr cloud, const std::string& frame_id, Clock::time_point received);
   void touch(const std::string& frame_id, std::string& frame);
   bool stopping() const;
   bool too_late(double stamp);
   bool drop_late(double stamp);
   void start_over(double stamp);
   void decide_acc_unit();
+  void compare_clocks();
   bool pop_ready(Event& event, bool flush);
   std::optional<Isometry3> connected() const;
   void report_end(const std::string& why);
@@ -195,6 +221,9 @@ class LiveEventQueue {
   std::string lidar_frame_, imu_frame_;  ///< the first messages' frame_ids
   std::uint64_t scans_out_ = 0;          ///< the index of the next scan handed on
   std::size_t received_scans_ = 0, received_imu_ = 0;
+  std::vector<double> lidar_lead_, imu_lead_;  ///< stamp minus arrival [s], for compare_clocks()
+  std::optional<double> clock_offset_;
+  std::uint32_t drops_since_handed_ = 0;  ///< dropped since the last scan handed on (Scan::dropped_before)
   std::size_t dropped_scans_ = 0, late_ = 0, bad_clouds_ = 0, bad_imu_ = 0, dropped_points_ = 0, jumps_ = 0;
   bool reported_end_ = false;
 };

@@ -51,7 +51,9 @@
 /// eigen_max_align); modules link libtether_sdk, no longer libtether_core.
 /// ABI 5: FrameOutput carries the frame's preprocessed cloud; Sink gained wants_map()/set_map().
 /// ABI 6: DatasetWriter's members changed (its text files are LineFiles).
-#define TETHER_ABI_VERSION 6u
+/// ABI 7: Scan carries its receipt time and the drops before it; FrameOutput gained
+/// map_inlier_share, latency_ms and dropped_scans.
+#define TETHER_ABI_VERSION 7u
 
 #if defined(__GLIBCXX__)
 #if _GLIBCXX_USE_CXX11_ABI

@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -65,6 +66,11 @@ struct ImuSample {
 struct Scan {
   std::uint64_t index = 0;  ///< frame number within the source, from 0
   PointCloudPtr cloud;      ///< never null for an emitted scan; may be empty (a blackout)
+  /// When a live front end received it (the frame's latency runs from here); unset (the clock's
+  /// epoch) for recorded data: the session then takes the time it was handed the scan.
+  std::chrono::steady_clock::time_point received{};
+  /// Scans the front end dropped, falling behind, since the one it handed on before this.
+  std::uint32_t dropped_before = 0;
 };
 
 /// A reference pose (ground truth or a reference trajectory) of the IMU frame in the world.
@@ -129,6 +135,13 @@ struct FrameOutput {
   TrackingStatus status = TrackingStatus::kInitializing;
   FrameTimings timings;
   std::size_t num_points = 0;  ///< points used after preprocessing
+  /// Share of the registered points that the scan-to-map factor kept as inliers (0 without a map
+  /// factor): below estimator.off_map_inlier_fraction the frame is off the map.
+  double map_inlier_share = 0.0;
+  /// [ms] from the scan's receipt (Scan::received: by a live front end, else when the session was
+  /// handed it) to this output: waiting for the IMU and for the estimator, and the frame's work.
+  double latency_ms = 0.0;
+  std::uint64_t dropped_scans = 0;  ///< scans dropped before the estimator so far (a front end falling behind)
   /// The frame's scan after preprocessing, in the IMU frame (T_world_imu takes it to the world);
   /// null for a `no_scans` report. Shared, not copied: a sink that keeps it keeps it alive.
   PointCloudConstPtr cloud;

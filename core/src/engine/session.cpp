@@ -124,6 +124,8 @@ class LocalizationSession::Impl {
     output.stamp = stamp;
     output.status = TrackingStatus::kNoScans;
     output.num_points = 0;
+    output.map_inlier_share = 0.0;
+    output.latency_ms = 0.0;
     output.timings = FrameTimings{};
     output.cloud = nullptr;
     if (current.tracking != TrackingStatus::kNoScans) {
@@ -165,6 +167,9 @@ class LocalizationSession::Impl {
   }
 
   void add_scan(Scan& scan, std::vector<SessionFrame>& ready) {
+    // Recorded data has no receipt time: the frame's latency starts here.
+    if (scan.received == Clock::time_point{}) scan.received = Clock::now();
+    stats.front_end_drops += scan.dropped_before;
     PointCloud& cloud = *scan.cloud;
     const bool was_silent = guard.silent();
     if (!admit(guard.scan(cloud.stamp), "a scan", cloud.stamp)) return;
@@ -193,7 +198,7 @@ class LocalizationSession::Impl {
     initial.v_world = setup.initial.v_world;
     estimator->set_initial_state(initial);
     if (pending && std::abs(pending->scan.cloud->stamp - ref.stamp) < 1e-6) {
-      process_frame(pending->scan.index, pending->scan.cloud, pending->chain_ms, pending->stage_ms, ready);
+      process_frame(pending->scan, pending->chain_ms, pending->stage_ms, ready);
     }
     pending.reset();
   }
@@ -236,7 +241,7 @@ class LocalizationSession::Impl {
       pending = PendingScan{scan, chain_ms, std::move(stage_ms)};
       return;
     }
-    process_frame(scan.index, scan.cloud, chain_ms, std::move(stage_ms), ready);
+    process_frame(scan, chain_ms, std::move(stage_ms), ready);
   }
 
   void start_globally(const PointCloud& cloud) {
@@ -262,8 +267,10 @@ class LocalizationSession::Impl {
   }
 
   // The estimator's step for one preprocessed scan, then re-localization when it is lost.
-  void process_frame(std::uint64_t index, const PointCloudPtr& cloud_ptr, double chain_ms,
-                     std::vector<std::pair<std::string, double>> stage_ms, std::vector<SessionFrame>& ready) {
+  void process_frame(const Scan& scan, double chain_ms, std::vector<std::pair<std::string, double>> stage_ms,
+                     std::vector<SessionFrame>& ready) {
+    const std::uint64_t index = scan.index;
+    const PointCloudPtr& cloud_ptr = scan.cloud;
     const PointCloud& cloud = *cloud_ptr;
     const auto frame_start = Clock::now();
     FrameOutput output;
@@ -282,6 +289,8 @@ class LocalizationSession::Impl {
     }
     output.timings.preprocess_ms += chain_ms;
     output.timings.total_ms = chain_ms + ms_since(frame_start);
+    output.latency_ms = ms_since(scan.received);
+    output.dropped_scans = stats.front_end_drops;
     ++stats.frames;
     stats.points_out += cloud.size();
     current.tracking = output.status;

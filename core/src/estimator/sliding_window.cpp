@@ -64,6 +64,7 @@ struct Estimator::Impl : public FactorWindow {
   std::optional<Matrix6> newest_covariance;  ///< of the newest pose after its solve (null: unknown)
   double covariance_ms = 0.0;                ///< of the newest frame
   RegistrationInformation information;       ///< what the newest frame's registration factors kept
+  double map_inlier_share = 0.0;             ///< of the newest frame's scan-to-map factor (0: none)
   IntegrityMonitor integrity{settings};      ///< lost is latched there: only a restart (a new estimator) clears it
   double last_gap = 0.0;                     ///< [s] the newest frame interval without IMU (0: none)
   EstimatorStats stats;
@@ -367,6 +368,7 @@ struct Estimator::Impl : public FactorWindow {
   // Status of the newest frame from its registration factors.
   TrackingStatus assess(const Frame& newest) {
     information = RegistrationInformation{};
+    map_inlier_share = 0.0;
     if (!newest.source) return TrackingStatus::kDegraded;
     Matrix6 H = Matrix6::Zero();
     double map_inliers = 0.0;
@@ -390,6 +392,7 @@ struct Estimator::Impl : public FactorWindow {
     };
     const bool degenerate =
         std::min(ratio(H.topLeftCorner<3, 3>()), ratio(H.bottomRightCorner<3, 3>())) < settings.degenerate_ratio;
+    map_inlier_share = map_inliers;
     if (degenerate) return TrackingStatus::kDegraded;
     if (!has_map_factor || map_inliers < settings.off_map_inlier_fraction) return TrackingStatus::kTrackingOffMap;
     return TrackingStatus::kTrackingOnMap;
@@ -477,6 +480,7 @@ struct Estimator::Impl : public FactorWindow {
     optimize();
     refresh_imu_factors();
     out.status = assess(f);
+    out.map_inlier_share = map_inlier_share;
     if (map) {
       const IntegrityFrame newest{f.index, f.stamp, f.T()};
       const std::optional<IntegrityFrame> previous =

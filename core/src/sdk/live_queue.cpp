@@ -9,6 +9,15 @@ namespace tether {
 
 namespace {
 constexpr std::chrono::milliseconds kPoll(50);
+
+double seconds_of(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(t.time_since_epoch()).count();
+}
+
+double median_of(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
 }  // namespace
 
 LiveEventQueue::LiveEventQueue(const LiveTopicSettings& settings, LiveQueueOptions options)
@@ -26,6 +35,7 @@ void LiveEventQueue::touch(const std::string& frame_id, std::string& frame) {
 bool LiveEventQueue::stopping() const { return (o_.stop != nullptr && o_.stop->load()) || (o_.alive && !o_.alive()); }
 
 void LiveEventQueue::add_cloud(const PackedCloud& packed, const std::string& frame_id) {
+  const Clock::time_point received = Clock::now();  // the frame's latency counts the decoding
   PointTimeOptions time;
   time.field = s_.point_time;
   time.stamp_at = s_.stamp_at;
@@ -37,7 +47,7 @@ void LiveEventQueue::add_cloud(const PackedCloud& packed, const std::string& fra
       const std::lock_guard<std::mutex> lock(mutex_);
       dropped_points_ += dropped_points;
     }
-    add_scan(std::move(cloud), frame_id);
+    queue_scan(std::move(cloud), frame_id, received);
     return;
   }
   const std::lock_guard<std::mutex> lock(mutex_);
@@ -47,10 +57,22 @@ void LiveEventQueue::add_cloud(const PackedCloud& packed, const std::string& fra
 }
 
 void LiveEventQueue::add_scan(PointCloudPtr cloud, const std::string& frame_id) {
+  queue_scan(std::move(cloud), frame_id, Clock::now());
+}
+
+void LiveEventQueue::queue_scan(PointCloudPtr cloud, const std::string& frame_id, Clock::time_point received) {
+  cloud->stamp += s_.lidar_time_offset;
   const std::lock_guard<std::mutex> lock(mutex_);
   touch(frame_id, lidar_frame_);
   ++received_scans_;
   const double stamp = cloud->stamp;
+  if (!clock_offset_ && s_.has_imu() && std::isfinite(stamp)) {
+    // The sweep's end is what arrives last: compare that with the arrival.
+    float last = 0.0f;
+    for (float t : cloud->times) last = std::isfinite(t) ? std::max(last, t) : last;
+    lidar_lead_.push_back(stamp + static_cast<double>(last) - seconds_of(received));
+    compare_clocks();
+  }
   if (too_late(stamp)) return;
   // While the accelerometer's unit is being learnt (the first samples), nothing is handed on: the
   // scans of that second wait, and are not "behind".
@@ -59,9 +81,11 @@ void LiveEventQueue::add_scan(PointCloudPtr cloud, const std::string& frame_id) 
     if (dropped_scans_++ == 0)
       spdlog::warn("{}: the estimator is behind: the oldest waiting scan dropped (and any more, counted)", s_.points_topic);
     scans_.pop_front();
+    ++drops_since_handed_;
   }
   Scan scan;
   scan.cloud = std::move(cloud);
+  scan.received = received;
   scans_.push_back(std::move(scan));
   latest_ = std::max(latest_, stamp);
   ready_.notify_one();
@@ -75,6 +99,7 @@ void LiveEventQueue::add_imu(const ImuSample& sample, const std::string& frame_i
     if (bad_imu_++ == 0) spdlog::warn("{}: non-finite IMU sample dropped (and any more, counted)", s_.imu_topic);
     return;
   }
+  if (!clock_offset_ && imu_lead_.size() < 100000) imu_lead_.push_back(sample.stamp - seconds_of(Clock::now()));
   if (too_late(sample.stamp)) return;
   if (s_.acc_unit == "auto" && !acc_decided_) {  // the unit is decided before the first sample is handed on
     norms_.push_back(sample.acc.norm());
@@ -206,6 +231,34 @@ void LiveEventQueue::decide_acc_unit() {
     spdlog::info("{}: reads about 1 at its start: accelerometer taken in g (acc_unit: m/s2 to override)", s_.imu_topic);
 }
 
+// Once kClockScans scans came (with IMU samples meanwhile): the lidar's clock against the IMU's,
+// each stream's stamps against their arrival here. Transport and driver delays differ by
+// milliseconds; a lidar stamped by another computer's clock, or with its own time since power-on,
+// by seconds or more. Called with the mutex held.
+void LiveEventQueue::compare_clocks() {
+  if (lidar_lead_.size() < kClockScans || imu_lead_.size() < kClockScans) return;
+  const double offset = median_of(lidar_lead_) - median_of(imu_lead_);
+  clock_offset_ = offset;
+  lidar_lead_ = {};
+  imu_lead_ = {};
+  if (std::abs(offset) > s_.clock_tolerance) {
+    spdlog::warn(
+        "{}: the lidar's stamps are {:.3f} s {} the IMU's for what arrives together (over the first {} scans): their "
+        "clocks disagree. Set the source's lidar_time_offset: {:.3f} (added to the clouds' stamps) if the offset is "
+        "fixed, or synchronise the clocks (PTP, the driver's time source)",
+        s_.points_topic, std::abs(offset), offset > 0.0 ? "ahead of" : "behind", kClockScans,
+        s_.lidar_time_offset - offset);
+  } else {
+    spdlog::info("{} and {}: the clocks agree to {:.0f} ms (stamps against arrival, over the first {} scans)",
+                 s_.points_topic, s_.imu_topic, 1e3 * std::abs(offset), kClockScans);
+  }
+}
+
+std::optional<double> LiveEventQueue::clock_offset() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return clock_offset_;
+}
+
 // The earliest queued event, when the other stream has caught up with it (or it has waited
 // reorder_window), or whatever is left when flushing. Called with the mutex held.
 bool LiveEventQueue::pop_ready(Event& event, bool flush) {
@@ -234,6 +287,8 @@ bool LiveEventQueue::pop_ready(Event& event, bool flush) {
     Scan scan = std::move(scans_.front());
     scans_.pop_front();
     scan.index = scans_out_++;
+    scan.dropped_before = drops_since_handed_;
+    drops_since_handed_ = 0;
     event = std::move(scan);
   } else {
     ImuSample sample = imu_.front();

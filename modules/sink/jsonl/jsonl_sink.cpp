@@ -5,7 +5,9 @@
 //    "position": [x, y, z], "orientation": [qx, qy, qz, qw],        T_world_imu: metres, Hamilton xyzw
 //    "covariance": [36 numbers],                                    row-major 6x6, see below; null: unknown
 //    "velocity": [vx, vy, vz], "acc_bias": [...], "gyro_bias": [...],   world frame m/s; m/s^2; rad/s
-//    "points": 1510, "frame_ms": 21.4}                              points after preprocessing; compute time
+//    "points": 1510, "frame_ms": 21.4,                              points after preprocessing; compute time
+//    "inlier_share": 0.93, "latency_ms": 23.0, "dropped_scans": 0}  map inliers / points; receipt to
+//                                                                   output; front-end drops so far
 //
 // A no_scans line (the lidar silent for live.scan_timeout) carries the last frame's state and
 // "points": 0: a report, not a new estimate.
@@ -109,6 +111,9 @@ class JsonlSink : public Sink {
     j["gyro_bias"] = vec(frame.gyro_bias);
     j["points"] = frame.num_points;
     j["frame_ms"] = frame.timings.total_ms;
+    j["inlier_share"] = frame.map_inlier_share;
+    j["latency_ms"] = frame.latency_ms;
+    j["dropped_scans"] = frame.dropped_scans;
     return j;
   }
 

@@ -12,6 +12,7 @@
 // pose in the IMU frame) gives the base frame's. Covariance: ROS's order (x y z, then rotations
 // about x y z), both in the map frame's axes: the window's covariance of the IMU pose (right
 // perturbation [omega; v] in the IMU frame) moved to the base frame and rotated into the map's.
+#include <tether/frame_diagnostics.hpp>
 #include <tether/lie.hpp>
 #include <tether/log.hpp>
 #include <tether/pose_config.hpp>
@@ -177,24 +178,14 @@ class Ros1Sink : public Sink {
     diagnostic_msgs::DiagnosticStatus status;
     status.name = "tether: localization";
     status.hardware_id = s_.node_name;
-    switch (frame.status) {
-      case TrackingStatus::kTrackingOnMap: status.level = diagnostic_msgs::DiagnosticStatus::OK; break;
-      case TrackingStatus::kLost:
-      case TrackingStatus::kNoScans: status.level = diagnostic_msgs::DiagnosticStatus::ERROR; break;
-      default: status.level = diagnostic_msgs::DiagnosticStatus::WARN; break;
-    }
+    status.level = diagnostic_level(frame.status);  // diagnostic_msgs' OK, WARN, ERROR
     status.message = to_string(frame.status);
-    const auto value = [&](const std::string& key, const std::string& v) {
+    for (const auto& [key, value] : diagnostic_values(frame)) {
       diagnostic_msgs::KeyValue kv;
       kv.key = key;
-      kv.value = v;
+      kv.value = value;
       status.values.push_back(kv);
-    };
-    value("status", to_string(frame.status));
-    const double sigma = std::sqrt(std::max(0.0, frame.covariance.bottomRightCorner<3, 3>().trace()));
-    value("position_sigma_m", frame.covariance.isZero(0.0) ? "unknown" : std::to_string(sigma));
-    value("points", std::to_string(frame.num_points));
-    value("frame_ms", std::to_string(frame.timings.total_ms));
+    }
     array.status.push_back(status);
     diagnostics_.publish(array);
   }

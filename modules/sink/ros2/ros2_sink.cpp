@@ -15,6 +15,7 @@
 // Covariance: ROS's order (x y z, then rotations about x y z), in the map frame's axes: the
 // window's covariance of the IMU pose (right perturbation [omega; v] in the IMU frame) moved to
 // the base frame and rotated into the map's, then its blocks swapped.
+#include <tether/frame_diagnostics.hpp>
 #include <tether/lie.hpp>
 #include <tether/log.hpp>
 #include <tether/pose_config.hpp>
@@ -313,24 +314,18 @@ class Ros2Sink : public Sink {
 
   void publish_diagnostics(const FrameOutput& frame) {
     if (diagnostics_ <= 0) return;
-    std::uint8_t level = 1;  // WARN
-    if (frame.status == TrackingStatus::kTrackingOnMap) level = 0;
-    if (frame.status == TrackingStatus::kLost || frame.status == TrackingStatus::kNoScans) level = 2;
-    const double sigma = std::sqrt(std::max(0.0, frame.covariance.bottomRightCorner<3, 3>().trace()));
     const std::string status = to_string(frame.status);
-    const std::string values[4][2] = {{"status", status},
-                                      {"position_sigma_m", frame.covariance.isZero(0.0) ? "unknown" : std::to_string(sigma)},
-                                      {"points", std::to_string(frame.num_points)},
-                                      {"frame_ms", std::to_string(frame.timings.total_ms)}};
-    diagnostic_msgs_msg_dds__KeyValue_ kv[4];
-    for (int i = 0; i < 4; ++i) kv[i] = {ros2::c_str(values[i][0]), ros2::c_str(values[i][1])};
+    const std::vector<std::pair<std::string, std::string>> values = diagnostic_values(frame);
+    std::vector<diagnostic_msgs_msg_dds__KeyValue_> kv;
+    for (const auto& [key, value] : values) kv.push_back({ros2::c_str(key), ros2::c_str(value)});
     static const std::string kName = "tether: localization";
     diagnostic_msgs_msg_dds__DiagnosticStatus_ st{};
-    st.level = level;
+    st.level = diagnostic_level(frame.status);
     st.name = ros2::c_str(kName);
     st.message = ros2::c_str(status);
     st.hardware_id = ros2::c_str(s_.node_name);
-    st.values = {4, 4, kv, false};
+    const auto n = static_cast<std::uint32_t>(kv.size());
+    st.values = {n, n, kv.data(), false};
     diagnostic_msgs_msg_dds__DiagnosticArray_ array{};
     static const std::string kNoFrame;
     array.header = {ros2::ros_time(frame.stamp), ros2::c_str(kNoFrame)};

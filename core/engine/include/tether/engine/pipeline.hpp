@@ -81,6 +81,7 @@ struct RunSummary {
   TimingStats preprocess_ms;
   TimingStats optimize_ms;
   TimingStats total_ms;
+  TimingStats latency_ms;                       ///< from each scan's receipt to its output (FrameOutput::latency_ms)
   std::map<std::string, TimingStats> stage_ms;  ///< per preprocess instance
   std::string estimator = "none";               ///< "tight", "odometry", "decoupled", or "none" (no registration / initial state)
   std::string output_dir;
@@ -89,6 +90,7 @@ struct RunSummary {
   std::size_t resets = 0;            ///< stamps jumped back: the session started over
   std::vector<double> reset_stamps;  ///< [s] where each reset started from
   std::size_t stale_dropped = 0;     ///< messages from before a jump back, delivered after it
+  std::size_t front_end_drops = 0;   ///< scans a live source dropped because the estimator was behind
 
   // Against the source's reference poses, when it has them (no alignment: the map frame is the reference's).
   bool evaluated = false;

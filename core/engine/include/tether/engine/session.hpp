@@ -139,6 +139,7 @@ struct SessionStats {
   std::size_t resets = 0;            ///< stamps that jumped back: the session started over
   std::vector<double> reset_stamps;  ///< [s] the stamp each reset started from
   std::size_t stale_dropped = 0;     ///< messages from before a jump back delivered after it: dropped
+  std::size_t front_end_drops = 0;   ///< scans the front end dropped falling behind (Scan::dropped_before)
   EstimatorStats estimator;          ///< of the current estimator (since the last reset or re-localization)
 };
 
