@@ -74,7 +74,7 @@ struct LiveTopicSettings {
   std::vector<double> base_in_imu = {0, 0, 0, 0, 0, 0, 1};
   double extrinsic_wait = 10.0;  ///< [s] the start waits for the extrinsic from tf_static_topic; 0: no wait
   double lidar_time_offset = 0.0;  ///< [s] added to every cloud's stamp (the lidar's clock behind the IMU's)
-  double clock_tolerance = 0.1;    ///< [s] a larger offset between the lidar's and the IMU's clocks is reported
+  double clock_tolerance = 0.2;    ///< [s] a larger offset between the lidar's and the IMU's clocks is reported
 
   bool has_imu() const { return imu_topic != "none"; }
 };

@@ -249,8 +249,9 @@ void LiveEventQueue::compare_clocks() {
         s_.points_topic, std::abs(offset), offset > 0.0 ? "ahead of" : "behind", kClockScans,
         s_.lidar_time_offset - offset);
   } else {
-    spdlog::info("{} and {}: the clocks agree to {:.0f} ms (stamps against arrival, over the first {} scans)",
-                 s_.points_topic, s_.imu_topic, 1e3 * std::abs(offset), kClockScans);
+    spdlog::info("{} against {}: the clocks differ by {:+.3f} s (stamps against arrival over the first {} scans), within "
+                 "clock_tolerance ({:.2f} s)",
+                 s_.points_topic, s_.imu_topic, offset, kClockScans, s_.clock_tolerance);
   }
 }
 
