@@ -12,6 +12,8 @@
 #   --out DIR     work folder (default build/bench_latency): the bag, the logs, latency.csv
 #   --tether BIN  the tether binary (default build/bin/tether: a Release build)
 #
+# Each cloud is published 0.1 s after its record time, when its sweep is complete, as a driver
+# publishes it (the simulator's record time is the sweep's start).
 # Latency, end to end: from the moment the replayer's publish() of a scan returned (replay_bag.py
 # --log) to the moment the subscriber got the odometry of that scan's stamp (record_topics.py's
 # `received`), both time.time() on this machine. It covers ROS's transport both ways, the
@@ -110,7 +112,7 @@ echo "wall_s,rss_mb" > "$run/rss.csv"
 pids+=($!)
 sleep 0.5
 echo "bench_latency: replaying $loops x $duration s (log: $run)"
-/usr/bin/python3 "$scripts/replay_bag.py" "$bag" --topics /points /imu /tf_static --loops "$loops" \
+/usr/bin/python3 "$scripts/replay_bag.py" "$bag" --topics /points /imu /tf_static --loops "$loops" --points-delay 0.1 \
   --log "$run/published.txt" > "$run/replay.log" 2>&1
 wait "$daemon" || { echo "bench_latency: the daemon failed (see $run/daemon.log)" >&2; exit 1; }
 kill "$recorder" 2> /dev/null || true
