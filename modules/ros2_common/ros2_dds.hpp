@@ -11,6 +11,8 @@
 //  - the node on the graph: the participant's ParticipantEntitiesInfo on ros_discovery_info
 //    (reliable, transient local, keep last 1), naming the node and its readers and writers, which
 //    `ros2 node list` and `ros2 node info` read (GIDs of 16 bytes since Iron, 24 in Humble).
+//  - since Iron (Jazzy), every reader's and writer's USER_DATA `typehash=RIHS01_<hex>;`, the
+//    type's REP 2011 hash (type_hash.hpp); Humble sends none.
 // Private to the modules that include it: not SDK API.
 #pragma once
 
@@ -19,6 +21,7 @@
 
 #include <dds/dds.h>
 #include <ros2_messages.h>
+#include <type_hash.hpp>
 
 #include <cmath>
 #include <cstdint>
@@ -81,6 +84,10 @@ inline builtin_interfaces_msg_dds__Time_ ros_time(double stamp) {
 
 inline double seconds(const builtin_interfaces_msg_dds__Time_& t) { return t.sec + 1e-9 * t.nanosec; }
 
+/// The ROS 2 distribution whose conventions to follow: Humble's, or Iron's and later (Jazzy's),
+/// which differ in the graph's GIDs (24 bytes, 16) and in type hashes (none, in USER_DATA).
+enum class Distro { kHumble, kJazzy };
+
 enum class Reliability { kReliable, kBestEffort };
 enum class Durability { kVolatile, kTransientLocal };
 
@@ -99,6 +106,19 @@ inline dds_qos_t* ros_qos(Reliability reliability, Durability durability, int de
   return qos;
 }
 
+/// ros_qos for a reader or writer of `type` as rmw_cyclonedds makes it: for Jazzy with USER_DATA
+/// "typehash=RIHS01_...;" (none for a type type_hash.cpp does not describe), for Humble without.
+/// The caller deletes it (dds_delete_qos).
+inline dds_qos_t* endpoint_qos(const dds_topic_descriptor_t* type, Distro distro, Reliability reliability, Durability durability,
+                               int depth) {
+  dds_qos_t* qos = ros_qos(reliability, durability, depth);
+  if (distro == Distro::kJazzy) {
+    const std::string user_data = type_hash_user_data(ros_type_name(type->m_typename));
+    if (!user_data.empty()) dds_qset_userdata(qos, user_data.data(), user_data.size());
+  }
+  return qos;
+}
+
 /// A participant as a ROS 2 node's context makes it: USER_DATA "enclave=/;". A negative value is
 /// Cyclone's error code (dds_strretcode).
 inline dds_entity_t create_ros_participant(int domain) {
@@ -113,14 +133,11 @@ inline dds_entity_t create_ros_participant(int domain) {
 /// A std::string as the char* that Cyclone's generated structs hold: read only, by dds_write.
 inline char* c_str(const std::string& s) { return const_cast<char*>(s.c_str()); }
 
-/// The layout of the graph's GIDs: Humble's (24 bytes) or Iron's and later (16: Jazzy).
-enum class Distro { kHumble, kJazzy };
-
 namespace detail {
 
 template <class Info, class Node, class Gid>
 dds_entity_t announce(dds_entity_t participant, const dds_topic_descriptor_t* type, const std::string& node_name,
-                      const std::vector<dds_entity_t>& readers, const std::vector<dds_entity_t>& writers) {
+                      const std::vector<dds_entity_t>& readers, const std::vector<dds_entity_t>& writers, Distro distro) {
   const auto gid_of = [](dds_entity_t e) {
     Gid gid{};
     dds_guid_t guid{};
@@ -144,7 +161,7 @@ dds_entity_t announce(dds_entity_t participant, const dds_topic_descriptor_t* ty
   info.node_entities_info_seq = {1, 1, &node, false};
   const dds_entity_t topic = dds_create_topic(participant, type, "ros_discovery_info", nullptr, nullptr);
   if (topic < 0) return topic;
-  dds_qos_t* qos = ros_qos(Reliability::kReliable, Durability::kTransientLocal, 1);
+  dds_qos_t* qos = endpoint_qos(type, distro, Reliability::kReliable, Durability::kTransientLocal, 1);
   const dds_entity_t writer = dds_create_writer(participant, topic, qos, nullptr);
   dds_delete_qos(qos);
   if (writer < 0) return writer;
@@ -163,7 +180,7 @@ inline dds_entity_t announce_node(dds_entity_t participant, const std::string& n
   if (distro == Distro::kJazzy)
     return detail::announce<rmw_dds_common_msg_dds__ParticipantEntitiesInfo_, rmw_dds_common_msg_dds__NodeEntitiesInfo_,
                             rmw_dds_common_msg_dds__Gid_>(participant, &rmw_dds_common_msg_dds__ParticipantEntitiesInfo__desc,
-                                                          node_name, readers, writers);
+                                                          node_name, readers, writers, distro);
   // Humble's layout under rmw_dds_common's type name.
   static const dds_topic_descriptor_t humble = [] {
     dds_topic_descriptor_t d = rmw_dds_common_humble_msg_dds__ParticipantEntitiesInfo__desc;
@@ -172,14 +189,14 @@ inline dds_entity_t announce_node(dds_entity_t participant, const std::string& n
   }();
   return detail::announce<rmw_dds_common_humble_msg_dds__ParticipantEntitiesInfo_,
                           rmw_dds_common_humble_msg_dds__NodeEntitiesInfo_, rmw_dds_common_humble_msg_dds__Gid_>(
-      participant, &humble, node_name, readers, writers);
+      participant, &humble, node_name, readers, writers, distro);
 }
 
 /// The keys every ROS 2 node of tether has: its domain, its name and the graph's layout.
 struct NodeSettings {
   int domain_id = -1;  ///< -1: ROS_DOMAIN_ID, else 0
   std::string node_name = "tether";
-  std::string ros_distro = "jazzy";  ///< the graph's GID layout: humble | jazzy
+  std::string ros_distro = "jazzy";  ///< humble | jazzy: the GIDs' layout, type hashes or none
 
   Distro distro() const { return ros_distro == "humble" ? Distro::kHumble : Distro::kJazzy; }
 };
@@ -192,7 +209,8 @@ void add_node_keys(SettingsTable<S>& t, const std::string& node_name_also = "") 
   t.add("domain_id", "", "the DDS domain (-1: ROS_DOMAIN_ID, 0 without it)", &NodeSettings::domain_id).range(-1, 232);
   t.add("node_name", "", "the ROS 2 node's name on the graph (ros2 node list)" + node_name_also, &NodeSettings::node_name);
   t.add_enum("ros_distro", {"humble", "jazzy"},
-             "the ROS 2 graph's layout to announce the node in (humble: 24-byte GIDs; jazzy and since Iron: 16)",
+             "the ROS 2 distribution's conventions (humble: 24-byte GIDs, no type hashes; jazzy and since Iron: 16-byte "
+             "GIDs, the types' RIHS01 hashes in the readers' and writers' USER_DATA)",
              &NodeSettings::ros_distro);
 }
 

@@ -4,6 +4,7 @@ if(NOT TETHER_HAVE_CYCLONEDDS OR NOT TARGET tether_sink_ros2 OR NOT TARGET tethe
   return()
 endif()
 tether_add_test(ros2_conventions_test SOURCES ros2_conventions_test.cpp LIBRARIES tether_ros2_messages LABELS unit)
+tether_add_test(ros2_type_hash_test SOURCES ros2_type_hash_test.cpp LIBRARIES tether_ros2_messages LABELS unit)
 
 find_package(fastrtps CONFIG QUIET)
 find_package(fastcdr CONFIG QUIET)

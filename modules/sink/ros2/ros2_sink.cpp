@@ -116,7 +116,8 @@ class Ros2Sink : public Sink {
       diagnostics_ = make_writer(&diagnostic_msgs_msg_dds__DiagnosticArray__desc, "rt/diagnostics", durability, s_.depth);
     if (s_.publish_tf && !s_.odom_frame.empty()) {
       // The robot's odometry on /tf, as tf2_ros's TransformListener subscribes to it.
-      dds_qos_t* qos = ros2::ros_qos(ros2::Reliability::kReliable, ros2::Durability::kVolatile, 100);
+      dds_qos_t* qos = ros2::endpoint_qos(&tf2_msgs_msg_dds__TFMessage__desc, s_.distro(), ros2::Reliability::kReliable,
+                                          ros2::Durability::kVolatile, 100);
       dds_qset_ignorelocal(qos, DDS_IGNORELOCAL_PARTICIPANT);  // not our own map -> odom
       const dds_entity_t topic = dds_create_topic(participant_, &tf2_msgs_msg_dds__TFMessage__desc, "rt/tf", nullptr, nullptr);
       tf_reader_ = topic < 0 ? topic : dds_create_reader(participant_, topic, qos, nullptr);
@@ -184,7 +185,7 @@ class Ros2Sink : public Sink {
   dds_entity_t make_writer(const dds_topic_descriptor_t* type, const std::string& name, ros2::Durability durability, int depth) {
     const dds_entity_t topic = dds_create_topic(participant_, type, name.c_str(), nullptr, nullptr);
     if (topic < 0) return topic;
-    dds_qos_t* qos = ros2::ros_qos(ros2::Reliability::kReliable, durability, depth);
+    dds_qos_t* qos = ros2::endpoint_qos(type, s_.distro(), ros2::Reliability::kReliable, durability, depth);
     const dds_entity_t writer = dds_create_writer(participant_, topic, qos, nullptr);
     dds_delete_qos(qos);
     return writer;

@@ -132,7 +132,7 @@ class Ros2Source : public Source {
                            ros2::Durability durability, int depth) {
     const dds_entity_t topic = dds_create_topic(participant_, type, name.c_str(), nullptr, nullptr);
     if (topic < 0) return topic;
-    dds_qos_t* qos = ros2::ros_qos(reliability, durability, depth);
+    dds_qos_t* qos = ros2::endpoint_qos(type, s_.distro(), reliability, durability, depth);
     const dds_entity_t reader = dds_create_reader(participant_, topic, qos, nullptr);
     dds_delete_qos(qos);
     return reader;
