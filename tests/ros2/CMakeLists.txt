@@ -5,6 +5,11 @@ if(NOT TETHER_HAVE_CYCLONEDDS OR NOT TARGET tether_sink_ros2 OR NOT TARGET tethe
 endif()
 tether_add_test(ros2_conventions_test SOURCES ros2_conventions_test.cpp LIBRARIES tether_ros2_messages LABELS unit)
 tether_add_test(ros2_type_hash_test SOURCES ros2_type_hash_test.cpp LIBRARIES tether_ros2_messages LABELS unit)
+# The endpoints' USER_DATA as a Cyclone participant discovers them (no Fast DDS needed).
+tether_add_test(ros2_user_data_test SOURCES ros2_user_data_test.cpp LIBRARIES tether_ros2_messages LABELS integration
+                TIMEOUT 300)
+add_dependencies(ros2_user_data_test tether_cli tether_sink_ros2 tether_source_ros2 tether_source_sim tether_sink_trajectory
+                 tether_registration_vgicp tether_preprocess_crop tether_preprocess_voxel_grid)
 
 find_package(fastrtps CONFIG QUIET)
 find_package(fastcdr CONFIG QUIET)
