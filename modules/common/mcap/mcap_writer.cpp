@@ -4,6 +4,7 @@
 #include <zlib.h>
 #include <zstd.h>
 
+#include <cerrno>
 #include <cstring>
 
 namespace tether::mcap {
@@ -90,7 +91,8 @@ Writer::~Writer() {
 Status Writer::emit(const std::vector<std::uint8_t>& bytes) {
   if (!status_) return status_;
   if (std::fwrite(bytes.data(), 1, bytes.size(), file_) != bytes.size())
-    status_ = Status::error(Status::Code::kIoError, path_ + ": write failed at byte " + std::to_string(offset_));
+    status_ = Status::error(Status::Code::kIoError,
+                            path_ + ": write failed at byte " + std::to_string(offset_) + ": " + std::strerror(errno));
   data_crc_ = crc32(bytes.data(), bytes.size(), data_crc_);
   offset_ += bytes.size();
   return status_;
@@ -101,7 +103,7 @@ Status Writer::open(const std::string& path, const std::string& profile, Compres
   compression_ = compression;
   chunk_size_ = chunk_size;
   file_ = std::fopen(path.c_str(), "wb");
-  if (file_ == nullptr) return status_ = Status::error(Status::Code::kIoError, path + ": cannot create");
+  if (file_ == nullptr) return status_ = Status::error(Status::Code::kIoError, path + ": cannot create: " + std::strerror(errno));
   emit(std::vector<std::uint8_t>(kMagic, kMagic + 8));
   Bytes header;
   header.str(profile).str("tether");
@@ -125,13 +127,13 @@ std::uint16_t Writer::add_channel(std::uint16_t schema, const std::string& topic
   return id;
 }
 
-Status Writer::write(std::uint16_t channel, std::uint64_t time_ns, const std::vector<std::uint8_t>& data) {
+Status Writer::write(std::uint16_t channel, std::uint64_t time_ns, const void* data, std::size_t size) {
   if (!status_) return status_;
   if (channel == 0 || channel > channels_.size())
     return Status::error(Status::Code::kInvalidArgument, path_ + ": no channel " + std::to_string(channel));
   Bytes c;
   c.put<std::uint16_t>(channel).put<std::uint32_t>(sequences_[channel]++).put<std::uint64_t>(time_ns).put<std::uint64_t>(time_ns);
-  c.raw(data);
+  c.raw(static_cast<const std::uint8_t*>(data), size);
   if (chunk_.empty()) chunk_start_ = chunk_end_ = time_ns;
   chunk_start_ = std::min(chunk_start_, time_ns);
   chunk_end_ = std::max(chunk_end_, time_ns);
@@ -193,6 +195,10 @@ Status Writer::flush_chunk() {
   chunk_indexes_.push_back(std::move(index));
   chunk_.clear();
   chunk_index_.clear();
+  // A closed chunk goes to the kernel now: a killed process keeps it, and a full disk shows here.
+  if (status_ && std::fflush(file_) != 0)
+    status_ = Status::error(Status::Code::kIoError,
+                            path_ + ": write failed at byte " + std::to_string(offset_) + ": " + std::strerror(errno));
   return status_;
 }
 
@@ -265,9 +271,9 @@ Status Writer::close() {
   std::memcpy(footer_record.data() + footer_record.size() - 4, &crc, 4);
   emit(footer_record);
   emit(std::vector<std::uint8_t>(kMagic, kMagic + 8));
-  const bool failed = std::fclose(file_) != 0;
+  const bool failed = std::fclose(file_) != 0;  // the buffered tail is written here: a full disk shows
   file_ = nullptr;
-  if (failed && status_) status_ = Status::error(Status::Code::kIoError, path_ + ": close failed");
+  if (failed && status_) status_ = Status::error(Status::Code::kIoError, path_ + ": close failed: " + std::strerror(errno));
   return status_;
 }
 

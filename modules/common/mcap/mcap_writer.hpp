@@ -1,7 +1,11 @@
-// Writing MCAP files (https://mcap.dev/spec) as rosbag2 does: a header with the "ros2" profile,
-// schemas, channels and messages in chunks (uncompressed, zstd or lz4) each followed by its
-// message indexes, then a summary section (schemas, channels, statistics, chunk indexes), its
-// summary offsets and the footer, with the CRCs the specification defines.
+// Writing MCAP files (https://mcap.dev/spec): a header with a profile ("ros2" for rosbag2's bags,
+// "" for sink/mcap's Foxglove recordings), schemas, channels and messages in chunks (uncompressed,
+// zstd or lz4) each followed by its message indexes, then a summary section (schemas, channels,
+// statistics, chunk indexes), its summary offsets and the footer, with the CRCs the specification
+// defines. Shared by recorder/rosbag2 and sink/mcap (compiled into each).
+//
+// Errors name the file: the first one (cannot create, a short write on a full disk, a failed
+// close) is kept, and every later call returns it.
 #pragma once
 
 #include <tether/status.hpp>
@@ -37,9 +41,14 @@ class Writer {
   std::uint16_t add_channel(std::uint16_t schema, const std::string& topic, const std::string& message_encoding,
                             const std::map<std::string, std::string>& metadata = {});
   /// Appends a message (log time = publish time = `time_ns`).
-  Status write(std::uint16_t channel, std::uint64_t time_ns, const std::vector<std::uint8_t>& data);
+  Status write(std::uint16_t channel, std::uint64_t time_ns, const std::vector<std::uint8_t>& data) {
+    return write(channel, time_ns, data.data(), data.size());
+  }
+  Status write(std::uint16_t channel, std::uint64_t time_ns, const void* data, std::size_t size);
   /// Writes the last chunk, the summary and the footer; closes the file.
   Status close();
+  /// The first error so far (ok when none).
+  const Status& status() const { return status_; }
 
  private:
   struct Schema {
