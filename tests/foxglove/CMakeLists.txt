@@ -8,7 +8,8 @@ endif()
 tether_add_test(foxglove_test SOURCES websocket_server_test.cpp foxglove_protocol_test.cpp
                 "${PROJECT_SOURCE_DIR}/modules/sink/foxglove/websocket_server.cpp"
                 LIBRARIES OpenSSL::Crypto nlohmann_json::nlohmann_json LABELS unit TIMEOUT 120)
-target_include_directories(foxglove_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/sink/foxglove")
+target_include_directories(foxglove_test PRIVATE "${PROJECT_SOURCE_DIR}/modules/sink/foxglove"
+                           "${PROJECT_SOURCE_DIR}/modules/common/foxglove")
 add_dependencies(foxglove_test tether_sink_foxglove)
 find_program(NODE node)
 if(NOT NODE OR NOT EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/node_modules/@foxglove/ws-protocol")

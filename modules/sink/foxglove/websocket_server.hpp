@@ -12,6 +12,8 @@
 // past `max_queue_bytes` * 4 with messages that may not be dropped is disconnected.
 #pragma once
 
+#include "base64.hpp"  // modules/common/foxglove
+
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -46,8 +48,6 @@ struct WebSocketHandlers {
 
 /// Sec-WebSocket-Accept for a Sec-WebSocket-Key: base64(SHA-1(key + RFC 6455's GUID)).
 std::string websocket_accept_key(const std::string& key);
-/// Standard base64 (RFC 4648, with padding).
-std::string base64_encode(const void* data, std::size_t size);
 
 struct WebSocketClientStats {
   std::size_t queued_bytes = 0;  ///< bytes waiting to be written
