@@ -41,7 +41,8 @@ install_missing() {
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -q --no-install-recommends "${missing[@]}"
 }
 
-# The test-only JavaScript tools (independent ROS 2 bag writers: tests/rosbag2/package.json; the
+# The test-only JavaScript tools (independent ROS 2 bag writers and Foxglove's MCAP reader:
+# tests/rosbag2/package.json, also what tests/mcap reads sink/mcap's files with; the
 # Foxglove WebSocket client library: tests/foxglove/package.json), from the npm registry. Debian's nodejs comes without npm (nodesource's has it built in).
 install_npm_tools() {
   if ! command -v npm > /dev/null && ! dpkg-query -W -f='${Status}' npm 2>/dev/null | grep -q "install ok installed"; then
@@ -52,7 +53,7 @@ install_npm_tools() {
   if [ ! -d tests/rosbag2/node_modules ]; then
     echo "setup: npm ci in tests/rosbag2"
     npm ci --prefix tests/rosbag2 --no-audit --no-fund --silent ||
-      echo "setup: npm ci failed (no npm registry?): rosbag2_source_test will be skipped"
+      echo "setup: npm ci failed (no npm registry?): rosbag2_source_test and mcap_sink_test will be skipped"
   fi
   if [ ! -d tests/foxglove/node_modules ]; then
     echo "setup: npm ci in tests/foxglove"
