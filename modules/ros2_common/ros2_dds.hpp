@@ -1,7 +1,8 @@
 // ROS 2's conventions on DDS, for the modules that speak it through Cyclone DDS's C API without a
 // ROS 2 installation (sink/ros2, source/ros2). What ROS 2 Humble and Jazzy (rmw_cyclonedds_cpp)
 // put on the wire:
-//  - a topic `/a/b` is the DDS topic `rt/a/b` (services: rq/, rr/), its type
+//  - a topic `/a/b` is the DDS topic `rt/a/b` (a service's: rq/a/bRequest, rr/a/bReply, each
+//    sample led by the request's identity, as rmw_cyclonedds writes them), its type
 //    `<package>::msg::dds_::<Name>_` (ros2_messages.idl), serialized as XCDR1 little-endian;
 //  - QoS profiles: the default (reliable, keep last 10, volatile), sensor data (best effort, keep
 //    last 5), the map's (reliable, transient local);
@@ -25,10 +26,12 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 namespace tether::ros2 {
@@ -54,6 +57,36 @@ inline std::string dds_topic_name(const std::string& name) {
     token_start = false;
   }
   return "rt/" + n;
+}
+
+/// A ROS 2 name resolved in node `node_name`'s namespace (/): "~/a" is /<node_name>/a, "a" and
+/// "/a" are /a.
+inline std::string resolve_name(const std::string& name, const std::string& node_name) {
+  if (name.rfind("~/", 0) == 0) return "/" + node_name + "/" + name.substr(2);
+  return name.empty() || name[0] == '/' ? name : "/" + name;
+}
+
+/// The DDS topics of ROS 2 service `service` (a resolved name): rq/<name>Request and
+/// rr/<name>Reply; both "" when it is no valid ROS 2 name.
+inline std::pair<std::string, std::string> dds_service_topics(const std::string& service) {
+  const std::string topic = dds_topic_name(service);
+  if (topic.empty()) return {"", ""};
+  const std::string base = topic.substr(3);  // without rt/
+  return {"rq/" + base + "Request", "rr/" + base + "Reply"};
+}
+
+/// The USER_DATA by which rmw_cyclonedds pairs a service's request reader and reply writer
+/// ("serviceid=<id>;", 16 octets in hex joined by dots, the first padded with a space to two
+/// characters) or a client's ("clientid=...;"): `id` is any 16 octets unique on the network.
+inline std::string service_user_data(const char* key, const std::uint8_t (&id)[16]) {
+  std::string out = key;
+  char hex[4];
+  for (int i = 0; i < 16; ++i) {
+    std::snprintf(hex, sizeof(hex), i == 0 ? "%2x" : "%x", id[i]);
+    if (i > 0) out += '.';
+    out += hex;
+  }
+  return out + ";";
 }
 
 /// The domain: `parameter` when it is >= 0, else ROS_DOMAIN_ID, else 0; -1 when ROS_DOMAIN_ID is

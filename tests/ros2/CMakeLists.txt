@@ -35,4 +35,4 @@ set_target_properties(ros2_peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${PROJECT_B
 tether_add_test(ros2_dds_test SOURCES ros2_dds_test.cpp LIBRARIES nlohmann_json::nlohmann_json LABELS integration
                 TIMEOUT 300)
 add_dependencies(ros2_dds_test ros2_peer tether_sink_ros2 tether_source_ros2 tether_source_dataset tether_source_sim tether_sink_trajectory tether_sink_jsonl
-                 tether_registration_vgicp tether_preprocess_crop tether_preprocess_voxel_grid tether_cli)
+                 tether_registration_vgicp tether_preprocess_crop tether_preprocess_voxel_grid tether_global_bbs4d tether_cli)

@@ -15,6 +15,21 @@ TEST(Ros2Conventions, TopicNamesGetTheRtPrefixAndBadNamesNone) {
   for (const char* bad : {"", "/", "/odo m", "/a//b", "/a/", "/2d", "/a/3b", "/é"}) EXPECT_EQ(dds_topic_name(bad), "") << bad;
 }
 
+TEST(Ros2Conventions, ServiceNamesResolveInTheNodeAndGetRqRrTopics) {
+  EXPECT_EQ(resolve_name("~/relocalize", "tether_source"), "/tether_source/relocalize");
+  EXPECT_EQ(resolve_name("relocalize", "tether_source"), "/relocalize");
+  EXPECT_EQ(resolve_name("/robot/relocalize", "tether_source"), "/robot/relocalize");
+  const auto [request, reply] = dds_service_topics("/tether_source/relocalize");
+  EXPECT_EQ(request, "rq/tether_source/relocalizeRequest");
+  EXPECT_EQ(reply, "rr/tether_source/relocalizeReply");
+  EXPECT_EQ(dds_service_topics("/relo calize").first, "");
+  EXPECT_STREQ(std_srvs_srv_dds__Trigger_Request__desc.m_typename, "std_srvs::srv::dds_::Trigger_Request_");
+  EXPECT_STREQ(std_srvs_srv_dds__Trigger_Response__desc.m_typename, "std_srvs::srv::dds_::Trigger_Response_");
+  // rmw_cyclonedds's csid_to_string: hex octets joined by dots, the first padded with a space.
+  const std::uint8_t id[16] = {0x01, 0x10, 0xab, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0xff};
+  EXPECT_EQ(service_user_data("serviceid=", id), "serviceid= 1.10.ab.0.0.0.0.0.0.0.0.0.0.0.0.ff;");
+}
+
 TEST(Ros2Conventions, TheDomainComesFromTheParameterElseRosDomainId) {
   ::unsetenv("ROS_DOMAIN_ID");
   EXPECT_EQ(domain_id(-1), 0);

@@ -427,6 +427,11 @@ const Recording& recording() {
   std::ofstream(work_dir() / "live.yaml") << live << common << init;
   std::ofstream(work_dir() / "wrong.yaml") << live << common << "  - { module: jsonl, udp: \"127.0.0.1:" << udp_port() << "\" }\n"
                                            << "init: { pose: [" << pose_numbers(wrong, ", ") << "] }\n";
+  // With a global localizer, for the relocalize service (bbs4d as config/indoor_easy.yaml has it).
+  std::ofstream(work_dir() / "relocalize.yaml")
+      << live << common << "  - { module: jsonl, udp: \"127.0.0.1:" << udp_port() << "\" }\n"
+      << "init: { pose: [" << pose_numbers(r.first_pose, ", ") << "] }\n"
+      << "global: { module: bbs4d, max_points: 500 }\n";
   const testing::CommandResult offline = testing::run_command(kTether + " run " + (work_dir() / "offline.yaml").string() +
                                                               " --no-progress --out " + (work_dir() / "offline").string());
   EXPECT_EQ(offline.exit_code, 0) << offline.out;
@@ -520,6 +525,55 @@ TEST_F(Ros2Dds, SourceTakesAnOperatorsPoseOnInitialpose) {
   EXPECT_LT(worst, 0.1);
   EXPECT_GE(compared, 25u);
   std::printf("after the operator's pose: %zu poses from 5 s on, worst %.3g m from the offline run's\n", compared, worst);
+}
+
+// The relocalize service (std_srvs/srv/Trigger on rq/tether_source/relocalizeRequest and
+// rr/tether_source/relocalizeReply, with rmw_cyclonedds's request identity) called by the peer as
+// a ROS 2 client would, once tether's first frames have come: the reply says success and carries
+// the request's identity, and the session searches at the next frame (bbs4d).
+TEST_F(Ros2Dds, SourceAnswersTheRelocalizeServiceAndTheSessionSearches) {
+  const Recording& r = recording();
+  ASSERT_GT(r.offline.size(), 60u);
+  const fs::path manifest = work_dir() / "replay" / "relocalize.txt";
+  {
+    std::ifstream in(r.manifest);
+    std::ofstream out(manifest);
+    bool sent = false;
+    for (std::string line; std::getline(in, line);) {
+      std::istringstream fields(line);
+      std::string kind;
+      double stamp = 0.0;
+      fields >> kind >> stamp;
+      if (!sent && kind != "tf_static" && stamp >= 6.0) {
+        out << "relocalize 6 /tether_source/relocalize\n";
+        sent = true;
+      }
+      out << line << "\n";
+    }
+  }
+  const fs::path peer_log = work_dir() / "peer_relocalize.log";
+  Child peer("exec " + kPeer + " --domain " + std::to_string(domain_) + " --replay " + manifest.string() + " --wait-udp " +
+             std::to_string(udp_port()) + " --transient-local --timeout 120 > " + peer_log.string() + " 2>&1");
+  const fs::path out = work_dir() / "relocalize";
+  const testing::CommandResult live = testing::run_command(kTether + " run " + (work_dir() / "relocalize.yaml").string() +
+                                                           " --no-progress --out " + out.string());
+  ASSERT_EQ(live.exit_code, 0) << live.out;
+  EXPECT_EQ(peer.wait(30.0), 0) << read_text(peer_log);
+  const std::string reply = read_text(peer_log);
+  EXPECT_NE(reply.find("ros2_peer: relocalize reply 1 1 re-localization requested"), std::string::npos) << reply;
+  EXPECT_NE(live.out.find("re-localization asked on /tether_source/relocalize"), std::string::npos) << live.out;
+  EXPECT_NE(live.out.find("an operator asked for a re-localization: at the next frame"), std::string::npos) << live.out;
+  const std::size_t attempt = live.out.find("re-localization attempt 1 ");
+  const std::size_t relocalized = live.out.find("re-localized at ");
+  EXPECT_TRUE(attempt != std::string::npos || relocalized != std::string::npos) << live.out;
+  const auto b = read_tum((out / "trajectory.tum").string());
+  ASSERT_TRUE(b.is_ok());
+  EXPECT_EQ(b.value().size(), r.offline.size());
+  const auto line_at = [](const std::string& text, std::size_t at) {
+    return at == std::string::npos ? std::string("-") : text.substr(at, text.find('\n', at) - at);
+  };
+  std::printf("peer: %s\ntether: %s\ntether: %s\n", line_at(reply, reply.find("relocalize reply")).c_str(),
+              line_at(live.out, attempt).c_str(), line_at(live.out, relocalized).c_str());
 }
 
 // The robot's sensor node dies (SIGKILL, no goodbye) and a new one takes over the topics: the run

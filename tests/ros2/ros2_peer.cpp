@@ -26,6 +26,15 @@
 //   initialpose <stamp> x y z qx qy qz qw            geometry_msgs/PoseWithCovarianceStamped on
 //                                                    rt/initialpose (an operator's), at that point
 //                                                    (with --wait-udp: once 3 of tether's frames came)
+//   relocalize <stamp> <service>                     a std_srvs/srv/Trigger call of <service>
+//                                                    (/tether_source/relocalize) as a ROS 2 client on
+//                                                    rmw_cyclonedds makes it: the request on
+//                                                    rq/<service>Request led by the client's id and
+//                                                    sequence number, USER_DATA clientid=...; the
+//                                                    reply awaited (10 s) on rr/<service>Reply and
+//                                                    printed to stderr: "relocalize reply <success>
+//                                                    <sequence> <message>" (with --wait-udp: once 3
+//                                                    of tether's frames came); none: exit status 4
 //   ros2_peer --domain 57 --replay manifest.txt [--from S] [--until S] [--hang] [--transient-local]
 //             [--timeout 60]
 // --transient-local: the sensor topics too (keep last 2000), for a subscriber to get everything
@@ -151,6 +160,14 @@ builtin_interfaces::msg::dds_::Time_ ros_time(double stamp) {
   return t;
 }
 
+std::vector<std::string> lines_of(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty()) lines.push_back(line);
+  return lines;
+}
+
 int replay(fdds::DomainParticipant* participant, const Options& o) {
   std::ifstream manifest(o.replay);
   if (!manifest) {
@@ -192,6 +209,46 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
     std::fprintf(stderr, "ros2_peer: a writer could not be made\n");
     return 2;
   }
+  // A service client, for the manifest's relocalize lines (one service).
+  std::string service;
+  for (const std::string& line : lines_of(o.replay)) {
+    std::istringstream in(line);
+    std::string kind;
+    double stamp = 0.0;
+    if (in >> kind >> stamp >> service && kind == "relocalize") break;
+    service.clear();
+  }
+  fdds::DataWriter* request_writer = nullptr;
+  fdds::DataReader* reply_reader = nullptr;
+  if (!service.empty()) {
+    static const char kClient[] = "clientid= 1.2.3.4.5.6.7.8.9.a.b.c.d.e.f.10;";  // rmw_cyclonedds's form
+    const std::vector<rtps::octet> client(kClient, kClient + std::strlen(kClient));
+    fdds::TypeSupport request_type(new std_srvs::srv::dds_::Trigger_Request_PubSubType());
+    fdds::TypeSupport reply_type(new std_srvs::srv::dds_::Trigger_Response_PubSubType());
+    request_type.register_type(participant);
+    reply_type.register_type(participant);
+    fdds::Topic* rq =
+        participant->create_topic("rq" + service + "Request", request_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    fdds::Topic* rr = participant->create_topic("rr" + service + "Reply", reply_type.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
+    fdds::DataWriterQos wqos = fdds::DATAWRITER_QOS_DEFAULT;  // rmw_cyclonedds's: reliable, keep all, volatile
+    wqos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    wqos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    wqos.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+    wqos.user_data().data_vec(client);
+    fdds::DataReaderQos rqos = fdds::DATAREADER_QOS_DEFAULT;
+    rqos.reliability().kind = fdds::RELIABLE_RELIABILITY_QOS;
+    rqos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
+    rqos.history().kind = fdds::KEEP_ALL_HISTORY_QOS;
+    rqos.user_data().data_vec(client);
+    fdds::Subscriber* subscriber = participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+    if (rq != nullptr) request_writer = publisher->create_datawriter(rq, wqos);
+    if (rr != nullptr && subscriber != nullptr) reply_reader = subscriber->create_datareader(rr, rqos);
+    if (request_writer == nullptr || reply_reader == nullptr) {
+      std::fprintf(stderr, "ros2_peer: the service client could not be made\n");
+      return 2;
+    }
+  }
+  int status = 0;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.timeout);
   const auto matched = [](fdds::DataWriter* w) {
     fdds::PublicationMatchedStatus status;
@@ -224,7 +281,13 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
   tf_static->write(&statics);
   bool operator_pose = false;
   for (const std::string& line : lines) operator_pose = operator_pose || line.rfind("initialpose", 0) == 0;
-  while (!(matched(points) && matched(imu) && (!operator_pose || matched(initial_pose)))) {
+  const auto served = [&] {
+    if (request_writer == nullptr) return true;
+    fdds::SubscriptionMatchedStatus reply_matched;
+    reply_reader->get_subscription_matched_status(reply_matched);
+    return matched(request_writer) && reply_matched.current_count > 0;
+  };
+  while (!(matched(points) && matched(imu) && (!operator_pose || matched(initial_pose)) && served())) {
     if (std::chrono::steady_clock::now() > deadline) {
       std::fprintf(stderr, "ros2_peer: no subscriber for the sensors\n");
       return 3;
@@ -234,6 +297,7 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
   auto start = std::chrono::steady_clock::now();
   double first = NAN;
   std::size_t scans = 0, samples = 0;
+  long long requests = 0;
   for (const std::string& line : lines) {
     std::istringstream in(line);
     std::string kind;
@@ -280,6 +344,35 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
       m.pose().covariance()[35] = 0.07;
       initial_pose->write(&m);
       std::fprintf(stderr, "ros2_peer: an operator's pose at %.3f s\n", stamp);
+    } else if (kind == "relocalize") {
+      for (see_frames(); udp >= 0 && frames_seen < 3 && std::chrono::steady_clock::now() < deadline; see_frames())
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      std_srvs::srv::dds_::Trigger_Request_ request;
+      request.rmw_client_id(0x1122334455667788ull);  // what rmw_cyclonedds puts: its request writer's id
+      request.rmw_sequence_number(++requests);
+      request_writer->write(&request);
+      const auto wait_until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+      bool answered = false;
+      while (!answered && std::chrono::steady_clock::now() < wait_until) {
+        std_srvs::srv::dds_::Trigger_Response_ reply;
+        fdds::SampleInfo info;
+        while (reply_reader->take_next_sample(&reply, &info) == ReturnCode_t::RETCODE_OK) {
+          if (!info.valid_data || reply.rmw_client_id() != request.rmw_client_id() ||
+              reply.rmw_sequence_number() != request.rmw_sequence_number())
+            continue;
+          std::fprintf(stderr, "ros2_peer: relocalize reply %d %lld %s\n", reply.success() ? 1 : 0,
+                       static_cast<long long>(reply.rmw_sequence_number()), reply.message().c_str());
+          answered = true;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      }
+      if (!answered) {
+        std::fprintf(stderr, "ros2_peer: no reply to relocalize request %lld\n", static_cast<long long>(requests));
+        status = 4;
+      }
+      // The replay goes on from here at its pace.
+      start = std::chrono::steady_clock::now() -
+              std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(stamp - first));
     } else if (kind == "scan") {
       std::string file, frame;
       in >> file >> frame;
@@ -323,7 +416,7 @@ int replay(fdds::DomainParticipant* participant, const Options& o) {
   std::fprintf(stderr, "ros2_peer: published %zu scans and %zu IMU samples\n", scans, samples);
   if (udp >= 0) ::close(udp);
   while (o.hang) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  return 0;
+  return status;
 }
 
 }  // namespace

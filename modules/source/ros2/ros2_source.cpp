@@ -14,7 +14,16 @@
 //  - the end: the run's stop (Ctrl-C, SIGTERM) or `end_after_idle` seconds without a message.
 // QoS: the sensor data profile (best effort, keep last `points_queue` / `imu_queue`), which a
 // reliable publisher matches too; `sensor_qos: reliable` asks reliable publishers for every
-// message. Not here yet: ROS 2 services (the relocalize service of source/ros1).
+// message.
+// The relocalize service (`relocalize_service`, std_srvs/srv/Trigger; ~/relocalize: the node's
+// own, /tether_source/relocalize) answers as rmw_cyclonedds serves a ROS 2 service: requests on
+// rq/<service>Request, the reply on rr/<service>Reply with the request's identity (the client's
+// writer id and sequence number) in front, reliable, keep all; its two endpoints carry the
+// `serviceid=` USER_DATA by which a ROS 2 client on rmw_cyclonedds knows the service is there, and
+// a reply waits (100 ms at most, as rmw_cyclonedds's) for the reader of a client that names
+// itself (`clientid=`). As source/ros1's service, it only hands the request on to the session
+// (the session's relocalize event, ahead of the data): success means asked, and whether the
+// session can re-localize (it needs a `global:` localizer), it says in its log.
 #include <tether/live_queue.hpp>
 #include <tether/log.hpp>
 #include <tether/point_fields.hpp>
@@ -25,11 +34,16 @@
 
 #include <ros2_dds.hpp>
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <memory>
 #include <optional>
 #include <string>
 #include <thread>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 namespace tether {
 namespace {
@@ -38,6 +52,7 @@ struct Ros2SourceSettings : ros2::NodeSettings, LiveTopicSettings {
   Ros2SourceSettings() { node_name = "tether_source"; }
   std::string sensor_qos = "best_effort";
   std::string sensor_durability = "volatile";
+  std::string relocalize_service = "~/relocalize";  ///< "~/": in the node's name; "": none
 };
 
 class Ros2Source : public Source {
@@ -54,6 +69,10 @@ class Ros2Source : public Source {
                  "too)",
                  &S::sensor_durability);
       add_live_topic_keys(t, RosVersion::kRos2);
+      t.add("relocalize_service", "",
+            "std_srvs/srv/Trigger service that asks the session for a re-localization (~/relocalize: "
+            "/<node_name>/relocalize; \"\": none)",
+            &S::relocalize_service);
       return t;
     }();
     return table;
@@ -84,6 +103,13 @@ class Ros2Source : public Source {
       if (Status s = topic_name("tf_static_topic", s_.tf_static_topic, tf_static); !s) return s;
     if (!s_.initial_pose_topic.empty())
       if (Status s = topic_name("initial_pose_topic", s_.initial_pose_topic, initial_pose); !s) return s;
+    std::string request_topic, reply_topic;
+    if (!s_.relocalize_service.empty()) {
+      service_ = ros2::resolve_name(s_.relocalize_service, s_.node_name);
+      std::tie(request_topic, reply_topic) = ros2::dds_service_topics(service_);
+      if (request_topic.empty())
+        return invalid("relocalize_service", "'" + s_.relocalize_service + "' is not a ROS 2 service name");
+    }
     int domain = 0;
     if (Status s = ros2::create_node_participant(s_, params, "source/ros2", participant_, domain); !s) return s;
     info_.description = "ros2 domain " + std::to_string(domain) + " (scans on " + s_.points_topic +
@@ -108,15 +134,17 @@ class Ros2Source : public Source {
     if (!initial_pose.empty())
       pose_reader_ = make_reader(&geometry_msgs_msg_dds__PoseWithCovarianceStamped__desc, initial_pose,
                                  ros2::Reliability::kReliable, ros2::Durability::kVolatile, 10);
-    for (const dds_entity_t e : {points_reader_, imu_reader_, tf_reader_, pose_reader_})
+    if (!request_topic.empty()) make_service(request_topic, reply_topic);
+    for (const dds_entity_t e : {points_reader_, imu_reader_, tf_reader_, pose_reader_, request_reader_, reply_writer_})
       if (e < 0)
         return Status::error(Status::Code::kIoError,
-                             std::string("source/ros2: a DDS reader could not be made: ") + dds_strretcode(e));
+                             std::string("source/ros2: a DDS reader or writer could not be made: ") + dds_strretcode(e));
     const dds_entity_t graph =
-        ros2::announce_node(participant_, s_.node_name, {points_reader_, imu_reader_, tf_reader_, pose_reader_}, {}, s_.distro());
+        ros2::announce_node(participant_, s_.node_name, {points_reader_, imu_reader_, tf_reader_, pose_reader_, request_reader_},
+                            {reply_writer_}, s_.distro());
     if (graph < 0) spdlog::warn("source/ros2: the node is not on the ROS 2 graph: {}", dds_strretcode(graph));
     waitset_ = dds_create_waitset(participant_);
-    for (const dds_entity_t r : {points_reader_, imu_reader_, tf_reader_, pose_reader_})
+    for (const dds_entity_t r : {points_reader_, imu_reader_, tf_reader_, pose_reader_, request_reader_})
       if (r > 0) dds_waitset_attach(waitset_, dds_create_readcondition(r, DDS_ANY_STATE), r);
     thread_ = std::thread([this] { run(); });
     if (const std::optional<Isometry3> T = queue_->wait_for_extrinsic()) info_.T_imu_lidar = *T;
@@ -138,6 +166,104 @@ class Ros2Source : public Source {
     return reader;
   }
 
+  /// The service's request reader and reply writer, as rmw_cyclonedds makes them: reliable, keep
+  /// all, volatile, with one `serviceid=` USER_DATA (the request reader's GUID is the id).
+  void make_service(const std::string& request_topic, const std::string& reply_topic) {
+    const dds_entity_t rq =
+        dds_create_topic(participant_, &std_srvs_srv_dds__Trigger_Request__desc, request_topic.c_str(), nullptr, nullptr);
+    const dds_entity_t rr =
+        dds_create_topic(participant_, &std_srvs_srv_dds__Trigger_Response__desc, reply_topic.c_str(), nullptr, nullptr);
+    if (rq < 0 || rr < 0) {
+      request_reader_ = rq < 0 ? rq : rr;
+      return;
+    }
+    dds_qos_t* qos = ros2::ros_qos(ros2::Reliability::kReliable, ros2::Durability::kVolatile, 1);
+    dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+    dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, DDS_LENGTH_UNLIMITED);
+    dds_guid_t guid{};
+    dds_get_guid(participant_, &guid);
+    guid.v[15] ^= 0x5a;  // not the participant's own GUID
+    const std::string user_data = ros2::service_user_data("serviceid=", guid.v);
+    dds_qset_userdata(qos, user_data.data(), user_data.size());
+    request_reader_ = dds_create_reader(participant_, rq, qos, nullptr);
+    reply_writer_ = dds_create_writer(participant_, rr, qos, nullptr);
+    dds_delete_qos(qos);
+  }
+
+  /// The USER_DATA's `clientid=...;` of the request writer `writer` ("" when it has none).
+  std::string client_id(dds_instance_handle_t writer) const {
+    std::string id;
+    dds_builtintopic_endpoint_t* ep = dds_get_matched_publication_data(request_reader_, writer);
+    if (ep == nullptr) return id;
+    id = client_id_in(ep->qos);
+    dds_builtintopic_free_endpoint(ep);
+    return id;
+  }
+
+  static std::string client_id_in(const dds_qos_t* qos) {
+    void* value = nullptr;
+    std::size_t size = 0;
+    std::string id;
+    if (qos != nullptr && dds_qget_userdata(qos, &value, &size) && value != nullptr) {
+      const std::string data(static_cast<const char*>(value), size);
+      const std::size_t at = data.find("clientid=");
+      if (at != std::string::npos) id = data.substr(at, data.find(';', at) - at);
+    }
+    dds_free(value);
+    return id;
+  }
+
+  /// Whether the reply writer has matched a reader of client `id` (rmw_cyclonedds's clients name
+  /// theirs); waits up to 100 ms, as rmw_cyclonedds's service does.
+  bool reply_reader_matched(const std::string& id) const {
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(100);
+    for (;;) {
+      dds_instance_handle_t readers[64];
+      const dds_return_t n = dds_get_matched_subscriptions(reply_writer_, readers, 64);
+      for (dds_return_t i = 0; i < std::min<dds_return_t>(n, 64); ++i) {
+        dds_builtintopic_endpoint_t* ep = dds_get_matched_subscription_data(reply_writer_, readers[i]);
+        const bool same = ep != nullptr && client_id_in(ep->qos) == id;
+        if (ep != nullptr) dds_builtintopic_free_endpoint(ep);
+        if (same) return true;
+      }
+      if (std::chrono::steady_clock::now() >= until) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+
+  void serve_requests() {
+    if (request_reader_ <= 0) return;
+    constexpr int kBatch = 8;
+    void* samples[kBatch] = {};
+    dds_sample_info_t infos[kBatch];
+    for (;;) {
+      const dds_return_t n = dds_take(request_reader_, samples, infos, kBatch, kBatch);
+      if (n <= 0) return;
+      std::vector<std::pair<std_srvs_srv_dds__Trigger_Request_, dds_instance_handle_t>> requests;
+      for (dds_return_t i = 0; i < n; ++i)
+        if (infos[i].valid_data)
+          requests.emplace_back(*static_cast<const std_srvs_srv_dds__Trigger_Request_*>(samples[i]), infos[i].publication_handle);
+      dds_return_loan(request_reader_, samples, n);
+      for (const auto& [request, writer] : requests) answer(request, writer);
+      if (n < kBatch) return;
+    }
+  }
+
+  void answer(const std_srvs_srv_dds__Trigger_Request_& request, dds_instance_handle_t writer) {
+    queue_->add_relocalize_request(service_);
+    const std::string client = client_id(writer);
+    if (!client.empty() && !reply_reader_matched(client))
+      spdlog::warn("source/ros2: {}: the client's reply reader is not matched yet; replying anyway", service_);
+    std_srvs_srv_dds__Trigger_Response_ reply{};
+    reply.rmw_client_id = request.rmw_client_id;  // the request's identity, which the client looks for
+    reply.rmw_sequence_number = request.rmw_sequence_number;
+    reply.success = true;
+    static const std::string kMessage = "re-localization requested: searched at the next frame (needs a `global:` localizer)";
+    reply.message = ros2::c_str(kMessage);
+    const dds_return_t rc = dds_write(reply_writer_, &reply);
+    if (rc < 0) spdlog::warn("source/ros2: {}: the reply could not be written: {}", service_, dds_strretcode(rc));
+  }
+
   // The DDS thread: whatever arrived, taken (loaned) and queued, until the destructor.
   void run() {
     while (!quit_) {
@@ -147,6 +273,7 @@ class Ros2Source : public Source {
       take(tf_reader_, [this](const void* m) { on_tf(*static_cast<const tf2_msgs_msg_dds__TFMessage_*>(m)); });
       take(pose_reader_,
            [this](const void* m) { on_initial_pose(*static_cast<const geometry_msgs_msg_dds__PoseWithCovarianceStamped_*>(m)); });
+      serve_requests();
     }
   }
 
@@ -214,6 +341,8 @@ class Ros2Source : public Source {
   std::optional<LiveEventQueue> queue_;
   dds_entity_t participant_ = 0, waitset_ = 0;
   dds_entity_t points_reader_ = 0, imu_reader_ = 0, tf_reader_ = 0, pose_reader_ = 0;
+  dds_entity_t request_reader_ = 0, reply_writer_ = 0;  ///< relocalize_service
+  std::string service_;                                 ///< its resolved name
   std::atomic<bool> quit_{false};
   std::thread thread_;
 };
