@@ -32,7 +32,7 @@ const result = {
   tf: [], // {parent, child, translation}
   trajectory: [], // number of poses in each message
   trajectoryLast: null, // the last message's last pose
-  status: [], // {index, status, num_points, position_sigma, covariance}
+  status: [], // {index, status, num_points, inlier_share, latency_ms, dropped_scans, position_sigma, covariance}
   covariance: [], // {position, size, frame_id}
   times: [], // time messages (ns, as strings)
   logTimeMatches: true, // messageData's log time equals the message's timestamp
@@ -169,6 +169,9 @@ function connect() {
           index: msg.index,
           status: msg.status,
           num_points: msg.num_points,
+          inlier_share: msg.inlier_share,
+          latency_ms: msg.latency_ms,
+          dropped_scans: msg.dropped_scans,
           position_sigma: msg.position_sigma,
           covariance: msg.covariance,
         });

@@ -190,6 +190,13 @@ void EveryScanHasTheFramesPointCountUpToTheCap() {
     ++statuses[s["status"]];
     if (s["status"] != "initializing" && s["status"] != "no_scans")
       expected.push_back(std::min<std::size_t>(s["num_points"].get<std::size_t>(), kScanMaxPoints));
+    // What a robot acts on, beside the status: on the map most points are map inliers; a recorded
+    // run drops nothing; the latency covers at least the frame's own work.
+    if (s["status"] == "tracking_on_map") {
+      EXPECT_GT(s["inlier_share"].get<double>(), 0.5);
+    }
+    EXPECT_EQ(s["dropped_scans"].get<int>(), 0);
+    EXPECT_GT(s["latency_ms"].get<double>(), 0.0);
   }
   const Json& scans = got_["scans"];
   ASSERT_EQ(scans.size(), expected.size());
