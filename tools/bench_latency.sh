@@ -141,11 +141,16 @@ for line in open(run + '/topics.jsonl'):
     sent = published[min(near, key=lambda s: abs(s - m['stamp']))]
     before = [w for w in sent if w <= m['received']]  # a looped bag publishes a stamp once per loop
     if before:
-        e2e.append(1e3 * (m['received'] - max(before)))
-frames = [json.loads(l) for l in open(run + '/frames.jsonl') if l.strip()]
-inner = [f['latency_ms'] for f in frames if f['points'] > 0]
-work = [f['frame_ms'] for f in frames if f['points'] > 0]
-points = [f['points'] for f in frames if f['points'] > 0]
+        e2e.append((m['stamp'], 1e3 * (m['received'] - max(before))))
+frames = [json.loads(l) for l in open(run + '/frames.jsonl') if l.strip() and json.loads(l)['points'] > 0]
+# The start (the map loads while the first scans wait) is reported apart: the first 5 s of data.
+start = min(f['stamp'] for f in frames) + 5.0 if frames else 0.0
+def steady(pairs):
+    return [v for t, v in pairs if t >= start]
+inner_all = [(f['stamp'], f['latency_ms']) for f in frames]
+inner = steady(inner_all)
+work = steady([(f['stamp'], f['frame_ms']) for f in frames])
+points = [f['points'] for f in frames]
 def q(v, p):
     v = sorted(v)
     return v[min(len(v) - 1, int(p * len(v)))] if v else float('nan')
@@ -154,8 +159,9 @@ summary = json.load(open(run + '/summary.json'))
 print('bench_latency: %d scans published, %d odometry messages matched, %d frames, %d scans dropped' %
       (len(published), len(e2e), len(frames), summary['live']['dropped_scans']))
 print('  points a frame after preprocessing: median %d' % (statistics.median(points) if points else 0))
-for name, v in (('end to end (publish -> odometry received)', e2e), ('daemon (receipt -> output)', inner),
-                ('frame work (frame_ms)', work)):
+print('  after the first 5 s of data:')
+for name, v in (('end to end (publish -> odometry received)', steady(e2e)), ('daemon (receipt -> output)', inner),
+                ('frame work (frame_ms)', work), ('end to end, the first 5 s too', [v for _, v in e2e])):
     print('  %-44s median %6.1f  p95 %6.1f  p99 %6.1f  max %6.1f ms' % (name, q(v, 0.5), q(v, 0.95), q(v, 0.99), max(v) if v else float('nan')))
 if rss:
     warm = rss[len(rss) // 10:] if len(rss) >= 10 else rss
@@ -166,8 +172,12 @@ if rss:
         mx, my = sum(xs) / n, sum(warm) / n
         den = sum((x - mx) ** 2 for x in xs)
         slope = sum((x - mx) * (y - my) for x, y in zip(xs, warm)) / den if den else 0.0
-    print('  RSS: %.0f MB after warm-up, %.0f MB at the end, max %.0f MB, slope %+.1f MB/h (%d samples)' %
-          (warm[0], rss[-1], max(rss), slope, len(rss)))
+    if len(rss) >= 30:
+        print('  RSS: %.0f MB after warm-up, %.0f MB at the end, max %.0f MB, slope %+.1f MB/h (%d samples)' %
+              (warm[0], rss[-1], max(rss), slope, len(rss)))
+    else:
+        print('  RSS: %.0f MB at the end, max %.0f MB (%d samples: too few for a slope; --loops for a long run)' %
+              (rss[-1], max(rss), len(rss)))
 with open(run + '/latency.csv', 'w') as f:
-    f.write('e2e_ms\n' + ''.join('%.3f\n' % v for v in e2e))
+    f.write('stamp,e2e_ms\n' + ''.join('%.6f,%.3f\n' % p for p in e2e))
 EOF

@@ -164,6 +164,31 @@ TEST(LiveEventQueue, TheStreamEndsAfterEndAfterIdleWithWhatWaitedFlushed) {
   EXPECT_EQ(end.code(), Status::Code::kEndOfStream);
 }
 
+TEST(LiveEventQueue, ACloudPublishedAfterItsSweepGoesOnAfterTheSweepsImu) {
+  // A driver stamps the cloud at its sweep's start and publishes it at the end: the IMU samples of
+  // the sweep have gone on (the reorder window passed) when it arrives. It is not late.
+  Fixture f;
+  f.settings.acc_unit = "m/s2";
+  f.settings.reorder_window = 0.05;
+  LiveEventQueue queue(f.settings, f.options());
+  Event event;
+  for (int k = 0; k <= 8; ++k) queue.add_imu(imu_at(1.0 + 0.01 * k), "imu");
+  std::string kinds;
+  std::vector<double> stamps;
+  for (int k = 0; k < 3; ++k) {  // 1.00 .. 1.02: more than reorder_window before the newest sample
+    ASSERT_TRUE(queue.next(event));
+    kinds += std::holds_alternative<ImuSample>(event) ? 'i' : 's';
+  }
+  queue.add_scan(scan_at(1.01), "lidar");  // its sweep 1.01 .. 1.08; behind the IMU handed on
+  ASSERT_TRUE(queue.next(event));
+  ASSERT_TRUE(std::holds_alternative<Scan>(event)) << "the cloud goes on, not dropped as late";
+  EXPECT_EQ(stamp_of(event), 1.01);
+  queue.add_scan(scan_at(1.005), "lidar");  // behind the scan its own topic handed on: late
+  kinds += 's' + drain(queue, f.stop, &stamps);
+  EXPECT_EQ(kinds, "iiisiiiiii");
+  EXPECT_EQ(stamps, (std::vector<double>{1.03, 1.04, 1.05, 1.06, 1.07, 1.08}));
+}
+
 TEST(LiveEventQueue, AScanCarriesItsReceiptAndTheDropsBeforeIt) {
   Fixture f;
   f.settings.imu_topic = "none";

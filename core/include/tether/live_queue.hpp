@@ -17,10 +17,12 @@
 //    samples), nothing is handed on;
 //  - falling behind: beyond `max_pending_scans` waiting scans the oldest is dropped, never an IMU
 //    sample;
-//  - a message stamped before what was handed on is dropped, unless it is `jump_back` seconds or
-//    more before it: then the stream has started over (a bag replayed from its start, a driver
-//    restarted with an older clock), what still waits is dropped and the new stream is handed on,
-//    for the session to reset on; the old stream's tail, delivered after the jump, is dropped too;
+//  - a message stamped before what its own topic handed on is dropped (one behind the other topic
+//    only goes on: a cloud published once its sweep is complete, after the sweep's IMU samples),
+//    and one `jump_back` seconds or more before what was handed on means the stream has started
+//    over (a bag replayed from its start, a driver restarted with an older clock): what still
+//    waits is dropped and the new stream is handed on, for the session to reset on; the old
+//    stream's tail, delivered after the jump, is dropped too;
 //  - clocks: `lidar_time_offset` is added to every cloud's stamp (a lidar whose clock is behind the
 //    IMU's); the first kClockScans scans and the IMU samples meanwhile compare stamp with arrival
 //    (the sweep's end for a cloud with point times): an offset between the two clocks beyond
@@ -65,7 +67,7 @@ struct LiveTopicSettings {
   std::string point_time = "auto";
   std::string stamp_at = "auto";
   std::string acc_unit = "auto";
-  double reorder_window = 0.05;  ///< [s] of header time
+  double reorder_window = 0.0;  ///< [s] of header time
   int max_pending_scans = 3;
   double end_after_idle = 0.0;  ///< [s]; 0: never
   double jump_back = 1.0;       ///< [s] this far before what was handed on, a message starts the stream over
@@ -95,7 +97,11 @@ void add_live_topic_keys(SettingsTable<S>& t, RosVersion ros) {
   t.add_enum("stamp_at", {"auto", "start", "end"},
              "what a cloud's header stamp marks when its time field is relative: the sweep's start (auto) or end", &L::stamp_at);
   t.add_enum("acc_unit", {"auto", "m/s2", "g"}, "accelerometer unit; auto: g when the first samples read about 1", &L::acc_unit);
-  t.add("reorder_window", "s", "how long an event waits for the other stream to catch up", &L::reorder_window).range(0.0, 10.0);
+  t.add("reorder_window", "s",
+        "how long an event waits for the other stream to catch up (an IMU sample's wait adds to every frame's latency; "
+        "a cloud behind the IMU goes on all the same)",
+        &L::reorder_window)
+      .range(0.0, 10.0);
   t.add("max_pending_scans", "", "scans waiting for the estimator beyond which the oldest is dropped", &L::max_pending_scans)
       .range(1, 1000);
   t.add("jump_back", "s",
@@ -192,8 +198,8 @@ class LiveEventQueue {
   void queue_scan(PointCloudPtr cloud, const std::string& frame_id, Clock::time_point received);
   void touch(const std::string& frame_id, std::string& frame);
   bool stopping() const;
-  bool too_late(double stamp);
-  bool drop_late(double stamp);
+  bool too_late(double stamp, double stream_emitted);
+  bool drop_late(double stamp, double handed_on);
   void start_over(double stamp);
   void decide_acc_unit();
   void compare_clocks();
@@ -210,7 +216,8 @@ class LiveEventQueue {
   std::deque<ImuSample> imu_;
   std::deque<AuxMeasurement> operator_events_;
   double latest_ = -INFINITY;    ///< the latest stamp received
-  double emitted_ = -INFINITY;   ///< the stamp of the last event handed on
+  double emitted_ = -INFINITY;   ///< the latest stamp handed on
+  double emitted_scan_ = -INFINITY, emitted_imu_ = -INFINITY;  ///< the same, per stream
   double tail_from_ = INFINITY;  ///< after a jump back: the old stream's tail is stamped from here
   Clock::time_point last_message_;
   bool have_data_ = false;

@@ -73,7 +73,7 @@ void LiveEventQueue::queue_scan(PointCloudPtr cloud, const std::string& frame_id
     lidar_lead_.push_back(stamp + static_cast<double>(last) - seconds_of(received));
     compare_clocks();
   }
-  if (too_late(stamp)) return;
+  if (too_late(stamp, emitted_scan_)) return;
   // While the accelerometer's unit is being learnt (the first samples), nothing is handed on: the
   // scans of that second wait, and are not "behind".
   const bool learning = s_.has_imu() && s_.acc_unit == "auto" && !acc_decided_;
@@ -100,7 +100,7 @@ void LiveEventQueue::add_imu(const ImuSample& sample, const std::string& frame_i
     return;
   }
   if (!clock_offset_ && imu_lead_.size() < 100000) imu_lead_.push_back(sample.stamp - seconds_of(Clock::now()));
-  if (too_late(sample.stamp)) return;
+  if (too_late(sample.stamp, emitted_imu_)) return;
   if (s_.acc_unit == "auto" && !acc_decided_) {  // the unit is decided before the first sample is handed on
     norms_.push_back(sample.acc.norm());
     if (norms_.size() >= kLiveUnitSamples) decide_acc_unit();
@@ -185,27 +185,30 @@ std::optional<Isometry3> LiveEventQueue::connected() const {
   return tf_.lookup(imu_frame_, lidar_frame_);
 }
 
-bool LiveEventQueue::too_late(double stamp) {
+bool LiveEventQueue::too_late(double stamp, double stream_emitted) {
   if (stamp >= emitted_) {
     // After the stream started over, the old one's tail (the other topic's last messages,
     // delivered after the jump) is far ahead of the new stream: dropped, not taken for data.
     if (latest_ >= tail_from_) tail_from_ = INFINITY;
-    if (stamp >= tail_from_ && stamp - latest_ > s_.jump_back) return drop_late(stamp);
+    if (stamp >= tail_from_ && stamp - latest_ > s_.jump_back) return drop_late(stamp, emitted_);
     return false;
   }
   if (emitted_ - stamp >= s_.jump_back && s_.jump_back > 0.0) {
     start_over(stamp);
     return false;
   }
-  return drop_late(stamp);
+  // Behind the other stream only: a cloud that a driver publishes once its sweep is complete,
+  // after the IMU samples of the sweep went on (the session's deskew gate waits for those anyway).
+  if (stamp >= stream_emitted) return false;
+  return drop_late(stamp, stream_emitted);
 }
 
-bool LiveEventQueue::drop_late(double stamp) {
+bool LiveEventQueue::drop_late(double stamp, double handed_on) {
   if (late_++ == 0)
     spdlog::warn(
-        "{}: a message stamped {:.6f} s, out of order with what was already handed on ({:.6f} s): dropped (and "
-        "any more, counted)",
-        o_.description, stamp, emitted_);
+        "{}: a message stamped {:.6f} s, before what its topic already handed on ({:.6f} s): dropped (and any "
+        "more, counted)",
+        o_.description, stamp, handed_on);
   return true;
 }
 
@@ -220,7 +223,7 @@ void LiveEventQueue::start_over(double stamp) {
   imu_.clear();
   ++jumps_;
   tail_from_ = std::max(emitted_, latest_) - s_.jump_back;
-  emitted_ = -INFINITY;
+  emitted_ = emitted_scan_ = emitted_imu_ = -INFINITY;
   latest_ = stamp;
 }
 
@@ -291,13 +294,15 @@ bool LiveEventQueue::pop_ready(Event& event, bool flush) {
     scan.dropped_before = drops_since_handed_;
     drops_since_handed_ = 0;
     event = std::move(scan);
+    emitted_scan_ = t;
   } else {
     ImuSample sample = imu_.front();
     imu_.pop_front();
     sample.acc *= acc_scale_;
     event = sample;
+    emitted_imu_ = t;
   }
-  emitted_ = t;
+  emitted_ = std::max(emitted_, t);
   return true;
 }
 
